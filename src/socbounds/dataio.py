@@ -1,0 +1,74 @@
+"""Reading and writing data files: CSV and Parquet, with clear errors.
+
+Everything read from disk passes through here, so that a bad file becomes a
+one-line :class:`~socbounds.errors.InputError` naming the file, the column and the
+row, never a traceback or a silent NaN.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from socbounds.errors import InputError
+
+#: sign conventions accepted by the importers: what a positive value in the file means
+SIGNS = {"discharge": 1.0, "charge": -1.0}
+
+
+def sign_factor(sign: str) -> float:
+    """+1 if positive values in a file mean discharge, -1 if they mean charge."""
+    try:
+        return SIGNS[sign]
+    except KeyError:
+        raise InputError(f"sign must be 'discharge' or 'charge', got {sign!r}") from None
+
+
+def read_csv(path: str | Path) -> pd.DataFrame:
+    """Read a CSV file, turning every failure into a one-line :class:`InputError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"no such file: {path}")
+    try:
+        frame = pd.read_csv(path, comment="#")
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read {path} as CSV: {exc}") from None
+    if frame.empty:
+        raise InputError(f"{path} has no data rows")
+    return frame
+
+
+def find_column(
+    frame: pd.DataFrame, path: str | Path, keys: tuple[str, ...], what: str
+) -> str:
+    """The first column matching one of ``keys`` (exact, then prefix, then substring)."""
+    lowered = {str(c).strip().lower(): str(c) for c in frame.columns}
+    for match in (
+        lambda c, k: c == k,
+        lambda c, k: c.startswith(k + " ") or c.startswith(k + "_") or c.startswith(k + "["),
+        lambda c, k: len(k) > 2 and k in c,
+    ):
+        for key in keys:
+            for low, original in lowered.items():
+                if match(low, key):
+                    return original
+    raise InputError(
+        f"{path}: no {what} column found among {list(frame.columns)}; name it with an option"
+    )
+
+
+def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.ndarray:
+    """A column as floats; a non-numeric entry is an :class:`InputError` naming its row."""
+    if column not in frame.columns:
+        raise InputError(f"{path}: has no column {column!r} (columns: {list(frame.columns)})")
+    values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
+    bad = np.flatnonzero(np.isnan(values))
+    if bad.size:
+        k = int(bad[0])
+        raise InputError(
+            f"{path}: column {column!r} is not a number at sample {k} "
+            f"({frame[column].iloc[k]!r})"
+        )
+    return values

@@ -1,0 +1,62 @@
+"""Butler-Volmer kinetics and the SPM terminal voltage (``spec/MODEL.md`` section 3).
+
+With the current ``I > 0`` on discharge::
+
+    V = U_p(x_p) - U_n(x_n) + eta_p - eta_n - R_f I
+    eta_p = (RT/(alpha F)) asinh(-I / (2 a_p A L_p i0_p))
+    eta_n = (RT/(alpha F)) asinh(+I / (2 a_n A L_n i0_n))
+    i0 = k sqrt(c_e c_ss (c_max - c_ss))
+
+where ``x = c_ss/c_max`` is the surface stoichiometry. On discharge ``V`` is below the
+open-circuit voltage, on charge above it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from socbounds.parameters import CellParameters
+
+
+def _kinetic_scale(k: float, c_e: float, c_max: float, a: float, area: float, thickness: float):
+    """Factor s with I/(2 a A L i0) = I / (s sqrt(x (1 - x)))."""
+    return 2.0 * a * area * thickness * k * np.sqrt(c_e) * c_max
+
+
+def kinetic_scales(cell: CellParameters) -> tuple[float, float]:
+    """The factors ``s_n, s_p`` [A] with ``I/(2 a A L i0) = I/(s sqrt(x(1-x)))``."""
+    s_n = _kinetic_scale(cell.k_n, cell.c_e, cell.c_max_n, cell.a_n, cell.A, cell.L_n)
+    s_p = _kinetic_scale(cell.k_p, cell.c_e, cell.c_max_p, cell.a_p, cell.A, cell.L_p)
+    return float(s_n), float(s_p)
+
+
+def overpotentials(
+    cell: CellParameters, x_n: np.ndarray, x_p: np.ndarray, current: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reaction overpotentials ``eta_n, eta_p`` [V] at surface stoichiometries ``x``."""
+    s_n, s_p = kinetic_scales(cell)
+    vt = cell.thermal_voltage
+    eta_n = vt * np.arcsinh(current / (s_n * np.sqrt(x_n * (1.0 - x_n))))
+    eta_p = vt * np.arcsinh(-current / (s_p * np.sqrt(x_p * (1.0 - x_p))))
+    return eta_n, eta_p
+
+
+def terminal_voltage(
+    cell: CellParameters, x_n: np.ndarray, x_p: np.ndarray, current: np.ndarray
+) -> np.ndarray:
+    """Terminal voltage [V] of the SPM at surface stoichiometries ``x_n, x_p``."""
+    eta_n, eta_p = overpotentials(cell, x_n, x_p, current)
+    return cell.ocp_p(x_p) - cell.ocp_n(x_n) + eta_p - eta_n - cell.R_f * current
+
+
+def overpotential_slope(
+    cell: CellParameters, x: np.ndarray, current: np.ndarray, electrode: str
+) -> np.ndarray:
+    """d eta/dx [V] of one electrode's overpotential at fixed current."""
+    s_n, s_p = kinetic_scales(cell)
+    s, sign = (s_n, 1.0) if electrode == "n" else (s_p, -1.0)
+    g = np.sqrt(x * (1.0 - x))
+    z = sign * current / (s * g)
+    # dz/dx = -z g'/g with g'/g = (1 - 2x)/(2 x (1 - x))
+    dz = -z * (1.0 - 2.0 * x) / (2.0 * x * (1.0 - x))
+    return cell.thermal_voltage * dz / np.sqrt(1.0 + z * z)

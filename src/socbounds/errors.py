@@ -1,0 +1,22 @@
+"""Exceptions raised for bad user input.
+
+Every error a user can cause (a bad file, an impossible parameter, a profile that
+drives the cell out of range) is a :class:`SocboundsError`, so that callers and the
+command line can report it in one line instead of a traceback.
+"""
+
+
+class SocboundsError(ValueError):
+    """Base class of every error caused by user input."""
+
+
+class ParameterError(SocboundsError):
+    """A parameter (cell, observer or bounds) is invalid."""
+
+
+class InputError(SocboundsError):
+    """A profile, measurement or data file is invalid."""
+
+
+class OutOfRangeError(SocboundsError):
+    """A simulation left the range where the model is defined."""

@@ -1,0 +1,102 @@
+"""Exact zero-order-hold discretisation of linear time-invariant systems.
+
+Both the plant and the observer (with its sensitivities) are LTI systems
+``dx/dt = A x + B u`` whose input ``u`` is held constant between samples. Over an
+interval ``dt`` the exact solution is ``x+ = Ad x + Bd u`` with::
+
+    expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]
+
+(Van Loan). The Pade approximant behind :func:`scipy.linalg.expm` is a rational
+function of ``A``, so linear invariants such as the lithium inventory survive the
+discretisation to round-off. Each distinct ``dt`` is discretised once and cached.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm
+
+
+class DiscretisedLTI:
+    """Cache of ``(Ad, Bd)`` per sample interval for ``dx/dt = A x + B u``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, m)
+
+    invariants : ndarray, shape (k, n), optional
+        Rows ``W`` with ``W A = 0`` (conserved linear functionals). The discrete
+        maps are corrected (least-norm, rank k) so that ``W Ad = W`` and
+        ``W Bd = W B dt`` hold to round-off: scaling and squaring of a stiff ``A``
+        would otherwise let them drift by ~1e-14 per step.
+    """
+
+    def __init__(
+        self, A: np.ndarray, B: np.ndarray, invariants: np.ndarray | None = None
+    ) -> None:
+        self.A = np.asarray(A, dtype=float)
+        self.B = np.asarray(B, dtype=float)
+        self.invariants = None if invariants is None else np.atleast_2d(invariants)
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    def __call__(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(Ad, Bd)`` for the interval ``dt`` [s]."""
+        dt = float(dt)
+        hit = self._cache.get(dt)
+        if hit is None:
+            n, m = self.B.shape
+            aug = np.zeros((n + m, n + m))
+            aug[:n, :n] = self.A * dt
+            aug[:n, n:] = self.B * dt
+            e = expm(aug)
+            ad, bd = e[:n, :n], e[:n, n:]
+            if self.invariants is not None:
+                W = self.invariants
+                lift = np.linalg.solve(W @ W.T, W).T  # least-norm right inverse of W
+                ad = ad + lift @ (W - W @ ad)
+                bd = bd + lift @ (W @ self.B * dt - W @ bd)
+            hit = (np.ascontiguousarray(ad), np.ascontiguousarray(bd))
+            self._cache[dt] = hit
+        return hit
+
+    def propagate(self, x0: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
+        """States at every sample: ``x[0] = x0``, ``x[k+1] = Ad(dt_k) x[k] + Bd(dt_k) u[k]``.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,) or (n, cells)
+            Initial state (a column per cell to run many at once).
+        inputs : ndarray, shape (intervals, m) or (intervals, m, cells)
+            Input held over each interval ``k -> k + 1``.
+        dts : ndarray, shape (intervals,)
+            Interval lengths [s].
+
+        Returns
+        -------
+        ndarray, shape (intervals + 1, n) or (intervals + 1, n, cells)
+        """
+        x0 = np.asarray(x0, dtype=float)
+        intervals = inputs.shape[0]
+        out = np.empty((intervals + 1, *x0.shape))
+        out[0] = x0
+        unique, index = np.unique(np.asarray(dts, dtype=float), return_inverse=True)
+        pairs = [self(dt) for dt in unique]
+        if unique.size == 1:
+            ad, bd = pairs[0]
+            forcing = np.einsum("ij,kj...->ki...", bd, inputs)
+            x = out[0]
+            for k in range(intervals):
+                x = ad @ x + forcing[k]
+                out[k + 1] = x
+            return out
+        x = out[0]
+        for k in range(intervals):
+            ad, bd = pairs[index[k]]
+            x = ad @ x + bd @ inputs[k]
+            out[k + 1] = x
+        return out

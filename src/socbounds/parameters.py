@@ -1,0 +1,263 @@
+"""Cell parameters of the single particle model (SPM), in SI units.
+
+The built-in set ``Perez2015`` is the A123 26650 LiFePO4/graphite cell of Forman
+et al. (2012) as used by Perez & Moura (ACC 2015), with the values of the authors'
+own code (``spec/MODEL.md`` section 2).
+
+Symbols follow the paper: ``_n`` is the negative electrode (graphite, "-"), ``_p``
+the positive electrode (LiFePO4, "+").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from socbounds.errors import ParameterError
+from socbounds.ocp import OCP, graphite_chen2020, lfp_afshar2017
+
+#: Faraday constant [C/mol], as in the authors' code.
+FARADAY = 96487.0
+#: Universal gas constant [J/(mol K)].
+GAS_CONSTANT = 8.314472
+
+#: attribute -> PyBaMM-style name
+_PYBAMM_NAMES: dict[str, str] = {
+    "L_n": "Negative electrode thickness [m]",
+    "L_sep": "Separator thickness [m]",
+    "L_p": "Positive electrode thickness [m]",
+    "R_n": "Negative particle radius [m]",
+    "R_p": "Positive particle radius [m]",
+    "eps_s_n": "Negative electrode active material volume fraction",
+    "eps_s_p": "Positive electrode active material volume fraction",
+    "D_n": "Negative particle diffusivity [m2.s-1]",
+    "D_p": "Positive particle diffusivity [m2.s-1]",
+    "c_max_n": "Maximum concentration in negative electrode [mol.m-3]",
+    "c_max_p": "Maximum concentration in positive electrode [mol.m-3]",
+    "c_e": "Initial concentration in electrolyte [mol.m-3]",
+    "k_n": "Negative electrode reaction rate constant [A.m-2.(m3.mol-1)1.5]",
+    "k_p": "Positive electrode reaction rate constant [A.m-2.(m3.mol-1)1.5]",
+    "alpha": "Charge transfer coefficient",
+    "R_f_n": "Negative electrode film resistivity [Ohm.m2]",
+    "A": "Electrode area [m2]",
+    "T": "Ambient temperature [K]",
+    "n_Li": "Cyclable lithium [mol]",
+    "Q_nom": "Nominal cell capacity [A.h]",
+    "V_min": "Lower voltage cut-off [V]",
+    "V_max": "Upper voltage cut-off [V]",
+}
+
+_FRACTIONS = ("eps_s_n", "eps_s_p", "alpha")
+_NON_NEGATIVE = ("R_f_n",)
+
+
+@dataclass(frozen=True)
+class CellParameters:
+    """Immutable parameter set of the single particle model.
+
+    All values are SI (metres, seconds, mol/m^3, A, K); see ``spec/MODEL.md``
+    section 2 for their meaning. Derive a modified copy with :meth:`replace`.
+
+    Attributes
+    ----------
+    L_n, L_sep, L_p : float
+        Electrode and separator thicknesses [m].
+    R_n, R_p : float
+        Particle radii [m].
+    eps_s_n, eps_s_p : float
+        Solid (active material) volume fractions [-].
+    D_n, D_p : float
+        Solid diffusivities [m^2/s].
+    c_max_n, c_max_p : float
+        Maximum solid concentrations [mol/m^3].
+    c_e : float
+        Electrolyte concentration [mol/m^3], constant in the SPM.
+    k_n, k_p : float
+        Reaction rate constants [A m^-2 (m^3/mol)^1.5].
+    alpha : float
+        Charge-transfer coefficient [-].
+    R_f_n : float
+        Film resistivity [Ohm m^2]; the lumped resistance is :attr:`R_f`.
+    A : float
+        Electrode area [m^2].
+    T : float
+        Temperature [K].
+    n_Li : float
+        Cyclable lithium inventory [mol].
+    Q_nom : float
+        Nominal capacity [Ah]; 1C is ``Q_nom`` amperes.
+    V_min, V_max : float
+        Voltage cut-offs [V]; they also define the cell SOC window.
+    ocp_n, ocp_p : OCP
+        Open-circuit potentials of the negative and positive electrode.
+    name : str
+        Label of the parameter set.
+    """
+
+    L_n: float
+    L_sep: float
+    L_p: float
+    R_n: float
+    R_p: float
+    eps_s_n: float
+    eps_s_p: float
+    D_n: float
+    D_p: float
+    c_max_n: float
+    c_max_p: float
+    c_e: float
+    k_n: float
+    k_p: float
+    alpha: float
+    R_f_n: float
+    A: float
+    T: float
+    n_Li: float
+    Q_nom: float
+    V_min: float = 2.0
+    V_max: float = 3.6
+    ocp_n: OCP = field(default_factory=graphite_chen2020)
+    ocp_p: OCP = field(default_factory=lfp_afshar2017)
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        for attr in _PYBAMM_NAMES:
+            value = getattr(self, attr)
+            label = f"{attr} ({_PYBAMM_NAMES[attr]})"
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise ParameterError(f"{label} must be a finite number, got {value!r}")
+            if attr in _NON_NEGATIVE:
+                if value < 0:
+                    raise ParameterError(f"{label} must be non-negative, got {value!r}")
+            elif value <= 0:
+                raise ParameterError(f"{label} must be positive, got {value!r}")
+            if attr in _FRACTIONS and not value < 1:
+                raise ParameterError(f"{label} must lie in (0, 1), got {value!r}")
+        if not self.V_min < self.V_max:
+            raise ParameterError(
+                f"voltage cut-offs out of order: V_min={self.V_min!r} must be below "
+                f"V_max={self.V_max!r}"
+            )
+        for attr in ("ocp_n", "ocp_p"):
+            if not isinstance(getattr(self, attr), OCP):
+                raise ParameterError(f"{attr} must be an OCP, got {getattr(self, attr)!r}")
+
+    # -- construction --------------------------------------------------------------
+
+    @classmethod
+    def perez2015(cls) -> CellParameters:
+        """The A123 26650 LiFePO4/graphite cell of Perez & Moura (2015)."""
+        return cls(
+            L_n=2.885e-5,
+            L_sep=1.697e-5,
+            L_p=6.521e-5,
+            R_n=3.596e-6,
+            R_p=1.637e-7,
+            eps_s_n=0.3810,
+            eps_s_p=0.4800,
+            D_n=1.736e-14,
+            D_p=8.256e-14,
+            c_max_n=29480.0,
+            c_max_p=10350.0,
+            c_e=1000.0,
+            k_n=8.696e-7,
+            k_p=1.127e-7,
+            alpha=0.5,
+            R_f_n=3.391e-3,
+            A=0.3108,
+            T=298.15,
+            n_Li=0.100687787424,
+            Q_nom=2.3,
+            name="Perez2015",
+        )
+
+    @classmethod
+    def from_name(cls, name: str) -> CellParameters:
+        """A built-in parameter set by name (case-insensitive): ``"Perez2015"``."""
+        builders = {"perez2015": cls.perez2015}
+        try:
+            return builders[name.lower()]()
+        except KeyError:
+            raise ParameterError(
+                f"unknown parameter set {name!r}; built-in sets: Perez2015"
+            ) from None
+
+    def replace(self, **changes: Any) -> CellParameters:
+        """A copy with some values changed (validated like the original)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, **changes)
+
+    # -- derived quantities --------------------------------------------------------
+
+    @property
+    def a_n(self) -> float:
+        """Specific interfacial area of the negative electrode, 3 eps_s/R [1/m]."""
+        return 3.0 * self.eps_s_n / self.R_n
+
+    @property
+    def a_p(self) -> float:
+        """Specific interfacial area of the positive electrode, 3 eps_s/R [1/m]."""
+        return 3.0 * self.eps_s_p / self.R_p
+
+    @property
+    def R_f(self) -> float:
+        """Lumped film resistance R_f_n/(a_n L_n A) [Ohm]."""
+        return self.R_f_n / (self.a_n * self.L_n * self.A)
+
+    @property
+    def thermal_voltage(self) -> float:
+        """RT/(alpha F) [V], the scale of the Butler-Volmer overpotentials."""
+        return GAS_CONSTANT * self.T / (self.alpha * FARADAY)
+
+    @property
+    def tau_n(self) -> float:
+        """Negative particle diffusion time R_n^2/D_n [s]."""
+        return self.R_n**2 / self.D_n
+
+    @property
+    def tau_p(self) -> float:
+        """Positive particle diffusion time R_p^2/D_p [s]."""
+        return self.R_p**2 / self.D_p
+
+    @property
+    def rho(self) -> float:
+        """Boundary input gain R_n/(D_n F a_n A L_n) [(mol/m^3)/A] of eq. 16."""
+        return self.R_n / (self.D_n * FARADAY * self.a_n * self.A * self.L_n)
+
+    @property
+    def anode_capacity(self) -> float:
+        """Lithium the negative electrode holds per unit stoichiometry [mol]."""
+        return self.eps_s_n * self.L_n * self.A * self.c_max_n
+
+    @property
+    def cathode_capacity(self) -> float:
+        """Lithium the positive electrode holds per unit stoichiometry [mol]."""
+        return self.eps_s_p * self.L_p * self.A * self.c_max_p
+
+    # -- interoperability ----------------------------------------------------------
+
+    def to_dict(self) -> dict[str, float]:
+        """The numerical parameters under PyBaMM-style names (OCPs excluded)."""
+        values = {name: float(getattr(self, attr)) for attr, name in _PYBAMM_NAMES.items()}
+        values["Contact resistance [Ohm]"] = self.R_f
+        return values
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, float], **kwargs: Any) -> CellParameters:
+        """Inverse of :meth:`to_dict` (derived entries are ignored)."""
+        by_name = {name: attr for attr, name in _PYBAMM_NAMES.items()}
+        known = {by_name[k]: float(v) for k, v in values.items() if k in by_name}
+        missing = set(_PYBAMM_NAMES) - set(known) - {"V_min", "V_max"}
+        if missing:
+            names = ", ".join(sorted(_PYBAMM_NAMES[m] for m in missing))
+            raise ParameterError(f"missing parameter(s): {names}")
+        return cls(**known, **kwargs)
+
+
+#: PyBaMM-style name of every numerical attribute of :class:`CellParameters`.
+PYBAMM_NAMES: Mapping[str, str] = dict(_PYBAMM_NAMES)

@@ -1,0 +1,161 @@
+"""The reduced SPM output and its inversion (paper eqs. 10-11, ``spec/MODEL.md`` §4).
+
+The observer model drops cathode diffusion: the cathode is at equilibrium with the
+lithium inventory, ``c_ss_p = alpha_r c_ss_n + beta_r`` with
+``alpha_r = -eps_s_n L_n/(eps_s_p L_p)`` and ``beta_r = n_Li/(eps_s_p L_p A)``.
+The voltage is then a function ``V = h(c_ss_n, I)`` of the anode surface
+concentration alone, strictly increasing in ``c_ss_n`` for every current, so it has
+an inverse ``c_ss_n = phi(V, I)``.
+
+At zero current ``h`` is the open-circuit voltage; its inverse at the cut-off
+voltages fixes the stoichiometry window behind the user-facing *cell SOC*.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from socbounds.electrochemistry import overpotential_slope, terminal_voltage
+from socbounds.parameters import FARADAY, CellParameters
+
+#: stoichiometry kept from the ends of each electrode's range, where i0 vanishes
+_EDGE = 1e-4
+_MAX_ITERATIONS = 100
+
+
+class ReducedModel:
+    """Output map ``h``, its inverse ``phi`` and the equilibrium relations of a cell.
+
+    Parameters
+    ----------
+    cell : CellParameters
+        The cell.
+
+    Notes
+    -----
+    Concentrations are in mol/m^3 (``c_ss_n``), stoichiometries are ``c/c_max``.
+    """
+
+    def __init__(self, cell: CellParameters) -> None:
+        self.cell = cell
+        self.alpha_r = -cell.eps_s_n * cell.L_n / (cell.eps_s_p * cell.L_p)
+        self.beta_r = cell.n_Li / (cell.eps_s_p * cell.L_p * cell.A)
+        # anode stoichiometries keeping both electrodes inside [EDGE, 1 - EDGE]
+        cap_n, cap_p = cell.anode_capacity, cell.cathode_capacity
+        lo = (cell.n_Li - cap_p * (1.0 - _EDGE)) / cap_n
+        hi = (cell.n_Li - cap_p * _EDGE) / cap_n
+        self.x_n_range = (max(lo, _EDGE), min(hi, 1.0 - _EDGE))
+
+    # -- equilibrium ---------------------------------------------------------------
+
+    def cathode_stoichiometry(self, x_n: np.ndarray) -> np.ndarray:
+        """Cathode stoichiometry in equilibrium with anode stoichiometry ``x_n``."""
+        cell = self.cell
+        return (cell.n_Li - cell.anode_capacity * np.asarray(x_n)) / cell.cathode_capacity
+
+    def ocv(self, x_n: np.ndarray) -> np.ndarray:
+        """Open-circuit voltage [V] at anode stoichiometry ``x_n`` (equilibrium)."""
+        return self.h(np.asarray(x_n) * self.cell.c_max_n, 0.0)
+
+    @cached_property
+    def soc_window(self) -> tuple[float, float]:
+        """Anode stoichiometries at the OCV cut-offs: (0 % cell SOC, 100 % cell SOC)."""
+        c, _ = self.phi(np.array([self.cell.V_min, self.cell.V_max]), np.zeros(2))
+        x0, x100 = c / self.cell.c_max_n
+        return float(x0), float(x100)
+
+    def cell_soc(self, paper_soc: np.ndarray) -> np.ndarray:
+        """Cell SOC (0..1) from the paper SOC (bulk anode stoichiometry)."""
+        x0, x100 = self.soc_window
+        return (np.asarray(paper_soc) - x0) / (x100 - x0)
+
+    def paper_soc(self, cell_soc: np.ndarray) -> np.ndarray:
+        """Paper SOC (bulk anode stoichiometry) from the cell SOC (0..1)."""
+        x0, x100 = self.soc_window
+        return x0 + np.asarray(cell_soc) * (x100 - x0)
+
+    def capacity_window(self) -> float:
+        """Charge [Ah] between the OCV cut-offs, from the stoichiometry window."""
+        x0, x100 = self.soc_window
+        return (x100 - x0) * self.cell.anode_capacity * FARADAY / 3600.0
+
+    # -- output map and its inverse -------------------------------------------------
+
+    def h(self, c_ss_n: np.ndarray, current: np.ndarray) -> np.ndarray:
+        """Reduced-model voltage ``h(c_ss_n, I)`` [V] (paper eq. 10, signs of §3)."""
+        x_n = np.asarray(c_ss_n) / self.cell.c_max_n
+        return terminal_voltage(self.cell, x_n, self.cathode_stoichiometry(x_n), current)
+
+    def dh_dc(self, c_ss_n: np.ndarray, current: np.ndarray) -> np.ndarray:
+        """Partial derivative of ``h`` in ``c_ss_n`` [V m^3/mol]; positive."""
+        cell = self.cell
+        x_n = np.asarray(c_ss_n) / cell.c_max_n
+        x_p = self.cathode_stoichiometry(x_n)
+        dxp_dxn = -cell.anode_capacity / cell.cathode_capacity
+        dh_dxn = (
+            cell.ocp_p.derivative(x_p) * dxp_dxn
+            - cell.ocp_n.derivative(x_n)
+            + overpotential_slope(cell, x_p, current, "p") * dxp_dxn
+            - overpotential_slope(cell, x_n, current, "n")
+        )
+        return dh_dxn / cell.c_max_n
+
+    def voltage_range(self, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest voltage ``h`` can produce at each current."""
+        lo, hi = (x * self.cell.c_max_n for x in self.x_n_range)
+        return self.h(lo, current), self.h(hi, current)
+
+    @cached_property
+    def _ocv_table(self) -> tuple[np.ndarray, np.ndarray]:
+        x = np.linspace(*self.x_n_range, 4001)
+        return self.ocv(x), x
+
+    def phi(
+        self, voltage: np.ndarray, current: np.ndarray, tol: float = 1e-9
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Invert the output: the anode surface concentration with ``h(c, I) = V``.
+
+        A safeguarded Newton iteration inside a shrinking bracket, vectorised over
+        samples; it reaches ``|h(phi(V, I), I) - V| < tol`` wherever ``V`` is
+        attainable at that current.
+
+        Parameters
+        ----------
+        voltage, current : array_like
+            Terminal voltage [V] and current [A] (positive on discharge).
+        tol : float
+            Voltage tolerance [V].
+
+        Returns
+        -------
+        c_ss_n : ndarray
+            Anode surface concentration [mol/m^3].
+        clamped : ndarray of bool
+            True where ``V`` lies outside the attainable range at that current; the
+            concentration is then clamped to the edge of the range.
+        """
+        v = np.asarray(voltage, dtype=float)
+        i = np.broadcast_to(np.asarray(current, dtype=float), v.shape)
+        c_max = self.cell.c_max_n
+        lo = np.full(v.shape, self.x_n_range[0] * c_max)
+        hi = np.full(v.shape, self.x_n_range[1] * c_max)
+        v_lo, v_hi = self.h(lo, i), self.h(hi, i)
+        clamped = (v < v_lo) | (v > v_hi)
+        ocv, x_grid = self._ocv_table
+        c = np.clip(np.interp(v + self.cell.R_f * i, ocv, x_grid) * c_max, lo, hi)
+        for _ in range(_MAX_ITERATIONS):
+            f = self.h(c, i) - v
+            done = (np.abs(f) < tol) | clamped
+            if done.all():
+                break
+            below = f < 0
+            lo = np.where(below, c, lo)
+            hi = np.where(below, hi, c)
+            step = c - f / self.dh_dc(c, i)
+            inside = (step > lo) & (step < hi)
+            c = np.where(done, c, np.where(inside, step, 0.5 * (lo + hi)))
+        c = np.where(v < v_lo, self.x_n_range[0] * c_max, c)
+        c = np.where(v > v_hi, self.x_n_range[1] * c_max, c)
+        return c, clamped
