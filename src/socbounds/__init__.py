@@ -3,7 +3,11 @@
 Data flows one way: profile -> plant -> measurement -> estimator -> estimate.
 """
 
+from socbounds.bounds import Bounds
 from socbounds.errors import InputError, OutOfRangeError, ParameterError, SocboundsError
+from socbounds.estimate import Estimate, EstimateSample, Flag, IntervalObserver, estimate
+from socbounds.measurement import Measurement
+from socbounds.observer import ObserverModel
 from socbounds.ocp import OCP, AnalyticOCP, TabulatedOCP
 from socbounds.parameters import CellParameters
 from socbounds.plant import SPM, SimulationResult, simulate
@@ -16,8 +20,15 @@ __all__ = [
     "OCP",
     "SPM",
     "AnalyticOCP",
+    "Bounds",
     "CellParameters",
+    "Estimate",
+    "EstimateSample",
+    "Flag",
     "InputError",
+    "IntervalObserver",
+    "Measurement",
+    "ObserverModel",
     "OutOfRangeError",
     "ParameterError",
     "Profile",
@@ -25,5 +36,6 @@ __all__ = [
     "SimulationResult",
     "SocboundsError",
     "TabulatedOCP",
+    "estimate",
     "simulate",
 ]

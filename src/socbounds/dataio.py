@@ -7,6 +7,7 @@ row, never a traceback or a silent NaN.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -72,3 +73,39 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
             f"({frame[column].iloc[k]!r})"
         )
     return values
+
+
+#: environment variable naming the reference-data folder (``shared/data``)
+SHARED_DATA_ENV = "SOCBOUNDS_SHARED_DATA"
+
+
+def find_shared_data() -> Path | None:
+    """The reference-data folder ``shared/data`` if it can be found, else None.
+
+    Looked for in ``$SOCBOUNDS_SHARED_DATA``, then ``../shared/data`` from the
+    working directory and from the project checkout this package was installed from.
+    """
+    candidates = []
+    if os.environ.get(SHARED_DATA_ENV):
+        candidates.append(Path(os.environ[SHARED_DATA_ENV]))
+    candidates.append(Path.cwd().parent / "shared" / "data")
+    candidates.append(Path(__file__).resolve().parents[3] / "shared" / "data")
+    for path in candidates:
+        if path.is_dir():
+            return path.resolve()
+    return None
+
+
+def write_frame(frame: pd.DataFrame, path: str | Path) -> Path:
+    """Write a DataFrame as CSV, or as Parquet when the name ends in ``.parquet``."""
+    path = Path(path)
+    if path.parent and not path.parent.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        if path.suffix.lower() in (".parquet", ".pq"):
+            frame.to_parquet(path, index=False)
+        else:
+            frame.to_csv(path, index=False)
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc}") from None
+    return path

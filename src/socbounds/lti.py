@@ -8,13 +8,18 @@ interval ``dt`` the exact solution is ``x+ = Ad x + Bd u`` with::
 
 (Van Loan). The Pade approximant behind :func:`scipy.linalg.expm` is a rational
 function of ``A``, so linear invariants such as the lithium inventory survive the
-discretisation to round-off. Each distinct ``dt`` is discretised once and cached.
+discretisation to round-off. Each distinct ``dt`` is discretised once and cached;
+intervals are resolved to 1 us, so that timestamps carrying float noise
+(0.9975750006 s, 0.9975749998 s, ...) share one discretisation.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.linalg import expm
+
+#: resolution of the sample intervals [s]
+DT_RESOLUTION = 1e-6
 
 
 class DiscretisedLTI:
@@ -38,17 +43,18 @@ class DiscretisedLTI:
         self.A = np.asarray(A, dtype=float)
         self.B = np.asarray(B, dtype=float)
         self.invariants = None if invariants is None else np.atleast_2d(invariants)
-        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def n_states(self) -> int:
         return self.A.shape[0]
 
     def __call__(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(Ad, Bd)`` for the interval ``dt`` [s]."""
-        dt = float(dt)
-        hit = self._cache.get(dt)
+        """``(Ad, Bd)`` for the interval ``dt`` [s] (resolved to :data:`DT_RESOLUTION`)."""
+        key = round(float(dt) / DT_RESOLUTION)
+        hit = self._cache.get(key)
         if hit is None:
+            dt = key * DT_RESOLUTION
             n, m = self.B.shape
             aug = np.zeros((n + m, n + m))
             aug[:n, :n] = self.A * dt
@@ -61,7 +67,7 @@ class DiscretisedLTI:
                 ad = ad + lift @ (W - W @ ad)
                 bd = bd + lift @ (W @ self.B * dt - W @ bd)
             hit = (np.ascontiguousarray(ad), np.ascontiguousarray(bd))
-            self._cache[dt] = hit
+            self._cache[key] = hit
         return hit
 
     def propagate(self, x0: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
@@ -84,8 +90,9 @@ class DiscretisedLTI:
         intervals = inputs.shape[0]
         out = np.empty((intervals + 1, *x0.shape))
         out[0] = x0
-        unique, index = np.unique(np.asarray(dts, dtype=float), return_inverse=True)
-        pairs = [self(dt) for dt in unique]
+        keys = np.round(np.asarray(dts, dtype=float) / DT_RESOLUTION)
+        unique, index = np.unique(keys, return_inverse=True)
+        pairs = [self(key * DT_RESOLUTION) for key in unique]
         if unique.size == 1:
             ad, bd = pairs[0]
             forcing = np.einsum("ij,kj...->ki...", bd, inputs)

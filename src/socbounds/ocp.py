@@ -130,13 +130,15 @@ class TabulatedOCP(OCP):
         if bad.size:
             raise InputError(
                 f"{where}: stoichiometry must increase strictly; row {bad[0] + 1} "
-                f"({x[bad[0] + 1]!r}) does not exceed row {bad[0]} ({x[bad[0]]!r})"
+                f"({float(x[bad[0] + 1])!r}) does not exceed row {bad[0]} "
+                f"({float(x[bad[0]])!r})"
             )
         bad = np.flatnonzero(np.diff(u) > 0)
         if bad.size:
             raise InputError(
                 f"{where}: potential must not increase with stoichiometry (not monotone); "
-                f"row {bad[0] + 1} ({u[bad[0] + 1]!r} V) is above row {bad[0]} ({u[bad[0]]!r} V)"
+                f"row {bad[0] + 1} ({float(u[bad[0] + 1])!r} V) is above row {bad[0]} "
+                f"({float(u[bad[0]])!r} V)"
             )
         object.__setattr__(self, "stoichiometry", x)
         object.__setattr__(self, "potential", u)
@@ -165,7 +167,9 @@ class TabulatedOCP(OCP):
         path = Path(path)
         try:
             frame = pd.read_csv(path)
-        except (OSError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        except (
+            OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError
+        ) as exc:
             raise InputError(f"cannot read OCP table {path}: {exc}") from None
         columns = []
         for col in (stoichiometry_column, potential_column):

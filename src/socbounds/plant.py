@@ -26,6 +26,7 @@ import pandas as pd
 from socbounds.electrochemistry import terminal_voltage
 from socbounds.errors import InputError, OutOfRangeError, ParameterError
 from socbounds.lti import DiscretisedLTI
+from socbounds.measurement import Measurement
 from socbounds.parameters import FARADAY, CellParameters
 from socbounds.profiles import Profile
 from socbounds.reduced import ReducedModel
@@ -228,6 +229,21 @@ class SimulationResult:
 
     def __len__(self) -> int:
         return self.time.size
+
+    def measure(self, noise_std: float = 2e-3, seed: int | None = 0) -> Measurement:
+        """What a cycler would log: current and voltage with Gaussian voltage noise.
+
+        Parameters
+        ----------
+        noise_std : float
+            Standard deviation of the zero-mean voltage noise [V] (paper: 2 mV).
+        seed : int or None
+            Seed of the noise generator (reproducible by default).
+        """
+        if not np.isfinite(noise_std) or noise_std < 0:
+            raise InputError(f"noise_std must be a non-negative number, got {noise_std!r}")
+        noise = np.random.default_rng(seed).normal(0.0, noise_std, self.voltage.shape)
+        return Measurement(self.time, self.current, self.voltage + noise, self.name)
 
     def to_frame(self) -> pd.DataFrame:
         """Per-sample results with PyBaMM-style column names."""

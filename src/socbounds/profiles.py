@@ -17,6 +17,7 @@ import pandas as pd
 from socbounds.dataio import find_column, numeric_column, read_csv, sign_factor
 from socbounds.errors import InputError
 
+
 def check_time_and_values(time: np.ndarray, values: dict[str, np.ndarray], what: str) -> None:
     """Raise :class:`InputError` naming the first bad sample of a time series."""
     if time.ndim != 1 or time.size < 1:
@@ -27,13 +28,15 @@ def check_time_and_values(time: np.ndarray, values: dict[str, np.ndarray], what:
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             k = int(bad[0])
-            raise InputError(f"{what}: {name} is not a finite number at sample {k} ({arr[k]!r})")
+            raise InputError(
+                f"{what}: {name} is not a finite number at sample {k} ({float(arr[k])!r})"
+            )
     bad = np.flatnonzero(np.diff(time) <= 0)
     if bad.size:
         k = int(bad[0]) + 1
         raise InputError(
             f"{what}: time is not increasing at sample {k} "
-            f"(t = {time[k]!r} s after {time[k - 1]!r} s)"
+            f"(t = {float(time[k])!r} s after {float(time[k - 1])!r} s)"
         )
 
 
@@ -111,7 +114,10 @@ class Profile:
             Nominal capacity [Ah]; 1C is ``capacity`` amperes.
         """
         time = np.arange(0.0, duration + 0.5 * dt, dt)
-        phase = np.mod(time, 180.0)
+        # sample k's current flows over (t_{k-1}, t_k]: take the phase of that
+        # interval's midpoint, so discharge covers (0, 60], charge (90, 150], and
+        # sample 0 (before the start) is at rest
+        phase = np.mod(time - 0.5 * dt, 180.0)
         current = np.zeros_like(time)
         current[phase < 60.0] = discharge_c_rate * capacity
         current[(phase >= 90.0) & (phase < 150.0)] = -charge_c_rate * capacity

@@ -1,0 +1,5 @@
+"""``python -m socbounds``: the command line."""
+
+from socbounds.cli import main
+
+main()

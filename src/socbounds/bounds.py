@@ -1,0 +1,154 @@
+r"""Interval bounds from sensitivities (paper eqs. 53-57, ``spec/MODEL.md`` §7).
+
+The first-order expansion (eq. 53) around the observer's parameters ``theta_0``::
+
+    chat(theta) ~= chat(theta_0) + sum_i S_i (theta_i - theta_0_i)
+
+is exact in ``q``, ``gamma`` and ``delta`` (the observer is affine in them) and
+first-order in ``eps``. Over the box ``theta_lo <= theta <= theta_hi``:
+
+- ``mode="paper"`` (the published, symmetric form of eqs. 55-56)::
+
+      lower = chat - sum |S_i| |theta_lo_i - theta_0_i|
+      upper = chat + sum |S_i| |theta_hi_i - theta_0_i|
+
+- ``mode="hull"`` (the exact range of eq. 53 over the box)::
+
+      lower = chat + sum min(S_i (theta_lo_i - theta_0_i), S_i (theta_hi_i - theta_0_i))
+      upper = chat + sum max(...)
+
+  For a symmetric range both agree; for an asymmetric one (``delta`` in [0, 3.3])
+  with a negative sensitivity the paper's form misses part of the range.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from socbounds.errors import ParameterError
+from socbounds.observer import THETA_NAMES
+
+MODES = ("paper", "hull")
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Box of the uncertain observer parameters ``(eps, q, gamma, delta)``.
+
+    Parameters
+    ----------
+    lower, upper : mapping or sequence
+        Lower and upper bound per parameter, in :data:`THETA_NAMES` order when a
+        sequence.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def __post_init__(self) -> None:
+        lo, hi = (self._as_array(v, side) for v, side in ((self.lower, "lower"),
+                                                            (self.upper, "upper")))
+        for name, a, b in zip(THETA_NAMES, lo, hi, strict=True):
+            if not a <= b:
+                raise ParameterError(f"bounds out of order for {name}: lower {a!r} > upper {b!r}")
+        if lo[0] <= 0:
+            raise ParameterError(f"the lower bound of eps must be > 0, got {lo[0]!r}")
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+
+    @staticmethod
+    def _as_array(values: Mapping[str, float] | np.ndarray, side: str) -> np.ndarray:
+        if isinstance(values, Mapping):
+            unknown = set(values) - set(THETA_NAMES)
+            if unknown or len(values) != 4:
+                raise ParameterError(
+                    f"{side} bounds need exactly the keys {list(THETA_NAMES)}, got {list(values)}"
+                )
+            values = [values[name] for name in THETA_NAMES]
+        arr = np.asarray(values, dtype=float)
+        if arr.shape != (4,):
+            raise ParameterError(f"{side} bounds need 4 values (eps, q, gamma, delta)")
+        for name, v in zip(THETA_NAMES, arr, strict=True):
+            if not np.isfinite(v):
+                raise ParameterError(f"{side} bound of {name} must be finite, got {v!r}")
+        return arr
+
+    @classmethod
+    def paper(cls) -> Bounds:
+        """The paper's box: +-10 % on eps, q, gamma and delta in [0, 3.3]."""
+        return cls(np.array([0.9, 0.9, 0.9, 0.0]), np.array([1.1, 1.1, 1.1, 3.3]))
+
+    def contains(self, theta: np.ndarray) -> bool:
+        """Whether ``theta`` lies in the box."""
+        theta = np.asarray(theta, dtype=float)
+        return bool(np.all(self.lower <= theta) and np.all(theta <= self.upper))
+
+    def vertices(self) -> np.ndarray:
+        """The 16 corners of the box, shape (16, 4)."""
+        grids = np.meshgrid(*zip(self.lower, self.upper, strict=True), indexing="ij")
+        return np.stack([g.ravel() for g in grids], axis=1)
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {name: [float(a), float(b)] for name, a, b in
+                zip(THETA_NAMES, self.lower, self.upper, strict=True)}
+
+
+def interval(
+    nominal: np.ndarray,
+    sensitivities: np.ndarray,
+    theta0: np.ndarray,
+    bounds: Bounds,
+    mode: str = "paper",
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bound of a quantity from its sensitivities.
+
+    Parameters
+    ----------
+    nominal : ndarray, shape (...)
+        The estimate at ``theta0``.
+    sensitivities : ndarray, shape (4, ...)
+        ``d nominal / d theta_i``, in :data:`THETA_NAMES` order.
+    theta0 : ndarray, shape (4,)
+        Parameters at which the observer ran.
+    bounds : Bounds
+    mode : {"paper", "hull"}
+
+    Returns
+    -------
+    lower, upper : ndarray, shape (...)
+    """
+    shape = (4,) + (1,) * (sensitivities.ndim - 1)
+    d_lo = (bounds.lower - theta0).reshape(shape)
+    d_hi = (bounds.upper - theta0).reshape(shape)
+    if mode == "paper":
+        mag = np.abs(sensitivities)
+        return nominal - (mag * np.abs(d_lo)).sum(0), nominal + (mag * np.abs(d_hi)).sum(0)
+    if mode == "hull":
+        a, b = sensitivities * d_lo, sensitivities * d_hi
+        return nominal + np.minimum(a, b).sum(0), nominal + np.maximum(a, b).sum(0)
+    raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
+
+
+def sensitivity_ranking(time: np.ndarray, sensitivity: Mapping[str, np.ndarray]) -> pd.Series:
+    """Paper eq. 57: ``S_rank_i = (1/T) integral_0^T |S_i| dt``, largest first.
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times [s].
+    sensitivity : mapping
+        Per parameter, the sensitivity time series (here dSOC/dtheta_i).
+    """
+    span = time[-1] - time[0]
+    ranks = {}
+    for name, s in sensitivity.items():
+        ranks[name] = (
+            float(np.trapezoid(np.abs(s), time) / span) if span > 0 else float(abs(s[0]))
+        )
+    series = pd.Series(ranks, name="S_rank").sort_values(ascending=False)
+    series.index.name = "parameter"
+    return series

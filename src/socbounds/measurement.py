@@ -1,0 +1,90 @@
+"""What the estimator sees: sampled current and terminal voltage."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from socbounds.dataio import find_column, numeric_column, read_csv, sign_factor
+from socbounds.profiles import check_time_and_values
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """Telemetry of one cell: sample times, current and terminal voltage.
+
+    Parameters
+    ----------
+    time : array_like
+        Sample times [s], strictly increasing.
+    current : array_like
+        Current [A], positive on discharge; sample ``k``'s current flowed over the
+        interval ``(t_{k-1}, t_k]``.
+    voltage : array_like
+        Terminal voltage [V] read at each sample time.
+    name : str
+        Label.
+    """
+
+    time: np.ndarray
+    current: np.ndarray
+    voltage: np.ndarray
+    name: str = "measurement"
+
+    def __post_init__(self) -> None:
+        values = {
+            "current": np.asarray(self.current, dtype=float),
+            "voltage": np.asarray(self.voltage, dtype=float),
+        }
+        time = np.asarray(self.time, dtype=float)
+        check_time_and_values(time, values, f"measurement {self.name!r}")
+        object.__setattr__(self, "time", time)
+        object.__setattr__(self, "current", values["current"])
+        object.__setattr__(self, "voltage", values["voltage"])
+
+    def __len__(self) -> int:
+        return self.time.size
+
+    def to_frame(self) -> pd.DataFrame:
+        """Columns ``Time [s]``, ``Current [A]``, ``Voltage [V]``."""
+        return pd.DataFrame(
+            {"Time [s]": self.time, "Current [A]": self.current, "Voltage [V]": self.voltage}
+        )
+
+    @classmethod
+    def from_csv(
+        cls,
+        path: str | Path,
+        time_column: str | None = None,
+        current_column: str | None = None,
+        voltage_column: str | None = None,
+        sign: str = "discharge",
+        name: str | None = None,
+    ) -> Measurement:
+        """Load telemetry from a CSV file with a header row.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+        time_column, current_column, voltage_column : str, optional
+            Column names; found by name (``Time [s]``, ``t_s``, ``Current [A]``,
+            ``I_A...``, ``Voltage [V]``, ``V_V``...) when not given.
+        sign : {"discharge", "charge"}
+            What a positive current in the file means.
+        """
+        frame = read_csv(path)
+        t_col = time_column or find_column(frame, path, ("time", "t_s", "t"), "time")
+        i_col = current_column or find_column(frame, path, ("current", "i_a", "i"), "current")
+        v_col = voltage_column or find_column(
+            frame, path, ("voltage", "v_v", "v", "terminal voltage"), "voltage"
+        )
+        return cls(
+            numeric_column(frame, t_col, path),
+            sign_factor(sign) * numeric_column(frame, i_col, path),
+            numeric_column(frame, v_col, path),
+            name or Path(path).stem,
+        )

@@ -1,0 +1,410 @@
+"""The same cell in PyBaMM: parameter values and a solve on a socbounds profile.
+
+PyBaMM is an optional dependency (``pip install socbounds[pybamm]``); it is imported
+inside the functions, so this module imports without it.
+
+What maps to what (``spec/MODEL.md`` §2-3):
+
+- every numerical attribute of :class:`~socbounds.parameters.CellParameters`
+  overrides PyBaMM's ``Prada2013`` set (the same A123 cell), which supplies only what
+  the SPM/DFN need and socbounds lacks (electrolyte transport, porosities,
+  conductivities, ...). The electrode area is ``height * width`` with
+  ``height = A`` and ``width = 1 m``;
+- the OCPs are PyBaMM expressions of exactly the formulas in :mod:`socbounds.ocp`
+  (tabulated OCPs become linear :class:`pybamm.Interpolant` s);
+- ``i0 = k sqrt(c_e c_ss (c_max - c_ss))`` with socbounds' ``k_n, k_p``;
+- the lumped film resistance ``R_f`` is PyBaMM's ``"Contact resistance [Ohm]"``,
+  active with the model option ``{"contact resistance": "true"}``;
+- PyBaMM's SPM inverts a *symmetric* Butler-Volmer law, ``eta = 2RT/F
+  asinh(j/(2 j0))``, which is socbounds' ``RT/(alpha F) asinh(I/(2 a A L i0))`` for
+  ``alpha = 0.5`` (``j = I/(a A L)``); for another ``alpha`` the two differ.
+
+PyBaMM's constants are CODATA: ``F = 96485.332 C/mol`` (socbounds uses 96487, as the
+paper's authors did: a relative difference of 1.7e-5, a few microvolts over a
+discharge) and ``R = 8.3144626`` (socbounds 8.314472, 1.2e-6 relative).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from socbounds import ocp as _ocp
+from socbounds.errors import SocboundsError
+from socbounds.parameters import CellParameters
+from socbounds.profiles import Profile
+from socbounds.reduced import ReducedModel
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pybamm
+
+#: width of the ramp [s] that joins two held currents at each sample boundary
+STEP_RAMP = 1e-6
+
+
+def _import_pybamm() -> Any:
+    try:
+        import pybamm
+    except ImportError:
+        raise SocboundsError(
+            "PyBaMM is not installed: install socbounds[pybamm] "
+            "(pip install 'socbounds[pybamm]') to use socbounds.pybamm_interop"
+        ) from None
+    return pybamm
+
+
+# -- parameters ------------------------------------------------------------------------
+
+
+def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
+    """A function of the PyBaMM stoichiometry symbol implementing ``curve``."""
+    pybamm = _import_pybamm()
+    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._graphite:
+
+        def graphite(sto: Any) -> Any:
+            u = 1.9793 * pybamm.exp(-39.3631 * sto) + 0.2482
+            for amp, slope, centre in _ocp._GRAPHITE_TANH:
+                u = u - amp * pybamm.tanh(slope * (sto - centre))
+            return u
+
+        return graphite
+    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._lfp:
+
+        def lfp(sto: Any) -> Any:
+            return (
+                3.4077
+                - 0.020269 * sto
+                + 0.5 * pybamm.exp(-150.0 * sto)
+                - 0.9 * pybamm.exp(-30.0 * (1.0 - sto))
+            )
+
+        return lfp
+    if isinstance(curve, _ocp.TabulatedOCP):
+        x, u = curve.stoichiometry, curve.potential
+
+        def table(sto: Any) -> Any:
+            return pybamm.Interpolant(x, u, sto, name=f"{label} OCP {curve.name}",
+                                      interpolator="linear")
+
+        return table
+    raise SocboundsError(
+        f"cannot express the {label} OCP {curve!r} in PyBaMM: only the built-in analytic "
+        "curves (graphite_chen2020, lfp_afshar2017) and TabulatedOCP are supported"
+    )
+
+
+def _exchange_current(k: float) -> Any:
+    """``i0 = k sqrt(c_e c_ss (c_max - c_ss))`` [A/m^2] as a PyBaMM function."""
+
+    def i0(c_e: Any, c_s_surf: Any, c_s_max: Any, T: Any) -> Any:
+        return k * (c_e * c_s_surf * (c_s_max - c_s_surf)) ** 0.5
+
+    return i0
+
+
+def initial_stoichiometries(cell: CellParameters, soc0: float) -> tuple[float, float]:
+    """Uniform initial stoichiometries ``(x_n, x_p)`` at paper SOC ``soc0``.
+
+    The cathode is at the stoichiometry the lithium inventory implies, as in
+    :func:`socbounds.simulate`.
+    """
+    x_n = float(soc0)
+    x_p = float(ReducedModel(cell).cathode_stoichiometry(x_n))
+    for label, x in (("negative", x_n), ("positive", x_p)):
+        if not 0.0 < x < 1.0:
+            raise SocboundsError(
+                f"initial {label} electrode stoichiometry {x:.6g} (paper SOC {soc0!r}) is "
+                "outside (0, 1)"
+            )
+    return x_n, x_p
+
+
+def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.ParameterValues:
+    """PyBaMM parameter values for ``cell``, starting at rest at paper SOC ``soc0``.
+
+    Parameters
+    ----------
+    cell : CellParameters
+        The cell.
+    soc0 : float
+        Initial paper SOC (uniform bulk anode stoichiometry); the cathode starts
+        uniform at the stoichiometry of the lithium inventory.
+
+    Returns
+    -------
+    pybamm.ParameterValues
+        ``Prada2013`` overridden with every parameter socbounds has. Use the model
+        option ``{"contact resistance": "true"}`` for the film resistance ``R_f``.
+        The voltage cut-offs are widened to 0-5 V so that PyBaMM does not stop
+        where socbounds would not; ``"Current function [A]"`` is left as in
+        ``Prada2013`` (1C).
+
+    Raises
+    ------
+    SocboundsError
+        If PyBaMM is missing, an OCP cannot be expressed or ``soc0`` is out of range.
+    """
+    pybamm = _import_pybamm()
+    x_n, x_p = initial_stoichiometries(cell, soc0)
+    values = pybamm.ParameterValues("Prada2013")
+    values.update(
+        {
+            "Negative electrode thickness [m]": cell.L_n,
+            "Separator thickness [m]": cell.L_sep,
+            "Positive electrode thickness [m]": cell.L_p,
+            "Electrode height [m]": cell.A,
+            "Electrode width [m]": 1.0,
+            "Negative particle radius [m]": cell.R_n,
+            "Positive particle radius [m]": cell.R_p,
+            "Negative electrode active material volume fraction": cell.eps_s_n,
+            "Positive electrode active material volume fraction": cell.eps_s_p,
+            "Negative particle diffusivity [m2.s-1]": cell.D_n,
+            "Positive particle diffusivity [m2.s-1]": cell.D_p,
+            "Maximum concentration in negative electrode [mol.m-3]": cell.c_max_n,
+            "Maximum concentration in positive electrode [mol.m-3]": cell.c_max_p,
+            "Initial concentration in electrolyte [mol.m-3]": cell.c_e,
+            "Negative electrode charge transfer coefficient": cell.alpha,
+            "Positive electrode charge transfer coefficient": cell.alpha,
+            "Negative electrode exchange-current density [A.m-2]": _exchange_current(cell.k_n),
+            "Positive electrode exchange-current density [A.m-2]": _exchange_current(cell.k_p),
+            "Negative electrode OCP [V]": _ocp_expression(cell.ocp_n, "negative"),
+            "Positive electrode OCP [V]": _ocp_expression(cell.ocp_p, "positive"),
+            "Negative electrode OCP entropic change [V.K-1]": 0.0,
+            "Positive electrode OCP entropic change [V.K-1]": 0.0,
+            "Contact resistance [Ohm]": cell.R_f,
+            "Reference temperature [K]": cell.T,
+            "Ambient temperature [K]": cell.T,
+            "Initial temperature [K]": cell.T,
+            "Nominal cell capacity [A.h]": cell.Q_nom,
+            "Number of electrodes connected in parallel to make a cell": 1.0,
+            "Number of cells connected in series to make a battery": 1.0,
+            "Lower voltage cut-off [V]": 0.0,
+            "Upper voltage cut-off [V]": 5.0,
+            "Open-circuit voltage at 0% SOC [V]": cell.V_min,
+            "Open-circuit voltage at 100% SOC [V]": cell.V_max,
+            "Initial concentration in negative electrode [mol.m-3]": x_n * cell.c_max_n,
+            "Initial concentration in positive electrode [mol.m-3]": x_p * cell.c_max_p,
+        },
+        check_already_exists=False,
+    )
+    return values
+
+
+# -- current profile -------------------------------------------------------------------
+
+
+def step_current_nodes(
+    profile: Profile, ramp: float = STEP_RAMP
+) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes of a linear interpolant that holds each sample's current over its interval.
+
+    The current of sample ``k`` flows over ``(t_{k-1}, t_k]``: the interpolant is
+    ``I_k`` at ``t_k`` and at ``t_{k-1} + ramp``, and ramps linearly from ``I_{k-1}``
+    over ``(t_{k-1}, t_{k-1} + ramp)``. At ``t_0`` it is ``I_0`` (the cell is at rest,
+    voltage[0] is the overpotential response to ``I_0``). Times are relative to
+    ``t_0``.
+
+    Parameters
+    ----------
+    profile : Profile
+    ramp : float
+        Ramp width [s]; must be below every sample interval. The charge it misplaces
+        is ``ramp * |I_k - I_{k-1}| / 2`` per step.
+
+    Returns
+    -------
+    times, currents : ndarray
+    """
+    t = profile.time - profile.time[0]
+    current = profile.current
+    if t.size > 1 and not ramp < 0.5 * float(np.min(np.diff(t))):
+        raise SocboundsError(f"step ramp {ramp!r} s is not small against the sample interval")
+    times = [t[:1]]
+    values = [current[:1]]
+    if t.size > 1:
+        pairs_t = np.column_stack([t[:-1] + ramp, t[1:]]).ravel()
+        pairs_i = np.repeat(current[1:], 2)
+        times.append(pairs_t)
+        values.append(pairs_i)
+    return np.concatenate(times), np.concatenate(values)
+
+
+# -- model, solve ----------------------------------------------------------------------
+
+
+@dataclass
+class PyBaMMRun:
+    """A discretised PyBaMM model ready to solve on one profile.
+
+    Attributes
+    ----------
+    model : pybamm.BaseModel
+        The discretised model.
+    profile : Profile
+        The profile it was built for (its current is baked into the model).
+    t_eval : ndarray
+        Solver stop times (every sample time, relative to ``t_0``): the integrator
+        stops and restarts at each, so it never steps across a current step.
+    build_s : float
+        Wall time of model creation, parameter processing and discretisation [s].
+    """
+
+    model: Any
+    profile: Profile
+    t_eval: np.ndarray
+    build_s: float
+
+    def make_solver(self, rtol: float = 1e-8, atol: float = 1e-8) -> Any:
+        """An IDAKLU solver returning only the variables :meth:`solve` reads."""
+        pybamm = _import_pybamm()
+        return pybamm.IDAKLUSolver(rtol=rtol, atol=atol, output_variables=list(OUTPUTS))
+
+    def solve(self, solver: Any | None = None) -> pd.DataFrame:
+        """Solve and sample the outputs at the profile's sample times.
+
+        Parameters
+        ----------
+        solver : pybamm.BaseSolver, optional
+            Default :meth:`make_solver`. Reusing one solver skips its set-up.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per sample: the columns of :data:`OUTPUTS`, time in the
+            profile's own clock.
+        """
+        solver = solver or self.make_solver()
+        solution = solver.solve(self.model, t_eval=self.t_eval, t_interp=self.t_eval)
+        if solution.t.size != self.t_eval.size:
+            raise SocboundsError(
+                f"PyBaMM stopped early at t = {solution.t[-1]:g} s "
+                f"({solution.termination}) on profile {self.profile.name!r}"
+            )
+        frame = pd.DataFrame({name: np.asarray(solution[name].entries) for name in OUTPUTS})
+        frame["Time [s]"] = self.profile.time
+        return frame
+
+
+#: variables returned by :func:`simulate_pybamm`
+OUTPUTS = (
+    "Time [s]",
+    "Current [A]",
+    "Voltage [V]",
+    "X-averaged negative particle surface stoichiometry",
+    "X-averaged positive particle surface stoichiometry",
+    "Average negative particle stoichiometry",
+    "Average positive particle stoichiometry",
+)
+
+
+def build_pybamm(
+    cell: CellParameters,
+    profile: Profile,
+    soc0: float = 0.6,
+    model: str = "SPM",
+    n_radial: int = 40,
+    n_x: int = 20,
+    ramp: float = STEP_RAMP,
+    surface_order: str = "quadratic",
+) -> PyBaMMRun:
+    """Create, parametrise and discretise a PyBaMM model for ``profile``.
+
+    Parameters
+    ----------
+    cell : CellParameters
+    profile : Profile
+        Current profile (positive on discharge), each sample's current held over the
+        interval ending at it (:func:`step_current_nodes`).
+    soc0 : float
+        Initial paper SOC (see :func:`parameter_values`).
+    model : {"SPM", "DFN"}
+        PyBaMM model, with ``{"contact resistance": "true"}``.
+    n_radial : int
+        Finite volumes per particle (``r_n``, ``r_p``).
+    n_x : int
+        Finite volumes per electrode/separator in x (DFN only).
+    ramp : float
+        Width of the current ramp at each sample boundary [s].
+
+    Returns
+    -------
+    PyBaMMRun
+    """
+    pybamm = _import_pybamm()
+    start = _time.perf_counter()
+    builders = {"SPM": pybamm.lithium_ion.SPM, "DFN": pybamm.lithium_ion.DFN}
+    if model not in builders:
+        raise SocboundsError(f"model must be 'SPM' or 'DFN', got {model!r}")
+    values = parameter_values(cell, soc0)
+    t_nodes, i_nodes = step_current_nodes(profile, ramp)
+    if t_nodes.size < 2:
+        raise SocboundsError("a PyBaMM run needs a profile of at least two samples")
+    values["Current function [A]"] = pybamm.Interpolant(
+        t_nodes, i_nodes, pybamm.t, name="socbounds profile", interpolator="linear"
+    )
+    battery = builders[model](options={"contact resistance": "true"})
+    geometry = battery.default_geometry
+    values.process_geometry(geometry)
+    values.process_model(battery)
+    var_pts = {"r_n": n_radial, "r_p": n_radial, "x_n": n_x, "x_s": n_x, "x_p": n_x}
+    mesh = pybamm.Mesh(geometry, battery.default_submesh_types, var_pts)
+    methods = dict(battery.default_spatial_methods)
+    if surface_order != "linear":
+        for domain in ("negative particle", "positive particle"):
+            methods[domain] = pybamm.FiniteVolume(
+                {
+                    "extrapolation": {
+                        "order": {"gradient": "quadratic", "value": surface_order},
+                        "use bcs": True,
+                    }
+                }
+            )
+    disc = pybamm.Discretisation(mesh, methods)
+    disc.process_model(battery)
+    t_eval = profile.time - profile.time[0]
+    return PyBaMMRun(battery, profile, t_eval, _time.perf_counter() - start)
+
+
+def simulate_pybamm(
+    cell: CellParameters,
+    profile: Profile,
+    soc0: float = 0.6,
+    model: str = "SPM",
+    n_radial: int = 40,
+    n_x: int = 20,
+    rtol: float = 1e-8,
+    atol: float = 1e-8,
+) -> pd.DataFrame:
+    """Simulate ``cell`` over ``profile`` with PyBaMM (IDAKLU solver).
+
+    Parameters
+    ----------
+    cell : CellParameters
+    profile : Profile
+        Current profile, positive on discharge; sample ``k``'s current flows over
+        ``(t_{k-1}, t_k]`` and the voltage of sample ``k`` is read at ``t_k``.
+    soc0 : float
+        Initial paper SOC (uniform bulk anode stoichiometry).
+    model : {"SPM", "DFN"}
+    n_radial, n_x : int
+        Finite volumes per particle and per electrode (DFN).
+    rtol, atol : float
+        IDAKLU tolerances.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``Time [s]``, ``Current [A]``, ``Voltage [V]`` and the surface and
+        average stoichiometries, one row per sample.
+
+    Raises
+    ------
+    SocboundsError
+        If PyBaMM is missing or stops before the end of the profile.
+    """
+    run = build_pybamm(cell, profile, soc0, model=model, n_radial=n_radial, n_x=n_x)
+    return run.solve(run.make_solver(rtol=rtol, atol=atol))
