@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import shared_data_path
 from hypothesis import given
 from hypothesis import strategies as st
 
+from conftest import shared_data_path
 from socbounds import CellParameters, InputError, ReducedModel, TabulatedOCP
 from socbounds.ocp import graphite_chen2020, lfp_afshar2017
 
@@ -45,7 +45,8 @@ def test_lfp_matches_formula(y):
 def test_hand_computed_values():
     # a few values worked out by hand from the formulas
     assert float(lfp_afshar2017()(0.5)) == pytest.approx(3.4077 - 0.0101345, abs=1e-6)
-    assert float(lfp_afshar2017()(0.0)) == pytest.approx(3.4077 + 0.5 - 0.9 * math.exp(-30), abs=1e-12)
+    expected = 3.4077 + 0.5 - 0.9 * math.exp(-30)
+    assert float(lfp_afshar2017()(0.0)) == pytest.approx(expected, abs=1e-12)
     # graphite at x = 0: 1.9793 + 0.2482 + tanh terms with their full arguments
     expected = 1.9793 + 0.2482 + 0.0909 * math.tanh(29.8538 * 0.1234)
     expected += 0.04478 * math.tanh(14.9159 * 0.2769) + 0.0205 * math.tanh(30.4444 * 0.6103)

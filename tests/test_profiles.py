@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import shared_data_path
 from hypothesis import given
 from hypothesis import strategies as st
 
+from conftest import shared_data_path
 from socbounds import InputError, Profile
 
 
@@ -106,7 +106,8 @@ def test_time_not_increasing_names_sample(time, pattern):
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_current_names_sample(bad):
-    with pytest.raises(InputError, match=r"profile 'x': current is not a finite number at sample 2"):
+    pattern = r"profile 'x': current is not a finite number at sample 2"
+    with pytest.raises(InputError, match=pattern):
         Profile([0.0, 1.0, 2.0, 3.0], [0.0, 1.0, bad, 1.0], name="x")
 
 
@@ -220,7 +221,9 @@ def test_csv_missing_file(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("text", "pattern"), [("", "cannot read"), ("t_s,I_A\n", "no data rows")], ids=["empty", "header"]
+    ("text", "pattern"),
+    [("", "cannot read"), ("t_s,I_A\n", "no data rows")],
+    ids=["empty", "header"],
 )
 def test_csv_empty_file(tmp_path, text, pattern):
     path = write(tmp_path / "p.csv", text)

@@ -54,9 +54,11 @@ class Bounds:
                                                             (self.upper, "upper")))
         for name, a, b in zip(THETA_NAMES, lo, hi, strict=True):
             if not a <= b:
-                raise ParameterError(f"bounds out of order for {name}: lower {a!r} > upper {b!r}")
+                raise ParameterError(
+                    f"bounds out of order for {name}: lower {float(a)!r} > upper {float(b)!r}"
+                )
         if lo[0] <= 0:
-            raise ParameterError(f"the lower bound of eps must be > 0, got {lo[0]!r}")
+            raise ParameterError(f"the lower bound of eps must be > 0, got {float(lo[0])!r}")
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
 
@@ -74,7 +76,7 @@ class Bounds:
             raise ParameterError(f"{side} bounds need 4 values (eps, q, gamma, delta)")
         for name, v in zip(THETA_NAMES, arr, strict=True):
             if not np.isfinite(v):
-                raise ParameterError(f"{side} bound of {name} must be finite, got {v!r}")
+                raise ParameterError(f"{side} bound of {name} must be finite, got {float(v)!r}")
         return arr
 
     @classmethod

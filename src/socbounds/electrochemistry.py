@@ -60,3 +60,32 @@ def overpotential_slope(
     # dz/dx = -z g'/g with g'/g = (1 - 2x)/(2 x (1 - x))
     dz = -z * (1.0 - 2.0 * x) / (2.0 * x * (1.0 - x))
     return cell.thermal_voltage * dz / np.sqrt(1.0 + z * z)
+
+
+def _overpotential_and_slope(
+    vt: float, scale: float, sign: float, x: np.ndarray, current: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    g2 = x * (1.0 - x)
+    z = sign * current / (scale * np.sqrt(g2))
+    slope = vt * (-z * (1.0 - 2.0 * x) / (2.0 * g2)) / np.sqrt(1.0 + z * z)
+    return vt * np.arcsinh(z), slope
+
+
+def voltage_and_slope(
+    cell: CellParameters,
+    x_n: np.ndarray,
+    x_p: np.ndarray,
+    current: np.ndarray,
+    dxp_dxn: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Terminal voltage and its derivative in ``x_n`` along ``x_p = x_p(x_n)``.
+
+    One pass with shared intermediates, for Newton iterations on the output map.
+    """
+    s_n, s_p = kinetic_scales(cell)
+    vt = cell.thermal_voltage
+    eta_n, deta_n = _overpotential_and_slope(vt, s_n, 1.0, x_n, current)
+    eta_p, deta_p = _overpotential_and_slope(vt, s_p, -1.0, x_p, current)
+    v = cell.ocp_p(x_p) - cell.ocp_n(x_n) + eta_p - eta_n - cell.R_f * current
+    slope = (cell.ocp_p.derivative(x_p) + deta_p) * dxp_dxn - cell.ocp_n.derivative(x_n) - deta_n
+    return v, slope

@@ -32,14 +32,14 @@ SEED = 0
 #: the paper's own numbers (Perez & Moura 2015, Section VI)
 PAPER = {
     "pulse": {
-        "soc_within_1pct_s": 4.13 * 60,
-        "voltage_within_3mV_s": 1.19 * 60,
+        "soc_within_1pct_s": round(4.13 * 60, 6),
+        "voltage_within_3mV_s": round(1.19 * 60, 6),
         "rank": ["gamma", "q", "eps", "delta"],
         "coverage": "within reasonable bounds",
     },
     "udds": {
-        "soc_within_1pct_s": 4.25 * 60,
-        "voltage_within_3mV_s": 1.17 * 60,
+        "soc_within_1pct_s": round(4.25 * 60, 6),
+        "voltage_within_3mV_s": round(1.17 * 60, 6),
         "rank": ["gamma", "q", "eps", "delta"],
         "coverage": "within reasonable bounds",
     },

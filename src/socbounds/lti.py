@@ -20,6 +20,8 @@ from scipy.linalg import expm
 
 #: resolution of the sample intervals [s]
 DT_RESOLUTION = 1e-6
+#: samples per block of the blocked recursion (see DiscretisedLTI._propagate_blocked)
+BLOCK = 48
 
 
 class DiscretisedLTI:
@@ -44,6 +46,7 @@ class DiscretisedLTI:
         self.B = np.asarray(B, dtype=float)
         self.invariants = None if invariants is None else np.atleast_2d(invariants)
         self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._power_cache: dict[float, np.ndarray] = {}
 
     @property
     def n_states(self) -> int:
@@ -88,22 +91,64 @@ class DiscretisedLTI:
         """
         x0 = np.asarray(x0, dtype=float)
         intervals = inputs.shape[0]
-        out = np.empty((intervals + 1, *x0.shape))
-        out[0] = x0
         keys = np.round(np.asarray(dts, dtype=float) / DT_RESOLUTION)
         unique, index = np.unique(keys, return_inverse=True)
         pairs = [self(key * DT_RESOLUTION) for key in unique]
+        if unique.size == 1 and x0.ndim == 1 and intervals >= 4 * BLOCK:
+            ad, bd = pairs[0]
+            return self._propagate_blocked(unique[0], x0, inputs @ bd.T)
+        out = np.empty((intervals + 1, *x0.shape))
+        out[0] = x0
+        x = out[0]
         if unique.size == 1:
             ad, bd = pairs[0]
             forcing = np.einsum("ij,kj...->ki...", bd, inputs)
-            x = out[0]
             for k in range(intervals):
                 x = ad @ x + forcing[k]
                 out[k + 1] = x
             return out
-        x = out[0]
         for k in range(intervals):
             ad, bd = pairs[index[k]]
             x = ad @ x + bd @ inputs[k]
             out[k + 1] = x
         return out
+
+    def _powers(self, key: float) -> np.ndarray:
+        """``Ad^m`` for ``m = 0..BLOCK``, cached with the discretisation."""
+        hit = self._power_cache.get(key)
+        if hit is None:
+            ad, _ = self(key * DT_RESOLUTION)
+            hit = np.empty((BLOCK + 1, *ad.shape))
+            hit[0] = np.eye(ad.shape[0])
+            for m in range(BLOCK):
+                hit[m + 1] = ad @ hit[m]
+            self._power_cache[key] = hit
+        return hit
+
+    def _propagate_blocked(self, key: float, x0: np.ndarray, forcing: np.ndarray) -> np.ndarray:
+        """Uniform-interval recursion in blocks of :data:`BLOCK` samples.
+
+        Within block ``b``, ``x[bM + m] = Ad^m x[bM] + g_m`` where ``g`` is the
+        block's zero-state response. All blocks' ``g`` are advanced together (one
+        matrix product per step of the block), so the Python loop runs
+        ``M + samples/M`` times instead of once per sample.
+        """
+        ad, _ = self(key * DT_RESOLUTION)
+        powers = self._powers(key)
+        n, intervals = x0.size, forcing.shape[0]
+        blocks = -(-(intervals + 1) // BLOCK)
+        padded = np.zeros((blocks * BLOCK, n))
+        padded[:intervals] = forcing
+        padded = padded.reshape(blocks, BLOCK, n)
+        zero_state = np.empty((BLOCK + 1, blocks, n))
+        zero_state[0] = 0.0
+        for m in range(BLOCK):
+            zero_state[m + 1] = zero_state[m] @ ad.T + padded[:, m]
+        starts = np.empty((blocks, n))
+        starts[0] = x0
+        last = powers[BLOCK]
+        for b in range(blocks - 1):
+            starts[b + 1] = last @ starts[b] + zero_state[BLOCK, b]
+        states = np.einsum("mij,bj->bmi", powers[:BLOCK], starts, optimize=True)
+        states += zero_state[:BLOCK].transpose(1, 0, 2)
+        return states.reshape(blocks * BLOCK, n)[: intervals + 1]

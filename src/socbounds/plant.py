@@ -102,7 +102,8 @@ class SPM:
     ----------
     cell : CellParameters
     n_radial : int
-        Shells per particle (>= 4). 20 reproduces 80 to within 0.1 mV.
+        Shells per particle (>= 4). 20 shells reproduce 80 to 0.03 mV on the pulse
+        cycle and to about 0.1 mV RMS (0.7 mV peak, on 1 s pulses of 6C) on UDDS x2.
     """
 
     def __init__(self, cell: CellParameters, n_radial: int = 20) -> None:

@@ -17,7 +17,13 @@ What maps to what (``spec/MODEL.md`` §2-3):
   active with the model option ``{"contact resistance": "true"}``;
 - PyBaMM's SPM inverts a *symmetric* Butler-Volmer law, ``eta = 2RT/F
   asinh(j/(2 j0))``, which is socbounds' ``RT/(alpha F) asinh(I/(2 a A L i0))`` for
-  ``alpha = 0.5`` (``j = I/(a A L)``); for another ``alpha`` the two differ.
+  ``alpha = 0.5`` (``j = I/(a A L)``); for another ``alpha`` the two differ;
+- the current is a step function honouring the :class:`~socbounds.Profile`
+  convention (sample ``k``'s current over ``(t_{k-1}, t_k]``): a linear
+  :class:`pybamm.Interpolant` through doubled nodes, ``I_k`` at ``t_{k-1} + 1 us``
+  and at ``t_k`` (:func:`step_current_nodes`), and the IDAKLU solver is given every
+  sample time as a stop time, so it restarts at each step instead of stepping
+  across it.
 
 PyBaMM's constants are CODATA: ``F = 96485.332 C/mol`` (socbounds uses 96487, as the
 paper's authors did: a relative difference of 1.7e-5, a few microvolts over a
@@ -87,8 +93,9 @@ def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
         x, u = curve.stoichiometry, curve.potential
 
         def table(sto: Any) -> Any:
-            return pybamm.Interpolant(x, u, sto, name=f"{label} OCP {curve.name}",
-                                      interpolator="linear")
+            return pybamm.Interpolant(
+                x, u, sto, name=f"{label} OCP {curve.name}", interpolator="linear"
+            )
 
         return table
     raise SocboundsError(
@@ -197,9 +204,7 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
 # -- current profile -------------------------------------------------------------------
 
 
-def step_current_nodes(
-    profile: Profile, ramp: float = STEP_RAMP
-) -> tuple[np.ndarray, np.ndarray]:
+def step_current_nodes(profile: Profile, ramp: float = STEP_RAMP) -> tuple[np.ndarray, np.ndarray]:
     """Nodes of a linear interpolant that holds each sample's current over its interval.
 
     The current of sample ``k`` flows over ``(t_{k-1}, t_k]``: the interpolant is
@@ -329,10 +334,22 @@ def build_pybamm(
         Finite volumes per electrode/separator in x (DFN only).
     ramp : float
         Width of the current ramp at each sample boundary [s].
+    surface_order : {"quadratic", "linear"}
+        How PyBaMM's finite volumes extrapolate the particle surface concentration.
+        ``"quadratic"`` (default) fits a quadratic through the two outer nodes with
+        the prescribed surface flux (second order, like socbounds' reconstruction);
+        ``"linear"`` is PyBaMM's own default (first order, ignores the flux: it
+        needs ~4x more volumes for the same accuracy on 1 s current pulses).
 
     Returns
     -------
     PyBaMMRun
+
+    Notes
+    -----
+    With the quadratic reconstruction the surface value at ``t_0`` already carries
+    the flux of ``I_0`` (tens of microvolts at 1C), where socbounds reads the rest
+    state; from the second sample on both use the flux of the interval that ended.
     """
     pybamm = _import_pybamm()
     start = _time.perf_counter()
@@ -346,6 +363,10 @@ def build_pybamm(
     values["Current function [A]"] = pybamm.Interpolant(
         t_nodes, i_nodes, pybamm.t, name="socbounds profile", interpolator="linear"
     )
+    if surface_order not in ("linear", "quadratic"):
+        raise SocboundsError(
+            f"surface_order must be 'linear' or 'quadratic', got {surface_order!r}"
+        )
     battery = builders[model](options={"contact resistance": "true"})
     geometry = battery.default_geometry
     values.process_geometry(geometry)
@@ -378,6 +399,7 @@ def simulate_pybamm(
     n_x: int = 20,
     rtol: float = 1e-8,
     atol: float = 1e-8,
+    surface_order: str = "quadratic",
 ) -> pd.DataFrame:
     """Simulate ``cell`` over ``profile`` with PyBaMM (IDAKLU solver).
 
@@ -394,6 +416,8 @@ def simulate_pybamm(
         Finite volumes per particle and per electrode (DFN).
     rtol, atol : float
         IDAKLU tolerances.
+    surface_order : {"quadratic", "linear"}
+        Surface-concentration extrapolation (see :func:`build_pybamm`).
 
     Returns
     -------
@@ -406,5 +430,7 @@ def simulate_pybamm(
     SocboundsError
         If PyBaMM is missing or stops before the end of the profile.
     """
-    run = build_pybamm(cell, profile, soc0, model=model, n_radial=n_radial, n_x=n_x)
+    run = build_pybamm(
+        cell, profile, soc0, model=model, n_radial=n_radial, n_x=n_x, surface_order=surface_order
+    )
     return run.solve(run.make_solver(rtol=rtol, atol=atol))

@@ -17,7 +17,12 @@ from functools import cached_property
 
 import numpy as np
 
-from socbounds.electrochemistry import overpotential_slope, terminal_voltage
+from socbounds.electrochemistry import (
+    overpotential_slope,
+    overpotentials,
+    terminal_voltage,
+    voltage_and_slope,
+)
 from socbounds.parameters import FARADAY, CellParameters
 
 #: stoichiometry kept from the ends of each electrode's range, where i0 vanishes
@@ -112,6 +117,13 @@ class ReducedModel:
         x = np.linspace(*self.x_n_range, 4001)
         return self.ocv(x), x
 
+    def _initial_guess(self, v: np.ndarray, i: np.ndarray) -> np.ndarray:
+        """Anode stoichiometry from the OCV curve, corrected once for the overpotentials."""
+        ocv, x_grid = self._ocv_table
+        x = np.interp(v + self.cell.R_f * i, ocv, x_grid)
+        eta_n, eta_p = overpotentials(self.cell, x, self.cathode_stoichiometry(x), i)
+        return np.interp(v + self.cell.R_f * i - eta_p + eta_n, ocv, x_grid)
+
     def phi(
         self, voltage: np.ndarray, current: np.ndarray, tol: float = 1e-9
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -143,17 +155,21 @@ class ReducedModel:
         hi = np.full(v.shape, self.x_n_range[1] * c_max)
         v_lo, v_hi = self.h(lo, i), self.h(hi, i)
         clamped = (v < v_lo) | (v > v_hi)
-        ocv, x_grid = self._ocv_table
-        c = np.clip(np.interp(v + self.cell.R_f * i, ocv, x_grid) * c_max, lo, hi)
+        c = np.clip(self._initial_guess(v, i) * c_max, lo, hi)
+        dxp_dxn = -self.cell.anode_capacity / self.cell.cathode_capacity
         for _ in range(_MAX_ITERATIONS):
-            f = self.h(c, i) - v
+            x = c / c_max
+            h, slope = voltage_and_slope(
+                self.cell, x, self.cathode_stoichiometry(x), i, dxp_dxn
+            )
+            f = h - v
             done = (np.abs(f) < tol) | clamped
             if done.all():
                 break
             below = f < 0
             lo = np.where(below, c, lo)
             hi = np.where(below, hi, c)
-            step = c - f / self.dh_dc(c, i)
+            step = c - f * c_max / slope
             inside = (step > lo) & (step < hi)
             c = np.where(done, c, np.where(inside, step, 0.5 * (lo + hi)))
         c = np.where(v < v_lo, self.x_n_range[0] * c_max, c)

@@ -1,0 +1,139 @@
+"""Speed of the plant: socbounds' exact-hold SPM against PyBaMM's SPM on one profile.
+
+:func:`drive_profile` builds a deterministic, drive-like 1 Hz current (trips of
+acceleration, cruise, regenerative braking and idle, within +-3C) in code, so the
+benchmark needs no data files. :func:`bench_plant` times both plants on it in the
+same process. PyBaMM is optional; :func:`bench_plant` needs it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from socbounds.parameters import CellParameters
+from socbounds.plant import simulate
+from socbounds.profiles import Profile
+
+#: (name, probability, C-rate range, duration range [s]) of the trip phases
+_PHASES = (
+    ("idle", 0.2, (0.0, 0.0), (5, 40)),
+    ("accelerate", 0.25, (0.8, 3.0), (4, 12)),
+    ("cruise", 0.3, (0.1, 0.6), (10, 40)),
+    ("brake", 0.25, (-2.5, -0.3), (4, 15)),
+)
+
+
+def drive_profile(duration: float = 3600.0, capacity: float = 2.3, seed: int = 2015) -> Profile:
+    """A deterministic drive-like current profile at 1 Hz.
+
+    Phases (idle, acceleration, cruise, regenerative braking) of random length and
+    level follow each other; within a phase the current wanders by a few percent
+    of 1C per second. The result is clipped to +-3C.
+
+    Parameters
+    ----------
+    duration : float
+        Length [s]; samples at 0, 1, ..., ``duration``.
+    capacity : float
+        Nominal capacity [Ah]; 1C is ``capacity`` amperes.
+    seed : int
+        Seed of the pseudo-random generator (same seed, same profile).
+
+    Returns
+    -------
+    Profile
+        Net discharge of roughly 0.1-0.2C on average (0.17C for the default seed).
+    """
+    rng = np.random.default_rng(seed)
+    n = round(duration) + 1
+    probabilities = np.array([p for _, p, _, _ in _PHASES])
+    current = np.empty(0)
+    while current.size < n:
+        _, _, (lo, hi), (d_lo, d_hi) = _PHASES[rng.choice(len(_PHASES), p=probabilities)]
+        length = int(rng.integers(d_lo, d_hi + 1))
+        level = rng.uniform(lo, hi)
+        wander = np.cumsum(rng.normal(0.0, 0.03, length)) if hi > lo else np.zeros(length)
+        current = np.concatenate([current, (level + wander) * capacity])
+    current = np.clip(current[:n], -3.0 * capacity, 3.0 * capacity)
+    return Profile(np.arange(n, dtype=float), current, name="drive-like 1 Hz")
+
+
+def _best_of(repeats: int, fn: Callable[[], Any]) -> tuple[float, Any]:
+    best, out = np.inf, None
+    for _ in range(max(1, repeats)):
+        start = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - start)
+    return best, out
+
+
+def bench_plant(
+    duration: float = 3600.0,
+    repeats: int = 3,
+    n_radial: int = 20,
+    soc0: float = 0.75,
+    pybamm_rtol: float = 1e-6,
+    pybamm_atol: float = 1e-8,
+) -> dict[str, Any]:
+    """Time socbounds' :func:`~socbounds.simulate` and PyBaMM's SPM on one profile.
+
+    Both use ``n_radial`` finite volumes per particle on :func:`drive_profile`.
+    PyBaMM's model creation, parametrisation and discretisation are timed once as
+    ``pybamm_build_s``; its first solve (which sets the IDAKLU solver up) as
+    ``pybamm_first_solve_s``; ``pybamm_solve_s`` is the best of ``repeats`` further
+    solves with the set-up solver. ``socbounds_s`` is the best of ``repeats`` whole
+    :func:`~socbounds.simulate` calls (model construction included).
+
+    Parameters
+    ----------
+    duration : float
+        Profile length [s] at 1 Hz.
+    repeats : int
+        Timed repetitions; the best is kept.
+    n_radial : int
+        Finite volumes per particle in both codes.
+    soc0 : float
+        Initial paper SOC.
+    pybamm_rtol, pybamm_atol : float
+        IDAKLU tolerances.
+
+    Returns
+    -------
+    dict
+        ``socbounds_s``, ``pybamm_build_s``, ``pybamm_first_solve_s``,
+        ``pybamm_solve_s``, ``ratio`` (= ``pybamm_solve_s / socbounds_s``),
+        ``voltage_rms_diff_mV`` between the two, and the settings used.
+
+    Raises
+    ------
+    SocboundsError
+        If PyBaMM is not installed.
+    """
+    from socbounds.pybamm_interop import build_pybamm
+
+    cell = CellParameters.perez2015()
+    profile = drive_profile(duration, cell.Q_nom)
+    socbounds_s, ours = _best_of(repeats, lambda: simulate(cell, profile, soc0, n_radial=n_radial))
+
+    run = build_pybamm(cell, profile, soc0, model="SPM", n_radial=n_radial)
+    solver = run.make_solver(rtol=pybamm_rtol, atol=pybamm_atol)
+    first_solve_s, _ = _best_of(1, lambda: run.solve(solver))
+    pybamm_solve_s, theirs = _best_of(repeats, lambda: run.solve(solver))
+    diff = ours.voltage - theirs["Voltage [V]"].to_numpy()
+    return {
+        "samples": len(profile),
+        "duration_s": profile.duration,
+        "n_radial": n_radial,
+        "repeats": repeats,
+        "pybamm_solver": f"IDAKLU rtol={pybamm_rtol:g} atol={pybamm_atol:g}",
+        "socbounds_s": socbounds_s,
+        "pybamm_build_s": run.build_s,
+        "pybamm_first_solve_s": first_solve_s,
+        "pybamm_solve_s": pybamm_solve_s,
+        "ratio": pybamm_solve_s / socbounds_s,
+        "voltage_rms_diff_mV": float(np.sqrt(np.mean(diff**2)) * 1e3),
+    }

@@ -1,0 +1,156 @@
+"""The paper's sensitivity ranking over six drive cycles (Fig. 5, eq. 57).
+
+For each cycle the plant (full SPM, nominal cell, paper SOC 0.6) is simulated, its
+voltage measured with 2 mV noise, and the interval observer run from 0.3 with
+``lambda = -5``. The ranking metric is ``S_rank_i = (1/T) int_0^T |dSOC/dtheta_i| dt``
+on the paper SOC; per cycle it is normalised by its largest entry (the top
+parameter scores 1), then averaged across cycles with the standard deviation, as
+in the paper's Fig. 5.
+
+The cycles are the paper's own per-cell currents (``shared/data/paper-currents``)
+when present; otherwise the product's own EPA cycles through the vehicle model,
+rescaled to remove 40 % of capacity net as the authors did, clearly labelled as
+substitutes.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from socbounds import experiments as ex
+from socbounds.dataio import find_shared_data
+from socbounds.drivecycles import drive_cycle
+from socbounds.estimate import estimate
+from socbounds.observer import THETA_NAMES
+from socbounds.parameters import CellParameters
+from socbounds.plant import simulate
+from socbounds.profiles import Profile
+
+PAPER_CYCLES = ("UDDSx2", "US06x3", "SC04x4", "LA92x2", "DC1", "DC2")
+PAPER_ORDER = ["gamma", "q", "eps", "delta"]
+#: what stands in for the paper's cycles without the reference data (cycle, repeats)
+SUBSTITUTES = (("UDDS", 2), ("US06", 3), ("HWFET", 3))
+
+
+@dataclass
+class RankingResult:
+    """Per-cycle S_rank values and their normalised summary."""
+
+    cycles: dict[str, dict[str, Any]] = field(default_factory=dict)
+    source: str = ""
+    mode: str = "paper"
+
+    def normalised(self) -> dict[str, dict[str, float]]:
+        return {name: c["normalised"] for name, c in self.cycles.items()}
+
+    def summary(self) -> dict[str, Any]:
+        values = np.array([[c["normalised"][n] for n in THETA_NAMES]
+                           for c in self.cycles.values()])
+        mean, std = values.mean(0), values.std(0)
+        order = [THETA_NAMES[i] for i in np.argsort(-mean)]
+        return {
+            "mean_normalised": dict(zip(THETA_NAMES, map(float, mean), strict=True)),
+            "std_normalised": dict(zip(THETA_NAMES, map(float, std), strict=True)),
+            "order": order,
+            "gamma_first_on_every_cycle": all(c["order"][0] == "gamma"
+                                              for c in self.cycles.values()),
+            "cycles_matching_paper_order": [n for n, c in self.cycles.items()
+                                            if c["order"] == PAPER_ORDER],
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "cycles": self.cycles,
+            "paper_order": PAPER_ORDER,
+            "source": self.source,
+            "mode": self.mode,
+            "sensitivity_variable": "paper SOC (dSOC/dtheta_i)",
+            "normalisation": "per cycle, divided by the largest S_rank of that cycle",
+            **self.summary(),
+        }
+
+
+def ranking_profiles(cell: CellParameters) -> tuple[list[Profile], str]:
+    """The six paper currents when present, else the labelled substitutes."""
+    shared = find_shared_data()
+    folder = shared / "paper-currents" if shared else None
+    if folder is not None and all((folder / f"{n}.csv").is_file() for n in PAPER_CYCLES):
+        profiles = [
+            Profile.from_csv(folder / f"{n}.csv", "t_s", "I_A_positive_discharge", name=n)
+            for n in PAPER_CYCLES
+        ]
+        return profiles, "the paper's per-cell currents (shared/data/paper-currents)"
+    profiles = [
+        drive_cycle(name, repeats=k, net_fraction=0.4, capacity_Ah=cell.Q_nom)
+        for name, k in SUBSTITUTES
+    ]
+    return profiles, (
+        "SUBSTITUTES for the paper's cycles (reference data absent): shipped EPA "
+        "schedules through the vehicle model, each rescaled to 40 % of capacity net"
+    )
+
+
+def rank_cycle(cell: CellParameters, profile: Profile, mode: str = "paper") -> dict[str, Any]:
+    """S_rank of one cycle under the paper's experiment settings."""
+    truth = simulate(cell, profile, ex.PLANT_SOC0, stop_at_cutoff=True)
+    meas = truth.measure(ex.NOISE_STD, ex.SEED)
+    est = estimate(cell, meas, ex.OBSERVER_SOC0, lam=ex.LAMBDA, mode=mode)
+    ranking = est.ranking()
+    top = float(ranking.iloc[0])
+    return {
+        "S_rank": {n: float(ranking[n]) for n in THETA_NAMES},
+        "normalised": {n: float(ranking[n]) / top for n in THETA_NAMES},
+        "order": list(ranking.index),
+        "duration_s": float(truth.time[-1] - truth.time[0]),
+        "stop_reason": truth.stop_reason,
+    }
+
+
+def run_ranking(cell: CellParameters | None = None, mode: str = "paper") -> RankingResult:
+    """Rank the four parameters over the six cycles (or the substitutes)."""
+    cell = cell or CellParameters.perez2015()
+    profiles, source = ranking_profiles(cell)
+    result = RankingResult(source=source, mode=mode)
+    for profile in profiles:
+        result.cycles[profile.name] = rank_cycle(cell, profile, mode)
+    return result
+
+
+def ranking_table(result: RankingResult) -> str:
+    """Markdown: per-cycle S_rank and order, the mean, and the paper's order."""
+    head = "| cycle | " + " | ".join(f"S_rank {n}" for n in THETA_NAMES) + " | order |"
+    lines = ["## Sensitivity ranking (Fig. 5)", "", f"Cycles: {result.source}.", "",
+             head, "|---" * (len(THETA_NAMES) + 2) + "|"]
+    for name, c in result.cycles.items():
+        vals = " | ".join(f"{c['S_rank'][n]:.4g}" for n in THETA_NAMES)
+        lines.append(f"| {name} | {vals} | {' > '.join(c['order'])} |")
+    summary = result.summary()
+    mean = " | ".join(f"{summary['mean_normalised'][n]:.3f} +- {summary['std_normalised'][n]:.3f}"
+                      for n in THETA_NAMES)
+    lines.append(f"| **mean normalised** | {mean} | {' > '.join(summary['order'])} |")
+    lines += ["", f"Paper's order: {' > '.join(PAPER_ORDER)}. Measured mean order: "
+              f"{' > '.join(summary['order'])}. gamma first on every cycle: "
+              f"{summary['gamma_first_on_every_cycle']}.", ""]
+    return "\n".join(lines)
+
+
+def write_ranking(result: RankingResult, out_dir: str | Path) -> dict[str, Path]:
+    """Write ``ranking.json``, ``ranking.md`` and the Fig. 5 equivalent ``ranking.png``."""
+    from socbounds.figures import plot_ranking
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / "ranking.json", "table": out / "ranking.md",
+             "figure": out / "ranking.png"}
+    paths["json"].write_text(json.dumps(result.to_json(), indent=2) + "\n")
+    paths["table"].write_text(ranking_table(result))
+    title = "Normalised sensitivity ranking (dSOC/dtheta)"
+    if result.source.startswith("SUBSTITUTES"):
+        title += " - substitute cycles"
+    plot_ranking(result.normalised(), paths["figure"], title)
+    return paths
