@@ -236,3 +236,19 @@ def test_ranking_non_uniform_time() -> None:
     assert ranks["a"] == pytest.approx((1.0 + 3.0 + 4.0) / 7.0)
     assert ranks["b"] == pytest.approx(0.5)
     assert list(ranks.index) == ["a", "b"]
+
+
+@pytest.mark.parametrize("mode", ["paper", "hull"])
+def test_integrated_interval_is_the_integral_of_the_pointwise_bounds(mode):
+    from socbounds.bounds import integrated_interval, interval
+
+    rng = np.random.default_rng(7)
+    chat = rng.normal(size=(50, 12))
+    sens = rng.normal(size=(4, 50, 12))
+    w = rng.uniform(0, 1, 12)
+    theta0 = np.array([1.0, 1.05, 0.95, 1.0])
+    box = sb.Bounds([0.8, 0.9, 0.9, 0.0], [1.2, 1.1, 1.3, 3.3])
+    lo, hi = interval(chat, sens, theta0, box, mode)
+    ilo, ihi = integrated_interval(chat @ w, sens, w, theta0, box, mode)
+    np.testing.assert_allclose(ilo, lo @ w, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(ihi, hi @ w, rtol=1e-12, atol=1e-12)

@@ -135,6 +135,46 @@ def interval(
     raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
 
 
+def integrated_interval(
+    nominal: np.ndarray,
+    sensitivities: np.ndarray,
+    weights: np.ndarray,
+    theta0: np.ndarray,
+    bounds: Bounds,
+    mode: str = "paper",
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of ``weights @ c`` when ``c`` is bounded pointwise by :func:`interval`.
+
+    With non-negative weights (the SOC quadrature) the bound of the integral is the
+    integral of the pointwise bounds. Since ``theta_lo <= theta_hi``,
+    ``min(S d_lo, S d_hi)`` is ``S d_lo`` where ``S >= 0`` and ``S d_hi`` where
+    ``S < 0``, so only the weighted positive and negative parts of each ``S_i`` are
+    needed, not the pointwise bounds themselves.
+
+    Parameters
+    ----------
+    nominal : ndarray, shape (...)
+        ``weights @ c`` at ``theta0``.
+    sensitivities : ndarray, shape (4, ..., N)
+        Pointwise sensitivities of ``c``.
+    weights : ndarray, shape (N,)
+        Non-negative quadrature weights.
+    """
+    positive = np.maximum(sensitivities, 0.0) @ weights
+    negative = sensitivities @ weights - positive
+    shape = (4,) + (1,) * (positive.ndim - 1)
+    d_lo = (bounds.lower - theta0).reshape(shape)
+    d_hi = (bounds.upper - theta0).reshape(shape)
+    if mode == "paper":
+        magnitude = positive - negative
+        return (nominal - (magnitude * np.abs(d_lo)).sum(0),
+                nominal + (magnitude * np.abs(d_hi)).sum(0))
+    if mode == "hull":
+        return (nominal + (positive * d_lo + negative * d_hi).sum(0),
+                nominal + (positive * d_hi + negative * d_lo).sum(0))
+    raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
+
+
 def sensitivity_ranking(time: np.ndarray, sensitivity: Mapping[str, np.ndarray]) -> pd.Series:
     """Paper eq. 57: ``S_rank_i = (1/T) integral_0^T |S_i| dt``, largest first.
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from socbounds.bounds import MODES, Bounds, interval, sensitivity_ranking
+from socbounds.bounds import MODES, Bounds, integrated_interval, interval, sensitivity_ranking
 from socbounds.errors import ParameterError
 from socbounds.measurement import Measurement
 from socbounds.observer import THETA_NAMES, ObserverModel, parse_theta
@@ -195,10 +195,11 @@ class _Evaluator:
         sens = np.moveaxis(states.reshape(states.shape[0], 4, n), 1, 0)  # (4, T, N)
         _, q, gamma, delta = self.theta
         chat = q * sens[1] + gamma * sens[2] + delta * sens[3]
-        c_lo, c_hi = interval(chat, sens, self.theta, self.bounds, self.mode)
         w, c_max = self.weights, self.model.cell.c_max_n
-        soc, soc_lo, soc_hi = chat @ w, c_lo @ w, c_hi @ w
-        surf = np.stack([chat[:, -1], c_lo[:, -1], c_hi[:, -1]])
+        soc = chat @ w
+        soc_lo, soc_hi = integrated_interval(soc, sens, w, self.theta, self.bounds, self.mode)
+        c_lo, c_hi = interval(chat[:, -1], sens[:, :, -1], self.theta, self.bounds, self.mode)
+        surf = np.stack([chat[:, -1], c_lo, c_hi])
         surf_clipped = np.clip(surf, *self.c_range)
         socs = np.stack([soc, soc_lo, soc_hi])
         socs_clipped = np.clip(socs, 0.0, 1.0)

@@ -20,8 +20,83 @@ from scipy.linalg import expm
 
 #: resolution of the sample intervals [s]
 DT_RESOLUTION = 1e-6
-#: samples per block of the blocked recursion (see DiscretisedLTI._propagate_blocked)
+#: samples per block of the blocked recursion (see :func:`recurse`)
 BLOCK = 48
+
+
+def interval_keys(dts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct sample intervals (as integer multiples of :data:`DT_RESOLUTION`)
+    and, per interval, the index of its distinct value."""
+    keys = np.round(np.asarray(dts, dtype=float) / DT_RESOLUTION)
+    return np.unique(keys, return_inverse=True)
+
+
+def matrix_powers(ad: np.ndarray, count: int = BLOCK) -> np.ndarray:
+    """``ad^m`` for ``m = 0..count``, shape (count + 1, n, n)."""
+    powers = np.empty((count + 1, *ad.shape))
+    powers[0] = np.eye(ad.shape[0])
+    for m in range(count):
+        powers[m + 1] = ad @ powers[m]
+    return powers
+
+
+def recurse(
+    ad: np.ndarray, forcing: np.ndarray, x0: np.ndarray, powers: np.ndarray | None = None
+) -> np.ndarray:
+    """All states of ``x[k+1] = ad x[k] + forcing[k]`` from ``x[0] = x0``.
+
+    With ``powers`` (from :func:`matrix_powers`) long runs go in blocks of
+    ``M = BLOCK`` samples: within block ``b``, ``x[bM + m] = ad^m x[bM] + g_m``
+    where ``g`` is the block's zero-state response. All blocks' ``g`` advance
+    together (one matrix product per step of the block), so the Python loop runs
+    ``M + samples/M`` times instead of once per sample.
+
+    Parameters
+    ----------
+    ad : ndarray, shape (n, n)
+    forcing : ndarray, shape (intervals, n, ...)
+    x0 : ndarray, shape (n, ...)
+    powers : ndarray, shape (BLOCK + 1, n, n), optional
+
+    Returns
+    -------
+    ndarray, shape (intervals + 1, n, ...)
+    """
+    intervals = forcing.shape[0]
+    if powers is None or intervals < 4 * BLOCK:
+        out = np.empty((intervals + 1, *x0.shape))
+        out[0] = x = x0
+        for k in range(intervals):
+            x = ad @ x + forcing[k]
+            out[k + 1] = x
+        return out
+    # vectors as rows: the (block, column) pairs form the rows of one matrix product
+    n, tail = x0.shape[0], x0.shape[1:]
+    cols = int(np.prod(tail, dtype=int))
+    blocks = -(-(intervals + 1) // BLOCK)
+    padded = np.zeros((blocks * BLOCK, cols, n))
+    padded[:intervals] = np.moveaxis(forcing.reshape(intervals, n, cols), 1, 2)
+    padded = np.moveaxis(padded.reshape(blocks, BLOCK, cols, n), 1, 0).reshape(
+        BLOCK, blocks * cols, n
+    )
+    ad_t = ad.T
+    zero_state = np.zeros((BLOCK + 1, blocks * cols, n))
+    for m in range(BLOCK):
+        np.matmul(zero_state[m], ad_t, out=zero_state[m + 1])
+        zero_state[m + 1] += padded[m]
+    ends = zero_state[BLOCK].reshape(blocks, cols, n)
+    starts = np.empty((blocks, cols, n))
+    starts[0] = x0.reshape(n, cols).T
+    last_t = powers[BLOCK].T
+    for b in range(blocks - 1):
+        starts[b + 1] = starts[b] @ last_t + ends[b]
+    stacked = np.moveaxis(powers[:BLOCK], 0, 1).reshape(n * BLOCK, n)  # rows (i, m)
+    free = (starts.reshape(blocks * cols, n) @ stacked.T).reshape(blocks * cols, n, BLOCK)
+    states = np.moveaxis(free, 2, 0) + zero_state[:BLOCK]  # (M, blocks * cols, n)
+    states = np.moveaxis(states.reshape(BLOCK, blocks, cols, n), 0, 1)
+    # (blocks, M, cols, n) -> (samples, n, *tail)
+    states = np.moveaxis(states.reshape(blocks * BLOCK, cols, n), 2, 1)
+    return states[: intervals + 1].reshape(intervals + 1, n, *tail)
 
 
 class DiscretisedLTI:
@@ -31,7 +106,6 @@ class DiscretisedLTI:
     ----------
     A : ndarray, shape (n, n)
     B : ndarray, shape (n, m)
-
     invariants : ndarray, shape (k, n), optional
         Rows ``W`` with ``W A = 0`` (conserved linear functionals). The discrete
         maps are corrected (least-norm, rank k) so that ``W Ad = W`` and
@@ -46,7 +120,7 @@ class DiscretisedLTI:
         self.B = np.asarray(B, dtype=float)
         self.invariants = None if invariants is None else np.atleast_2d(invariants)
         self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._power_cache: dict[float, np.ndarray] = {}
+        self._powers: dict[int, np.ndarray] = {}
 
     @property
     def n_states(self) -> int:
@@ -73,6 +147,13 @@ class DiscretisedLTI:
             self._cache[key] = hit
         return hit
 
+    def powers(self, dt: float) -> np.ndarray:
+        """``Ad(dt)^m`` for ``m = 0..BLOCK``, cached with the discretisation."""
+        key = round(float(dt) / DT_RESOLUTION)
+        if key not in self._powers:
+            self._powers[key] = matrix_powers(self(dt)[0])
+        return self._powers[key]
+
     def propagate(self, x0: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
         """States at every sample: ``x[0] = x0``, ``x[k+1] = Ad(dt_k) x[k] + Bd(dt_k) u[k]``.
 
@@ -90,65 +171,17 @@ class DiscretisedLTI:
         ndarray, shape (intervals + 1, n) or (intervals + 1, n, cells)
         """
         x0 = np.asarray(x0, dtype=float)
-        intervals = inputs.shape[0]
-        keys = np.round(np.asarray(dts, dtype=float) / DT_RESOLUTION)
-        unique, index = np.unique(keys, return_inverse=True)
-        pairs = [self(key * DT_RESOLUTION) for key in unique]
-        if unique.size == 1 and x0.ndim == 1 and intervals >= 4 * BLOCK:
-            ad, bd = pairs[0]
-            return self._propagate_blocked(unique[0], x0, inputs @ bd.T)
-        out = np.empty((intervals + 1, *x0.shape))
-        out[0] = x0
-        x = out[0]
+        unique, index = interval_keys(dts)
         if unique.size == 1:
-            ad, bd = pairs[0]
+            dt = unique[0] * DT_RESOLUTION
+            ad, bd = self(dt)
             forcing = np.einsum("ij,kj...->ki...", bd, inputs)
-            for k in range(intervals):
-                x = ad @ x + forcing[k]
-                out[k + 1] = x
-            return out
-        for k in range(intervals):
+            return recurse(ad, forcing, x0, self.powers(dt))
+        pairs = [self(key * DT_RESOLUTION) for key in unique]
+        out = np.empty((inputs.shape[0] + 1, *x0.shape))
+        out[0] = x = x0
+        for k in range(inputs.shape[0]):
             ad, bd = pairs[index[k]]
             x = ad @ x + bd @ inputs[k]
             out[k + 1] = x
         return out
-
-    def _powers(self, key: float) -> np.ndarray:
-        """``Ad^m`` for ``m = 0..BLOCK``, cached with the discretisation."""
-        hit = self._power_cache.get(key)
-        if hit is None:
-            ad, _ = self(key * DT_RESOLUTION)
-            hit = np.empty((BLOCK + 1, *ad.shape))
-            hit[0] = np.eye(ad.shape[0])
-            for m in range(BLOCK):
-                hit[m + 1] = ad @ hit[m]
-            self._power_cache[key] = hit
-        return hit
-
-    def _propagate_blocked(self, key: float, x0: np.ndarray, forcing: np.ndarray) -> np.ndarray:
-        """Uniform-interval recursion in blocks of :data:`BLOCK` samples.
-
-        Within block ``b``, ``x[bM + m] = Ad^m x[bM] + g_m`` where ``g`` is the
-        block's zero-state response. All blocks' ``g`` are advanced together (one
-        matrix product per step of the block), so the Python loop runs
-        ``M + samples/M`` times instead of once per sample.
-        """
-        ad, _ = self(key * DT_RESOLUTION)
-        powers = self._powers(key)
-        n, intervals = x0.size, forcing.shape[0]
-        blocks = -(-(intervals + 1) // BLOCK)
-        padded = np.zeros((blocks * BLOCK, n))
-        padded[:intervals] = forcing
-        padded = padded.reshape(blocks, BLOCK, n)
-        zero_state = np.empty((BLOCK + 1, blocks, n))
-        zero_state[0] = 0.0
-        for m in range(BLOCK):
-            zero_state[m + 1] = zero_state[m] @ ad.T + padded[:, m]
-        starts = np.empty((blocks, n))
-        starts[0] = x0
-        last = powers[BLOCK]
-        for b in range(blocks - 1):
-            starts[b + 1] = last @ starts[b] + zero_state[BLOCK, b]
-        states = np.einsum("mij,bj->bmi", powers[:BLOCK], starts, optimize=True)
-        states += zero_state[:BLOCK].transpose(1, 0, 2)
-        return states.reshape(blocks * BLOCK, n)[: intervals + 1]

@@ -46,7 +46,7 @@ import numpy as np
 from scipy.special import iv
 
 from socbounds.errors import ParameterError
-from socbounds.lti import DiscretisedLTI
+from socbounds.lti import DT_RESOLUTION, DiscretisedLTI, interval_keys, matrix_powers, recurse
 from socbounds.parameters import CellParameters
 
 #: the uncertain observer parameters, in the paper's order
@@ -178,31 +178,13 @@ class ObserverModel:
         A0, A1, B0, B1 = self.operators()
         return A0 + eps * A1, B0 + eps * B1
 
-    def sensitivity_system(self, theta: np.ndarray) -> DiscretisedLTI:
+    def sensitivity_system(self, theta: np.ndarray) -> SensitivitySystem:
         """The stacked LTI system of ``(S1, S2, S3, S4)`` with inputs ``(I, phi)``.
 
         Cached per model and ``theta``, with its discretisations: a second run of
         the same observer reuses them.
         """
         return _sensitivity_system(self, tuple(float(v) for v in theta))
-
-    def _build_sensitivity_system(self, theta: tuple[float, ...]) -> DiscretisedLTI:
-        eps, q, gamma, delta = theta
-        A0, A1, B0, B1 = self.operators()
-        A, B = A0 + eps * A1, B0 + eps * B1
-        n = self.n_radial
-        big_a = np.zeros((4 * n, 4 * n))
-        for j in range(4):
-            big_a[j * n : (j + 1) * n, j * n : (j + 1) * n] = A
-        # S1 is driven by A1 chat with chat = q S2 + gamma S3 + delta S4
-        for j, weight in ((1, q), (2, gamma), (3, delta)):
-            big_a[:n, j * n : (j + 1) * n] = weight * A1
-        big_b = np.zeros((4 * n, 2))
-        big_b[:n, 0] = q * B1[:, 0]
-        big_b[:n, 1] = gamma * B1[:, 1]
-        big_b[n : 2 * n, 0] = B[:, 0]
-        big_b[2 * n : 3 * n, 1] = B[:, 1]
-        return DiscretisedLTI(big_a, big_b)
 
     def initial_sensitivities(self, soc0: float) -> np.ndarray:
         """Stacked initial state: ``S1 = S2 = S3 = 0``, ``S4 = chat0``."""
@@ -211,6 +193,126 @@ class ObserverModel:
         return state
 
 
+class SensitivitySystem:
+    """The observer and its sensitivities as one LTI system, discretised exactly.
+
+    The state is ``(S1, S2, S3, S4)`` (``4 N``), the inputs ``(I, phi)``. Only the
+    observer and its ``eps``-derivative are discretised (Van Loan, ``2 N`` states)::
+
+        d/dt [chat; S1] = [[A, 0], [A1, A]] [chat; S1] + [[B], [B1]] [q I, gamma phi]
+
+    giving, per interval, ``E = exp(A dt)``, the coupling ``F`` and the input maps
+    ``Gc, G1``. Then ``S1+ = E S1 + F chat + G1 [q I, gamma phi]``, ``S2+ = E S2 +
+    Gc[:, 0] I``, ``S3+ = E S3 + Gc[:, 1] phi``, ``S4+ = E S4``, with ``chat = q S2
+    + gamma S3 + delta S4``: the exact discretisation of the stacked system.
+
+    Parameters
+    ----------
+    model : ObserverModel
+    theta : tuple of 4 floats
+        ``(eps, q, gamma, delta)`` at which the observer runs.
+    """
+
+    def __init__(self, model: ObserverModel, theta: tuple[float, ...]) -> None:
+        self.theta = np.asarray(theta, dtype=float)
+        eps = self.theta[0]
+        self.n = n = model.n_radial
+        A0, A1, B0, B1 = model.operators()
+        A, B = A0 + eps * A1, B0 + eps * B1
+        pair_a = np.zeros((2 * n, 2 * n))
+        pair_a[:n, :n] = pair_a[n:, n:] = A
+        pair_a[n:, :n] = A1
+        self.pair = DiscretisedLTI(pair_a, np.vstack([B, B1]))
+        self._stacked: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._powers: dict[int, np.ndarray] = {}
+        self._continuous = (A, A1, B, B1)
+
+    @property
+    def n_states(self) -> int:
+        return 4 * self.n
+
+    @property
+    def A(self) -> np.ndarray:
+        """Continuous-time state matrix of the stack (4 N x 4 N)."""
+        A, A1, _, _ = self._continuous
+        _, q, gamma, delta = self.theta
+        n = self.n
+        big = np.kron(np.eye(4), A)
+        for j, weight in ((1, q), (2, gamma), (3, delta)):
+            big[:n, j * n : (j + 1) * n] = weight * A1
+        return big
+
+    @property
+    def B(self) -> np.ndarray:
+        """Continuous-time input matrix of the stack for inputs ``(I, phi)``."""
+        _, _, B, B1 = self._continuous
+        return self._stack_inputs(B, B1)
+
+    def _stack_inputs(self, gc: np.ndarray, g1: np.ndarray) -> np.ndarray:
+        _, q, gamma, _ = self.theta
+        n = self.n
+        big = np.zeros((4 * n, 2))
+        big[:n] = g1 * np.array([q, gamma])
+        big[n : 2 * n, 0] = gc[:, 0]
+        big[2 * n : 3 * n, 1] = gc[:, 1]
+        return big
+
+    def blocks(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``E, F, Gc, G1`` for the interval ``dt``."""
+        phi, gamma = self.pair(dt)
+        n = self.n
+        return phi[:n, :n], phi[n:, :n], gamma[:n], gamma[n:]
+
+    def __call__(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Dense ``(Ad, Bd)`` of the stack for the interval ``dt`` (streaming)."""
+        key = round(float(dt) / DT_RESOLUTION)
+        hit = self._stacked.get(key)
+        if hit is None:
+            E, F, gc, g1 = self.blocks(dt)
+            _, q, gamma, delta = self.theta
+            n = self.n
+            ad = np.kron(np.eye(4), E)
+            for j, weight in ((1, q), (2, gamma), (3, delta)):
+                ad[:n, j * n : (j + 1) * n] = weight * F
+            hit = (ad, self._stack_inputs(gc, g1))
+            self._stacked[key] = hit
+        return hit
+
+    def propagate(self, x0: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
+        """Stacked states at every sample (see :meth:`DiscretisedLTI.propagate`).
+
+        With uniform intervals the block structure is used: ``S2..S4`` advance as
+        three columns of one ``N``-state recursion, then ``S1`` is driven by them.
+        """
+        unique, index = interval_keys(dts)
+        if unique.size > 1:
+            pairs = [self(key * DT_RESOLUTION) for key in unique]
+            out = np.empty((inputs.shape[0] + 1, x0.size))
+            out[0] = x = x0
+            for k in range(inputs.shape[0]):
+                ad, bd = pairs[index[k]]
+                x = ad @ x + bd @ inputs[k]
+                out[k + 1] = x
+            return out
+        key = int(unique[0])
+        E, F, gc, g1 = self.blocks(key * DT_RESOLUTION)
+        if key not in self._powers:
+            self._powers[key] = matrix_powers(E)
+        powers = self._powers[key]
+        n = self.n
+        _, q, gamma, delta = self.theta
+        forcing = np.zeros((inputs.shape[0], n, 3))
+        forcing[:, :, 0] = np.outer(inputs[:, 0], gc[:, 0])
+        forcing[:, :, 1] = np.outer(inputs[:, 1], gc[:, 1])
+        columns = recurse(E, forcing, x0[n:].reshape(3, n).T, powers)  # (T, N, 3)
+        chat = columns @ np.array([q, gamma, delta])
+        s1_forcing = chat[:-1] @ F.T + (inputs * np.array([q, gamma])) @ g1.T
+        s1 = recurse(E, s1_forcing, x0[:n], powers)
+        return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
+            s1.shape[0], 4 * n
+        )
+
+
 @lru_cache(maxsize=64)
-def _sensitivity_system(model: ObserverModel, theta: tuple[float, ...]) -> DiscretisedLTI:
-    return model._build_sensitivity_system(theta)
+def _sensitivity_system(model: ObserverModel, theta: tuple[float, ...]) -> SensitivitySystem:
+    return SensitivitySystem(model, theta)
