@@ -172,8 +172,12 @@ def test_cell_soc_is_the_linear_rescaling(
     est = estimates["hull"]
     x0, x100 = ReducedModel(cell).soc_window
     for name in ("soc", "soc_lower", "soc_upper"):
+        rescaled = (getattr(est, name) - x0) / (x100 - x0)
         np.testing.assert_allclose(getattr(est, "cell_" + name),
-                                   (getattr(est, name) - x0) / (x100 - x0), rtol=1e-13)
+                                   np.clip(rescaled, 0.0, 1.0), rtol=1e-13)
+        # clipping to the physical range is flagged
+        outside = (rescaled < 0) | (rescaled > 1)
+        assert np.all(est.flags[outside] & sb.Flag.BOUNDS_CLIPPED)
     assert est.concentration.shape == (len(est), 30)
     np.testing.assert_allclose(est.radius[-1], cell.R_n, rtol=1e-15)
 

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from socbounds.errors import SocboundsError
 from socbounds.parameters import CellParameters
 from socbounds.plant import simulate
 from socbounds.profiles import Profile
@@ -137,3 +138,73 @@ def bench_plant(
         "ratio": pybamm_solve_s / socbounds_s,
         "voltage_rms_diff_mV": float(np.sqrt(np.mean(diff**2)) * 1e3),
     }
+
+
+def bench_estimator(
+    duration: float = 3600.0, repeats: int = 5, n_radial: int = 30, stream_samples: int = 2000
+) -> dict[str, Any]:
+    """Time the whole interval estimate, batch and streaming, on a 1 Hz drive profile.
+
+    The batch estimate covers the output inversion, the observer, its four
+    sensitivities and the bounds. Baselines run in the same process: the plant
+    simulation of the same profile, and a per-sample loop over the dense stacked
+    system (what one would write without the block structure).
+
+    Returns
+    -------
+    dict
+        ``batch_s`` (best of ``repeats``), ``stream_update_us`` (mean per update),
+        ``naive_loop_s`` and the ratios ``naive_loop_s / batch_s`` and
+        ``batch_s / plant_s``.
+    """
+    from socbounds.estimate import IntervalObserver, estimate
+    from socbounds.observer import ObserverModel, parse_theta
+
+    cell = CellParameters.perez2015()
+    profile = drive_profile(duration, cell.Q_nom)
+    truth = simulate(cell, profile, 0.75)
+    meas = truth.measure(2e-3, 0)
+    plant_s, _ = _best_of(repeats, lambda: simulate(cell, profile, 0.75))
+    estimate(cell, meas, n_radial=n_radial)  # discretise once (cached)
+    batch_s, _ = _best_of(repeats, lambda: estimate(cell, meas, n_radial=n_radial))
+
+    model = ObserverModel(cell, -5.0, n_radial)
+    system = model.sensitivity_system(parse_theta(None))
+    ad, bd = system(1.0)
+    inputs = np.stack([meas.current, meas.voltage], axis=1)
+
+    def naive_loop() -> np.ndarray:
+        x = model.initial_sensitivities(0.3)
+        for k in range(1, len(meas)):
+            x = ad @ x + bd @ inputs[k]
+        return x
+
+    naive_s, _ = _best_of(repeats, naive_loop)
+    observer = IntervalObserver(cell, n_radial=n_radial)
+    count = min(stream_samples, len(meas))
+    observer.update(meas.current[0], meas.voltage[0])
+    start = time.perf_counter()
+    for k in range(1, count):
+        observer.update(meas.current[k], meas.voltage[k], 1.0)
+    stream_us = (time.perf_counter() - start) / (count - 1) * 1e6
+    return {
+        "samples": len(meas),
+        "n_radial": n_radial,
+        "batch_s": batch_s,
+        "plant_s": plant_s,
+        "naive_loop_s": naive_s,
+        "stream_update_us": stream_us,
+        "naive_loop_over_batch": naive_s / batch_s,
+        "batch_over_plant": batch_s / plant_s,
+    }
+
+
+def run_all(duration: float = 3600.0, repeats: int = 5, pybamm: bool = True) -> dict[str, Any]:
+    """Every benchmark; PyBaMM's baseline only when asked for and installed."""
+    report: dict[str, Any] = {"estimator": bench_estimator(duration, repeats)}
+    if pybamm:
+        try:
+            report["plant"] = bench_plant(duration, max(1, repeats // 2))
+        except SocboundsError as exc:
+            report["plant"] = {"skipped": str(exc)}
+    return report

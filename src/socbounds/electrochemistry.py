@@ -13,21 +13,25 @@ open-circuit voltage, on charge above it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from socbounds.parameters import CellParameters
 
 
-def _kinetic_scale(k: float, c_e: float, c_max: float, a: float, area: float, thickness: float):
+def _kinetic_scale(
+    k: float, c_e: float, c_max: float, a: float, area: float, thickness: float
+) -> float:
     """Factor s with I/(2 a A L i0) = I / (s sqrt(x (1 - x)))."""
-    return 2.0 * a * area * thickness * k * np.sqrt(c_e) * c_max
+    return 2.0 * a * area * thickness * k * math.sqrt(c_e) * c_max
 
 
 def kinetic_scales(cell: CellParameters) -> tuple[float, float]:
     """The factors ``s_n, s_p`` [A] with ``I/(2 a A L i0) = I/(s sqrt(x(1-x)))``."""
     s_n = _kinetic_scale(cell.k_n, cell.c_e, cell.c_max_n, cell.a_n, cell.A, cell.L_n)
     s_p = _kinetic_scale(cell.k_p, cell.c_e, cell.c_max_p, cell.a_p, cell.A, cell.L_p)
-    return float(s_n), float(s_p)
+    return s_n, s_p
 
 
 def overpotentials(

@@ -38,7 +38,8 @@ class Flag(enum.IntFlag):
     #: h is not increasing at the inverted point (flat OCP plateaus under load):
     #: phi(V, I) is not unique there
     INVERSION_AMBIGUOUS = 2
-    #: a bound (or the estimate) left the physical stoichiometry range and was clipped
+    #: a bound (or the estimate) left the physical range (stoichiometry in [0, 1],
+    #: cell SOC in [0, 1]) and was clipped to it
     BOUNDS_CLIPPED = 4
 
 
@@ -178,9 +179,11 @@ class _Evaluator:
         c_max = model.cell.c_max_n
         self.c_range = (self.reduced.x_n_range[0] * c_max, self.reduced.x_n_range[1] * c_max)
 
-    def invert(self, voltage: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def invert(
+        self, voltage: np.ndarray, current: np.ndarray, guess: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``phi(V, I)`` and the inversion flags."""
-        c, clamped = self.reduced.phi(voltage, current)
+        c, clamped = self.reduced.phi(voltage, current, guess=guess)
         flags = np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
         flags |= np.where(
             ~clamped & (self.reduced.dh_dc(c, current) <= 0), Flag.INVERSION_AMBIGUOUS, 0
@@ -218,8 +221,11 @@ class _Evaluator:
             "flags": flags | np.where(clipped, Flag.BOUNDS_CLIPPED, 0),
             "concentration": chat / self.model.r,
         }
-        for key in ("soc", "soc_lower", "soc_upper"):
-            out["cell_" + key] = self.reduced.cell_soc(out[key])
+        cell_socs = self.reduced.cell_soc(socs_clipped)
+        cell_clipped = np.clip(cell_socs, 0.0, 1.0)
+        out["flags"] |= np.where((cell_clipped != cell_socs).any(0), Flag.BOUNDS_CLIPPED, 0)
+        for key, values in zip(("soc", "soc_lower", "soc_upper"), cell_clipped, strict=True):
+            out["cell_" + key] = values
         out["sensitivity"] = dict(zip(THETA_NAMES, sens @ w, strict=True))
         return out
 
@@ -236,7 +242,7 @@ def _settings(
     """Validate the estimator settings at the boundary."""
     if not isinstance(cell, CellParameters):
         raise ParameterError(f"cell must be CellParameters, got {type(cell).__name__}")
-    if not isinstance(soc0, int | float) or not 0.0 < soc0 < 1.0:
+    if not isinstance(soc0, Real) or not 0.0 < soc0 < 1.0:
         raise ParameterError(f"soc0 (observer initial paper SOC) must lie in (0, 1), got {soc0!r}")
     if mode not in MODES:
         raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
@@ -363,6 +369,8 @@ class IntervalObserver:
             raise ParameterError(
                 f"current and voltage must be finite, got {current!r}, {voltage!r}"
             )
+        # no warm start from the previous sample: where h is not monotone the root
+        # found depends on the start, and batch and streaming must agree
         y, flags = self._evaluator.invert(values[1:], values[:1])
         if self.samples:
             if dt is None or not np.isfinite(dt) or dt <= 0:

@@ -41,6 +41,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
+from numbers import Real
 
 import numpy as np
 from scipy.special import iv
@@ -92,7 +93,7 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
     for i, name in enumerate(THETA_NAMES):
         if name in theta:
             value = theta[name]
-            if not isinstance(value, int | float) or not np.isfinite(value):
+            if not isinstance(value, Real) or not np.isfinite(value):
                 raise ParameterError(f"theta[{name!r}] must be a finite number, got {value!r}")
             values[i] = float(value)
     if values[0] <= 0:
@@ -118,7 +119,7 @@ class ObserverModel:
     n_radial: int = 30
 
     def __post_init__(self) -> None:
-        if not isinstance(self.lam, int | float) or not np.isfinite(self.lam) or self.lam >= 0:
+        if not isinstance(self.lam, Real) or not np.isfinite(self.lam) or self.lam >= 0:
             raise ParameterError(f"lam must be a finite number < 0, got {self.lam!r}")
         if not isinstance(self.n_radial, int | np.integer) or self.n_radial < 4:
             raise ParameterError(f"n_radial must be an integer >= 4, got {self.n_radial!r}")

@@ -92,14 +92,21 @@ def _lfp_slope(y: np.ndarray) -> np.ndarray:
     return -0.020269 - 75.0 * np.exp(-150.0 * y) - 27.0 * np.exp(-30.0 * (1.0 - y))
 
 
+_GRAPHITE = AnalyticOCP(_graphite, _graphite_slope, name="graphite_Chen2020")
+_LFP = AnalyticOCP(_lfp, _lfp_slope, name="LFP_Afshar2017")
+
+
 def graphite_chen2020() -> AnalyticOCP:
-    """Graphite OCP of Chen et al. (2020), strictly decreasing on [0, 1]."""
-    return AnalyticOCP(_graphite, _graphite_slope, name="graphite_Chen2020")
+    """Graphite OCP of Chen et al. (2020), strictly decreasing on [0, 1].
+
+    One shared instance, so that cells built with the defaults compare equal.
+    """
+    return _GRAPHITE
 
 
 def lfp_afshar2017() -> AnalyticOCP:
     """LiFePO4 OCP of Afshar et al. (2017), strictly decreasing on [0, 1]."""
-    return AnalyticOCP(_lfp, _lfp_slope, name="LFP_Afshar2017")
+    return _LFP
 
 
 @dataclass(frozen=True, repr=False, eq=False)

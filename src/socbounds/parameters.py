@@ -14,6 +14,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import Any
 
 from socbounds.errors import ParameterError
@@ -127,7 +128,7 @@ class CellParameters:
         for attr in _PYBAMM_NAMES:
             value = getattr(self, attr)
             label = f"{attr} ({_PYBAMM_NAMES[attr]})"
-            if not isinstance(value, int | float) or not math.isfinite(value):
+            if not isinstance(value, Real) or not math.isfinite(value):
                 raise ParameterError(f"{label} must be a finite number, got {value!r}")
             if attr in _NON_NEGATIVE:
                 if value < 0:

@@ -19,6 +19,7 @@ Model -> discretise -> solve:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from numbers import Real
 
 import numpy as np
 import pandas as pd
@@ -274,7 +275,7 @@ def _initial_anode_stoichiometry(
     if not given:
         return 0.6
     (key, value), = given.items()
-    if not isinstance(value, int | float) or not np.isfinite(value):
+    if not isinstance(value, Real) or not np.isfinite(value):
         raise InputError(f"{key} must be a finite number, got {value!r}")
     if key == "rest_voltage":
         c, clamped = model.reduced.phi(np.array([value]), np.zeros(1))

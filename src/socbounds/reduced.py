@@ -125,7 +125,11 @@ class ReducedModel:
         return np.interp(v + self.cell.R_f * i - eta_p + eta_n, ocv, x_grid)
 
     def phi(
-        self, voltage: np.ndarray, current: np.ndarray, tol: float = 1e-9
+        self,
+        voltage: np.ndarray,
+        current: np.ndarray,
+        tol: float = 1e-9,
+        guess: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Invert the output: the anode surface concentration with ``h(c, I) = V``.
 
@@ -139,6 +143,9 @@ class ReducedModel:
             Terminal voltage [V] and current [A] (positive on discharge).
         tol : float
             Voltage tolerance [V].
+        guess : array_like, optional
+            Starting concentrations (e.g. the previous sample's, when streaming);
+            by default the open-circuit curve corrected for the overpotentials.
 
         Returns
         -------
@@ -155,7 +162,8 @@ class ReducedModel:
         hi = np.full(v.shape, self.x_n_range[1] * c_max)
         v_lo, v_hi = self.h(lo, i), self.h(hi, i)
         clamped = (v < v_lo) | (v > v_hi)
-        c = np.clip(self._initial_guess(v, i) * c_max, lo, hi)
+        start = self._initial_guess(v, i) * c_max if guess is None else guess
+        c = np.clip(start, lo, hi)
         dxp_dxn = -self.cell.anode_capacity / self.cell.cathode_capacity
         for _ in range(_MAX_ITERATIONS):
             x = c / c_max
