@@ -219,6 +219,41 @@ def reproduce(
 
 
 @app.command()
+def validate(
+    trials: Annotated[int, typer.Option(help="random true cells")] = 20,
+    profile: Annotated[str, typer.Option(help="pulse, udds (the paper's UDDSx2 when "
+                                              "present), a drive cycle or a CSV")] = "pulse",
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("validation"),
+    samples: Annotated[int, typer.Option(help="random parameter vectors in the hull")] = 256,
+    noise: Annotated[float, typer.Option(help="voltage noise std [V]")] = 2e-3,
+    burn_in: Annotated[float, typer.Option(help="score from this time on [s]")] = 600.0,
+    seed: Annotated[int, typer.Option(help="seed")] = 0,
+    full_box: Annotated[bool, typer.Option(
+        help="draw delta over the whole box, also where the voltage carries no SOC "
+             "information (anode stoichiometry above ~0.62)")] = False,
+) -> None:
+    """Monte Carlo coverage study: do the intervals contain the true SOC?"""
+    from rich.progress import Progress
+
+    from socbounds import validation as va
+    from socbounds.experiments import udds_profile
+    from socbounds.parameters import CellParameters
+
+    cell = CellParameters.perez2015()
+    prof = udds_profile(cell)[0] if profile.lower() == "udds" else resolve_profile(profile, cell)
+    window = va.FULL_WINDOW if full_box else va.OBSERVABLE_WINDOW
+    with Progress(console=console) as bar:
+        task = bar.add_task(f"validating on {prof.name}", total=trials)
+        result = va.run_validation(
+            trials, prof, cell, samples=samples, noise_std=noise, burn_in=burn_in, seed=seed,
+            window=window, progress=lambda k: bar.update(task, completed=k),
+        )
+    paths = va.write_validation(result, out)
+    console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    typer.echo(va.validation_table(result))
+
+
+@app.command()
 def cycles() -> None:
     """List the drive cycles that ship with socbounds."""
     from rich.table import Table

@@ -22,12 +22,17 @@ from numbers import Real
 import numpy as np
 import pandas as pd
 
-from socbounds.bounds import MODES, Bounds, integrated_interval, interval, sensitivity_ranking
+from socbounds.bounds import Bounds, integrated_interval, interval, sensitivity_ranking
+from socbounds.certified import CertifiedTerms, certified_terms
 from socbounds.errors import ParameterError
 from socbounds.measurement import Measurement
 from socbounds.observer import THETA_NAMES, ObserverModel, parse_theta
 from socbounds.parameters import CellParameters
 from socbounds.reduced import ReducedModel
+
+#: interval forms: the paper's symmetric bounds, the box hull of the linearisation,
+#: and the certified bounds of :mod:`socbounds.certified`
+MODES = ("paper", "hull", "certified")
 
 
 class Flag(enum.IntFlag):
@@ -95,6 +100,8 @@ class Estimate:
         Estimated anode concentration ``c_s`` [mol/m^3] at the grid radii ``radius``.
     mode, bounds, theta, lam
         The settings used.
+    certified : CertifiedTerms or None
+        In certified mode, the parts of the width (parameters, noise) and the bias.
     """
 
     time: np.ndarray
@@ -121,6 +128,7 @@ class Estimate:
     theta: dict[str, float] = field(default_factory=dict)
     lam: float = -5.0
     name: str = "estimate"
+    certified: CertifiedTerms | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return self.time.size
@@ -192,18 +200,33 @@ class _Evaluator:
         return c, flags
 
     def evaluate(
-        self, states: np.ndarray, current: np.ndarray, flags: np.ndarray
+        self,
+        states: np.ndarray,
+        current: np.ndarray,
+        flags: np.ndarray,
+        certified: CertifiedTerms | None = None,
     ) -> dict[str, np.ndarray]:
-        """Estimates and bounds from states of shape (samples, 4 N)."""
+        """Estimates and bounds from states of shape (samples, 4 N).
+
+        With ``certified`` terms the bounds are those, and the SOC and surface
+        estimates are corrected for the inversion bias they carry.
+        """
         n = self.model.n_radial
         sens = np.moveaxis(states.reshape(states.shape[0], 4, n), 1, 0)  # (4, T, N)
         _, q, gamma, delta = self.theta
         chat = q * sens[1] + gamma * sens[2] + delta * sens[3]
         w, c_max = self.weights, self.model.cell.c_max_n
-        soc = chat @ w
-        soc_lo, soc_hi = integrated_interval(soc, sens, w, self.theta, self.bounds, self.mode)
-        c_lo, c_hi = interval(chat[:, -1], sens[:, :, -1], self.theta, self.bounds, self.mode)
-        surf = np.stack([chat[:, -1], c_lo, c_hi])
+        soc, surface = chat @ w, chat[:, -1]
+        if certified is None:
+            mode = "hull" if self.mode == "certified" else self.mode
+            soc_lo, soc_hi = integrated_interval(soc, sens, w, self.theta, self.bounds, mode)
+            c_lo, c_hi = interval(surface, sens[:, :, -1], self.theta, self.bounds, mode)
+        else:
+            soc = soc - certified.bias
+            surface = surface - certified.surf_bias
+            soc_lo, soc_hi = certified.soc_lower, certified.soc_upper
+            c_lo, c_hi = certified.surf_lower, certified.surf_upper
+        surf = np.stack([surface, c_lo, c_hi])
         surf_clipped = np.clip(surf, *self.c_range)
         socs = np.stack([soc, soc_lo, soc_hi])
         socs_clipped = np.clip(socs, 0.0, 1.0)
@@ -262,6 +285,9 @@ def estimate(
     mode: str = "paper",
     theta: Mapping[str, float] | None = None,
     n_radial: int = 30,
+    noise_std: float = 2e-3,
+    confidence: float = 0.997,
+    model_error: float = 3e-3,
 ) -> Estimate:
     """Interval SOC estimate over a whole measurement (batch).
 
@@ -277,12 +303,21 @@ def estimate(
         Parameter box; default :meth:`Bounds.paper`.
     lam : float
         Backstepping target damping ``lambda < 0``.
-    mode : {"paper", "hull"}
-        Interval form, see :mod:`socbounds.bounds`.
+    mode : {"paper", "hull", "certified"}
+        Interval form: the paper's (eqs. 55-56), the box hull of the first-order
+        expansion (:mod:`socbounds.bounds`), or certified bounds that add the
+        eps nonlinearity, cross terms and the measurement noise
+        (:mod:`socbounds.certified`; the SOC estimate is then bias-corrected).
     theta : mapping, optional
         Observer parameters ``eps, q, gamma, delta`` (missing keys nominal = 1).
     n_radial : int
         Radial grid intervals of the observer.
+    noise_std : float
+        Voltage noise standard deviation [V] (certified mode only).
+    confidence : float
+        Two-sided confidence of the noise widening (certified mode only).
+    model_error : float
+        Allowance for the observer model's own SOC error (certified mode only).
 
     Returns
     -------
@@ -299,6 +334,19 @@ def estimate(
         model.initial_sensitivities(soc0), inputs, np.diff(measurement.time)
     )
     out = evaluator.evaluate(states, measurement.current, flags)
+    terms = None
+    if mode == "certified":
+        if not (np.isfinite(noise_std) and noise_std >= 0):
+            raise ParameterError(f"noise_std must be a non-negative number, got {noise_std!r}")
+        if not 0.0 < confidence < 1.0:
+            raise ParameterError(f"confidence must lie in (0, 1), got {confidence!r}")
+        if not (np.isfinite(model_error) and model_error >= 0):
+            raise ParameterError(f"model_error must be a non-negative number, got {model_error!r}")
+        start = model.initial_sensitivities(soc0).reshape(4, -1)[1:].T
+        terms = certified_terms(model, theta_arr, bounds, start, measurement.current,
+                                measurement.voltage, np.diff(measurement.time),
+                                out["voltage"], noise_std, confidence, model_error=model_error)
+        out = evaluator.evaluate(states, measurement.current, flags, terms)
     return Estimate(
         time=measurement.time,
         current=measurement.current,
@@ -309,6 +357,7 @@ def estimate(
         theta=dict(zip(THETA_NAMES, map(float, theta_arr), strict=True)),
         lam=float(lam),
         name=measurement.name,
+        certified=terms,
         **out,
     )
 
@@ -339,6 +388,11 @@ class IntervalObserver:
         theta: Mapping[str, float] | None = None,
         n_radial: int = 30,
     ) -> None:
+        if mode == "certified":
+            raise ParameterError(
+                "mode='certified' is batch-only (it needs the whole record): "
+                "use socbounds.estimate, or mode='hull' for streaming"
+            )
         self.model, self.theta, self.bounds = _settings(
             cell, soc0, bounds, lam, mode, theta, n_radial
         )

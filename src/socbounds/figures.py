@@ -128,3 +128,28 @@ def plot_ranking(
     ax.set_title(title or f"Sensitivity ranking over {len(normalised)} cycles", fontsize=10)
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+def plot_validation(summary: dict, path: str | Path) -> Path:
+    """Coverage and width (relative to the sampled hull) per interval mode."""
+    modes = list(summary["modes"])
+    coverage = [100 * summary["modes"][m]["coverage"] for m in modes]
+    worst = [100 * summary["modes"][m]["worst_trial_coverage"] for m in modes]
+    ratio = [summary["modes"][m]["width_ratio_to_sampled_hull"] for m in modes]
+    x = np.arange(len(modes))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    axes[0].bar(x - 0.2, coverage, 0.4, label="pooled")
+    axes[0].bar(x + 0.2, worst, 0.4, label="worst trial")
+    axes[0].axhline(99, color="k", ls="--", lw=0.8, label="99 %")
+    axes[0].set_xticks(x, modes)
+    axes[0].set_ylabel("true SOC inside the interval [%]")
+    axes[0].set_ylim(min(min(worst), 90) - 2, 100.5)
+    axes[0].legend(fontsize=8)
+    axes[1].bar(x, ratio, 0.5, color="tab:gray")
+    axes[1].axhline(1.0, color="k", lw=0.8)
+    axes[1].axhline(1.5, color="tab:red", ls="--", lw=0.8, label="aim 1.5x")
+    axes[1].set_xticks(x, modes)
+    axes[1].set_ylabel("mean width / sampled hull width")
+    axes[1].legend(fontsize=8)
+    fig.suptitle("Do the intervals contain the truth?", fontsize=10)
+    return _save(fig, path)

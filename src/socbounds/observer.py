@@ -295,23 +295,55 @@ class SensitivitySystem:
                 x = ad @ x + bd @ inputs[k]
                 out[k + 1] = x
             return out
-        key = int(unique[0])
-        E, F, gc, g1 = self.blocks(key * DT_RESOLUTION)
-        if key not in self._powers:
-            self._powers[key] = matrix_powers(E)
-        powers = self._powers[key]
+        E, F, _, g1 = self.blocks(unique[0] * DT_RESOLUTION)
         n = self.n
         _, q, gamma, delta = self.theta
-        forcing = np.zeros((inputs.shape[0], n, 3))
-        forcing[:, :, 0] = np.outer(inputs[:, 0], gc[:, 0])
-        forcing[:, :, 1] = np.outer(inputs[:, 1], gc[:, 1])
-        columns = recurse(E, forcing, x0[n:].reshape(3, n).T, powers)  # (T, N, 3)
+        columns = self.columns(x0[n:].reshape(3, n).T, inputs, dts)  # (T, N, 3)
         chat = columns @ np.array([q, gamma, delta])
         s1_forcing = chat[:-1] @ F.T + (inputs * np.array([q, gamma])) @ g1.T
-        s1 = recurse(E, s1_forcing, x0[:n], powers)
+        s1 = recurse(E, s1_forcing, x0[:n], self._powers_of(int(unique[0])))
         return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
             s1.shape[0], 4 * n
         )
+
+    def _powers_of(self, key: int) -> np.ndarray:
+        if key not in self._powers:
+            self._powers[key] = matrix_powers(self.blocks(key * DT_RESOLUTION)[0])
+        return self._powers[key]
+
+    def columns(self, start: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
+        """``S2, S3, S4`` as the columns of one ``N``-state recursion.
+
+        Parameters
+        ----------
+        start : ndarray, shape (N, 3)
+            Initial ``S2, S3, S4`` (normally ``0, 0, chat0``).
+        inputs : ndarray, shape (intervals, 2)
+            ``(I, phi)`` held over each interval.
+        dts : ndarray, shape (intervals,)
+
+        Returns
+        -------
+        ndarray, shape (intervals + 1, N, 3)
+            Since the observer is affine in ``(q, gamma, delta)``, ``chat = q S2 +
+            gamma S3 + delta S4`` for any of them at this ``eps``.
+        """
+        unique, index = interval_keys(dts)
+        blocks = [self.blocks(key * DT_RESOLUTION) for key in unique]
+        forcing = np.zeros((inputs.shape[0], self.n, 3))
+        if unique.size == 1:
+            gc = blocks[0][2]
+            forcing[:, :, 0] = np.outer(inputs[:, 0], gc[:, 0])
+            forcing[:, :, 1] = np.outer(inputs[:, 1], gc[:, 1])
+            return recurse(blocks[0][0], forcing, start, self._powers_of(int(unique[0])))
+        out = np.empty((inputs.shape[0] + 1, self.n, 3))
+        out[0] = x = start
+        for k in range(inputs.shape[0]):
+            E, _, gc, _ = blocks[index[k]]
+            x = E @ x
+            x[:, :2] += gc * inputs[k]
+            out[k + 1] = x
+        return out
 
 
 @lru_cache(maxsize=64)
