@@ -30,6 +30,7 @@ console = Console(stderr=True)
 class Mode(StrEnum):
     paper = "paper"
     hull = "hull"
+    certified = "certified"
 
 
 class Sign(StrEnum):
@@ -41,6 +42,8 @@ class Experiment(StrEnum):
     pulse = "pulse"
     udds = "udds"
     ranking = "ranking"
+    measured = "measured"
+    mismatch = "mismatch"
     all = "all"
 
 
@@ -187,35 +190,64 @@ def reproduce(
     out: Annotated[Path, typer.Option(help="output folder")] = Path("results"),
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
 ) -> None:
-    """Reproduce the paper's experiments: figures, metrics.json and a markdown table."""
+    """Reproduce the paper's experiments: figures, metrics.json and a markdown table.
+
+    Beyond the paper: ``measured`` runs the estimator on the paper's measured cell
+    voltage (needs the reference data), ``mismatch`` on a PyBaMM DFN of the cell
+    (needs PyBaMM). ``all`` runs everything available.
+    """
     from socbounds import experiments as ex
 
-    names = ["pulse", "udds", "ranking"] if experiment is Experiment.all else [experiment.value]
-    done = []
+    names = ([e.value for e in Experiment if e is not Experiment.all]
+             if experiment is Experiment.all else [experiment.value])
+    done, notes = [], []
     for name in names:
         target = out / name if experiment is Experiment.all else out
-        with console.status(f"reproducing {name} ..."):
-            if name == "ranking":
-                from socbounds.ranking import run_ranking, write_ranking
-
-                result = run_ranking(mode=mode.value)
-                paths = write_ranking(result, target)
-            else:
-                exp = ex.run_experiment(name, mode=mode.value)
-                paths = ex.write_experiment(exp, target)
-                done.append(exp)
+        try:
+            with console.status(f"reproducing {name} ..."):
+                paths = _reproduce_one(name, mode.value, target, done)
+        except SocboundsError as exc:
+            if experiment is not Experiment.all:
+                raise
+            notes.append(f"- {name}: not run ({exc})")
+            console.print(f"{name}: skipped: {exc}")
+            continue
         console.print(f"{name}: wrote " + ", ".join(str(p) for p in paths.values()))
     if experiment is Experiment.all:
         summary = out / "summary.md"
         text = "# socbounds: reproduction of Perez & Moura (2015)\n\n" + ex.metrics_table(done)
-        ranking_table = out / "ranking" / "ranking.md"
-        if ranking_table.is_file():
-            text += "\n" + ranking_table.read_text()
+        for extra in ("ranking/ranking.md", "measured/measured.md", "mismatch/mismatch.md"):
+            if (out / extra).is_file():
+                text += "\n" + (out / extra).read_text()
+        if notes:
+            text += "\n## Not run\n\n" + "\n".join(notes) + "\n"
         summary.write_text(text)
         console.print(f"wrote {summary}")
     for exp in done:
         typer.echo(json.dumps({exp.name: {k: exp.metrics[k] for k in (
             "soc_within_1pct_s", "voltage_within_3mV_s", "coverage", "rank")}}))
+
+
+def _reproduce_one(name: str, mode: str, target: Path, done: list) -> dict[str, Path]:
+    from socbounds import experiments as ex
+
+    if name == "ranking":
+        from socbounds.ranking import run_ranking, write_ranking
+
+        return write_ranking(run_ranking(mode=mode), target)
+    if name == "measured":
+        return ex.write_study(ex.run_measured(), "measured", target)
+    if name == "mismatch":
+        try:
+            study = ex.run_dfn_mismatch()
+        except SocboundsError:
+            raise
+        except Exception as exc:  # a third-party solver failure, reported in one line
+            raise SocboundsError(f"PyBaMM's DFN failed: {str(exc).splitlines()[0]}") from None
+        return ex.write_study(study, "mismatch", target)
+    exp = ex.run_experiment(name, mode=mode)
+    done.append(exp)
+    return ex.write_experiment(exp, target)
 
 
 @app.command()

@@ -221,3 +221,138 @@ def write_experiment(exp: Experiment, out_dir: str | Path) -> dict[str, Path]:
     header = f"# Reproduction: {exp.name}\n\nCurrent: {exp.source}.\n\n"
     paths["table"].write_text(header + metrics_table([exp]))
     return paths
+
+
+# -- beyond the paper: model mismatch and measured data ----------------------------
+
+COMPARED_MODES = ("paper", "hull", "certified")
+
+
+def _mode_metrics(time, reference, measurement, cell) -> dict[str, dict[str, Any]]:
+    results = {}
+    for mode in COMPARED_MODES:
+        est = estimate(cell, measurement, OBSERVER_SOC0, lam=LAMBDA, mode=mode)
+        m = convergence_metrics(time, reference, est)
+        after = time - time[0] >= 600.0
+        inside = (reference >= est.soc_lower) & (reference <= est.soc_upper)
+        m["coverage_after_10min"] = float(inside[after].mean())
+        m["rmse_after_10min"] = float(np.sqrt(np.mean((est.soc - reference)[after] ** 2)))
+        results[mode] = {"metrics": m, "estimate": est}
+    return results
+
+
+def run_dfn_mismatch(cell: CellParameters | None = None) -> dict[str, Any]:
+    """The estimator on voltage simulated by PyBaMM's DFN of the same cell (UDDS x2).
+
+    The DFN adds electrolyte transport and a distribution of particles across each
+    electrode to the SPM the observer is built on; the true SOC is the DFN's average
+    negative particle stoichiometry. Needs PyBaMM (``pip install socbounds[pybamm]``).
+    """
+    from socbounds.pybamm_interop import simulate_pybamm
+
+    cell = cell or CellParameters.perez2015()
+    profile, source = udds_profile(cell)
+    dfn = simulate_pybamm(cell, profile, PLANT_SOC0, model="DFN")
+    time = profile.time
+    truth = dfn["Average negative particle stoichiometry"].to_numpy()
+    voltage = dfn["Voltage [V]"].to_numpy()
+    noise = np.random.default_rng(SEED).normal(0.0, NOISE_STD, voltage.shape)
+    from socbounds.measurement import Measurement
+
+    meas = Measurement(time, profile.current, voltage + noise, f"{profile.name} (DFN)")
+    spm = simulate(cell, profile, PLANT_SOC0)
+    results = _mode_metrics(time, truth, meas, cell)
+    return {
+        "profile": profile.name,
+        "profile_source": source,
+        "truth": truth,
+        "time": time,
+        "voltage_dfn_minus_spm_mV": {
+            "rms": float(np.sqrt(np.mean((voltage - spm.voltage) ** 2)) * 1e3),
+            "max": float(np.abs(voltage - spm.voltage).max() * 1e3),
+        },
+        "results": results,
+    }
+
+
+def run_measured(path: str | Path | None = None, cell: CellParameters | None = None):
+    """The estimator on the paper's measured UDDS x2 cell voltage.
+
+    The reference is coulomb counting from the paper SOC implied by the initial
+    rest voltage (inverse OCV at zero current): ``SOC_cc(t) = x0 - int I dt /
+    (F eps_s_n L_n A c_max_n)``.
+    """
+    from socbounds.measurement import Measurement
+    from socbounds.parameters import FARADAY
+    from socbounds.reduced import ReducedModel
+
+    cell = cell or CellParameters.perez2015()
+    if path is None:
+        shared = find_shared_data()
+        path = shared / "paper-currents" / "UDDSx2.csv" if shared else None
+    if path is None or not Path(path).is_file():
+        raise InputError(
+            "the measured-data study needs ../shared/data/paper-currents/UDDSx2.csv "
+            "(a measured cell voltage); it is not shipped with socbounds"
+        )
+    meas = Measurement.from_csv(path, "t_s", "I_A_positive_discharge", "V_V",
+                                name="UDDSx2 measured")
+    c0, clamped = ReducedModel(cell).phi(meas.voltage[:1], np.zeros(1))
+    if clamped[0]:
+        raise InputError(f"initial voltage {meas.voltage[0]:.4f} V is outside the OCV range")
+    x0 = float(c0[0] / cell.c_max_n)
+    charge = np.concatenate([[0.0], np.cumsum(meas.current[1:] * np.diff(meas.time))])
+    reference = x0 - charge / (FARADAY * cell.anode_capacity)
+    results = _mode_metrics(meas.time, reference, meas, cell)
+    return {
+        "path": str(path),
+        "initial_rest_voltage_V": float(meas.voltage[0]),
+        "initial_paper_soc_from_ocv": x0,
+        "time": meas.time,
+        "truth": reference,
+        "results": results,
+    }
+
+
+def summarise_study(study: dict[str, Any]) -> dict[str, Any]:
+    """The JSON-able part of :func:`run_dfn_mismatch` / :func:`run_measured`."""
+    out = {k: v for k, v in study.items() if k not in ("truth", "time", "results")}
+    out["modes"] = {mode: r["metrics"] for mode, r in study["results"].items()}
+    return out
+
+
+def write_study(study: dict[str, Any], name: str, out_dir: str | Path) -> dict[str, Path]:
+    """Write ``<name>.json`` and ``<name>.png`` (truth or reference against the estimates)."""
+    from socbounds.figures import plot_study
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / f"{name}.json", "figure": out / f"{name}.png",
+             "table": out / f"{name}.md"}
+    summary = summarise_study(study)
+    paths["json"].write_text(json.dumps(summary, indent=2) + "\n")
+    plot_study(study, paths["figure"], STUDY_TITLES.get(name, name))
+    paths["table"].write_text(study_table(summary, name))
+    return paths
+
+
+STUDY_TITLES = {
+    "measured": "Measured cell voltage (paper's UDDSx2) against coulomb counting",
+    "mismatch": "PyBaMM DFN as the true cell (model mismatch)",
+}
+
+
+def study_table(summary: dict[str, Any], name: str) -> str:
+    """Markdown: per mode, SOC error and how often the reference is inside the interval."""
+    lines = [f"## {STUDY_TITLES.get(name, name)}", "",
+             "| mode | SOC first within 1 % | RMS SOC error after 10 min | "
+             "reference inside the interval after 10 min | mean width |",
+             "|---|---|---|---|---|"]
+    for mode, m in summary["modes"].items():
+        width = m["mean_width_after"]
+        lines.append(
+            f"| {mode} | {_fmt_minutes(m['soc_within_1pct_s'])} | "
+            f"{100 * m['rmse_after_10min']:.2f} % | {100 * m['coverage_after_10min']:.1f} % | "
+            f"{'-' if width is None else f'{100 * width:.1f} %'} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -153,3 +153,30 @@ def plot_validation(summary: dict, path: str | Path) -> Path:
     axes[1].legend(fontsize=8)
     fig.suptitle("Do the intervals contain the truth?", fontsize=10)
     return _save(fig, path)
+
+
+def plot_study(study: dict, path: str | Path, title: str) -> Path:
+    """Reference SOC against the interval estimate of each mode, and the measured voltage."""
+    minutes = (study["time"] - study["time"][0]) / 60
+    results = study["results"]
+    fig, axes = plt.subplots(len(results) + 1, 1, figsize=(8, 3 + 2.2 * len(results)),
+                             sharex=True)
+    for ax, (mode, r) in zip(axes, results.items(), strict=False):
+        est = r["estimate"]
+        ax.fill_between(minutes, est.soc_lower, est.soc_upper, color="tab:blue", alpha=0.2,
+                        label=f"interval ({mode})")
+        ax.plot(minutes, study["truth"], "k", lw=1.2, label="reference")
+        ax.plot(minutes, est.soc, "tab:blue", lw=0.9, label="estimate")
+        cov = r["metrics"]["coverage_after_10min"]
+        ax.set_title(f"{mode}: reference inside {100 * cov:.1f} % after 10 min, RMS error "
+                     f"{100 * r['metrics']['rmse_after_10min']:.2f} %", fontsize=9, loc="left")
+        ax.set_ylabel("paper SOC [-]")
+        ax.legend(fontsize=7, loc="upper right")
+    est = next(iter(results.values()))["estimate"]
+    axes[-1].plot(minutes, est.measured_voltage, color="0.5", lw=0.6, label="measured")
+    axes[-1].plot(minutes, est.voltage, "tab:blue", lw=0.8, label="estimate")
+    axes[-1].set_ylabel("voltage [V]")
+    axes[-1].set_xlabel("time [min]")
+    axes[-1].legend(fontsize=7)
+    axes[0].figure.suptitle(title, fontsize=10)
+    return _save(fig, path)

@@ -1,0 +1,54 @@
+"""Beyond the paper: the estimator on the paper's measured cell voltage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import socbounds as sb
+from socbounds import experiments as ex
+from socbounds.parameters import FARADAY
+
+
+@pytest.fixture(scope="module")
+def measured():
+    from conftest import shared_data_path
+
+    path = shared_data_path("paper-currents", "UDDSx2.csv")
+    return ex.run_measured(path)
+
+
+def test_measured_study_reports_every_mode(measured) -> None:
+    summary = ex.summarise_study(measured)
+    assert set(summary["modes"]) == {"paper", "hull", "certified"}
+    for mode, m in summary["modes"].items():
+        print(f"\n{mode}: RMS {m['rmse_after_10min']:.4f}, inside "
+              f"{m['coverage_after_10min']:.3f}, width {m['mean_width_after']:.3f}")
+        assert 0.0 <= m["coverage_after_10min"] <= 1.0
+        assert np.isfinite(m["rmse_after_10min"])
+    # the certified interval is wider and contains the reference at least as often
+    modes = summary["modes"]
+    assert modes["certified"]["mean_width_after"] > modes["hull"]["mean_width_after"]
+    assert modes["certified"]["coverage_after_10min"] >= modes["hull"]["coverage_after_10min"]
+
+
+def test_reference_is_coulomb_counting_from_the_rest_voltage(measured) -> None:
+    cell = sb.CellParameters.perez2015()
+    x0 = measured["initial_paper_soc_from_ocv"]
+    assert float(sb.ReducedModel(cell).ocv(x0)) == pytest.approx(
+        measured["initial_rest_voltage_V"], abs=1e-8)
+    est = measured["results"]["hull"]["estimate"]
+    charge = np.sum(est.current[1:] * np.diff(est.time))
+    drop = measured["truth"][0] - measured["truth"][-1]
+    assert drop == pytest.approx(charge / (FARADAY * cell.anode_capacity), rel=1e-12)
+
+
+def test_measured_study_needs_the_data(tmp_path) -> None:
+    with pytest.raises(sb.SocboundsError, match="UDDSx2"):
+        ex.run_measured(tmp_path / "missing.csv")
+
+
+def test_study_files(measured, tmp_path) -> None:
+    paths = ex.write_study(measured, "measured", tmp_path)
+    assert paths["figure"].read_bytes()[:4] == b"\x89PNG"
+    assert "coulomb" in paths["table"].read_text()
