@@ -17,6 +17,38 @@ from socbounds.errors import InputError
 
 #: sign conventions accepted by the importers: what a positive value in the file means
 SIGNS = {"discharge": 1.0, "charge": -1.0}
+#: how the importers recognise a signal's column when it is not named
+COLUMN_KEYS = {
+    "time": ("time", "t_s", "t"),
+    "current": ("current", "i_a", "i"),
+    "voltage": ("voltage", "v_v", "v", "terminal voltage"),
+}
+
+
+def read_signals(
+    path: str | Path, columns: dict[str, str | None], sign: str = "discharge"
+) -> dict[str, np.ndarray]:
+    """Numeric signals from a CSV file, the current signed positive on discharge.
+
+    Parameters
+    ----------
+    path : str or Path
+        CSV with a header row.
+    columns : dict
+        Signal (``"time"``, ``"current"``, ``"voltage"``) -> column name, or None to
+        find it by :data:`COLUMN_KEYS`.
+    sign : {"discharge", "charge"}
+        What a positive current in the file means.
+    """
+    factor = sign_factor(sign)
+    frame = read_csv(path)
+    signals = {}
+    for signal, column in columns.items():
+        column = column or find_column(frame, path, COLUMN_KEYS[signal], signal)
+        signals[signal] = numeric_column(frame, column, path)
+    if "current" in signals:
+        signals["current"] = factor * signals["current"]
+    return signals
 
 
 def sign_factor(sign: str) -> float:

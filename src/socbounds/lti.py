@@ -99,6 +99,22 @@ def recurse(
     return states[: intervals + 1].reshape(intervals + 1, n, *tail)
 
 
+def step_through(
+    maps: list[tuple[np.ndarray, np.ndarray]],
+    index: np.ndarray,
+    x0: np.ndarray,
+    inputs: np.ndarray,
+) -> np.ndarray:
+    """States of ``x[k+1] = Ad x[k] + Bd u[k]`` with ``(Ad, Bd) = maps[index[k]]``."""
+    out = np.empty((inputs.shape[0] + 1, *x0.shape))
+    out[0] = x = x0
+    for k in range(inputs.shape[0]):
+        ad, bd = maps[index[k]]
+        x = ad @ x + bd @ inputs[k]
+        out[k + 1] = x
+    return out
+
+
 class DiscretisedLTI:
     """Cache of ``(Ad, Bd)`` per sample interval for ``dx/dt = A x + B u``.
 
@@ -177,11 +193,4 @@ class DiscretisedLTI:
             ad, bd = self(dt)
             forcing = np.einsum("ij,kj...->ki...", bd, inputs)
             return recurse(ad, forcing, x0, self.powers(dt))
-        pairs = [self(key * DT_RESOLUTION) for key in unique]
-        out = np.empty((inputs.shape[0] + 1, *x0.shape))
-        out[0] = x = x0
-        for k in range(inputs.shape[0]):
-            ad, bd = pairs[index[k]]
-            x = ad @ x + bd @ inputs[k]
-            out[k + 1] = x
-        return out
+        return step_through([self(key * DT_RESOLUTION) for key in unique], index, x0, inputs)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.dataio import find_column, numeric_column, read_csv, sign_factor
+from socbounds.dataio import read_signals
 from socbounds.profiles import check_time_and_values
 
 
@@ -76,15 +76,7 @@ class Measurement:
         sign : {"discharge", "charge"}
             What a positive current in the file means.
         """
-        frame = read_csv(path)
-        t_col = time_column or find_column(frame, path, ("time", "t_s", "t"), "time")
-        i_col = current_column or find_column(frame, path, ("current", "i_a", "i"), "current")
-        v_col = voltage_column or find_column(
-            frame, path, ("voltage", "v_v", "v", "terminal voltage"), "voltage"
-        )
-        return cls(
-            numeric_column(frame, t_col, path),
-            sign_factor(sign) * numeric_column(frame, i_col, path),
-            numeric_column(frame, v_col, path),
-            name or Path(path).stem,
-        )
+        columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
+        signals = read_signals(path, columns, sign)
+        return cls(signals["time"], signals["current"], signals["voltage"],
+                   name or Path(path).stem)

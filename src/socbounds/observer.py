@@ -47,7 +47,14 @@ import numpy as np
 from scipy.special import iv
 
 from socbounds.errors import ParameterError
-from socbounds.lti import DT_RESOLUTION, DiscretisedLTI, interval_keys, matrix_powers, recurse
+from socbounds.lti import (
+    DT_RESOLUTION,
+    DiscretisedLTI,
+    interval_keys,
+    matrix_powers,
+    recurse,
+    step_through,
+)
 from socbounds.parameters import CellParameters
 
 #: the uncertain observer parameters, in the paper's order
@@ -287,14 +294,7 @@ class SensitivitySystem:
         """
         unique, index = interval_keys(dts)
         if unique.size > 1:
-            pairs = [self(key * DT_RESOLUTION) for key in unique]
-            out = np.empty((inputs.shape[0] + 1, x0.size))
-            out[0] = x = x0
-            for k in range(inputs.shape[0]):
-                ad, bd = pairs[index[k]]
-                x = ad @ x + bd @ inputs[k]
-                out[k + 1] = x
-            return out
+            return step_through([self(key * DT_RESOLUTION) for key in unique], index, x0, inputs)
         E, F, _, g1 = self.blocks(unique[0] * DT_RESOLUTION)
         n = self.n
         _, q, gamma, delta = self.theta

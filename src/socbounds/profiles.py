@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.dataio import find_column, numeric_column, read_csv, sign_factor
+from socbounds.dataio import read_signals
 from socbounds.errors import InputError
 
 
@@ -145,11 +145,5 @@ class Profile:
             What a positive current in the file means. Cycler logs are often
             positive on charge: pass ``sign="charge"`` for those.
         """
-        frame = read_csv(path)
-        t_col = time_column or find_column(frame, path, ("time", "t_s", "t"), "time")
-        i_col = current_column or find_column(frame, path, ("current", "i_a", "i"), "current")
-        return cls(
-            numeric_column(frame, t_col, path),
-            sign_factor(sign) * numeric_column(frame, i_col, path),
-            name or Path(path).stem,
-        )
+        signals = read_signals(path, {"time": time_column, "current": current_column}, sign)
+        return cls(signals["time"], signals["current"], name or Path(path).stem)
