@@ -27,8 +27,9 @@ def test_bench_estimator_ratios() -> None:
     report = bench_estimator(repeats=3, stream_samples=500)
     print(
         f"\nestimate 1 h at 1 Hz: {report['batch_s'] * 1e3:.1f} ms batch "
-        f"({report['naive_loop_over_batch']:.1f}x faster than a dense per-sample loop, "
-        f"{report['batch_over_plant']:.2f}x the plant simulation); streaming "
+        f"({report['batch_over_plant']:.2f}x the plant simulation; its propagation "
+        f"{report['naive_loop_over_propagate']:.1f}x faster than a dense per-sample loop); "
+        f"streaming "
         f"{report['stream_update_us']:.0f} us per update"
     )
-    assert math.isfinite(report["naive_loop_over_batch"]) and report["batch_s"] > 0
+    assert math.isfinite(report["naive_loop_over_propagate"]) and report["batch_s"] > 0

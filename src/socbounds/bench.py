@@ -147,15 +147,16 @@ def bench_estimator(
 
     The batch estimate covers the output inversion, the observer, its four
     sensitivities and the bounds. Baselines run in the same process: the plant
-    simulation of the same profile, and a per-sample loop over the dense stacked
-    system (what one would write without the block structure).
+    simulation of the same profile, and, against the propagation of the stacked
+    system alone (``propagate_s``), a per-sample loop over its dense discrete maps
+    (what one would write without the block structure).
 
     Returns
     -------
     dict
         ``batch_s`` (best of ``repeats``), ``stream_update_us`` (mean per update),
-        ``naive_loop_s`` and the ratios ``naive_loop_s / batch_s`` and
-        ``batch_s / plant_s``.
+        ``propagate_s``, ``naive_loop_s`` and the ratios ``naive_loop_over_propagate``
+        and ``batch_over_plant``.
     """
     from socbounds.estimate import IntervalObserver, estimate
     from socbounds.observer import ObserverModel, parse_theta
@@ -172,9 +173,12 @@ def bench_estimator(
     system = model.sensitivity_system(parse_theta(None))
     ad, bd = system(1.0)
     inputs = np.stack([meas.current, meas.voltage], axis=1)
+    x0 = model.initial_sensitivities(0.3)
+    dts = np.diff(meas.time)
+    propagate_s, _ = _best_of(repeats, lambda: system.propagate(x0, inputs[1:], dts))
 
     def naive_loop() -> np.ndarray:
-        x = model.initial_sensitivities(0.3)
+        x = x0
         for k in range(1, len(meas)):
             x = ad @ x + bd @ inputs[k]
         return x
@@ -192,9 +196,10 @@ def bench_estimator(
         "n_radial": n_radial,
         "batch_s": batch_s,
         "plant_s": plant_s,
+        "propagate_s": propagate_s,
         "naive_loop_s": naive_s,
         "stream_update_us": stream_us,
-        "naive_loop_over_batch": naive_s / batch_s,
+        "naive_loop_over_propagate": naive_s / propagate_s,
         "batch_over_plant": batch_s / plant_s,
     }
 
