@@ -246,21 +246,43 @@ def run_dfn_mismatch(cell: CellParameters | None = None) -> dict[str, Any]:
 
     The DFN adds electrolyte transport and a distribution of particles across each
     electrode to the SPM the observer is built on; the true SOC is the DFN's average
-    negative particle stoichiometry. Needs PyBaMM (``pip install socbounds[pybamm]``).
+    negative particle stoichiometry. The DFN is the same cell: every parameter
+    socbounds has, PyBaMM's ``Prada2013`` values only for the electrolyte,
+    porosities, Bruggeman exponents and electrode conductivities
+    (:func:`socbounds.pybamm_interop.parameter_values`). Its voltage, with the
+    experiments' 2 mV noise (seed 0), is what the observer measures. Needs PyBaMM
+    (``pip install socbounds[pybamm]``); the DFN solve takes about 30 s.
+
+    Returns
+    -------
+    dict
+        ``profile``, ``profile_source``; ``time`` and ``truth`` (DFN average
+        negative particle stoichiometry) per sample; ``voltage_dfn_minus_spm_mV``
+        (``rms``, ``max`` of the DFN minus socbounds' SPM plant, noise-free);
+        ``dfn_solve_s``; ``settings``; ``results[mode]`` for ``paper``, ``hull``,
+        ``certified``: ``metrics`` (:func:`convergence_metrics` plus
+        ``coverage_after_10min``, ``rmse_after_10min``) and the ``estimate``.
     """
+    import time as _time
+
+    from socbounds.errors import SocboundsError
+    from socbounds.measurement import Measurement
     from socbounds.pybamm_interop import simulate_pybamm
 
     cell = cell or CellParameters.perez2015()
     profile, source = udds_profile(cell)
+    start = _time.perf_counter()
     dfn = simulate_pybamm(cell, profile, PLANT_SOC0, model="DFN")
+    dfn_solve_s = _time.perf_counter() - start
     time = profile.time
     truth = dfn["Average negative particle stoichiometry"].to_numpy()
     voltage = dfn["Voltage [V]"].to_numpy()
+    if not (np.all(np.isfinite(truth)) and np.all(np.isfinite(voltage))):
+        raise SocboundsError("PyBaMM's DFN returned a non-finite voltage or stoichiometry")
     noise = np.random.default_rng(SEED).normal(0.0, NOISE_STD, voltage.shape)
-    from socbounds.measurement import Measurement
-
     meas = Measurement(time, profile.current, voltage + noise, f"{profile.name} (DFN)")
     spm = simulate(cell, profile, PLANT_SOC0)
+    diff = voltage - spm.voltage
     results = _mode_metrics(time, truth, meas, cell)
     return {
         "profile": profile.name,
@@ -268,8 +290,18 @@ def run_dfn_mismatch(cell: CellParameters | None = None) -> dict[str, Any]:
         "truth": truth,
         "time": time,
         "voltage_dfn_minus_spm_mV": {
-            "rms": float(np.sqrt(np.mean((voltage - spm.voltage) ** 2)) * 1e3),
-            "max": float(np.abs(voltage - spm.voltage).max() * 1e3),
+            "rms": float(np.sqrt(np.mean(diff**2)) * 1e3),
+            "max": float(np.abs(diff).max() * 1e3),
+        },
+        "dfn_solve_s": float(dfn_solve_s),
+        "settings": {
+            "plant": "PyBaMM DFN, contact resistance, 40 volumes per particle, "
+                     "20 per electrode/separator, IDAKLU rtol=atol=1e-8",
+            "plant_soc0": PLANT_SOC0,
+            "observer_soc0": OBSERVER_SOC0,
+            "lambda": LAMBDA,
+            "noise_std_V": NOISE_STD,
+            "seed": SEED,
         },
         "results": results,
     }

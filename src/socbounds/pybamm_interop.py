@@ -21,9 +21,27 @@ What maps to what (``spec/MODEL.md`` §2-3):
 - the current is a step function honouring the :class:`~socbounds.Profile`
   convention (sample ``k``'s current over ``(t_{k-1}, t_k]``): a linear
   :class:`pybamm.Interpolant` through doubled nodes, ``I_k`` at ``t_{k-1} + 1 us``
-  and at ``t_k`` (:func:`step_current_nodes`), and the IDAKLU solver is given every
-  sample time as a stop time, so it restarts at each step instead of stepping
-  across it.
+  and at ``t_k`` (:func:`step_current_nodes`). The IDAKLU solver stops at every
+  sample time; for the DFN also at the end of every 1 us ramp
+  (:func:`solver_stop_times`), where it re-initialises the algebraic variables, so
+  each held current is integrated from a state consistent with it. The outputs
+  are read at the sample times only.
+
+Why the DFN needs more than the SPM (:meth:`PyBaMMRun.make_solver`): the SPM is an
+ODE, but the DFN is a DAE whose electrolyte and electrode potentials are algebraic
+variables. At a current step they jump, within the 1 us ramp, by the change in
+overpotential and ohmic drop (tens of mV). IDA's local error test includes the
+algebraic variables by default; the BDF predictor extrapolates the old potentials,
+so the estimated error of any step touching the ramp is the whole jump, far above
+``rtol |phi|`` (1e-8 x 3 V): IDA cuts the step until it gives up (``IDA_ERR_FAIL``
+/ ``IDA_BAD_K`` at ``t = 0`` on the first step of a pulse; CasadiSolver's "Maximum
+number of decreased steps" on UDDS). The algebraic variables are therefore
+excluded from the error test (IDAKLU ``"suppress_algebraic_error"``, SUNDIALS
+``IDASetSuppressAlg``): for this index-1 DAE they are determined by the
+differential states and the current through the algebraic equations, which the
+Newton corrector solves at every step, so their accuracy follows from that of the
+error-controlled differential states (particle and electrolyte concentrations).
+The option has no effect on the SPM, which has no algebraic variables.
 
 PyBaMM's constants are CODATA: ``F = 96485.332 C/mol`` (socbounds uses 96487, as the
 paper's authors did: a relative difference of 1.7e-5, a few microvolts over a
@@ -150,6 +168,32 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
         where socbounds would not; ``"Current function [A]"`` is left as in
         ``Prada2013`` (1C).
 
+    Notes
+    -----
+    From socbounds (:class:`~socbounds.parameters.CellParameters`): thicknesses
+    ``L_n, L_sep, L_p``, electrode area ``A``, particle radii, active material
+    fractions ``eps_s``, solid diffusivities, ``c_max``, the electrolyte
+    concentration ``c_e`` (the DFN's *initial*, uniform value; its kinetics use the
+    local concentration in the same ``i0`` formula), rate constants ``k_n, k_p``,
+    ``alpha``, ``R_f``, ``T``, the OCPs (no entropic term), the lithium inventory
+    (through the initial cathode stoichiometry) and ``Q_nom``.
+
+    PyBaMM's ``Prada2013`` defaults, for what socbounds does not define (the SPM
+    uses none of them; the DFN uses those marked *):
+
+    - electrolyte*: diffusivity ``2e-10 m^2/s``, conductivity
+      ``electrolyte_conductivity_Prada2013(c_e, T)``, cation transference number
+      0.36, thermodynamic factor 1;
+    - porosities* (electrolyte volume fractions): negative 0.36, separator 0.45,
+      positive 0.426 (with socbounds' ``eps_s`` the rest, 0.259 and 0.094, is
+      inert); Bruggeman exponents* 1.5 for electrolyte and electrode;
+    - electrode conductivities*: negative 215 S/m, positive 0.33795 S/m;
+    - double-layer capacities 0.2 F/m^2 and all thermal parameters (unused: no
+      ``"surface form"``, isothermal model).
+
+    On UDDS x2 (peaks 6.7C) these keep the DFN's electrolyte between about 895
+    and 1160 mol/m^3: no depletion.
+
     Raises
     ------
     SocboundsError
@@ -238,6 +282,24 @@ def step_current_nodes(profile: Profile, ramp: float = STEP_RAMP) -> tuple[np.nd
     return np.concatenate(times), np.concatenate(values)
 
 
+def solver_stop_times(profile: Profile, ramp: float = STEP_RAMP) -> np.ndarray:
+    """Where the solver stops and re-initialises: every sample time and ramp end.
+
+    With the nodes of :func:`step_current_nodes`, the current is smooth on
+    ``[t_{k-1} + ramp, t_k]`` and ramps on ``[t_{k-1}, t_{k-1} + ramp]``; stopping
+    at both ends of every ramp gives every held current its own integration window,
+    started from a state consistent with that current (IDAKLU re-initialises at
+    each stop time), so no BDF step history is carried across a current step.
+
+    Returns
+    -------
+    ndarray
+        Sorted times relative to ``t_0``.
+    """
+    t = profile.time - profile.time[0]
+    return np.union1d(t, t[:-1] + ramp)
+
+
 # -- model, solve ----------------------------------------------------------------------
 
 
@@ -252,21 +314,41 @@ class PyBaMMRun:
     profile : Profile
         The profile it was built for (its current is baked into the model).
     t_eval : ndarray
-        Solver stop times (every sample time, relative to ``t_0``): the integrator
-        stops and restarts at each, so it never steps across a current step.
+        The sample times (relative to ``t_0``), where :meth:`solve` reads the
+        outputs.
     build_s : float
         Wall time of model creation, parameter processing and discretisation [s].
+    t_stop : ndarray, optional
+        Solver stop times, a superset of ``t_eval``: the integrator stops and
+        re-initialises at each. Default ``t_eval``; :func:`build_pybamm` adds the
+        ramp ends (:func:`solver_stop_times`) for a DAE (the DFN).
     """
 
     model: Any
     profile: Profile
     t_eval: np.ndarray
     build_s: float
+    t_stop: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.t_stop is None:
+            self.t_stop = self.t_eval
 
     def make_solver(self, rtol: float = 1e-8, atol: float = 1e-8) -> Any:
-        """An IDAKLU solver returning only the variables :meth:`solve` reads."""
+        """An IDAKLU solver returning only the variables :meth:`solve` reads.
+
+        The algebraic variables (the DFN's potentials) are kept out of the local
+        error test (``"suppress_algebraic_error"``): they jump at every current
+        step, which no step size can pass (see the module notes). No effect on the
+        SPM (an ODE).
+        """
         pybamm = _import_pybamm()
-        return pybamm.IDAKLUSolver(rtol=rtol, atol=atol, output_variables=list(OUTPUTS))
+        return pybamm.IDAKLUSolver(
+            rtol=rtol,
+            atol=atol,
+            output_variables=list(OUTPUTS),
+            options={"suppress_algebraic_error": True},
+        )
 
     def solve(self, solver: Any | None = None) -> pd.DataFrame:
         """Solve and sample the outputs at the profile's sample times.
@@ -281,15 +363,29 @@ class PyBaMMRun:
         pandas.DataFrame
             One row per sample: the columns of :data:`OUTPUTS`, time in the
             profile's own clock.
+
+        Raises
+        ------
+        SocboundsError
+            If the solver stops before the end of the profile.
         """
         solver = solver or self.make_solver()
-        solution = solver.solve(self.model, t_eval=self.t_eval, t_interp=self.t_eval)
-        if solution.t.size != self.t_eval.size:
+        solution = solver.solve(self.model, t_eval=self.t_stop, t_interp=self.t_eval)
+        t = np.asarray(solution.t)
+        if t[-1] < self.t_eval[-1]:
             raise SocboundsError(
-                f"PyBaMM stopped early at t = {solution.t[-1]:g} s "
+                f"PyBaMM stopped early at t = {t[-1]:g} s "
                 f"({solution.termination}) on profile {self.profile.name!r}"
             )
-        frame = pd.DataFrame({name: np.asarray(solution[name].entries) for name in OUTPUTS})
+        # the solution holds the sample times and the ramp ends: keep the samples
+        rows = np.minimum(np.searchsorted(t, self.t_eval), t.size - 1)
+        if not np.array_equal(t[rows], self.t_eval):
+            raise SocboundsError(
+                f"PyBaMM returned no state at some sample times of {self.profile.name!r}"
+            )
+        frame = pd.DataFrame(
+            {name: np.asarray(solution[name].entries)[rows] for name in OUTPUTS}
+        )
         frame["Time [s]"] = self.profile.time
         return frame
 
@@ -387,7 +483,10 @@ def build_pybamm(
     disc = pybamm.Discretisation(mesh, methods)
     disc.process_model(battery)
     t_eval = profile.time - profile.time[0]
-    return PyBaMMRun(battery, profile, t_eval, _time.perf_counter() - start)
+    # a DAE restarts after each ramp with potentials consistent with the new current;
+    # an ODE (the SPM) just steps across it (the stops would cost ~25 % solve time)
+    t_stop = solver_stop_times(profile, ramp) if battery.algebraic else t_eval
+    return PyBaMMRun(battery, profile, t_eval, _time.perf_counter() - start, t_stop)
 
 
 def simulate_pybamm(
@@ -429,6 +528,14 @@ def simulate_pybamm(
     ------
     SocboundsError
         If PyBaMM is missing or stops before the end of the profile.
+
+    Notes
+    -----
+    The DFN on the paper's UDDS x2 (3482 samples, peaks 6.7C) takes about 30 s with
+    the defaults. Measured on that profile: ``rtol = atol = 1e-10`` moves the
+    voltage by under 1 uV, ``n_x = 40`` by 0.02 mV at most, ``n_radial = 80`` by
+    0.23 mV at most (0.03 mV RMS); the bulk stoichiometry matches ``int I dt`` to
+    1e-9.
     """
     run = build_pybamm(
         cell, profile, soc0, model=model, n_radial=n_radial, n_x=n_x, surface_order=surface_order
