@@ -210,7 +210,7 @@ def reproduce(
             if experiment is not Experiment.all:
                 raise
             notes.append(f"- {name}: not run ({exc})")
-            console.print(f"{name}: skipped: {exc}")
+            console.print(f"{name}: skipped: {escape(str(exc))}")
             continue
         console.print(f"{name}: wrote " + ", ".join(str(p) for p in paths.values()))
     if experiment is Experiment.all:
