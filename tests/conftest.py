@@ -29,3 +29,36 @@ def shared_data_path(*parts: str) -> Path:
 def shared_data() -> Path:
     """The reference data folder ``../shared/data``; skips the test when absent."""
     return shared_data_path()
+
+
+# -- the paper's pulse experiment (MODEL.md section 8), shared by the estimator tests --
+
+
+@pytest.fixture(scope="session")
+def cell():
+    import socbounds as sb
+
+    return sb.CellParameters.perez2015()
+
+
+@pytest.fixture(scope="session")
+def truth(cell):
+    """MODEL.md section 8: nominal cell, plant at paper SOC 0.6, pulse cycle."""
+    import socbounds as sb
+
+    return sb.simulate(cell, sb.Profile.pulse(), soc0=0.6)
+
+
+@pytest.fixture(scope="session")
+def measurement(truth):
+    """The pulse run with 2 mV noise, fixed seed."""
+    return truth.measure(noise_std=2e-3, seed=0)
+
+
+@pytest.fixture(scope="session")
+def estimates(cell, measurement):
+    """The observer from paper SOC 0.3, lambda = -5, in both first-order modes."""
+    import socbounds as sb
+
+    return {mode: sb.estimate(cell, measurement, soc0=0.3, lam=-5.0, mode=mode)
+            for mode in ("paper", "hull")}

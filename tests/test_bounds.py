@@ -14,27 +14,6 @@ from socbounds.observer import THETA_NAMES
 NOMINAL = np.ones(4)
 
 
-@pytest.fixture(scope="module")
-def cell() -> sb.CellParameters:
-    return sb.CellParameters.perez2015()
-
-
-@pytest.fixture(scope="module")
-def truth(cell: sb.CellParameters) -> sb.SimulationResult:
-    return sb.simulate(cell, sb.Profile.pulse(), soc0=0.6)
-
-
-@pytest.fixture(scope="module")
-def measurement(truth: sb.SimulationResult) -> sb.Measurement:
-    return truth.measure(noise_std=2e-3, seed=0)
-
-
-@pytest.fixture(scope="module")
-def estimates(cell: sb.CellParameters, measurement: sb.Measurement) -> dict[str, sb.Estimate]:
-    return {mode: sb.estimate(cell, measurement, soc0=0.3, mode=mode)
-            for mode in ("paper", "hull")}
-
-
 # -- the Bounds box -----------------------------------------------------------------
 
 

@@ -14,28 +14,6 @@ MODES = ("paper", "hull")
 
 
 @pytest.fixture(scope="module")
-def cell() -> sb.CellParameters:
-    return sb.CellParameters.perez2015()
-
-
-@pytest.fixture(scope="module")
-def truth(cell: sb.CellParameters) -> sb.SimulationResult:
-    """MODEL.md §8: nominal cell, plant at paper SOC 0.6, pulse cycle."""
-    return sb.simulate(cell, sb.Profile.pulse(), soc0=0.6)
-
-
-@pytest.fixture(scope="module")
-def measurement(truth: sb.SimulationResult) -> sb.Measurement:
-    return truth.measure(noise_std=2e-3, seed=0)
-
-
-@pytest.fixture(scope="module")
-def estimates(cell: sb.CellParameters, measurement: sb.Measurement) -> dict[str, sb.Estimate]:
-    return {mode: sb.estimate(cell, measurement, soc0=0.3, lam=-5.0, mode=mode)
-            for mode in MODES}
-
-
-@pytest.fixture(scope="module")
 def uneven(cell: sb.CellParameters) -> tuple[sb.SimulationResult, sb.Measurement]:
     """A pulse-like profile sampled at uneven intervals (0.5 .. 3 s)."""
     rng = np.random.default_rng(7)

@@ -29,18 +29,6 @@ N_MODES = 4
 
 
 @pytest.fixture(scope="module")
-def cell() -> sb.CellParameters:
-    return sb.CellParameters.perez2015()
-
-
-@pytest.fixture(scope="module")
-def measurement(cell: sb.CellParameters) -> sb.Measurement:
-    """MODEL.md §8 pulse cycle, plant at 0.6, 2 mV noise, fixed seed."""
-    truth = sb.simulate(cell, sb.Profile.pulse(), soc0=0.6)
-    return truth.measure(noise_std=2e-3, seed=0)
-
-
-@pytest.fixture(scope="module")
 def nominal(cell: sb.CellParameters, measurement: sb.Measurement) -> sb.Estimate:
     return sb.estimate(cell, measurement, soc0=0.3)
 
