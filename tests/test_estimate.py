@@ -287,3 +287,25 @@ def test_bad_measurement(time, voltage, words) -> None:
     message = _message(err)
     for word in words:
         assert word in message, message
+
+
+def test_streaming_many_cells_at_once_equals_one_by_one(cell: sb.CellParameters) -> None:
+    """A fleet of cells in one observer gives each cell's own estimate."""
+    runs = [sb.simulate(cell, sb.Profile.pulse(duration=600.0), soc0=s0).measure(2e-3, k)
+            for k, s0 in enumerate((0.45, 0.55, 0.6))]
+    fleet = sb.IntervalObserver(cell, soc0=0.3, mode="hull")
+    singles = [sb.IntervalObserver(cell, soc0=0.3, mode="hull") for _ in runs]
+    for k in range(len(runs[0])):
+        dt = None if k == 0 else 1.0
+        together = fleet.update(np.array([r.current[k] for r in runs]),
+                                np.array([r.voltage[k] for r in runs]), dt)
+        for j, (obs, run) in enumerate(zip(singles, runs, strict=True)):
+            alone = obs.update(run.current[k], run.voltage[k], dt)
+            for name in ("soc", "soc_lower", "soc_upper", "voltage_upper", "cell_soc"):
+                assert getattr(together, name)[j] == pytest.approx(
+                    getattr(alone, name), rel=1e-12, abs=1e-14)
+            assert together.sensitivity["gamma"][j] == pytest.approx(
+                alone.sensitivity["gamma"], rel=1e-12, abs=1e-14)
+            assert int(together.flags[j]) == int(alone.flags)
+    with pytest.raises(sb.ParameterError, match="3 cell"):
+        fleet.update(np.ones(2), np.full(2, 3.3), 1.0)

@@ -141,7 +141,11 @@ def bench_plant(
 
 
 def bench_estimator(
-    duration: float = 3600.0, repeats: int = 5, n_radial: int = 30, stream_samples: int = 2000
+    duration: float = 3600.0,
+    repeats: int = 5,
+    n_radial: int = 30,
+    stream_samples: int = 2000,
+    fleet_cells: int = 1000,
 ) -> dict[str, Any]:
     """Time the whole interval estimate, batch and streaming, on a 1 Hz drive profile.
 
@@ -155,6 +159,7 @@ def bench_estimator(
     -------
     dict
         ``batch_s`` (best of ``repeats``), ``stream_update_us`` (mean per update),
+        ``fleet_update_us_per_cell`` (one observer following ``fleet_cells`` cells),
         ``propagate_s``, ``naive_loop_s`` and the ratios ``naive_loop_over_propagate``
         and ``batch_over_plant``.
     """
@@ -191,6 +196,15 @@ def bench_estimator(
     for k in range(1, count):
         observer.update(meas.current[k], meas.voltage[k], 1.0)
     stream_us = (time.perf_counter() - start) / (count - 1) * 1e6
+    fleet = IntervalObserver(cell, n_radial=n_radial)
+    rng = np.random.default_rng(0)
+    jitter = rng.normal(0.0, 2e-3, fleet_cells)
+    fleet.update(np.full(fleet_cells, meas.current[0]), meas.voltage[0] + jitter)
+    steps = min(50, len(meas) - 1)
+    start = time.perf_counter()
+    for k in range(1, steps + 1):
+        fleet.update(np.full(fleet_cells, meas.current[k]), meas.voltage[k] + jitter, 1.0)
+    fleet_us = (time.perf_counter() - start) / steps / fleet_cells * 1e6
     return {
         "samples": len(meas),
         "n_radial": n_radial,
@@ -199,6 +213,8 @@ def bench_estimator(
         "propagate_s": propagate_s,
         "naive_loop_s": naive_s,
         "stream_update_us": stream_us,
+        "fleet_cells": fleet_cells,
+        "fleet_update_us_per_cell": fleet_us,
         "naive_loop_over_propagate": naive_s / propagate_s,
         "batch_over_plant": batch_s / plant_s,
     }

@@ -49,25 +49,33 @@ class Flag(enum.IntFlag):
     BOUNDS_CLIPPED = 4
 
 
+#: a per-sample value: one cell's float, or an array over many cells
+Value = float | np.ndarray
+
+
 @dataclass(frozen=True)
 class EstimateSample:
-    """The interval estimate at one sample (what :meth:`IntervalObserver.update` returns)."""
+    """The interval estimate at one sample (what :meth:`IntervalObserver.update` returns).
+
+    Fields are floats for one cell and arrays over the cells when the observer
+    follows many (``flags`` is then an integer array of :class:`Flag` bits).
+    """
 
     time: float
-    soc: float
-    soc_lower: float
-    soc_upper: float
-    cell_soc: float
-    cell_soc_lower: float
-    cell_soc_upper: float
-    voltage: float
-    voltage_lower: float
-    voltage_upper: float
-    x_surf: float
-    x_surf_lower: float
-    x_surf_upper: float
-    sensitivity: dict[str, float]
-    flags: Flag
+    soc: Value
+    soc_lower: Value
+    soc_upper: Value
+    cell_soc: Value
+    cell_soc_lower: Value
+    cell_soc_upper: Value
+    voltage: Value
+    voltage_lower: Value
+    voltage_upper: Value
+    x_surf: Value
+    x_surf_lower: Value
+    x_surf_upper: Value
+    sensitivity: dict[str, Value]
+    flags: Flag | np.ndarray
 
 
 _ARRAY_FIELDS = (
@@ -369,6 +377,10 @@ class IntervalObserver:
     returns the estimate at the initial state; each later call first advances the
     observer over ``dt`` with the new sample's current and inverted voltage held.
 
+    Many cells at once: pass arrays of currents and voltages (one entry per cell,
+    the same cells in every call) and every output is an array over the cells; the
+    cost per cell then falls to a few microseconds.
+
     Examples
     --------
     >>> import socbounds as sb
@@ -403,41 +415,62 @@ class IntervalObserver:
 
     def reset(self) -> None:
         """Back to the initial state, before the first sample."""
-        self.state = self.model.initial_sensitivities(self.soc0)
+        self.state: np.ndarray | None = None  # (4 N, cells), set by the first sample
         self.time = 0.0
         self.samples = 0
 
-    def update(self, current: float, voltage: float, dt: float | None = None) -> EstimateSample:
-        """Take one sample and return the interval estimate at its time.
+    def update(
+        self, current: float | np.ndarray, voltage: float | np.ndarray, dt: float | None = None
+    ) -> EstimateSample:
+        """Take one sample (of one cell or of many) and return the estimate at its time.
 
         Parameters
         ----------
-        current : float
+        current : float or array
             Current [A] that flowed since the previous sample (positive discharge).
-        voltage : float
+        voltage : float or array
             Terminal voltage [V] now.
         dt : float
             Time since the previous sample [s]; ignored on the first sample.
+
+        Returns
+        -------
+        EstimateSample
+            Floats for one cell, arrays over the cells for array input.
         """
-        values = np.array([current, voltage], dtype=float)
-        if not np.isfinite(values).all():
+        i = np.atleast_1d(np.asarray(current, dtype=float))
+        v = np.atleast_1d(np.asarray(voltage, dtype=float))
+        if i.ndim != 1 or i.shape != v.shape:
+            raise ParameterError(
+                f"current and voltage must be scalars or equally long 1-D arrays, got "
+                f"shapes {i.shape} and {v.shape}"
+            )
+        if not (np.isfinite(i).all() and np.isfinite(v).all()):
             raise ParameterError(
                 f"current and voltage must be finite, got {current!r}, {voltage!r}"
             )
         # no warm start from the previous sample: where h is not monotone the root
         # found depends on the start, and batch and streaming must agree
-        y, flags = self._evaluator.invert(values[1:], values[:1])
-        if self.samples:
+        y, flags = self._evaluator.invert(v, i)
+        if self.state is None:
+            start = self.model.initial_sensitivities(self.soc0)
+            self.state = np.repeat(start[:, None], i.size, axis=1)
+        elif i.size != self.state.shape[1]:
+            raise ParameterError(
+                f"this observer follows {self.state.shape[1]} cell(s), got {i.size} samples"
+            )
+        else:
             if dt is None or not np.isfinite(dt) or dt <= 0:
                 raise ParameterError(f"dt must be a positive number of seconds, got {dt!r}")
             ad, bd = self._system(dt)
-            self.state = ad @ self.state + bd @ np.array([values[0], y[0]])
+            self.state = ad @ self.state + bd @ np.stack([i, y])
             self.time += float(dt)
         self.samples += 1
-        out = self._evaluator.evaluate(self.state[None, :], values[:1], flags)
+        out = self._evaluator.evaluate(self.state.T, i, flags)
+        pick = (lambda a: float(a[0])) if np.ndim(current) == 0 else np.asarray
         return EstimateSample(
             time=self.time,
-            **{name: float(out[name][0]) for name in _ARRAY_FIELDS},
-            sensitivity={name: float(s[0]) for name, s in out["sensitivity"].items()},
-            flags=Flag(int(out["flags"][0])),
+            **{name: pick(out[name]) for name in _ARRAY_FIELDS},
+            sensitivity={name: pick(s) for name, s in out["sensitivity"].items()},
+            flags=Flag(int(out["flags"][0])) if np.ndim(current) == 0 else out["flags"],
         )
