@@ -99,6 +99,12 @@ class Bounds:
                 zip(THETA_NAMES, self.lower, self.upper, strict=True)}
 
 
+def _deviations(bounds: Bounds, theta0: np.ndarray, ndim: int) -> tuple[np.ndarray, np.ndarray]:
+    """``theta_lo - theta0`` and ``theta_hi - theta0``, shaped to broadcast over (4, ...)."""
+    shape = (4,) + (1,) * (ndim - 1)
+    return (bounds.lower - theta0).reshape(shape), (bounds.upper - theta0).reshape(shape)
+
+
 def interval(
     nominal: np.ndarray,
     sensitivities: np.ndarray,
@@ -123,9 +129,7 @@ def interval(
     -------
     lower, upper : ndarray, shape (...)
     """
-    shape = (4,) + (1,) * (sensitivities.ndim - 1)
-    d_lo = (bounds.lower - theta0).reshape(shape)
-    d_hi = (bounds.upper - theta0).reshape(shape)
+    d_lo, d_hi = _deviations(bounds, theta0, sensitivities.ndim)
     if mode == "paper":
         mag = np.abs(sensitivities)
         return nominal - (mag * np.abs(d_lo)).sum(0), nominal + (mag * np.abs(d_hi)).sum(0)
@@ -162,9 +166,7 @@ def integrated_interval(
     """
     positive = np.maximum(sensitivities, 0.0) @ weights
     negative = sensitivities @ weights - positive
-    shape = (4,) + (1,) * (positive.ndim - 1)
-    d_lo = (bounds.lower - theta0).reshape(shape)
-    d_hi = (bounds.upper - theta0).reshape(shape)
+    d_lo, d_hi = _deviations(bounds, theta0, positive.ndim)
     if mode == "paper":
         magnitude = positive - negative
         return (nominal - (magnitude * np.abs(d_lo)).sum(0),
