@@ -32,7 +32,8 @@ import pandas as pd
 from socbounds.errors import ParameterError
 from socbounds.observer import THETA_NAMES
 
-MODES = ("paper", "hull")
+#: the first-order interval forms (the certified one lives in socbounds.certified)
+FIRST_ORDER_MODES = ("paper", "hull")
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,7 @@ def interval(
     if mode == "hull":
         a, b = sensitivities * d_lo, sensitivities * d_hi
         return nominal + np.minimum(a, b).sum(0), nominal + np.maximum(a, b).sum(0)
-    raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
+    raise ParameterError(f"mode must be one of {FIRST_ORDER_MODES}, got {mode!r}")
 
 
 def integrated_interval(
@@ -174,7 +175,7 @@ def integrated_interval(
     if mode == "hull":
         return (nominal + (positive * d_lo + negative * d_hi).sum(0),
                 nominal + (positive * d_hi + negative * d_lo).sum(0))
-    raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
+    raise ParameterError(f"mode must be one of {FIRST_ORDER_MODES}, got {mode!r}")
 
 
 def sensitivity_ranking(time: np.ndarray, sensitivity: Mapping[str, np.ndarray]) -> pd.Series:
