@@ -130,6 +130,8 @@ def simulate(
     from socbounds.dataio import write_frame
     from socbounds.plant import simulate as run
 
+    if not noise >= 0:
+        raise SocboundsError(f"--noise must be a non-negative number of volts, got {noise}")
     params = _cell(cell)
     prof = resolve_profile(profile, params, repeats, sign.value, rest, net_fraction)
     result = run(params, prof, soc0, n_radial=n_radial, stop_at_cutoff=stop_at_cutoff)

@@ -344,6 +344,10 @@ def estimate(
     out = evaluator.evaluate(states, measurement.current, flags)
     terms = None
     if mode == "certified":
+        if not isinstance(noise_std, Real) or not isinstance(model_error, Real):
+            raise ParameterError(
+                f"noise_std and model_error must be numbers, got {noise_std!r}, {model_error!r}"
+            )
         if not (np.isfinite(noise_std) and noise_std >= 0):
             raise ParameterError(f"noise_std must be a non-negative number, got {noise_std!r}")
         if not 0.0 < confidence < 1.0:
@@ -438,8 +442,14 @@ class IntervalObserver:
         EstimateSample
             Floats for one cell, arrays over the cells for array input.
         """
-        i = np.atleast_1d(np.asarray(current, dtype=float))
-        v = np.atleast_1d(np.asarray(voltage, dtype=float))
+        try:
+            i = np.atleast_1d(np.asarray(current, dtype=float))
+            v = np.atleast_1d(np.asarray(voltage, dtype=float))
+            dt = None if dt is None else float(dt)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"current, voltage and dt must be numbers, got {current!r}, {voltage!r}, {dt!r}"
+            ) from None
         if i.ndim != 1 or i.shape != v.shape:
             raise ParameterError(
                 f"current and voltage must be scalars or equally long 1-D arrays, got "

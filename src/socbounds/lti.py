@@ -15,20 +15,55 @@ intervals are resolved to 1 us, so that timestamps carrying float noise
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 from scipy.linalg import expm
 
 #: resolution of the sample intervals [s]
 DT_RESOLUTION = 1e-6
+#: at most this many distinct intervals are discretised (see :func:`interval_keys`)
+MAX_DISTINCT = 128
 #: samples per block of the blocked recursion (see :func:`recurse`)
 BLOCK = 48
 
 
+class BoundedCache(OrderedDict):
+    """A dict that forgets its least recently used entries beyond ``maxsize``."""
+
+    def __init__(self, maxsize: int = 2 * 128) -> None:
+        super().__init__()
+        self.maxsize = maxsize
+
+    def get(self, key, default=None):
+        if key in self:
+            self.move_to_end(key)
+            return self[key]
+        return default
+
+    def __setitem__(self, key, value) -> None:
+        super().__setitem__(key, value)
+        self.move_to_end(key)
+        while len(self) > self.maxsize:
+            self.popitem(last=False)
+
+
 def interval_keys(dts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct sample intervals (as integer multiples of :data:`DT_RESOLUTION`)
-    and, per interval, the index of its distinct value."""
+    """Distinct sample intervals and, per interval, the index of its distinct value.
+
+    Keys are integer multiples of :data:`DT_RESOLUTION` (1 us). A log whose
+    timestamps jitter would make nearly every interval distinct, and each distinct
+    interval costs a discretisation and its memory: the resolution is coarsened
+    (10 us, 100 us, 1 ms, 10 ms) until at most :data:`MAX_DISTINCT` values remain.
+    A 1 ms rounding of a 1 s interval changes the map by ~1e-5 relative, well below
+    timestamp accuracy.
+    """
     keys = np.round(np.asarray(dts, dtype=float) / DT_RESOLUTION)
-    return np.unique(keys, return_inverse=True)
+    for step in (1.0, 10.0, 100.0, 1e3, 1e4):
+        unique, index = np.unique(np.round(keys / step) * step, return_inverse=True)
+        if unique.size <= MAX_DISTINCT:
+            break
+    return unique, index
 
 
 def matrix_powers(ad: np.ndarray, count: int = BLOCK) -> np.ndarray:
@@ -135,8 +170,8 @@ class DiscretisedLTI:
         self.A = np.asarray(A, dtype=float)
         self.B = np.asarray(B, dtype=float)
         self.invariants = None if invariants is None else np.atleast_2d(invariants)
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._powers: dict[int, np.ndarray] = {}
+        self._cache: BoundedCache = BoundedCache()
+        self._powers: BoundedCache = BoundedCache(8)
 
     @property
     def n_states(self) -> int:

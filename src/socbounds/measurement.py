@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from socbounds.dataio import read_signals
-from socbounds.profiles import check_time_and_values
+from socbounds.profiles import as_float_array, check_time_and_values
 
 
 @dataclass(frozen=True)
@@ -35,12 +35,13 @@ class Measurement:
     name: str = "measurement"
 
     def __post_init__(self) -> None:
+        what = f"measurement {self.name!r}"
         values = {
-            "current": np.asarray(self.current, dtype=float),
-            "voltage": np.asarray(self.voltage, dtype=float),
+            "current": as_float_array(self.current, "current", what),
+            "voltage": as_float_array(self.voltage, "voltage", what),
         }
-        time = np.asarray(self.time, dtype=float)
-        check_time_and_values(time, values, f"measurement {self.name!r}")
+        time = as_float_array(self.time, "time", what)
+        check_time_and_values(time, values, what)
         object.__setattr__(self, "time", time)
         object.__setattr__(self, "current", values["current"])
         object.__setattr__(self, "voltage", values["voltage"])

@@ -49,11 +49,11 @@ from scipy.special import iv
 from socbounds.errors import ParameterError
 from socbounds.lti import (
     DT_RESOLUTION,
+    BoundedCache,
     DiscretisedLTI,
     interval_keys,
     matrix_powers,
     recurse,
-    step_through,
 )
 from socbounds.parameters import CellParameters
 
@@ -231,8 +231,8 @@ class SensitivitySystem:
         pair_a[:n, :n] = pair_a[n:, n:] = A
         pair_a[n:, :n] = A1
         self.pair = DiscretisedLTI(pair_a, np.vstack([B, B1]))
-        self._stacked: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._powers: dict[int, np.ndarray] = {}
+        self._stacked: BoundedCache = BoundedCache(64)
+        self._powers: BoundedCache = BoundedCache(8)
         self._continuous = (A, A1, B, B1)
 
     @property
@@ -292,9 +292,11 @@ class SensitivitySystem:
         With uniform intervals the block structure is used: ``S2..S4`` advance as
         three columns of one ``N``-state recursion, then ``S1`` is driven by them.
         """
+        if dts.size == 0:
+            return x0[None, :].copy()
         unique, index = interval_keys(dts)
         if unique.size > 1:
-            return step_through([self(key * DT_RESOLUTION) for key in unique], index, x0, inputs)
+            return self._propagate_varying(x0, inputs, unique, index)
         E, F, _, g1 = self.blocks(unique[0] * DT_RESOLUTION)
         n = self.n
         _, q, gamma, delta = self.theta
@@ -302,6 +304,31 @@ class SensitivitySystem:
         chat = columns @ np.array([q, gamma, delta])
         s1_forcing = chat[:-1] @ F.T + (inputs * np.array([q, gamma])) @ g1.T
         s1 = recurse(E, s1_forcing, x0[:n], self._powers_of(int(unique[0])))
+        return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
+            s1.shape[0], 4 * n
+        )
+
+    def _propagate_varying(
+        self, x0: np.ndarray, inputs: np.ndarray, unique: np.ndarray, index: np.ndarray
+    ) -> np.ndarray:
+        """Non-uniform intervals: the same block structure, one step at a time.
+
+        Only the ``2 N`` maps are kept per distinct interval, never the dense
+        ``4 N`` ones, so that long jittered logs stay small in memory.
+        """
+        n = self.n
+        _, q, gamma, delta = self.theta
+        blocks = [self.blocks(key * DT_RESOLUTION) for key in unique]
+        columns = self.columns(x0[n:].reshape(3, n).T, inputs, np.asarray(
+            [unique[i] * DT_RESOLUTION for i in index]))
+        chat = columns @ np.array([q, gamma, delta])
+        scaled = inputs * np.array([q, gamma])
+        s1 = np.empty((inputs.shape[0] + 1, n))
+        s1[0] = x = x0[:n]
+        for k in range(inputs.shape[0]):
+            E, F, _, g1 = blocks[index[k]]
+            x = E @ x + F @ chat[k] + g1 @ scaled[k]
+            s1[k + 1] = x
         return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
             s1.shape[0], 4 * n
         )
@@ -346,6 +373,6 @@ class SensitivitySystem:
         return out
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=16)
 def _sensitivity_system(model: ObserverModel, theta: tuple[float, ...]) -> SensitivitySystem:
     return SensitivitySystem(model, theta)

@@ -364,7 +364,9 @@ def simulate(
             f"sample {k} (t = {profile.time[k]:g} s)"
         )
         if not stop_at_cutoff:
-            raise OutOfRangeError(message + "; pass stop_at_cutoff=True to stop there")
+            raise OutOfRangeError(
+                message + "; pass stop_at_cutoff=True (--stop-at-cutoff) to stop there"
+            )
         end, stop_reason = k, message
     voltage = terminal_voltage(cell, xs_n[:end], xs_p[:end], current[:end])
     if stop_at_cutoff:

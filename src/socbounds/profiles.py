@@ -18,6 +18,14 @@ from socbounds.dataio import read_signals
 from socbounds.errors import InputError
 
 
+def as_float_array(values: object, name: str, what: str) -> np.ndarray:
+    """``values`` as a float array, or an :class:`InputError` naming what is wrong."""
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: {name} must be numbers, got {values!r:.60}") from None
+
+
 def check_time_and_values(time: np.ndarray, values: dict[str, np.ndarray], what: str) -> None:
     """Raise :class:`InputError` naming the first bad sample of a time series."""
     if time.ndim != 1 or time.size < 1:
@@ -60,9 +68,10 @@ class Profile:
     name: str = "profile"
 
     def __post_init__(self) -> None:
-        time = np.asarray(self.time, dtype=float)
-        current = np.asarray(self.current, dtype=float)
-        check_time_and_values(time, {"current": current}, f"profile {self.name!r}")
+        what = f"profile {self.name!r}"
+        time = as_float_array(self.time, "time", what)
+        current = as_float_array(self.current, "current", what)
+        check_time_and_values(time, {"current": current}, what)
         object.__setattr__(self, "time", time)
         object.__setattr__(self, "current", current)
 
@@ -113,6 +122,8 @@ class Profile:
         capacity : float
             Nominal capacity [Ah]; 1C is ``capacity`` amperes.
         """
+        if not duration > 0 or not dt > 0:
+            raise InputError(f"duration and dt must be positive, got {duration!r} and {dt!r}")
         time = np.arange(0.0, duration + 0.5 * dt, dt)
         # sample k's current flows over (t_{k-1}, t_k]: take the phase of that
         # interval's midpoint, so discharge covers (0, 60], charge (90, 150], and

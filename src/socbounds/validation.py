@@ -254,6 +254,8 @@ def run_validation(
     """
     if trials < 1 or samples < 1:
         raise InputError(f"trials and samples must be >= 1, got {trials} and {samples}")
+    if not (np.isfinite(noise_std) and noise_std >= 0):
+        raise InputError(f"noise_std must be a non-negative number of volts, got {noise_std!r}")
     cell = cell or CellParameters.perez2015()
     bounds = bounds or Bounds.paper()
     profile = profile or Profile.pulse(cell.Q_nom)
