@@ -216,3 +216,24 @@ def test_capacity_window():
     assert q == pytest.approx((x100 - x0) * anode_ah, rel=1e-12)
     # between the nominal capacity and all the anode can hold
     assert CELL.Q_nom < q < anode_ah
+
+
+def test_ambiguous_inversion_is_flagged_where_h_turns_back() -> None:
+    """Under 1C discharge h(., 2.3 A) rises to x = 0.684, falls to 0.974, rises again:
+    a voltage in between has three roots, and the flag must say so."""
+    import socbounds as sb
+
+    cell = sb.CellParameters.perez2015()
+    red = ReducedModel(cell)
+    v = np.array([3.23737, 3.23937, 3.25, 3.0])
+    i = np.array([2.3, 2.3, 0.0, 2.3])
+    c, clamped = red.phi(v, i)
+    assert not clamped.any()
+    np.testing.assert_array_equal(red.ambiguous(c, v, i), [True, True, False, False])
+    # in a real run: none on the paper's pulse from 0.5, most discharge samples from 0.85
+    counts = []
+    for soc0 in (0.5, 0.85):
+        truth = sb.simulate(cell, sb.Profile.pulse(), soc0)
+        est = sb.estimate(cell, truth.measure(), 0.3)
+        counts.append(int(np.sum(est.flags & sb.Flag.INVERSION_AMBIGUOUS > 0)))
+    assert counts[0] == 0 and counts[1] > 400

@@ -41,8 +41,8 @@ class Flag(enum.IntFlag):
     #: the measured voltage is outside what the reduced model can produce at that
     #: current: the inverted surface concentration was clamped to the range edge
     VOLTAGE_CLAMPED = 1
-    #: h is not increasing at the inverted point (flat OCP plateaus under load):
-    #: phi(V, I) is not unique there
+    #: h(c, I) = V has other roots than the one returned (flat OCP plateaus under
+    #: load): phi(V, I) is not unique there and the SOC is not observable
     INVERSION_AMBIGUOUS = 2
     #: a bound (or the estimate) left the physical range (stoichiometry in [0, 1],
     #: cell SOC in [0, 1]) and was clipped to it
@@ -77,6 +77,9 @@ class EstimateSample:
     sensitivity: dict[str, Value]
     flags: Flag | np.ndarray
 
+
+#: points at which h is evaluated across the surface interval for the voltage bounds
+_VOLTAGE_POINTS = 9
 
 _ARRAY_FIELDS = (
     "soc", "soc_lower", "soc_upper", "cell_soc", "cell_soc_lower", "cell_soc_upper",
@@ -202,9 +205,8 @@ class _Evaluator:
         """``phi(V, I)`` and the inversion flags."""
         c, clamped = self.reduced.phi(voltage, current, guess=guess)
         flags = np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
-        flags |= np.where(
-            ~clamped & (self.reduced.dh_dc(c, current) <= 0), Flag.INVERSION_AMBIGUOUS, 0
-        )
+        ambiguous = ~clamped & self.reduced.ambiguous(c, voltage, current)
+        flags |= np.where(ambiguous, Flag.INVERSION_AMBIGUOUS, 0)
         return c, flags
 
     def evaluate(
@@ -239,14 +241,17 @@ class _Evaluator:
         socs = np.stack([soc, soc_lo, soc_hi])
         socs_clipped = np.clip(socs, 0.0, 1.0)
         clipped = (surf_clipped != surf).any(0) | (socs_clipped != socs).any(0)
-        v = self.reduced.h(surf_clipped, current)
+        # h is not monotone everywhere under load: bound it over the whole interval
+        span = np.linspace(surf_clipped[1], surf_clipped[2], _VOLTAGE_POINTS)
+        v_span = self.reduced.h(span, current)
+        v = self.reduced.h(surf_clipped[0], current)
         out = {
             "soc": socs_clipped[0],
             "soc_lower": socs_clipped[1],
             "soc_upper": socs_clipped[2],
-            "voltage": v[0],
-            "voltage_lower": v.min(0),
-            "voltage_upper": v.max(0),
+            "voltage": v,
+            "voltage_lower": np.minimum(v_span.min(0), v),
+            "voltage_upper": np.maximum(v_span.max(0), v),
             "x_surf": surf_clipped[0] / c_max,
             "x_surf_lower": surf_clipped[1] / c_max,
             "x_surf_upper": surf_clipped[2] / c_max,

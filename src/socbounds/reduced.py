@@ -107,6 +107,43 @@ class ReducedModel:
         )
         return dh_dxn / cell.c_max_n
 
+    def ambiguous(
+        self,
+        c_ss_n: np.ndarray,
+        voltage: np.ndarray,
+        current: np.ndarray,
+        reach: float = 0.35,
+        margin: float = 1e-4,
+        grid: int = 64,
+    ) -> np.ndarray:
+        """Where ``h(., I) = V`` has another root near ``c_ss_n`` (phi not unique).
+
+        Within ``reach`` (in stoichiometry) of the root, ``h`` must not come back
+        below ``V - margin`` on its right nor above ``V + margin`` on its left;
+        otherwise the curve crosses ``V`` again nearby. This happens under load on the
+        flat plateaus (x_n above ~0.65). Far roots (a kinetic dip at the very top of
+        the range) are not flagged: the observer's state cannot jump there.
+        """
+        c_max = self.cell.c_max_n
+        x = np.linspace(*self.x_n_range, grid)
+        v = np.atleast_1d(np.asarray(voltage, dtype=float))
+        i = np.broadcast_to(np.asarray(current, dtype=float), v.shape)
+        out = np.zeros(v.shape, dtype=bool)
+        # only a discharge current bends h back on the plateaus (on charge it does so
+        # only within 5e-4 of empty, where the edge of the range is anyway)
+        rows = np.flatnonzero(i > 0)
+        if rows.size == 0:
+            return out
+        root = np.atleast_1d(np.asarray(c_ss_n, dtype=float))[rows, None] / c_max
+        curve = self.h(x[None, :] * c_max, i[rows, None])  # (rows, grid)
+        step = x[1] - x[0]
+        right = (x > root + step) & (x <= root + reach)
+        left = (x < root - step) & (x >= root - reach)
+        back_below = np.where(right, curve, np.inf).min(1) <= v[rows] - margin
+        back_above = np.where(left, curve, -np.inf).max(1) >= v[rows] + margin
+        out[rows] = back_below | back_above
+        return out
+
     def voltage_range(self, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lowest and highest voltage ``h`` can produce at each current."""
         lo, hi = (x * self.cell.c_max_n for x in self.x_n_range)
