@@ -247,3 +247,18 @@ def test_paper_uddsx2_loads():
     assert p.current.min() == pytest.approx(-9.87, abs=0.01)
     assert p.current.max() == pytest.approx(15.32, abs=0.01)
     assert p.charge_throughput() == pytest.approx(1.339, abs=0.001)
+
+
+def test_units_in_column_names_are_converted(tmp_path) -> None:
+    from socbounds import Measurement
+
+    path = tmp_path / "log.csv"
+    path.write_text("Time [h],I/mA,Voltage (mV)\n0,1000,3300\n0.5,-2000,3250\n")
+    meas = Measurement.from_csv(path)
+    np.testing.assert_allclose(meas.time, [0.0, 1800.0])
+    np.testing.assert_allclose(meas.current, [1.0, -2.0])
+    np.testing.assert_allclose(meas.voltage, [3.3, 3.25])
+    bad = tmp_path / "bad.csv"
+    bad.write_text("Time [fortnights],Current [A]\n0,1\n1,1\n")
+    with pytest.raises(InputError, match="fortnights"):
+        Profile.from_csv(bad)

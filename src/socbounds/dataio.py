@@ -8,6 +8,7 @@ row, never a traceback or a silent NaN.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,34 @@ COLUMN_KEYS = {
 }
 
 
+#: units a column name may state, per signal, with their factor to SI
+UNITS = {
+    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0},
+    "current": {"a": 1.0, "ma": 1e-3},
+    "voltage": {"v": 1.0, "mv": 1e-3},
+}
+_UNIT = re.compile(r"(?:\[\s*([^\]]+?)\s*\]|\(\s*([^)]+?)\s*\)|/\s*([A-Za-z]+))\s*$")
+
+
+def unit_scale(column: str, signal: str, path: str | Path) -> float:
+    """Factor to SI for the unit a column name states (``Time [h]``, ``I/mA``, ``V (mV)``).
+
+    A name without a bracketed, parenthesised or slashed unit is taken as SI.
+    """
+    match = _UNIT.search(str(column))
+    if match is None:
+        return 1.0
+    unit = next(g for g in match.groups() if g).strip().lower()
+    try:
+        return UNITS[signal][unit]
+    except KeyError:
+        known = ", ".join(UNITS[signal])
+        raise InputError(
+            f"{path}: column {column!r} states the unit {unit!r}; a {signal} column must "
+            f"be in one of: {known}"
+        ) from None
+
+
 def read_signals(
     path: str | Path, columns: dict[str, str | None], sign: str = "discharge"
 ) -> dict[str, np.ndarray]:
@@ -36,7 +65,8 @@ def read_signals(
         CSV with a header row.
     columns : dict
         Signal (``"time"``, ``"current"``, ``"voltage"``) -> column name, or None to
-        find it by :data:`COLUMN_KEYS`.
+        find it by :data:`COLUMN_KEYS`. A unit stated in the name (``[h]``,
+        ``(mA)``, ``/mV``) is converted to SI (see :func:`unit_scale`).
     sign : {"discharge", "charge"}
         What a positive current in the file means.
     """
@@ -45,7 +75,8 @@ def read_signals(
     signals = {}
     for signal, column in columns.items():
         column = column or find_column(frame, path, COLUMN_KEYS[signal], signal)
-        signals[signal] = numeric_column(frame, column, path)
+        scale = unit_scale(column, signal, path)
+        signals[signal] = scale * numeric_column(frame, column, path)
     if "current" in signals:
         signals["current"] = factor * signals["current"]
     return signals
@@ -80,7 +111,7 @@ def find_column(
     lowered = {str(c).strip().lower(): str(c) for c in frame.columns}
     for match in (
         lambda c, k: c == k,
-        lambda c, k: c.startswith(k + " ") or c.startswith(k + "_") or c.startswith(k + "["),
+        lambda c, k: any(c.startswith(k + sep) for sep in " _[/("),
         lambda c, k: len(k) > 2 and k in c,
     ):
         for key in keys:
