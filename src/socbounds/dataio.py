@@ -7,8 +7,10 @@ row, never a traceback or a silent NaN.
 
 from __future__ import annotations
 
+import json
 import os
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -172,3 +174,33 @@ def write_frame(frame: pd.DataFrame, path: str | Path) -> Path:
     except OSError as exc:
         raise InputError(f"cannot write {path}: {exc}") from None
     return path
+
+
+def write_report(
+    out_dir: str | Path,
+    names: dict[str, str],
+    data: object,
+    table: str,
+    plot: Callable[[Path], object],
+) -> dict[str, Path]:
+    """Write one result's JSON, markdown table and figure into ``out_dir``.
+
+    Parameters
+    ----------
+    names : dict
+        File name per output: ``"table"``, ``"figure"``, and one more key (such as
+        ``"json"`` or ``"metrics"``) for the JSON file.
+    data : JSON-able
+    table : str
+        Markdown.
+    plot : callable
+        Draws the figure to the path it is given.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {key: out / name for key, name in names.items()}
+    json_key = next(k for k in paths if k not in ("table", "figure"))
+    paths[json_key].write_text(json.dumps(data, indent=2) + "\n")
+    paths["table"].write_text(table)
+    plot(paths["figure"])
+    return paths

@@ -199,11 +199,9 @@ class _Evaluator:
         c_max = model.cell.c_max_n
         self.c_range = (self.reduced.x_n_range[0] * c_max, self.reduced.x_n_range[1] * c_max)
 
-    def invert(
-        self, voltage: np.ndarray, current: np.ndarray, guess: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def invert(self, voltage: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``phi(V, I)`` and the inversion flags."""
-        c, clamped = self.reduced.phi(voltage, current, guess=guess)
+        c, clamped = self.reduced.phi(voltage, current)
         flags = np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
         ambiguous = ~clamped & self.reduced.ambiguous(c, voltage, current)
         flags |= np.where(ambiguous, Flag.INVERSION_AMBIGUOUS, 0)

@@ -8,7 +8,6 @@ with ``lambda = -5``, the paper's parameter box and 2 mV Gaussian voltage noise
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from socbounds.bounds import Bounds
-from socbounds.dataio import find_shared_data
+from socbounds.dataio import find_shared_data, write_report
 from socbounds.errors import InputError
 from socbounds.estimate import Estimate, estimate
 from socbounds.parameters import CellParameters
@@ -209,18 +208,11 @@ def write_experiment(exp: Experiment, out_dir: str | Path) -> dict[str, Path]:
     """Write ``metrics.json``, the figure and the markdown table of one experiment."""
     from socbounds.figures import plot_reproduction
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {
-        "metrics": out / "metrics.json",
-        "figure": out / f"{exp.name}.png",
-        "table": out / "table.md",
-    }
-    paths["metrics"].write_text(json.dumps(exp.metrics, indent=2) + "\n")
-    plot_reproduction(exp, paths["figure"])
     header = f"# Reproduction: {exp.name}\n\nCurrent: {exp.source}.\n\n"
-    paths["table"].write_text(header + metrics_table([exp]))
-    return paths
+    return write_report(
+        out_dir, {"metrics": "metrics.json", "figure": f"{exp.name}.png", "table": "table.md"},
+        exp.metrics, header + metrics_table([exp]), lambda path: plot_reproduction(exp, path),
+    )
 
 
 # -- beyond the paper: model mismatch and measured data ----------------------------
@@ -357,15 +349,12 @@ def write_study(study: dict[str, Any], name: str, out_dir: str | Path) -> dict[s
     """Write ``<name>.json`` and ``<name>.png`` (truth or reference against the estimates)."""
     from socbounds.figures import plot_study
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / f"{name}.json", "figure": out / f"{name}.png",
-             "table": out / f"{name}.md"}
     summary = summarise_study(study)
-    paths["json"].write_text(json.dumps(summary, indent=2) + "\n")
-    plot_study(study, paths["figure"], STUDY_TITLES.get(name, name))
-    paths["table"].write_text(study_table(summary, name))
-    return paths
+    return write_report(
+        out_dir, {"json": f"{name}.json", "figure": f"{name}.png", "table": f"{name}.md"},
+        summary, study_table(summary, name),
+        lambda path: plot_study(study, path, STUDY_TITLES.get(name, name)),
+    )
 
 
 STUDY_TITLES = {

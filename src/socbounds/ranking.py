@@ -15,7 +15,6 @@ substitutes.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from socbounds import experiments as ex
-from socbounds.dataio import find_shared_data
+from socbounds.dataio import find_shared_data, write_report
 from socbounds.drivecycles import drive_cycle
 from socbounds.estimate import estimate
 from socbounds.observer import THETA_NAMES
@@ -143,14 +142,11 @@ def write_ranking(result: RankingResult, out_dir: str | Path) -> dict[str, Path]
     """Write ``ranking.json``, ``ranking.md`` and the Fig. 5 equivalent ``ranking.png``."""
     from socbounds.figures import plot_ranking
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / "ranking.json", "table": out / "ranking.md",
-             "figure": out / "ranking.png"}
-    paths["json"].write_text(json.dumps(result.to_json(), indent=2) + "\n")
-    paths["table"].write_text(ranking_table(result))
     title = "Normalised sensitivity ranking (dSOC/dtheta)"
     if result.source.startswith("SUBSTITUTES"):
         title += " - substitute cycles"
-    plot_ranking(result.normalised(), paths["figure"], title)
-    return paths
+    return write_report(
+        out_dir, {"json": "ranking.json", "table": "ranking.md", "figure": "ranking.png"},
+        result.to_json(), ranking_table(result),
+        lambda path: plot_ranking(result.normalised(), path, title),
+    )

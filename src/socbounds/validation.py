@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from socbounds.bounds import Bounds
+from socbounds.dataio import write_report
 from socbounds.errors import InputError
 from socbounds.estimate import MODES, estimate
 from socbounds.measurement import Measurement
@@ -307,16 +308,11 @@ def validation_table(result: ValidationResult) -> str:
 
 def write_validation(result: ValidationResult, out_dir) -> dict:
     """Write ``validation.json``, ``validation.md`` and ``validation.png``."""
-    import json
-    from pathlib import Path
-
     from socbounds.figures import plot_validation
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / "validation.json", "table": out / "validation.md",
-             "figure": out / "validation.png"}
-    paths["json"].write_text(json.dumps(result.to_json(), indent=2) + "\n")
-    paths["table"].write_text(validation_table(result))
-    plot_validation(result.summary(), paths["figure"])
-    return paths
+    return write_report(
+        out_dir,
+        {"json": "validation.json", "table": "validation.md", "figure": "validation.png"},
+        result.to_json(), validation_table(result),
+        lambda path: plot_validation(result.summary(), path),
+    )
