@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from socbounds import CellParameters, IntervalObserver, estimate, simulate
-from socbounds.bench import bench_estimator, drive_profile
+from socbounds.studies.bench import bench_estimator, drive_profile
 
 CELL = CellParameters.perez2015()
 MEAS = simulate(CELL, drive_profile(3600.0, CELL.Q_nom), 0.75).measure()

@@ -11,7 +11,7 @@ import math
 import pytest
 
 from socbounds import CellParameters, simulate
-from socbounds.bench import bench_plant, drive_profile
+from socbounds.studies.bench import bench_plant, drive_profile
 
 
 def test_bench_socbounds_simulate(benchmark) -> None:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import socbounds as sb
-from socbounds.bounds import interval, sensitivity_ranking
-from socbounds.observer import THETA_NAMES
+from socbounds.estimation.bounds import interval, sensitivity_ranking
+from socbounds.estimation.observer import THETA_NAMES
 
 NOMINAL = np.ones(4)
 
@@ -219,7 +219,7 @@ def test_ranking_non_uniform_time() -> None:
 
 @pytest.mark.parametrize("mode", ["paper", "hull"])
 def test_integrated_interval_is_the_integral_of_the_pointwise_bounds(mode):
-    from socbounds.bounds import integrated_interval, interval
+    from socbounds.estimation.bounds import integrated_interval, interval
 
     rng = np.random.default_rng(7)
     chat = rng.normal(size=(50, 12))

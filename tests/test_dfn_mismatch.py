@@ -14,8 +14,12 @@ import pytest
 pytest.importorskip("pybamm")
 
 from conftest import SHARED_DATA
-from socbounds import experiments as ex
-from socbounds.parameters import CellParameters
+from socbounds.cell.parameters import CellParameters
+from socbounds import defaults
+from socbounds.studies import paper as ex
+from socbounds.studies.mismatch import run_dfn_mismatch
+from socbounds.studies.reporting import summarise_study
+from socbounds.studies.scoring import COMPARED_MODES
 
 pytestmark = pytest.mark.pybamm
 
@@ -32,7 +36,7 @@ def study() -> dict:
             mp.setenv("SOCBOUNDS_SHARED_DATA", str(SHARED_DATA))
         else:  # a fresh clone: the built-in EPA UDDS x2 through the vehicle model
             mp.setattr(ex, "find_shared_data", lambda: None)
-        return ex.run_dfn_mismatch()
+        return run_dfn_mismatch()
 
 
 def test_study_runs_and_reports_the_voltage_mismatch(study: dict) -> None:
@@ -43,22 +47,22 @@ def test_study_runs_and_reports_the_voltage_mismatch(study: dict) -> None:
     time, truth = study["time"], study["truth"]
     assert truth.shape == time.shape and time.size > 1000
     assert np.all(np.isfinite(truth))
-    assert truth[0] == pytest.approx(ex.PLANT_SOC0, abs=1e-9)
+    assert truth[0] == pytest.approx(defaults.PLANT_SOC0, abs=1e-9)
     dv = study["voltage_dfn_minus_spm_mV"]
     print(f"DFN - SPM voltage: RMS {dv['rms']:.3f} mV, max {dv['max']:.3f} mV")
     assert np.isfinite(dv["rms"]) and np.isfinite(dv["max"])
     # a real but moderate mismatch: electrolyte and distribution effects of mV size
     assert 0.1 < dv["rms"] <= dv["max"] < 100.0
-    for mode in ex.COMPARED_MODES:
+    for mode in COMPARED_MODES:
         est = study["results"][mode]["estimate"]
         for arr in (est.soc, est.soc_lower, est.soc_upper, est.voltage):
             assert np.all(np.isfinite(arr)), mode
 
 
 def test_soc_error_and_coverage_per_mode(study: dict) -> None:
-    assert set(study["results"]) == set(ex.COMPARED_MODES)
+    assert set(study["results"]) == set(COMPARED_MODES)
     print()
-    for mode in ex.COMPARED_MODES:
+    for mode in COMPARED_MODES:
         m = study["results"][mode]["metrics"]
         print(f"{mode:>9}: SOC RMSE after 10 min {m['rmse_after_10min']:.4f}, "
               f"coverage after 10 min {m['coverage_after_10min']:.3f}, "
@@ -66,8 +70,8 @@ def test_soc_error_and_coverage_per_mode(study: dict) -> None:
               f"mean width {m['mean_width_after']}")
         assert np.isfinite(m["rmse_after_10min"]) and m["rmse_after_10min"] < 0.2
         assert 0.0 <= m["coverage_after_10min"] <= 1.0
-    summary = ex.summarise_study(study)
-    assert set(summary["modes"]) == set(ex.COMPARED_MODES)
+    summary = summarise_study(study)
+    assert set(summary["modes"]) == set(COMPARED_MODES)
     assert "truth" not in summary and "voltage_dfn_minus_spm_mV" in summary
 
 

@@ -8,21 +8,18 @@ import numpy as np
 import pytest
 
 from socbounds import Profile
-from socbounds.drivecycles import (
-    MILE,
-    MPH,
-    SpeedTrace,
-    VehicleParameters,
-    append_rest,
+from socbounds.drivecycles.catalogue import (
     available_cycles,
-    cell_current,
     cycle_metadata,
     drive_cycle,
-    infer_speed_unit,
+    speed_trace,
+)
+from socbounds.drivecycles.speed import MILE, MPH, SpeedTrace, infer_speed_unit
+from socbounds.drivecycles.vehicle import (
+    VehicleParameters,
+    cell_current,
     power_breakdown,
     regen_fraction,
-    scale_to_net_fraction,
-    speed_trace,
 )
 from socbounds.errors import InputError, ParameterError
 
@@ -255,9 +252,9 @@ def test_trailing_rest():
     assert np.all(rested.current[len(base) :] == 0)
     assert np.all(np.diff(rested.time) == 1.0)
     assert rested.charge_throughput() == pytest.approx(base.charge_throughput(), rel=1e-14)
-    partial = append_rest(base, 2.5)
+    partial = base.append_rest(2.5)
     np.testing.assert_allclose(partial.time[len(base) :] - base.time[-1], [1.0, 2.0, 2.5])
-    assert append_rest(base, 0) is base
+    assert base.append_rest(0) is base
     with pytest.raises(ParameterError, match="rest"):
         drive_cycle("US06", rest=-1)
 
@@ -271,7 +268,7 @@ def test_rescale_udds_x2_removes_40_percent():
     ratio = scaled.current[:n] / raw.current
     np.testing.assert_allclose(ratio, ratio[0], rtol=1e-12)
     assert ratio[0] > 1  # unscaled UDDSx2 removes less than 40 %
-    same = scale_to_net_fraction(raw)  # defaults: 40 % of 2.3 Ah
+    same = raw.scale_to_net_fraction(0.4, CAPACITY)
     assert same.charge_throughput() == pytest.approx(0.92, rel=1e-12)
 
 
@@ -279,18 +276,18 @@ def test_rescale_errors():
     t = np.arange(5.0)
     zero_net = Profile(t, [0.0, 1.0, -1.0, 1.0, -1.0], "balanced")
     with pytest.raises(InputError, match="about zero"):
-        scale_to_net_fraction(zero_net)
+        zero_net.scale_to_net_fraction(0.4, CAPACITY)
     with pytest.raises(InputError, match="about zero"):
-        scale_to_net_fraction(Profile(t, np.zeros(5), "idle"))
+        Profile(t, np.zeros(5), "idle").scale_to_net_fraction(0.4, CAPACITY)
     charging = Profile(t, [0.0, -1.0, -1.0, -1.0, 0.5], "charging")
     with pytest.raises(InputError, match="charges the cell net"):
-        scale_to_net_fraction(charging, 0.4)
-    assert scale_to_net_fraction(charging, -0.1, 2.0).charge_throughput() == pytest.approx(-0.2)
+        charging.scale_to_net_fraction(0.4, CAPACITY)
+    assert charging.scale_to_net_fraction(-0.1, 2.0).charge_throughput() == pytest.approx(-0.2)
     for fraction in (0.0, 1.5, float("nan")):
         with pytest.raises(ParameterError, match="fraction"):
-            scale_to_net_fraction(drive_cycle("UDDS"), fraction)
+            drive_cycle("UDDS").scale_to_net_fraction(fraction, CAPACITY)
     with pytest.raises(ParameterError, match="capacity_Ah"):
-        scale_to_net_fraction(drive_cycle("UDDS"), 0.4, capacity_Ah=0)
+        drive_cycle("UDDS").scale_to_net_fraction(0.4, capacity_Ah=0)
 
 
 # -- files and units -------------------------------------------------------------------------

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import socbounds as sb
-from socbounds.estimate import _ARRAY_FIELDS
-from socbounds.observer import THETA_NAMES
-from socbounds.reduced import ReducedModel
+from socbounds.cell.reduced import ReducedModel
+from socbounds.estimation.estimate import ARRAY_FIELDS
+from socbounds.estimation.observer import THETA_NAMES
 
 MODES = ("paper", "hull")
 
@@ -36,7 +36,7 @@ def _stream(cell: sb.CellParameters, m: sb.Measurement, **kwargs) -> list[sb.Est
 
 def _assert_batch_equals_stream(est: sb.Estimate, samples: list[sb.EstimateSample]) -> None:
     assert len(samples) == len(est)
-    for name in _ARRAY_FIELDS:
+    for name in ARRAY_FIELDS:
         streamed = np.array([getattr(s, name) for s in samples])
         np.testing.assert_allclose(streamed, getattr(est, name), rtol=1e-12, atol=1e-14,
                                    err_msg=name)
@@ -79,7 +79,7 @@ def test_sample_matches_stream(
         out = obs.update(float(measurement.current[k]), float(measurement.voltage[k]), 1.0)
     sample = est.sample(5)
     assert isinstance(sample, sb.EstimateSample)
-    for name in _ARRAY_FIELDS:
+    for name in ARRAY_FIELDS:
         assert getattr(sample, name) == pytest.approx(getattr(out, name), rel=1e-12, abs=1e-15)
     assert sample.flags == out.flags and sample.time == out.time == 5.0
     obs.reset()
@@ -173,14 +173,14 @@ def test_voltage_outside_range_is_flagged_not_nan(
         clamped = (est.flags & sb.Flag.VOLTAGE_CLAMPED) != 0
         assert set(np.flatnonzero(clamped)) == set(high + low)
         assert not est.to_frame().isna().any().any()
-        for name in _ARRAY_FIELDS:
+        for name in ARRAY_FIELDS:
             assert np.all(np.isfinite(getattr(est, name))), name
     obs = sb.IntervalObserver(cell)
     first = obs.update(0.0, 5.0)
     assert first.flags & sb.Flag.VOLTAGE_CLAMPED
     second = obs.update(2.3, -1.0, 1.0)
     assert second.flags & sb.Flag.VOLTAGE_CLAMPED
-    assert all(np.isfinite(getattr(second, name)) for name in _ARRAY_FIELDS)
+    assert all(np.isfinite(getattr(second, name)) for name in ARRAY_FIELDS)
     third = obs.update(0.0, float(measurement.voltage[2]), 1.0)
     assert not third.flags & sb.Flag.VOLTAGE_CLAMPED
 
@@ -291,7 +291,7 @@ def test_bad_measurement(time, voltage, words) -> None:
 
 def test_streaming_many_cells_at_once_equals_one_by_one(cell: sb.CellParameters) -> None:
     """A fleet of cells in one observer gives each cell's own estimate."""
-    runs = [sb.simulate(cell, sb.Profile.pulse(duration=600.0), soc0=s0).measure(2e-3, k)
+    runs = [sb.simulate(cell, sb.Profile.pulse(duration=600.0), soc0=s0).measure(noise_std=2e-3, seed=k)
             for k, s0 in enumerate((0.45, 0.55, 0.6))]
     fleet = sb.IntervalObserver(cell, soc0=0.3, mode="hull")
     singles = [sb.IntervalObserver(cell, soc0=0.3, mode="hull") for _ in runs]

@@ -12,9 +12,9 @@ import pytest
 
 import socbounds as sb
 from conftest import shared_data_path
-from socbounds import experiments as ex
-from socbounds.experiments import convergence_metrics
-from socbounds.observer import THETA_NAMES
+from socbounds.estimation.observer import THETA_NAMES
+from socbounds.studies import paper as ex
+from socbounds.studies.scoring import convergence_metrics
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -40,7 +40,7 @@ def template() -> sb.Estimate:
     """A real Estimate with 8 samples, whose arrays the tests replace by hand-made ones."""
     cell = sb.CellParameters.perez2015()
     truth = sb.simulate(cell, sb.Profile.constant(2.3, 7.0), soc0=0.6)
-    est = sb.estimate(cell, truth.measure(0.0, seed=0), soc0=0.3)
+    est = sb.estimate(cell, truth.measure(noise_std=0.0, seed=0), soc0=0.3)
     assert len(est) == TIME.size
     return est
 

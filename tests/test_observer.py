@@ -17,8 +17,8 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 import socbounds as sb
-from socbounds.observer import THETA_NAMES, backstepping_gains
-from socbounds.reduced import ReducedModel
+from socbounds.cell.reduced import ReducedModel
+from socbounds.estimation.observer import THETA_NAMES, backstepping_gains
 
 LAMBDAS = (-5.0, -2.0, -10.0)
 GRIDS = (10, 20, 40, 80)

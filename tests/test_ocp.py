@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from conftest import shared_data_path
 from socbounds import CellParameters, InputError, ReducedModel, TabulatedOCP
-from socbounds.ocp import graphite_chen2020, lfp_afshar2017
+from socbounds.cell.ocp import graphite_chen2020, lfp_afshar2017
 
 
 # MODEL.md section 2, typed again here, scalar, from the printed formulas

@@ -10,8 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from socbounds import CellParameters, ParameterError
-from socbounds.ocp import AnalyticOCP
-from socbounds.parameters import FARADAY, GAS_CONSTANT, PYBAMM_NAMES
+from socbounds.cell.ocp import AnalyticOCP
+from socbounds.cell.parameters import FARADAY, GAS_CONSTANT, PYBAMM_NAMES
 
 # MODEL.md section 2, typed again here (not imported from the package)
 PEREZ2015 = {

@@ -22,8 +22,8 @@ from socbounds import (
     SocboundsError,
     simulate,
 )
+from socbounds.cell.parameters import FARADAY, GAS_CONSTANT
 from socbounds.lti import DiscretisedLTI
-from socbounds.parameters import FARADAY, GAS_CONSTANT
 
 CELL = CellParameters.perez2015()
 MODEL = ReducedModel(CELL)

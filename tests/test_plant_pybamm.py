@@ -18,7 +18,7 @@ import pytest
 pytest.importorskip("pybamm")
 
 from socbounds import CellParameters, Profile, SocboundsError, simulate
-from socbounds.pybamm_interop import (
+from socbounds.interop.pybamm import (
     build_pybamm,
     parameter_values,
     step_current_nodes,

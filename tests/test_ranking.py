@@ -11,8 +11,9 @@ import pytest
 
 import socbounds as sb
 from conftest import shared_data_path
-from socbounds import ranking as rk
-from socbounds.observer import THETA_NAMES
+from socbounds.drivecycles.catalogue import drive_cycle
+from socbounds.estimation.observer import THETA_NAMES
+from socbounds.studies import ranking as rk
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SIX = ["UDDSx2", "US06x3", "SC04x4", "LA92x2", "DC1", "DC2"]
@@ -147,7 +148,7 @@ def test_substitute_s_rank_matches_direct_estimate(
     substitute_result: rk.RankingResult,
 ) -> None:
     cell = sb.CellParameters.perez2015()
-    profile = sb.drivecycles.drive_cycle("HWFET", repeats=3, net_fraction=0.4,
+    profile = drive_cycle("HWFET", repeats=3, net_fraction=0.4,
                                          capacity_Ah=2.3)
     assert profile.charge_throughput() == pytest.approx(0.92)
     direct = _direct_s_rank(cell, profile)

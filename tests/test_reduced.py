@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from socbounds import CellParameters, ReducedModel
-from socbounds.parameters import FARADAY, GAS_CONSTANT
+from socbounds.cell.parameters import FARADAY, GAS_CONSTANT
 
 CELL = CellParameters.perez2015()
 MODEL = ReducedModel(CELL)
@@ -234,6 +234,6 @@ def test_ambiguous_inversion_is_flagged_where_h_turns_back() -> None:
     counts = []
     for soc0 in (0.5, 0.85):
         truth = sb.simulate(cell, sb.Profile.pulse(), soc0)
-        est = sb.estimate(cell, truth.measure(), 0.3)
+        est = sb.estimate(cell, truth.measure(), soc0=0.3)
         counts.append(int(np.sum(est.flags & sb.Flag.INVERSION_AMBIGUOUS > 0)))
     assert counts[0] == 0 and counts[1] > 400

@@ -7,7 +7,7 @@ import pytest
 
 import socbounds as sb
 from socbounds import lti
-from socbounds.validation import run_validation
+from socbounds.studies.validation import run_validation
 
 CELL = sb.CellParameters.perez2015()
 

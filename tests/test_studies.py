@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import socbounds as sb
-from socbounds import experiments as ex
-from socbounds.parameters import FARADAY
+from socbounds.cell.parameters import FARADAY
+from socbounds.studies.measured import run_measured
+from socbounds.studies.reporting import summarise_study, write_study
 
 
 @pytest.fixture(scope="module")
@@ -15,11 +16,11 @@ def measured():
     from conftest import shared_data_path
 
     path = shared_data_path("paper-currents", "UDDSx2.csv")
-    return ex.run_measured(path)
+    return run_measured(path)
 
 
 def test_measured_study_reports_every_mode(measured) -> None:
-    summary = ex.summarise_study(measured)
+    summary = summarise_study(measured)
     assert set(summary["modes"]) == {"paper", "hull", "certified"}
     for mode, m in summary["modes"].items():
         print(f"\n{mode}: RMS {m['rmse_after_10min']:.4f}, inside "
@@ -45,10 +46,10 @@ def test_reference_is_coulomb_counting_from_the_rest_voltage(measured) -> None:
 
 def test_measured_study_needs_the_data(tmp_path) -> None:
     with pytest.raises(sb.SocboundsError, match="UDDSx2"):
-        ex.run_measured(tmp_path / "missing.csv")
+        run_measured(tmp_path / "missing.csv")
 
 
 def test_study_files(measured, tmp_path) -> None:
-    paths = ex.write_study(measured, "measured", tmp_path)
+    paths = write_study(measured, "measured", tmp_path)
     assert paths["figure"].read_bytes()[:4] == b"\x89PNG"
     assert "coulomb" in paths["table"].read_text()

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import socbounds as sb
-from socbounds import validation as va
-from socbounds.certified import parametric_envelope
-from socbounds.observer import ObserverModel
+from socbounds.estimation.certified import parametric_envelope
+from socbounds.estimation.observer import ObserverModel
+from socbounds.studies import validation as va
 
 CELL = sb.CellParameters.perez2015()
 PULSE = sb.Profile.pulse(CELL.Q_nom)
@@ -49,14 +49,14 @@ def test_study_writes_json_table_and_figure(study: va.ValidationResult, tmp_path
 
 @pytest.fixture(scope="module")
 def measurement() -> sb.Measurement:
-    return sb.simulate(CELL, PULSE, 0.5).measure(2e-3, 1)
+    return sb.simulate(CELL, PULSE, 0.5).measure(noise_std=2e-3, seed=1)
 
 
 def test_sampled_hull_runs_are_the_observer_off_nominal(measurement) -> None:
     thetas = np.vstack([BOX.vertices()[[0, 5, 15]], [[1.05, 0.95, 1.07, 2.0]]])
     runs = va.sampled_hull(CELL, measurement, thetas)
     for theta, run in zip(thetas, runs, strict=True):
-        direct = sb.estimate(CELL, measurement, 0.3, theta=dict(zip(
+        direct = sb.estimate(CELL, measurement, soc0=0.3, theta=dict(zip(
             ("eps", "q", "gamma", "delta"), theta, strict=True)))
         np.testing.assert_allclose(run, direct.soc, rtol=1e-10, atol=1e-12)
 
@@ -84,7 +84,7 @@ def test_certified_envelope_contains_the_observer_family(measurement) -> None:
     runs = []
     for eps, q, gamma, delta in thetas:
         scaled = sb.Measurement(measurement.time, q * measurement.current, measurement.voltage)
-        est = sb.estimate(CELL, scaled, 0.3, theta={"eps": eps, "gamma": gamma, "delta": delta})
+        est = sb.estimate(CELL, scaled, soc0=0.3, theta={"eps": eps, "gamma": gamma, "delta": delta})
         runs.append(est.soc)
     runs = np.array(runs)
     model = ObserverModel(CELL)

@@ -3,16 +3,18 @@
 Data flows one way: profile -> plant -> measurement -> estimator -> estimate.
 """
 
-from socbounds.bounds import Bounds
+from socbounds.cell.ocp import OCP, AnalyticOCP, TabulatedOCP
+from socbounds.cell.parameters import CellParameters
+from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import InputError, OutOfRangeError, ParameterError, SocboundsError
-from socbounds.estimate import Estimate, EstimateSample, Flag, IntervalObserver, estimate
-from socbounds.measurement import Measurement
-from socbounds.observer import ObserverModel
-from socbounds.ocp import OCP, AnalyticOCP, TabulatedOCP
-from socbounds.parameters import CellParameters
+from socbounds.estimation.bounds import Bounds
+from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
+from socbounds.estimation.flags import Flag
+from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.streaming import IntervalObserver
 from socbounds.plant import SPM, SimulationResult, simulate
-from socbounds.profiles import Profile
-from socbounds.reduced import ReducedModel
+from socbounds.signals.measurement import Measurement
+from socbounds.signals.profile import Profile
 
 __version__ = "0.1.0"
 

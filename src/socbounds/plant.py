@@ -5,7 +5,7 @@ Model -> discretise -> solve:
 - **model**: spherical diffusion ``dc/dt = D (1/r^2) d/dr (r^2 dc/dr)`` in one
   particle per electrode, ``dc/dr(0) = 0``, surface flux ``D_n dc_n/dr(R_n) =
   -I/(F a_n A L_n)`` and ``D_p dc_p/dr(R_p) = +I/(F a_p A L_p)`` (I > 0 discharge),
-  voltage from :func:`~socbounds.electrochemistry.terminal_voltage`;
+  voltage from :func:`~socbounds.cell.electrochemistry.terminal_voltage`;
 - **discretise**: finite volumes on equal-width spherical shells. The fluxes between
   shells cancel in pairs, so the lithium inventory is conserved to round-off. The
   surface concentration is reconstructed from a quadratic through the two outer
@@ -18,19 +18,27 @@ Model -> discretise -> solve:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from numbers import Real
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-from socbounds.electrochemistry import terminal_voltage
+from socbounds import defaults
+from socbounds.cell.electrochemistry import terminal_voltage
+from socbounds.cell.parameters import FARADAY, CellParameters
+from socbounds.cell.reduced import ReducedModel
+from socbounds.checks import real_number
 from socbounds.errors import InputError, OutOfRangeError, ParameterError
 from socbounds.lti import DiscretisedLTI
-from socbounds.measurement import Measurement
-from socbounds.parameters import FARADAY, CellParameters
-from socbounds.profiles import Profile
-from socbounds.reduced import ReducedModel
+from socbounds.signals.measurement import Measurement
+from socbounds.signals.profile import Profile
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True)
@@ -107,7 +115,7 @@ class SPM:
         cycle and to about 0.1 mV RMS (0.7 mV peak, on 1 s pulses of 6C) on UDDS x2.
     """
 
-    def __init__(self, cell: CellParameters, n_radial: int = 20) -> None:
+    def __init__(self, cell: CellParameters, n_radial: int = defaults.PLANT_N_RADIAL) -> None:
         if not isinstance(n_radial, int | np.integer) or n_radial < 4:
             raise ParameterError(f"n_radial must be an integer >= 4, got {n_radial!r}")
         self.cell = cell
@@ -204,8 +212,6 @@ class SimulationResult:
         Sample times [s], held current [A] (positive on discharge), terminal voltage [V].
     x_surf_n, x_surf_p, x_bulk_n, x_bulk_p : ndarray
         Surface and bulk (volume-average) stoichiometry of each electrode.
-    soc : ndarray
-        Paper SOC (eq. 8): the bulk anode stoichiometry.
     cell_soc : ndarray
         Cell SOC (0..1) between the OCV cut-offs.
     lithium : ndarray
@@ -221,7 +227,6 @@ class SimulationResult:
     x_surf_p: np.ndarray
     x_bulk_n: np.ndarray
     x_bulk_p: np.ndarray
-    soc: np.ndarray
     cell_soc: np.ndarray
     lithium: np.ndarray
     cell: CellParameters
@@ -232,7 +237,20 @@ class SimulationResult:
     def __len__(self) -> int:
         return self.time.size
 
-    def measure(self, noise_std: float = 2e-3, seed: int | None = 0) -> Measurement:
+    @property
+    def soc(self) -> np.ndarray:
+        """Paper SOC (eq. 8): the bulk anode stoichiometry, :attr:`x_bulk_n` by its paper name."""
+        return self.x_bulk_n
+
+    def plot(self, ax: Sequence[Axes] | None = None) -> Figure:
+        """Current, voltage and SOC (three axes; :func:`socbounds.plotting.plot_simulation`)."""
+        from socbounds.plotting import plot_simulation
+
+        return plot_simulation(self, ax=ax)
+
+    def measure(
+        self, *, noise_std: float = defaults.NOISE_STD, seed: int | None = defaults.SEED
+    ) -> Measurement:
         """What a cycler would log: current and voltage with Gaussian voltage noise.
 
         Parameters
@@ -242,8 +260,9 @@ class SimulationResult:
         seed : int or None
             Seed of the noise generator (reproducible by default).
         """
-        if not np.isfinite(noise_std) or noise_std < 0:
-            raise InputError(f"noise_std must be a non-negative number, got {noise_std!r}")
+        noise_std = real_number(noise_std, "noise_std")
+        if noise_std < 0:
+            raise InputError(f"noise_std must be >= 0 V, got {noise_std:g}")
         noise = np.random.default_rng(seed).normal(0.0, noise_std, self.voltage.shape)
         return Measurement(self.time, self.current, self.voltage + noise, self.name)
 
@@ -313,7 +332,7 @@ def simulate(
     *,
     cell_soc0: float | None = None,
     rest_voltage: float | None = None,
-    n_radial: int = 20,
+    n_radial: int = defaults.PLANT_N_RADIAL,
     stop_at_cutoff: bool = False,
     keep_states: bool = False,
 ) -> SimulationResult:
@@ -391,7 +410,6 @@ def simulate(
         x_surf_p=xs_p[sl],
         x_bulk_n=xb_n,
         x_bulk_p=xb_p,
-        soc=xb_n,
         cell_soc=model.reduced.cell_soc(xb_n),
         lithium=model.lithium(states[sl]),
         cell=cell,

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.dataio import read_signals
-from socbounds.profiles import as_float_array, check_time_and_values
+from socbounds.signals.io import read_signals
+from socbounds.signals.profile import as_float_array, check_time_and_values
 
 
 @dataclass(frozen=True)

@@ -21,14 +21,15 @@ from typing import Any
 
 import numpy as np
 
-from socbounds import experiments as ex
-from socbounds.dataio import find_shared_data, write_report
-from socbounds.drivecycles import drive_cycle
-from socbounds.estimate import estimate
-from socbounds.observer import THETA_NAMES
-from socbounds.parameters import CellParameters
+from socbounds import defaults
+from socbounds.cell.parameters import CellParameters
+from socbounds.drivecycles.catalogue import drive_cycle
+from socbounds.estimation.estimate import estimate
+from socbounds.estimation.observer import THETA_NAMES
 from socbounds.plant import simulate
-from socbounds.profiles import Profile
+from socbounds.signals.profile import Profile
+from socbounds.studies.reporting import write_report
+from socbounds.studies.shared_data import find_shared_data
 
 PAPER_CYCLES = ("UDDSx2", "US06x3", "SC04x4", "LA92x2", "DC1", "DC2")
 PAPER_ORDER = ["gamma", "q", "eps", "delta"]
@@ -96,9 +97,9 @@ def ranking_profiles(cell: CellParameters) -> tuple[list[Profile], str]:
 
 def rank_cycle(cell: CellParameters, profile: Profile, mode: str = "paper") -> dict[str, Any]:
     """S_rank of one cycle under the paper's experiment settings."""
-    truth = simulate(cell, profile, ex.PLANT_SOC0, stop_at_cutoff=True)
-    meas = truth.measure(ex.NOISE_STD, ex.SEED)
-    est = estimate(cell, meas, ex.OBSERVER_SOC0, lam=ex.LAMBDA, mode=mode)
+    truth = simulate(cell, profile, defaults.PLANT_SOC0, stop_at_cutoff=True)
+    meas = truth.measure(noise_std=defaults.NOISE_STD, seed=defaults.SEED)
+    est = estimate(cell, meas, soc0=defaults.OBSERVER_SOC0, lam=defaults.LAMBDA, mode=mode)
     ranking = est.ranking()
     top = float(ranking.iloc[0])
     return {
@@ -140,7 +141,8 @@ def ranking_table(result: RankingResult) -> str:
 
 def write_ranking(result: RankingResult, out_dir: str | Path) -> dict[str, Path]:
     """Write ``ranking.json``, ``ranking.md`` and the Fig. 5 equivalent ``ranking.png``."""
-    from socbounds.figures import plot_ranking
+    from socbounds.plotting import save_figure
+    from socbounds.studies.figures import plot_ranking
 
     title = "Normalised sensitivity ranking (dSOC/dtheta)"
     if result.source.startswith("SUBSTITUTES"):
@@ -148,5 +150,5 @@ def write_ranking(result: RankingResult, out_dir: str | Path) -> dict[str, Path]
     return write_report(
         out_dir, {"json": "ranking.json", "table": "ranking.md", "figure": "ranking.png"},
         result.to_json(), ranking_table(result),
-        lambda path: plot_ranking(result.normalised(), path, title),
+        lambda path: save_figure(plot_ranking(result.normalised(), title), path),
     )

@@ -46,6 +46,7 @@ from numbers import Real
 import numpy as np
 from scipy.special import iv
 
+from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.lti import (
     DT_RESOLUTION,
@@ -55,7 +56,6 @@ from socbounds.lti import (
     matrix_powers,
     recurse,
 )
-from socbounds.parameters import CellParameters
 
 #: the uncertain observer parameters, in the paper's order
 THETA_NAMES: tuple[str, ...] = ("eps", "q", "gamma", "delta")

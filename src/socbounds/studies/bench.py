@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from socbounds.cell.parameters import CellParameters
 from socbounds.errors import SocboundsError
-from socbounds.parameters import CellParameters
 from socbounds.plant import simulate
-from socbounds.profiles import Profile
+from socbounds.signals.profile import Profile
 
 #: (name, probability, C-rate range, duration range [s]) of the trip phases
 _PHASES = (
@@ -114,7 +114,7 @@ def bench_plant(
     SocboundsError
         If PyBaMM is not installed.
     """
-    from socbounds.pybamm_interop import build_pybamm
+    from socbounds.interop.pybamm import build_pybamm
 
     cell = CellParameters.perez2015()
     profile = drive_profile(duration, cell.Q_nom)
@@ -163,13 +163,14 @@ def bench_estimator(
         ``propagate_s``, ``naive_loop_s`` and the ratios ``naive_loop_over_propagate``
         and ``batch_over_plant``.
     """
-    from socbounds.estimate import IntervalObserver, estimate
-    from socbounds.observer import ObserverModel, parse_theta
+    from socbounds.estimation.estimate import estimate
+    from socbounds.estimation.observer import ObserverModel, parse_theta
+    from socbounds.estimation.streaming import IntervalObserver
 
     cell = CellParameters.perez2015()
     profile = drive_profile(duration, cell.Q_nom)
     truth = simulate(cell, profile, 0.75)
-    meas = truth.measure(2e-3, 0)
+    meas = truth.measure(noise_std=2e-3, seed=0)
     plant_s, _ = _best_of(repeats, lambda: simulate(cell, profile, 0.75))
     estimate(cell, meas, n_radial=n_radial)  # discretise once (cached)
     batch_s, _ = _best_of(repeats, lambda: estimate(cell, meas, n_radial=n_radial))

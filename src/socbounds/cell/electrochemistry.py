@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from socbounds.parameters import CellParameters
+from socbounds.cell.parameters import CellParameters
 
 
 def _kinetic_scale(

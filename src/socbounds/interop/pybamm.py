@@ -5,12 +5,12 @@ inside the functions, so this module imports without it.
 
 What maps to what (``spec/MODEL.md`` §2-3):
 
-- every numerical attribute of :class:`~socbounds.parameters.CellParameters`
+- every numerical attribute of :class:`~socbounds.cell.parameters.CellParameters`
   overrides PyBaMM's ``Prada2013`` set (the same A123 cell), which supplies only what
   the SPM/DFN need and socbounds lacks (electrolyte transport, porosities,
   conductivities, ...). The electrode area is ``height * width`` with
   ``height = A`` and ``width = 1 m``;
-- the OCPs are PyBaMM expressions of exactly the formulas in :mod:`socbounds.ocp`
+- the OCPs are PyBaMM expressions of exactly the formulas in :mod:`socbounds.cell.ocp`
   (tabulated OCPs become linear :class:`pybamm.Interpolant` s);
 - ``i0 = k sqrt(c_e c_ss (c_max - c_ss))`` with socbounds' ``k_n, k_p``;
 - the lumped film resistance ``R_f`` is PyBaMM's ``"Contact resistance [Ohm]"``,
@@ -57,11 +57,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from socbounds import ocp as _ocp
+from socbounds.cell import ocp as _ocp
+from socbounds.cell.parameters import CellParameters
+from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import SocboundsError
-from socbounds.parameters import CellParameters
-from socbounds.profiles import Profile
-from socbounds.reduced import ReducedModel
+from socbounds.signals.profile import Profile
 
 if TYPE_CHECKING:  # pragma: no cover
     import pybamm
@@ -76,7 +76,7 @@ def _import_pybamm() -> Any:
     except ImportError:
         raise SocboundsError(
             "PyBaMM is not installed: install socbounds[pybamm] "
-            "(pip install 'socbounds[pybamm]') to use socbounds.pybamm_interop"
+            "(pip install 'socbounds[pybamm]') to use socbounds.interop.pybamm"
         ) from None
     return pybamm
 
@@ -170,7 +170,7 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
 
     Notes
     -----
-    From socbounds (:class:`~socbounds.parameters.CellParameters`): thicknesses
+    From socbounds (:class:`~socbounds.cell.parameters.CellParameters`): thicknesses
     ``L_n, L_sep, L_p``, electrode area ``A``, particle radii, active material
     fractions ``eps_s``, solid diffusivities, ``c_max``, the electrolyte
     concentration ``c_e`` (the DFN's *initial*, uniform value; its kinetics use the

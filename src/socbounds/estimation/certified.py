@@ -38,10 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import norm
 
-from socbounds.bounds import Bounds
+from socbounds.cell.reduced import ReducedModel
+from socbounds.estimation.bounds import Bounds
+from socbounds.estimation.observer import ObserverModel
 from socbounds.lti import DT_RESOLUTION, interval_keys
-from socbounds.observer import ObserverModel
-from socbounds.reduced import ReducedModel
 
 #: Gauss-Hermite nodes for the noise expectations
 _QUADRATURE = 9

@@ -17,13 +17,13 @@ from functools import cached_property
 
 import numpy as np
 
-from socbounds.electrochemistry import (
+from socbounds.cell.electrochemistry import (
     overpotential_slope,
     overpotentials,
     terminal_voltage,
     voltage_and_slope,
 )
-from socbounds.parameters import FARADAY, CellParameters
+from socbounds.cell.parameters import FARADAY, CellParameters
 
 #: stoichiometry kept from the ends of each electrode's range, where i0 vanishes
 _EDGE = 1e-4

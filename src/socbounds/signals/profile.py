@@ -14,8 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.dataio import read_signals
-from socbounds.errors import InputError
+from socbounds import defaults
+from socbounds.checks import real_number, whole_number
+from socbounds.errors import InputError, ParameterError
+from socbounds.signals.io import read_signals
 
 
 def as_float_array(values: object, name: str, what: str) -> np.ndarray:
@@ -91,6 +93,101 @@ class Profile:
         """The profile as a DataFrame with columns ``Time [s]`` and ``Current [A]``."""
         return pd.DataFrame({"Time [s]": self.time, "Current [A]": self.current})
 
+    # -- operations ------------------------------------------------------------
+
+    def repeat(self, n: int) -> Profile:
+        """The profile run ``n`` times back to back, named e.g. ``"pulsex2"``.
+
+        As :meth:`~socbounds.drivecycles.speed.SpeedTrace.repeat`: the copies are
+        chained, the first sample of each later copy (which carries no charge: its
+        current flowed before the profile starts) coincides with the last sample of the
+        one before and is dropped, so the result lasts exactly ``n`` durations and
+        draws exactly ``n`` times the charge.
+        """
+        n = whole_number(n, "repeats")
+        if n == 1:
+            return self
+        t = self.time - self.time[0]
+        times = [self.time] + [self.time[0] + i * self.duration + t[1:] for i in range(1, n)]
+        currents = [self.current] + [self.current[1:]] * (n - 1)
+        return Profile(np.concatenate(times), np.concatenate(currents), f"{self.name}x{n}")
+
+    def scale_to_net_fraction(self, fraction: float, capacity_Ah: float) -> Profile:
+        """Scale a profile's current so that it removes ``fraction`` of capacity net.
+
+        The paper's authors rescaled every drive-cycle profile to remove 40 % of the
+        cell capacity net. The current is multiplied by one constant factor, so the
+        shape, and the ratio of charge to discharge peaks, is kept.
+
+        The profile's net charge (:meth:`charge_throughput`) must be of the sign of
+        ``fraction`` and not close to zero.
+
+        Parameters
+        ----------
+        fraction : float
+            Net fraction of capacity to remove, in [-1, 1], not 0 (negative = the
+            profile charges the cell net).
+        capacity_Ah : float
+            Cell capacity [Ah].
+
+        Returns
+        -------
+        Profile
+            Same times and name, scaled current; ``charge_throughput()`` equals
+            ``fraction * capacity_Ah``.
+
+        Raises
+        ------
+        ParameterError
+            ``fraction`` or ``capacity_Ah`` out of range.
+        InputError
+            The profile's net charge is about zero or of the opposite sign.
+        """
+        fraction = real_number(fraction, "net fraction")
+        if not 0 < abs(fraction) <= 1:
+            raise ParameterError(f"net fraction must be in [-1, 0) or (0, 1], got {fraction!r}")
+        capacity_Ah = real_number(capacity_Ah, "capacity_Ah")
+        if not capacity_Ah > 0:
+            raise ParameterError(f"capacity_Ah must be > 0, got {capacity_Ah!r}")
+        net = self.charge_throughput()
+        gross = float(np.sum(np.abs(self.current[1:]) * np.diff(self.time)) / 3600.0)
+        if gross == 0 or abs(net) <= 1e-6 * gross:
+            raise InputError(
+                f"profile {self.name!r}: net charge is about zero ({net:.3g} Ah), "
+                "it cannot be scaled to a net fraction of capacity"
+            )
+        if net * fraction < 0:
+            direction = "discharges" if net > 0 else "charges"
+            raise InputError(
+                f"profile {self.name!r} {direction} the cell net ({net:.4g} Ah); "
+                f"it cannot be scaled to a net fraction of {fraction:g}"
+            )
+        factor = fraction * capacity_Ah / net
+        return Profile(self.time, self.current * factor, self.name)
+
+    def append_rest(self, seconds: float, dt: float = 1.0) -> Profile:
+        """Append ``seconds`` of zero current after the last sample, every ``dt`` s.
+
+        The last rest step is shorter when ``seconds`` is not a multiple of ``dt``.
+        The name is unchanged.
+        """
+        seconds = real_number(seconds, "rest")
+        dt = real_number(dt, "rest time step")
+        if seconds < 0:
+            raise ParameterError(f"rest must be >= 0 s, got {seconds!r}")
+        if not dt > 0:
+            raise ParameterError(f"rest time step must be > 0 s, got {dt!r}")
+        if seconds == 0:
+            return self
+        steps = np.arange(dt, seconds, dt)
+        steps = steps[steps < seconds - 1e-9 * max(dt, seconds)]
+        extra = self.time[-1] + np.append(steps, float(seconds))
+        return Profile(
+            np.concatenate([self.time, extra]),
+            np.concatenate([self.current, np.zeros(extra.size)]),
+            self.name,
+        )
+
     # -- builders ----------------------------------------------------------------
 
     @classmethod
@@ -106,13 +203,13 @@ class Profile:
     @classmethod
     def pulse(
         cls,
-        capacity: float = 2.3,
+        capacity: float = defaults.PAPER_CAPACITY_AH,
         duration: float = 1800.0,
         dt: float = 1.0,
         discharge_c_rate: float = 1.0,
         charge_c_rate: float = 0.5,
     ) -> Profile:
-        """The pulse cycle of ``spec/MODEL.md`` §8 (the paper's Fig. 3 reading).
+        """The pulse cycle of the paper's Fig. 3, as read in ``docs/model.md``.
 
         Period 180 s: 60 s discharge at 1C, 30 s rest, 60 s charge at 0.5C, 30 s
         rest, repeated for ``duration`` (30 min) seconds.

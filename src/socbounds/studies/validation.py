@@ -22,24 +22,29 @@ observer run at ``samples`` random parameter vectors and at the 16 box vertices
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from socbounds.bounds import Bounds
-from socbounds.dataio import write_report
+from socbounds import defaults
+from socbounds.cell.parameters import FARADAY, CellParameters
+from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import InputError
-from socbounds.estimate import MODES, estimate
-from socbounds.measurement import Measurement
-from socbounds.observer import THETA_NAMES, ObserverModel
-from socbounds.parameters import FARADAY, CellParameters
+from socbounds.estimation.bounds import Bounds
+from socbounds.estimation.estimate import estimate
+from socbounds.estimation.observer import THETA_NAMES, ObserverModel
+from socbounds.estimation.settings import MODES
 from socbounds.plant import simulate
-from socbounds.profiles import Profile
-from socbounds.reduced import ReducedModel
+from socbounds.signals.measurement import Measurement
+from socbounds.signals.profile import Profile
+from socbounds.studies.reporting import write_report
 
-OBSERVER_SOC0 = 0.3
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 #: anode stoichiometries where the voltage determines the SOC: above ~0.65 the
 #: graphite and LiFePO4 plateaus are both flat and h(c, I) is not even monotone
 #: under discharge (see ReducedModel.phi), so no observer on this output can be
@@ -69,8 +74,8 @@ def delta_range(
     capacity = cell.anode_capacity * FARADAY / 3600.0  # Ah per unit stoichiometry
     charge = np.concatenate([[0.0], np.cumsum(profile.current[1:] * np.diff(profile.time))])
     swing = q_max * charge / 3600.0 / capacity
-    low = (window[0] + max(swing.max(), 0.0)) / OBSERVER_SOC0
-    high = (window[1] + min(swing.min(), 0.0)) / OBSERVER_SOC0
+    low = (window[0] + max(swing.max(), 0.0)) / defaults.OBSERVER_SOC0
+    high = (window[1] + min(swing.min(), 0.0)) / defaults.OBSERVER_SOC0
     lo, hi = max(bounds.lower[3], low), min(bounds.upper[3], high)
     if lo >= hi:
         raise InputError(
@@ -97,7 +102,7 @@ def make_trial(
     eps, q, gamma, delta = theta
     plant = cell.replace(D_n=cell.D_n * eps)
     truth = simulate(plant, Profile(profile.time, q * profile.current, profile.name),
-                     OBSERVER_SOC0 * delta, stop_at_cutoff=True)
+                     defaults.OBSERVER_SOC0 * delta, stop_at_cutoff=True)
     reduced = ReducedModel(cell)
     c_true, _ = reduced.phi(truth.voltage, truth.current)
     lo, hi = (x * cell.c_max_n for x in reduced.x_n_range)
@@ -112,9 +117,9 @@ def sampled_hull(
     cell: CellParameters,
     measurement: Measurement,
     thetas: np.ndarray,
-    soc0: float = OBSERVER_SOC0,
-    lam: float = -5.0,
-    n_radial: int = 30,
+    soc0: float = defaults.OBSERVER_SOC0,
+    lam: float = defaults.LAMBDA,
+    n_radial: int = defaults.OBSERVER_N_RADIAL,
 ) -> np.ndarray:
     """Paper SOC of the observer run at each parameter vector, shape (runs, samples).
 
@@ -142,6 +147,12 @@ class ValidationResult:
 
     trials: list[dict[str, Any]] = field(default_factory=list)
     settings: dict[str, Any] = field(default_factory=dict)
+
+    def plot(self, ax: Sequence[Axes] | None = None) -> Figure:
+        """Coverage and width per mode (two axes; :mod:`socbounds.studies.figures`)."""
+        from socbounds.studies.figures import plot_validation
+
+        return plot_validation(self.summary(), ax=ax)
 
     def summary(self) -> dict[str, Any]:
         modes = {}
@@ -200,7 +211,10 @@ def run_trial(
     }
     for mode in MODES:
         start = time.perf_counter()
-        est = estimate(cell, meas, OBSERVER_SOC0, bounds=bounds, mode=mode, noise_std=noise_std)
+        extra = {"noise_std": noise_std} if mode == "certified" else {}
+        est = estimate(
+            cell, meas, soc0=defaults.OBSERVER_SOC0, bounds=bounds, mode=mode, **extra
+        )
         record[mode] = _score(est.soc_lower, est.soc_upper, truth, after,
                               time.perf_counter() - start)
         record[mode]["rmse"] = float(np.sqrt(np.mean((est.soc - truth)[after] ** 2)))
@@ -225,8 +239,8 @@ def run_validation(
     cell: CellParameters | None = None,
     bounds: Bounds | None = None,
     samples: int = 256,
-    noise_std: float = 2e-3,
-    burn_in: float = 600.0,
+    noise_std: float = defaults.NOISE_STD,
+    burn_in: float = defaults.BURN_IN,
     seed: int = 0,
     window: tuple[float, float] = OBSERVABLE_WINDOW,
     progress: Callable[[int], None] | None = None,
@@ -270,7 +284,7 @@ def run_validation(
         "trials": trials, "profile": profile.name, "samples": samples,
         "vertices": 16, "noise_std_V": noise_std, "burn_in_s": burn_in, "seed": seed,
         "bounds": bounds.to_dict(), "delta_true_range": list(map(float, delta)),
-        "observer_soc0": OBSERVER_SOC0, "window": list(window),
+        "observer_soc0": defaults.OBSERVER_SOC0, "window": list(window),
     })
     for k, theta in enumerate(truths):
         trial = make_trial(cell, profile, theta, noise_std, seed + 1000 + k)
@@ -308,11 +322,11 @@ def validation_table(result: ValidationResult) -> str:
 
 def write_validation(result: ValidationResult, out_dir) -> dict:
     """Write ``validation.json``, ``validation.md`` and ``validation.png``."""
-    from socbounds.figures import plot_validation
+    from socbounds.plotting import save_figure
 
     return write_report(
         out_dir,
         {"json": "validation.json", "table": "validation.md", "figure": "validation.png"},
         result.to_json(), validation_table(result),
-        lambda path: plot_validation(result.summary(), path),
+        lambda path: save_figure(result.plot(), path),
     )

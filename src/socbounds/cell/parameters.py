@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 from numbers import Real
 from typing import Any
 
+from socbounds.cell.ocp import OCP, graphite_chen2020, lfp_afshar2017
 from socbounds.errors import ParameterError
-from socbounds.ocp import OCP, graphite_chen2020, lfp_afshar2017
 
 #: Faraday constant [C/mol], as in the authors' code.
 FARADAY = 96487.0

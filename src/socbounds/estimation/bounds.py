@@ -30,9 +30,9 @@ import numpy as np
 import pandas as pd
 
 from socbounds.errors import ParameterError
-from socbounds.observer import THETA_NAMES
+from socbounds.estimation.observer import THETA_NAMES
 
-#: the first-order interval forms (the certified one lives in socbounds.certified)
+#: the first-order interval forms (the certified one lives in socbounds.estimation.certified)
 FIRST_ORDER_MODES = ("paper", "hull")
 
 

@@ -7,16 +7,13 @@ row, never a traceback or a silent NaN.
 
 from __future__ import annotations
 
-import json
-import os
-import re
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError
+from socbounds.signals.units import unit_scale
 
 #: sign conventions accepted by the importers: what a positive value in the file means
 SIGNS = {"discharge": 1.0, "charge": -1.0}
@@ -26,34 +23,6 @@ COLUMN_KEYS = {
     "current": ("current", "i_a", "i"),
     "voltage": ("voltage", "v_v", "v", "terminal voltage"),
 }
-
-
-#: units a column name may state, per signal, with their factor to SI
-UNITS = {
-    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0},
-    "current": {"a": 1.0, "ma": 1e-3},
-    "voltage": {"v": 1.0, "mv": 1e-3},
-}
-_UNIT = re.compile(r"(?:\[\s*([^\]]+?)\s*\]|\(\s*([^)]+?)\s*\)|/\s*([A-Za-z]+))\s*$")
-
-
-def unit_scale(column: str, signal: str, path: str | Path) -> float:
-    """Factor to SI for the unit a column name states (``Time [h]``, ``I/mA``, ``V (mV)``).
-
-    A name without a bracketed, parenthesised or slashed unit is taken as SI.
-    """
-    match = _UNIT.search(str(column))
-    if match is None:
-        return 1.0
-    unit = next(g for g in match.groups() if g).strip().lower()
-    try:
-        return UNITS[signal][unit]
-    except KeyError:
-        known = ", ".join(UNITS[signal])
-        raise InputError(
-            f"{path}: column {column!r} states the unit {unit!r}; a {signal} column must "
-            f"be in one of: {known}"
-        ) from None
 
 
 def read_signals(
@@ -140,27 +109,6 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
     return values
 
 
-#: environment variable naming the reference-data folder (``shared/data``)
-SHARED_DATA_ENV = "SOCBOUNDS_SHARED_DATA"
-
-
-def find_shared_data() -> Path | None:
-    """The reference-data folder ``shared/data`` if it can be found, else None.
-
-    Looked for in ``$SOCBOUNDS_SHARED_DATA``, then ``../shared/data`` from the
-    working directory and from the project checkout this package was installed from.
-    """
-    candidates = []
-    if os.environ.get(SHARED_DATA_ENV):
-        candidates.append(Path(os.environ[SHARED_DATA_ENV]))
-    candidates.append(Path.cwd().parent / "shared" / "data")
-    candidates.append(Path(__file__).resolve().parents[3] / "shared" / "data")
-    for path in candidates:
-        if path.is_dir():
-            return path.resolve()
-    return None
-
-
 def write_frame(frame: pd.DataFrame, path: str | Path) -> Path:
     """Write a DataFrame as CSV, or as Parquet when the name ends in ``.parquet``."""
     path = Path(path)
@@ -174,33 +122,3 @@ def write_frame(frame: pd.DataFrame, path: str | Path) -> Path:
     except OSError as exc:
         raise InputError(f"cannot write {path}: {exc}") from None
     return path
-
-
-def write_report(
-    out_dir: str | Path,
-    names: dict[str, str],
-    data: object,
-    table: str,
-    plot: Callable[[Path], object],
-) -> dict[str, Path]:
-    """Write one result's JSON, markdown table and figure into ``out_dir``.
-
-    Parameters
-    ----------
-    names : dict
-        File name per output: ``"table"``, ``"figure"``, and one more key (such as
-        ``"json"`` or ``"metrics"``) for the JSON file.
-    data : JSON-able
-    table : str
-        Markdown.
-    plot : callable
-        Draws the figure to the path it is given.
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {key: out / name for key, name in names.items()}
-    json_key = next(k for k in paths if k not in ("table", "figure"))
-    paths[json_key].write_text(json.dumps(data, indent=2) + "\n")
-    paths["table"].write_text(table)
-    plot(paths["figure"])
-    return paths

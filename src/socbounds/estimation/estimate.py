@@ -1,0 +1,267 @@
+"""Interval SOC estimation from current and voltage over a whole record (batch).
+
+:func:`estimate` runs the whole pipeline on a :class:`~socbounds.Measurement`:
+output inversion ``phi(V, I)``, the backstepping observer and its four sensitivity
+systems (one LTI system, discretised once per distinct sample interval), the
+interval bounds on concentration, SOC and voltage, and the sensitivity ranking.
+:class:`~socbounds.estimation.streaming.IntervalObserver` does the same one sample at a
+time (``update``), for live telemetry; both give the same numbers.
+
+Sample ``k``'s current flowed over ``(t_{k-1}, t_k]`` and its voltage is read at
+``t_k``; the observer holds ``(I_k, phi(V_k, I_k))`` over that interval, so the
+estimate at ``t_k`` uses the data up to and including sample ``k``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+
+from socbounds import defaults
+from socbounds.cell.parameters import CellParameters
+from socbounds.errors import ParameterError
+from socbounds.estimation.bounds import Bounds, sensitivity_ranking
+from socbounds.estimation.certified import CertifiedTerms, certified_terms
+from socbounds.estimation.evaluator import Evaluator
+from socbounds.estimation.flags import Flag
+from socbounds.estimation.observer import THETA_NAMES
+from socbounds.estimation.settings import certified_settings, observer_settings
+from socbounds.signals.measurement import Measurement
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+#: a per-sample value: one cell's float, or an array over many cells
+Value = float | np.ndarray
+
+
+@dataclass(frozen=True)
+class EstimateSample:
+    """The interval estimate at one sample (what :meth:`IntervalObserver.update` returns).
+
+    Fields are floats for one cell and arrays over the cells when the observer
+    follows many (``flags`` is then an integer array of :class:`Flag` bits).
+    """
+
+    time: float
+    soc: Value
+    soc_lower: Value
+    soc_upper: Value
+    cell_soc: Value
+    cell_soc_lower: Value
+    cell_soc_upper: Value
+    voltage: Value
+    voltage_lower: Value
+    voltage_upper: Value
+    x_surf: Value
+    x_surf_lower: Value
+    x_surf_upper: Value
+    sensitivity: dict[str, Value]
+    flags: Flag | np.ndarray
+
+
+ARRAY_FIELDS = (
+    "soc", "soc_lower", "soc_upper", "cell_soc", "cell_soc_lower", "cell_soc_upper",
+    "voltage", "voltage_lower", "voltage_upper", "x_surf", "x_surf_lower", "x_surf_upper",
+)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Interval estimate over a measurement, per sample.
+
+    Attributes
+    ----------
+    time, current, measured_voltage : ndarray
+        The measurement.
+    soc, soc_lower, soc_upper : ndarray
+        Paper SOC (bulk anode stoichiometry) and its bounds.
+    cell_soc, cell_soc_lower, cell_soc_upper : ndarray
+        Cell SOC (0..1 between the OCV cut-offs) and its bounds.
+    voltage, voltage_lower, voltage_upper : ndarray
+        Estimated terminal voltage [V] and its bounds.
+    x_surf, x_surf_lower, x_surf_upper : ndarray
+        Anode surface stoichiometry and its bounds.
+    sensitivity : dict
+        ``dSOC/dtheta`` per parameter (``"eps"``, ``"q"``, ``"gamma"``, ``"delta"``).
+    flags : ndarray of int
+        :class:`Flag` bit mask per sample.
+    concentration : ndarray, shape (samples, N)
+        Estimated anode concentration ``c_s`` [mol/m^3] at the grid radii ``radius``.
+    mode, bounds, theta, lam
+        The settings used.
+    certified : CertifiedTerms or None
+        In certified mode, the parts of the width (parameters, noise) and the bias.
+    """
+
+    time: np.ndarray
+    current: np.ndarray
+    measured_voltage: np.ndarray
+    soc: np.ndarray
+    soc_lower: np.ndarray
+    soc_upper: np.ndarray
+    cell_soc: np.ndarray
+    cell_soc_lower: np.ndarray
+    cell_soc_upper: np.ndarray
+    voltage: np.ndarray
+    voltage_lower: np.ndarray
+    voltage_upper: np.ndarray
+    x_surf: np.ndarray
+    x_surf_lower: np.ndarray
+    x_surf_upper: np.ndarray
+    sensitivity: dict[str, np.ndarray]
+    flags: np.ndarray
+    concentration: np.ndarray = field(repr=False)
+    radius: np.ndarray = field(repr=False)
+    mode: str = defaults.MODE
+    bounds: Bounds = field(default_factory=Bounds.paper)
+    theta: dict[str, float] = field(default_factory=dict)
+    lam: float = defaults.LAMBDA
+    name: str = "estimate"
+    certified: CertifiedTerms | None = field(default=None, repr=False)
+
+    def __len__(self) -> int:
+        return self.time.size
+
+    def plot(
+        self, true_soc: np.ndarray | None = None, ax: Sequence[Axes] | None = None
+    ) -> Figure:
+        """Sensitivities, SOC and voltage with bounds (three axes; :mod:`socbounds.plotting`)."""
+        from socbounds.plotting import plot_estimate
+
+        return plot_estimate(self, true_soc, ax=ax)
+
+    def ranking(self) -> pd.Series:
+        """Sensitivity ranking (paper eq. 57) on dSOC/dtheta, largest first."""
+        return sensitivity_ranking(self.time, self.sensitivity)
+
+    def sample(self, k: int) -> EstimateSample:
+        """The estimate at sample ``k``."""
+        return EstimateSample(
+            time=float(self.time[k]),
+            **{name: float(getattr(self, name)[k]) for name in ARRAY_FIELDS},
+            sensitivity={name: float(s[k]) for name, s in self.sensitivity.items()},
+            flags=Flag(int(self.flags[k])),
+        )
+
+    def to_frame(self) -> pd.DataFrame:
+        """Per-sample results with PyBaMM-style column names."""
+        frame = pd.DataFrame(
+            {
+                "Time [s]": self.time,
+                "Current [A]": self.current,
+                "Measured voltage [V]": self.measured_voltage,
+                "Paper SOC": self.soc,
+                "Paper SOC lower": self.soc_lower,
+                "Paper SOC upper": self.soc_upper,
+                "Cell SOC": self.cell_soc,
+                "Cell SOC lower": self.cell_soc_lower,
+                "Cell SOC upper": self.cell_soc_upper,
+                "Voltage [V]": self.voltage,
+                "Voltage lower [V]": self.voltage_lower,
+                "Voltage upper [V]": self.voltage_upper,
+                "Negative particle surface stoichiometry": self.x_surf,
+                "Negative particle surface stoichiometry lower": self.x_surf_lower,
+                "Negative particle surface stoichiometry upper": self.x_surf_upper,
+            }
+        )
+        for name in THETA_NAMES:
+            frame[f"dSOC/d{name}"] = self.sensitivity[name]
+        frame["Flags"] = self.flags
+        return frame
+
+
+
+def estimate(
+    cell: CellParameters,
+    measurement: Measurement,
+    *,
+    soc0: float = defaults.OBSERVER_SOC0,
+    bounds: Bounds | None = None,
+    lam: float = defaults.LAMBDA,
+    mode: str = defaults.MODE,
+    theta: Mapping[str, float] | None = None,
+    n_radial: int = defaults.OBSERVER_N_RADIAL,
+    noise_std: float | None = None,
+    confidence: float | None = None,
+    model_error: float | None = None,
+) -> Estimate:
+    """Interval SOC estimate over a whole measurement (batch).
+
+    Parameters
+    ----------
+    cell : CellParameters
+        The observer's (nominal) cell model.
+    measurement : Measurement
+        Sampled current [A] (positive on discharge) and voltage [V].
+    soc0 : float
+        The observer's initial paper SOC (uniform particle); ``delta`` scales it.
+    bounds : Bounds, optional
+        Parameter box; default :meth:`Bounds.paper`.
+    lam : float
+        Backstepping target damping ``lambda < 0``.
+    mode : {"paper", "hull", "certified"}
+        Interval form: the paper's (eqs. 55-56), the box hull of the first-order
+        expansion (:mod:`socbounds.estimation.bounds`), or certified bounds that add the
+        eps nonlinearity, cross terms and the measurement noise
+        (:mod:`socbounds.estimation.certified`; the SOC estimate is then bias-corrected).
+    theta : mapping, optional
+        Observer parameters ``eps, q, gamma, delta`` (missing keys nominal = 1).
+    n_radial : int
+        Radial grid intervals of the observer.
+    noise_std : float, optional
+        Voltage noise standard deviation [V] (certified mode only; default
+        :data:`socbounds.defaults.NOISE_STD`).
+    confidence : float, optional
+        Two-sided confidence of the noise widening (certified mode only).
+    model_error : float, optional
+        Allowance for the observer model's own SOC error (certified mode only).
+
+    Returns
+    -------
+    Estimate
+
+    Raises
+    ------
+    ParameterError
+        For invalid settings, or a certified-only setting in another mode.
+    """
+    model, theta_arr, bounds = observer_settings(cell, soc0, bounds, lam, mode, theta, n_radial)
+    certified = certified_settings(mode, noise_std, confidence, model_error)
+    if not isinstance(measurement, Measurement):
+        raise ParameterError(f"measurement must be a Measurement, got {type(measurement).__name__}")
+    evaluator = Evaluator(model, theta_arr, bounds, mode)
+    y, flags = evaluator.invert(measurement.voltage, measurement.current)
+    inputs = np.stack([measurement.current, y], axis=1)[1:]
+    system = model.sensitivity_system(theta_arr)
+    states = system.propagate(
+        model.initial_sensitivities(soc0), inputs, np.diff(measurement.time)
+    )
+    out = evaluator.evaluate(states, measurement.current, flags)
+    terms = None
+    if certified is not None:
+        start = model.initial_sensitivities(soc0).reshape(4, -1)[1:].T
+        terms = certified_terms(
+            model, theta_arr, bounds, start, measurement.current, measurement.voltage,
+            np.diff(measurement.time), out["voltage"], certified.noise_std,
+            certified.confidence, model_error=certified.model_error,
+        )
+        out = evaluator.evaluate(states, measurement.current, flags, terms)
+    return Estimate(
+        time=measurement.time,
+        current=measurement.current,
+        measured_voltage=measurement.voltage,
+        radius=model.r * cell.R_n,
+        mode=mode,
+        bounds=bounds,
+        theta=dict(zip(THETA_NAMES, map(float, theta_arr), strict=True)),
+        lam=float(lam),
+        name=measurement.name,
+        certified=terms,
+        **out,
+    )

@@ -1,0 +1,125 @@
+"""Figures of the studies: the paper's Fig. 3-5 equivalents, validation and reference studies.
+
+Each function draws into the axes it is given (``ax=``) or a new figure and returns the
+figure (see :mod:`socbounds.plotting`); :func:`~socbounds.plotting.save_figure` writes it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from socbounds.estimation.observer import THETA_NAMES
+from socbounds.plotting import (
+    SYMBOLS,
+    axes_or_new,
+    new_axes,
+    sensitivity_axis,
+    soc_axis,
+    voltage_axis,
+)
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from socbounds.studies.paper import Experiment
+
+
+def plot_reproduction(exp: Experiment, ax: Sequence[Axes] | None = None) -> Figure:
+    """The paper's Fig. 3 / Fig. 4 equivalent: current, sensitivities, SOC, voltage (4 axes)."""
+    est, truth = exp.estimate, exp.truth
+    minutes = (est.time - est.time[0]) / 60
+    axes = axes_or_new(ax, 4, figsize=(8, 10))
+    axes[0].plot(minutes, truth.current / truth.cell.Q_nom, lw=0.8, color="k")
+    axes[0].set_ylabel("current [C-rate]\n(+ discharge)")
+    axes[0].set_title(f"(a) input current: {exp.profile.name}", fontsize=9, loc="left")
+    sensitivity_axis(axes[1], est)
+    axes[1].set_title("(b) SOC sensitivities", fontsize=9, loc="left")
+    soc_axis(axes[2], est, truth.soc)
+    voltage_axis(axes[3], est)
+    axes[2].set_title("(c) bulk SOC: truth, estimate, interval", fontsize=9, loc="left")
+    axes[3].set_title("(d) output voltage", fontsize=9, loc="left")
+    axes[3].set_xlabel("time [min]")
+    return axes[0].figure
+
+
+def plot_ranking(
+    normalised: dict[str, dict[str, float]], title: str = "", ax: Axes | None = None
+) -> Figure:
+    """The paper's Fig. 5 equivalent: normalised S_rank, mean and std across cycles.
+
+    Parameters
+    ----------
+    normalised : dict
+        Per cycle, ``{parameter: normalised S_rank}``.
+    """
+    values = np.array([[cycle[name] for name in THETA_NAMES] for cycle in normalised.values()])
+    x = np.arange(len(THETA_NAMES))
+    (ax,) = axes_or_new(ax, 1, figsize=(7, 4))
+    ax.bar(x - 0.2, values.mean(0), 0.4, color="tab:blue", label="mean across cycles")
+    ax.bar(x + 0.2, values.std(0), 0.4, color="tab:red", label="standard deviation")
+    ax.set_xticks(x, [SYMBOLS[n] for n in THETA_NAMES])
+    ax.set_ylabel("normalised $S_{rank}$")
+    ax.set_title(title or f"Sensitivity ranking over {len(normalised)} cycles", fontsize=10)
+    ax.legend(fontsize=8)
+    return ax.figure
+
+
+def plot_validation(summary: dict[str, Any], ax: Sequence[Axes] | None = None) -> Figure:
+    """Coverage and width (relative to the sampled hull) per interval mode (two axes)."""
+    modes = list(summary["modes"])
+    coverage = [100 * summary["modes"][m]["coverage"] for m in modes]
+    worst = [100 * summary["modes"][m]["worst_trial_coverage"] for m in modes]
+    ratio = [summary["modes"][m]["width_ratio_to_sampled_hull"] for m in modes]
+    x = np.arange(len(modes))
+    if ax is None:
+        axes = list(new_axes(1, 2, figsize=(10, 4)))
+    else:
+        axes = axes_or_new(ax, 2)
+    fig = axes[0].figure
+    axes[0].bar(x - 0.2, coverage, 0.4, label="pooled")
+    axes[0].bar(x + 0.2, worst, 0.4, label="worst trial")
+    axes[0].axhline(99, color="k", ls="--", lw=0.8, label="99 %")
+    axes[0].set_xticks(x, modes)
+    axes[0].set_ylabel("true SOC inside the interval [%]")
+    axes[0].set_ylim(min(min(worst), 90) - 2, 100.5)
+    axes[0].legend(fontsize=8)
+    axes[1].bar(x, ratio, 0.5, color="tab:gray")
+    axes[1].axhline(1.0, color="k", lw=0.8)
+    axes[1].axhline(1.5, color="tab:red", ls="--", lw=0.8, label="aim 1.5x")
+    axes[1].set_xticks(x, modes)
+    axes[1].set_ylabel("mean width / sampled hull width")
+    axes[1].legend(fontsize=8)
+    fig.suptitle("Do the intervals contain the truth?", fontsize=10)
+    return axes[0].figure
+
+
+def plot_study(
+    study: dict[str, Any], title: str, ax: Sequence[Axes] | None = None
+) -> Figure:
+    """Reference SOC against the interval estimate of each mode, and the measured voltage."""
+    minutes = (study["time"] - study["time"][0]) / 60
+    results = study["results"]
+    axes = axes_or_new(ax, len(results) + 1, figsize=(8, 3 + 2.2 * len(results)))
+    for ax, (mode, r) in zip(axes, results.items(), strict=False):
+        est = r["estimate"]
+        ax.fill_between(minutes, est.soc_lower, est.soc_upper, color="tab:blue", alpha=0.2,
+                        label=f"interval ({mode})")
+        ax.plot(minutes, study["truth"], "k", lw=1.2, label="reference")
+        ax.plot(minutes, est.soc, "tab:blue", lw=0.9, label="estimate")
+        cov = r["metrics"]["coverage_after_10min"]
+        ax.set_title(f"{mode}: reference inside {100 * cov:.1f} % after 10 min, RMS error "
+                     f"{100 * r['metrics']['rmse_after_10min']:.2f} %", fontsize=9, loc="left")
+        ax.set_ylabel("paper SOC [-]")
+        ax.legend(fontsize=7, loc="upper right")
+    est = next(iter(results.values()))["estimate"]
+    axes[-1].plot(minutes, est.measured_voltage, color="0.5", lw=0.6, label="measured")
+    axes[-1].plot(minutes, est.voltage, "tab:blue", lw=0.8, label="estimate")
+    axes[-1].set_ylabel("voltage [V]")
+    axes[-1].set_xlabel("time [min]")
+    axes[-1].legend(fontsize=7)
+    axes[0].figure.suptitle(title, fontsize=10)
+    return axes[0].figure

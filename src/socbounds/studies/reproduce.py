@@ -1,0 +1,88 @@
+"""``socbounds reproduce``: run the named experiments and studies and write their outputs.
+
+``pulse`` and ``udds`` are the paper's experiments (:mod:`socbounds.studies.paper`),
+``ranking`` its Fig. 5 (:mod:`socbounds.studies.ranking`); ``measured`` and
+``mismatch`` go beyond the paper (:mod:`socbounds.studies.measured`,
+:mod:`socbounds.studies.mismatch`). ``all`` runs everything that can run here and says
+in ``summary.md`` what could not.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from socbounds.errors import SocboundsError
+from socbounds.studies.paper import (
+    Experiment,
+    metrics_table,
+    run_experiment,
+    write_experiment,
+)
+from socbounds.studies.reporting import write_study
+
+#: what ``reproduce`` can run, in the order ``all`` runs them
+EXPERIMENTS = ("pulse", "udds", "ranking", "measured", "mismatch")
+#: tables of the studies appended to ``summary.md``
+_SUMMARY_PARTS = ("ranking/ranking.md", "measured/measured.md", "mismatch/mismatch.md")
+
+
+def reproduce_one(
+    name: str, mode: str, target: Path, done: list[Experiment]
+) -> dict[str, Path]:
+    """Run one experiment or study and write its outputs into ``target``.
+
+    The paper's experiments are appended to ``done`` (for the summary table).
+    """
+    if name == "ranking":
+        from socbounds.studies.ranking import run_ranking, write_ranking
+
+        return write_ranking(run_ranking(mode=mode), target)
+    if name == "measured":
+        from socbounds.studies.measured import run_measured
+
+        return write_study(run_measured(), "measured", target)
+    if name == "mismatch":
+        from socbounds.studies.mismatch import run_dfn_mismatch
+
+        try:
+            study = run_dfn_mismatch()
+        except SocboundsError:
+            raise
+        except Exception as exc:  # a third-party solver failure, reported in one line
+            raise SocboundsError(f"PyBaMM's DFN failed: {str(exc).splitlines()[0]}") from None
+        return write_study(study, "mismatch", target)
+    exp = run_experiment(name, mode=mode)
+    done.append(exp)
+    return write_experiment(exp, target)
+
+
+def reproduce_all(
+    out: Path,
+    mode: str,
+    on_done: Callable[[str, dict[str, Path] | None, str | None], None] = lambda *_: None,
+) -> tuple[list[Experiment], Path]:
+    """Every experiment and study into ``out/<name>/``, and ``out/summary.md``.
+
+    A study that cannot run here (missing reference data or PyBaMM) is listed under
+    "Not run" with the reason; ``on_done(name, paths, reason)`` reports each.
+    """
+    done: list[Experiment] = []
+    notes = []
+    for name in EXPERIMENTS:
+        try:
+            paths = reproduce_one(name, mode, out / name, done)
+        except SocboundsError as exc:
+            notes.append(f"- {name}: not run ({exc})")
+            on_done(name, None, str(exc))
+            continue
+        on_done(name, paths, None)
+    text = "# socbounds: reproduction of Perez & Moura (2015)\n\n" + metrics_table(done)
+    for part in _SUMMARY_PARTS:
+        if (out / part).is_file():
+            text += "\n" + (out / part).read_text()
+    if notes:
+        text += "\n## Not run\n\n" + "\n".join(notes) + "\n"
+    summary = out / "summary.md"
+    summary.write_text(text)
+    return done, summary
