@@ -50,13 +50,28 @@ class Experiment(StrEnum):
     ranking = "ranking"
     measured = "measured"
     mismatch = "mismatch"
+    panasonic = "panasonic"
     all = "all"
 
 
 def _cell(name: str) -> CellParameters:
+    """A built-in parameter set by name, or a cell file (``cell.json``)."""
     from socbounds.cell.parameters import CellParameters
 
+    if name.lower().endswith(".json") or Path(name).is_file():
+        return CellParameters.load(name)
     return CellParameters.from_name(name)
+
+
+def _cell_uncertainty(name: str) -> object | None:
+    """The uncertainty model stored in a fitted cell file, if any."""
+    if not (name.lower().endswith(".json") or Path(name).is_file()):
+        return None
+    from socbounds.cell.serialization import read_cell_file
+    from socbounds.studies.fitting.uncertainty import UncertaintyModel
+
+    section = read_cell_file(name).sections.get("uncertainty")
+    return None if section is None else UncertaintyModel.from_dict(section)
 
 
 def _save_plot(fig: Figure, path: Path) -> None:
@@ -111,38 +126,116 @@ def simulate(
 
 @app.command()
 def estimate(
-    telemetry: Annotated[Path, typer.Argument(help="CSV with time, current and voltage")],
+    telemetry: Annotated[Path, typer.Argument(
+        help="CSV, Parquet or MATLAB .mat file with time, current and voltage")],
     soc0: Annotated[float, typer.Option(help="observer initial paper SOC")] =
     defaults.OBSERVER_SOC0,
+    cell_soc0: Annotated[float | None, typer.Option(
+        help="observer initial cell SOC (0..1), instead of --soc0")] = None,
     out: Annotated[Path, typer.Option(help="output table (.csv or .parquet)")] = Path(
         "estimate.csv"
     ),
     plot: Annotated[Path | None, typer.Option(help="also write a figure (PNG)")] = None,
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
-    lam: Annotated[float, typer.Option(help="backstepping damping lambda < 0")] =
-    defaults.LAMBDA,
+    lam: Annotated[float | None, typer.Option(
+        help="backstepping damping lambda < 0 (default: the fitted cell's, else -5)")] = None,
     sign: Annotated[Sign, typer.Option(help="what a positive current in the file means")] =
     Sign.discharge,
     time_column: Annotated[str | None, typer.Option()] = None,
     current_column: Annotated[str | None, typer.Option()] = None,
     voltage_column: Annotated[str | None, typer.Option()] = None,
-    cell: Annotated[str, typer.Option(help="parameter set")] = "Perez2015",
+    cell: Annotated[str, typer.Option(
+        help="parameter set, or a cell file written by `socbounds fit`")] = "Perez2015",
 ) -> None:
-    """Estimate SOC with an interval from measured current and voltage."""
+    """Estimate SOC with an interval from measured current and voltage.
+
+    With a fitted cell file, the observer gain is the fit's and, in certified mode, the
+    interval uses the fit's uncertainty model (parameter intervals, OCV-fit residual,
+    sensor accuracy; the initial state anywhere in the cell-SOC window).
+    """
+    from socbounds.cell.reduced import ReducedModel
     from socbounds.estimation.estimate import estimate as run
     from socbounds.signals.io import write_frame
     from socbounds.signals.measurement import Measurement
 
-    meas = Measurement.from_csv(telemetry, time_column, current_column, voltage_column,
-                                sign=sign.value)
-    est = run(_cell(cell), meas, soc0=soc0, lam=lam, mode=mode.value)
+    meas = Measurement.from_file(telemetry, sign=sign.value, time_column=time_column,
+                                 current_column=current_column, voltage_column=voltage_column)
+    params = _cell(cell)
+    if cell_soc0 is not None:
+        if not 0.0 < cell_soc0 < 1.0:
+            raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")
+        soc0 = float(ReducedModel(params).paper_soc(cell_soc0))
+    uncertainty = _cell_uncertainty(cell)
+    options: dict[str, object] = {"soc0": soc0}
+    if uncertainty is not None:
+        from socbounds.studies.fitting.uncertainty import estimate_options
+
+        start = cell_soc0 if cell_soc0 is not None else float(ReducedModel(params).cell_soc(soc0))
+        fitted = estimate_options(uncertainty, params, cell_soc0=start)  # type: ignore[arg-type]
+        options["lam"] = fitted["lam"]
+        if mode is Mode.certified:
+            options.update({k: fitted[k] for k in ("bounds", "noise_std", "model_error")})
+    if lam is not None:
+        options["lam"] = lam
+    options.setdefault("lam", defaults.LAMBDA)
+    est = run(params, meas, mode=mode.value, **options)  # type: ignore[arg-type]
     write_frame(est.to_frame(), out)
     flagged = int((est.flags != 0).sum())
     console.print(f"wrote {out} ({len(est)} samples, {flagged} flagged)")
     console.print(f"final paper SOC {est.soc[-1]:.4f} in [{est.soc_lower[-1]:.4f}, "
                   f"{est.soc_upper[-1]:.4f}]; ranking: {' > '.join(est.ranking().index)}")
+    console.print(f"final cell SOC {est.cell_soc[-1]:.4f} in [{est.cell_soc_lower[-1]:.4f}, "
+                  f"{est.cell_soc_upper[-1]:.4f}]")
     if plot is not None:
         _save_plot(est.plot(), plot)
+
+
+@app.command()
+def fit(
+    ocv: Annotated[Path, typer.Option(help="low-rate (C/20) OCV test: CSV, Parquet or .mat")],
+    pulses: Annotated[list[Path], typer.Option(
+        help="pulse (HPPC) test; repeat for the files of one test, joined on timestamps")],
+    out: Annotated[Path, typer.Option(help="cell file to write")] = Path("cell.json"),
+    check: Annotated[Path | None, typer.Option(
+        help="a discharge from full (1C), simulated as an unfitted check")] = None,
+    plot: Annotated[Path | None, typer.Option(help="write the fit's figures into this folder")]
+    = None,
+    sign: Annotated[Sign, typer.Option(help="what a positive current in the files means")] =
+    Sign.discharge,
+    name: Annotated[str, typer.Option(help="name of the fitted cell")] = "fitted",
+    pulses_start_soc: Annotated[float, typer.Option(
+        help="cell SOC at the start of the pulse test")] = 1.0,
+    v_min: Annotated[float, typer.Option(help="lower voltage limit (0 % cell SOC) [V]")] = 2.5,
+    v_max: Annotated[float, typer.Option(help="upper voltage limit (100 % cell SOC) [V]")] =
+    4.2,
+) -> None:
+    """Fit an SPM to a cell's own tests (OCV, pulses) and write it as a cell file.
+
+    Starting points: graphite (Chen 2020) and NCA (Kim 2011) OCPs; the tests start from
+    a full charge (CC-CV to --v-max).
+    """
+    from socbounds.signals.join import join_records
+    from socbounds.signals.measurement import Measurement
+    from socbounds.studies.fitting import default_template, fit_cell
+
+    def read(path: Path) -> Measurement:
+        return Measurement.from_file(path, sign=sign.value)
+
+    with console.status("fitting ..."):
+        template = default_template(name=name).replace(V_min=v_min, V_max=v_max)
+        result = fit_cell(read(ocv), join_records([read(p) for p in pulses]),
+                          check=read(check) if check is not None else None, name=name,
+                          template=template, pulses_start_soc=pulses_start_soc, plot_dir=plot)
+    result.save(out)
+    console.print(f"wrote {out}")
+    typer.echo(fit_summary(result.report))
+
+
+def fit_summary(report: dict[str, object]) -> str:
+    """A few lines: residual RMS per test, each parameter with its interval."""
+    from socbounds.studies.fitting.report import summary_text
+
+    return summary_text(report)
 
 
 @app.command()
@@ -155,7 +248,9 @@ def reproduce(
 
     Beyond the paper: ``measured`` runs the estimator on the paper's measured cell
     voltage (needs the reference data), ``mismatch`` on a PyBaMM DFN of the cell
-    (needs PyBaMM). ``all`` runs everything available.
+    (needs PyBaMM), ``panasonic`` fits a real cell (Panasonic 18650PF) to its own tests
+    and estimates its SOC on six drive cycles (needs the reference data). ``all`` runs
+    everything available.
     """
     from socbounds.studies.reproduce import reproduce_all, reproduce_one
 

@@ -7,6 +7,14 @@ uses for the A123 LiFePO4/graphite cell:
 - graphite, Chen et al. (2020): :func:`graphite_chen2020`
 - LiFePO4, Afshar et al. (2017): :func:`lfp_afshar2017`
 
+and one for a nickel-rich cathode, the starting point of a fitted NCA cell:
+
+- NCA, Kim et al. (2011), as in PyBaMM's ``NCA_Kim2011`` set: :func:`nca_kim2011`
+
+Every built-in curve has a name (:data:`BUILTIN_OCPS`), which is how a cell file
+(``cell.json``) refers to it. Any curve can be turned into a table with
+:func:`tabulate`.
+
 Tabulated curves (CSV of stoichiometry and volts, linear interpolation, as the
 paper's authors used) load with :meth:`TabulatedOCP.from_csv`.
 """
@@ -191,9 +199,94 @@ class TabulatedOCP(OCP):
         values = [pd.to_numeric(c, errors="coerce").to_numpy(dtype=float) for c in columns]
         return cls(values[0], values[1], name=name or path.stem)
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TabulatedOCP):
+            return NotImplemented
+        return (
+            self.name == other.name
+            and np.array_equal(self.stoichiometry, other.stoichiometry)
+            and np.array_equal(self.potential, other.potential)
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.stoichiometry.tobytes(), self.potential.tobytes()))
+
     def __call__(self, x: np.ndarray) -> np.ndarray:
         return np.interp(x, self.stoichiometry, self.potential)
 
     def derivative(self, x: np.ndarray) -> np.ndarray:
         idx = np.searchsorted(self.stoichiometry, x, side="right") - 1
         return self._slopes[np.clip(idx, 0, self._slopes.size - 1)]
+
+
+# -- NCA, Kim et al. (2011) ------------------------------------------------------------
+
+#: polynomial coefficients of the NCA curve, highest power first (degree 10)
+_NCA_POLY = (1.638, -2.222, 15.056, -23.488, 81.246, -344.566, 621.3475, -554.774, 264.427,
+             -66.3691, 11.8058)
+_NCA_STEP = (0.61386, 5.8201, 136.4)  # amplitude, scale, power of the full-lithiation drop
+
+
+def _nca(y: np.ndarray) -> np.ndarray:
+    amp, scale, power = _NCA_STEP
+    return np.polyval(_NCA_POLY, y) - amp * np.exp(scale * y**power)
+
+
+def _nca_slope(y: np.ndarray) -> np.ndarray:
+    amp, scale, power = _NCA_STEP
+    return np.polyval(np.polyder(_NCA_POLY), y) - (
+        amp * scale * power * y ** (power - 1.0) * np.exp(scale * y**power)
+    )
+
+
+_NCA = AnalyticOCP(_nca, _nca_slope, name="NCA_Kim2011")
+
+
+def nca_kim2011() -> AnalyticOCP:
+    """NCA cathode OCP of Kim et al. (2011) (PyBaMM's ``nca_ocp_Kim2011``).
+
+    A degree-10 polynomial with a steep drop at full lithiation, strictly decreasing
+    on [0, 1]. Kim, Smith, Lee, Santhanagopalan, Pesaran, J. Electrochem. Soc. 158
+    (2011) A955.
+    """
+    return _NCA
+
+
+#: built-in curves by name, the names ``cell.json`` uses
+BUILTIN_OCPS: dict[str, AnalyticOCP] = {c.name: c for c in (_GRAPHITE, _LFP, _NCA)}
+
+
+def builtin_ocp(name: str) -> AnalyticOCP:
+    """A built-in OCP by its name (``"graphite_Chen2020"``, ``"LFP_Afshar2017"``, ...)."""
+    try:
+        return BUILTIN_OCPS[name]
+    except KeyError:
+        raise InputError(
+            f"unknown built-in OCP {name!r}; known: {', '.join(BUILTIN_OCPS)}"
+        ) from None
+
+
+def tabulate(
+    curve: OCP | Callable[[np.ndarray], np.ndarray],
+    stoichiometry: np.ndarray,
+    name: str | None = None,
+) -> TabulatedOCP:
+    """A :class:`TabulatedOCP` through ``curve`` at the given stoichiometries.
+
+    Parameters
+    ----------
+    curve : OCP or callable
+        Anything that maps an array of stoichiometries to volts.
+    stoichiometry : array_like
+        Strictly increasing table points.
+    name : str, optional
+        Label; default the curve's name.
+
+    Raises
+    ------
+    InputError
+        If the curve is not finite or increases somewhere on the points.
+    """
+    x = np.asarray(stoichiometry, dtype=float)
+    label = name or getattr(curve, "name", None) or "table"
+    return TabulatedOCP(x, np.asarray(curve(x), dtype=float), name=label)

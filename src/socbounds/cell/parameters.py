@@ -5,7 +5,21 @@ et al. (2012) as used by Perez & Moura (ACC 2015), with the values of the author
 own code (``spec/MODEL.md`` section 2).
 
 Symbols follow the paper: ``_n`` is the negative electrode (graphite, "-"), ``_p``
-the positive electrode (LiFePO4, "+").
+the positive electrode (LiFePO4 for ``Perez2015``, "+").
+
+Any other graphite-anode SPM cell is described the same way: its own OCPs (analytic
+or tabulated), stoichiometry windows (through the capacities and the lithium
+inventory), kinetics, diffusivities, film resistance, voltage limits and
+temperature. Sources of such cells: :meth:`CellParameters.from_pybamm` (a PyBaMM
+parameter set), :func:`socbounds.fit_cell` (a cell's own test data) and
+:meth:`CellParameters.load` (a ``cell.json`` written by :meth:`CellParameters.save`).
+
+Temperature (optional): the values are those at ``T``. With activation energies
+``E_D_n, E_D_p, E_k_n, E_k_p, E_R_f`` (J/mol, default 0 = no dependence),
+:meth:`CellParameters.at_temperature` gives the cell at another temperature by
+Arrhenius' law, ``D(T') = D(T) exp(-E/R (1/T' - 1/T))`` for the diffusivities and
+rate constants, ``R_f(T') = R_f(T) exp(+E/R (1/T' - 1/T))`` for the film
+resistance. The OCPs carry no entropic term.
 """
 
 from __future__ import annotations
@@ -15,6 +29,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from numbers import Real
+from pathlib import Path
 from typing import Any
 
 from socbounds.cell.ocp import OCP, graphite_chen2020, lfp_afshar2017
@@ -53,6 +68,15 @@ _PYBAMM_NAMES: dict[str, str] = {
 
 _FRACTIONS = ("eps_s_n", "eps_s_p", "alpha")
 _NON_NEGATIVE = ("R_f_n",)
+
+#: activation energies [J/mol] (attribute -> name); 0 means no temperature dependence
+_ARRHENIUS_NAMES: dict[str, str] = {
+    "E_D_n": "Negative particle diffusivity activation energy [J.mol-1]",
+    "E_D_p": "Positive particle diffusivity activation energy [J.mol-1]",
+    "E_k_n": "Negative electrode reaction rate constant activation energy [J.mol-1]",
+    "E_k_p": "Positive electrode reaction rate constant activation energy [J.mol-1]",
+    "E_R_f": "Film resistance activation energy [J.mol-1]",
+}
 
 
 @dataclass(frozen=True)
@@ -96,6 +120,10 @@ class CellParameters:
         Open-circuit potentials of the negative and positive electrode.
     name : str
         Label of the parameter set.
+    E_D_n, E_D_p, E_k_n, E_k_p, E_R_f : float
+        Activation energies [J/mol] of the diffusivities, the rate constants and the
+        film resistance, for :meth:`at_temperature`; 0 (default) = independent of
+        temperature.
     """
 
     L_n: float
@@ -123,6 +151,11 @@ class CellParameters:
     ocp_n: OCP = field(default_factory=graphite_chen2020)
     ocp_p: OCP = field(default_factory=lfp_afshar2017)
     name: str = "custom"
+    E_D_n: float = 0.0
+    E_D_p: float = 0.0
+    E_k_n: float = 0.0
+    E_k_p: float = 0.0
+    E_R_f: float = 0.0
 
     def __post_init__(self) -> None:
         for attr in _PYBAMM_NAMES:
@@ -145,6 +178,12 @@ class CellParameters:
         for attr in ("ocp_n", "ocp_p"):
             if not isinstance(getattr(self, attr), OCP):
                 raise ParameterError(f"{attr} must be an OCP, got {getattr(self, attr)!r}")
+        for attr, label in _ARRHENIUS_NAMES.items():
+            value = getattr(self, attr)
+            if isinstance(value, bool) or not isinstance(value, Real) or not (
+                math.isfinite(value) and value >= 0
+            ):
+                raise ParameterError(f"{attr} ({label}) must be a number >= 0, got {value!r}")
 
     # -- construction --------------------------------------------------------------
 
@@ -176,6 +215,47 @@ class CellParameters:
         )
 
     @classmethod
+    def from_pybamm(cls, parameter_values: Any, *, name: str | None = None) -> CellParameters:
+        """A cell from a PyBaMM parameter set (needs PyBaMM).
+
+        Parameters
+        ----------
+        parameter_values : pybamm.ParameterValues or str
+            The values, or the name of a PyBaMM set (``"NCA_Kim2011"``,
+            ``"Chen2020"``, ``"Prada2013"``, ...).
+        name : str, optional
+            Label of the cell; default the set's name (or ``"pybamm"``).
+
+        Notes
+        -----
+        Function parameters are evaluated at the reference state (the ambient
+        temperature, the stoichiometries of 50 % cell SOC); OCPs that are not a
+        built-in curve are tabulated. Whatever socbounds cannot represent is a
+        :class:`~socbounds.errors.ParameterError` naming it. Details in
+        :func:`socbounds.interop.pybamm.cell_from_pybamm`.
+        """
+        from socbounds.interop.pybamm import cell_from_pybamm
+
+        return cell_from_pybamm(parameter_values, name=name)
+
+    def save(self, path: str | Path, /, **sections: Any) -> Path:
+        """Write the cell to a JSON file (``cell.json``; :mod:`socbounds.cell.serialization`).
+
+        Extra keyword arguments are JSON-able sections stored beside the cell (a fit
+        report, an uncertainty model) and returned by :func:`read_cell_file`.
+        """
+        from socbounds.cell.serialization import write_cell
+
+        return write_cell(self, path, **sections)
+
+    @classmethod
+    def load(cls, path: str | Path) -> CellParameters:
+        """Read a cell written by :meth:`save` (validated; the exact same numbers)."""
+        from socbounds.cell.serialization import read_cell
+
+        return read_cell(path)
+
+    @classmethod
     def from_name(cls, name: str) -> CellParameters:
         """A built-in parameter set by name (case-insensitive): ``"Perez2015"``."""
         builders = {"perez2015": cls.perez2015}
@@ -192,6 +272,29 @@ class CellParameters:
         if unknown:
             raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
         return dataclasses.replace(self, **changes)
+
+    def at_temperature(self, temperature: float) -> CellParameters:
+        """The cell at another temperature [K], by Arrhenius' law (see module notes).
+
+        With all activation energies 0 only ``T`` (the thermal voltage) changes.
+        """
+        if isinstance(temperature, bool) or not isinstance(temperature, Real) or not (
+            math.isfinite(temperature) and temperature > 0
+        ):
+            raise ParameterError(f"temperature must be a positive number of kelvin, "
+                                 f"got {temperature!r}")
+
+        def factor(energy: float) -> float:
+            return math.exp(-energy / GAS_CONSTANT * (1.0 / temperature - 1.0 / self.T))
+
+        return self.replace(
+            T=float(temperature),
+            D_n=self.D_n * factor(self.E_D_n),
+            D_p=self.D_p * factor(self.E_D_p),
+            k_n=self.k_n * factor(self.E_k_n),
+            k_p=self.k_p * factor(self.E_k_p),
+            R_f_n=self.R_f_n / factor(self.E_R_f),
+        )
 
     # -- derived quantities --------------------------------------------------------
 
@@ -262,3 +365,5 @@ class CellParameters:
 
 #: PyBaMM-style name of every numerical attribute of :class:`CellParameters`.
 PYBAMM_NAMES: Mapping[str, str] = dict(_PYBAMM_NAMES)
+#: name of every activation energy of :class:`CellParameters`.
+ARRHENIUS_NAMES: Mapping[str, str] = dict(_ARRHENIUS_NAMES)

@@ -60,7 +60,7 @@ import pandas as pd
 from socbounds.cell import ocp as _ocp
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
-from socbounds.errors import SocboundsError
+from socbounds.errors import ParameterError, SocboundsError
 from socbounds.signals.profile import Profile
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -107,6 +107,16 @@ def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
             )
 
         return lfp
+    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._nca:
+
+        def nca(sto: Any) -> Any:
+            amp, scale, power = _ocp._NCA_STEP
+            u = 0.0 * sto
+            for c in _ocp._NCA_POLY:
+                u = u * sto + c
+            return u - amp * pybamm.exp(scale * sto**power)
+
+        return nca
     if isinstance(curve, _ocp.TabulatedOCP):
         x, u = curve.stoichiometry, curve.potential
 
@@ -118,17 +128,47 @@ def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
         return table
     raise SocboundsError(
         f"cannot express the {label} OCP {curve!r} in PyBaMM: only the built-in analytic "
-        "curves (graphite_chen2020, lfp_afshar2017) and TabulatedOCP are supported"
+        "curves (graphite_chen2020, lfp_afshar2017, nca_kim2011) and TabulatedOCP are supported"
     )
 
 
-def _exchange_current(k: float) -> Any:
-    """``i0 = k sqrt(c_e c_ss (c_max - c_ss))`` [A/m^2] as a PyBaMM function."""
+def _exchange_current(k: float, energy: float = 0.0, t_ref: float = 298.15) -> Any:
+    """``i0 = k sqrt(c_e c_ss (c_max - c_ss))`` [A/m^2] as a PyBaMM function.
+
+    With an activation energy ``k`` follows Arrhenius' law around ``t_ref``.
+    """
+    pybamm = _import_pybamm() if energy else None
 
     def i0(c_e: Any, c_s_surf: Any, c_s_max: Any, T: Any) -> Any:
-        return k * (c_e * c_s_surf * (c_s_max - c_s_surf)) ** 0.5
+        value = k * (c_e * c_s_surf * (c_s_max - c_s_surf)) ** 0.5
+        if energy:
+            value = value * pybamm.exp(-energy / pybamm.constants.R * (1 / T - 1 / t_ref))
+        return value
 
-    return i0
+    return _tagged(i0, (k, energy))
+
+
+def _diffusivity(d: float, energy: float, t_ref: float) -> Any:
+    """A constant diffusivity, Arrhenius in temperature when ``energy`` is not 0."""
+    if not energy:
+        return d
+    pybamm = _import_pybamm()
+
+    def diffusivity(sto: Any, T: Any) -> Any:
+        return d * pybamm.exp(-energy / pybamm.constants.R * (1 / T - 1 / t_ref))
+
+    return _tagged(diffusivity, (d, energy))
+
+
+#: attribute carrying, on a function made by :func:`parameter_values`, the socbounds
+#: object it implements (an OCP or a rate constant): :func:`cell_from_pybamm` reads it
+#: back, so that a cell survives the trip through PyBaMM exactly
+_SOURCE = "_socbounds_source"
+
+
+def _tagged(function: Any, source: Any) -> Any:
+    setattr(function, _SOURCE, source)
+    return function
 
 
 def initial_stoichiometries(cell: CellParameters, soc0: float) -> tuple[float, float]:
@@ -213,17 +253,21 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
             "Positive particle radius [m]": cell.R_p,
             "Negative electrode active material volume fraction": cell.eps_s_n,
             "Positive electrode active material volume fraction": cell.eps_s_p,
-            "Negative particle diffusivity [m2.s-1]": cell.D_n,
-            "Positive particle diffusivity [m2.s-1]": cell.D_p,
+            "Negative particle diffusivity [m2.s-1]": _diffusivity(cell.D_n, cell.E_D_n, cell.T),
+            "Positive particle diffusivity [m2.s-1]": _diffusivity(cell.D_p, cell.E_D_p, cell.T),
             "Maximum concentration in negative electrode [mol.m-3]": cell.c_max_n,
             "Maximum concentration in positive electrode [mol.m-3]": cell.c_max_p,
             "Initial concentration in electrolyte [mol.m-3]": cell.c_e,
             "Negative electrode charge transfer coefficient": cell.alpha,
             "Positive electrode charge transfer coefficient": cell.alpha,
-            "Negative electrode exchange-current density [A.m-2]": _exchange_current(cell.k_n),
-            "Positive electrode exchange-current density [A.m-2]": _exchange_current(cell.k_p),
-            "Negative electrode OCP [V]": _ocp_expression(cell.ocp_n, "negative"),
-            "Positive electrode OCP [V]": _ocp_expression(cell.ocp_p, "positive"),
+            "Negative electrode exchange-current density [A.m-2]": _exchange_current(
+                cell.k_n, cell.E_k_n, cell.T),
+            "Positive electrode exchange-current density [A.m-2]": _exchange_current(
+                cell.k_p, cell.E_k_p, cell.T),
+            "Negative electrode OCP [V]": _tagged(
+                _ocp_expression(cell.ocp_n, "negative"), cell.ocp_n),
+            "Positive electrode OCP [V]": _tagged(
+                _ocp_expression(cell.ocp_p, "positive"), cell.ocp_p),
             "Negative electrode OCP entropic change [V.K-1]": 0.0,
             "Positive electrode OCP entropic change [V.K-1]": 0.0,
             "Contact resistance [Ohm]": cell.R_f,
@@ -411,6 +455,7 @@ def build_pybamm(
     n_x: int = 20,
     ramp: float = STEP_RAMP,
     surface_order: str = "quadratic",
+    values: Any = None,
 ) -> PyBaMMRun:
     """Create, parametrise and discretise a PyBaMM model for ``profile``.
 
@@ -437,6 +482,11 @@ def build_pybamm(
         ``"linear"`` is PyBaMM's own default (first order, ignores the flux: it
         needs ~4x more volumes for the same accuracy on 1 s current pulses).
 
+    values : pybamm.ParameterValues, optional
+        Use these instead of :func:`parameter_values` of ``cell`` (e.g. a PyBaMM set
+        as published, to check :meth:`CellParameters.from_pybamm`); they must hold
+        the initial state and wide enough voltage cut-offs.
+
     Returns
     -------
     PyBaMMRun
@@ -452,7 +502,7 @@ def build_pybamm(
     builders = {"SPM": pybamm.lithium_ion.SPM, "DFN": pybamm.lithium_ion.DFN}
     if model not in builders:
         raise SocboundsError(f"model must be 'SPM' or 'DFN', got {model!r}")
-    values = parameter_values(cell, soc0)
+    values = parameter_values(cell, soc0) if values is None else values.copy()
     t_nodes, i_nodes = step_current_nodes(profile, ramp)
     if t_nodes.size < 2:
         raise SocboundsError("a PyBaMM run needs a profile of at least two samples")
@@ -541,3 +591,277 @@ def simulate_pybamm(
         cell, profile, soc0, model=model, n_radial=n_radial, n_x=n_x, surface_order=surface_order
     )
     return run.solve(run.make_solver(rtol=rtol, atol=atol))
+
+
+# -- a socbounds cell from PyBaMM parameter values -------------------------------------
+
+#: stoichiometry grid on which OCPs that are not built-in curves are tabulated
+OCP_TABLE_POINTS = 2001
+#: stoichiometries at which a function parameter's dependence on stoichiometry is probed
+_PROBE = np.array([0.1, 0.3, 0.5, 0.7, 0.9])
+#: temperature step [K] of the finite difference behind the activation energies
+_DT_ARRHENIUS = 1.0
+#: an OCP equal to a built-in curve within this [V] on the table grid is that curve
+_BUILTIN_MATCH = 1e-9
+#: relative spread of k = i0 / sqrt(c_e c_s (c_max - c_s)) over stoichiometry tolerated
+_FORM_TOLERANCE = 1e-6
+
+
+class _Reader:
+    """Numbers out of a ``pybamm.ParameterValues``, with errors naming the parameter."""
+
+    def __init__(self, values: Any) -> None:
+        self.pybamm = _import_pybamm()
+        self.values = values
+
+    def has(self, key: str) -> bool:
+        return key in self.values.keys()
+
+    def number(self, key: str) -> float:
+        if not self.has(key):
+            raise ParameterError(f"PyBaMM parameter {key!r} is missing")
+        value = self.values[key]
+        if callable(value) and not isinstance(value, int | float):
+            raise ParameterError(
+                f"PyBaMM parameter {key!r} is a function; socbounds needs a number here"
+            )
+        try:
+            out = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"PyBaMM parameter {key!r} is not a number: {value!r}") from None
+        if not np.isfinite(out):
+            raise ParameterError(f"PyBaMM parameter {key!r} is not finite: {out!r}")
+        return out
+
+    def function(self, key: str, inputs: dict[str, Any]) -> np.ndarray:
+        """A (function) parameter evaluated at ``inputs`` (name -> number or array)."""
+        pybamm = self.pybamm
+        if not self.has(key):
+            raise ParameterError(f"PyBaMM parameter {key!r} is missing")
+        args = {
+            name: pybamm.Vector(np.asarray(v, dtype=float)) if np.ndim(v) else pybamm.Scalar(v)
+            for name, v in inputs.items()
+        }
+        try:
+            result = self.values.evaluate(pybamm.FunctionParameter(key, args))
+        except Exception as exc:  # a third-party evaluation failure, reported in one line
+            raise ParameterError(
+                f"cannot evaluate PyBaMM parameter {key!r}: {str(exc).splitlines()[0]}"
+            ) from None
+        size = max((np.size(v) for v in inputs.values()), default=1)
+        out = np.broadcast_to(np.asarray(result, dtype=float).ravel(), (size,)).copy()
+        if not np.isfinite(out).all():
+            raise ParameterError(f"PyBaMM parameter {key!r} is not finite at the reference state")
+        return out
+
+    def source(self, key: str) -> Any:
+        value = self.values[key] if self.has(key) else None
+        return getattr(value, _SOURCE, None)
+
+
+def _arrhenius_energy(low: float, high: float, temperature: float) -> float:
+    """Activation energy [J/mol] from values at ``T`` and ``T + dT`` (0 if not increasing)."""
+    if not (low > 0 and high > 0) or high <= low:
+        return 0.0
+    from socbounds.cell.parameters import GAS_CONSTANT
+
+    inverse = 1.0 / temperature - 1.0 / (temperature + _DT_ARRHENIUS)
+    return float(GAS_CONSTANT * np.log(high / low) / inverse)
+
+
+def _read_ocp(reader: _Reader, electrode: str) -> _ocp.OCP:
+    key = f"{electrode} electrode OCP [V]"
+    tagged = reader.source(key)
+    if isinstance(tagged, _ocp.OCP):
+        return tagged
+    x = np.linspace(0.0, 1.0, OCP_TABLE_POINTS)
+    u = reader.function(key, {f"{electrode} particle stoichiometry": x})
+    inner = slice(1, -1)  # PyBaMM clips the stoichiometry at the ends
+    for curve in _ocp.BUILTIN_OCPS.values():
+        if np.max(np.abs(curve(x[inner]) - u[inner])) < _BUILTIN_MATCH:
+            return curve
+    rises = np.flatnonzero(np.diff(u) > 0)
+    if rises.size:
+        k = int(rises[0])
+        raise ParameterError(
+            f"PyBaMM's {electrode.lower()} electrode OCP increases with stoichiometry near "
+            f"{x[k]:.4f} ({u[k]:.6f} V to {u[k + 1]:.6f} V): socbounds needs a "
+            "non-increasing OCP"
+        )
+    return _ocp.TabulatedOCP(x, u, name=f"{electrode.lower()} OCP (PyBaMM, tabulated)")
+
+
+def _unsupported(reader: _Reader) -> None:
+    """Refuse what socbounds' SPM cannot represent, naming it."""
+    keys = list(reader.values.keys())
+    composite = [k for k in keys if k.startswith(("Primary: ", "Secondary: "))]
+    if composite:
+        raise ParameterError(
+            f"composite electrodes (particle phases, e.g. {composite[0]!r}) cannot be "
+            "represented: socbounds has one active material per electrode"
+        )
+    hysteresis = [k for k in keys if "lithiation OCP" in k]
+    if hysteresis:
+        raise ParameterError(
+            f"OCP hysteresis ({hysteresis[0]!r}) cannot be represented: socbounds has one "
+            "OCP per electrode"
+        )
+    for electrode in ("Negative", "Positive"):
+        key = f"{electrode} electrode OCP entropic change [V.K-1]"
+        if reader.has(key):
+            value = reader.values[key]
+            if callable(value) or float(value) != 0.0:
+                raise ParameterError(
+                    f"a non-zero {key!r} cannot be represented: socbounds' OCPs carry no "
+                    "entropic term"
+                )
+    for key in ("Number of cells connected in series to make a battery",):
+        if reader.has(key) and reader.number(key) != 1.0:
+            raise ParameterError(f"{key!r} must be 1 (socbounds models one cell)")
+
+
+def cell_from_pybamm(parameter_values: Any, *, name: str | None = None) -> CellParameters:
+    """A :class:`~socbounds.cell.parameters.CellParameters` from PyBaMM parameter values.
+
+    Parameters
+    ----------
+    parameter_values : pybamm.ParameterValues or str
+        The values, or the name of a PyBaMM parameter set.
+    name : str, optional
+        Label of the cell; default the set's name, or ``"pybamm"``.
+
+    Returns
+    -------
+    CellParameters
+
+    Notes
+    -----
+    What maps to what:
+
+    - numbers: thicknesses, particle radii, active material volume fractions,
+      maximum concentrations, the initial electrolyte concentration (``c_e``, constant
+      in the SPM), the charge-transfer coefficient (one for both electrodes), the
+      contact resistance (``R_f``), the nominal capacity and the OCV limits
+      (``"Open-circuit voltage at 0% / 100% SOC [V]"``, else the voltage cut-offs);
+      the electrode area is height x width x electrodes in parallel; the lithium
+      inventory is that of the initial concentrations; ``T`` is the ambient
+      temperature;
+    - function parameters are evaluated at the *reference state*: the ambient
+      temperature and the set's initial stoichiometry of that electrode. A
+      diffusivity that varies with stoichiometry is taken at that stoichiometry;
+      the temperature dependence of the diffusivities and exchange currents becomes
+      an activation energy (``E_D_n``, ``E_k_n``, ...; a local Arrhenius fit over
+      1 K, 0 when they do not increase with temperature);
+    - ``i0`` must be of socbounds' form ``k sqrt(c_e c_s (c_max - c_s))`` in the
+      surface concentration (any dependence on ``c_e`` is fine: the SPM's ``c_e``
+      is constant); ``k`` is its ratio at the reference state;
+    - OCPs equal (to 1 nV) to a built-in curve become that curve; others are
+      tabulated on :data:`OCP_TABLE_POINTS` points over [0, 1] (linear
+      interpolation) and must not increase with stoichiometry;
+    - a cell written by :func:`parameter_values` comes back exactly (its OCP
+      objects and rate constants travel with the functions).
+
+    Errors name what cannot be represented: composite electrodes, OCP hysteresis, a
+    non-zero entropic change, different charge-transfer coefficients, an exchange
+    current of another form, an increasing OCP, a missing or non-numeric parameter,
+    a battery of several cells.
+    """
+    from socbounds.cell.parameters import CellParameters
+
+    pybamm = _import_pybamm()
+    if isinstance(parameter_values, str):
+        name = name or parameter_values
+        try:
+            parameter_values = pybamm.ParameterValues(parameter_values)
+        except Exception as exc:  # PyBaMM's own message for an unknown set
+            raise ParameterError(
+                f"PyBaMM has no parameter set {parameter_values!r}: {str(exc).splitlines()[0]}"
+            ) from None
+    if not isinstance(parameter_values, pybamm.ParameterValues):
+        raise ParameterError(
+            f"parameter_values must be a pybamm.ParameterValues or a set name, got "
+            f"{type(parameter_values).__name__}"
+        )
+    reader = _Reader(parameter_values)
+    _unsupported(reader)
+    num = reader.number
+    alpha_n = num("Negative electrode charge transfer coefficient")
+    alpha_p = num("Positive electrode charge transfer coefficient")
+    if alpha_n != alpha_p:
+        raise ParameterError(
+            f"different charge-transfer coefficients ({alpha_n:g} negative, {alpha_p:g} "
+            "positive) cannot be represented: socbounds has one alpha"
+        )
+    temperature = num("Ambient temperature [K]")
+    area = (
+        num("Electrode height [m]") * num("Electrode width [m]")
+        * (num("Number of electrodes connected in parallel to make a cell")
+           if reader.has("Number of electrodes connected in parallel to make a cell") else 1.0)
+    )
+    c_e = num("Initial concentration in electrolyte [mol.m-3]")
+    values: dict[str, float] = {"alpha": alpha_n, "T": temperature, "A": area, "c_e": c_e}
+    lithium = 0.0
+    for electrode, tag in (("Negative", "n"), ("Positive", "p")):
+        low = electrode.lower()
+        thickness = num(f"{electrode} electrode thickness [m]")
+        fraction = num(f"{electrode} electrode active material volume fraction")
+        c_max = num(f"Maximum concentration in {low} electrode [mol.m-3]")
+        c0 = num(f"Initial concentration in {low} electrode [mol.m-3]")
+        x0 = c0 / c_max
+        lithium += fraction * thickness * area * c0
+        values.update({
+            f"L_{tag}": thickness,
+            f"R_{tag}": num(f"{electrode} particle radius [m]"),
+            f"eps_s_{tag}": fraction,
+            f"c_max_{tag}": c_max,
+        })
+        d_key = f"{electrode} particle diffusivity [m2.s-1]"
+        tagged = reader.source(d_key)
+        if isinstance(tagged, tuple):
+            values[f"D_{tag}"], values[f"E_D_{tag}"] = tagged
+        else:
+            diff = reader.function(d_key, {f"{electrode} particle stoichiometry": x0,
+                                           "Temperature [K]": [temperature,
+                                                               temperature + _DT_ARRHENIUS]})
+            values[f"D_{tag}"] = float(diff[0])
+            values[f"E_D_{tag}"] = _arrhenius_energy(diff[0], diff[1], temperature)
+        i0_key = f"{electrode} electrode exchange-current density [A.m-2]"
+        tagged = reader.source(i0_key)
+        if isinstance(tagged, tuple):
+            values[f"k_{tag}"], values[f"E_k_{tag}"] = tagged
+            continue
+        stoich = np.append(_PROBE, [x0, x0])
+        temps = np.append(np.full(_PROBE.size + 1, temperature), temperature + _DT_ARRHENIUS)
+        i0 = reader.function(i0_key, {
+            "Electrolyte concentration [mol.m-3]": c_e,
+            f"{electrode} particle surface concentration [mol.m-3]": stoich * c_max,
+            f"Maximum {low} particle surface concentration [mol.m-3]": c_max,
+            "Temperature [K]": temps,
+        })
+        k = i0 / np.sqrt(c_e * stoich * c_max * (c_max - stoich * c_max))
+        spread = float(np.ptp(k[:-1]) / abs(k[-2])) if k[-2] != 0 else np.inf
+        if not spread < _FORM_TOLERANCE:
+            raise ParameterError(
+                f"PyBaMM's {low} electrode exchange-current density is not of socbounds' form "
+                f"k sqrt(c_e c_s (c_max - c_s)) (k varies by {100 * spread:.3g} % over "
+                "stoichiometry 0.1-0.9): it cannot be represented"
+            )
+        values[f"k_{tag}"] = float(k[-2])
+        values[f"E_k_{tag}"] = _arrhenius_energy(k[-2], k[-1], temperature)
+    contact = num("Contact resistance [Ohm]") if reader.has("Contact resistance [Ohm]") else 0.0
+    values["R_f_n"] = contact * (3.0 * values["eps_s_n"] / values["R_n"]) * values["L_n"] * area
+    values["L_sep"] = num("Separator thickness [m]")
+    values["n_Li"] = lithium
+    values["Q_nom"] = num("Nominal cell capacity [A.h]")
+    for attr, keys in (
+        ("V_min", ("Open-circuit voltage at 0% SOC [V]", "Lower voltage cut-off [V]")),
+        ("V_max", ("Open-circuit voltage at 100% SOC [V]", "Upper voltage cut-off [V]")),
+    ):
+        key = next((k for k in keys if reader.has(k)), keys[-1])
+        values[attr] = num(key)
+    return CellParameters(
+        **values,
+        ocp_n=_read_ocp(reader, "Negative"),
+        ocp_p=_read_ocp(reader, "Positive"),
+        name=name or "pybamm",
+    )

@@ -1,5 +1,7 @@
 """Reading and writing data files: CSV and Parquet, with clear errors.
 
+(MATLAB ``.mat`` exports are read by :mod:`socbounds.signals.matlab`.)
+
 Everything read from disk passes through here, so that a bad file becomes a
 one-line :class:`~socbounds.errors.InputError` naming the file, the column and the
 row, never a traceback or a silent NaN.
@@ -53,6 +55,13 @@ def read_signals(
     return signals
 
 
+def read_extras(path: str | Path, columns: dict[str, str]) -> dict[str, np.ndarray | None]:
+    """Optional numeric columns of a table (``None`` where the column is absent)."""
+    frame = read_csv(path)
+    return {key: numeric_column(frame, col, path) if col in frame.columns else None
+            for key, col in columns.items()}
+
+
 def sign_factor(sign: str) -> float:
     """+1 if positive values in a file mean discharge, -1 if they mean charge."""
     try:
@@ -62,10 +71,18 @@ def sign_factor(sign: str) -> float:
 
 
 def read_csv(path: str | Path) -> pd.DataFrame:
-    """Read a CSV file, turning every failure into a one-line :class:`InputError`."""
+    """Read a CSV (or, by its suffix, a Parquet) file; every failure is one :class:`InputError`."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
+    if path.suffix.lower() in (".parquet", ".pq"):
+        try:
+            frame = pd.read_parquet(path)
+        except (OSError, ValueError, ImportError) as exc:
+            raise InputError(f"cannot read {path} as Parquet: {exc}") from None
+        if frame.empty:
+            raise InputError(f"{path} has no data rows")
+        return frame
     try:
         frame = pd.read_csv(path, comment="#")
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:

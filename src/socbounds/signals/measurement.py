@@ -1,4 +1,13 @@
-"""What the estimator sees: sampled current and terminal voltage."""
+"""What the estimator sees: sampled current and terminal voltage (and, if logged, more).
+
+A cycler log may also carry the cell temperature and the tester's charge counter;
+:meth:`Measurement.from_file` keeps them (``temperature``, ``discharge_capacity``)
+and the wall-clock time of the first sample (``start_time``), which lets records of
+one test split across files be joined (:func:`socbounds.signals.join.join_records`).
+Files are CSV, Parquet or MATLAB ``.mat`` (:mod:`socbounds.signals.matlab`); every
+reader checks that the voltage answers the current with the sign it was told
+(:mod:`socbounds.signals.sign`).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.signals.io import read_signals
+from socbounds.errors import InputError
+from socbounds.signals.io import read_extras, read_signals, sign_factor
 from socbounds.signals.profile import as_float_array, check_time_and_values
 
 
@@ -27,12 +37,21 @@ class Measurement:
         Terminal voltage [V] read at each sample time.
     name : str
         Label.
+    temperature : array_like, optional
+        Cell temperature [K] per sample.
+    discharge_capacity : array_like, optional
+        The tester's charge counter [Ah], increasing on discharge (any offset).
+    start_time : float, optional
+        Wall-clock time of the first sample (POSIX seconds).
     """
 
     time: np.ndarray
     current: np.ndarray
     voltage: np.ndarray
     name: str = "measurement"
+    temperature: np.ndarray | None = None
+    discharge_capacity: np.ndarray | None = None
+    start_time: float | None = None
 
     def __post_init__(self) -> None:
         what = f"measurement {self.name!r}"
@@ -40,20 +59,110 @@ class Measurement:
             "current": as_float_array(self.current, "current", what),
             "voltage": as_float_array(self.voltage, "voltage", what),
         }
+        for extra in ("temperature", "discharge_capacity"):
+            if getattr(self, extra) is not None:
+                values[extra] = as_float_array(getattr(self, extra), extra, what)
         time = as_float_array(self.time, "time", what)
         check_time_and_values(time, values, what)
         object.__setattr__(self, "time", time)
-        object.__setattr__(self, "current", values["current"])
-        object.__setattr__(self, "voltage", values["voltage"])
+        for key, arr in values.items():
+            object.__setattr__(self, key, arr)
+        if self.temperature is not None and not (self.temperature > 0).all():
+            k = int(np.flatnonzero(~(self.temperature > 0))[0])
+            raise InputError(f"{what}: temperature must be in kelvin (> 0), got "
+                             f"{float(self.temperature[k])!r} at sample {k}")
 
     def __len__(self) -> int:
         return self.time.size
 
     def to_frame(self) -> pd.DataFrame:
-        """Columns ``Time [s]``, ``Current [A]``, ``Voltage [V]``."""
-        return pd.DataFrame(
+        """Columns ``Time [s]``, ``Current [A]``, ``Voltage [V]`` (and the logged extras)."""
+        frame = pd.DataFrame(
             {"Time [s]": self.time, "Current [A]": self.current, "Voltage [V]": self.voltage}
         )
+        if self.temperature is not None:
+            frame["Temperature [K]"] = self.temperature
+        if self.discharge_capacity is not None:
+            frame["Discharge capacity [A.h]"] = self.discharge_capacity
+        return frame
+
+    def window(self, start: int, stop: int | None = None) -> Measurement:
+        """Samples ``start:stop`` as a measurement (extras and start time follow)."""
+        sl = slice(start, stop)
+        first = int(np.arange(self.time.size)[sl][0]) if self.time[sl].size else 0
+
+        def part(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else a[sl]
+
+        return Measurement(
+            self.time[sl], self.current[sl], self.voltage[sl], self.name,
+            temperature=part(self.temperature),
+            discharge_capacity=part(self.discharge_capacity),
+            start_time=None if self.start_time is None
+            else self.start_time + float(self.time[first] - self.time[0]),
+        )
+
+    @classmethod
+    def from_file(
+        cls,
+        path: str | Path,
+        *,
+        sign: str = "discharge",
+        time_column: str | None = None,
+        current_column: str | None = None,
+        voltage_column: str | None = None,
+        name: str | None = None,
+        check_sign: bool = True,
+    ) -> Measurement:
+        """Load telemetry from a CSV, Parquet (``.parquet``) or MATLAB (``.mat``) file.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file; the reader follows the suffix.
+        sign : {"discharge", "charge"}
+            What a positive current in the file means.
+        time_column, current_column, voltage_column : str, optional
+            Column names of a table (CSV/Parquet); found by name when not given.
+        name : str, optional
+            Label; default the file name without suffix.
+        check_sign : bool
+            Refuse a record whose voltage answers current steps with the opposite
+            sign (:func:`socbounds.signals.sign.check_current_sign`).
+
+        Notes
+        -----
+        A ``.mat`` file is read by :func:`socbounds.signals.matlab.read_mat` (fields
+        found by name, temperature and the charge counter kept, repeated time rows
+        dropped); a table may carry ``Temperature [K]`` and ``Discharge capacity
+        [A.h]`` columns, which are kept too.
+        """
+        from socbounds.signals.sign import check_current_sign
+
+        path = Path(path)
+        label = name or path.stem
+        start = None
+        if path.suffix.lower() == ".mat":
+            from socbounds.signals.matlab import read_mat
+
+            frame, start = read_mat(path, sign=sign)
+            signals = {key: frame[col].to_numpy() for key, col in (
+                ("time", "Time [s]"), ("current", "Current [A]"), ("voltage", "Voltage [V]"))}
+            extras = {key: frame[col].to_numpy() if col in frame else None for key, col in (
+                ("temperature", "Temperature [K]"),
+                ("discharge_capacity", "Discharge capacity [A.h]"))}
+        else:
+            columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
+            signals = read_signals(path, columns, sign)
+            extras = read_extras(path, {"temperature": "Temperature [K]",
+                                        "discharge_capacity": "Discharge capacity [A.h]"})
+            if extras["discharge_capacity"] is not None:
+                extras["discharge_capacity"] = sign_factor(sign) * extras["discharge_capacity"]
+        meas = cls(signals["time"], signals["current"], signals["voltage"], label,
+                   start_time=start, **extras)
+        if check_sign:
+            check_current_sign(meas.current, meas.voltage, sign, str(path))
+        return meas
 
     @classmethod
     def from_csv(
@@ -77,7 +186,11 @@ class Measurement:
         sign : {"discharge", "charge"}
             What a positive current in the file means.
         """
+        from socbounds.signals.sign import check_current_sign
+
         columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
         signals = read_signals(path, columns, sign)
-        return cls(signals["time"], signals["current"], signals["voltage"],
+        meas = cls(signals["time"], signals["current"], signals["voltage"],
                    name or Path(path).stem)
+        check_current_sign(meas.current, meas.voltage, sign, str(path))
+        return meas

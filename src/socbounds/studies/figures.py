@@ -123,3 +123,39 @@ def plot_study(
     axes[-1].legend(fontsize=7)
     axes[0].figure.suptitle(title, fontsize=10)
     return axes[0].figure
+
+
+def plot_panasonic_cycle(
+    result: dict[str, Any], name: str, ax: Sequence[Axes] | None = None
+) -> Figure:
+    """One drive cycle of the Panasonic study: cell SOC with its interval and the reference,
+    measured and model voltage, and the error (:mod:`socbounds.studies.panasonic`)."""
+    from socbounds import defaults
+
+    est, ref, m = result["estimate"], result["reference"], result["metrics"]
+    minutes = (est.time - est.time[0]) / 60
+    axes = axes_or_new(ax, 3, figsize=(8, 8))
+    axes[0].fill_between(minutes, 100 * est.cell_soc_lower, 100 * est.cell_soc_upper,
+                         color="tab:blue", alpha=0.25, lw=0, label="certified interval")
+    axes[0].plot(minutes, 100 * ref, "k", lw=1.1, label="reference 1 + Ah/Q_C20")
+    axes[0].plot(minutes, 100 * est.cell_soc, "tab:blue", lw=0.9, label="estimate")
+    axes[0].set_ylabel("cell SOC [%]")
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[0].set_title(
+        f"{name}: RMSE {100 * m['rmse']:.2f} %, max {100 * m['max_error']:.2f} %, coverage "
+        f"{100 * m['coverage']:.1f} %, width {100 * m['mean_width']:.1f} % (after "
+        f"{defaults.BURN_IN / 60:.0f} min)", fontsize=9, loc="left")
+    axes[1].plot(minutes, est.measured_voltage, color="0.55", lw=0.4, label="measured")
+    axes[1].plot(minutes, est.voltage, "tab:red", lw=0.4, label="model (observer)")
+    axes[1].set_ylabel("voltage [V]")
+    axes[1].legend(fontsize=7, loc="upper right")
+    err = 100 * (est.cell_soc - ref)
+    axes[2].fill_between(minutes, 100 * (est.cell_soc_lower - ref),
+                         100 * (est.cell_soc_upper - ref), color="tab:blue", alpha=0.2, lw=0)
+    axes[2].plot(minutes, err, "tab:blue", lw=0.8)
+    axes[2].axhline(0, color="k", lw=0.5)
+    axes[2].axvline(defaults.BURN_IN / 60, color="0.5", lw=0.6, ls=":")
+    axes[2].set_ylim(-15, 15)
+    axes[2].set_ylabel("error [% cell SOC]")
+    axes[2].set_xlabel("time [min]")
+    return axes[0].figure

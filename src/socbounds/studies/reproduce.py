@@ -1,10 +1,10 @@
 """``socbounds reproduce``: run the named experiments and studies and write their outputs.
 
 ``pulse`` and ``udds`` are the paper's experiments (:mod:`socbounds.studies.paper`),
-``ranking`` its Fig. 5 (:mod:`socbounds.studies.ranking`); ``measured`` and
-``mismatch`` go beyond the paper (:mod:`socbounds.studies.measured`,
-:mod:`socbounds.studies.mismatch`). ``all`` runs everything that can run here and says
-in ``summary.md`` what could not.
+``ranking`` its Fig. 5 (:mod:`socbounds.studies.ranking`); ``measured``,
+``mismatch`` and ``panasonic`` go beyond the paper (:mod:`socbounds.studies.measured`,
+:mod:`socbounds.studies.mismatch`, :mod:`socbounds.studies.panasonic`). ``all`` runs
+everything that can run here and says in ``summary.md`` what could not.
 """
 
 from __future__ import annotations
@@ -22,9 +22,10 @@ from socbounds.studies.paper import (
 from socbounds.studies.reporting import write_study
 
 #: what ``reproduce`` can run, in the order ``all`` runs them
-EXPERIMENTS = ("pulse", "udds", "ranking", "measured", "mismatch")
+EXPERIMENTS = ("pulse", "udds", "ranking", "measured", "mismatch", "panasonic")
 #: tables of the studies appended to ``summary.md``
-_SUMMARY_PARTS = ("ranking/ranking.md", "measured/measured.md", "mismatch/mismatch.md")
+_SUMMARY_PARTS = ("ranking/ranking.md", "measured/measured.md", "mismatch/mismatch.md",
+                  "panasonic/panasonic.md")
 
 
 def reproduce_one(
@@ -42,6 +43,10 @@ def reproduce_one(
         from socbounds.studies.measured import run_measured
 
         return write_study(run_measured(), "measured", target)
+    if name == "panasonic":
+        from socbounds.studies.panasonic import run_panasonic, write_panasonic
+
+        return write_panasonic(run_panasonic(), target)
     if name == "mismatch":
         from socbounds.studies.mismatch import run_dfn_mismatch
 

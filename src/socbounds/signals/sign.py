@@ -1,0 +1,97 @@
+"""Is the current signed the way the reader was told? A cheap check on the voltage's response.
+
+With the current positive on discharge, a cell's terminal voltage *drops* when the
+current steps up: the instantaneous (ohmic and charge-transfer) response to a step
+``dI`` is ``dV ~ -R dI`` with ``R > 0``. A record read with the wrong sign
+convention shows the opposite: the voltage rises at the current's upward steps.
+
+:func:`check_current_sign` looks at the samples where the current changes by a
+large step (at least :data:`STEP_FRACTION` of the record's largest step and of its
+current range) and counts how often the voltage moves against the current
+(``dV dI < 0``, as it should) and with it. When at least :data:`MIN_STEPS` such
+steps moved the voltage and most (more than :data:`WRONG_FRACTION`) moved it the
+wrong way, the record is refused with a message saying which ``sign`` to use. With
+fewer steps (a rest, a constant current) the check cannot tell and passes. It costs
+two differences of the signals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from socbounds.errors import InputError
+
+#: a step counts when |dI| is at least this fraction of the largest |dI| and of the
+#: current's range
+STEP_FRACTION = 0.2
+#: steps needed before the check decides
+MIN_STEPS = 3
+#: refuse when more than this fraction of the steps moved the voltage with the current
+WRONG_FRACTION = 0.8
+
+
+@dataclass(frozen=True)
+class SignCheck:
+    """What :func:`current_sign_evidence` found.
+
+    Attributes
+    ----------
+    steps : int
+        Current steps that moved the voltage.
+    wrong : int
+        Of those, the steps where the voltage moved *with* the current (``dV dI > 0``),
+        which a correctly signed record (positive on discharge) does not show.
+    """
+
+    steps: int
+    wrong: int
+
+    @property
+    def inverted(self) -> bool:
+        """Whether the evidence says the current is signed the wrong way."""
+        return self.steps >= MIN_STEPS and self.wrong > WRONG_FRACTION * self.steps
+
+
+def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck:
+    """Count the current steps and those where the voltage moved with the current.
+
+    ``current`` must be positive on discharge (as the reader converted it).
+    """
+    i = np.asarray(current, dtype=float)
+    v = np.asarray(voltage, dtype=float)
+    if i.size < 2:
+        return SignCheck(0, 0)
+    di, dv = np.diff(i), np.diff(v)
+    largest = float(np.max(np.abs(di)))
+    span = float(np.ptp(i))
+    if largest == 0.0:
+        return SignCheck(0, 0)
+    steps = (np.abs(di) >= STEP_FRACTION * largest) & (np.abs(di) >= STEP_FRACTION * span)
+    steps &= dv != 0
+    product = di[steps] * dv[steps]
+    return SignCheck(int(steps.sum()), int((product > 0).sum()))
+
+
+def check_current_sign(current: np.ndarray, voltage: np.ndarray, sign: str, where: str) -> None:
+    """Raise :class:`InputError` if the voltage answers the current with the wrong sign.
+
+    Parameters
+    ----------
+    current, voltage : ndarray
+        The record as read, current already converted to positive on discharge.
+    sign : {"discharge", "charge"}
+        The convention the reader was given (named in the message).
+    where : str
+        The record's name or path, for the message.
+    """
+    found = current_sign_evidence(current, voltage)
+    if found.inverted:
+        other = "charge" if sign == "discharge" else "discharge"
+        raise InputError(
+            f"{where}: the current looks inverted: read as positive on {sign}, the voltage "
+            f"rises when the discharge current steps up at {found.wrong} of {found.steps} "
+            f"current steps; this record's current is probably positive on {other}: "
+            f"use sign='{other}' (--sign {other})"
+        )

@@ -1,0 +1,63 @@
+"""The fit report as text: residual RMS per test and each parameter with its interval."""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: how each fitted parameter is described in the report
+DESCRIPTIONS = {
+    "x100": "anode stoichiometry at full charge (stage 1)",
+    "Q_n": "anode charge per unit stoichiometry",
+    "y100": "cathode stoichiometry at full charge (stage 1)",
+    "Q_p": "cathode charge per unit stoichiometry",
+    "R_f": "lumped film resistance",
+    "k_n": "anode rate constant",
+    "k_p": "cathode rate constant",
+    "tau": "diffusion time R^2/D (both particles)",
+    "tau_n": "anode diffusion time R_n^2/D_n",
+    "tau_p": "cathode diffusion time R_p^2/D_p",
+}
+
+
+def _mv(value: Any) -> str:
+    return "-" if value is None or value != value else f"{1e3 * float(value):.2f} mV"
+
+
+def summary_text(report: dict[str, Any]) -> str:
+    """Plain-text summary of :attr:`socbounds.studies.fitting.CellFit.report`."""
+    ocv, pulses = report["ocv"], report["pulses"]
+    lines = [
+        f"capacity (C/20 discharge): {ocv['capacity_Ah']:.4f} Ah",
+        f"OCV fit: {_mv(ocv['rms_V'])} RMS (literature OCPs alone: "
+        f"{_mv(ocv['stage1_literature_rms_V'])}); windows x {ocv['windows']['x0']:.4f}.."
+        f"{ocv['windows']['x100']:.4f}, y {ocv['windows']['y100']:.4f}.."
+        f"{ocv['windows']['y0']:.4f}",
+        f"pulse fit: {_mv(pulses['rms_V'])} RMS over {pulses['samples']} samples",
+        f"rest check (relaxed pulse-test voltages vs fitted OCV): "
+        f"{_mv(report['rest_check']['rms_V'])} RMS",
+    ]
+    if ocv.get("hysteresis"):
+        lines.append(f"hysteresis (charge above discharge branch): mean "
+                     f"{_mv(ocv['hysteresis']['mean_gap_V'])}")
+    if report.get("check"):
+        check = report["check"]
+        lines.append(f"check (not fitted): {_mv(check['rms_V'])} RMS, {_mv(check['max_V'])} max")
+    lines.append(f"observer lambda: {report['observer']['lambda']:g}")
+    lines.append("parameters (95 % intervals):")
+    for name, p in report["parameters"].items():
+        lo, hi = p["ci95"]
+        flag = "" if p["identified"] else f"  NOT IDENTIFIED: {p['note']}"
+        lines.append(f"  {name:6s} {p['value']:.5g} [{lo:.4g}, {hi:.4g}] {p['unit']}"
+                     f"  ({DESCRIPTIONS.get(name, '')}){flag}")
+    return "\n".join(lines)
+
+
+def fit_table(report: dict[str, Any]) -> str:
+    """Markdown: the parameters with their intervals and identifiability."""
+    rows = ["| parameter | value | 95 % interval | identified |", "|---|---|---|---|"]
+    for name, p in report["parameters"].items():
+        lo, hi = p["ci95"]
+        ident = "yes" if p["identified"] else f"no ({p['note']})"
+        rows.append(f"| {name} ({DESCRIPTIONS.get(name, '')}) | {p['value']:.4g} {p['unit']} "
+                    f"| {lo:.4g} .. {hi:.4g} | {ident} |")
+    return "\n".join(rows) + "\n"

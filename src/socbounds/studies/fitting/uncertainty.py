@@ -1,0 +1,229 @@
+r"""The certified mode's uncertainty model of a fitted cell: from the fit and the sensors.
+
+One function, :func:`estimate_options`, turns an :class:`UncertaintyModel` into the
+keyword arguments of :func:`socbounds.estimate` for ``mode="certified"`` (today's
+options: ``bounds``, ``noise_std``, ``model_error``; ``lam``, the observer gain
+chosen on the pulse test, travels with them). :func:`uncertainty_model` builds the
+model from a fit, with these rules (``z`` the two-sided Gaussian quantile of
+``confidence``):
+
+- ``eps`` (observer diffusivity scale): ``[exp(-z s), exp(+z s)]``, ``s`` the
+  log-scale standard deviation of the fitted diffusion time;
+- ``q`` (current-to-stoichiometry gain): ``1 +- g``, ``g`` the current sensor's gain
+  accuracy: cell SOC counts charge against ``Q_C20``, measured by the same counter;
+  the anode capacity ``Q_n`` behind the stoichiometry is poorly identified by the OCV
+  alone (see the fit report) but does not enter: the cathode table is refitted to
+  the same OCV-against-charge curve for any ``Q_n``;
+- ``gamma`` (scale of the inverted surface concentration): ``1 +- z s_g`` with
+  ``s_g`` the RMS over the cell-SOC window of ``sigma_OCV / (|dOCV/dx| x)``:
+  what the OCV table's own misfit ``sigma_OCV`` (its residual RMS) does to ``phi``;
+- ``model_error`` (paper SOC, both sides): what the SPM does not model (hysteresis,
+  relaxation beyond one diffusion time, ageing between the tests, temperature),
+  measured where the SOC is known: the largest cell-SOC error of the nominal
+  observer (the chosen gain, from cell SOC 0.5) on the pulse test after the burn-in,
+  in stoichiometry. The voltage errors the fit could not absorb (``sigma_V``: the
+  pulse-fit residual, the rest check and the voltage sensor's repeatability, its
+  offset cancelling on the same channel) are kept beside it: mapped through the
+  OCV slope at ``z`` they would give a far wider allowance, because the observer
+  filters the fast part of them (the pulse transients);
+- ``noise_std``: the tester's own voltage noise, measured on the pulse test's rests
+  (standard deviation of successive differences over sqrt 2, quantisation
+  included);
+- ``delta`` (initial state): the whole cell-SOC window, ``[x_0/x_init,
+  x_100/x_init]`` for the observer's initial paper SOC ``x_init`` (the start is
+  unknown).
+
+Issue 9 redesigns this mode with additive voltage and current terms; the fields of
+:class:`UncertaintyModel` already keep the voltage errors and sensor accuracies
+those need (``voltage_error``, ``current_gain``, ...), so that mapping them onto the
+new keywords changes :func:`estimate_options` only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+from scipy.stats import norm
+
+from socbounds import defaults
+from socbounds.cell.parameters import CellParameters
+from socbounds.cell.reduced import ReducedModel
+from socbounds.errors import InputError, ParameterError
+from socbounds.estimation.bounds import Bounds
+
+
+@dataclass(frozen=True)
+class SensorAccuracy:
+    """What the tester's channels contribute (defaults: a laboratory cycler).
+
+    Attributes
+    ----------
+    current_gain : float
+        Relative accuracy of the current channel (0.1 % for Kollmeyer's Digatron,
+        0.1 % of full scale as he states for this tester family).
+    voltage_repeatability : float
+        Voltage error that does *not* cancel between characterisation and use on the
+        same channel [V].
+    """
+
+    current_gain: float = 1e-3
+    voltage_repeatability: float = 1e-3
+
+
+@dataclass(frozen=True)
+class UncertaintyModel:
+    """The fit's uncertainty, in the certified mode's terms (see the module notes).
+
+    Attributes
+    ----------
+    eps, q, gamma : tuple of float
+        Ranges of the observer's parameters.
+    model_error : float
+        Allowance in paper SOC (anode stoichiometry).
+    noise_std : float
+        Voltage noise [V].
+    lam : float
+        Observer gain chosen on the pulse test.
+    voltage_error : float
+        ``sigma_V`` [V], the voltage errors the fit could not absorb (kept for additive
+        voltage terms).
+    observer_error : float
+        The observer's largest cell-SOC error on the pulse test, behind ``model_error``.
+    ocv_error : float
+        ``sigma_OCV`` [V] behind ``gamma``.
+    current_gain : float
+        The current sensor's gain accuracy behind part of ``q``.
+    confidence : float
+        The ``z`` used.
+    """
+
+    eps: tuple[float, float]
+    q: tuple[float, float]
+    gamma: tuple[float, float]
+    model_error: float
+    noise_std: float
+    lam: float
+    voltage_error: float
+    observer_error: float
+    ocv_error: float
+    current_gain: float
+    confidence: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> UncertaintyModel:
+        """Inverse of :meth:`to_dict` (e.g. the ``uncertainty`` section of ``cell.json``)."""
+        names = {f.name for f in fields(cls)}
+        if not isinstance(data, dict) or set(data) != names:
+            got = sorted(data) if isinstance(data, dict) else type(data).__name__
+            raise InputError(f"an uncertainty model needs the keys {sorted(names)}, got {got}")
+        values = {}
+        for key, value in data.items():
+            if key in ("eps", "q", "gamma"):
+                if not (isinstance(value, list) and len(value) == 2):
+                    raise InputError(f"uncertainty.{key} must be a [low, high] pair")
+                values[key] = (float(value[0]), float(value[1]))
+            else:
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise InputError(f"uncertainty.{key} must be a number, got {value!r}")
+                values[key] = float(value)
+        return cls(**values)
+
+
+def _z(confidence: float) -> float:
+    if not 0.0 < confidence < 1.0:
+        raise ParameterError(f"confidence must lie in (0, 1), got {confidence!r}")
+    return float(norm.ppf(0.5 + confidence / 2.0))
+
+
+def ocv_slope_profile(cell: CellParameters, points: int = 201) -> tuple[np.ndarray, np.ndarray]:
+    """Anode stoichiometries across the cell-SOC window and ``|dOCV/dx|`` there [V]."""
+    reduced = ReducedModel(cell)
+    x = reduced.paper_soc(np.linspace(0.02, 0.98, points))
+    c = x * cell.c_max_n
+    slope = np.abs(reduced.dh_dc(c, np.zeros_like(c))) * cell.c_max_n
+    return x, slope
+
+
+def uncertainty_model(
+    cell: CellParameters,
+    *,
+    tau_log_sd: float,
+    ocv_error: float,
+    pulse_error: float,
+    rest_error: float,
+    observer_error: float,
+    noise_std: float,
+    lam: float,
+    sensor: SensorAccuracy | None = None,
+    confidence: float = defaults.CONFIDENCE,
+) -> UncertaintyModel:
+    """The uncertainty model of a fitted cell (rules in the module notes).
+
+    Parameters
+    ----------
+    tau_log_sd : float
+        Log-scale standard deviation of the fitted diffusion time.
+    ocv_error : float
+        RMS residual [V] of the fitted OCV against the pseudo-OCV it was fitted to.
+    pulse_error, rest_error : float
+        RMS voltage errors [V] of the pulse fit and of the rest check.
+    observer_error : float
+        Largest cell-SOC error of the nominal observer on the pulse test after the
+        burn-in.
+    noise_std : float
+        Measured voltage noise [V].
+    lam : float
+        Observer gain chosen on the pulse test.
+    """
+    sensor = sensor or SensorAccuracy()
+    z = _z(confidence)
+    x, slope = ocv_slope_profile(cell)
+    s_gamma = float(np.sqrt(np.mean((ocv_error / (slope * x)) ** 2)))
+    sigma_v = float(np.sqrt(pulse_error**2 + rest_error**2 + sensor.voltage_repeatability**2))
+    x0, x100 = ReducedModel(cell).soc_window
+    model_error = float(observer_error) * (x100 - x0)
+    q_half = sensor.current_gain
+    return UncertaintyModel(
+        eps=(float(np.exp(-z * tau_log_sd)), float(np.exp(z * tau_log_sd))),
+        q=(1.0 - q_half, 1.0 + q_half),
+        gamma=(1.0 - z * s_gamma, 1.0 + z * s_gamma),
+        model_error=model_error,
+        noise_std=float(noise_std),
+        lam=float(lam),
+        voltage_error=sigma_v,
+        observer_error=float(observer_error),
+        ocv_error=float(ocv_error),
+        current_gain=sensor.current_gain,
+        confidence=float(confidence),
+    )
+
+
+def estimate_options(
+    model: UncertaintyModel, cell: CellParameters, *, cell_soc0: float
+) -> dict[str, Any]:
+    """Keyword arguments of :func:`socbounds.estimate` for ``mode="certified"``.
+
+    Returns ``soc0`` (the paper SOC of ``cell_soc0``), ``lam``, ``bounds`` (with
+    ``delta`` spanning the whole cell-SOC window from that start), ``noise_std``
+    and ``model_error``.
+    """
+    if isinstance(cell_soc0, bool) or not isinstance(cell_soc0, int | float) or not (
+        0.0 < cell_soc0 < 1.0
+    ):
+        raise ParameterError(f"cell_soc0 must lie in (0, 1), got {cell_soc0!r}")
+    reduced = ReducedModel(cell)
+    soc0 = float(reduced.paper_soc(cell_soc0))
+    x0, x100 = reduced.soc_window
+    bounds = Bounds(
+        lower={"eps": model.eps[0], "q": model.q[0], "gamma": model.gamma[0],
+               "delta": x0 / soc0},
+        upper={"eps": model.eps[1], "q": model.q[1], "gamma": model.gamma[1],
+               "delta": x100 / soc0},
+    )
+    return {"soc0": soc0, "lam": model.lam, "bounds": bounds, "noise_std": model.noise_std,
+            "model_error": model.model_error}

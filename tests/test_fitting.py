@@ -1,0 +1,194 @@
+"""``socbounds fit`` / ``fit_cell`` on a synthetic cell: the fit must recover what made the data.
+
+The "cell" is the plant itself with known parameters (template geometry, Chen 2020
+graphite, Kim 2011 NCA, stated windows and dynamics); its C/20 OCV test and its pulse
+test (pulses of 0.5-4C at four SOC levels, 20 % discharges at C/2 between them, 0.5 mV
+noise) are written as MATLAB files positive on charge, as a cycler exports them, and
+fitted through the command line; the estimate command then runs on the result.
+
+Tolerances (what an SPM fit of these tests can recover; the fit cannot see the
+C/20 test's own polarisation at the cut-off, so the capacity is that of the test):
+
+- cell-SOC window stoichiometries ``x0``, ``x100``: within 0.01;
+- capacity: within 1.5 % of the true window's;
+- OCV: within 8 mV of the truth from 15 to 95 % SOC, 3 mV from 35 to 85 %;
+- diffusion time within 15 %, film resistance within 20 %, cathode rate constant
+  within 30 %; the anode rate constant within 50 % or reported as not identified
+  (with a 20 mOhm film resistance its charge-transfer drop is small);
+- the pulse-fit residual below 2 mV RMS (noise 0.5 mV).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.io import savemat
+from typer.testing import CliRunner
+
+import socbounds as sb
+from socbounds.cell.parameters import FARADAY
+from socbounds.cell.serialization import read_cell_file
+from socbounds.cli import app
+from socbounds.studies.fitting import default_template
+from socbounds.studies.fitting.pulses import with_dynamics
+from socbounds.studies.fitting.uncertainty import UncertaintyModel, estimate_options
+
+TRUE_DYNAMICS = {"R_f": 0.02, "k_n": 5e-7, "k_p": 3e-7, "tau": 3000.0}
+NOISE = 5e-4
+
+
+def true_cell() -> sb.CellParameters:
+    """The template with windows x 0.9 -> 0.067, y 0.30 -> 0.95 over 3.0 Ah."""
+    template = default_template(name="truth")
+    q_n, q_p, x100, y100, capacity = 3.6, 4.6, 0.90, 0.30, 3.0
+    c_n, c_p = q_n * 3600 / FARADAY, q_p * 3600 / FARADAY
+    area = c_n / (template.eps_s_n * template.L_n * template.c_max_n)
+    cell = template.replace(A=area, eps_s_p=c_p / (template.L_p * area * template.c_max_p),
+                            n_Li=c_n * x100 + c_p * y100, Q_nom=capacity)
+    reduced = sb.ReducedModel(cell)
+    cell = cell.replace(V_max=float(reduced.ocv(x100)),
+                        V_min=float(reduced.ocv(x100 - capacity / q_n)))
+    return with_dynamics(cell, TRUE_DYNAMICS)
+
+
+def _noisy(result: sb.SimulationResult, n: int, seed: int) -> np.ndarray:
+    return result.voltage[:n] + np.random.default_rng(seed).normal(0.0, NOISE, n)
+
+
+def ocv_test(cell: sb.CellParameters) -> sb.Measurement:
+    """C/20 from full to V_min, 60 s samples."""
+    t = np.arange(0.0, 0.99 * 20 * 3600, 60.0)
+    run = sb.simulate(cell, sb.Profile(t, np.r_[0.0, np.full(t.size - 1, cell.Q_nom / 20)]),
+                      cell_soc0=1.0)
+    below = np.flatnonzero(run.voltage < cell.V_min)
+    n = int(below[0]) + 1 if below.size else len(run)
+    return sb.Measurement(run.time[:n], run.current[:n], _noisy(run, n, 1), "ocv")
+
+
+def pulse_test(cell: sb.CellParameters) -> sb.Measurement:
+    """Four SOC levels: 10 s pulses of 0.5, 1, 2, 4C with rests, then 20 % at C/2."""
+    times, currents = [0.0], [0.0]
+
+    def hold(duration: float, c_rate: float, dt: float) -> None:
+        for _ in range(round(duration / dt)):
+            times.append(times[-1] + dt)
+            currents.append(c_rate * cell.Q_nom)
+
+    hold(600, 0.0, 10.0)
+    for _level in range(4):
+        for rate in (0.5, 1.0, 2.0, 4.0):
+            hold(10, rate, 1.0)
+            hold(60, 0.0, 1.0)
+            hold(540, 0.0, 10.0)
+        hold(0.2 * 3600 / 0.5, 0.5, 10.0)
+        hold(1800, 0.0, 10.0)
+    run = sb.simulate(cell, sb.Profile(np.array(times), np.array(currents)), cell_soc0=1.0)
+    return sb.Measurement(run.time, run.current, _noisy(run, len(run), 2), "pulses")
+
+
+def write_mat(meas: sb.Measurement, path: Path) -> Path:
+    """As Kollmeyer's tester exports: struct ``meas``, current and Ah positive on charge."""
+    charge = np.r_[0.0, np.cumsum(meas.current[1:] * np.diff(meas.time))] / 3600
+    savemat(path, {"meas": {"Time": meas.time, "Current": -meas.current,
+                            "Voltage": meas.voltage, "Ah": -charge,
+                            "Battery_Temp_degC": np.full(meas.time.size, 25.0)}})
+    return path
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory) -> dict:
+    """One fit, through the command line: ``socbounds fit --ocv ... --pulses ... --plot``."""
+    folder = tmp_path_factory.mktemp("fit")
+    truth = true_cell()
+    ocv = write_mat(ocv_test(truth), folder / "C20_OCV.mat")
+    pulses = write_mat(pulse_test(truth), folder / "HPPC.mat")
+    out, plots = folder / "cell.json", folder / "figures"
+    result = CliRunner().invoke(app, [
+        "fit", "--ocv", str(ocv), "--pulses", str(pulses), "--sign", "charge",
+        "--out", str(out), "--plot", str(plots), "--name", "synthetic",
+        "--v-min", repr(truth.V_min), "--v-max", repr(truth.V_max)])
+    assert result.exit_code == 0, result.output
+    file = read_cell_file(out)
+    return {"truth": truth, "cell": file.cell, "report": file.sections["fit"],
+            "uncertainty": UncertaintyModel.from_dict(file.sections["uncertainty"]),
+            "cell_file": out, "plots": plots, "folder": folder, "pulses": pulses,
+            "output": result.output}
+
+
+@pytest.mark.slow
+def test_fit_recovers_the_windows_and_the_ocv(fitted) -> None:
+    truth, cell = fitted["truth"], fitted["cell"]
+    (tx0, tx100), (fx0, fx100) = sb.ReducedModel(truth).soc_window, sb.ReducedModel(cell).soc_window
+    print(f"\nwindow: truth {tx0:.4f}..{tx100:.4f}, fitted {fx0:.4f}..{fx100:.4f}; capacity "
+          f"{cell.Q_nom:.4f} Ah (truth {truth.Q_nom})")
+    assert abs(fx0 - tx0) < 0.01 and abs(fx100 - tx100) < 0.01
+    assert cell.Q_nom == pytest.approx(truth.Q_nom, rel=0.015)
+    assert sb.ReducedModel(cell).capacity_window() == pytest.approx(cell.Q_nom, rel=1e-9)
+    soc = np.linspace(0.15, 0.95, 33)
+    diff = (sb.ReducedModel(cell).ocv(sb.ReducedModel(cell).paper_soc(soc))
+            - sb.ReducedModel(truth).ocv(sb.ReducedModel(truth).paper_soc(soc)))
+    print("OCV error [mV]:", np.round(1e3 * diff, 2))
+    assert np.max(np.abs(diff)) < 8e-3
+    assert np.max(np.abs(diff[(soc >= 0.35) & (soc <= 0.85)])) < 3e-3
+
+
+@pytest.mark.slow
+def test_fit_recovers_the_dynamics(fitted) -> None:
+    truth, cell, report = fitted["truth"], fitted["cell"], fitted["report"]
+    for name, p in report["parameters"].items():
+        print(f"{name}: {p['value']:.4g} {p['ci95']} {p['note']}")
+    assert cell.tau_n == pytest.approx(truth.tau_n, rel=0.15)
+    assert cell.tau_p == pytest.approx(truth.tau_p, rel=0.15)
+    assert cell.R_f == pytest.approx(truth.R_f, rel=0.2)
+    assert cell.k_p == pytest.approx(truth.k_p, rel=0.3)
+    assert (cell.k_n == pytest.approx(truth.k_n, rel=0.5)) or "k_n" in report["unidentified"]
+    assert report["pulses"]["rms_V"] < 2e-3
+    assert report["ocv"]["rms_V"] < 2e-3
+    for p in report["parameters"].values():
+        assert p["ci95"][0] <= p["value"] <= p["ci95"][1]
+    # the command printed the report
+    assert "pulse fit" in fitted["output"] and "parameters (95 % intervals)" in fitted["output"]
+
+
+@pytest.mark.slow
+def test_fit_uncertainty_and_figures(fitted) -> None:
+    u, cell = fitted["uncertainty"], fitted["cell"]
+    assert u.q == (0.999, 1.001) and u.eps[0] < 1 < u.eps[1] and u.model_error > 0
+    assert u.noise_std == pytest.approx(NOISE, rel=0.2)  # measured on the rests
+    options = estimate_options(u, cell, cell_soc0=0.5)
+    assert options["bounds"].lower[3] < 1 < options["bounds"].upper[3]
+    assert options["soc0"] == pytest.approx(float(sb.ReducedModel(cell).paper_soc(0.5)))
+    for name in ("ocv_fit.png", "pulse_fit.png"):
+        assert (fitted["plots"] / name).read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+def test_estimate_command_with_a_fitted_cell(fitted) -> None:
+    """``socbounds estimate FILE.mat --cell cell.json --sign charge --cell-soc0 0.5 ...``."""
+    out = fitted["folder"] / "est.csv"
+    result = CliRunner().invoke(app, [
+        "estimate", str(fitted["pulses"]), "--cell", str(fitted["cell_file"]), "--sign",
+        "charge", "--cell-soc0", "0.5", "--mode", "certified", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    est = pd.read_csv(out)
+    for column in ("Cell SOC", "Cell SOC lower", "Cell SOC upper"):
+        assert column in est.columns
+    truth = sb.simulate(fitted["truth"], sb.Profile(est["Time [s]"].to_numpy(),
+                                                    est["Current [A]"].to_numpy()),
+                        cell_soc0=1.0)
+    after = est["Time [s]"].to_numpy() >= 600
+    err = est["Cell SOC"].to_numpy()[after] - truth.cell_soc[after]
+    inside = ((truth.cell_soc >= est["Cell SOC lower"] - 1e-12)
+              & (truth.cell_soc <= est["Cell SOC upper"] + 1e-12))[after]
+    print(f"\nsynthetic estimate: RMSE {np.sqrt(np.mean(err**2)):.4f}, coverage "
+          f"{inside.mean():.3f}")
+    assert np.sqrt(np.mean(err**2)) < 0.01
+    assert inside.mean() > 0.95
+    # a wrong sign on the same file is refused, with the fix in the message
+    bad = CliRunner().invoke(app, ["estimate", str(fitted["pulses"]), "--cell",
+                                   str(fitted["cell_file"]), "--out", str(out)])
+    assert bad.exit_code != 0
+    assert "--sign charge" in str(bad.exception)
