@@ -18,6 +18,16 @@ from socbounds.signals.profile import Profile
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str) -> object:
+    """``sb.fit_cell`` without importing the fitting machinery at ``import socbounds``."""
+    if name == "fit_cell":
+        from socbounds.studies.fitting import fit_cell
+
+        return fit_cell
+    raise AttributeError(f"module 'socbounds' has no attribute {name!r}")
+
+
 __all__ = [
     "OCP",
     "SPM",
@@ -39,5 +49,6 @@ __all__ = [
     "SocboundsError",
     "TabulatedOCP",
     "estimate",
+    "fit_cell",
     "simulate",
 ]
