@@ -121,7 +121,7 @@ def write_cell(cell: CellParameters, path: str | Path, /, **sections: Any) -> Pa
 
 
 def _number(value: object, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, Real) or not np.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, Real) or not np.isfinite(float(value)):
         raise InputError(f"{where} must be a finite number, got {value!r}")
     return float(value)
 

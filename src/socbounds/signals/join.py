@@ -63,8 +63,8 @@ def join_records(records: Sequence[Measurement], *, name: str | None = None) -> 
             )
         parts.append((rank, meas, t, inside))
     t_all = np.concatenate([t[inside] for _, _, t, inside in parts])
-    rank = np.concatenate([np.full(int(inside.sum()), r) for r, _, _, inside in parts])
-    order = np.lexsort((rank, t_all))
+    ranks = np.concatenate([np.full(int(inside.sum()), r) for r, _, _, inside in parts])
+    order = np.lexsort((ranks, t_all))
     t_sorted = t_all[order]
     keep = np.r_[True, np.diff(t_sorted) > 0]
     pick = order[keep]
@@ -76,11 +76,14 @@ def join_records(records: Sequence[Measurement], *, name: str | None = None) -> 
         return np.concatenate([a[inside] for a, (_, _, _, inside) in zip(arrays, parts,
                                                                            strict=True)])[pick]
 
+    def signal(attr: str) -> np.ndarray:
+        return np.concatenate([getattr(m, attr)[inside] for _, m, _, inside in parts])[pick]
+
     time = t_all[pick]
     joined = Measurement(
         time - time[0],
-        stack("current"),
-        stack("voltage"),
+        signal("current"),
+        signal("voltage"),
         name or records[0].name,
         temperature=stack("temperature"),
         discharge_capacity=stack("discharge_capacity"),

@@ -72,7 +72,8 @@ def _signals(contents: dict[str, Any], path: Path) -> dict[str, Any]:
     structs = {k: v for k, v in variables.items() if isinstance(v, mat_struct)}
     if len(structs) == 1:
         (struct,) = structs.values()
-        return {field: getattr(struct, field) for field in struct._fieldnames}
+        names: list[str] = struct._fieldnames  # type: ignore[attr-defined]
+        return {field: getattr(struct, field) for field in names}
     if len(structs) > 1:
         raise InputError(
             f"{path} holds several structs ({', '.join(sorted(structs))}): pass the one "
@@ -151,15 +152,19 @@ def read_mat(
         contents = {struct: contents[struct]}
     fields = _signals(contents, path)
     names = {signal: _find(fields, signal) for signal in FIELD_KEYS}
+    required = {}
     for signal in ("time", "current", "voltage"):
-        if names[signal] is None:
+        found = names[signal]
+        if found is None:
             raise InputError(f"{path}: no {signal} field among {sorted(fields)}")
-    time = _column(fields[names["time"]], names["time"], path, None)
+        required[signal] = found
+    time = _column(fields[required["time"]], required["time"], path, None)
     data = {
         "Time [s]": time,
-        "Current [A]": factor * _column(fields[names["current"]], names["current"], path,
+        "Current [A]": factor * _column(fields[required["current"]], required["current"], path,
                                         time.size),
-        "Voltage [V]": _column(fields[names["voltage"]], names["voltage"], path, time.size),
+        "Voltage [V]": _column(fields[required["voltage"]], required["voltage"], path,
+                               time.size),
     }
     if names["temperature"] is not None:
         name = names["temperature"]

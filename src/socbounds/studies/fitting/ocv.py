@@ -189,7 +189,7 @@ def fit_windows(
                     best = r
     if best is None:
         raise InputError("the OCV fit found no finite starting point (check the OCPs)")
-    return WindowFit(Windows(*best.x), best.fun, best.jac, lower, upper, q)
+    return WindowFit(Windows(*best.x), best.fun, np.asarray(best.jac), lower, upper, q)
 
 
 def cathode_table(

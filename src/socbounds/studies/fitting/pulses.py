@@ -128,9 +128,9 @@ def event_path(voltage: np.ndarray, on: np.ndarray, charge: np.ndarray) -> np.nd
     n = voltage.size
     starts = np.flatnonzero(on & ~np.r_[False, on[:-1]])
     path = voltage.astype(float).copy()
-    for k, a in enumerate(starts):
-        b = starts[k + 1] if k + 1 < starts.size else n
-        pre = max(a - 1, 0)
+    ends = np.r_[starts[1:], n].astype(int)
+    for a, b in zip(starts.astype(int).tolist(), ends.tolist(), strict=True):
+        pre = a - 1 if a > 0 else 0
         q = charge[a:b] - charge[pre]
         total = q[-1] if b > a else 0.0
         share = q / total if abs(total) > 1e-12 else np.zeros_like(q)
@@ -220,8 +220,8 @@ def pulse_residual(cell: CellParameters, record: PulseRecord) -> np.ndarray:
 
 def with_dynamics(base: CellParameters, values: dict[str, float]) -> CellParameters:
     """``base`` with the dynamic parameters (:data:`TIED` or :data:`FREE` names)."""
-    tau_n = values.get("tau_n", values.get("tau"))
-    tau_p = values.get("tau_p", values.get("tau"))
+    tau_n = values["tau_n"] if "tau_n" in values else values["tau"]
+    tau_p = values["tau_p"] if "tau_p" in values else values["tau"]
     return base.replace(
         R_f_n=values["R_f"] * base.a_n * base.L_n * base.A,
         k_n=values["k_n"], k_p=values["k_p"],
@@ -276,8 +276,8 @@ def fit_pulses(
         values = dict(zip(names, np.exp(theta), strict=True))
         return pulse_residual(with_dynamics(base, values), record)
 
-    result = least_squares(residual, theta0, bounds=(lo, hi), diff_step=1e-3,
+    result = least_squares(residual, theta0, bounds=(lo, hi), diff_step=np.full(len(names), 1e-3),
                            max_nfev=max_evaluations)
     values = {n: float(v) for n, v in zip(names, np.exp(result.x), strict=True)}
-    return PulseFit(names, values, result.fun, result.jac, lo, hi, int(result.nfev),
+    return PulseFit(names, values, result.fun, np.asarray(result.jac), lo, hi, int(result.nfev),
                     with_dynamics(base, values))

@@ -121,7 +121,7 @@ class UncertaintyModel:
         if not isinstance(data, dict) or set(data) != names:
             got = sorted(data) if isinstance(data, dict) else type(data).__name__
             raise InputError(f"an uncertainty model needs the keys {sorted(names)}, got {got}")
-        values = {}
+        values: dict[str, Any] = {}
         for key, value in data.items():
             if key in ("eps", "q", "gamma"):
                 if not (isinstance(value, list) and len(value) == 2):
@@ -220,10 +220,8 @@ def estimate_options(
     soc0 = float(reduced.paper_soc(cell_soc0))
     x0, x100 = reduced.soc_window
     bounds = Bounds(
-        lower={"eps": model.eps[0], "q": model.q[0], "gamma": model.gamma[0],
-               "delta": x0 / soc0},
-        upper={"eps": model.eps[1], "q": model.q[1], "gamma": model.gamma[1],
-               "delta": x100 / soc0},
+        lower=np.array([model.eps[0], model.q[0], model.gamma[0], x0 / soc0]),
+        upper=np.array([model.eps[1], model.q[1], model.gamma[1], x100 / soc0]),
     )
     return {"soc0": soc0, "lam": model.lam, "bounds": bounds, "noise_std": model.noise_std,
             "model_error": model.model_error}
