@@ -48,7 +48,12 @@ from socbounds.studies.fitting.pulses import (
     simulate_record,
     with_dynamics,
 )
-from socbounds.studies.fitting.tuning import LAMBDAS, GainChoice, choose_gain
+from socbounds.studies.fitting.tuning import (
+    LAMBDAS,
+    GainChoice,
+    choose_gain,
+    errors_after_burn_in,
+)
 from socbounds.studies.fitting.uncertainty import (
     SensorAccuracy,
     UncertaintyModel,
@@ -292,8 +297,7 @@ def fit_cell(
     tau_name = "tau" if tie_diffusion else "tau_n"
     tau_index = fit.names.index(tau_name)
     sd_log = _log_sd(dyn_est[tau_index])
-    after = record.time - record.time[0] >= defaults.BURN_IN
-    observer_error = float(np.max(np.abs((gain.estimate.cell_soc - record.soc)[after])))
+    observer_error = float(np.max(np.abs(errors_after_burn_in(record, gain.estimates))))
     uncertainty = uncertainty_model(
         cell, tau_log_sd=sd_log, ocv_error=ocv_rms, pulse_error=_rms(pulse_res),
         rest_error=0.0 if not np.isfinite(rest_rms) else rest_rms,
@@ -333,6 +337,7 @@ def fit_cell(
             "tie_diffusion": tie_diffusion,
             "start_soc": pulses_start_soc,
             "lowest_soc": float(record.soc.min()),
+            "segments": int(record.segments.size),
             "correlation": dyn_corr.tolist(),
         },
         "rest_check": {"rms_V": rest_rms, "points": int(rest_points.shape[0])},

@@ -54,7 +54,7 @@ def plot_pulse_fit(fit: CellFit) -> Figure:
     ax[0].legend(fontsize=7)
     from socbounds.studies.fitting.pulses import event_path
 
-    res = (fit.pulse_model - event_path(fit.pulse_model, rec.on, rec.charge)) - (
+    res = (fit.pulse_model - event_path(fit.pulse_model, rec.on, rec.charge, rec.segments)) - (
         rec.voltage - rec.reference)
     ax[1].plot(hours, 1e3 * res, color="tab:red", lw=0.5)
     ax[1].set_ylabel("Residual about the rests [mV]")

@@ -25,6 +25,12 @@ side, so that the sum of squares is a time integral): the fit does not depend on
 the logger's sampling rate, and a 10 s pulse logged at 10 Hz does not outweigh a
 20 min discharge logged every minute. RMS values are over time, likewise.
 
+**Gaps.** A log that leaves out part of the test (Kollmeyer's HPPC pulse file
+without the discharges between the pulse sets) is split where the charge counter
+moves by more than :data:`GAP_CHARGE` without a logged current to carry it; each
+segment starts from rest at the counter's SOC (the test rests before each pulse
+set). Joined with the missing file, the test is one segment, simulated throughout.
+
 **Samples.** Every sample under load and for :data:`AFTER_LOAD` seconds after it;
 in the rests one sample every :data:`REST_STEP` seconds, the merged intervals
 carrying their mean current (exact for a rest at zero current). The record is cut
@@ -35,6 +41,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -53,6 +60,8 @@ AFTER_LOAD = 30.0
 REST_STEP = 10.0
 #: a sample is under load when |I| exceeds this fraction of the record's largest |I|
 LOAD_THRESHOLD = 0.01
+#: charge [Ah] the counter may move without a logged current before a gap splits the record
+GAP_CHARGE = 1e-3
 #: lowest reference SOC the fit uses (the last pulses reach the cut-off)
 MIN_SOC = 0.1
 #: log-scale search range around the starting values (factors)
@@ -85,6 +94,9 @@ class PulseRecord:
     weight : ndarray
         Residual weight per sample: ``sqrt(dt / mean dt)`` with ``dt`` the time the
         sample stands for.
+    segments : ndarray of int
+        Index of the first sample of each segment (see the module notes); ``[0]``
+        for a record without gaps.
     """
 
     time: np.ndarray
@@ -96,11 +108,18 @@ class PulseRecord:
     start_soc: float
     capacity: float
     weight: np.ndarray
+    segments: np.ndarray
 
     @property
     def soc(self) -> np.ndarray:
         """Reference cell SOC, ``start_soc - Q/capacity``."""
         return self.start_soc - self.charge / self.capacity
+
+    def segment_slices(self) -> list[slice]:
+        """The samples of each segment."""
+        ends = [*self.segments[1:].tolist(), self.time.size]
+        return [slice(int(a), int(b)) for a, b in zip(self.segments.tolist(), ends,
+                                                       strict=True)]
 
 
 def discharged_charge(meas: Measurement) -> np.ndarray:
@@ -117,24 +136,31 @@ def discharged_charge(meas: Measurement) -> np.ndarray:
     return np.cumsum(np.r_[0.0, meas.current[1:] * gaps]) / 3600.0
 
 
-def event_path(voltage: np.ndarray, on: np.ndarray, charge: np.ndarray) -> np.ndarray:
+def event_path(voltage: np.ndarray, on: np.ndarray, charge: np.ndarray,
+               segments: np.ndarray | None = None) -> np.ndarray:
     """Per sample, the line in charge between the rests around its load event.
 
     An event runs from its first sample under load to the last sample before the next
-    event (its rest included). The line goes from the voltage of the sample before
-    the event to that of the event's last sample, in proportion to the charge passed
-    since the event began; before the first event it is the voltage itself.
+    event (its rest included) or the end of its segment. The line goes from the
+    voltage of the sample before the event to that of the event's last sample, in
+    proportion to the charge passed since the event began; before a segment's first
+    event it is the voltage itself.
     """
     n = voltage.size
-    starts = np.flatnonzero(on & ~np.r_[False, on[:-1]])
     path = voltage.astype(float).copy()
-    ends = np.r_[starts[1:], n].astype(int)
-    for a, b in zip(starts.astype(int).tolist(), ends.tolist(), strict=True):
-        pre = a - 1 if a > 0 else 0
-        q = charge[a:b] - charge[pre]
-        total = q[-1] if b > a else 0.0
-        share = q / total if abs(total) > 1e-12 else np.zeros_like(q)
-        path[a:b] = voltage[pre] + (voltage[b - 1] - voltage[pre]) * share
+    bounds = [0, n] if segments is None else [*np.asarray(segments).tolist(), n]
+    for lo, hi in pairwise(bounds):
+        seg_on = on[lo:hi]
+        starts = np.flatnonzero(seg_on & ~np.r_[False, seg_on[:-1]]) + lo
+        if starts.size == 0:
+            continue
+        ends = np.r_[starts[1:], hi].astype(int)
+        for a, b in zip(starts.astype(int).tolist(), ends.tolist(), strict=True):
+            pre = a - 1 if a > lo else a
+            q = charge[a:b] - charge[pre]
+            total = q[-1] if b > a else 0.0
+            share = q / total if abs(total) > 1e-12 else np.zeros_like(q)
+            path[a:b] = voltage[pre] + (voltage[b - 1] - voltage[pre]) * share
     return path
 
 
@@ -164,6 +190,10 @@ def prepare_pulses(
         end += 1
     if end < 10:
         raise InputError(f"pulse test {meas.name!r} starts below the lowest SOC used, {min_soc}")
+    # gaps: the counter moved without a logged current to carry it
+    logged = current[1:end] * np.diff(time[:end]) / 3600.0
+    unlogged = np.abs(np.diff(charge[:end]) - logged) > GAP_CHARGE
+    starts = np.r_[0, np.flatnonzero(unlogged) + 1]
     # which samples to keep: load, shortly after load, and a thinned rest
     keep = np.zeros(end, dtype=bool)
     last_on, next_rest = -np.inf, -np.inf
@@ -177,35 +207,46 @@ def prepare_pulses(
         if k + 1 < end and on[k + 1]:
             keep[k] = True
     keep[0] = keep[end - 1] = True
+    keep[starts] = True
+    keep[np.maximum(starts - 1, 0)] = True
     idx = np.flatnonzero(keep)
+    segments = np.searchsorted(idx, starts)
     # the kept samples carry the mean current of the intervals they merge
     charge_in = np.r_[0.0, np.cumsum(current[1:end] * np.diff(time[:end]))]
     held = np.r_[current[0], np.diff(charge_in[idx]) / np.diff(time[idx])]
     on_kept = on[idx]
     t = time[idx]
     span = np.r_[t[1] - t[0], 0.5 * (t[2:] - t[:-2]), t[-1] - t[-2]]
+    held[segments[1:]] = 0.0  # a segment starts at rest; its gap's current is unknown
     return PulseRecord(
         time=time[idx] - time[0], current=held, voltage=voltage[idx],
-        reference=event_path(voltage[idx], on_kept, charge[idx]), on=on_kept,
+        reference=event_path(voltage[idx], on_kept, charge[idx], segments), on=on_kept,
         charge=charge[idx], start_soc=float(start_soc), capacity=float(capacity),
-        weight=np.sqrt(span / span.mean()),
+        weight=np.sqrt(span / span.mean()), segments=segments,
     )
 
 
 def simulate_record(cell: CellParameters, record: PulseRecord,
                     n_radial: int = FIT_N_RADIAL) -> np.ndarray:
-    """The plant's voltage over the record, from rest at its start SOC.
+    """The plant's voltage over the record, each segment from rest at its start SOC.
 
     Surface stoichiometries are kept inside (0, 1) so that a poor trial parameter
     set gives a large residual instead of NaN.
     """
     model = SPM(cell, n_radial)
-    x0 = float(model.reduced.paper_soc(record.start_soc))
-    states = model.run(model.uniform_state(x0), Profile(record.time, record.current))
-    xs_n, xs_p = model.surface_stoichiometry(states, model.shaping_current(record.current))
     edge = 1e-9
-    return terminal_voltage(cell, np.clip(xs_n, edge, 1 - edge), np.clip(xs_p, edge, 1 - edge),
-                            record.current)
+    parts = []
+    for sl in record.segment_slices():
+        time, current = record.time[sl], record.current[sl]
+        x0 = float(model.reduced.paper_soc(np.array(record.soc[sl.start])))
+        if time.size == 1:
+            states = model.uniform_state(x0)[None, :]
+        else:
+            states = model.run(model.uniform_state(x0), Profile(time, current))
+        xs_n, xs_p = model.surface_stoichiometry(states, model.shaping_current(current))
+        parts.append(terminal_voltage(cell, np.clip(xs_n, edge, 1 - edge),
+                                      np.clip(xs_p, edge, 1 - edge), current))
+    return np.concatenate(parts)
 
 
 def pulse_residual(cell: CellParameters, record: PulseRecord) -> np.ndarray:
@@ -214,7 +255,8 @@ def pulse_residual(cell: CellParameters, record: PulseRecord) -> np.ndarray:
     The weights (:attr:`PulseRecord.weight`) make ``sqrt(mean(r^2))`` the RMS over time.
     """
     v = simulate_record(cell, record)
-    change = (v - event_path(v, record.on, record.charge)) - (record.voltage - record.reference)
+    change = (v - event_path(v, record.on, record.charge, record.segments)) - (
+        record.voltage - record.reference)
     return change * record.weight
 
 

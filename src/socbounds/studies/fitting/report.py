@@ -33,6 +33,10 @@ def summary_text(report: dict[str, Any]) -> str:
         f"{ocv['windows']['x100']:.4f}, y {ocv['windows']['y100']:.4f}.."
         f"{ocv['windows']['y0']:.4f}",
         f"pulse fit: {_mv(pulses['rms_V'])} RMS over {pulses['samples']} samples",
+        *([f"  the pulse log has {pulses['segments'] - 1} gaps where the charge counter moves "
+           "without a logged current: each segment starts from rest, and what happened in the "
+           "gaps is not fitted (join the test's other files: --pulses FILE --pulses FILE)"]
+          if pulses.get("segments", 1) > 1 else []),
         f"rest check (relaxed pulse-test voltages vs fitted OCV): "
         f"{_mv(report['rest_check']['rms_V'])} RMS",
     ]

@@ -9,7 +9,8 @@ test, the only characterisation record with a varying load and a known SOC (the
 tester's charge counter): the observer runs (``mode="hull"``, the nominal estimate
 does not depend on the interval form) from :data:`START_CELL_SOC` for each
 ``lambda`` of :data:`LAMBDAS`, and the one with the smallest cell-SOC RMS error
-after :data:`socbounds.defaults.BURN_IN` is kept. The drive cycles play no part.
+after :data:`socbounds.defaults.BURN_IN` is kept (per segment, for a pulse log with
+gaps: each segment is a record of its own). The drive cycles play no part.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ class GainChoice:
     lam: float
     rmse: dict[float, float]
     max_error: dict[float, float]
-    estimate: Estimate
+    estimates: list[Estimate]
 
     def to_dict(self) -> dict[str, object]:
         return {"lambda": self.lam,
@@ -47,9 +48,21 @@ class GainChoice:
                            "cell_soc_max_error": self.max_error[k]} for k in self.rmse]}
 
 
-def record_measurement(record: PulseRecord) -> Measurement:
-    """The prepared pulse test as a measurement (its kept samples)."""
-    return Measurement(record.time, record.current, record.voltage, "pulse test")
+def record_measurements(record: PulseRecord) -> list[Measurement]:
+    """The prepared pulse test as measurements (its kept samples), one per segment."""
+    return [Measurement(record.time[sl], record.current[sl], record.voltage[sl], "pulse test")
+            for sl in record.segment_slices() if sl.stop - sl.start > 1]
+
+
+def errors_after_burn_in(record: PulseRecord, estimates: Sequence[Estimate],
+                         burn_in: float = defaults.BURN_IN) -> np.ndarray:
+    """Cell-SOC errors of per-segment estimates from ``burn_in`` into each segment on."""
+    errors = []
+    slices = [sl for sl in record.segment_slices() if sl.stop - sl.start > 1]
+    for sl, est in zip(slices, estimates, strict=True):
+        after = record.time[sl] - record.time[sl.start] >= burn_in
+        errors.append((est.cell_soc - record.soc[sl])[after])
+    return np.concatenate(errors)
 
 
 def choose_gain(
@@ -61,18 +74,18 @@ def choose_gain(
     burn_in: float = defaults.BURN_IN,
 ) -> GainChoice:
     """Run the observer on the pulse test for each ``lambda`` and keep the best."""
-    meas = record_measurement(record)
-    soc0 = float(ReducedModel(cell).paper_soc(start_cell_soc))
-    after = record.time - record.time[0] >= burn_in
+    measurements = record_measurements(record)
+    soc0 = float(ReducedModel(cell).paper_soc(np.array(start_cell_soc)))
     rmse: dict[float, float] = {}
     worst: dict[float, float] = {}
-    best: tuple[float, Estimate] | None = None
+    best: tuple[float, list[Estimate]] | None = None
     for lam in lambdas:
-        est = estimate(cell, meas, soc0=soc0, lam=float(lam), mode="hull")
-        err = (est.cell_soc - record.soc)[after]
+        ests = [estimate(cell, m, soc0=soc0, lam=float(lam), mode="hull")
+                for m in measurements]
+        err = errors_after_burn_in(record, ests, burn_in)
         rmse[float(lam)] = float(np.sqrt(np.mean(err**2)))
         worst[float(lam)] = float(np.max(np.abs(err)))
         if best is None or rmse[float(lam)] < rmse[best[0]]:
-            best = (float(lam), est)
+            best = (float(lam), ests)
     assert best is not None
     return GainChoice(best[0], rmse, worst, best[1])
