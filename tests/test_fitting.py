@@ -195,3 +195,31 @@ def test_estimate_command_with_a_fitted_cell(fitted) -> None:
                                    str(fitted["cell_file"]), "--out", str(out)])
     assert bad.exit_code != 0
     assert "--sign charge" in str(bad.exception)
+
+
+def test_a_pulse_log_with_gaps_is_split_and_each_segment_starts_from_the_counter() -> None:
+    """The HPPC pulse file alone logs no current between the pulse sets: the counter does."""
+    from socbounds.studies.fitting.pulses import prepare_pulses, pulse_residual
+
+    truth = true_cell()
+    full = pulse_test(truth)
+    counter = np.r_[0.0, np.cumsum(full.current[1:] * np.diff(full.time))] / 3600
+    # drop the samples of the 20 % discharges (and the first 10 min of the rests after them)
+    keep = np.ones(len(full), dtype=bool)
+    at_half_c = np.r_[0, np.isclose(full.current, 0.5 * truth.Q_nom).astype(int), 0]
+    edges = np.flatnonzero(np.diff(at_half_c))
+    for a, b in zip(edges[0::2], edges[1::2], strict=True):
+        if b - a > 100:  # a discharge, not a 10 s pulse at C/2
+            keep[a:b + 60] = False
+    gapped = sb.Measurement(full.time[keep], full.current[keep], full.voltage[keep], "gapped",
+                            discharge_capacity=counter[keep])
+    record = prepare_pulses(gapped, truth.Q_nom)
+    assert record.segments.size == 5  # four gaps, one after each SOC level
+    assert record.segments[0] == 0 and (np.diff(record.segments) > 0).all()
+    # at the true parameters the model explains the gapped log to the noise (the rests
+    # before each pulse set are long enough for the cell to relax)
+    rms = float(np.sqrt(np.mean(pulse_residual(truth, record) ** 2)))
+    assert rms < 3 * NOISE
+    # while ignoring the gaps (no counter: the integral of the current) cannot
+    with pytest.raises(sb.InputError, match="no charge counter"):
+        prepare_pulses(sb.Measurement(gapped.time, gapped.current, gapped.voltage), truth.Q_nom)
