@@ -31,7 +31,7 @@ def shared_data() -> Path:
     return shared_data_path()
 
 
-# -- the paper's pulse experiment (MODEL.md section 8), shared by the estimator tests --
+# -- the paper's pulse experiment (docs/model.md §12), shared by the estimator tests --
 
 
 @pytest.fixture(scope="session")
@@ -43,7 +43,7 @@ def cell():
 
 @pytest.fixture(scope="session")
 def truth(cell):
-    """MODEL.md section 8: nominal cell, plant at paper SOC 0.6, pulse cycle."""
+    """docs/model.md §12: nominal cell, plant at paper SOC 0.6, pulse cycle."""
     import socbounds as sb
 
     return sb.simulate(cell, sb.Profile.pulse(), soc0=0.6)
@@ -62,3 +62,11 @@ def estimates(cell, measurement):
 
     return {mode: sb.estimate(cell, measurement, soc0=0.3, lam=-5.0, mode=mode)
             for mode in ("paper", "hull")}
+
+
+def recomputed_coverage(study: dict, mode: str) -> float:
+    """The share of samples after 10 min with the reference inside the interval, anew."""
+    est, time = study["results"][mode]["estimate"], study["time"]
+    after = time - time[0] >= 600.0
+    inside = (study["truth"] >= est.soc_lower) & (study["truth"] <= est.soc_upper)
+    return float(inside[after].mean())

@@ -1,4 +1,4 @@
-"""Interval bounds and sensitivity ranking (paper eqs. 53-57, MODEL.md §7)."""
+"""Interval bounds and sensitivity ranking (paper eqs. 53-57, docs/model.md §10)."""
 
 from __future__ import annotations
 

@@ -13,9 +13,9 @@ import pytest
 
 pytest.importorskip("pybamm")
 
-from conftest import SHARED_DATA
-from socbounds.cell.parameters import CellParameters
+from conftest import SHARED_DATA, recomputed_coverage
 from socbounds import defaults
+from socbounds.cell.parameters import CellParameters
 from socbounds.studies import paper as ex
 from socbounds.studies.mismatch import run_dfn_mismatch
 from socbounds.studies.reporting import summarise_study
@@ -69,7 +69,7 @@ def test_soc_error_and_coverage_per_mode(study: dict) -> None:
               f"first within 1 % at {m['soc_within_1pct_s']} s, "
               f"mean width {m['mean_width_after']}")
         assert np.isfinite(m["rmse_after_10min"]) and m["rmse_after_10min"] < 0.2
-        assert 0.0 <= m["coverage_after_10min"] <= 1.0
+        assert m["coverage_after_10min"] == recomputed_coverage(study, mode)
     summary = summarise_study(study)
     assert set(summary["modes"]) == set(COMPARED_MODES)
     assert "truth" not in summary and "voltage_dfn_minus_spm_mV" in summary

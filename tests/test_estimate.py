@@ -93,7 +93,7 @@ def test_streaming_docstring_example(cell: sb.CellParameters) -> None:
     assert out.soc_lower <= out.soc <= out.soc_upper
 
 
-# -- the paper's pulse experiment (MODEL.md §8) -------------------------------------
+# -- the paper's pulse experiment (docs/model.md §12) -------------------------------------
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -119,7 +119,7 @@ def test_pulse_convergence_and_coverage(
     assert t_conv <= 600.0
     assert coverage >= 0.95
     # after convergence the error stays at the noise level (2 mV on the LiFePO4
-    # plateau is ~1 % of stoichiometry after inversion: MODEL.md §2)
+    # plateau is ~1 % of stoichiometry after inversion: docs/model.md §2)
     assert rmse < 0.02
     assert error[k:].max() < 0.05
     # the truth starts inside the interval too (delta in [0, 3.3] spans 0.6)
@@ -291,7 +291,8 @@ def test_bad_measurement(time, voltage, words) -> None:
 
 def test_streaming_many_cells_at_once_equals_one_by_one(cell: sb.CellParameters) -> None:
     """A fleet of cells in one observer gives each cell's own estimate."""
-    runs = [sb.simulate(cell, sb.Profile.pulse(duration=600.0), soc0=s0).measure(noise_std=2e-3, seed=k)
+    pulse = sb.Profile.pulse(duration=600.0)
+    runs = [sb.simulate(cell, pulse, soc0=s0).measure(noise_std=2e-3, seed=k)
             for k, s0 in enumerate((0.45, 0.55, 0.6))]
     fleet = sb.IntervalObserver(cell, soc0=0.3, mode="hull")
     singles = [sb.IntervalObserver(cell, soc0=0.3, mode="hull") for _ in runs]

@@ -1,4 +1,4 @@
-"""Backstepping observer: gains, error spectrum, and sensitivities (MODEL.md §5-6).
+"""Backstepping observer: gains, error spectrum, and sensitivities (docs/model.md §7-8).
 
 The checks here are independent of the implementation where it matters: the target
 spectrum comes from ``tan(mu) = -2 mu``, the gain from a power series, the plant of

@@ -1,4 +1,4 @@
-"""Cell parameters: the Perez2015 set (spec/MODEL.md section 2), validation, I/O."""
+"""Cell parameters: the Perez2015 set (docs/model.md §2), validation, I/O."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from socbounds import CellParameters, ParameterError
 from socbounds.cell.ocp import AnalyticOCP
 from socbounds.cell.parameters import FARADAY, GAS_CONSTANT, PYBAMM_NAMES
 
-# MODEL.md section 2, typed again here (not imported from the package)
+# docs/model.md §2, typed again here (not imported from the package)
 PEREZ2015 = {
     "L_n": 2.885e-5,
     "L_sep": 1.697e-5,
@@ -71,7 +71,7 @@ def test_derived_quantities(cell):
     # formulas
     assert cell.a_n == pytest.approx(3 * p["eps_s_n"] / p["R_n"], rel=1e-14)
     assert cell.a_p == pytest.approx(3 * p["eps_s_p"] / p["R_p"], rel=1e-14)
-    # the figures printed in MODEL.md
+    # the figures printed in docs/model.md
     assert cell.a_n == pytest.approx(3.1785e5, rel=1e-4)
     assert cell.a_p == pytest.approx(8.7966e6, rel=1e-4)
     assert cell.R_f == pytest.approx(p["R_f_n"] / (cell.a_n * p["L_n"] * p["A"]), rel=1e-14)
@@ -85,7 +85,7 @@ def test_derived_quantities(cell):
 
 
 def test_lithium_inventory_fills_the_cathode(cell):
-    # n_Li = eps_s_p L_p A c_max_p (MODEL.md section 2)
+    # n_Li = eps_s_p L_p A c_max_p (docs/model.md §2)
     expected = PEREZ2015["eps_s_p"] * PEREZ2015["L_p"] * PEREZ2015["A"] * PEREZ2015["c_max_p"]
     assert cell.n_Li == pytest.approx(expected, rel=1e-9)
     assert cell.cathode_capacity == pytest.approx(expected, rel=1e-12)

@@ -1,4 +1,4 @@
-"""The full SPM plant (MODEL.md section 3) and its exact LTI integrator (lti.py)."""
+"""The full SPM plant (docs/model.md §5) and its exact LTI integrator (lti.py)."""
 
 from __future__ import annotations
 
@@ -124,7 +124,7 @@ def test_discharge_below_charge_above_ocv(pulse20):
 
 
 def test_overpotentials_match_formula(pulse20):
-    """V - OCV(surface) = eta_p - eta_n - R_f I with MODEL.md §3 typed again here."""
+    """V - OCV(surface) = eta_p - eta_n - R_f I with docs/model.md §5 typed again here."""
     c, r = CELL, pulse20
     a_n, a_p = 3 * c.eps_s_n / c.R_n, 3 * c.eps_s_p / c.R_p
     i0_n = c.k_n * np.sqrt(c.c_e * r.x_surf_n * c.c_max_n * (c.c_max_n - r.x_surf_n * c.c_max_n))
@@ -228,8 +228,14 @@ def test_initial_state_three_ways_agree(x):
     # phi inverts to 1e-9 V: on the flat plateau that is ~1e-7 in stoichiometry
     assert float(MODEL.ocv(by_voltage.soc[0])) == pytest.approx(float(MODEL.ocv(x)), abs=1e-9)
     assert by_voltage.soc[0] == pytest.approx(x, abs=1e-6)
-    for other in (by_cell_soc, by_voltage):
-        assert other.voltage == pytest.approx(by_soc.voltage, abs=1e-8)
+    assert by_cell_soc.voltage == pytest.approx(by_soc.voltage, abs=1e-8)
+    # the rest-voltage start differs from x by the inversion's dx; a uniform shift of
+    # the particle is an equilibrium of the diffusion, so every surface stoichiometry
+    # is shifted by the same dx and the voltages differ by (dh/dx) dx, to first order
+    dx = abs(float(by_voltage.soc[0]) - x)
+    slope = np.abs(MODEL.dh_dc(by_soc.x_surf_n * CELL.c_max_n, by_soc.current)) * CELL.c_max_n
+    tolerance = 2.0 * slope * dx + 1e-9  # 1e-9 V: what phi guarantees at the start
+    assert np.all(np.abs(by_voltage.voltage - by_soc.voltage) <= tolerance)
     assert by_soc.cell_soc == pytest.approx(MODEL.cell_soc(by_soc.soc), abs=1e-15)
 
 

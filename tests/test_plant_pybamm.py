@@ -92,7 +92,7 @@ def test_parameter_values_carry_the_cell(cell: CellParameters) -> None:
     i0 = values["Negative electrode exchange-current density [A.m-2]"](
         cell.c_e, 0.5 * cell.c_max_n, cell.c_max_n, cell.T
     )
-    assert i0 == pytest.approx(0.405, rel=1e-2)  # spec/MODEL.md §2
+    assert i0 == pytest.approx(0.405, rel=1e-2)  # docs/model.md §2
     c_p0 = values["Initial concentration in positive electrode [mol.m-3]"]
     lithium = 0.6 * cell.anode_capacity + c_p0 / cell.c_max_p * cell.cathode_capacity
     assert lithium == pytest.approx(cell.n_Li, rel=1e-12)

@@ -46,7 +46,8 @@ def held_current(profile: Profile, start: float, end: float) -> np.ndarray:
 
 
 def test_pulse_shape():
-    """MODEL.md §8: period 180 s = 60 s 1C discharge, 30 s rest, 60 s 0.5C charge, 30 s rest."""
+    """docs/model.md §11.4: period 180 s = 60 s 1C discharge, 30 s rest, 60 s 0.5C charge,
+    30 s rest."""
     p = Profile.pulse()
     assert p.name == "pulse"
     assert len(p) == 1801

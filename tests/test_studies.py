@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import socbounds as sb
+from conftest import recomputed_coverage
 from socbounds.cell.parameters import FARADAY
 from socbounds.studies.measured import run_measured
 from socbounds.studies.reporting import summarise_study, write_study
@@ -25,7 +26,7 @@ def test_measured_study_reports_every_mode(measured) -> None:
     for mode, m in summary["modes"].items():
         print(f"\n{mode}: RMS {m['rmse_after_10min']:.4f}, inside "
               f"{m['coverage_after_10min']:.3f}, width {m['mean_width_after']:.3f}")
-        assert 0.0 <= m["coverage_after_10min"] <= 1.0
+        assert m["coverage_after_10min"] == recomputed_coverage(measured, mode)
         assert np.isfinite(m["rmse_after_10min"])
     # the certified interval is wider and contains the reference at least as often
     modes = summary["modes"]

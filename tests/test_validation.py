@@ -61,19 +61,19 @@ def test_sampled_hull_runs_are_the_observer_off_nominal(measurement) -> None:
         np.testing.assert_allclose(run, direct.soc, rtol=1e-10, atol=1e-12)
 
 
-def test_sampled_hull_contains_every_run_and_the_vertices(measurement) -> None:
+def test_sampled_hull_at_one_eps_is_spanned_by_its_corners(measurement) -> None:
+    """At fixed eps the SOC is affine in (q, gamma, delta): its range over the box is
+    reached at the 8 corners, so every interior draw lies between the corner runs."""
     rng = np.random.default_rng(0)
-    thetas = np.vstack([va.draw_thetas(rng, 64, BOX, (0.0, 3.3)), BOX.vertices()])
-    runs = va.sampled_hull(CELL, measurement, thetas)
-    lo, hi = runs.min(0), runs.max(0)
-    assert np.all(lo <= runs) and np.all(runs <= hi)
-    # the vertices are part of the hull and the extremes of the affine part are vertices
-    vertex_runs = runs[-16:]
-    assert vertex_runs.min(0).min() >= lo.min() - 1e-15
-    assert np.all(thetas[-16:] == BOX.vertices())
-    # delta in [0, 3.3]: the (q, gamma, delta) extremes are reached at the corners
-    at_eps_hi = runs[-8:]  # vertices with eps = 1.1 (last half of the grid)
-    assert np.isfinite(at_eps_hi).all()
+    inner = va.draw_thetas(rng, 64, BOX, (0.0, 3.3))
+    inner[:, 0] = BOX.upper[0]
+    corners = BOX.vertices()[BOX.vertices()[:, 0] == BOX.upper[0]]
+    assert corners.shape == (8, 4)
+    runs = va.sampled_hull(CELL, measurement, np.vstack([inner, corners]))
+    lo, hi = runs[-8:].min(0), runs[-8:].max(0)
+    assert np.all(runs[:-8] >= lo - 1e-12) and np.all(runs[:-8] <= hi + 1e-12)
+    # and the corners really spread: the hull is not a point
+    assert np.all(hi - lo > 0)
 
 
 def test_certified_envelope_contains_the_observer_family(measurement) -> None:
@@ -84,7 +84,8 @@ def test_certified_envelope_contains_the_observer_family(measurement) -> None:
     runs = []
     for eps, q, gamma, delta in thetas:
         scaled = sb.Measurement(measurement.time, q * measurement.current, measurement.voltage)
-        est = sb.estimate(CELL, scaled, soc0=0.3, theta={"eps": eps, "gamma": gamma, "delta": delta})
+        theta = {"eps": eps, "gamma": gamma, "delta": delta}
+        est = sb.estimate(CELL, scaled, soc0=0.3, theta=theta)
         runs.append(est.soc)
     runs = np.array(runs)
     model = ObserverModel(CELL)

@@ -173,10 +173,6 @@ class DiscretisedLTI:
         self._cache: BoundedCache = BoundedCache()
         self._powers: BoundedCache = BoundedCache(8)
 
-    @property
-    def n_states(self) -> int:
-        return self.A.shape[0]
-
     def __call__(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``(Ad, Bd)`` for the interval ``dt`` [s] (resolved to :data:`DT_RESOLUTION`)."""
         key = round(float(dt) / DT_RESOLUTION)

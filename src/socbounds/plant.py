@@ -1,4 +1,4 @@
-"""The simulated "true" cell: the full single particle model (``spec/MODEL.md`` §3).
+"""The simulated "true" cell: the full single particle model (docs/model.md §5).
 
 Model -> discretise -> solve:
 
@@ -316,9 +316,8 @@ def _first_violation(
     """First sample where a stoichiometry leaves (0, 1), with a description."""
     first: tuple[int, str] | None = None
     for label, x in (*x_surf.items(), *x_shell.items()):
-        bad = ~((x > 0.0) & (x < 1.0))
-        if x.ndim > 1:
-            bad = bad.any(axis=1)
+        outside = ~((x > 0.0) & (x < 1.0))
+        bad = outside.any(axis=1) if x.ndim > 1 else np.asarray(outside)
         k = np.flatnonzero(bad)
         if k.size and (first is None or k[0] < first[0]):
             first = (int(k[0]), label)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -53,6 +53,11 @@ def axes_or_new(
     return axes
 
 
+def figure_of(ax: Axes) -> Figure:
+    """The (root) figure an axes belongs to."""
+    return cast("Figure", ax.get_figure(root=True))
+
+
 def save_figure(fig: Figure, path: str | Path) -> Path:
     """Write ``fig`` to ``path`` (PNG, PDF, SVG or JPEG, by the suffix)."""
     path = Path(path)
@@ -88,7 +93,7 @@ def plot_simulation(
     axes[0].set_title(f"SPM simulation: {result.name}")
     if result.stop_reason:
         axes[1].set_title(result.stop_reason, fontsize=8)
-    return axes[0].figure
+    return figure_of(axes[0])
 
 
 def soc_axis(ax: Axes, est: Estimate, true_soc: np.ndarray | None = None) -> None:
@@ -136,4 +141,4 @@ def plot_estimate(
     voltage_axis(axes[2], est)
     axes[-1].set_xlabel("time [min]")
     axes[0].set_title(f"Interval SOC estimate: {est.name}")
-    return axes[0].figure
+    return figure_of(axes[0])

@@ -1,4 +1,4 @@
-"""Butler-Volmer kinetics and the SPM terminal voltage (``spec/MODEL.md`` section 3).
+"""Butler-Volmer kinetics and the SPM terminal voltage (docs/model.md §4).
 
 With the current ``I > 0`` on discharge::
 
@@ -35,7 +35,7 @@ def kinetic_scales(cell: CellParameters) -> tuple[float, float]:
 
 
 def overpotentials(
-    cell: CellParameters, x_n: np.ndarray, x_p: np.ndarray, current: np.ndarray
+    cell: CellParameters, x_n: np.ndarray, x_p: np.ndarray, current: float | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Reaction overpotentials ``eta_n, eta_p`` [V] at surface stoichiometries ``x``."""
     s_n, s_p = kinetic_scales(cell)
@@ -46,28 +46,15 @@ def overpotentials(
 
 
 def terminal_voltage(
-    cell: CellParameters, x_n: np.ndarray, x_p: np.ndarray, current: np.ndarray
+    cell: CellParameters, x_n: np.ndarray, x_p: np.ndarray, current: float | np.ndarray
 ) -> np.ndarray:
     """Terminal voltage [V] of the SPM at surface stoichiometries ``x_n, x_p``."""
     eta_n, eta_p = overpotentials(cell, x_n, x_p, current)
     return cell.ocp_p(x_p) - cell.ocp_n(x_n) + eta_p - eta_n - cell.R_f * current
 
 
-def overpotential_slope(
-    cell: CellParameters, x: np.ndarray, current: np.ndarray, electrode: str
-) -> np.ndarray:
-    """d eta/dx [V] of one electrode's overpotential at fixed current."""
-    s_n, s_p = kinetic_scales(cell)
-    s, sign = (s_n, 1.0) if electrode == "n" else (s_p, -1.0)
-    g = np.sqrt(x * (1.0 - x))
-    z = sign * current / (s * g)
-    # dz/dx = -z g'/g with g'/g = (1 - 2x)/(2 x (1 - x))
-    dz = -z * (1.0 - 2.0 * x) / (2.0 * x * (1.0 - x))
-    return cell.thermal_voltage * dz / np.sqrt(1.0 + z * z)
-
-
 def _overpotential_and_slope(
-    vt: float, scale: float, sign: float, x: np.ndarray, current: np.ndarray
+    vt: float, scale: float, sign: float, x: np.ndarray, current: float | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     g2 = x * (1.0 - x)
     z = sign * current / (scale * np.sqrt(g2))
@@ -79,7 +66,7 @@ def voltage_and_slope(
     cell: CellParameters,
     x_n: np.ndarray,
     x_p: np.ndarray,
-    current: np.ndarray,
+    current: float | np.ndarray,
     dxp_dxn: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Terminal voltage and its derivative in ``x_n`` along ``x_p = x_p(x_n)``.

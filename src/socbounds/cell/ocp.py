@@ -16,13 +16,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError
 
-ArrayFn = Callable[[np.ndarray], np.ndarray]
+ArrayFn = Callable[..., Any]
 
 
 class OCP:
@@ -58,6 +59,15 @@ class AnalyticOCP(OCP):
     derivative_function: ArrayFn
     name: str = "analytic"
     domain: tuple[float, float] = (0.0, 1.0)
+    #: ``function(x, math)`` evaluates with ``math.exp``/``math.tanh`` of another
+    #: library (PyBaMM's symbols): one formula serves numpy and PyBaMM
+    symbolic: bool = False
+
+    def expression(self, x: Any, math: Any) -> Any:
+        """The curve in another library's functions (``math`` = ``pybamm``)."""
+        if not self.symbolic:
+            raise InputError(f"the OCP {self.name!r} is a numpy function only")
+        return self.function(x, math)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         return self.function(np.asarray(x, dtype=float))
@@ -70,10 +80,10 @@ class AnalyticOCP(OCP):
 _GRAPHITE_TANH = ((0.0909, 29.8538, 0.1234), (0.04478, 14.9159, 0.2769), (0.0205, 30.4444, 0.6103))
 
 
-def _graphite(x: np.ndarray) -> np.ndarray:
-    u = 1.9793 * np.exp(-39.3631 * x) + 0.2482
+def _graphite(x: Any, math: Any = np) -> Any:
+    u = 1.9793 * math.exp(-39.3631 * x) + 0.2482
     for amp, slope, centre in _GRAPHITE_TANH:
-        u = u - amp * np.tanh(slope * (x - centre))
+        u = u - amp * math.tanh(slope * (x - centre))
     return u
 
 
@@ -84,16 +94,16 @@ def _graphite_slope(x: np.ndarray) -> np.ndarray:
     return du
 
 
-def _lfp(y: np.ndarray) -> np.ndarray:
-    return 3.4077 - 0.020269 * y + 0.5 * np.exp(-150.0 * y) - 0.9 * np.exp(-30.0 * (1.0 - y))
+def _lfp(y: Any, math: Any = np) -> Any:
+    return 3.4077 - 0.020269 * y + 0.5 * math.exp(-150.0 * y) - 0.9 * math.exp(-30.0 * (1.0 - y))
 
 
 def _lfp_slope(y: np.ndarray) -> np.ndarray:
     return -0.020269 - 75.0 * np.exp(-150.0 * y) - 27.0 * np.exp(-30.0 * (1.0 - y))
 
 
-_GRAPHITE = AnalyticOCP(_graphite, _graphite_slope, name="graphite_Chen2020")
-_LFP = AnalyticOCP(_lfp, _lfp_slope, name="LFP_Afshar2017")
+_GRAPHITE = AnalyticOCP(_graphite, _graphite_slope, name="graphite_Chen2020", symbolic=True)
+_LFP = AnalyticOCP(_lfp, _lfp_slope, name="LFP_Afshar2017", symbolic=True)
 
 
 def graphite_chen2020() -> AnalyticOCP:

@@ -2,7 +2,7 @@
 
 The built-in set ``Perez2015`` is the A123 26650 LiFePO4/graphite cell of Forman
 et al. (2012) as used by Perez & Moura (ACC 2015), with the values of the authors'
-own code (``spec/MODEL.md`` section 2).
+own code (docs/model.md §2).
 
 Symbols follow the paper: ``_n`` is the negative electrode (graphite, "-"), ``_p``
 the positive electrode (LiFePO4, "+").
@@ -59,8 +59,8 @@ _NON_NEGATIVE = ("R_f_n",)
 class CellParameters:
     """Immutable parameter set of the single particle model.
 
-    All values are SI (metres, seconds, mol/m^3, A, K); see ``spec/MODEL.md``
-    section 2 for their meaning. Derive a modified copy with :meth:`replace`.
+    All values are SI (metres, seconds, mol/m^3, A, K); see ``docs/model.md`` §2 for
+    their meaning. Derive a modified copy with :meth:`replace`.
 
     Attributes
     ----------
@@ -252,7 +252,7 @@ class CellParameters:
     def from_dict(cls, values: Mapping[str, float], **kwargs: Any) -> CellParameters:
         """Inverse of :meth:`to_dict` (derived entries are ignored)."""
         by_name = {name: attr for attr, name in _PYBAMM_NAMES.items()}
-        known = {by_name[k]: float(v) for k, v in values.items() if k in by_name}
+        known: dict[str, Any] = {by_name[k]: float(v) for k, v in values.items() if k in by_name}
         missing = set(_PYBAMM_NAMES) - set(known) - {"V_min", "V_max"}
         if missing:
             names = ", ".join(sorted(_PYBAMM_NAMES[m] for m in missing))

@@ -1,4 +1,4 @@
-"""The reduced SPM output and its inversion (paper eqs. 10-11, ``spec/MODEL.md`` §4).
+"""The reduced SPM output and its inversion (paper eqs. 10-11, docs/model.md §6).
 
 The observer model drops cathode diffusion: the cathode is at equilibrium with the
 lithium inventory, ``c_ss_p = alpha_r c_ss_n + beta_r`` with
@@ -18,7 +18,6 @@ from functools import cached_property
 import numpy as np
 
 from socbounds.cell.electrochemistry import (
-    overpotential_slope,
     overpotentials,
     terminal_voltage,
     voltage_and_slope,
@@ -52,15 +51,17 @@ class ReducedModel:
         lo = (cell.n_Li - cap_p * (1.0 - _EDGE)) / cap_n
         hi = (cell.n_Li - cap_p * _EDGE) / cap_n
         self.x_n_range = (max(lo, _EDGE), min(hi, 1.0 - _EDGE))
+        # d x_p / d x_n along the equilibrium line of the lithium inventory
+        self._dxp_dxn = -cap_n / cap_p
 
     # -- equilibrium ---------------------------------------------------------------
 
-    def cathode_stoichiometry(self, x_n: np.ndarray) -> np.ndarray:
+    def cathode_stoichiometry(self, x_n: float | np.ndarray) -> np.ndarray:
         """Cathode stoichiometry in equilibrium with anode stoichiometry ``x_n``."""
         cell = self.cell
         return (cell.n_Li - cell.anode_capacity * np.asarray(x_n)) / cell.cathode_capacity
 
-    def ocv(self, x_n: np.ndarray) -> np.ndarray:
+    def ocv(self, x_n: float | np.ndarray) -> np.ndarray:
         """Open-circuit voltage [V] at anode stoichiometry ``x_n`` (equilibrium)."""
         return self.h(np.asarray(x_n) * self.cell.c_max_n, 0.0)
 
@@ -88,22 +89,17 @@ class ReducedModel:
 
     # -- output map and its inverse -------------------------------------------------
 
-    def h(self, c_ss_n: np.ndarray, current: np.ndarray) -> np.ndarray:
+    def h(self, c_ss_n: float | np.ndarray, current: float | np.ndarray) -> np.ndarray:
         """Reduced-model voltage ``h(c_ss_n, I)`` [V] (paper eq. 10, signs of §3)."""
         x_n = np.asarray(c_ss_n) / self.cell.c_max_n
         return terminal_voltage(self.cell, x_n, self.cathode_stoichiometry(x_n), current)
 
-    def dh_dc(self, c_ss_n: np.ndarray, current: np.ndarray) -> np.ndarray:
+    def dh_dc(self, c_ss_n: float | np.ndarray, current: float | np.ndarray) -> np.ndarray:
         """Partial derivative of ``h`` in ``c_ss_n`` [V m^3/mol]; positive."""
         cell = self.cell
         x_n = np.asarray(c_ss_n) / cell.c_max_n
-        x_p = self.cathode_stoichiometry(x_n)
-        dxp_dxn = -cell.anode_capacity / cell.cathode_capacity
-        dh_dxn = (
-            cell.ocp_p.derivative(x_p) * dxp_dxn
-            - cell.ocp_n.derivative(x_n)
-            + overpotential_slope(cell, x_p, current, "p") * dxp_dxn
-            - overpotential_slope(cell, x_n, current, "n")
+        _, dh_dxn = voltage_and_slope(
+            cell, x_n, self.cathode_stoichiometry(x_n), current, self._dxp_dxn
         )
         return dh_dxn / cell.c_max_n
 
@@ -166,7 +162,6 @@ class ReducedModel:
         voltage: np.ndarray,
         current: np.ndarray,
         tol: float = 1e-9,
-        guess: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Invert the output: the anode surface concentration with ``h(c, I) = V``.
 
@@ -180,9 +175,6 @@ class ReducedModel:
             Terminal voltage [V] and current [A] (positive on discharge).
         tol : float
             Voltage tolerance [V].
-        guess : array_like, optional
-            Starting concentrations (e.g. the previous sample's, when streaming);
-            by default the open-circuit curve corrected for the overpotentials.
 
         Returns
         -------
@@ -199,13 +191,13 @@ class ReducedModel:
         hi = np.full(v.shape, self.x_n_range[1] * c_max)
         v_lo, v_hi = self.h(lo, i), self.h(hi, i)
         clamped = (v < v_lo) | (v > v_hi)
-        start = self._initial_guess(v, i) * c_max if guess is None else guess
-        c = np.clip(start, lo, hi)
-        dxp_dxn = -self.cell.anode_capacity / self.cell.cathode_capacity
+        # no warm start from a previous sample: where h is not monotone the root found
+        # depends on the start, and batch and streaming must agree
+        c = np.clip(self._initial_guess(v, i) * c_max, lo, hi)
         for _ in range(_MAX_ITERATIONS):
             x = c / c_max
             h, slope = voltage_and_slope(
-                self.cell, x, self.cathode_stoichiometry(x), i, dxp_dxn
+                self.cell, x, self.cathode_stoichiometry(x), i, self._dxp_dxn
             )
             f = h - v
             done = (np.abs(f) < tol) | clamped

@@ -1,4 +1,4 @@
-r"""Interval bounds from sensitivities (paper eqs. 53-57, ``spec/MODEL.md`` §7).
+r"""Interval bounds from sensitivities (paper eqs. 53-57, docs/model.md §10).
 
 The first-order expansion (eq. 53) around the observer's parameters ``theta_0``::
 
@@ -71,8 +71,9 @@ class Bounds:
                 raise ParameterError(
                     f"{side} bounds need exactly the keys {list(THETA_NAMES)}, got {list(values)}"
                 )
-            values = [values[name] for name in THETA_NAMES]
-        arr = np.asarray(values, dtype=float)
+            arr = np.array([values[name] for name in THETA_NAMES], dtype=float)
+        else:
+            arr = np.asarray(values, dtype=float)
         if arr.shape != (4,):
             raise ParameterError(f"{side} bounds need 4 values (eps, q, gamma, delta)")
         for name, v in zip(THETA_NAMES, arr, strict=True):

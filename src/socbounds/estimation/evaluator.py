@@ -8,6 +8,8 @@ stoichiometry and voltage with their bounds in the chosen mode.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from socbounds.cell.reduced import ReducedModel
@@ -49,7 +51,7 @@ class Evaluator:
         current: np.ndarray,
         flags: np.ndarray,
         certified: CertifiedTerms | None = None,
-    ) -> dict[str, np.ndarray]:
+    ) -> dict[str, Any]:
         """Estimates and bounds from states of shape (samples, 4 N).
 
         With ``certified`` terms the bounds are those, and the SOC and surface

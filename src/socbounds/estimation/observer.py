@@ -13,7 +13,7 @@ with the backstepping gains (``z = sqrt(lambda (r^2 - 1))``, ``lambda < 0``)::
 
 They map the estimation error onto the target system ``w_t = w_rr + lambda w``,
 ``w(0) = 0``, ``w_r(1) = -w(1)/2`` (the paper prints ``p10 = (3 - lambda)/x``: a
-misprint, see ``spec/MODEL.md`` §5).
+misprint, see docs/model.md §7).
 
 **Discretisation.** Second-order central differences on ``r_i = i/N``
 (``i = 1..N``), the Robin condition through a ghost node. With trapezoidal weights
@@ -53,7 +53,6 @@ from socbounds.lti import (
     BoundedCache,
     DiscretisedLTI,
     interval_keys,
-    matrix_powers,
     recurse,
 )
 
@@ -232,29 +231,6 @@ class SensitivitySystem:
         pair_a[n:, :n] = A1
         self.pair = DiscretisedLTI(pair_a, np.vstack([B, B1]))
         self._stacked: BoundedCache = BoundedCache(64)
-        self._powers: BoundedCache = BoundedCache(8)
-        self._continuous = (A, A1, B, B1)
-
-    @property
-    def n_states(self) -> int:
-        return 4 * self.n
-
-    @property
-    def A(self) -> np.ndarray:
-        """Continuous-time state matrix of the stack (4 N x 4 N)."""
-        A, A1, _, _ = self._continuous
-        _, q, gamma, delta = self.theta
-        n = self.n
-        big = np.kron(np.eye(4), A)
-        for j, weight in ((1, q), (2, gamma), (3, delta)):
-            big[:n, j * n : (j + 1) * n] = weight * A1
-        return big
-
-    @property
-    def B(self) -> np.ndarray:
-        """Continuous-time input matrix of the stack for inputs ``(I, phi)``."""
-        _, _, B, B1 = self._continuous
-        return self._stack_inputs(B, B1)
 
     def _stack_inputs(self, gc: np.ndarray, g1: np.ndarray) -> np.ndarray:
         _, q, gamma, _ = self.theta
@@ -264,6 +240,14 @@ class SensitivitySystem:
         big[n : 2 * n, 0] = gc[:, 0]
         big[2 * n : 3 * n, 1] = gc[:, 1]
         return big
+
+    def _observer_powers(self, key: int) -> np.ndarray:
+        """Powers of the observer's ``E``: the top-left block of the pair's powers.
+
+        The pair matrix is block lower-triangular, so its powers' top-left blocks are
+        the powers of ``E``.
+        """
+        return self.pair.powers(key * DT_RESOLUTION)[:, : self.n, : self.n]
 
     def blocks(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``E, F, Gc, G1`` for the interval ``dt``."""
@@ -303,7 +287,7 @@ class SensitivitySystem:
         columns = self.columns(x0[n:].reshape(3, n).T, inputs, dts)  # (T, N, 3)
         chat = columns @ np.array([q, gamma, delta])
         s1_forcing = chat[:-1] @ F.T + (inputs * np.array([q, gamma])) @ g1.T
-        s1 = recurse(E, s1_forcing, x0[:n], self._powers_of(int(unique[0])))
+        s1 = recurse(E, s1_forcing, x0[:n], self._observer_powers(unique[0]))
         return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
             s1.shape[0], 4 * n
         )
@@ -333,11 +317,6 @@ class SensitivitySystem:
             s1.shape[0], 4 * n
         )
 
-    def _powers_of(self, key: int) -> np.ndarray:
-        if key not in self._powers:
-            self._powers[key] = matrix_powers(self.blocks(key * DT_RESOLUTION)[0])
-        return self._powers[key]
-
     def columns(self, start: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
         """``S2, S3, S4`` as the columns of one ``N``-state recursion.
 
@@ -362,7 +341,7 @@ class SensitivitySystem:
             gc = blocks[0][2]
             forcing[:, :, 0] = np.outer(inputs[:, 0], gc[:, 0])
             forcing[:, :, 1] = np.outer(inputs[:, 1], gc[:, 1])
-            return recurse(blocks[0][0], forcing, start, self._powers_of(int(unique[0])))
+            return recurse(blocks[0][0], forcing, start, self._observer_powers(unique[0]))
         out = np.empty((inputs.shape[0] + 1, self.n, 3))
         out[0] = x = start
         for k in range(inputs.shape[0]):

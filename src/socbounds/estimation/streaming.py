@@ -108,8 +108,6 @@ class IntervalObserver:
             raise ParameterError(
                 f"current and voltage must be finite, got {current!r}, {voltage!r}"
             )
-        # no warm start from the previous sample: where h is not monotone the root
-        # found depends on the start, and batch and streaming must agree
         y, flags = self._evaluator.invert(v, i)
         if self.state is None:
             start = self.model.initial_sensitivities(self.soc0)

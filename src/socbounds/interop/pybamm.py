@@ -3,7 +3,7 @@
 PyBaMM is an optional dependency (``pip install socbounds[pybamm]``); it is imported
 inside the functions, so this module imports without it.
 
-What maps to what (``spec/MODEL.md`` §2-3):
+What maps to what (docs/model.md §2-5):
 
 - every numerical attribute of :class:`~socbounds.cell.parameters.CellParameters`
   overrides PyBaMM's ``Prada2013`` set (the same A123 cell), which supplies only what
@@ -57,8 +57,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from socbounds.cell import ocp as _ocp
-from socbounds.cell.parameters import CellParameters
+from socbounds.cell.ocp import OCP, AnalyticOCP, TabulatedOCP
+from socbounds.cell.parameters import PYBAMM_NAMES, CellParameters
 from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import SocboundsError
 from socbounds.signals.profile import Profile
@@ -84,30 +84,12 @@ def _import_pybamm() -> Any:
 # -- parameters ------------------------------------------------------------------------
 
 
-def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
+def _ocp_expression(curve: OCP, label: str) -> Any:
     """A function of the PyBaMM stoichiometry symbol implementing ``curve``."""
     pybamm = _import_pybamm()
-    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._graphite:
-
-        def graphite(sto: Any) -> Any:
-            u = 1.9793 * pybamm.exp(-39.3631 * sto) + 0.2482
-            for amp, slope, centre in _ocp._GRAPHITE_TANH:
-                u = u - amp * pybamm.tanh(slope * (sto - centre))
-            return u
-
-        return graphite
-    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._lfp:
-
-        def lfp(sto: Any) -> Any:
-            return (
-                3.4077
-                - 0.020269 * sto
-                + 0.5 * pybamm.exp(-150.0 * sto)
-                - 0.9 * pybamm.exp(-30.0 * (1.0 - sto))
-            )
-
-        return lfp
-    if isinstance(curve, _ocp.TabulatedOCP):
+    if isinstance(curve, AnalyticOCP) and curve.symbolic:
+        return lambda sto: curve.expression(sto, pybamm)
+    if isinstance(curve, TabulatedOCP):
         x, u = curve.stoichiometry, curve.potential
 
         def table(sto: Any) -> Any:
@@ -117,8 +99,8 @@ def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
 
         return table
     raise SocboundsError(
-        f"cannot express the {label} OCP {curve!r} in PyBaMM: only the built-in analytic "
-        "curves (graphite_chen2020, lfp_afshar2017) and TabulatedOCP are supported"
+        f"cannot express the {label} OCP {curve!r} in PyBaMM: only analytic curves written "
+        "for numpy and PyBaMM alike (AnalyticOCP(symbolic=True)) and TabulatedOCP are supported"
     )
 
 
@@ -202,22 +184,13 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
     pybamm = _import_pybamm()
     x_n, x_p = initial_stoichiometries(cell, soc0)
     values = pybamm.ParameterValues("Prada2013")
+    shared = ("L_n", "L_sep", "L_p", "R_n", "R_p", "eps_s_n", "eps_s_p", "D_n", "D_p",
+              "c_max_n", "c_max_p", "c_e", "Q_nom")
     values.update(
         {
-            "Negative electrode thickness [m]": cell.L_n,
-            "Separator thickness [m]": cell.L_sep,
-            "Positive electrode thickness [m]": cell.L_p,
+            **{PYBAMM_NAMES[attr]: getattr(cell, attr) for attr in shared},
             "Electrode height [m]": cell.A,
             "Electrode width [m]": 1.0,
-            "Negative particle radius [m]": cell.R_n,
-            "Positive particle radius [m]": cell.R_p,
-            "Negative electrode active material volume fraction": cell.eps_s_n,
-            "Positive electrode active material volume fraction": cell.eps_s_p,
-            "Negative particle diffusivity [m2.s-1]": cell.D_n,
-            "Positive particle diffusivity [m2.s-1]": cell.D_p,
-            "Maximum concentration in negative electrode [mol.m-3]": cell.c_max_n,
-            "Maximum concentration in positive electrode [mol.m-3]": cell.c_max_p,
-            "Initial concentration in electrolyte [mol.m-3]": cell.c_e,
             "Negative electrode charge transfer coefficient": cell.alpha,
             "Positive electrode charge transfer coefficient": cell.alpha,
             "Negative electrode exchange-current density [A.m-2]": _exchange_current(cell.k_n),
@@ -230,7 +203,6 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
             "Reference temperature [K]": cell.T,
             "Ambient temperature [K]": cell.T,
             "Initial temperature [K]": cell.T,
-            "Nominal cell capacity [A.h]": cell.Q_nom,
             "Number of electrodes connected in parallel to make a cell": 1.0,
             "Number of cells connected in series to make a battery": 1.0,
             "Lower voltage cut-off [V]": 0.0,

@@ -15,6 +15,7 @@ from socbounds.estimation.observer import THETA_NAMES
 from socbounds.plotting import (
     SYMBOLS,
     axes_or_new,
+    figure_of,
     new_axes,
     sensitivity_axis,
     soc_axis,
@@ -43,7 +44,7 @@ def plot_reproduction(exp: Experiment, ax: Sequence[Axes] | None = None) -> Figu
     axes[2].set_title("(c) bulk SOC: truth, estimate, interval", fontsize=9, loc="left")
     axes[3].set_title("(d) output voltage", fontsize=9, loc="left")
     axes[3].set_xlabel("time [min]")
-    return axes[0].figure
+    return figure_of(axes[0])
 
 
 def plot_ranking(
@@ -65,7 +66,7 @@ def plot_ranking(
     ax.set_ylabel("normalised $S_{rank}$")
     ax.set_title(title or f"Sensitivity ranking over {len(normalised)} cycles", fontsize=10)
     ax.legend(fontsize=8)
-    return ax.figure
+    return figure_of(ax)
 
 
 def plot_validation(summary: dict[str, Any], ax: Sequence[Axes] | None = None) -> Figure:
@@ -79,7 +80,7 @@ def plot_validation(summary: dict[str, Any], ax: Sequence[Axes] | None = None) -
         axes = list(new_axes(1, 2, figsize=(10, 4)))
     else:
         axes = axes_or_new(ax, 2)
-    fig = axes[0].figure
+    fig = figure_of(axes[0])
     axes[0].bar(x - 0.2, coverage, 0.4, label="pooled")
     axes[0].bar(x + 0.2, worst, 0.4, label="worst trial")
     axes[0].axhline(99, color="k", ls="--", lw=0.8, label="99 %")
@@ -94,7 +95,7 @@ def plot_validation(summary: dict[str, Any], ax: Sequence[Axes] | None = None) -
     axes[1].set_ylabel("mean width / sampled hull width")
     axes[1].legend(fontsize=8)
     fig.suptitle("Do the intervals contain the truth?", fontsize=10)
-    return axes[0].figure
+    return figure_of(axes[0])
 
 
 def plot_study(
@@ -104,22 +105,22 @@ def plot_study(
     minutes = (study["time"] - study["time"][0]) / 60
     results = study["results"]
     axes = axes_or_new(ax, len(results) + 1, figsize=(8, 3 + 2.2 * len(results)))
-    for ax, (mode, r) in zip(axes, results.items(), strict=False):
+    for panel, (mode, r) in zip(axes, results.items(), strict=False):
         est = r["estimate"]
-        ax.fill_between(minutes, est.soc_lower, est.soc_upper, color="tab:blue", alpha=0.2,
-                        label=f"interval ({mode})")
-        ax.plot(minutes, study["truth"], "k", lw=1.2, label="reference")
-        ax.plot(minutes, est.soc, "tab:blue", lw=0.9, label="estimate")
+        panel.fill_between(minutes, est.soc_lower, est.soc_upper, color="tab:blue", alpha=0.2,
+                           label=f"interval ({mode})")
+        panel.plot(minutes, study["truth"], "k", lw=1.2, label="reference")
+        panel.plot(minutes, est.soc, "tab:blue", lw=0.9, label="estimate")
         cov = r["metrics"]["coverage_after_10min"]
-        ax.set_title(f"{mode}: reference inside {100 * cov:.1f} % after 10 min, RMS error "
-                     f"{100 * r['metrics']['rmse_after_10min']:.2f} %", fontsize=9, loc="left")
-        ax.set_ylabel("paper SOC [-]")
-        ax.legend(fontsize=7, loc="upper right")
+        panel.set_title(f"{mode}: reference inside {100 * cov:.1f} % after 10 min, RMS error "
+                        f"{100 * r['metrics']['rmse_after_10min']:.2f} %", fontsize=9, loc="left")
+        panel.set_ylabel("paper SOC [-]")
+        panel.legend(fontsize=7, loc="upper right")
     est = next(iter(results.values()))["estimate"]
     axes[-1].plot(minutes, est.measured_voltage, color="0.5", lw=0.6, label="measured")
     axes[-1].plot(minutes, est.voltage, "tab:blue", lw=0.8, label="estimate")
     axes[-1].set_ylabel("voltage [V]")
     axes[-1].set_xlabel("time [min]")
     axes[-1].legend(fontsize=7)
-    axes[0].figure.suptitle(title, fontsize=10)
-    return axes[0].figure
+    figure_of(axes[0]).suptitle(title, fontsize=10)
+    return figure_of(axes[0])

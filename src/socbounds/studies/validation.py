@@ -1,6 +1,6 @@
 """Do the intervals contain the truth? A Monte Carlo coverage study.
 
-Each trial draws true parameters in the box of ``spec/MODEL.md`` §7 and builds a
+Each trial draws true parameters in the box of docs/model.md §10 and builds a
 "true" cell and measurement that realise them:
 
 - ``eps``: the plant's anode diffusivity is ``eps_true D_n``;
@@ -211,14 +211,14 @@ def run_trial(
     }
     for mode in MODES:
         start = time.perf_counter()
-        extra = {"noise_std": noise_std} if mode == "certified" else {}
+        extra: dict[str, Any] = {"noise_std": noise_std} if mode == "certified" else {}
         est = estimate(
             cell, meas, soc0=defaults.OBSERVER_SOC0, bounds=bounds, mode=mode, **extra
         )
         record[mode] = _score(est.soc_lower, est.soc_upper, truth, after,
                               time.perf_counter() - start)
         record[mode]["rmse"] = float(np.sqrt(np.mean((est.soc - truth)[after] ** 2)))
-        if mode == "certified":
+        if est.certified is not None:
             terms = est.certified
             record[mode]["breakdown"] = {
                 "parametric_width": float(terms.parametric_width[after].mean()),
