@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from numbers import Real
 from typing import Any
 
+from socbounds import defaults
 from socbounds.cell.ocp import OCP, graphite_chen2020, lfp_afshar2017
 from socbounds.errors import ParameterError
 
@@ -171,7 +172,7 @@ class CellParameters:
             A=0.3108,
             T=298.15,
             n_Li=0.100687787424,
-            Q_nom=2.3,
+            Q_nom=defaults.PAPER_CAPACITY_AH,
             name="Perez2015",
         )
 

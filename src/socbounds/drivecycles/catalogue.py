@@ -136,9 +136,8 @@ def drive_cycle(
         trace = speed_trace(str(name))
     elif isinstance(name, Path) or Path(str(name)).suffix or Path(str(name)).is_file():
         trace = SpeedTrace.from_csv(name, unit=unit)
-    else:
-        speed_trace(str(name))  # raises the unknown-cycle error
-        raise AssertionError("unreachable")
+    else:  # neither shipped nor a file: the unknown-cycle error
+        trace = speed_trace(str(name))
     profile = cell_current(trace.repeat(repeats), vehicle)
     if net_fraction is not None:
         if capacity_Ah is None:

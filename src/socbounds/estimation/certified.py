@@ -38,9 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import norm
 
+from socbounds import defaults
 from socbounds.cell.reduced import ReducedModel
 from socbounds.estimation.bounds import Bounds
-from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.observer import ObserverModel, held_inputs
 from socbounds.lti import DT_RESOLUTION, interval_keys
 
 #: Gauss-Hermite nodes for the noise expectations
@@ -122,7 +123,7 @@ def parametric_envelope(
     highs = np.empty_like(lows)
     for j, q in enumerate(q_grid):
         y, _ = reduced.phi(voltage, q * current)
-        inputs = np.stack([current, y], axis=1)[1:]
+        inputs = held_inputs(current, y)
         for i, eps in enumerate(eps_grid):
             system = model.sensitivity_system(np.array([eps, 1.0, 1.0, 1.0]))
             a = np.einsum("tnc,nk->tkc", system.columns(start, inputs, dts), functionals)
@@ -202,9 +203,9 @@ def certified_terms(
     dts: np.ndarray,
     estimated_voltage: np.ndarray,
     noise_std: float,
-    confidence: float = 0.997,
+    confidence: float = defaults.CONFIDENCE,
     levels: int = 5,
-    model_error: float = 3e-3,
+    model_error: float = defaults.MODEL_ERROR,
 ) -> CertifiedTerms:
     """Certified bounds on paper SOC and surface concentration (see module docstring).
 

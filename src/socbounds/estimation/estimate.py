@@ -28,7 +28,7 @@ from socbounds.estimation.bounds import Bounds, sensitivity_ranking
 from socbounds.estimation.certified import CertifiedTerms, certified_terms
 from socbounds.estimation.evaluator import Evaluator
 from socbounds.estimation.flags import Flag
-from socbounds.estimation.observer import THETA_NAMES
+from socbounds.estimation.observer import THETA_NAMES, held_inputs
 from socbounds.estimation.settings import certified_settings, observer_settings
 from socbounds.signals.measurement import Measurement
 
@@ -237,7 +237,7 @@ def estimate(
         raise ParameterError(f"measurement must be a Measurement, got {type(measurement).__name__}")
     evaluator = Evaluator(model, theta_arr, bounds, mode)
     y, flags = evaluator.invert(measurement.voltage, measurement.current)
-    inputs = np.stack([measurement.current, y], axis=1)[1:]
+    inputs = held_inputs(measurement.current, y)
     system = model.sensitivity_system(theta_arr)
     states = system.propagate(
         model.initial_sensitivities(soc0), inputs, np.diff(measurement.time)

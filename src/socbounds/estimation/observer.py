@@ -46,6 +46,7 @@ from numbers import Real
 import numpy as np
 from scipy.special import iv
 
+from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.lti import (
@@ -107,6 +108,16 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
     return values
 
 
+def held_inputs(current: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The observer's inputs ``(I, phi)`` held over each interval ``k -> k + 1``.
+
+    Sample ``k + 1``'s current flowed over ``(t_k, t_{k+1}]`` and its voltage is read
+    at ``t_{k+1}``, so the interval is driven by sample ``k + 1``; shape
+    ``(samples - 1, 2)``.
+    """
+    return np.stack([current, y], axis=1)[1:]
+
+
 @dataclass(frozen=True)
 class ObserverModel:
     """The discretised observer operator of a cell, shared by observer and sensitivities.
@@ -121,8 +132,8 @@ class ObserverModel:
     """
 
     cell: CellParameters
-    lam: float = -5.0
-    n_radial: int = 30
+    lam: float = defaults.LAMBDA
+    n_radial: int = defaults.OBSERVER_N_RADIAL
 
     def __post_init__(self) -> None:
         if not isinstance(self.lam, Real) or not np.isfinite(self.lam) or self.lam >= 0:

@@ -34,7 +34,7 @@ from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import InputError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.estimate import estimate
-from socbounds.estimation.observer import THETA_NAMES, ObserverModel
+from socbounds.estimation.observer import THETA_NAMES, ObserverModel, held_inputs
 from socbounds.estimation.settings import MODES
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
@@ -129,7 +129,7 @@ def sampled_hull(
     model = ObserverModel(cell, lam, n_radial)
     reduced = ReducedModel(cell)
     y, _ = reduced.phi(measurement.voltage, measurement.current)
-    inputs = np.stack([measurement.current, y], axis=1)[1:]
+    inputs = held_inputs(measurement.current, y)
     dts = np.diff(measurement.time)
     start = model.initial_sensitivities(soc0).reshape(4, -1)[1:].T
     runs = np.empty((len(thetas), len(measurement)))
