@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,10 @@ from socbounds.plant import simulate
 from socbounds.signals.profile import Profile
 from socbounds.studies.reporting import write_report
 from socbounds.studies.shared_data import find_shared_data
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 PAPER_CYCLES = ("UDDSx2", "US06x3", "SC04x4", "LA92x2", "DC1", "DC2")
 PAPER_ORDER = ["gamma", "q", "eps", "delta"]
@@ -47,6 +51,17 @@ class RankingResult:
 
     def normalised(self) -> dict[str, dict[str, float]]:
         return {name: c["normalised"] for name, c in self.cycles.items()}
+
+    @property
+    def title(self) -> str:
+        title = "Normalised sensitivity ranking (dSOC/dtheta)"
+        return title + (" - substitute cycles" if self.source.startswith("SUBSTITUTES") else "")
+
+    def plot(self, ax: Axes | None = None) -> Figure:
+        """The paper's Fig. 5 equivalent (:func:`~socbounds.studies.figures.plot_ranking`)."""
+        from socbounds.studies.figures import plot_ranking
+
+        return plot_ranking(self.normalised(), self.title, ax=ax)
 
     def summary(self) -> dict[str, Any]:
         values = np.array([[c["normalised"][n] for n in THETA_NAMES]
@@ -142,13 +157,8 @@ def ranking_table(result: RankingResult) -> str:
 def write_ranking(result: RankingResult, out_dir: str | Path) -> dict[str, Path]:
     """Write ``ranking.json``, ``ranking.md`` and the Fig. 5 equivalent ``ranking.png``."""
     from socbounds.plotting import save_figure
-    from socbounds.studies.figures import plot_ranking
 
-    title = "Normalised sensitivity ranking (dSOC/dtheta)"
-    if result.source.startswith("SUBSTITUTES"):
-        title += " - substitute cycles"
     return write_report(
         out_dir, {"json": "ranking.json", "table": "ranking.md", "figure": "ranking.png"},
-        result.to_json(), ranking_table(result),
-        lambda path: save_figure(plot_ranking(result.normalised(), title), path),
+        result.to_json(), ranking_table(result), lambda path: save_figure(result.plot(), path),
     )
