@@ -119,7 +119,7 @@ def test_pulse_convergence_and_coverage(
     assert t_conv <= 600.0
     assert coverage >= 0.95
     # after convergence the error stays at the noise level (2 mV on the LiFePO4
-    # plateau is ~1 % of stoichiometry after inversion: docs/model.md §2)
+    # plateau is ~1-10 % of stoichiometry after inversion: docs/model.md §3)
     assert rmse < 0.02
     assert error[k:].max() < 0.05
     # the truth starts inside the interval too (delta in [0, 3.3] spans 0.6)

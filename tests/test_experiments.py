@@ -187,7 +187,7 @@ def test_pulse_paper_numbers_and_settings(pulse: ex.Experiment) -> None:
     assert s["noise_std_V"] == 2e-3
     assert s["profile"] == "pulse"
     assert s["duration_s"] == pytest.approx(1800.0)
-    # the pulse of docs/model.md §12: 1C discharge, 0.5C charge, rest
+    # the pulse of docs/model.md §11.4: 1C discharge, 0.5C charge, rest
     assert set(np.unique(pulse.profile.current)) == {-1.15, 0.0, 2.3}
 
 

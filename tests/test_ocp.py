@@ -1,4 +1,4 @@
-"""Open-circuit potentials: analytic fits (docs/model.md §2) and tables."""
+"""Open-circuit potentials: analytic fits (docs/model.md §3) and tables."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from socbounds import CellParameters, InputError, ReducedModel, TabulatedOCP
 from socbounds.cell.ocp import graphite_chen2020, lfp_afshar2017
 
 
-# docs/model.md §2, typed again here, scalar, from the printed formulas
+# docs/model.md §3, typed again here, scalar, from the printed formulas
 def u_graphite(x: float) -> float:
     return (
         1.9793 * math.exp(-39.3631 * x)

@@ -124,7 +124,7 @@ def test_discharge_below_charge_above_ocv(pulse20):
 
 
 def test_overpotentials_match_formula(pulse20):
-    """V - OCV(surface) = eta_p - eta_n - R_f I with docs/model.md §5 typed again here."""
+    """V - OCV(surface) = eta_p - eta_n - R_f I with docs/model.md §4 typed again here."""
     c, r = CELL, pulse20
     a_n, a_p = 3 * c.eps_s_n / c.R_n, 3 * c.eps_s_p / c.R_p
     i0_n = c.k_n * np.sqrt(c.c_e * r.x_surf_n * c.c_max_n * (c.c_max_n - r.x_surf_n * c.c_max_n))

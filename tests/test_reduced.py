@@ -20,7 +20,7 @@ CURRENTS = st.floats(min_value=-20.0, max_value=20.0, allow_nan=False)
 
 
 def h_reference(x_n: float, current: float) -> float:
-    """docs/model.md §5/6 voltage, typed again from the formulas (scalar)."""
+    """docs/model.md §4 voltage, typed again from the formulas (scalar)."""
     c = CELL
     x_p = (c.n_Li - c.eps_s_n * c.L_n * c.A * c.c_max_n * x_n) / (
         c.eps_s_p * c.L_p * c.A * c.c_max_p

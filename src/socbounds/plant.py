@@ -292,7 +292,7 @@ def _initial_anode_stoichiometry(
     if len(given) > 1:
         raise InputError(f"give one initial state, not {' and '.join(given)}")
     if not given:
-        return 0.6
+        return defaults.PLANT_SOC0
     (key, value), = given.items()
     if not isinstance(value, Real) or not np.isfinite(value):
         raise InputError(f"{key} must be a finite number, got {value!r}")
@@ -344,7 +344,8 @@ def simulate(
     profile : Profile
         Current profile (positive on discharge), held between samples.
     soc0 : float, optional
-        Initial paper SOC (bulk anode stoichiometry), default 0.6. The cell starts
+        Initial paper SOC (bulk anode stoichiometry), default
+        :data:`socbounds.defaults.PLANT_SOC0`. The cell starts
         at rest (uniform concentrations).
     cell_soc0 : float, optional
         Initial cell SOC (0..1) instead of ``soc0``.

@@ -4,8 +4,11 @@ The observer model drops cathode diffusion: the cathode is at equilibrium with t
 lithium inventory, ``c_ss_p = alpha_r c_ss_n + beta_r`` with
 ``alpha_r = -eps_s_n L_n/(eps_s_p L_p)`` and ``beta_r = n_Li/(eps_s_p L_p A)``.
 The voltage is then a function ``V = h(c_ss_n, I)`` of the anode surface
-concentration alone, strictly increasing in ``c_ss_n`` for every current, so it has
-an inverse ``c_ss_n = phi(V, I)``.
+concentration alone. The paper takes it as strictly increasing for every current; it is
+at rest and on charge, but under discharge it turns back on the flat plateaus (anode
+stoichiometry above about 0.68 at 1C), so ``c_ss_n = phi(V, I)`` is the root the
+bracketed Newton iteration finds and :meth:`ReducedModel.ambiguous` flags where another
+root lies near it (``docs/model.md`` §6.2-6.4).
 
 At zero current ``h`` is the open-circuit voltage; its inverse at the cut-off
 voltages fixes the stoichiometry window behind the user-facing *cell SOC*.
@@ -90,7 +93,7 @@ class ReducedModel:
     # -- output map and its inverse -------------------------------------------------
 
     def h(self, c_ss_n: float | np.ndarray, current: float | np.ndarray) -> np.ndarray:
-        """Reduced-model voltage ``h(c_ss_n, I)`` [V] (paper eq. 10, signs of §3)."""
+        """Reduced-model voltage ``h(c_ss_n, I)`` [V] (paper eq. 10, ``docs/model.md`` §4)."""
         x_n = np.asarray(c_ss_n) / self.cell.c_max_n
         return terminal_voltage(self.cell, x_n, self.cathode_stoichiometry(x_n), current)
 
@@ -117,7 +120,7 @@ class ReducedModel:
         Within ``reach`` (in stoichiometry) of the root, ``h`` must not come back
         below ``V - margin`` on its right nor above ``V + margin`` on its left;
         otherwise the curve crosses ``V`` again nearby. This happens under load on the
-        flat plateaus (x_n above ~0.65). Far roots (a kinetic dip at the very top of
+        flat plateaus (x_n above ~0.67 at 1-5C). Far roots (a kinetic dip at the very top of
         the range) are not flagged: the observer's state cannot jump there.
         """
         c_max = self.cell.c_max_n

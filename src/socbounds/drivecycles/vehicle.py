@@ -246,7 +246,7 @@ def power_breakdown(trace: SpeedTrace, vehicle: VehicleParameters | None = None)
     trace : SpeedTrace
         Speed schedule of ``n`` samples.
     vehicle : VehicleParameters, optional
-        Vehicle; the §9 defaults when omitted.
+        Vehicle; the ``docs/model.md`` §11.2 defaults when omitted.
 
     Returns
     -------
