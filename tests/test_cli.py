@@ -66,6 +66,7 @@ def telemetry(tmp_path_factory: pytest.TempPathFactory) -> Path:
 # -- simulate -----------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_simulate_pulse_csv_and_plot(tmp_path: Path) -> None:
     out, png = tmp_path / "truth.csv", tmp_path / "truth.png"
     result = invoke("simulate", "--profile", "pulse", "--out", out, "--plot", png)
@@ -247,6 +248,7 @@ def _python_m(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120, env=env, check=False)
 
 
+@pytest.mark.slow
 def test_python_m_entry_point(tmp_path: Path) -> None:
     ok = _python_m(tmp_path, "cycles")
     assert ok.returncode == 0, ok.stderr
@@ -257,6 +259,7 @@ def test_python_m_entry_point(tmp_path: Path) -> None:
     assert bad.stdout == ""
 
 
+@pytest.mark.slow
 def test_python_m_bad_telemetry(tmp_path: Path) -> None:
     path = tmp_path / "bad.csv"
     path.write_text("Time [s],Current [A],Voltage [V]\n0,1,3.3\n1,oops,3.3\n")

@@ -21,7 +21,7 @@ from socbounds.studies.mismatch import run_dfn_mismatch
 from socbounds.studies.reporting import summarise_study
 from socbounds.studies.scoring import COMPARED_MODES
 
-pytestmark = pytest.mark.pybamm
+pytestmark = [pytest.mark.pybamm, pytest.mark.slow]
 
 #: PyBaMM's Faraday constant (CODATA); the DFN's lithium balance uses it
 FARADAY_CODATA = 96485.33212

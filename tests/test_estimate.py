@@ -52,6 +52,7 @@ def _assert_batch_equals_stream(est: sb.Estimate, samples: list[sb.EstimateSampl
 # -- batch equals streaming ---------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", MODES)
 def test_batch_equals_streaming(
     cell: sb.CellParameters, measurement: sb.Measurement,
@@ -60,6 +61,7 @@ def test_batch_equals_streaming(
     _assert_batch_equals_stream(estimates[mode], _stream(cell, measurement, soc0=0.3, mode=mode))
 
 
+@pytest.mark.slow
 def test_batch_equals_streaming_uneven_dt_off_nominal(
     cell: sb.CellParameters, uneven: tuple[sb.SimulationResult, sb.Measurement],
 ) -> None:
@@ -289,6 +291,7 @@ def test_bad_measurement(time, voltage, words) -> None:
         assert word in message, message
 
 
+@pytest.mark.slow
 def test_streaming_many_cells_at_once_equals_one_by_one(cell: sb.CellParameters) -> None:
     """A fleet of cells in one observer gives each cell's own estimate."""
     pulse = sb.Profile.pulse(duration=600.0)

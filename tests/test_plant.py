@@ -217,6 +217,7 @@ def test_c10_discharge_delivers_window_capacity():
 # -- initial state -----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None)
 @given(x=st.floats(min_value=0.05, max_value=0.98))
 def test_initial_state_three_ways_agree(x):

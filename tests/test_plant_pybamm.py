@@ -24,7 +24,7 @@ from socbounds.interop.pybamm import (
     step_current_nodes,
 )
 
-pytestmark = pytest.mark.pybamm
+pytestmark = [pytest.mark.pybamm, pytest.mark.slow]
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 UDDS = DATA / "paper-currents" / "UDDSx2.csv"

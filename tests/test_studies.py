@@ -20,6 +20,7 @@ def measured():
     return run_measured(path)
 
 
+@pytest.mark.slow
 def test_measured_study_reports_every_mode(measured) -> None:
     summary = summarise_study(measured)
     assert set(summary["modes"]) == {"paper", "hull", "certified"}
@@ -34,6 +35,7 @@ def test_measured_study_reports_every_mode(measured) -> None:
     assert modes["certified"]["coverage_after_10min"] >= modes["hull"]["coverage_after_10min"]
 
 
+@pytest.mark.slow
 def test_reference_is_coulomb_counting_from_the_rest_voltage(measured) -> None:
     cell = sb.CellParameters.perez2015()
     x0 = measured["initial_paper_soc_from_ocv"]
@@ -50,6 +52,7 @@ def test_measured_study_needs_the_data(tmp_path) -> None:
         run_measured(tmp_path / "missing.csv")
 
 
+@pytest.mark.slow
 def test_study_files(measured, tmp_path) -> None:
     paths = write_study(measured, "measured", tmp_path)
     assert paths["figure"].read_bytes()[:4] == b"\x89PNG"

@@ -20,6 +20,7 @@ def study() -> va.ValidationResult:
     return va.run_validation(trials=4, profile=PULSE, samples=256, seed=3)
 
 
+@pytest.mark.slow
 def test_small_fixed_seed_study_certified_coverage(study: va.ValidationResult) -> None:
     summary = study.summary()
     for mode, m in summary["modes"].items():
@@ -76,6 +77,7 @@ def test_sampled_hull_at_one_eps_is_spanned_by_its_corners(measurement) -> None:
     assert np.all(hi - lo > 0)
 
 
+@pytest.mark.slow
 def test_certified_envelope_contains_the_observer_family(measurement) -> None:
     """Every observer of the certified family (inversion at the scaled current q I)
     lies inside the parametric envelope; runs computed by plain ``estimate`` calls."""
