@@ -1,0 +1,1389 @@
+"""HTML report pages: one self-contained, interactive page per estimate and per study.
+
+A page is a header (the settings and the summary metrics) and sections: linked,
+zoomable plots (plotly), tables and text. It is one file that works offline: the
+plotly.js of the plotly Python package is embedded (gzip-compressed, unpacked by the
+browser), and so are the data.
+
+Long records stay fast by a min/max decimation per display bucket
+(:class:`Buckets`) that keeps the extremes of every band and signal, stated on the
+page: what is drawn contains every sample.
+
+:class:`Report` is the generic builder; :func:`estimate_report`,
+:func:`study_report`, :func:`validation_report` and :func:`fit_report` are the
+ready pages.
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import gzip
+import html
+import inspect
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from socbounds.errors import InputError
+from socbounds.estimation.estimate import Estimate
+from socbounds.estimation.flags import Flag
+from socbounds.estimation.observer import THETA_NAMES
+from socbounds.signals.io import numeric_column, read_csv
+from socbounds.studies.scoring import convergence_metrics
+
+#: display buckets per x axis: a 7-day record at 1 Hz is drawn from two points per
+#: bucket of about 5 minutes
+BUCKETS = 2000
+
+#: how a series is reduced over a bucket: ``value`` keeps its minimum and maximum,
+#: ``lower`` the minimum (a band's lower edge), ``upper`` the maximum
+KINDS = ("value", "lower", "upper")
+
+#: the page's colours
+COLORS = {
+    "soc": "#1f77b4", "reference": "#111111", "voltage": "#d62728", "measured": "#7f7f7f",
+    "current": "#2ca02c", "temperature": "#9467bd", "error": "#1f77b4", "model": "#d62728",
+    "eps": "#1f77b4", "q": "#ff7f0e", "gamma": "#2ca02c", "delta": "#d62728",
+    "paper": "#1f77b4", "hull": "#ff7f0e", "certified": "#2ca02c", "sampled_hull": "#7f7f7f",
+}
+FLAG_COLORS = ("#d62728", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+
+
+# -- decimation --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Buckets:
+    """Equal-width spans of a sorted x axis, the empty ones dropped.
+
+    ``starts[b]:stops[b]`` are the samples of bucket ``b``. A series of no more
+    than ``2 count`` samples is not decimated: every sample is its own bucket.
+    """
+
+    starts: np.ndarray
+    stops: np.ndarray
+    decimated: bool
+    width: float
+
+    @classmethod
+    def over(cls, x: np.ndarray, count: int | None = BUCKETS) -> Buckets:
+        """Buckets of width ``span / count`` over ``x``; ``count=None``: no decimation."""
+        x = np.asarray(x, dtype=float)
+        n = x.size
+        if count is None or n <= 2 * count:
+            index = np.arange(n)
+            return cls(index, index + 1, False, 0.0)
+        if not np.all(np.diff(x) >= 0):
+            raise ValueError("decimation needs a non-decreasing x")
+        edges = np.linspace(x[0], x[-1], count + 1)
+        starts = np.unique(np.searchsorted(x, edges[:-1], side="left"))
+        stops = np.append(starts[1:], n)
+        return cls(starts, stops, True, float(edges[1] - edges[0]))
+
+    def __len__(self) -> int:
+        return int(self.starts.size)
+
+    def x(self, x: np.ndarray) -> np.ndarray:
+        """The drawn x: each bucket's first and last sample (every sample if not decimated)."""
+        x = np.asarray(x, dtype=float)
+        if not self.decimated:
+            return x
+        return np.stack([x[self.starts], x[self.stops - 1]], axis=1).ravel()
+
+    def reduce(self, y: np.ndarray, kind: str = "value") -> np.ndarray:
+        """The drawn values of ``y``: two per bucket, at the x of :meth:`x`.
+
+        ``lower``: the bucket's minimum at both ends; ``upper``: its maximum;
+        ``value``: its minimum and its maximum, in the order they occur. NaN is
+        skipped (a bucket of NaN only stays NaN).
+        """
+        if kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        y = np.asarray(y, dtype=float)
+        if not self.decimated:
+            return y
+        with np.errstate(invalid="ignore"):
+            lo = np.fmin.reduceat(y, self.starts)
+            hi = np.fmax.reduceat(y, self.starts)
+        if kind == "lower":
+            return np.repeat(lo, 2)
+        if kind == "upper":
+            return np.repeat(hi, 2)
+        index = np.arange(y.size)
+        ids = np.repeat(np.arange(len(self)), self.stops - self.starts)
+        at_lo = np.minimum.reduceat(np.where(y == lo[ids], index, y.size), self.starts)
+        at_hi = np.minimum.reduceat(np.where(y == hi[ids], index, y.size), self.starts)
+        low_first = at_lo <= at_hi
+        return np.stack([np.where(low_first, lo, hi), np.where(low_first, hi, lo)], 1).ravel()
+
+    def count(self, mask: np.ndarray) -> np.ndarray:
+        """Per bucket, how many samples ``mask`` marks."""
+        return np.add.reduceat(np.asarray(mask, dtype=np.int64), self.starts)
+
+
+# -- header numbers ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A number in a page's header: its value, its text, and its key in a study's JSON."""
+
+    value: Any
+    text: str
+    key: str | None = None
+
+
+def number(value: float | None, key: str | None = None, fmt: str = "{:.4g}") -> Metric:
+    """A plain number (``None``: not available)."""
+    return Metric(value, "–" if value is None else fmt.format(value), key)
+
+
+def percent(value: float | None, key: str | None = None, digits: int = 2) -> Metric:
+    """A fraction, shown in per cent."""
+    return Metric(value, "–" if value is None else f"{100 * value:.{digits}f} %", key)
+
+
+def duration(value: float | None, key: str | None = None, never: str = "never") -> Metric:
+    """A time in seconds, shown in s, min or h."""
+    if value is None:
+        return Metric(None, never, key)
+    unit, scale = time_unit(abs(float(value)))
+    return Metric(value, f"{value / scale:.4g} {unit}", key)
+
+
+def time_unit(span: float) -> tuple[str, float]:
+    """The display unit of a time axis spanning ``span`` seconds, and its length [s]."""
+    if span <= 600:
+        return "s", 1.0
+    if span <= 6 * 3600:
+        return "min", 60.0
+    return "h", 3600.0
+
+
+def _as_metric(value: Any) -> Metric:
+    if isinstance(value, Metric):
+        return value
+    if value is None or isinstance(value, str):
+        return Metric(value, "–" if value is None else value)
+    if isinstance(value, (list, tuple)):
+        return Metric(list(value), " > ".join(map(str, value)))
+    if isinstance(value, (int, float, np.number)):
+        return number(float(value))
+    return Metric(value, str(value))
+
+
+def _setting_text(value: Any) -> str:
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k} {_setting_text(v)}" for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_setting_text(v) for v in value) + "]"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return "–" if value is None else str(value)
+
+
+# -- figures -------------------------------------------------------------------------------
+
+
+class _Arrays:
+    """Numeric arrays packed once into one gzip blob; traces refer to them by name."""
+
+    def __init__(self) -> None:
+        self.items: dict[str, np.ndarray] = {}
+        self._by_id: dict[tuple[int, str], dict[str, str]] = {}
+
+    def ref(self, values: np.ndarray, dtype: str = "f4") -> dict[str, str]:
+        key = (id(values), dtype)
+        if key not in self._by_id:
+            name = f"a{len(self.items)}"
+            self.items[name] = np.ascontiguousarray(values, dtype="<" + dtype)
+            self._by_id[key] = {"$ref": name}
+        return self._by_id[key]
+
+    def pack(self) -> tuple[dict[str, list[Any]], str]:
+        index: dict[str, list[Any]] = {}
+        chunks, offset = [], 0
+        for name, a in self.items.items():
+            raw = a.tobytes()
+            pad = (-len(raw)) % 8
+            index[name] = [a.dtype.str[1:], offset, int(a.size)]
+            chunks.append(raw + b"\0" * pad)
+            offset += len(raw) + pad
+        return index, _gzip64(b"".join(chunks))
+
+
+def _gzip64(data: bytes) -> str:
+    return base64.b64encode(gzip.compress(data, compresslevel=9, mtime=0)).decode("ascii")
+
+
+@dataclass
+class _Trace:
+    panel: str
+    spec: dict[str, Any]
+    x: np.ndarray | None
+    series: dict[str, tuple[np.ndarray, str]]
+    group: str | None = None
+    counts: np.ndarray | None = None  # flag markers: a mask, reduced to counts per bucket
+
+
+class Panels:
+    """Stacked plots sharing one zoomable x axis (one plotly figure, linked subplots).
+
+    Add panels with :meth:`panel`, then lines, bands and markers to them. Long
+    series are decimated at :meth:`Report.write` by min/max per display bucket
+    (:class:`Buckets`), so that what is drawn contains every sample: a band's lower
+    edge is the lowest lower bound in the bucket and its upper edge the highest
+    upper bound, a line passes through each bucket's minimum and maximum, and a
+    marker is drawn in every bucket where any sample is marked.
+
+    Parameters
+    ----------
+    title : str
+    x : array_like, optional
+        The x shared by the traces that do not give their own (sorted when decimated).
+    x_label : str
+    buckets : int or None
+        Display buckets over the x span; ``None`` draws every sample.
+    note : str
+        A sentence under the title.
+    """
+
+    def __init__(
+        self,
+        title: str,
+        x: Any = None,
+        *,
+        x_label: str = "",
+        buckets: int | None = BUCKETS,
+        note: str = "",
+        height: int | None = None,
+        sample_name: str = "samples",
+    ) -> None:
+        self.title = title
+        self.x = None if x is None else np.asarray(x, dtype=float)
+        self.x_label = x_label
+        self.buckets = buckets
+        self.note = note
+        self.height = height
+        self.sample_name = sample_name
+        self.panels: dict[str, dict[str, Any]] = {}
+        self.traces: list[_Trace] = []
+        self.bars: list[dict[str, Any]] = []
+
+    def panel(self, key: str, y_label: str, *, weight: float = 1.0, title: str = "",
+              y_range: Sequence[float] | None = None, categories: Sequence[str] | None = None
+              ) -> Panels:
+        """A new plot row (top to bottom in the order added); ``weight`` sets its height."""
+        self.panels[key] = {"y_label": y_label, "weight": weight, "title": title,
+                            "y_range": y_range, "categories": categories}
+        return self
+
+    def _x(self, x: Any) -> np.ndarray:
+        if x is not None:
+            return np.asarray(x, dtype=float)
+        if self.x is None:
+            raise ValueError(f"{self.title!r}: a trace without x in panels without a shared x")
+        return self.x
+
+    def _check(self, panel: str) -> None:
+        if panel not in self.panels:
+            raise ValueError(f"no panel {panel!r} (add it with .panel first)")
+
+    def line(self, panel: str, y: Any, *, name: str, x: Any = None, color: str | None = None,
+             width: float = 1.2, dash: str | None = None, kind: str = "value",
+             markers: bool = False, group: str | None = None, legend: bool = True,
+             hover: str | None = None) -> Panels:
+        """A line (``markers=True``: points) of ``y`` over x."""
+        self._check(panel)
+        spec: dict[str, Any] = {"type": "scatter", "name": name, "showlegend": legend,
+                                "mode": "markers" if markers else "lines"}
+        if markers:
+            spec["marker"] = {"size": 5, "color": color}
+        else:
+            spec["line"] = {"width": width, "color": color, "dash": dash}
+        if hover:
+            spec["hovertemplate"] = hover
+        self.traces.append(_Trace(panel, spec, self._x(x), {"y": (np.asarray(y, float), kind)},
+                                  group))
+        return self
+
+    def band(self, panel: str, lower: Any, upper: Any, *, name: str, x: Any = None,
+             color: str = COLORS["soc"], opacity: float = 0.25, group: str | None = None
+             ) -> Panels:
+        """A filled interval from ``lower`` to ``upper``."""
+        self._check(panel)
+        xs = self._x(x)
+        fill = _rgba(color, opacity)
+        edge = {"width": 0.6, "color": _rgba(color, min(1.0, 2.5 * opacity))}
+        self.traces.append(_Trace(panel, {
+            "type": "scatter", "mode": "lines", "name": f"{name} lower", "line": edge,
+            "showlegend": False, "legendgroup": name}, xs,
+            {"y": (np.asarray(lower, float), "lower")}, group))
+        self.traces.append(_Trace(panel, {
+            "type": "scatter", "mode": "lines", "name": name, "line": edge, "fill": "tonexty",
+            "fillcolor": fill, "legendgroup": name}, xs,
+            {"y": (np.asarray(upper, float), "upper")}, group))
+        return self
+
+    def markers(self, panel: str, mask: Any, *, name: str, meaning: str, y: float | str,
+                x: Any = None, color: str = FLAG_COLORS[0], symbol: str = "line-ns-open"
+                ) -> Panels:
+        """Markers where ``mask`` holds, with ``meaning`` on hover (one per bucket)."""
+        self._check(panel)
+        text = html.escape(meaning)
+        spec = {"type": "scatter", "mode": "markers", "name": name,
+                "marker": {"color": color, "symbol": symbol, "size": 12,
+                           "line": {"width": 2, "color": color}},
+                "hovertemplate": f"<b>{html.escape(name)}</b><br>{_wrap(text)}<br>"
+                                 f"%{{text}} {self.sample_name} at %{{x}}<extra></extra>",
+                "y_value": y}
+        self.traces.append(_Trace(panel, spec, self._x(x), {}, None,
+                                  np.asarray(mask, dtype=bool)))
+        return self
+
+    def bar(self, panel: str, categories: Sequence[str], values: Sequence[float | None], *,
+            name: str, color: str | None = None, text: Sequence[str] | None = None) -> Panels:
+        """Bars over categories (a panel of categories, not decimated)."""
+        self._check(panel)
+        self.bars.append({"panel": panel, "type": "bar", "name": name,
+                          "x": list(categories),
+                          "y": [None if v is None else float(v) for v in values],
+                          "marker": {"color": color}, "text": None if text is None
+                          else list(text), "textposition": "auto"})
+        return self
+
+    def hline(self, panel: str, y: float, *, color: str = "#444", dash: str = "dot") -> Panels:
+        """A horizontal reference line across a panel."""
+        self._check(panel)
+        self.panels[panel].setdefault("hlines", []).append((y, color, dash))
+        return self
+
+    # -- build ------------------------------------------------------------------------------
+
+    def decimation_note(self) -> str:
+        sizes = [t.x.size for t in self.traces if t.x is not None]
+        if not sizes:
+            return ""
+        x = max((t.x for t in self.traces if t.x is not None), key=lambda a: a.size)
+        b = Buckets.over(x, self.buckets)
+        if not b.decimated:
+            return f"Every one of the {max(sizes)} {self.sample_name} is drawn."
+        return (
+            f"{x.size} {self.sample_name} drawn in {len(b)} display buckets of at most "
+            f"{b.width:.3g} {self.x_label_unit()} each (min/max decimation): a band's lower "
+            f"edge is the lowest lower bound in its bucket and its upper edge the highest "
+            f"upper bound, a line passes through each bucket's minimum and maximum, and a "
+            f"flag is marked in every bucket where any sample has it. Every sample is inside "
+            f"what is drawn; zooming in shows no detail finer than one bucket (the data file "
+            f"has every sample)."
+        )
+
+    def x_label_unit(self) -> str:
+        label = self.x_label
+        if "[" in label and label.endswith("]"):
+            return label[label.rindex("[") + 1 : -1]
+        return "x units"
+
+    def figure(self, arrays: _Arrays, fig_id: str) -> dict[str, Any]:
+        """The plotly figure (data, layout, config) with arrays as references into ``arrays``."""
+        from plotly.subplots import make_subplots  # type: ignore[import-untyped]
+
+        keys = list(self.panels)
+        rows = len(keys)
+        weights = [self.panels[k]["weight"] for k in keys]
+        titles = [self.panels[k]["title"] for k in keys]
+        fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, row_heights=weights,
+                            vertical_spacing=min(0.06, 0.25 / max(rows, 1)),
+                            subplot_titles=titles if any(titles) else None)
+        layout = fig.to_plotly_json()["layout"]
+        row_of = {k: i + 1 for i, k in enumerate(keys)}
+
+        def axis(kind: str, row: int) -> str:
+            return kind if row == 1 else f"{kind}{row}"
+
+        def legend(row: int) -> str:
+            return "legend" if row == 1 else f"legend{row}"
+
+        buckets: dict[int, Buckets] = {}
+        data: list[dict[str, Any]] = []
+        groups: list[str | None] = []
+        for trace in self.traces:
+            row = row_of[trace.panel]
+            spec = {k: v for k, v in trace.spec.items() if k != "y_value"}
+            spec.update(xaxis=axis("x", row), yaxis=axis("y", row), legend=legend(row))
+            assert trace.x is not None
+            b = buckets.setdefault(id(trace.x), Buckets.over(trace.x, self.buckets))
+            if trace.counts is not None:
+                counts = b.count(trace.counts)
+                keep = np.flatnonzero(counts)
+                if keep.size == 0:
+                    continue
+                spec["x"] = arrays.ref(trace.x[b.starts[keep]], "f8")
+                spec["y"] = [trace.spec["y_value"]] * int(keep.size)
+                spec["text"] = arrays.ref(counts[keep].astype(np.float64), "f8")
+                spec["text"]["list"] = "1"
+            else:
+                spec["x"] = arrays.ref(b.x(trace.x), "f8")
+                for key, (values, kind) in trace.series.items():
+                    if values.shape != trace.x.shape:
+                        raise ValueError(f"{spec['name']!r}: {values.size} values for "
+                                         f"{trace.x.size} x")
+                    spec[key] = arrays.ref(b.reduce(values, kind), "f4")
+            data.append(spec)
+            groups.append(trace.group)
+        for bar in self.bars:
+            row = row_of[bar["panel"]]
+            spec = {k: v for k, v in bar.items() if k != "panel"}
+            spec.update(xaxis=axis("x", row), yaxis=axis("y", row), legend=legend(row))
+            data.append(spec)
+            groups.append(None)
+        shapes = []
+        for k in keys:
+            p, row = self.panels[k], row_of[k]
+            yaxis = layout.setdefault(axis("yaxis", row), {})
+            yaxis.update(title={"text": p["y_label"], "font": {"size": 11}}, automargin=True)
+            if p["y_range"] is not None:
+                yaxis["range"] = list(p["y_range"])
+            if p["categories"] is not None:
+                yaxis.update(type="category", categoryorder="array",
+                             categoryarray=list(p["categories"]), range=[-0.5,
+                             len(p["categories"]) - 0.5], fixedrange=True)
+            for y, color, dash in p.get("hlines", []):
+                shapes.append({"type": "line", "xref": f"{axis('x', row)} domain", "x0": 0,
+                               "x1": 1, "yref": axis("y", row), "y0": y, "y1": y,
+                               "line": {"color": color, "dash": dash, "width": 1}})
+        for row in range(1, rows + 1):  # a legend per panel, at its top right
+            top = layout[axis("yaxis", row)]["domain"][1]
+            layout["legend" if row == 1 else f"legend{row}"] = {
+                "x": 1.0, "xanchor": "right", "y": top, "yanchor": "bottom",
+                "orientation": "h", "bgcolor": "rgba(255,255,255,0.7)", "font": {"size": 11}}
+        for note in layout.get("annotations", []):  # panel titles at the top left
+            note.update(x=0.0, xanchor="left", font={"size": 13})
+        layout[axis("xaxis", rows)]["title"] = {"text": self.x_label}
+        height = self.height or int(120 + sum(170 * w for w in weights))
+        layout.update(
+            template="plotly_white", height=height, margin={"l": 70, "r": 20, "t": 40, "b": 50},
+            hovermode="closest", shapes=shapes,
+            font={"family": "system-ui, sans-serif", "size": 12},
+        )
+        menus = _group_menu(groups)
+        if menus:
+            first = next(g for g in groups if g is not None)
+            for spec, g in zip(data, groups, strict=True):
+                if g is not None:
+                    spec["visible"] = g == first
+            layout["updatemenus"] = menus
+        return {"id": fig_id, "data": data, "layout": layout,
+                "config": {"responsive": True, "displaylogo": False,
+                           "modeBarButtonsToRemove": ["select2d", "lasso2d"]}}
+
+
+def _group_menu(groups: list[str | None]) -> list[dict[str, Any]]:
+    """A dropdown that shows one group of traces at a time (traces without a group stay)."""
+    names = list(dict.fromkeys(g for g in groups if g is not None))
+    if len(names) < 2:
+        return []
+    buttons = [{"label": n, "method": "restyle",
+                "args": [{"visible": [g is None or g == n for g in groups]}]} for n in names]
+    return [{"buttons": buttons, "direction": "down", "x": 1.0, "xanchor": "right", "y": 1.08,
+             "yanchor": "bottom", "showactive": True}]
+
+
+def _rgba(color: str, alpha: float) -> str:
+    c = color.lstrip("#")
+    r, g, b = (int(c[i : i + 2], 16) for i in (0, 2, 4))
+    return f"rgba({r},{g},{b},{alpha:g})"
+
+
+def _wrap(text: str, width: int = 60) -> str:
+    import textwrap
+
+    return "<br>".join(textwrap.wrap(text, width))
+
+
+# -- the page ------------------------------------------------------------------------------
+
+
+class Report:
+    """One self-contained HTML page: a header of settings and metrics, then sections.
+
+    Parameters
+    ----------
+    title : str
+    settings : mapping, optional
+        What produced the result (label -> value), shown in the header.
+    metrics : mapping, optional
+        Summary numbers (label -> number, text or :class:`Metric`), shown in the header.
+    subtitle : str
+        A line under the title.
+
+    Examples
+    --------
+    >>> rep = Report("OCV fit", settings={"cell": "A123"}, metrics={"RMS [mV]": 4.1})
+    >>> p = rep.panels("OCV", x=[0.0, 1.0, 2.0], x_label="Capacity [Ah]", buckets=None)
+    >>> p = p.panel("v", "Voltage [V]").line("v", [3.4, 3.3, 3.2], name="measured")
+    >>> "OCV" in rep.html()
+    True
+    """
+
+    def __init__(self, title: str, settings: Mapping[str, Any] | None = None,
+                 metrics: Mapping[str, Any] | None = None, *, subtitle: str = "") -> None:
+        self.title = title
+        self.settings = dict(settings or {})
+        self.metrics = {k: _as_metric(v) for k, v in (metrics or {}).items()}
+        self.subtitle = subtitle
+        self.sections: list[tuple[str, Any]] = []
+
+    def panels(self, title: str, x: Any = None, **options: Any) -> Panels:
+        """Add a figure of stacked, linked panels (see :class:`Panels`) and return it."""
+        panels = Panels(title, x, **options)
+        self.sections.append(("panels", panels))
+        return panels
+
+    def table(self, title: str, frame: pd.DataFrame | Sequence[Mapping[str, Any]], *,
+              note: str = "", formats: Mapping[str, str] | None = None) -> Report:
+        """Add a table (a DataFrame, or rows as mappings); ``formats``: column -> format."""
+        frame = frame if isinstance(frame, pd.DataFrame) else pd.DataFrame(list(frame))
+        self.sections.append(("table", (title, frame, note, dict(formats or {}))))
+        return self
+
+    def text(self, title: str, paragraphs: str | Sequence[str]) -> Report:
+        """Add a section of text (plain, escaped)."""
+        items = [paragraphs] if isinstance(paragraphs, str) else list(paragraphs)
+        self.sections.append(("text", (title, items)))
+        return self
+
+    def html(self) -> str:
+        """The page."""
+        arrays = _Arrays()
+        figures: list[dict[str, Any]] = []
+        body: list[str] = []
+        for kind, item in self.sections:
+            if kind == "panels":
+                fig_id = f"fig{len(figures)}"
+                figures.append(item.figure(arrays, fig_id))
+                note = " ".join(s for s in (item.note, item.decimation_note()) if s)
+                body.append(f'<section><h2>{_e(item.title)}</h2><p class="note">{_e(note)}'
+                            f'</p><div class="plot" id="{fig_id}"></div></section>')
+            elif kind == "table":
+                body.append(_table_html(*item))
+            else:
+                title, items = item
+                body.append(f"<section><h2>{_e(title)}</h2>"
+                            + "".join(f"<p>{_e(p)}</p>" for p in items) + "</section>")
+        index, blob = arrays.pack()
+        payload = json.dumps({"figures": figures, "arrays": index, "blob": blob},
+                             separators=(",", ":"), allow_nan=False, default=_json_default)
+        return _PAGE.format(
+            title=_e(self.title), subtitle=_e(self.subtitle), header=self._header(),
+            body="\n".join(body), plotly=_plotly_js(), plotly_version=_plotly_version(),
+            payload=payload.replace("</", "<\\/"), loader=_LOADER,
+            made=_e(_made()),
+        )
+
+    def write(self, path: str | Path) -> Path:
+        """Write the page to ``path`` (folders are created)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(self.html(), encoding="utf-8")
+        return path
+
+    def _header(self) -> str:
+        parts = []
+        if self.settings:
+            rows = "".join(f'<tr><th>{_e(k)}</th><td data-key="{_e(k)}">{_e(_setting_text(v))}'
+                           f"</td></tr>" for k, v in self.settings.items())
+            parts.append(f'<table class="settings"><caption>Settings</caption>{rows}</table>')
+        if self.metrics:
+            rows = "".join(
+                f'<tr><th>{_e(label)}</th><td class="metric" data-label="{_e(label)}"'
+                f'{_key_attr(m)} data-value="{_e(json.dumps(m.value, default=_json_default))}">'
+                f"{_e(m.text)}</td></tr>" for label, m in self.metrics.items())
+            parts.append(f'<table class="metrics"><caption>Summary</caption>{rows}</table>')
+        return "".join(parts)
+
+
+def _key_attr(m: Metric) -> str:
+    return "" if m.key is None else f' data-key="{_e(m.key)}"'
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def _table_html(title: str, frame: pd.DataFrame, note: str, formats: dict[str, str]) -> str:
+    head = "".join(f"<th>{_e(str(c))}</th>" for c in frame.columns)
+    rows = []
+    for _, row in frame.iterrows():
+        cells = []
+        for c in frame.columns:
+            v = row[c]
+            if isinstance(v, float) and np.isnan(v):
+                text = "–"
+            elif c in formats and v is not None:
+                text = formats[c].format(v)
+            elif isinstance(v, float):
+                text = f"{v:.4g}"
+            else:
+                text = _setting_text(v)
+            cells.append(f"<td>{_e(text)}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    note_html = f'<p class="note">{_e(note)}</p>' if note else ""
+    return (f"<section><h2>{_e(title)}</h2>{note_html}<table class=\"data\"><thead><tr>{head}"
+            f"</tr></thead><tbody>{''.join(rows)}</tbody></table></section>")
+
+
+def _e(text: str) -> str:
+    return html.escape(str(text), quote=True)
+
+
+def _plotly_js() -> str:
+    """plotly.js from the plotly Python package, gzipped and base64-encoded (cached)."""
+    global _PLOTLY_CACHE
+    if _PLOTLY_CACHE is None:
+        from plotly.offline import get_plotlyjs  # type: ignore[import-untyped]
+
+        _PLOTLY_CACHE = _gzip64(get_plotlyjs().encode("utf-8"))
+    return _PLOTLY_CACHE
+
+
+_PLOTLY_CACHE: str | None = None
+
+
+def _plotly_version() -> str:
+    from plotly.offline import get_plotlyjs_version  # type: ignore[import-untyped]
+
+    return str(get_plotlyjs_version())
+
+
+def _made() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        v = version("socbounds")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree
+        v = "dev"
+    return f"socbounds {v}"
+
+
+_LOADER = """
+(async function () {
+  const status = document.getElementById('status');
+  async function gunzip(b64) {
+    const packed = await fetch('data:application/octet-stream;base64,' + b64);
+    const stream = packed.body.pipeThrough(new DecompressionStream('gzip'));
+    return new Uint8Array(await new Response(stream).arrayBuffer());
+  }
+  try {
+    if (typeof DecompressionStream === 'undefined') {
+      throw new Error('this browser has no DecompressionStream (needs Chrome 80, ' +
+                      'Firefox 113, Safari 16.4 or newer)');
+    }
+    const code = new TextDecoder().decode(await gunzip(
+      document.getElementById('plotly-js').textContent));
+    const script = document.createElement('script');
+    script.textContent = code;
+    document.head.appendChild(script);
+    const payload = JSON.parse(document.getElementById('payload').textContent);
+    const buffer = (await gunzip(payload.blob)).buffer;
+    const arrays = {};
+    for (const [name, [dtype, offset, length]] of Object.entries(payload.arrays)) {
+      arrays[name] = dtype === 'f8' ? new Float64Array(buffer, offset, length)
+                                    : new Float32Array(buffer, offset, length);
+    }
+    function resolve(value) {
+      if (Array.isArray(value)) return value.map(resolve);
+      if (value && typeof value === 'object') {
+        if (typeof value.$ref === 'string') {
+          const a = arrays[value.$ref];
+          return value.list ? Array.from(a) : a;
+        }
+        const out = {};
+        for (const [k, v] of Object.entries(value)) out[k] = resolve(v);
+        return out;
+      }
+      return value;
+    }
+    const drawn = [];
+    for (const fig of payload.figures) {
+      drawn.push(await Plotly.newPlot(fig.id, resolve(fig.data), resolve(fig.layout),
+                                      fig.config));
+    }
+    status.remove();
+    window.socboundsReport = {ready: true, figures: drawn.length, ms: performance.now()};
+  } catch (err) {
+    status.textContent = 'The plots could not be drawn: ' + err.message;
+    status.className = 'error';
+    window.socboundsReport = {ready: false, error: String(err)};
+    throw err;
+  }
+})();
+"""
+
+_PAGE = """<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>{title}</title>
+<style>
+body {{ font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0 auto;
+       max-width: 1400px; padding: 12px 24px; color: #222; }}
+h1 {{ font-size: 1.4em; margin: 0.3em 0 0.1em; }}
+h2 {{ font-size: 1.1em; margin: 1.2em 0 0.2em; }}
+.sub {{ color: #555; margin: 0 0 0.6em; }}
+header .cards {{ display: flex; flex-wrap: wrap; gap: 24px; align-items: flex-start; }}
+table {{ border-collapse: collapse; font-size: 0.9em; }}
+caption {{ text-align: left; font-weight: 600; padding-bottom: 4px; }}
+th, td {{ padding: 2px 10px 2px 0; text-align: left; vertical-align: top; }}
+th {{ color: #555; font-weight: normal; }}
+td.metric {{ font-weight: 600; font-variant-numeric: tabular-nums; }}
+table.data th {{ border-bottom: 1px solid #bbb; font-weight: 600; color: #222; }}
+table.data td {{ border-bottom: 1px solid #eee; font-variant-numeric: tabular-nums; }}
+.note {{ color: #555; font-size: 0.85em; margin: 0.2em 0 0.4em; max-width: 110ch; }}
+#status {{ color: #555; }} #status.error {{ color: #b00; font-weight: 600; }}
+footer {{ color: #777; font-size: 0.8em; margin-top: 2em; }}
+</style>
+</head>
+<body>
+<header><h1>{title}</h1><p class="sub">{subtitle}</p><div class="cards">{header}</div></header>
+<p id="status">Drawing the plots&hellip;</p>
+<noscript><p class="error">The plots need JavaScript.</p></noscript>
+<main>
+{body}
+</main>
+<footer>Made by {made}; plots by plotly.js {plotly_version}, embedded (works offline).</footer>
+<script id="plotly-js" type="application/octet-stream">{plotly}</script>
+<script id="payload" type="application/json">{payload}</script>
+<script>{loader}</script>
+</body>
+</html>
+"""
+
+
+# -- reading an estimate back --------------------------------------------------------------
+
+#: columns :meth:`Estimate.to_frame` writes that a report needs
+REQUIRED_COLUMNS = (
+    "Time [s]", "Current [A]", "Measured voltage [V]", "Paper SOC", "Paper SOC lower",
+    "Paper SOC upper", "Cell SOC", "Cell SOC lower", "Cell SOC upper", "Voltage [V]",
+    "Voltage lower [V]", "Voltage upper [V]", "Flags",
+)
+#: a reference or true SOC in an estimate file, per SOC kind (``soc="paper"`` or ``"cell"``)
+REFERENCE_COLUMNS = {
+    "paper": ("True paper SOC", "Reference paper SOC"),
+    "cell": ("True cell SOC", "Reference cell SOC"),
+}
+#: the SOC columns of a truth file (``socbounds simulate``), per SOC kind
+TRUTH_COLUMNS = {"paper": "Paper SOC", "cell": "Cell SOC"}
+#: key of the settings an estimate file carries (``DataFrame.attrs``, kept by Parquet)
+SETTINGS_ATTR = "socbounds"
+
+
+def read_table(path: str | Path) -> pd.DataFrame:
+    """A CSV or Parquet table (by its suffix); any failure is an :class:`InputError`."""
+    path = Path(path)
+    if path.suffix.lower() not in (".parquet", ".pq"):
+        return read_csv(path)
+    if not path.is_file():
+        raise InputError(f"no such file: {path}")
+    try:
+        frame = pd.read_parquet(path)
+    except Exception as exc:  # pyarrow raises many types for a bad file
+        raise InputError(f"cannot read {path} as Parquet: {str(exc).splitlines()[0]}") from None
+    if frame.empty:
+        raise InputError(f"{path} has no data rows")
+    return frame
+
+
+def read_estimate(path: str | Path) -> pd.DataFrame:
+    """An estimate written by ``socbounds estimate`` (CSV or Parquet), checked."""
+    frame = read_table(path)
+    check_estimate_frame(frame, path)
+    return frame
+
+
+def check_estimate_frame(frame: pd.DataFrame, source: str | Path = "estimate") -> None:
+    """Raise :class:`InputError` unless ``frame`` has the columns of an estimate, numeric."""
+    missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
+    if missing:
+        raise InputError(
+            f"{source}: not an estimate written by `socbounds estimate` (no column "
+            f"{missing[0]!r})"
+        )
+    for column in (*REQUIRED_COLUMNS, *_sensitivity_columns(frame)):
+        numeric_column(frame, column, source)
+    time = frame["Time [s]"].to_numpy(dtype=float)
+    if time.size > 1 and not np.all(np.diff(time) > 0):
+        raise InputError(f"{source}: 'Time [s]' is not strictly increasing")
+
+
+def _sensitivity_columns(frame: pd.DataFrame) -> list[str]:
+    return [f"dSOC/d{n}" for n in THETA_NAMES if f"dSOC/d{n}" in frame.columns]
+
+
+def estimate_from_frame(frame: pd.DataFrame) -> Estimate:
+    """The :class:`Estimate` a frame of :meth:`Estimate.to_frame` holds (no concentrations).
+
+    Settings the frame carries in ``attrs["socbounds"]`` (``mode``, ``lambda``) are
+    restored; the concentration profiles are not in the file and stay empty.
+    """
+    check_estimate_frame(frame)
+    col = {c: frame[c].to_numpy(dtype=float) for c in frame.columns
+           if c in REQUIRED_COLUMNS or c.startswith(("dSOC/d", "Negative particle surface"))}
+    n = col["Time [s]"].size
+    surface = "Negative particle surface stoichiometry"
+    nan = np.full(n, np.nan)
+    meta = frame.attrs.get(SETTINGS_ATTR, {})
+    return Estimate(
+        time=col["Time [s]"], current=col["Current [A]"],
+        measured_voltage=col["Measured voltage [V]"],
+        soc=col["Paper SOC"], soc_lower=col["Paper SOC lower"], soc_upper=col["Paper SOC upper"],
+        cell_soc=col["Cell SOC"], cell_soc_lower=col["Cell SOC lower"],
+        cell_soc_upper=col["Cell SOC upper"], voltage=col["Voltage [V]"],
+        voltage_lower=col["Voltage lower [V]"], voltage_upper=col["Voltage upper [V]"],
+        x_surf=col.get(surface, nan), x_surf_lower=col.get(surface + " lower", nan),
+        x_surf_upper=col.get(surface + " upper", nan),
+        sensitivity={n_: col.get(f"dSOC/d{n_}", np.zeros(n)) for n_ in THETA_NAMES},
+        flags=col["Flags"].astype(np.int64), concentration=np.empty((n, 0)),
+        radius=np.empty(0), mode=str(meta.get("mode", "paper")),
+        lam=float(meta.get("lambda", np.nan)),
+    )
+
+
+def estimate_settings(est: Estimate, cell: str | None = None, **extra: Any) -> dict[str, Any]:
+    """The settings of an estimate, for a page's header and an estimate file's ``attrs``."""
+    settings: dict[str, Any] = {}
+    if cell is not None:
+        settings["cell"] = cell
+    settings.update(mode=est.mode, uncertainty=est.bounds.to_dict(), **{"lambda": est.lam},
+                    n_radial=int(est.radius.size))
+    settings.update(extra)
+    return settings
+
+
+def _reference(
+    reference: Any, time: np.ndarray, soc: str, frame: pd.DataFrame | None
+) -> np.ndarray | None:
+    """The reference SOC per sample of the estimate, or None."""
+    if reference is None:
+        if frame is None:
+            return None
+        for column in REFERENCE_COLUMNS[soc]:
+            if column in frame.columns:
+                return numeric_column(frame, column, "estimate")
+        return None
+    if isinstance(reference, (str, Path)):
+        reference = read_table(reference)
+    if isinstance(reference, pd.DataFrame):
+        column = TRUTH_COLUMNS[soc]
+        if column not in reference.columns:
+            column = next((c for c in REFERENCE_COLUMNS[soc] if c in reference.columns), column)
+        if column not in reference.columns or "Time [s]" not in reference.columns:
+            raise InputError(f"the reference has no 'Time [s]' and {TRUTH_COLUMNS[soc]!r} "
+                             f"columns (columns: {list(reference.columns)})")
+        t_ref = numeric_column(reference, "Time [s]", "reference")
+        values = numeric_column(reference, column, "reference")
+        if t_ref.size == time.size and np.allclose(t_ref, time, rtol=0, atol=1e-6):
+            return values
+        if time[0] < t_ref[0] - 1e-6 or time[-1] > t_ref[-1] + 1e-6:
+            raise InputError(
+                f"the reference covers {t_ref[0]:g}..{t_ref[-1]:g} s, the estimate "
+                f"{time[0]:g}..{time[-1]:g} s"
+            )
+        return np.interp(time, t_ref, values)
+    values = np.asarray(reference, dtype=float)
+    if values.shape != time.shape:
+        raise InputError(f"the reference has {values.size} samples, the estimate {time.size}")
+    if not np.all(np.isfinite(values)):
+        raise InputError("the reference SOC is not finite everywhere")
+    return values
+
+
+def _soc_view(est: Estimate, soc: str) -> Estimate:
+    """``est`` with the chosen SOC (paper or cell) in its ``soc`` fields."""
+    if soc == "paper":
+        return est
+    return dataclasses.replace(est, soc=est.cell_soc, soc_lower=est.cell_soc_lower,
+                               soc_upper=est.cell_soc_upper)
+
+
+def score(est: Estimate, reference: np.ndarray, soc: str = "paper") -> dict[str, Any]:
+    """The study metrics of an estimate against a reference: :func:`convergence_metrics`."""
+    return convergence_metrics(est.time, reference, _soc_view(est, soc))
+
+
+# -- flags -----------------------------------------------------------------------------
+
+
+def flag_meanings() -> dict[Flag, str]:
+    """Each :class:`Flag`'s meaning: the ``#:`` comment above it in its source.
+
+    (Read from the source, the one place the meanings are written; a flag without
+    one falls back to its name.)
+    """
+    text: dict[str, str] = {}
+    try:
+        source = inspect.getsource(Flag)
+    except (OSError, TypeError):  # pragma: no cover - no source (frozen install)
+        source = ""
+    pending: list[str] = []
+    for raw in source.splitlines():
+        line = raw.strip()
+        if line.startswith("#:"):
+            pending.append(line[2:].strip())
+            continue
+        name = line.split("=", 1)[0].strip() if "=" in line else ""
+        if name in Flag.__members__ and pending:
+            text[name] = " ".join(pending)
+        pending = []
+    return {flag: text.get(flag.name or "", (flag.name or "").replace("_", " ").lower())
+            for flag in Flag}
+
+
+def _add_flags(panels: Panels, panel: str, flags: np.ndarray) -> list[str]:
+    names = []
+    for k, (flag, meaning) in enumerate(flag_meanings().items()):
+        name = flag.name or str(int(flag))
+        names.append(name)
+        panels.markers(panel, (flags & int(flag)) != 0, name=name, meaning=meaning, y=name,
+                       color=FLAG_COLORS[k % len(FLAG_COLORS)])
+    return names
+
+
+# -- pages -----------------------------------------------------------------------------
+
+
+def _time_axis(time: np.ndarray) -> tuple[np.ndarray, str]:
+    unit, scale = time_unit(float(time[-1] - time[0]) if time.size else 0.0)
+    return (time - time[0]) / scale, f"Time [{unit}]"
+
+
+def estimate_metrics(scored: Mapping[str, Any] | None, est: Estimate, soc: str = "paper"
+                     ) -> dict[str, Metric]:
+    """The header numbers: scored metrics (study JSON keys) or, without, the estimate's own."""
+    label = "paper" if soc == "paper" else "cell"
+    out: dict[str, Metric] = {}
+    if scored is not None:
+        out["reference inside the interval (after first within 1 %)"] = percent(
+            scored.get("coverage"), "coverage")
+        if "coverage_after_10min" in scored:
+            out["reference inside the interval after 10 min"] = percent(
+                scored["coverage_after_10min"], "coverage_after_10min")
+        out["mean interval width (after first within 1 %)"] = percent(
+            scored.get("mean_width_after"), "mean_width_after")
+        out["RMS SOC error (after first within 1 %)"] = percent(
+            scored.get("soc_rmse_after"), "soc_rmse_after")
+        if "rmse_after_10min" in scored:
+            out["RMS SOC error after 10 min"] = percent(scored["rmse_after_10min"],
+                                                         "rmse_after_10min")
+        out["time to converge (SOC first within 1 %)"] = duration(
+            scored.get("soc_within_1pct_s"), "soc_within_1pct_s")
+        out["SOC stays within 1 % from"] = duration(
+            scored.get("soc_settled_1pct_s"), "soc_settled_1pct_s")
+        out["voltage first within 3 mV"] = duration(
+            scored.get("voltage_within_3mV_s"), "voltage_within_3mV_s")
+        if "rank" in scored:
+            out["sensitivity order"] = Metric(list(scored["rank"]),
+                                              " > ".join(scored["rank"]), "rank")
+        return out
+    view = _soc_view(est, soc)
+    out[f"mean interval width ({label} SOC)"] = percent(
+        float(np.mean(view.soc_upper - view.soc_lower)))
+    out[f"final {label} SOC"] = Metric(float(view.soc[-1]),
+                                       f"{view.soc[-1]:.4f} in [{view.soc_lower[-1]:.4f}, "
+                                       f"{view.soc_upper[-1]:.4f}]")
+    flagged = int(np.count_nonzero(est.flags))
+    out["flagged samples"] = Metric(flagged, f"{flagged} of {len(est)}")
+    ranking = est.ranking()
+    out["sensitivity order"] = Metric(list(ranking.index), " > ".join(ranking.index))
+    return out
+
+
+def add_estimate_panels(
+    rep: Report,
+    est: Estimate,
+    reference: np.ndarray | None = None,
+    *,
+    soc: str = "paper",
+    reference_name: str = "reference",
+    temperature: tuple[str, np.ndarray] | None = None,
+    buckets: int | None = BUCKETS,
+    title: str = "Time series",
+) -> Panels:
+    """The linked time panels of an estimate: SOC and its error, voltage, current,
+    temperature, sensitivities and flags."""
+    x, x_label = _time_axis(est.time)
+    view = _soc_view(est, soc)
+    which = "Paper SOC (bulk anode stoichiometry)" if soc == "paper" else "Cell SOC"
+    p = rep.panels(title, x, x_label=x_label, buckets=buckets)
+    p.panel("soc", f"{which.split(' (')[0]} [-]", weight=2.0, title=which)
+    if reference is not None:
+        p.panel("error", "SOC error [-]", title=f"Error: estimate − {reference_name}")
+    p.panel("voltage", "Voltage [V]", weight=1.5, title="Voltage: measured, estimated, bounds",
+            y_range=_voltage_range(est))
+    p.panel("current", "Current [A]", title="Current (positive on discharge)")
+    if temperature is not None:
+        p.panel("temperature", temperature[0], title="Temperature")
+    p.panel("sens", "dSOC/dθ [-]", title="Sensitivities dSOC/dθ")
+    p.panel("flags", "", weight=0.5, title="Flags (hover for their meaning)",
+            categories=[f.name or "" for f in Flag])
+    p.band("soc", view.soc_lower, view.soc_upper, name=f"interval ({est.mode})")
+    p.line("soc", view.soc, name="estimate", color=COLORS["soc"])
+    if reference is not None:
+        p.line("soc", reference, name=reference_name, color=COLORS["reference"], width=1.4)
+        p.band("error", view.soc_lower - reference, view.soc_upper - reference,
+               name="interval − " + reference_name, color=COLORS["error"])
+        p.line("error", view.soc - reference, name="error", color=COLORS["error"],
+               legend=False)
+        p.hline("error", 0.0)
+    p.line("voltage", est.measured_voltage, name="measured voltage", color=COLORS["measured"],
+           width=0.8)
+    p.band("voltage", est.voltage_lower, est.voltage_upper, name="voltage bounds",
+           color=COLORS["voltage"], opacity=0.2)
+    p.line("voltage", est.voltage, name="estimated voltage", color=COLORS["voltage"])
+    p.line("current", est.current, name="current", color=COLORS["current"], legend=False)
+    if temperature is not None:
+        p.line("temperature", temperature[1], name="temperature", color=COLORS["temperature"],
+               legend=False)
+    for name in THETA_NAMES:
+        p.line("sens", est.sensitivity[name], name=f"dSOC/d{_SYMBOLS[name]}", color=COLORS[name])
+    _add_flags(p, "flags", np.asarray(est.flags, dtype=np.int64))
+    return p
+
+
+_SYMBOLS = {"eps": "ε", "q": "q", "gamma": "γ", "delta": "δ"}
+
+
+def _voltage_range(est: Estimate) -> list[float]:
+    """The initial voltage axis: the measured and estimated voltage (the bounds are wide
+    while the observer starts up; double-click autoscales to everything)."""
+    values = np.concatenate([est.measured_voltage, est.voltage])
+    lo, hi = np.percentile(values[np.isfinite(values)], [0.1, 99.9])
+    pad = 0.1 * (hi - lo) + 0.01
+    return [float(lo - pad), float(hi + pad)]
+
+
+def _temperature(frame: pd.DataFrame | None) -> tuple[str, np.ndarray] | None:
+    if frame is None:
+        return None
+    for column in frame.columns:
+        if "temperature" in str(column).lower():
+            return str(column), numeric_column(frame, column, "estimate")
+    return None
+
+
+def estimate_report(
+    result: Estimate | pd.DataFrame,
+    reference: Any = None,
+    *,
+    title: str | None = None,
+    settings: Mapping[str, Any] | None = None,
+    metrics: Mapping[str, Any] | None = None,
+    soc: str = "paper",
+    reference_name: str = "reference",
+    buckets: int | None = BUCKETS,
+    source: str = "",
+) -> Report:
+    """The page of one estimate: settings, summary metrics and linked time panels.
+
+    Parameters
+    ----------
+    result : Estimate or DataFrame
+        An estimate, or the table :meth:`Estimate.to_frame` wrote (``socbounds estimate``).
+    reference : array, DataFrame, path or None
+        The true or reference SOC (of the kind ``soc``): per sample, or a table with
+        ``Time [s]`` and ``Paper SOC`` / ``Cell SOC`` (a ``socbounds simulate`` file),
+        interpolated to the estimate's times. Without one, a column of
+        :data:`REFERENCE_COLUMNS` in the frame is used when present.
+    settings : mapping, optional
+        Header settings; default those of the estimate (and of the frame's ``attrs``).
+    metrics : mapping, optional
+        The scored metrics (the keys of :func:`convergence_metrics`, as in a study's JSON)
+        when already computed; else computed here by :func:`score` when there is a reference.
+    soc : {"paper", "cell"}
+        Which SOC to show and score.
+    buckets : int or None
+        Display buckets of the min/max decimation (None: draw every sample).
+    """
+    if soc not in TRUTH_COLUMNS:
+        raise InputError(f"soc must be 'paper' or 'cell', got {soc!r}")
+    frame = result if isinstance(result, pd.DataFrame) else None
+    est = estimate_from_frame(frame) if frame is not None else result
+    if not isinstance(est, Estimate):
+        raise InputError(f"an estimate report needs an Estimate or its frame, got "
+                         f"{type(result).__name__}")
+    ref = _reference(reference, est.time, soc, frame)
+    if settings is None:
+        base = dict(frame.attrs.get(SETTINGS_ATTR, {})) if frame is not None else {}
+        settings = base or (estimate_settings(est) if frame is None else
+                            {"settings": "not recorded in the file (CSV carries none; write "
+                                         "Parquet, or use `socbounds estimate --report`)"})
+    settings = {**dict(settings), "samples": len(est),
+                "duration": duration(float(est.time[-1] - est.time[0])).text}
+    if source:
+        settings["source"] = source
+    if metrics is None and ref is not None:
+        metrics = score(est, ref, soc)
+    rep = Report(title or f"Interval SOC estimate: {est.name}", settings,
+                 estimate_metrics(metrics, est, soc),
+                 subtitle=("Scored against the " + reference_name) if metrics else
+                 "No reference SOC: the header shows the estimate's own numbers")
+    add_estimate_panels(rep, est, ref, soc=soc, reference_name=reference_name,
+                        temperature=_temperature(frame), buckets=buckets)
+    return rep
+
+
+def study_report(study: Any, name: str | None = None, *, buckets: int | None = BUCKETS
+                 ) -> Report:
+    """The page of one ``reproduce`` output.
+
+    Parameters
+    ----------
+    study : Experiment, dict or RankingResult
+        A paper experiment (:func:`socbounds.studies.paper.run_experiment`), a mode
+        comparison against a reference (``run_measured``, ``run_dfn_mismatch``: a dict
+        with ``results`` per mode), or the sensitivity ranking (``run_ranking``).
+    name : str, optional
+        The study's name (``measured``, ``mismatch``); used in the title.
+    """
+    from socbounds.studies.paper import Experiment
+    from socbounds.studies.ranking import RankingResult
+
+    if isinstance(study, Experiment):
+        settings = dict(study.metrics.get("settings", {}))
+        return estimate_report(
+            study.estimate, study.truth.soc, title=f"Reproduction: {study.name}",
+            settings=settings, metrics=study.metrics, reference_name="true SOC (plant)",
+            buckets=buckets, source=study.source)
+    if isinstance(study, RankingResult):
+        return ranking_report(study.to_json())
+    if isinstance(study, Mapping) and "results" in study:
+        return modes_report(study, name or "study", buckets=buckets)
+    raise InputError(f"no report page for a {type(study).__name__}")
+
+
+def modes_report(study: Mapping[str, Any], name: str, *, buckets: int | None = BUCKETS
+                 ) -> Report:
+    """One estimate per interval mode against a reference (the measured and DFN studies)."""
+    from socbounds.studies.reporting import STUDY_TITLES, summarise_study
+
+    summary = summarise_study(dict(study))
+    metrics: dict[str, Metric] = {}
+    for mode, m in summary["modes"].items():
+        metrics[f"{mode}: reference inside after 10 min"] = percent(
+            m["coverage_after_10min"], f"modes.{mode}.coverage_after_10min")
+        metrics[f"{mode}: RMS SOC error after 10 min"] = percent(
+            m["rmse_after_10min"], f"modes.{mode}.rmse_after_10min")
+        metrics[f"{mode}: mean width"] = percent(m["mean_width_after"],
+                                                 f"modes.{mode}.mean_width_after")
+        metrics[f"{mode}: SOC first within 1 %"] = duration(
+            m["soc_within_1pct_s"], f"modes.{mode}.soc_within_1pct_s")
+    settings = {k: v for k, v in summary.items() if k != "modes"}
+    rep = Report(STUDY_TITLES.get(name, name), settings, metrics,
+                 subtitle="Each interval mode against the reference SOC")
+    time = np.asarray(study["time"], dtype=float)
+    truth = np.asarray(study["truth"], dtype=float)
+    x, x_label = _time_axis(time)
+    p = rep.panels("SOC per mode", x, x_label=x_label, buckets=buckets)
+    results = study["results"]
+    for mode in results:
+        p.panel(mode, "Paper SOC [-]", weight=1.5, title=f"{mode} mode")
+    p.panel("error", "SOC error [-]", title="Error: estimate − reference, per mode")
+    first = next(iter(results.values()))["estimate"]
+    p.panel("voltage", "Voltage [V]", weight=1.2, title="Voltage")
+    p.panel("current", "Current [A]", title="Current (positive on discharge)")
+    p.panel("flags", "", weight=0.5, title=f"Flags of the {next(iter(results))} mode",
+            categories=[f.name or "" for f in Flag])
+    for mode, r in results.items():
+        est = r["estimate"]
+        p.band(mode, est.soc_lower, est.soc_upper, name=f"interval ({mode})",
+               color=COLORS.get(mode, COLORS["soc"]))
+        p.line(mode, est.soc, name=f"estimate ({mode})", color=COLORS.get(mode, COLORS["soc"]))
+        p.line(mode, truth, name="reference", color=COLORS["reference"], legend=mode == first.mode)
+        p.line("error", est.soc - truth, name=f"error ({mode})",
+               color=COLORS.get(mode, COLORS["soc"]))
+    p.hline("error", 0.0)
+    p.line("voltage", first.measured_voltage, name="measured voltage", color=COLORS["measured"],
+           width=0.8)
+    p.line("voltage", first.voltage, name="estimated voltage", color=COLORS["voltage"])
+    p.line("current", first.current, name="current", color=COLORS["current"], legend=False)
+    _add_flags(p, "flags", np.asarray(first.flags, dtype=np.int64))
+    rep.table("Per mode", pd.DataFrame([
+        {"mode": mode, **{k: m.get(k) for k in (
+            "coverage_after_10min", "rmse_after_10min", "mean_width_after", "coverage",
+            "soc_within_1pct_s")}} for mode, m in summary["modes"].items()]),
+        formats={"coverage_after_10min": "{:.2%}", "rmse_after_10min": "{:.2%}",
+                 "mean_width_after": "{:.2%}", "coverage": "{:.2%}",
+                 "soc_within_1pct_s": "{:.0f} s"})
+    return rep
+
+
+def ranking_report(ranking: Mapping[str, Any]) -> Report:
+    """The sensitivity ranking over the cycles (the JSON of ``write_ranking``)."""
+    cycles = ranking["cycles"]
+    metrics = {"mean order": Metric(list(ranking["order"]), " > ".join(ranking["order"]),
+                                    "order"),
+               "paper's order": " > ".join(ranking.get("paper_order", [])),
+               "gamma first on every cycle": str(ranking.get("gamma_first_on_every_cycle"))}
+    rep = Report("Sensitivity ranking over drive cycles",
+                 {"source": ranking.get("source", ""), "mode": ranking.get("mode", ""),
+                  "variable": ranking.get("sensitivity_variable", ""),
+                  "normalisation": ranking.get("normalisation", "")}, metrics)
+    p = rep.panels("Normalised S_rank per parameter", buckets=None, height=420)
+    p.panel("rank", "normalised S_rank [-]")
+    labels = [_SYMBOLS[n] for n in THETA_NAMES]
+    for k, (cycle, c) in enumerate(cycles.items()):
+        p.bar("rank", labels, [c["normalised"][n] for n in THETA_NAMES], name=cycle,
+              color=FLAG_COLORS[k % len(FLAG_COLORS)])
+    p.bar("rank", labels, [ranking["mean_normalised"][n] for n in THETA_NAMES],
+          name="mean", color="#333333")
+    rep.table("Per cycle", pd.DataFrame([
+        {"cycle": cycle, "order": " > ".join(c["order"]), "duration [s]": c["duration_s"],
+         **{f"S_rank {n}": c["S_rank"][n] for n in THETA_NAMES}}
+        for cycle, c in cycles.items()]))
+    return rep
+
+
+def validation_report(result: Mapping[str, Any]) -> Report:
+    """The coverage study's page from its JSON (``validation.json``: settings, summary, trials).
+
+    Coverage and width per mode (pooled and per trial, i.e. per true cell), against
+    the sampled hull.
+    """
+    try:
+        settings, summary, trials = result["settings"], result["summary"], result["trials"]
+        modes = summary["modes"]
+    except (KeyError, TypeError):
+        raise InputError("not a validation result: needs 'settings', 'summary' with "
+                         "'modes', and 'trials'") from None
+    metrics: dict[str, Metric] = {}
+    for mode, m in modes.items():
+        metrics[f"{mode}: coverage"] = percent(m["coverage"], f"summary.modes.{mode}.coverage")
+        metrics[f"{mode}: mean width"] = percent(m["mean_width"],
+                                                 f"summary.modes.{mode}.mean_width")
+    rep = Report("Coverage study: do the intervals contain the true SOC?", settings, metrics,
+                 subtitle=f"{len(trials)} random true cells; coverage scored after the burn-in")
+    names = list(modes)
+    p = rep.panels("Per mode", buckets=None, height=560)
+    p.panel("coverage", "true SOC inside [%]", title="Coverage: pooled and worst trial")
+    p.panel("width", "mean width [%]", title="Mean interval width")
+    p.bar("coverage", names, [100 * modes[m]["coverage"] for m in names], name="pooled",
+          color=COLORS["paper"])
+    p.bar("coverage", names, [100 * modes[m]["worst_trial_coverage"] for m in names],
+          name="worst trial", color=COLORS["hull"])
+    p.bar("width", names, [100 * modes[m]["mean_width"] for m in names], name="mean width",
+          color=COLORS["sampled_hull"])
+    index = np.arange(1, len(trials) + 1, dtype=float)
+    q = rep.panels("Per trial (one random true cell each)", index, x_label="trial",
+                   buckets=None, height=560, sample_name="trials")
+    q.panel("coverage", "true SOC inside [%]", title="Coverage per trial")
+    q.panel("width", "mean width [%]", title="Mean width per trial")
+    for mode in names:
+        color = COLORS.get(mode, "#333333")
+        q.line("coverage", [100 * t[mode]["coverage"] for t in trials], name=mode, color=color,
+               markers=True)
+        q.line("width", [100 * t[mode]["mean_width"] for t in trials], name=mode, color=color,
+               markers=True, legend=False)
+    rep.table("Summary per mode", pd.DataFrame([{"mode": m, **modes[m]} for m in names]),
+              formats={"coverage": "{:.2%}", "worst_trial_coverage": "{:.2%}",
+                       "mean_width": "{:.2%}"})
+    rows = []
+    for k, t in enumerate(trials, 1):
+        row: dict[str, Any] = {"trial": k}
+        row.update({f"θ {n}": v for n, v in t.get("theta_true", {}).items()})
+        row.update({f"{m} coverage": t[m]["coverage"] for m in names})
+        rows.append(row)
+    rep.table("Trials", pd.DataFrame(rows),
+              formats={f"{m} coverage": "{:.2%}" for m in names})
+    return rep
+
+
+def fit_report(
+    ocv: pd.DataFrame | Mapping[str, Any] | None = None,
+    pulses: Mapping[str, pd.DataFrame | Mapping[str, Any]] | None = None,
+    *,
+    title: str = "Parameter fit",
+    settings: Mapping[str, Any] | None = None,
+    metrics: Mapping[str, Any] | None = None,
+    parameters: pd.DataFrame | Mapping[str, Any] | None = None,
+) -> Report:
+    """The page of a parameter fit: OCV and pulse fits with their residuals.
+
+    Parameters
+    ----------
+    ocv : DataFrame or mapping of arrays, optional
+        Columns ``"Capacity [Ah]"`` (the x axis: any first column is used if that one
+        is absent), ``"Measured voltage [V]"`` and ``"Model voltage [V]"``.
+    pulses : mapping, optional
+        Per pulse name, columns ``"Time [s]"``, ``"Measured voltage [V]"``, ``"Model
+        voltage [V]"`` and optionally ``"Current [A]"``; one pulse is shown at a time
+        (a menu picks it), with a table of the RMS residual of each.
+    settings, metrics : mapping, optional
+        The header (see :class:`Report`).
+    parameters : DataFrame or mapping, optional
+        The fitted values, shown as a table (a mapping: name -> value).
+    """
+    rep = Report(title, settings, metrics, subtitle="Residual = model − measured")
+    if parameters is not None:
+        frame = parameters if isinstance(parameters, pd.DataFrame) else pd.DataFrame(
+            {"parameter": list(parameters), "value": list(parameters.values())})
+        rep.table("Fitted parameters", frame)
+    if ocv is not None:
+        ocv = pd.DataFrame(dict(ocv)) if not isinstance(ocv, pd.DataFrame) else ocv
+        x_col = "Capacity [Ah]" if "Capacity [Ah]" in ocv.columns else str(ocv.columns[0])
+        x = numeric_column(ocv, x_col, "ocv")
+        measured = numeric_column(ocv, "Measured voltage [V]", "ocv")
+        model = numeric_column(ocv, "Model voltage [V]", "ocv")
+        order = np.argsort(x, kind="stable")
+        x, measured, model = x[order], measured[order], model[order]
+        p = rep.panels("OCV fit", x, x_label=x_col, sample_name="points")
+        p.panel("ocv", "Voltage [V]", weight=2.0, title="Open-circuit voltage")
+        p.panel("residual", "Residual [mV]", title="Residual (model − measured)")
+        p.line("ocv", measured, name="measured", color=COLORS["measured"], width=2.0)
+        p.line("ocv", model, name="model", color=COLORS["model"])
+        p.line("residual", 1e3 * (model - measured), name="residual", color=COLORS["model"],
+               legend=False)
+        p.hline("residual", 0.0)
+    if pulses:
+        p = rep.panels("Pulse fits", x_label="Time since pulse start [s]", buckets=None,
+                       sample_name="samples")
+        p.panel("voltage", "Voltage [V]", weight=2.0, title="Terminal voltage")
+        p.panel("residual", "Residual [mV]", title="Residual (model − measured)")
+        has_current = any("Current [A]" in (q.columns if isinstance(q, pd.DataFrame) else q)
+                          for q in pulses.values())
+        if has_current:
+            p.panel("current", "Current [A]", title="Current (positive on discharge)")
+        p.hline("residual", 0.0)
+        rows = []
+        for name, pulse in pulses.items():
+            frame = pulse if isinstance(pulse, pd.DataFrame) else pd.DataFrame(dict(pulse))
+            t = numeric_column(frame, "Time [s]", name)
+            t = t - t[0]
+            measured = numeric_column(frame, "Measured voltage [V]", name)
+            model = numeric_column(frame, "Model voltage [V]", name)
+            p.line("voltage", measured, x=t, name="measured", color=COLORS["measured"],
+                   width=2.0, group=name)
+            p.line("voltage", model, x=t, name="model", color=COLORS["model"], group=name)
+            p.line("residual", 1e3 * (model - measured), x=t, name="residual",
+                   color=COLORS["model"], group=name, legend=False)
+            if "Current [A]" in frame.columns:
+                p.line("current", numeric_column(frame, "Current [A]", name), x=t,
+                       name="current", color=COLORS["current"], group=name, legend=False)
+            rows.append({"pulse": name, "samples": int(t.size),
+                         "RMS residual [mV]": float(1e3 * np.sqrt(np.mean((model - measured)
+                                                                          ** 2))),
+                         "max |residual| [mV]": float(1e3 * np.max(np.abs(model - measured)))})
+        rep.table("Pulses", pd.DataFrame(rows), formats={"RMS residual [mV]": "{:.3g}",
+                                                         "max |residual| [mV]": "{:.3g}"})
+    return rep
