@@ -127,22 +127,60 @@ def estimate(
     current_column: Annotated[str | None, typer.Option()] = None,
     voltage_column: Annotated[str | None, typer.Option()] = None,
     cell: Annotated[str, typer.Option(help="parameter set")] = "Perez2015",
+    report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
+    = None,
 ) -> None:
     """Estimate SOC with an interval from measured current and voltage."""
     from socbounds.estimation.estimate import estimate as run
     from socbounds.signals.io import write_frame
     from socbounds.signals.measurement import Measurement
+    from socbounds.studies.report import SETTINGS_ATTR, estimate_settings
 
     meas = Measurement.from_csv(telemetry, time_column, current_column, voltage_column,
                                 sign=sign.value)
     est = run(_cell(cell), meas, soc0=soc0, lam=lam, mode=mode.value)
-    write_frame(est.to_frame(), out)
+    frame = est.to_frame()
+    settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
+    frame.attrs[SETTINGS_ATTR] = settings  # kept by Parquet, read back by `socbounds report`
+    write_frame(frame, out)
     flagged = int((est.flags != 0).sum())
     console.print(f"wrote {out} ({len(est)} samples, {flagged} flagged)")
     console.print(f"final paper SOC {est.soc[-1]:.4f} in [{est.soc_lower[-1]:.4f}, "
                   f"{est.soc_upper[-1]:.4f}]; ranking: {' > '.join(est.ranking().index)}")
     if plot is not None:
         _save_plot(est.plot(), plot)
+    if report is not None:
+        from socbounds.studies.report import estimate_report
+
+        console.print(f"wrote {estimate_report(est, settings=settings).write(report)}")
+
+
+class SocKind(StrEnum):
+    paper = "paper"
+    cell = "cell"
+
+
+@app.command("report")
+def report_command(
+    result: Annotated[Path, typer.Argument(help="an estimate written by `socbounds estimate` "
+                                                "(.csv or .parquet)")],
+    out: Annotated[Path, typer.Option(help="the page (HTML)")] = Path("report.html"),
+    truth: Annotated[Path | None, typer.Option(
+        help="true or reference SOC: a table with 'Time [s]' and 'Paper SOC' / 'Cell SOC' "
+             "(e.g. from `socbounds simulate`)")] = None,
+    soc: Annotated[SocKind, typer.Option(help="which SOC to show and score")] = SocKind.paper,
+) -> None:
+    """An interactive HTML page of an estimate: one file that works offline.
+
+    Linked, zoomable panels of SOC with its interval (and the truth when known), the
+    error, voltage, current, sensitivities and flags; settings and metrics on top.
+    """
+    from socbounds.studies.report import estimate_report, read_estimate
+
+    frame = read_estimate(result)
+    page = estimate_report(frame, truth, soc=soc.value, source=str(result),
+                           reference_name="truth" if truth is not None else "reference")
+    console.print(f"wrote {page.write(out)}")
 
 
 @app.command()
@@ -150,6 +188,9 @@ def reproduce(
     experiment: Annotated[Experiment, typer.Argument(help="which experiment")] = Experiment.all,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("results"),
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
+    report: Annotated[Path | None, typer.Option(
+        help="also write an interactive page (HTML); with `all`, one per study beside it "
+             "and this one links to them")] = None,
 ) -> None:
     """Reproduce the paper's experiments: figures, metrics.json and a markdown table.
 
@@ -160,19 +201,21 @@ def reproduce(
     from socbounds.studies.reproduce import reproduce_all, reproduce_one
 
     if experiment is Experiment.all:
-        def report(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
+        def report_done(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
             if paths is None:
                 console.print(f"{name}: skipped: {escape(str(reason))}")
             else:
                 console.print(f"{name}: wrote " + ", ".join(str(p) for p in paths.values()))
 
         with console.status("reproducing ..."):
-            done, summary = reproduce_all(out, mode.value, report)
+            done, summary = reproduce_all(out, mode.value, report_done, report=report)
         console.print(f"wrote {summary}")
+        if report is not None:
+            console.print(f"wrote {report}")
     else:
         done = []
         with console.status(f"reproducing {experiment.value} ..."):
-            paths = reproduce_one(experiment.value, mode.value, out, done)
+            paths = reproduce_one(experiment.value, mode.value, out, done, report=report)
         console.print(f"{experiment.value}: wrote " + ", ".join(str(p) for p in paths.values()))
     for exp in done:
         typer.echo(json.dumps({exp.name: {k: exp.metrics[k] for k in (
@@ -193,6 +236,8 @@ def validate(
     full_box: Annotated[bool, typer.Option(
         help="draw delta over the whole box, also where the voltage carries no SOC "
              "information (anode stoichiometry above ~0.62)")] = False,
+    report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
+    = None,
 ) -> None:
     """Monte Carlo coverage study: do the intervals contain the true SOC?"""
     from rich.progress import Progress
@@ -212,6 +257,10 @@ def validate(
             window=window, progress=lambda k: bar.update(task, completed=k),
         )
     paths = va.write_validation(result, out)
+    if report is not None:
+        from socbounds.studies.report import validation_report
+
+        paths["report"] = validation_report(result.to_json()).write(report)
     console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
     typer.echo(va.validation_table(result))
 

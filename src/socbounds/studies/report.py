@@ -192,13 +192,17 @@ def _setting_text(value: Any) -> str:
 
 
 class _Arrays:
-    """Numeric arrays packed once into one gzip blob; traces refer to them by name."""
+    """Numeric arrays packed once into one gzip blob; traces refer to them by name.
+
+    Float64 throughout, so that what is drawn is exactly what was decimated (float32
+    would round a band's edges inward by up to 1e-7 relative).
+    """
 
     def __init__(self) -> None:
         self.items: dict[str, np.ndarray] = {}
         self._by_id: dict[tuple[int, str], dict[str, str]] = {}
 
-    def ref(self, values: np.ndarray, dtype: str = "f4") -> dict[str, str]:
+    def ref(self, values: np.ndarray, dtype: str = "f8") -> dict[str, str]:
         key = (id(values), dtype)
         if key not in self._by_id:
             name = f"a{len(self.items)}"
@@ -218,8 +222,8 @@ class _Arrays:
         return index, _gzip64(b"".join(chunks))
 
 
-def _gzip64(data: bytes) -> str:
-    return base64.b64encode(gzip.compress(data, compresslevel=9, mtime=0)).decode("ascii")
+def _gzip64(data: bytes, level: int = 9) -> str:
+    return base64.b64encode(gzip.compress(data, compresslevel=level, mtime=0)).decode("ascii")
 
 
 @dataclass
@@ -434,7 +438,7 @@ class Panels:
                     if values.shape != trace.x.shape:
                         raise ValueError(f"{spec['name']!r}: {values.size} values for "
                                          f"{trace.x.size} x")
-                    spec[key] = arrays.ref(b.reduce(values, kind), "f4")
+                    spec[key] = arrays.ref(b.reduce(values, kind))
             data.append(spec)
             groups.append(trace.group)
         for bar in self.bars:
@@ -447,7 +451,7 @@ class Panels:
         for k in keys:
             p, row = self.panels[k], row_of[k]
             yaxis = layout.setdefault(axis("yaxis", row), {})
-            yaxis.update(title={"text": p["y_label"], "font": {"size": 11}}, automargin=True)
+            yaxis.update(title={"text": p["y_label"], "font": {"size": 11}})
             if p["y_range"] is not None:
                 yaxis["range"] = list(p["y_range"])
             if p["categories"] is not None:
@@ -573,25 +577,46 @@ class Report:
                             f'</p><div class="plot" id="{fig_id}"></div></section>')
             elif kind == "table":
                 body.append(_table_html(*item))
+            elif kind == "links":
+                title, pages, note = item
+                items = "".join(f'<li><a href="{_e(href)}">{_e(label)}</a></li>'
+                                for label, href in pages.items())
+                note_html = f'<p class="note">{_e(note)}</p>' if note else ""
+                body.append(f"<section><h2>{_e(title)}</h2>{note_html}<ul>{items}</ul></section>")
             else:
                 title, items = item
                 body.append(f"<section><h2>{_e(title)}</h2>"
                             + "".join(f"<p>{_e(p)}</p>" for p in items) + "</section>")
-        index, blob = arrays.pack()
-        payload = json.dumps({"figures": figures, "arrays": index, "blob": blob},
-                             separators=(",", ":"), allow_nan=False, default=_json_default)
+        if figures:
+            index, blob = arrays.pack()
+            payload = json.dumps({"figures": figures, "arrays": index, "blob": blob},
+                                 separators=(",", ":"), allow_nan=False, default=_json_default)
+            scripts = _SCRIPTS.format(plotly=_plotly_js(),
+                                      payload=payload.replace("</", "<\\/"), loader=_LOADER)
+            status = _STATUS
+            credit = f"; plots by plotly.js {_plotly_version()}, embedded (works offline)"
+        else:
+            scripts = status = credit = ""
         return _PAGE.format(
             title=_e(self.title), subtitle=_e(self.subtitle), header=self._header(),
-            body="\n".join(body), plotly=_plotly_js(), plotly_version=_plotly_version(),
-            payload=payload.replace("</", "<\\/"), loader=_LOADER,
+            body="\n".join(body), scripts=scripts, status=status, credit=_e(credit),
             made=_e(_made()),
         )
+
+    def links(self, title: str, pages: Mapping[str, str | Path], *, note: str = "") -> Report:
+        """Add a list of links (label -> address, relative to the page)."""
+        self.sections.append(("links", (title, {k: str(v) for k, v in pages.items()}, note)))
+        return self
 
     def write(self, path: str | Path) -> Path:
         """Write the page to ``path`` (folders are created)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.html(), encoding="utf-8")
+        text = self.html()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
         return path
 
     def _header(self) -> str:
@@ -653,7 +678,7 @@ def _plotly_js() -> str:
     if _PLOTLY_CACHE is None:
         from plotly.offline import get_plotlyjs  # type: ignore[import-untyped]
 
-        _PLOTLY_CACHE = _gzip64(get_plotlyjs().encode("utf-8"))
+        _PLOTLY_CACHE = _gzip64(get_plotlyjs().encode("utf-8"), level=6)
     return _PLOTLY_CACHE
 
 
@@ -757,18 +782,22 @@ footer {{ color: #777; font-size: 0.8em; margin-top: 2em; }}
 </head>
 <body>
 <header><h1>{title}</h1><p class="sub">{subtitle}</p><div class="cards">{header}</div></header>
-<p id="status">Drawing the plots&hellip;</p>
-<noscript><p class="error">The plots need JavaScript.</p></noscript>
+{status}
 <main>
 {body}
 </main>
-<footer>Made by {made}; plots by plotly.js {plotly_version}, embedded (works offline).</footer>
-<script id="plotly-js" type="application/octet-stream">{plotly}</script>
-<script id="payload" type="application/json">{payload}</script>
-<script>{loader}</script>
+<footer>Made by {made}{credit}.</footer>
+{scripts}
 </body>
 </html>
 """
+
+_STATUS = """<p id="status">Drawing the plots&hellip;</p>
+<noscript><p class="error">The plots need JavaScript.</p></noscript>"""
+
+_SCRIPTS = """<script id="plotly-js" type="application/octet-stream">{plotly}</script>
+<script id="payload" type="application/json">{payload}</script>
+<script>{loader}</script>"""
 
 
 # -- reading an estimate back --------------------------------------------------------------
@@ -1386,4 +1415,15 @@ def fit_report(
                          "max |residual| [mV]": float(1e3 * np.max(np.abs(model - measured)))})
         rep.table("Pulses", pd.DataFrame(rows), formats={"RMS residual [mV]": "{:.3g}",
                                                          "max |residual| [mV]": "{:.3g}"})
+    return rep
+
+
+def index_report(title: str, pages: Mapping[str, str | Path], notes: Sequence[str] = ()
+                 ) -> Report:
+    """A page of links to other pages (``reproduce all``), and what did not run."""
+    rep = Report(title, subtitle="One page per experiment and study")
+    rep.links("Pages", {name: Path(path).name for name, path in pages.items()},
+              note="The pages sit beside this one.")
+    if notes:
+        rep.text("Not run", notes)
     return rep

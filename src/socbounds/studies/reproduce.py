@@ -28,21 +28,25 @@ _SUMMARY_PARTS = ("ranking/ranking.md", "measured/measured.md", "mismatch/mismat
 
 
 def reproduce_one(
-    name: str, mode: str, target: Path, done: list[Experiment]
+    name: str, mode: str, target: Path, done: list[Experiment], *, report: Path | None = None
 ) -> dict[str, Path]:
     """Run one experiment or study and write its outputs into ``target``.
 
-    The paper's experiments are appended to ``done`` (for the summary table).
+    The paper's experiments are appended to ``done`` (for the summary table). With
+    ``report``, the study's HTML page is written there too (:mod:`socbounds.studies.report`).
     """
+    study: object
     if name == "ranking":
         from socbounds.studies.ranking import run_ranking, write_ranking
 
-        return write_ranking(run_ranking(mode=mode), target)
-    if name == "measured":
+        study = run_ranking(mode=mode)
+        paths = write_ranking(study, target)
+    elif name == "measured":
         from socbounds.studies.measured import run_measured
 
-        return write_study(run_measured(), "measured", target)
-    if name == "mismatch":
+        study = run_measured()
+        paths = write_study(study, "measured", target)
+    elif name == "mismatch":
         from socbounds.studies.mismatch import run_dfn_mismatch
 
         try:
@@ -51,32 +55,50 @@ def reproduce_one(
             raise
         except Exception as exc:  # a third-party solver failure, reported in one line
             raise SocboundsError(f"PyBaMM's DFN failed: {str(exc).splitlines()[0]}") from None
-        return write_study(study, "mismatch", target)
-    exp = run_experiment(name, mode=mode)
-    done.append(exp)
-    return write_experiment(exp, target)
+        paths = write_study(study, "mismatch", target)
+    else:
+        study = run_experiment(name, mode=mode)
+        done.append(study)
+        paths = write_experiment(study, target)
+    if report is not None:
+        from socbounds.studies.report import study_report
+
+        paths["report"] = study_report(study, name).write(report)
+    return paths
 
 
 def reproduce_all(
     out: Path,
     mode: str,
     on_done: Callable[[str, dict[str, Path] | None, str | None], None] = lambda *_: None,
+    *,
+    report: Path | None = None,
 ) -> tuple[list[Experiment], Path]:
     """Every experiment and study into ``out/<name>/``, and ``out/summary.md``.
 
     A study that cannot run here (missing reference data or PyBaMM) is listed under
-    "Not run" with the reason; ``on_done(name, paths, reason)`` reports each.
+    "Not run" with the reason; ``on_done(name, paths, reason)`` reports each. With
+    ``report``, each study's page is written beside it as ``<stem>-<name>.html`` and
+    ``report`` itself links to them.
     """
     done: list[Experiment] = []
     notes = []
+    pages: dict[str, Path] = {}
     for name in EXPERIMENTS:
+        page = None if report is None else report.with_name(f"{report.stem}-{name}.html")
         try:
-            paths = reproduce_one(name, mode, out / name, done)
+            paths = reproduce_one(name, mode, out / name, done, report=page)
         except SocboundsError as exc:
             notes.append(f"- {name}: not run ({exc})")
             on_done(name, None, str(exc))
             continue
+        if page is not None:
+            pages[name] = page
         on_done(name, paths, None)
+    if report is not None:
+        from socbounds.studies.report import index_report
+
+        index_report("Reproduction of Perez & Moura (2015)", pages, notes).write(report)
     text = "# socbounds: reproduction of Perez & Moura (2015)\n\n" + metrics_table(done)
     for part in _SUMMARY_PARTS:
         if (out / part).is_file():

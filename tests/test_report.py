@@ -1,0 +1,293 @@
+"""HTML report pages: decimation, the numbers in the header, flags, the CLI (no browser).
+
+The browser tests are in ``test_report_browser.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from _report_data import page_figures, page_metric_texts, page_metrics, trace, week_frame
+from socbounds import cli
+from socbounds.estimation.flags import Flag
+from socbounds.studies import report as rp
+from socbounds.studies.scoring import convergence_metrics
+
+ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+#: the size budget of a page, a 7-day record at 1 Hz included
+SIZE_BUDGET = 5_000_000
+
+
+@pytest.fixture(scope="module")
+def week() -> pd.DataFrame:
+    return week_frame()
+
+
+@pytest.fixture(scope="module")
+def week_page(week: pd.DataFrame, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("week") / "week.html"
+    return rp.estimate_report(week, reference_name="truth").write(path)
+
+
+# -- decimation ------------------------------------------------------------------------
+
+
+def _bucket_of(x_raw: np.ndarray, buckets: rp.Buckets) -> np.ndarray:
+    return np.searchsorted(buckets.starts, np.arange(x_raw.size), side="right") - 1
+
+
+def test_buckets_keep_the_extremes_of_every_bucket() -> None:
+    rng = np.random.default_rng(1)
+    x = np.cumsum(rng.uniform(0.5, 1.5, 50_000))
+    y = np.cumsum(rng.normal(0, 1, x.size)) + rng.normal(0, 5, x.size)
+    b = rp.Buckets.over(x, 700)
+    assert b.decimated and len(b) <= 700
+    ids = _bucket_of(x, b)
+    lo, hi = b.reduce(y, "lower")[::2], b.reduce(y, "upper")[::2]
+    np.testing.assert_array_equal(lo, pd.Series(y).groupby(ids).min().to_numpy())
+    np.testing.assert_array_equal(hi, pd.Series(y).groupby(ids).max().to_numpy())
+    pair = b.reduce(y, "value").reshape(-1, 2)
+    np.testing.assert_array_equal(pair.min(1), lo)
+    np.testing.assert_array_equal(pair.max(1), hi)
+    # the pair is in time order: a falling signal is drawn falling
+    falling = b.reduce(-x, "value").reshape(-1, 2)
+    assert np.all(falling[:, 0] >= falling[:, 1])
+    # a short series is not decimated: every sample is drawn as it is
+    short = rp.Buckets.over(x[:1000], 700)
+    assert not short.decimated
+    np.testing.assert_array_equal(short.reduce(y[:1000], "lower"), y[:1000])
+
+
+def test_the_drawn_week_envelope_contains_every_raw_sample(
+    week: pd.DataFrame, week_page: Path
+) -> None:
+    """What the page draws (read back from the file) contains all 604 801 samples."""
+    fig = page_figures(week_page.read_text())[0]
+    t_raw = week["Time [s]"].to_numpy()
+    x_raw = t_raw / 3600.0  # the page's axis is in hours for a week
+
+    def drawn(name: str) -> tuple[np.ndarray, np.ndarray]:
+        tr = trace(fig, name)
+        return np.asarray(tr["x"]), np.asarray(tr["y"])
+
+    checked = 0
+    for lower_name, upper_name, lower_col, upper_col in (
+        ("interval (paper) lower", "interval (paper)", "Paper SOC lower", "Paper SOC upper"),
+        ("voltage bounds lower", "voltage bounds", "Voltage lower [V]", "Voltage upper [V]"),
+    ):
+        x_lo, y_lo = drawn(lower_name)
+        x_hi, y_hi = drawn(upper_name)
+        assert x_lo.size < 10_000, "the week is decimated"
+        # the band is drawn as straight lines between its points: interpolate it
+        assert np.all(np.interp(x_raw, x_lo, y_lo) <= week[lower_col].to_numpy())
+        assert np.all(np.interp(x_raw, x_hi, y_hi) >= week[upper_col].to_numpy())
+        checked += 2
+    b = rp.Buckets.over(x_raw, rp.BUCKETS)
+    ids = _bucket_of(x_raw, b)
+    for name, column in (("estimate", "Paper SOC"), ("truth", "True paper SOC"),
+                         ("measured voltage", "Measured voltage [V]"),
+                         ("current", "Current [A]"), ("dSOC/dγ", "dSOC/dgamma")):
+        x, y = drawn(name)
+        np.testing.assert_array_equal(x, b.x(x_raw))
+        pair = y.reshape(-1, 2)
+        raw = week[column].to_numpy()
+        assert np.all(pair.min(1)[ids] <= raw) and np.all(raw <= pair.max(1)[ids]), name
+        checked += 1
+    assert checked == 9
+    # every flagged sample lies in a bucket that shows its flag
+    for flag in Flag:
+        x, _ = drawn(flag.name)
+        flagged = (week["Flags"].to_numpy() & int(flag)) != 0
+        shown = set(np.round(x, 9))
+        assert {round(v, 9) for v in b.x(x_raw)[::2][np.unique(ids[flagged])]} <= shown
+    assert "min/max decimation" in week_page.read_text()
+
+
+def test_week_page_size_budget(week_page: Path) -> None:
+    size = week_page.stat().st_size
+    assert size < SIZE_BUDGET, f"{size / 1e6:.2f} MB"
+
+
+def test_short_record_draws_every_sample(estimates) -> None:
+    est = estimates["paper"]
+    fig = page_figures(rp.estimate_report(est).html())[0]
+    tr = trace(fig, "interval (paper) lower")
+    np.testing.assert_array_equal(tr["y"], est.soc_lower)
+    assert len(tr["x"]) == len(est)
+
+
+# -- the header's numbers are the studies' ---------------------------------------------
+
+
+def test_reproduce_page_numbers_equal_the_json(tmp_path: Path) -> None:
+    """`reproduce pulse --report`: the page shows the numbers of metrics.json."""
+    page = tmp_path / "pulse.html"
+    result = CliRunner().invoke(cli.app, ["reproduce", "pulse", "--out", str(tmp_path),
+                                          "--report", str(page)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    html = page.read_text()
+    shown = page_metrics(html)
+    for key in ("coverage", "soc_rmse_after", "mean_width_after", "soc_within_1pct_s",
+                "soc_settled_1pct_s", "voltage_within_3mV_s", "rank"):
+        assert key in shown, key
+        assert shown[key] == metrics[key], key
+    texts = page_metric_texts(html)
+    assert texts["coverage"] == f"{100 * metrics['coverage']:.2f} %"
+    assert texts["soc_rmse_after"] == f"{100 * metrics['soc_rmse_after']:.2f} %"
+
+
+def test_validation_page_numbers_equal_the_json(tmp_path: Path) -> None:
+    out = tmp_path / "validation"
+    page = tmp_path / "validation.html"
+    result = CliRunner().invoke(cli.app, ["validate", "--trials", "2", "--samples", "8",
+                                          "--out", str(out), "--report", str(page)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    data = json.loads((out / "validation.json").read_text())
+    shown = page_metrics(page.read_text())
+    modes = data["summary"]["modes"]
+    assert set(modes) == {"paper", "hull", "certified", "sampled_hull"}
+    for mode, m in modes.items():
+        assert shown[f"summary.modes.{mode}.coverage"] == m["coverage"]
+        assert shown[f"summary.modes.{mode}.mean_width"] == m["mean_width"]
+    # coverage per trial, per mode, is drawn
+    fig = page_figures(page.read_text())[1]
+    for mode in modes:
+        y = [t for t in fig["data"] if t["name"] == mode][0]["y"]
+        np.testing.assert_allclose(y, [100 * t[mode]["coverage"] for t in data["trials"]])
+
+
+def test_estimate_page_scores_with_the_study_function(estimates, truth) -> None:
+    est = estimates["paper"]
+    expected = convergence_metrics(est.time, truth.soc, est)
+    shown = page_metrics(rp.estimate_report(est.to_frame(), truth.to_frame()).html())
+    for key in ("coverage", "soc_rmse_after", "mean_width_after", "soc_within_1pct_s"):
+        assert shown[key] == expected[key], key
+
+
+def test_reference_column_in_the_file_is_used(estimates, truth) -> None:
+    frame = estimates["paper"].to_frame()
+    frame["True paper SOC"] = truth.soc
+    html = rp.estimate_report(frame).html()
+    assert page_metrics(html)["coverage"] == convergence_metrics(
+        truth.time, truth.soc, estimates["paper"])["coverage"]
+    assert "no reference" not in html.lower()
+
+
+# -- flags -----------------------------------------------------------------------------
+
+
+def test_flag_meanings_come_from_the_flag_enum() -> None:
+    import inspect
+
+    source = inspect.getsource(Flag)
+    meanings = rp.flag_meanings()
+    assert set(meanings) == set(Flag)
+    for flag, meaning in meanings.items():
+        assert len(meaning) > 30, (flag, meaning)
+        # each meaning is the flag's own comment, word for word
+        words = meaning.split()
+        assert " ".join(words[:5]) in " ".join(source.split()), flag
+
+
+def test_flag_markers_carry_their_meaning(estimates) -> None:
+    est = estimates["paper"]
+    fig = page_figures(rp.estimate_report(est).html())[0]
+    for flag, meaning in rp.flag_meanings().items():
+        count = int(np.count_nonzero(est.flags & int(flag)))
+        names = [t["name"] for t in fig["data"]]
+        if count == 0:
+            assert flag.name not in names
+            continue
+        tr = trace(fig, flag.name)
+        assert sum(tr["text"]) == count
+        hover = tr["hovertemplate"].replace("<br>", " ")
+        assert meaning.split()[0] in hover and meaning.split()[-1] in hover
+
+
+# -- the page ------------------------------------------------------------------------------
+
+
+def test_page_is_self_contained(estimates) -> None:
+    html = rp.estimate_report(estimates["paper"]).html()
+    assert "<script src" not in html and "<link" not in html
+    assert not re.search(r"https?://", html.split('<script id="plotly-js"')[0])
+    assert 'id="plotly-js"' in html
+
+
+def test_generic_builder_for_a_fit() -> None:
+    cap = np.linspace(0.0, 2.3, 50)
+    measured = 3.4 - 0.1 * cap
+    pulses = {f"pulse {k}": {"Time [s]": np.arange(20.0) + 100 * k,
+                             "Measured voltage [V]": np.full(20, 3.3),
+                             "Model voltage [V]": np.full(20, 3.3 + 1e-3 * (k + 1))}
+              for k in range(2)}
+    rep = rp.fit_report({"Capacity [Ah]": cap, "Measured voltage [V]": measured,
+                         "Model voltage [V]": measured + 2e-3}, pulses,
+                        metrics={"OCV RMS residual [mV]": 2.0}, parameters={"R0 [Ohm]": 0.01})
+    html = rep.html()
+    ocv, pulse = page_figures(html)
+    np.testing.assert_allclose(trace(ocv, "residual")["y"], 2.0)
+    residuals = [t for t in pulse["data"] if t["name"] == "residual"]
+    np.testing.assert_allclose([r["y"][0] for r in residuals], [1.0, 2.0])
+    assert [r["visible"] for r in residuals] == [True, False]  # one pulse at a time
+    assert pulse["layout"]["updatemenus"][0]["buttons"][1]["label"] == "pulse 1"
+    assert "R0 [Ohm]" in html
+
+
+# -- the command line ------------------------------------------------------------------
+
+
+def _run_main(monkeypatch, capsys, *args: str):
+    monkeypatch.setattr(sys, "argv", ["socbounds", *map(str, args)])
+    with pytest.raises(SystemExit) as info:
+        cli.main()
+    return info.value.code, ANSI.sub("", capsys.readouterr().err)
+
+
+def test_report_command_writes_a_page(tmp_path: Path, estimates, truth) -> None:
+    est_path = tmp_path / "estimate.parquet"
+    frame = estimates["paper"].to_frame()
+    frame.attrs[rp.SETTINGS_ATTR] = rp.estimate_settings(estimates["paper"], "Perez2015")
+    frame.to_parquet(est_path)
+    truth_path = tmp_path / "truth.csv"
+    truth.to_frame().to_csv(truth_path, index=False)
+    out = tmp_path / "page.html"
+    result = CliRunner().invoke(cli.app, ["report", str(est_path), "--truth", str(truth_path),
+                                          "--out", str(out)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    html = out.read_text()
+    assert "Perez2015" in html and "n_radial" in html
+    assert page_metrics(html)["coverage"] == convergence_metrics(
+        truth.time, truth.soc, estimates["paper"])["coverage"]
+
+
+@pytest.mark.parametrize("case", ["missing", "not-an-estimate", "bad-truth", "unwritable",
+                                  "bad-parquet"])
+def test_report_command_errors_are_one_line(case, tmp_path, monkeypatch, capsys,
+                                            estimates, truth) -> None:
+    good = tmp_path / "estimate.csv"
+    estimates["paper"].to_frame().to_csv(good, index=False)
+    args = {
+        "missing": [tmp_path / "nope.csv"],
+        "not-an-estimate": [tmp_path / "truth.csv"],
+        "bad-truth": [good, "--truth", tmp_path / "other.csv"],
+        "unwritable": [good, "--out", tmp_path / "estimate.csv" / "page.html"],
+        "bad-parquet": [tmp_path / "broken.parquet"],
+    }[case]
+    truth.to_frame().to_csv(tmp_path / "truth.csv", index=False)
+    pd.DataFrame({"a": [1.0]}).to_csv(tmp_path / "other.csv", index=False)
+    (tmp_path / "broken.parquet").write_bytes(b"not parquet")
+    code, err = _run_main(monkeypatch, capsys, "report", *args)
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
