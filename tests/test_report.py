@@ -161,7 +161,7 @@ def test_validation_page_numbers_equal_the_json(tmp_path: Path) -> None:
     # coverage per trial, per mode, is drawn
     fig = page_figures(page.read_text())[1]
     for mode in modes:
-        y = [t for t in fig["data"] if t["name"] == mode][0]["y"]
+        y = next(t for t in fig["data"] if t["name"] == mode)["y"]
         np.testing.assert_allclose(y, [100 * t[mode]["coverage"] for t in data["trials"]])
 
 

@@ -311,8 +311,7 @@ class Panels:
             spec["marker"] = {"size": 5, "color": color}
         else:
             spec["line"] = {"width": width, "color": color, "dash": dash}
-        if hover:
-            spec["hovertemplate"] = hover
+        spec["hovertemplate"] = hover or f"{_e(name)}: %{{y:.5g}}<extra></extra>"
         self.traces.append(_Trace(panel, spec, self._x(x), {"y": (np.asarray(y, float), kind)},
                                   group))
         return self
@@ -327,11 +326,13 @@ class Panels:
         edge = {"width": 0.6, "color": _rgba(color, min(1.0, 2.5 * opacity))}
         self.traces.append(_Trace(panel, {
             "type": "scatter", "mode": "lines", "name": f"{name} lower", "line": edge,
-            "showlegend": False, "legendgroup": name}, xs,
+            "showlegend": False, "legendgroup": name,
+            "hovertemplate": f"{_e(name)}, lower: %{{y:.5g}}<extra></extra>"}, xs,
             {"y": (np.asarray(lower, float), "lower")}, group))
         self.traces.append(_Trace(panel, {
             "type": "scatter", "mode": "lines", "name": name, "line": edge, "fill": "tonexty",
-            "fillcolor": fill, "legendgroup": name}, xs,
+            "fillcolor": fill, "legendgroup": name,
+            "hovertemplate": f"{_e(name)}, upper: %{{y:.5g}}<extra></extra>"}, xs,
             {"y": (np.asarray(upper, float), "upper")}, group))
         return self
 
@@ -469,11 +470,13 @@ class Panels:
                 "orientation": "h", "bgcolor": "rgba(255,255,255,0.7)", "font": {"size": 11}}
         for note in layout.get("annotations", []):  # panel titles at the top left
             note.update(x=0.0, xanchor="left", font={"size": 13})
+        for row in range(1, rows + 1):
+            layout[axis("xaxis", row)]["hoverformat"] = ".5g"
         layout[axis("xaxis", rows)]["title"] = {"text": self.x_label}
         height = self.height or int(120 + sum(170 * w for w in weights))
         layout.update(
             template="plotly_white", height=height, margin={"l": 70, "r": 20, "t": 40, "b": 50},
-            hovermode="closest", shapes=shapes,
+            hovermode="x unified", hoverlabel={"namelength": -1}, shapes=shapes,
             font={"family": "system-ui, sans-serif", "size": 12},
         )
         menus = _group_menu(groups)
