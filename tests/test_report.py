@@ -127,6 +127,7 @@ def test_short_record_draws_every_sample(estimates) -> None:
 # -- the header's numbers are the studies' ---------------------------------------------
 
 
+@pytest.mark.slow
 def test_reproduce_page_numbers_equal_the_json(tmp_path: Path) -> None:
     """`reproduce pulse --report`: the page shows the numbers of metrics.json."""
     page = tmp_path / "pulse.html"
@@ -145,6 +146,7 @@ def test_reproduce_page_numbers_equal_the_json(tmp_path: Path) -> None:
     assert texts["soc_rmse_after"] == f"{100 * metrics['soc_rmse_after']:.2f} %"
 
 
+@pytest.mark.slow
 def test_validation_page_numbers_equal_the_json(tmp_path: Path) -> None:
     out = tmp_path / "validation"
     page = tmp_path / "validation.html"
@@ -265,7 +267,7 @@ def test_report_command_writes_a_page(tmp_path: Path, estimates, truth) -> None:
                                           "--out", str(out)])
     assert result.exit_code == 0, (result.output, result.exception)
     html = out.read_text()
-    assert "Perez2015" in html and "n_radial" in html
+    assert "Perez2015" in html and "N (radial intervals)" in html
     assert page_metrics(html)["coverage"] == convergence_metrics(
         truth.time, truth.soc, estimates["paper"])["coverage"]
 
@@ -291,3 +293,69 @@ def test_report_command_errors_are_one_line(case, tmp_path, monkeypatch, capsys,
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), err
     assert "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_measured_study_page_numbers_equal_the_json(tmp_path: Path) -> None:
+    """The mode comparison on the paper's measured voltage: page numbers = measured.json."""
+    from socbounds.studies.measured import run_measured
+    from socbounds.studies.reporting import write_study
+    from socbounds.studies.shared_data import find_shared_data
+
+    if find_shared_data() is None:
+        pytest.skip("the reference data (../shared/data) are absent: skipped")
+
+    study = run_measured()
+    paths = write_study(study, "measured", tmp_path)
+    data = json.loads(paths["json"].read_text())
+    html = rp.study_report(study, "measured").write(tmp_path / "measured.html").read_text()
+    shown = page_metrics(html)
+    for mode, m in data["modes"].items():
+        for key in ("coverage_after_10min", "rmse_after_10min", "mean_width_after",
+                    "soc_within_1pct_s"):
+            assert shown[f"modes.{mode}.{key}"] == m[key], (mode, key)
+    fig = page_figures(html)[0]
+    for mode, r in study["results"].items():  # each mode's band is the estimate's
+        np.testing.assert_array_equal(trace(fig, f"interval ({mode}) lower")["y"],
+                                      r["estimate"].soc_lower)
+
+
+def test_ranking_page_shows_each_cycle(cell) -> None:
+    from socbounds.signals.profile import Profile
+    from socbounds.studies.ranking import RankingResult, rank_cycle
+
+    result = RankingResult(source="test", mode="paper")
+    for k, duration in enumerate((600.0, 900.0)):
+        result.cycles[f"pulse{k}"] = rank_cycle(cell, Profile.pulse(duration=duration))
+    data = json.loads(json.dumps(result.to_json()))
+    html = rp.study_report(result).html()
+    assert page_metrics(html)["order"] == data["order"]
+    bars = {t["name"]: t["y"] for t in page_figures(html)[0]["data"]}
+    for name, c in data["cycles"].items():
+        assert bars[name] == [c["normalised"][n] for n in ("eps", "q", "gamma", "delta")]
+
+
+@pytest.mark.slow
+def test_reproduce_all_links_one_page_per_study(tmp_path: Path, monkeypatch) -> None:
+    from socbounds.studies import reproduce
+
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", ("pulse", "nonesuch"))
+    monkeypatch.setattr(reproduce, "run_experiment", _fail_unknown(reproduce.run_experiment))
+    index = tmp_path / "pages" / "report.html"
+    reproduce.reproduce_all(tmp_path / "out", "paper", report=index)
+    html = index.read_text()
+    assert 'href="report-pulse.html"' in html and (tmp_path / "pages" / "report-pulse.html"
+                                                   ).is_file()
+    assert "nonesuch: not run" in html
+    assert 'id="plotly-js"' not in html  # a page without plots carries no plotly.js
+
+
+def _fail_unknown(run):
+    from socbounds.errors import InputError
+
+    def wrapped(name, **kwargs):
+        if name == "nonesuch":
+            raise InputError("no such experiment")
+        return run(name, **kwargs)
+
+    return wrapped

@@ -179,6 +179,7 @@ def report_command(
 
     frame = read_estimate(result)
     page = estimate_report(frame, truth, soc=soc.value, source=str(result),
+                           title=f"Interval SOC estimate: {result.name}",
                            reference_name="truth" if truth is not None else "reference")
     console.print(f"wrote {page.write(out)}")
 

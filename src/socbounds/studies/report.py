@@ -268,6 +268,7 @@ class Panels:
         note: str = "",
         height: int | None = None,
         sample_name: str = "samples",
+        x_dtick: float | None = None,
     ) -> None:
         self.title = title
         self.x = None if x is None else np.asarray(x, dtype=float)
@@ -276,6 +277,7 @@ class Panels:
         self.note = note
         self.height = height
         self.sample_name = sample_name
+        self.x_dtick = x_dtick
         self.panels: dict[str, dict[str, Any]] = {}
         self.traces: list[_Trace] = []
         self.bars: list[dict[str, Any]] = []
@@ -403,8 +405,9 @@ class Panels:
         rows = len(keys)
         weights = [self.panels[k]["weight"] for k in keys]
         titles = [self.panels[k]["title"] for k in keys]
+        height = self.height or int(120 + sum(170 * w for w in weights))
         fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, row_heights=weights,
-                            vertical_spacing=min(0.06, 0.25 / max(rows, 1)),
+                            vertical_spacing=min(70 / height, 0.8 / max(rows - 1, 1)),
                             subplot_titles=titles if any(titles) else None)
         layout = fig.to_plotly_json()["layout"]
         row_of = {k: i + 1 for i, k in enumerate(keys)}
@@ -473,9 +476,13 @@ class Panels:
         for row in range(1, rows + 1):
             layout[axis("xaxis", row)]["hoverformat"] = ".5g"
         layout[axis("xaxis", rows)]["title"] = {"text": self.x_label}
-        height = self.height or int(120 + sum(170 * w for w in weights))
+        labels = [len(c) for k in keys for c in (self.panels[k]["categories"] or [])]
+        left = max(70, 7 * max(labels, default=0) + 20)  # room for category tick labels
+        if self.x_dtick is not None:
+            layout[axis("xaxis", rows)]["dtick"] = self.x_dtick
         layout.update(
-            template="plotly_white", height=height, margin={"l": 70, "r": 20, "t": 40, "b": 50},
+            template="plotly_white", height=height,
+            margin={"l": left, "r": 20, "t": 40, "b": 50},
             hovermode="x unified", hoverlabel={"namelength": -1}, shapes=shapes,
             font={"family": "system-ui, sans-serif", "size": 12},
         )
@@ -624,16 +631,16 @@ class Report:
 
     def _header(self) -> str:
         parts = []
-        if self.settings:
-            rows = "".join(f'<tr><th>{_e(k)}</th><td data-key="{_e(k)}">{_e(_setting_text(v))}'
-                           f"</td></tr>" for k, v in self.settings.items())
-            parts.append(f'<table class="settings"><caption>Settings</caption>{rows}</table>')
         if self.metrics:
             rows = "".join(
                 f'<tr><th>{_e(label)}</th><td class="metric" data-label="{_e(label)}"'
                 f'{_key_attr(m)} data-value="{_e(json.dumps(m.value, default=_json_default))}">'
                 f"{_e(m.text)}</td></tr>" for label, m in self.metrics.items())
             parts.append(f'<table class="metrics"><caption>Summary</caption>{rows}</table>')
+        if self.settings:
+            rows = "".join(f'<tr><th>{_e(k)}</th><td data-key="{_e(k)}">{_e(_setting_text(v))}'
+                           f"</td></tr>" for k, v in self.settings.items())
+            parts.append(f'<table class="settings"><caption>Settings</caption>{rows}</table>')
         return "".join(parts)
 
 
@@ -898,8 +905,8 @@ def estimate_settings(est: Estimate, cell: str | None = None, **extra: Any) -> d
     settings: dict[str, Any] = {}
     if cell is not None:
         settings["cell"] = cell
-    settings.update(mode=est.mode, uncertainty=est.bounds.to_dict(), **{"lambda": est.lam},
-                    n_radial=int(est.radius.size))
+    settings.update({"mode": est.mode, "uncertainty (parameter box)": est.bounds.to_dict(),
+                     "lambda": est.lam, "N (radial intervals)": int(est.radius.size)})
     settings.update(extra)
     return settings
 
@@ -1318,7 +1325,8 @@ def validation_report(result: Mapping[str, Any]) -> Report:
           color=COLORS["sampled_hull"])
     index = np.arange(1, len(trials) + 1, dtype=float)
     q = rep.panels("Per trial (one random true cell each)", index, x_label="trial",
-                   buckets=None, height=560, sample_name="trials")
+                   buckets=None, height=560, sample_name="trials",
+                   x_dtick=1.0 if len(trials) <= 30 else None)
     q.panel("coverage", "true SOC inside [%]", title="Coverage per trial")
     q.panel("width", "mean width [%]", title="Mean width per trial")
     for mode in names:
