@@ -348,7 +348,7 @@ class Panels:
                 "marker": {"color": color, "symbol": symbol, "size": 12,
                            "line": {"width": 2, "color": color}},
                 "hovertemplate": f"<b>{html.escape(name)}</b><br>{_wrap(text)}<br>"
-                                 f"%{{text}} {self.sample_name} at %{{x}}<extra></extra>",
+                                 "__SPAN__<extra></extra>",
                 "y_value": y}
         self.traces.append(_Trace(panel, spec, self._x(x), {}, None,
                                   np.asarray(mask, dtype=bool)))
@@ -395,7 +395,7 @@ class Panels:
         label = self.x_label
         if "[" in label and label.endswith("]"):
             return label[label.rindex("[") + 1 : -1]
-        return "x units"
+        return ""
 
     def figure(self, arrays: _Arrays, fig_id: str) -> dict[str, Any]:
         """The plotly figure (data, layout, config) with arrays as references into ``arrays``."""
@@ -434,6 +434,10 @@ class Panels:
                     continue
                 spec["x"] = arrays.ref(trace.x[b.starts[keep]], "f8")
                 spec["y"] = [trace.spec["y_value"]] * int(keep.size)
+                unit = self.x_label_unit()
+                span = (f"%{{text}} of the {self.sample_name} in the {b.width:.3g} {unit} "
+                        f"from %{{x:.5g}} {unit}" if b.decimated else f"at %{{x:.5g}} {unit}")
+                spec["hovertemplate"] = spec["hovertemplate"].replace("__SPAN__", span)
                 spec["text"] = arrays.ref(counts[keep].astype(np.float64), "f8")
                 spec["text"]["list"] = "1"
             else:
@@ -459,9 +463,10 @@ class Panels:
             if p["y_range"] is not None:
                 yaxis["range"] = list(p["y_range"])
             if p["categories"] is not None:
-                yaxis.update(type="category", categoryorder="array",
-                             categoryarray=list(p["categories"]), range=[-0.5,
-                             len(p["categories"]) - 0.5], fixedrange=True)
+                cats = list(p["categories"])
+                yaxis.update(type="category", categoryorder="array", categoryarray=cats,
+                             range=[-0.5, len(cats) - 0.5], fixedrange=True, tickvals=cats,
+                             ticktext=[_tick_text(c) for c in cats])
             for y, color, dash in p.get("hlines", []):
                 shapes.append({"type": "line", "xref": f"{axis('x', row)} domain", "x0": 0,
                                "x1": 1, "yref": axis("y", row), "y0": y, "y1": y,
@@ -476,7 +481,8 @@ class Panels:
         for row in range(1, rows + 1):
             layout[axis("xaxis", row)]["hoverformat"] = ".5g"
         layout[axis("xaxis", rows)]["title"] = {"text": self.x_label}
-        labels = [len(c) for k in keys for c in (self.panels[k]["categories"] or [])]
+        labels = [len(line) for k in keys for c in (self.panels[k]["categories"] or [])
+                  for line in _tick_text(c).split("<br>")]
         left = max(70, 7 * max(labels, default=0) + 20)  # room for category tick labels
         if self.x_dtick is not None:
             layout[axis("xaxis", rows)]["dtick"] = self.x_dtick
@@ -507,6 +513,11 @@ def _group_menu(groups: list[str | None]) -> list[dict[str, Any]]:
                 "args": [{"visible": [g is None or g == n for g in groups]}]} for n in names]
     return [{"buttons": buttons, "direction": "down", "x": 1.0, "xanchor": "right", "y": 1.08,
              "yanchor": "bottom", "showactive": True}]
+
+
+def _tick_text(category: str) -> str:
+    """A category's tick label: ``INVERSION_AMBIGUOUS`` -> ``inversion<br>ambiguous``."""
+    return "<br>".join(category.replace("_", " ").lower().split())
 
 
 def _rgba(color: str, alpha: float) -> str:
@@ -782,6 +793,7 @@ table {{ border-collapse: collapse; font-size: 0.9em; }}
 caption {{ text-align: left; font-weight: 600; padding-bottom: 4px; }}
 th, td {{ padding: 2px 10px 2px 0; text-align: left; vertical-align: top; }}
 th {{ color: #555; font-weight: normal; }}
+table.settings td {{ max-width: 44ch; }}
 td.metric {{ font-weight: 600; font-variant-numeric: tabular-nums; }}
 table.data th {{ border-bottom: 1px solid #bbb; font-weight: 600; color: #222; }}
 table.data td {{ border-bottom: 1px solid #eee; font-variant-numeric: tabular-nums; }}
@@ -1075,7 +1087,7 @@ def add_estimate_panels(
     if temperature is not None:
         p.panel("temperature", temperature[0], title="Temperature")
     p.panel("sens", "dSOC/dθ [-]", title="Sensitivities dSOC/dθ")
-    p.panel("flags", "", weight=0.5, title="Flags (hover for their meaning)",
+    p.panel("flags", "", weight=0.8, title="Flags (hover for their meaning)",
             categories=[f.name or "" for f in Flag])
     p.band("soc", view.soc_lower, view.soc_upper, name=f"interval ({est.mode})")
     p.line("soc", view.soc, name="estimate", color=COLORS["soc"])
@@ -1242,7 +1254,7 @@ def modes_report(study: Mapping[str, Any], name: str, *, buckets: int | None = B
     first = next(iter(results.values()))["estimate"]
     p.panel("voltage", "Voltage [V]", weight=1.2, title="Voltage")
     p.panel("current", "Current [A]", title="Current (positive on discharge)")
-    p.panel("flags", "", weight=0.5, title=f"Flags of the {next(iter(results))} mode",
+    p.panel("flags", "", weight=0.8, title=f"Flags of the {next(iter(results))} mode",
             categories=[f.name or "" for f in Flag])
     for mode, r in results.items():
         est = r["estimate"]
