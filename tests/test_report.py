@@ -122,6 +122,14 @@ def test_short_record_draws_every_sample(estimates) -> None:
     tr = trace(fig, "interval (paper) lower")
     np.testing.assert_array_equal(tr["y"], est.soc_lower)
     assert len(tr["x"]) == len(est)
+    assert "temperature" not in [t["name"] for t in fig["data"]]
+
+
+def test_temperature_is_drawn_when_present(estimates) -> None:
+    frame = estimates["paper"].to_frame()
+    frame["Temperature [degC]"] = np.linspace(25.0, 31.0, len(frame))
+    fig = page_figures(rp.estimate_report(frame).html())[0]
+    np.testing.assert_array_equal(trace(fig, "temperature")["y"], frame["Temperature [degC]"])
 
 
 # -- the header's numbers are the studies' ---------------------------------------------
@@ -270,6 +278,39 @@ def test_report_command_writes_a_page(tmp_path: Path, estimates, truth) -> None:
     assert "Perez2015" in html and "N (radial intervals)" in html
     assert page_metrics(html)["coverage"] == convergence_metrics(
         truth.time, truth.soc, estimates["paper"])["coverage"]
+
+
+def test_estimate_command_writes_its_page_and_settings(tmp_path: Path, truth) -> None:
+    telemetry = tmp_path / "truth.csv"
+    frame = truth.to_frame()
+    frame["Measured voltage [V]"] = truth.measure(noise_std=2e-3, seed=0).voltage
+    frame.to_csv(telemetry, index=False)
+    out, page = tmp_path / "estimate.parquet", tmp_path / "estimate.html"
+    result = CliRunner().invoke(cli.app, [
+        "estimate", str(telemetry), "--voltage-column", "Measured voltage [V]", "--mode",
+        "hull", "--lam", "-4", "--out", str(out), "--report", str(page)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    settings = pd.read_parquet(out).attrs[rp.SETTINGS_ATTR]
+    assert settings["cell"] == "Perez2015" and settings["mode"] == "hull"
+    assert settings["lambda"] == -4.0 and settings["N (radial intervals)"] == 30
+    for html in (page.read_text(), rp.estimate_report(rp.read_estimate(out)).html()):
+        for label, text in (("cell", "Perez2015"), ("mode", "hull"), ("lambda", "-4"),
+                            ("N (radial intervals)", "30")):
+            assert f'data-key="{label}">{text}</td>' in html, label
+        assert "interval (hull)" in html
+
+
+def test_readme_shows_a_report_and_its_command() -> None:
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    png = root / "docs" / "figures" / "report.png"
+    assert "](docs/figures/report.png)" in readme
+    assert png.read_bytes().startswith(b"\x89PNG") and png.stat().st_size < 300_000
+    section = readme.split("### A report to look at", 1)[1].split("![", 1)[0]
+    for command in ("socbounds simulate", "socbounds estimate", "socbounds report",
+                    "python examples/report_screenshot.py report.html docs/figures/report.png"):
+        assert command in section, command
+    assert (root / "examples" / "report_screenshot.py").is_file()
 
 
 @pytest.mark.parametrize("case", ["missing", "not-an-estimate", "bad-truth", "unwritable",

@@ -419,6 +419,7 @@ class Panels:
             return "legend" if row == 1 else f"legend{row}"
 
         buckets: dict[int, Buckets] = {}
+        drawn_x: dict[int, dict[str, str]] = {}
         data: list[dict[str, Any]] = []
         groups: list[str | None] = []
         for trace in self.traces:
@@ -441,7 +442,9 @@ class Panels:
                 spec["text"] = arrays.ref(counts[keep].astype(np.float64), "f8")
                 spec["text"]["list"] = "1"
             else:
-                spec["x"] = arrays.ref(b.x(trace.x), "f8")
+                if id(trace.x) not in drawn_x:  # one drawn x per x, shared by its traces
+                    drawn_x[id(trace.x)] = arrays.ref(b.x(trace.x), "f8")
+                spec["x"] = drawn_x[id(trace.x)]
                 for key, (values, kind) in trace.series.items():
                     if values.shape != trace.x.shape:
                         raise ValueError(f"{spec['name']!r}: {values.size} values for "
