@@ -166,8 +166,8 @@ def report_command(
                                                 "(.csv or .parquet)")],
     out: Annotated[Path, typer.Option(help="the page (HTML)")] = Path("report.html"),
     truth: Annotated[Path | None, typer.Option(
-        help="true or reference SOC: a table with 'Time [s]' and 'Paper SOC' / 'Cell SOC' "
-             "(e.g. from `socbounds simulate`)")] = None,
+        help="true or reference SOC: a table with the time and a 'Paper SOC' or 'Cell SOC' "
+             "column (e.g. from `socbounds simulate`)")] = None,
     soc: Annotated[SocKind, typer.Option(help="which SOC to show and score")] = SocKind.paper,
 ) -> None:
     """An interactive HTML page of an estimate: one file that works offline.
