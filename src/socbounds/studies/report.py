@@ -1084,8 +1084,9 @@ def add_estimate_panels(
     p.panel("soc", f"{which.split(' (')[0]} [-]", weight=2.0, title=which)
     if reference is not None:
         p.panel("error", "SOC error [-]", title=f"Error: estimate − {reference_name}")
-    p.panel("voltage", "Voltage [V]", weight=1.5, title="Voltage: measured, estimated, bounds",
-            y_range=_voltage_range(est))
+    p.panel("voltage", "Voltage [V]", weight=1.5,
+            title="Voltage: measured, estimated, bounds (axis fitted to the voltage; "
+                  "double-click to autoscale)", y_range=_voltage_range(est))
     p.panel("current", "Current [A]", title="Current (positive on discharge)")
     if temperature is not None:
         p.panel("temperature", temperature[0], title="Temperature")
