@@ -25,7 +25,7 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-net
         "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-def screenshot(page_path: Path, png_path: Path, width: int = 1200, height: int = 1150) -> Path:
+def screenshot(page_path: Path, png_path: Path, width: int = 1320, height: int = 1000) -> Path:
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
         raise SystemExit("no Chromium found (Debian: apt-get install chromium)")
