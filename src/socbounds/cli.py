@@ -232,15 +232,24 @@ def cycles() -> None:
 
 @app.command()
 def bench(
-    duration: Annotated[float, typer.Option(help="profile length [s]")] = 3600.0,
-    repeats: Annotated[int, typer.Option(help="best of")] = 5,
-    pybamm: Annotated[bool, typer.Option(help="include PyBaMM's SPM as the baseline")] = True,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the report (JSON)")] =
+    None,
+    table: Annotated[Path | None, typer.Option(help="write the table (markdown)")] = None,
+    quick: Annotated[bool, typer.Option(help="short form: 10 min profile, fewer repeats")] =
+    False,
 ) -> None:
-    """Benchmarks, as ratios against baselines run in the same process."""
-    from socbounds.studies.bench import run_all
+    """Speed, as ratios against PyBaMM's SPM run as its users run a drive cycle."""
+    from socbounds.studies.bench import bench_table, run_bench
 
-    report = run_all(duration=duration, repeats=repeats, pybamm=pybamm)
-    typer.echo(json.dumps(report, indent=2))
+    with console.status("benchmarking ..."):
+        report = run_bench(quick=quick)
+    text = bench_table(report)
+    for path, content in ((json_out, json.dumps(report, indent=2) + "\n"), (table, text)):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(content)
+            console.print(f"wrote {path}")
+    typer.echo(text)
 
 
 def main() -> None:

@@ -40,8 +40,6 @@ PLANT_SOC0 = 0.6
 PLANT_N_RADIAL = 20
 #: seed of the simulated voltage noise
 SEED = 0
-#: seed of the benchmark's synthetic drive profile
-BENCH_SEED = 2015
 
 # -- scoring -----------------------------------------------------------------------------
 

@@ -1,232 +1,456 @@
-"""Speed of the plant: socbounds' exact-hold SPM against PyBaMM's SPM on one profile.
+"""``socbounds bench``: speed, as ratios against PyBaMM's SPM run the way its users run it.
 
-:func:`drive_profile` builds a deterministic, drive-like 1 Hz current (trips of
-acceleration, cruise, regenerative braking and idle, within +-3C) in code, so the
-benchmark needs no data files. :func:`bench_plant` times both plants on it in the
-same process. PyBaMM is optional; :func:`bench_plant` needs it.
+Every row is measured in one process, on one profile: a 1 h UDDS-like current at
+1 Hz (:func:`bench_profile`, the shipped EPA UDDS through the vehicle model, no
+data files needed). The baseline is PyBaMM's single particle model of the same cell
+as a PyBaMM user simulates a drive cycle (:func:`pybamm_baseline`):
+
+- ``pybamm.lithium_ion.SPM`` with the option ``{"contact resistance": "true"}`` (the
+  cell's film resistance ``R_f``; without it the model is not the same cell) and
+  :func:`socbounds.interop.pybamm.parameter_values` of the cell;
+- the current as ``pybamm.Interpolant(t, I, pybamm.t)`` of the samples as
+  ``"Current function [A]"`` (PyBaMM's drive-cycle recipe; linear between the
+  samples, where socbounds holds each sample's current over its interval);
+- ``pybamm.Simulation(model, parameter_values=..., solver=pybamm.IDAKLUSolver())``
+  with the solver's default tolerances and PyBaMM's default mesh, solved with
+  ``sim.solve(t_eval=[t0, tend], t_interp=t)``: the solver steps freely and the
+  outputs are interpolated at the sample times;
+- timed after ``sim.build()`` and a first solve (which sets the solver up), as the
+  best and median of ``repeats`` further solves.
+
+socbounds' rows follow the same protocol: a first call (which fills the
+discretisation caches) excluded, then the best and median of ``repeats``. When threadpoolctl
+is installed, BLAS is pinned to one thread inside every timed region, socbounds' and
+PyBaMM's alike (default OpenBLAS threads only add contention on a shared machine).
+``import`` times are taken in fresh subprocesses.
+
+The aims are those of issue 12 (:data:`AIMS`); they are reported, never asserted.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import os
+import platform
+import statistics
+import subprocess
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.drivecycles.catalogue import drive_cycle
 from socbounds.errors import SocboundsError
-from socbounds.plant import simulate
 from socbounds.signals.profile import Profile
 
-#: (name, probability, C-rate range, duration range [s]) of the trip phases
-_PHASES = (
-    ("idle", 0.2, (0.0, 0.0), (5, 40)),
-    ("accelerate", 0.25, (0.8, 3.0), (4, 12)),
-    ("cruise", 0.3, (0.1, 0.6), (10, 40)),
-    ("brake", 0.25, (-2.5, -0.3), (4, 15)),
-)
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """How long and how often each row is measured."""
+
+    duration: float = 3600.0
+    repeats: int = 5
+    stream_samples: int = 2000
+    stream_warmup: int = 20
+    fleet_cells: int = 10_000
+    fleet_steps: int = 20
+    import_runs: int = 3
 
 
-def drive_profile(duration: float = 3600.0, capacity: float = 2.3, seed: int = 2015) -> Profile:
-    """A deterministic drive-like current profile at 1 Hz.
+#: the full benchmark (``socbounds bench``)
+FULL = BenchSettings()
+#: the short form (``socbounds bench --quick``, run by the test suite)
+QUICK = BenchSettings(duration=600.0, repeats=2, stream_samples=200, stream_warmup=5,
+                      fleet_cells=1000, fleet_steps=5, import_runs=1)
 
-    Phases (idle, acceleration, cruise, regenerative braking) of random length and
-    level follow each other; within a phase the current wanders by a few percent
-    of 1C per second. The result is clipped to +-3C.
+#: issue 12's aims, per row: (text, test of the row); reported, never asserted
+AIMS: dict[str, tuple[str, Callable[[dict[str, Any]], bool | None]]] = {
+    "batch_paper": (">= 10x PyBaMM", lambda r: None if r["ratio"] is None else r["ratio"] >= 10),
+    "batch_hull": (">= 10x PyBaMM", lambda r: None if r["ratio"] is None else r["ratio"] >= 10),
+    "certified": (">= 2x PyBaMM", lambda r: None if r["ratio"] is None else r["ratio"] >= 2),
+    "streaming": ("median <= 20 us, p99 <= 50 us",
+                  lambda r: r["ours"] <= 20e-6 and r["ours_p99"] <= 50e-6),
+    "fleet": (">= 2e6 cell-samples/s", lambda r: r["ours"] >= 2e6),
+    "import": ("<= 0.3 s", lambda r: r["ours"] <= 0.3),
+}
 
-    Parameters
-    ----------
-    duration : float
-        Length [s]; samples at 0, 1, ..., ``duration``.
-    capacity : float
-        Nominal capacity [Ah]; 1C is ``capacity`` amperes.
-    seed : int
-        Seed of the pseudo-random generator (same seed, same profile).
 
-    Returns
-    -------
-    Profile
-        Net discharge of roughly 0.1-0.2C on average (0.17C for the default seed).
+# -- the profile ------------------------------------------------------------------------
+
+
+def bench_profile(cell: CellParameters, duration: float = 3600.0) -> Profile:
+    """A UDDS-like per-cell current at 1 Hz, ``duration`` seconds long.
+
+    The shipped EPA UDDS twice through the vehicle model, scaled so that the pair
+    removes 40 % of capacity net (the authors' rescaling of their UDDS x2), driven
+    again and again and cut after ``duration`` s. The hour removes about 53 % net:
+    from paper SOC 0.6 the plant stays inside its range.
     """
-    rng = np.random.default_rng(seed)
-    n = round(duration) + 1
-    probabilities = np.array([p for _, p, _, _ in _PHASES])
-    current = np.empty(0)
-    while current.size < n:
-        _, _, (lo, hi), (d_lo, d_hi) = _PHASES[rng.choice(len(_PHASES), p=probabilities)]
-        length = int(rng.integers(d_lo, d_hi + 1))
-        level = rng.uniform(lo, hi)
-        wander = np.cumsum(rng.normal(0.0, 0.03, length)) if hi > lo else np.zeros(length)
-        current = np.concatenate([current, (level + wander) * capacity])
-    current = np.clip(current[:n], -3.0 * capacity, 3.0 * capacity)
-    return Profile(np.arange(n, dtype=float), current, name="drive-like 1 Hz")
+    if not 1.0 <= duration <= 4000.0:
+        raise SocboundsError(f"bench duration must be in [1, 4000] s, got {duration!r}")
+    pair = drive_cycle("udds", repeats=2, net_fraction=0.4, capacity_Ah=cell.Q_nom)
+    long = pair.repeat(int(np.ceil(duration / pair.duration)))
+    keep = long.time - long.time[0] <= duration + 1e-9
+    return Profile(long.time[keep], long.current[keep],
+                   f"UDDS-like {duration / 60:g} min at 1 Hz")
 
 
-def _best_of(repeats: int, fn: Callable[[], Any]) -> tuple[float, Any]:
-    best, out = np.inf, None
-    for _ in range(max(1, repeats)):
+# -- timing -----------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def blas_pinned() -> Iterator[None]:
+    """BLAS limited to one thread (threadpoolctl), or nothing when it is missing."""
+    try:
+        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+    except ImportError:
+        yield
+        return
+    with threadpool_limits(limits=1):
+        yield
+
+
+def _blas_note() -> str:
+    try:
+        import threadpoolctl  # type: ignore[import-untyped]
+    except ImportError:
+        return "not pinned (threadpoolctl not installed): BLAS default threads"
+    version = threadpoolctl.__version__
+    return f"pinned to 1 thread inside the timed regions (threadpoolctl {version})"
+
+
+def timed(fn: Callable[[], Any], repeats: int) -> dict[str, Any]:
+    """A first call (timed apart, excluded), then ``repeats`` more: best and median [s]."""
+    with blas_pinned():
         start = time.perf_counter()
         out = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, out
+        first = time.perf_counter() - start
+        times = []
+        for _ in range(max(1, repeats)):
+            start = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - start)
+    return {"first_s": first, "best_s": min(times), "median_s": statistics.median(times),
+            "result": out}
 
 
-def bench_plant(
-    duration: float = 3600.0,
-    repeats: int = 3,
-    n_radial: int = 20,
-    soc0: float = 0.75,
-    pybamm_rtol: float = 1e-6,
-    pybamm_atol: float = 1e-8,
+def import_time(module: str, runs: int) -> float:
+    """Best wall time [s] of ``import module`` in a fresh interpreter (this one's paths)."""
+    code = ("import time; t = time.perf_counter(); import " + module +
+            "; print(time.perf_counter() - t)")
+    env = dict(os.environ)
+    here = str(Path(__file__).resolve().parents[2])  # the folder holding socbounds/
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH")) if p)
+    best = np.inf
+    for _ in range(max(1, runs)):
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              env=env, check=False)
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["failed"])[-1]
+            raise SocboundsError(f"import {module} failed in a subprocess: {last}")
+        best = min(best, float(done.stdout.strip().splitlines()[-1]))
+    return float(best)
+
+
+# -- the baseline -----------------------------------------------------------------------
+
+
+def pybamm_baseline(
+    cell: CellParameters, profile: Profile, soc0: float, repeats: int
 ) -> dict[str, Any]:
-    """Time socbounds' :func:`~socbounds.simulate` and PyBaMM's SPM on one profile.
-
-    Both use ``n_radial`` finite volumes per particle on :func:`drive_profile`.
-    PyBaMM's model creation, parametrisation and discretisation are timed once as
-    ``pybamm_build_s``; its first solve (which sets the IDAKLU solver up) as
-    ``pybamm_first_solve_s``; ``pybamm_solve_s`` is the best of ``repeats`` further
-    solves with the set-up solver. ``socbounds_s`` is the best of ``repeats`` whole
-    :func:`~socbounds.simulate` calls (model construction included).
-
-    Parameters
-    ----------
-    duration : float
-        Profile length [s] at 1 Hz.
-    repeats : int
-        Timed repetitions; the best is kept.
-    n_radial : int
-        Finite volumes per particle in both codes.
-    soc0 : float
-        Initial paper SOC.
-    pybamm_rtol, pybamm_atol : float
-        IDAKLU tolerances.
+    """PyBaMM's SPM on ``profile`` as its users run a drive cycle (see the module notes).
 
     Returns
     -------
     dict
-        ``socbounds_s``, ``pybamm_build_s``, ``pybamm_first_solve_s``,
-        ``pybamm_solve_s``, ``ratio`` (= ``pybamm_solve_s / socbounds_s``),
-        ``voltage_rms_diff_mV`` between the two, and the settings used.
+        ``build_s`` (``Simulation.build``), ``first_solve_s``, ``best_s``,
+        ``median_s`` (of ``repeats`` further solves), ``voltage`` at the sample
+        times, and ``configuration`` (what was run, in words).
 
     Raises
     ------
     SocboundsError
-        If PyBaMM is not installed.
+        If PyBaMM is missing or its solve fails.
     """
-    from socbounds.interop.pybamm import build_pybamm
+    from socbounds.interop.pybamm import _import_pybamm, parameter_values
 
-    cell = CellParameters.perez2015()
-    profile = drive_profile(duration, cell.Q_nom)
-    socbounds_s, ours = _best_of(repeats, lambda: simulate(cell, profile, soc0, n_radial=n_radial))
+    pybamm = _import_pybamm()
+    t = profile.time - profile.time[0]
+    options = {"contact resistance": "true"}
+    model_text = f"pybamm.lithium_ion.SPM(options={options!r})"  # PyBaMM adds to options
+    values = parameter_values(cell, soc0)
+    values["Current function [A]"] = pybamm.Interpolant(t, profile.current, pybamm.t)
+    model = pybamm.lithium_ion.SPM(options=options)
+    solver = pybamm.IDAKLUSolver()
+    sim = pybamm.Simulation(model, parameter_values=values, solver=solver)
 
-    run = build_pybamm(cell, profile, soc0, model="SPM", n_radial=n_radial)
-    solver = run.make_solver(rtol=pybamm_rtol, atol=pybamm_atol)
-    first_solve_s, _ = _best_of(1, lambda: run.solve(solver))
-    pybamm_solve_s, theirs = _best_of(repeats, lambda: run.solve(solver))
-    diff = ours.voltage - theirs["Voltage [V]"].to_numpy()
+    def solve() -> Any:
+        try:
+            return sim.solve(t_eval=[t[0], t[-1]], t_interp=t)
+        except pybamm.SolverError as exc:
+            raise SocboundsError(f"PyBaMM's SPM failed: {str(exc).splitlines()[0]}") from None
+
+    with blas_pinned():
+        start = time.perf_counter()
+        sim.build()
+        build_s = time.perf_counter() - start
+    runs = timed(solve, repeats)
+    voltage = np.asarray(runs["result"]["Voltage [V]"].entries)
+    if voltage.shape != t.shape:
+        raise SocboundsError(f"PyBaMM returned {voltage.size} voltages for {t.size} samples")
+    var_pts = {str(k): int(v) for k, v in model.default_var_pts.items()}
+    mesh = ", ".join(f"{k} = {var_pts[k]}" for k in ("r_n", "r_p") if k in var_pts)
     return {
-        "samples": len(profile),
-        "duration_s": profile.duration,
-        "n_radial": n_radial,
-        "repeats": repeats,
-        "pybamm_solver": f"IDAKLU rtol={pybamm_rtol:g} atol={pybamm_atol:g}",
-        "socbounds_s": socbounds_s,
-        "pybamm_build_s": run.build_s,
-        "pybamm_first_solve_s": first_solve_s,
-        "pybamm_solve_s": pybamm_solve_s,
-        "ratio": pybamm_solve_s / socbounds_s,
-        "voltage_rms_diff_mV": float(np.sqrt(np.mean(diff**2)) * 1e3),
+        "build_s": build_s,
+        "first_solve_s": runs["first_s"],
+        "best_s": runs["best_s"],
+        "median_s": runs["median_s"],
+        "voltage": voltage,
+        "configuration": {
+            "pybamm_version": pybamm.__version__,
+            "model": model_text,
+            "parameters": "socbounds.interop.pybamm.parameter_values(cell, soc0)",
+            "current": "pybamm.Interpolant(t, I, pybamm.t) of the samples as "
+                       "'Current function [A]' (linear between samples)",
+            "solver": f"pybamm.IDAKLUSolver() defaults: rtol={solver.rtol:g}, "
+                      f"atol={solver.atol:g}",
+            "mesh": f"PyBaMM's default ({mesh} volumes per particle)",
+            "solve": "pybamm.Simulation(model, parameter_values=..., solver=...)"
+                     ".solve(t_eval=[t0, tend], t_interp=t)",
+            "timed": f"after sim.build() and a first solve; best and median of {repeats} "
+                     "further solves",
+        },
     }
 
 
-def bench_estimator(
-    duration: float = 3600.0,
-    repeats: int = 5,
-    n_radial: int = 30,
-    stream_samples: int = 2000,
-    fleet_cells: int = 1000,
-) -> dict[str, Any]:
-    """Time the whole interval estimate, batch and streaming, on a 1 Hz drive profile.
+# -- the rows ---------------------------------------------------------------------------
 
-    The batch estimate covers the output inversion, the observer, its four
-    sensitivities and the bounds. Baselines run in the same process: the plant
-    simulation of the same profile, and, against the propagation of the stacked
-    system alone (``propagate_s``), a per-sample loop over its dense discrete maps
-    (what one would write without the block structure).
+
+def _row(name: str, label: str, ours: float, unit: str, baseline: float | None,
+         baseline_label: str, ratio_rule: str, baseline_unit: str | None = None,
+         **extra: Any) -> dict[str, Any]:
+    """One row; ``ratio`` is how many times better socbounds is than the baseline."""
+    if baseline is None:
+        ratio = None
+    elif ratio_rule == "baseline/ours":
+        ratio = baseline / ours
+    else:
+        ratio = ours / baseline
+    row = {"name": name, "figure": label, "ours": ours, "unit": unit,
+           "baseline": baseline, "baseline_unit": baseline_unit or unit,
+           "baseline_figure": baseline_label, "ratio": ratio,
+           "ratio_definition": ratio_rule, **extra}
+    aim = AIMS.get(name)
+    row["aim"] = aim[0] if aim else None
+    met = aim[1](row) if aim else None
+    row["aim_met"] = None if met is None else bool(met)
+    return row
+
+
+def _stream(cell: CellParameters, meas: Any, settings: BenchSettings) -> dict[str, float]:
+    from socbounds.estimation.streaming import IntervalObserver
+
+    observer = IntervalObserver(cell)
+    count = min(settings.stream_samples + settings.stream_warmup, len(meas) - 1)
+    dts = np.diff(meas.time)
+    times = np.empty(count)
+    with blas_pinned():
+        observer.update(meas.current[0], meas.voltage[0])
+        for k in range(1, count + 1):
+            start = time.perf_counter()
+            observer.update(meas.current[k], meas.voltage[k], dts[k - 1])
+            times[k - 1] = time.perf_counter() - start
+    kept = times[settings.stream_warmup:] if count > settings.stream_warmup else times
+    return {"median_s": float(np.median(kept)), "p99_s": float(np.percentile(kept, 99)),
+            "updates": int(kept.size)}
+
+
+def _fleet(cell: CellParameters, meas: Any, settings: BenchSettings) -> dict[str, float]:
+    from socbounds.estimation.streaming import IntervalObserver
+
+    cells, steps = settings.fleet_cells, min(settings.fleet_steps, len(meas) - 2)
+    jitter = np.random.default_rng(defaults.SEED).normal(0.0, defaults.NOISE_STD, cells)
+    fleet = IntervalObserver(cell)
+    dts = np.diff(meas.time)
+    with blas_pinned():
+        fleet.update(np.full(cells, meas.current[0]), meas.voltage[0] + jitter)
+        fleet.update(np.full(cells, meas.current[1]), meas.voltage[1] + jitter, dts[0])
+        start = time.perf_counter()
+        for k in range(2, steps + 2):
+            fleet.update(np.full(cells, meas.current[k]), meas.voltage[k] + jitter, dts[k - 1])
+        elapsed = time.perf_counter() - start
+    return {"cell_samples_per_s": cells * steps / elapsed, "cells": cells, "steps": steps}
+
+
+def machine() -> dict[str, Any]:
+    """What the benchmark ran on: platform, CPU model, cores, load and library versions."""
+    cpu = platform.processor() or platform.machine()
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    versions: dict[str, str | None] = {}
+    for name in ("numpy", "scipy", "pybamm", "threadpoolctl"):
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    info: dict[str, Any] = {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        **versions,
+    }
+    if hasattr(os, "getloadavg"):
+        info["load_average_1min"] = round(os.getloadavg()[0], 2)
+    return info
+
+
+def run_bench(*, quick: bool = False, settings: BenchSettings | None = None) -> dict[str, Any]:
+    """Every row of the benchmark: socbounds against PyBaMM's SPM, in this process.
+
+    Parameters
+    ----------
+    quick : bool
+        The short form (:data:`QUICK`: 10 min of profile, fewer repeats and cells).
+    settings : BenchSettings, optional
+        Instead of :data:`FULL` / :data:`QUICK`.
 
     Returns
     -------
     dict
-        ``batch_s`` (best of ``repeats``), ``stream_update_us`` (mean per update),
-        ``fleet_update_us_per_cell`` (one observer following ``fleet_cells`` cells),
-        ``propagate_s``, ``naive_loop_s`` and the ratios ``naive_loop_over_propagate``
-        and ``batch_over_plant``.
+        ``machine``, ``blas``, ``settings``, ``profile``, ``baseline`` (PyBaMM's
+        configuration and times, or ``skipped`` with the reason), ``rows`` (one dict per
+        figure: ``ours``, ``baseline`` in ``unit``, ``ratio``, ``aim``, ``aim_met``)
+        and ``voltage_rms_diff_mV`` between the two plants.
     """
     from socbounds.estimation.estimate import estimate
-    from socbounds.estimation.observer import ObserverModel, parse_theta
-    from socbounds.estimation.streaming import IntervalObserver
+    from socbounds.plant import simulate
 
+    settings = settings or (QUICK if quick else FULL)
+    report: dict[str, Any] = {"machine": machine(), "blas": _blas_note(), "quick": quick,
+                              "settings": asdict(settings)}
     cell = CellParameters.perez2015()
-    profile = drive_profile(duration, cell.Q_nom)
-    truth = simulate(cell, profile, 0.75)
-    meas = truth.measure(noise_std=2e-3, seed=0)
-    plant_s, _ = _best_of(repeats, lambda: simulate(cell, profile, 0.75))
-    estimate(cell, meas, n_radial=n_radial)  # discretise once (cached)
-    batch_s, _ = _best_of(repeats, lambda: estimate(cell, meas, n_radial=n_radial))
+    profile = bench_profile(cell, settings.duration)
+    soc0 = defaults.PLANT_SOC0
+    report["profile"] = {"name": profile.name, "samples": len(profile),
+                         "duration_s": profile.duration, "plant_soc0": soc0,
+                         "noise_std_V": defaults.NOISE_STD, "seed": defaults.SEED}
+    try:
+        base: dict[str, Any] | None = pybamm_baseline(cell, profile, soc0, settings.repeats)
+    except SocboundsError as exc:
+        base = None
+        report["baseline"] = {"skipped": str(exc)}
+    if base is not None:
+        report["baseline"] = {k: v for k, v in base.items() if k != "voltage"}
 
-    model = ObserverModel(cell, -5.0, n_radial)
-    system = model.sensitivity_system(parse_theta(None))
-    ad, bd = system(1.0)
-    inputs = np.stack([meas.current, meas.voltage], axis=1)
-    x0 = model.initial_sensitivities(0.3)
-    dts = np.diff(meas.time)
-    propagate_s, _ = _best_of(repeats, lambda: system.propagate(x0, inputs[1:], dts))
-
-    def naive_loop() -> np.ndarray:
-        x = x0
-        for k in range(1, len(meas)):
-            x = ad @ x + bd @ inputs[k]
-        return x
-
-    naive_s, _ = _best_of(repeats, naive_loop)
-    observer = IntervalObserver(cell, n_radial=n_radial)
-    count = min(stream_samples, len(meas))
-    observer.update(meas.current[0], meas.voltage[0])
-    start = time.perf_counter()
-    for k in range(1, count):
-        observer.update(meas.current[k], meas.voltage[k], 1.0)
-    stream_us = (time.perf_counter() - start) / (count - 1) * 1e6
-    fleet = IntervalObserver(cell, n_radial=n_radial)
-    rng = np.random.default_rng(0)
-    jitter = rng.normal(0.0, 2e-3, fleet_cells)
-    fleet.update(np.full(fleet_cells, meas.current[0]), meas.voltage[0] + jitter)
-    steps = min(50, len(meas) - 1)
-    start = time.perf_counter()
-    for k in range(1, steps + 1):
-        fleet.update(np.full(fleet_cells, meas.current[k]), meas.voltage[k] + jitter, 1.0)
-    fleet_us = (time.perf_counter() - start) / steps / fleet_cells * 1e6
-    return {
-        "samples": len(meas),
-        "n_radial": n_radial,
-        "batch_s": batch_s,
-        "plant_s": plant_s,
-        "propagate_s": propagate_s,
-        "naive_loop_s": naive_s,
-        "stream_update_us": stream_us,
-        "fleet_cells": fleet_cells,
-        "fleet_update_us_per_cell": fleet_us,
-        "naive_loop_over_propagate": naive_s / propagate_s,
-        "batch_over_plant": batch_s / plant_s,
-    }
-
-
-def run_all(duration: float = 3600.0, repeats: int = 5, pybamm: bool = True) -> dict[str, Any]:
-    """Every benchmark; PyBaMM's baseline only when asked for and installed."""
-    report: dict[str, Any] = {"estimator": bench_estimator(duration, repeats)}
-    if pybamm:
-        try:
-            report["plant"] = bench_plant(duration, max(1, repeats // 2))
-        except SocboundsError as exc:
-            report["plant"] = {"skipped": str(exc)}
+    reps = settings.repeats
+    plant = timed(lambda: simulate(cell, profile, soc0), reps)
+    truth = plant["result"]
+    meas = truth.measure(noise_std=defaults.NOISE_STD, seed=defaults.SEED)
+    if base is not None:
+        diff = truth.voltage - base["voltage"]
+        report["voltage_rms_diff_mV"] = float(np.sqrt(np.mean(diff**2)) * 1e3)
+    solve_s = None if base is None else base["best_s"]
+    pybamm_label = "PyBaMM SPM solve"
+    rows = [_row("plant", f"plant (`simulate`), {len(profile)} samples", plant["best_s"], "s",
+                 solve_s, pybamm_label, "baseline/ours", ours_median=plant["median_s"])]
+    for mode, label in (("paper", "batch estimate, paper"), ("hull", "batch estimate, hull"),
+                        ("certified", "certified batch estimate")):
+        noise = defaults.NOISE_STD if mode == "certified" else None
+        run = timed(functools.partial(estimate, cell, meas, mode=mode, noise_std=noise), reps)
+        name = "certified" if mode == "certified" else f"batch_{mode}"
+        rows.append(_row(name, label, run["best_s"], "s", solve_s, pybamm_label,
+                         "baseline/ours", ours_median=run["median_s"]))
+    per_sample = None if solve_s is None else solve_s / (len(profile) - 1)
+    stream = _stream(cell, meas, settings)
+    rows.append(_row("streaming", "streaming update, one cell (median)", stream["median_s"],
+                     "s", per_sample, "PyBaMM SPM solve per sample", "baseline/ours",
+                     ours_p99=stream["p99_s"], updates=stream["updates"]))
+    fleet = _fleet(cell, meas, settings)
+    rows.append(_row("fleet", f"fleet, one observer over {fleet['cells']} cells",
+                     fleet["cell_samples_per_s"], "cell-samples/s",
+                     None if per_sample is None else 1.0 / per_sample,
+                     "PyBaMM SPM, one cell", "ours/baseline", baseline_unit="samples/s",
+                     cells=fleet["cells"], steps=fleet["steps"]))
+    ours_import = import_time("socbounds", settings.import_runs)
+    try:
+        pybamm_import: float | None = import_time("pybamm", settings.import_runs)
+    except SocboundsError:
+        pybamm_import = None
+    rows.append(_row("import", "`import socbounds` (fresh process)", ours_import, "s",
+                     pybamm_import, "`import pybamm`", "baseline/ours"))
+    report["rows"] = rows
     return report
+
+
+# -- the table --------------------------------------------------------------------------
+
+
+def _fmt_seconds(seconds: float) -> str:
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.0f} us" if seconds >= 10e-6 else f"{seconds * 1e6:.1f} us"
+    if seconds < 1.0:
+        return f"{seconds * 1e3:.3g} ms"
+    return f"{seconds:.3g} s"
+
+
+def _fmt(value: float | None, unit: str) -> str:
+    if value is None:
+        return "-"
+    if unit == "s":
+        return _fmt_seconds(value)
+    return f"{value:.2e} {unit}"
+
+
+def bench_table(report: dict[str, Any]) -> str:
+    """Markdown: the machine, the baseline, and one line per figure with its ratio and aim."""
+    m, p, s = report["machine"], report["profile"], report["settings"]
+    base = report["baseline"]
+    lines = [
+        f"Measured by `socbounds bench{' --quick' if report['quick'] else ''}` on "
+        f"{m['cpu']}, {m['cores']} cores ({m['platform']}; 1-minute load average "
+        f"{m.get('load_average_1min', '-')} at the start), Python {m['python']}, "
+        f"numpy {m['numpy']}, PyBaMM {m['pybamm'] or '-'}; BLAS {report['blas']}. "
+        f"Profile: {p['name']} ({p['samples']} samples). Times: best of {s['repeats']} "
+        "after a warm-up call.",
+        "",
+    ]
+    if "skipped" in base:
+        lines += [f"Baseline not run: {base['skipped']}", ""]
+    else:
+        c = base["configuration"]
+        lines += [
+            f"Baseline: {c['model']}, the same cell, current {c['current']}, {c['solver']}, "
+            f"mesh {c['mesh']}, "
+            f"`{c['solve']}`, timed {c['timed']} (build {_fmt_seconds(base['build_s'])}, "
+            f"first solve {_fmt_seconds(base['first_solve_s'])}, median "
+            f"{_fmt_seconds(base['median_s'])}); voltage {report['voltage_rms_diff_mV']:.2f} mV "
+            "RMS from socbounds' plant.",
+            "",
+        ]
+    lines += ["| figure | socbounds | PyBaMM | ratio | aim (issue 12) |",
+              "|---|---|---|---|---|"]
+    for r in report["rows"]:
+        ours = _fmt(r["ours"], r["unit"])
+        if "ours_p99" in r:
+            ours += f", p99 {_fmt(r['ours_p99'], r['unit'])}"
+        ratio = "-" if r["ratio"] is None else f"{r['ratio']:.3g}x"
+        aim = "-" if r["aim"] is None else (
+            r["aim"] + ("" if r["aim_met"] is None else
+                        (": met" if r["aim_met"] else ": not met")))
+        lines.append(f"| {r['figure']} | {ours} | {_fmt(r['baseline'], r['baseline_unit'])} "
+                     f"({r['baseline_figure']}) | {ratio} | {aim} |")
+    lines += ["", "Ratio: PyBaMM's figure over socbounds' (fleet: socbounds' cell-samples/s "
+              "over PyBaMM's samples/s of one cell); above 1, socbounds is faster.", ""]
+    return "\n".join(lines)
