@@ -131,27 +131,39 @@ def run_experiment(
 
 
 def metrics_table(experiments: list[Experiment]) -> str:
-    """Markdown table of the paper's numbers beside the measured ones."""
-    lines = ["| metric | experiment | paper | measured |", "|---|---|---|---|"]
+    """Markdown: the paper's figures beside the measured ones, two columns per experiment.
+
+    The first line names each experiment's current (the paper's own or a substitute);
+    the README's paper table is this function's output for ``[pulse, udds]``.
+    """
+    sources = "; ".join(f"{exp.profile.name}: {exp.source}" for exp in experiments)
+    head = "| metric |" + "".join(f" paper, {exp.profile.name} | measured, {exp.profile.name} |"
+                                  for exp in experiments)
+    labels = ("SOC error first below 1 %", "SOC error stays below 1 % from",
+              "voltage error vs measured first below 3 mV", "sensitivity order",
+              "true SOC inside the interval (after 1 % reached)",
+              "RMS SOC error after 1 % reached", "mean interval width after 1 % reached")
+    columns = []
     for exp in experiments:
         m, p = exp.metrics, exp.metrics.get("paper", {})
-        rows = [
-            ("SOC error first below 1 %", fmt_minutes(p.get("soc_within_1pct_s"))
-             if p else "-", fmt_minutes(m["soc_within_1pct_s"])),
-            ("SOC error stays below 1 % from", "-", fmt_minutes(m["soc_settled_1pct_s"])),
-            ("voltage error vs measured first below 3 mV",
-             fmt_minutes(p.get("voltage_within_3mV_s")) if p else "-",
+        columns.append([
+            (fmt_minutes(p.get("soc_within_1pct_s")) if p else "-",
+             fmt_minutes(m["soc_within_1pct_s"])),
+            ("-", fmt_minutes(m["soc_settled_1pct_s"])),
+            (fmt_minutes(p.get("voltage_within_3mV_s")) if p else "-",
              fmt_minutes(m["voltage_within_3mV_s"])),
-            ("sensitivity order", " > ".join(p.get("rank", [])) or "-",
-             " > ".join(m["rank"])),
-            ("true SOC inside the interval (after 1 % reached)", p.get("coverage", "-"),
+            (" > ".join(p.get("rank", [])) or "-", " > ".join(m["rank"])),
+            (p.get("coverage", "-"),
              "-" if m["coverage"] is None else f"{100 * m['coverage']:.1f} % of samples"),
-            ("RMS SOC error after 1 % reached", "-",
-             "-" if m["soc_rmse_after"] is None else f"{100 * m['soc_rmse_after']:.2f} %"),
-            ("mean interval width after 1 % reached", "-",
-             "-" if m["mean_width_after"] is None else f"{100 * m['mean_width_after']:.1f} %"),
-        ]
-        lines += [f"| {a} | {exp.name} | {b} | {c} |" for a, b, c in rows]
+            ("-", "-" if m["soc_rmse_after"] is None else f"{100 * m['soc_rmse_after']:.2f} %"),
+            ("-", "-" if m["mean_width_after"] is None
+             else f"{100 * m['mean_width_after']:.1f} %"),
+        ])
+    lines = [f"Currents: {sources}.", "", head, "|---" * (1 + 2 * len(experiments)) + "|"]
+    for i, label in enumerate(labels):
+        cells = "".join(f" {paper} | {measured} |" for paper, measured in
+                        (column[i] for column in columns))
+        lines.append(f"| {label} |{cells}")
     return "\n".join(lines) + "\n"
 
 
@@ -159,7 +171,7 @@ def write_experiment(exp: Experiment, out_dir: str | Path) -> dict[str, Path]:
     """Write ``metrics.json``, the figure and the markdown table of one experiment."""
     from socbounds.plotting import save_figure
 
-    header = f"# Reproduction: {exp.name}\n\nCurrent: {exp.source}.\n\n"
+    header = f"# Reproduction: {exp.name}\n\n"
     return write_report(
         out_dir, {"metrics": "metrics.json", "figure": f"{exp.name}.png", "table": "table.md"},
         exp.metrics, header + metrics_table([exp]), lambda path: save_figure(exp.plot(), path),

@@ -122,9 +122,9 @@ def run_ranking(cell: CellParameters | None = None, mode: str = "paper") -> Rank
 
 
 def ranking_table(result: RankingResult) -> str:
-    """Markdown: per-cycle S_rank and order, the mean, and the paper's order."""
+    """Markdown: per-cycle S_rank and order, the mean, and the paper's order (no heading)."""
     head = "| cycle | " + " | ".join(f"S_rank {n}" for n in THETA_NAMES) + " | order |"
-    lines = ["## Sensitivity ranking (Fig. 5)", "", f"Cycles: {result.source}.", "",
+    lines = [f"Cycles: {result.source}.", "",
              head, "|---" * (len(THETA_NAMES) + 2) + "|"]
     for name, c in result.cycles.items():
         vals = " | ".join(f"{c['S_rank'][n]:.4g}" for n in THETA_NAMES)

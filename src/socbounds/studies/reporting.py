@@ -67,11 +67,15 @@ STUDY_TITLES = {
 
 
 def study_table(summary: dict[str, Any], name: str) -> str:
-    """Markdown: per mode, SOC error and how often the reference is inside the interval."""
-    lines = [f"## {STUDY_TITLES.get(name, name)}", "",
-             "| mode | SOC first within 1 % | RMS SOC error after 10 min | "
-             "reference inside the interval after 10 min | mean width |",
-             "|---|---|---|---|---|"]
+    """Markdown (no heading): per mode, SOC error and how often the reference is inside."""
+    lines = []
+    if "voltage_dfn_minus_spm_mV" in summary:
+        diff = summary["voltage_dfn_minus_spm_mV"]
+        lines += [f"The DFN's voltage is {diff['rms']:.1f} mV RMS ({diff['max']:.1f} mV max) "
+                  "away from socbounds' SPM plant on the same current (noise-free).", ""]
+    lines += ["| mode | SOC first within 1 % | RMS SOC error after 10 min | "
+              "reference inside the interval after 10 min | mean width |",
+              "|---|---|---|---|---|"]
     for mode, m in summary["modes"].items():
         width = m["mean_width_after"]
         lines.append(

@@ -19,12 +19,16 @@ from socbounds.studies.paper import (
     run_experiment,
     write_experiment,
 )
-from socbounds.studies.reporting import write_study
+from socbounds.studies.reporting import STUDY_TITLES, write_study
 
 #: what ``reproduce`` can run, in the order ``all`` runs them
 EXPERIMENTS = ("pulse", "udds", "ranking", "measured", "mismatch")
-#: tables of the studies appended to ``summary.md``
-_SUMMARY_PARTS = ("ranking/ranking.md", "measured/measured.md", "mismatch/mismatch.md")
+#: tables of the studies appended to ``summary.md``, under these headings
+_SUMMARY_PARTS = (
+    ("ranking/ranking.md", "Sensitivity ranking (Fig. 5)"),
+    ("measured/measured.md", STUDY_TITLES["measured"]),
+    ("mismatch/mismatch.md", STUDY_TITLES["mismatch"]),
+)
 
 
 def reproduce_one(
@@ -62,7 +66,10 @@ def reproduce_all(
     mode: str,
     on_done: Callable[[str, dict[str, Path] | None, str | None], None] = lambda *_: None,
 ) -> tuple[list[Experiment], Path]:
-    """Every experiment and study into ``out/<name>/``, and ``out/summary.md``.
+    """Every experiment and study into ``out/<name>/``, ``out/paper.md`` and ``out/summary.md``.
+
+    ``paper.md`` is the paper's table (:func:`metrics_table` of the experiments run);
+    ``summary.md`` puts it and every study's table under one heading each.
 
     A study that cannot run here (missing reference data or PyBaMM) is listed under
     "Not run" with the reason; ``on_done(name, paths, reason)`` reports each.
@@ -77,12 +84,15 @@ def reproduce_all(
             on_done(name, None, str(exc))
             continue
         on_done(name, paths, None)
-    text = "# socbounds: reproduction of Perez & Moura (2015)\n\n" + metrics_table(done)
-    for part in _SUMMARY_PARTS:
+    text = ("# socbounds: reproduction of Perez & Moura (2015)\n\n"
+            "## The paper's experiments\n\n" + metrics_table(done))
+    for part, title in _SUMMARY_PARTS:
         if (out / part).is_file():
-            text += "\n" + (out / part).read_text()
+            text += f"\n## {title}\n\n" + (out / part).read_text()
     if notes:
         text += "\n## Not run\n\n" + "\n".join(notes) + "\n"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "paper.md").write_text(metrics_table(done))
     summary = out / "summary.md"
     summary.write_text(text)
     return done, summary
