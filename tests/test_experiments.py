@@ -219,7 +219,7 @@ def test_write_experiment(pulse: ex.Experiment, tmp_path: Path) -> None:
                  " > ".join(m["rank"]),
                  f"{100 * m['coverage']:.1f} % of samples"):
         assert text in table, text
-    assert "| paper | measured |" in table
+    assert "| paper, pulse | measured, pulse |" in table
 
 
 # -- the UDDS x2 current ------------------------------------------------------------------

@@ -439,7 +439,7 @@ def bench_table(report: dict[str, Any]) -> str:
             "RMS from socbounds' plant.",
             "",
         ]
-    lines += ["| figure | socbounds | PyBaMM | ratio | aim (issue 12) |",
+    lines += ["| figure | socbounds | PyBaMM | ratio | aim |",
               "|---|---|---|---|---|"]
     for r in report["rows"]:
         ours = _fmt(r["ours"], r["unit"])
