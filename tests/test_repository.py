@@ -45,10 +45,16 @@ def _exists(name: str, where: Path) -> bool:
     return (ROOT / name).is_file() or (where.parent / name).is_file() or Path(name).name in OUTPUTS
 
 
+#: a markdown file a command is told to write (``--table bench.md``) is an output too
+WRITTEN = re.compile(r"--[\w-]+[\"']?[,=]?\s+(?:str\(\w+ / )?[\"']?([\w./-]+\.md)\b")
+
+
 @pytest.mark.parametrize("path", SCANNED, ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_named_document_is_in_the_repository(path: Path) -> None:
     text = path.read_text(encoding="utf-8")
-    missing = sorted(n for n in _named_documents(text) if not _exists(n, path))
+    written = {Path(m.group(1)).name for m in WRITTEN.finditer(text)}
+    missing = sorted(n for n in _named_documents(text)
+                     if not _exists(n, path) and Path(n).name not in written)
     assert not missing, f"{path.relative_to(ROOT)} names documents not in the repository: {missing}"
     outside = [s for s in OUTSIDE if s in text]
     assert not outside, f"{path.relative_to(ROOT)} points outside the repository: {outside}"
