@@ -111,6 +111,29 @@ def test_the_drawn_week_envelope_contains_every_raw_sample(
     assert "min/max decimation" in week_page.read_text()
 
 
+def test_a_zoomed_view_still_says_it_is_decimated(week_page: Path) -> None:
+    """The bucket width is on the time axis (seen when zoomed in), in a readable unit."""
+    html = week_page.read_text()
+    fig = page_figures(html)[0]
+    bottom = max((k for k in fig["layout"] if re.fullmatch(r"xaxis\d*", k)),
+                 key=lambda k: int(k[5:] or 1))
+    width = 7 * 86400 / rp.BUCKETS  # the week's span over the buckets, in seconds
+    assert fig["layout"][bottom]["title"]["text"] == f"Time [h] · min/max per {width:.4g} s bucket"
+    assert f"display buckets of at most {width:.4g} s each" in html
+    flag = next(t for t in fig["data"] if t["name"] == Flag.BOUNDS_CLIPPED.name)
+    assert f"in the {width:.4g} s from" in flag["hovertemplate"]
+
+
+def test_voltage_axis_shows_every_measured_sample(estimates) -> None:
+    """A one-sample spike in the measured voltage (a sensor fault) is inside the axis."""
+    frame = estimates["paper"].to_frame()
+    frame.loc[len(frame) // 2, "Measured voltage [V]"] = 4.5
+    fig = page_figures(rp.estimate_report(frame).html())[0]
+    voltage = trace(fig, "measured voltage")
+    lo, hi = fig["layout"][voltage["yaxis"].replace("y", "yaxis")]["range"]
+    assert lo < frame["Measured voltage [V]"].min() and frame["Measured voltage [V]"].max() < hi
+
+
 def test_week_page_size_budget(week_page: Path) -> None:
     size = week_page.stat().st_size
     assert size < SIZE_BUDGET, f"{size / 1e6:.2f} MB"
@@ -151,6 +174,9 @@ def test_reproduce_page_numbers_equal_the_json(tmp_path: Path) -> None:
         assert shown[key] == metrics[key], key
     texts = page_metric_texts(html)
     assert texts["coverage"] == f"{100 * metrics['coverage']:.2f} %"
+    for label, text in (("cell", "Perez2015"), ("mode", "paper"), ("lambda", "-5"),
+                        ("N (radial intervals)", "30")):  # the settings the issue names
+        assert f'data-key="{label}">{text}</td>' in html, label
     assert texts["soc_rmse_after"] == f"{100 * metrics['soc_rmse_after']:.2f} %"
 
 

@@ -115,6 +115,7 @@ def run_experiment(
     metrics = convergence_metrics(truth.time, truth.soc, est)
     metrics["paper"] = PAPER.get(name, {})
     metrics["settings"] = {
+        "cell": cell.name,
         "plant_soc0": defaults.PLANT_SOC0,
         "observer_soc0": defaults.OBSERVER_SOC0,
         "lambda": defaults.LAMBDA,

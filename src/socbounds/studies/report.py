@@ -157,6 +157,10 @@ def duration(value: float | None, key: str | None = None, never: str = "never") 
     return Metric(value, f"{value / scale:.4g} {unit}", key)
 
 
+#: the time units of :func:`time_unit`, in seconds
+_TIME_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0}
+
+
 def time_unit(span: float) -> tuple[str, float]:
     """The display unit of a time axis spanning ``span`` seconds, and its length [s]."""
     if span <= 600:
@@ -373,23 +377,37 @@ class Panels:
 
     # -- build ------------------------------------------------------------------------------
 
+    def _longest(self) -> tuple[np.ndarray, Buckets] | None:
+        """The longest x of the traces and its buckets (None: no trace has an x)."""
+        xs = [t.x for t in self.traces if t.x is not None]
+        if not xs:
+            return None
+        x = max(xs, key=lambda a: a.size)
+        return x, Buckets.over(x, self.buckets)
+
     def decimation_note(self) -> str:
-        sizes = [t.x.size for t in self.traces if t.x is not None]
-        if not sizes:
+        longest = self._longest()
+        if longest is None:
             return ""
-        x = max((t.x for t in self.traces if t.x is not None), key=lambda a: a.size)
-        b = Buckets.over(x, self.buckets)
+        x, b = longest
         if not b.decimated:
-            return f"Every one of the {max(sizes)} {self.sample_name} is drawn."
+            return f"Every one of the {x.size} {self.sample_name} is drawn."
         return (
             f"{x.size} {self.sample_name} drawn in {len(b)} display buckets of at most "
-            f"{b.width:.3g} {self.x_label_unit()} each (min/max decimation): a band's lower "
+            f"{self.width_text(b.width)} each (min/max decimation): a band's lower "
             f"edge is the lowest lower bound in its bucket and its upper edge the highest "
             f"upper bound, a line passes through each bucket's minimum and maximum, and a "
             f"flag is marked in every bucket where any sample has it. Every sample is inside "
             f"what is drawn; zooming in shows no detail finer than one bucket (the data file "
             f"has every sample)."
         )
+
+    def width_text(self, width: float) -> str:
+        """A bucket's width in words: a time in s, min or h, else in the x axis's unit."""
+        scale = _TIME_UNITS.get(self.x_label_unit())
+        if scale is not None:
+            return duration(width * scale).text
+        return f"{width:.3g} {self.x_label_unit()}".rstrip()
 
     def x_label_unit(self) -> str:
         label = self.x_label
@@ -436,8 +454,9 @@ class Panels:
                 spec["x"] = arrays.ref(trace.x[b.starts[keep]], "f8")
                 spec["y"] = [trace.spec["y_value"]] * int(keep.size)
                 unit = self.x_label_unit()
-                span = (f"%{{text}} of the {self.sample_name} in the {b.width:.3g} {unit} "
-                        f"from %{{x:.5g}} {unit}" if b.decimated else f"at %{{x:.5g}} {unit}")
+                width = self.width_text(b.width)
+                span = (f"%{{text}} of the {self.sample_name} in the {width} from "
+                        f"%{{x:.5g}} {unit}" if b.decimated else f"at %{{x:.5g}} {unit}")
                 spec["hovertemplate"] = spec["hovertemplate"].replace("__SPAN__", span)
                 spec["text"] = arrays.ref(counts[keep].astype(np.float64), "f8")
                 spec["text"]["list"] = "1"
@@ -483,7 +502,11 @@ class Panels:
             note.update(x=0.0, xanchor="left", font={"size": 13})
         for row in range(1, rows + 1):
             layout[axis("xaxis", row)]["hoverformat"] = ".5g"
-        layout[axis("xaxis", rows)]["title"] = {"text": self.x_label}
+        x_title = self.x_label
+        longest = self._longest()
+        if longest is not None and longest[1].decimated:  # said where a zoomed view shows it
+            x_title += f" · min/max per {self.width_text(longest[1].width)} bucket"
+        layout[axis("xaxis", rows)]["title"] = {"text": x_title}
         labels = [len(line) for k in keys for c in (self.panels[k]["categories"] or [])
                   for line in _tick_text(c).split("<br>")]
         left = max(70, 7 * max(labels, default=0) + 20)  # room for category tick labels
@@ -1121,10 +1144,14 @@ _SYMBOLS = {"eps": "ε", "q": "q", "gamma": "γ", "delta": "δ"}
 
 
 def _voltage_range(est: Estimate) -> list[float]:
-    """The initial voltage axis: the measured and estimated voltage (the bounds are wide
-    while the observer starts up; double-click autoscales to everything)."""
-    values = np.concatenate([est.measured_voltage, est.voltage])
-    lo, hi = np.percentile(values[np.isfinite(values)], [0.1, 99.9])
+    """The initial voltage axis: every measured sample, and the estimated voltage but for
+    its start-up transient (the bounds are wide while the observer starts up;
+    double-click autoscales to everything)."""
+    measured = est.measured_voltage[np.isfinite(est.measured_voltage)]
+    estimated = est.voltage[np.isfinite(est.voltage)]
+    lo, hi = np.percentile(np.concatenate([measured, estimated]), [0.1, 99.9])
+    if measured.size:  # a measured spike (a sensor fault) is not cut off
+        lo, hi = min(lo, float(measured.min())), max(hi, float(measured.max()))
     pad = 0.1 * (hi - lo) + 0.01
     return [float(lo - pad), float(hi + pad)]
 
@@ -1216,7 +1243,9 @@ def study_report(study: Any, name: str | None = None, *, buckets: int | None = B
     from socbounds.studies.ranking import RankingResult
 
     if isinstance(study, Experiment):
-        settings = dict(study.metrics.get("settings", {}))
+        est = study.estimate
+        settings = {**dict(study.metrics.get("settings", {})),
+                    "N (radial intervals)": int(est.radius.size)}
         return estimate_report(
             study.estimate, study.truth.soc, title=f"Reproduction: {study.name}",
             settings=settings, metrics=study.metrics, reference_name="true SOC (plant)",
