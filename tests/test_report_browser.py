@@ -120,10 +120,11 @@ def _check_drawn(opened: Opened) -> None:
     assert opened.state.get("ready") is True, opened.state
     assert opened.errors == [], opened.errors
     assert opened.external_requests() == [], opened.external_requests()
+    # the SOC band itself, in the first panel (the error and voltage panels have bands too)
     fills = opened.page.evaluate("""() => Array.from(
-        document.querySelectorAll('#fig0 .scatterlayer .js-fill'))
+        document.querySelectorAll('#fig0 .subplot.xy .scatterlayer .js-fill'))
         .map(p => (p.getAttribute('d') || '').length)""")
-    assert max(fills, default=0) > 200, f"no band drawn (fill paths: {fills})"
+    assert max(fills, default=0) > 200, f"no SOC band drawn (fill paths: {fills})"
     pixels = _image(opened.page.locator("#fig0").screenshot())
     assert pixels.shape[0] > 500 and pixels.shape[1] > 800
     not_white = np.any(pixels < 245, axis=2).mean()
