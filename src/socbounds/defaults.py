@@ -17,14 +17,37 @@ OBSERVER_N_RADIAL = 30
 #: interval form of :func:`socbounds.estimate`
 MODE = "paper"
 
-# -- certified mode ----------------------------------------------------------------------
+# -- certified mode (socbounds.estimation.uncertainty.UncertaintyModel) ----------------------
 
-#: voltage noise standard deviation [V] assumed by the certified mode
+#: voltage noise standard deviation [V] assumed by the certified mode (the paper's 2 mV)
 NOISE_STD = 2e-3
-#: two-sided confidence of the certified mode's noise widening
+#: two-sided confidence of the certified mode's noise spread
 CONFIDENCE = 0.997
-#: certified mode's allowance for the observer model's own SOC error (stoichiometry)
-MODEL_ERROR = 3e-3
+#: bounds on the voltage sensor's offset [V] and relative gain error, and on the current
+#: sensor's offset [A]: none by default (the paper's box has the current gain q)
+VOLTAGE_OFFSET = 0.0
+VOLTAGE_GAIN = 0.0
+CURRENT_OFFSET = 0.0
+#: averaged-current logs: the instantaneous current at a voltage sample is assumed within
+#: AVERAGED_STEP_FACTOR * |I_k - I_(k-1)| + AVERAGED_FLOOR_C_RATE * Q_nom of the average
+AVERAGED_STEP_FACTOR = 3.0
+AVERAGED_FLOOR_C_RATE = 1.0
+#: model-error band on the voltage (UncertaintyModel): MODEL_ERROR_VOLTAGE, plus
+#: MODEL_ERROR_RESISTANCE times the recent peak current on the side the current pushes the
+#: voltage (lower on discharge), MODEL_ERROR_REVERSE on the other; peaks decay with
+#: MODEL_ERROR_TIME. Calibrated against PyBaMM's DFN of the paper's cell (0.5-6C pulses
+#: at SOC 0.2-0.9, ``socbounds validate --calibrate``), with margin; the SPM itself stays
+#: within 0.1 mV of the certified mode's voltage model
+MODEL_ERROR_VOLTAGE = 0.5e-3
+MODEL_ERROR_RESISTANCE = 1.6e-3
+MODEL_ERROR_REVERSE = 0.2e-3
+MODEL_ERROR_TIME = 60.0
+#: a sample is flagged WEAKLY_OBSERVABLE where the rest-state voltage errors (sensor
+#: offset and gain, hard noise bound, model-error floor) span more than this much anode
+#: stoichiometry on the open-circuit curve at the estimated surface
+WEAK_OBSERVABILITY = 0.05
+#: levels of the eps grid of the certified mode
+EPS_LEVELS = 5
 
 # -- the paper's cell and profiles --------------------------------------------------------
 

@@ -1,251 +1,731 @@
-r"""Certified interval bounds: what the first-order bounds leave out.
+r"""Certified interval bounds: a set-membership bound on the true cell's SOC.
 
-The paper's bounds (and their box hull) come from the first-order expansion
-(eq. 53). They miss what follows, which ``mode="certified"`` adds; the derivation
-and its assumptions are in ``docs/certified-bounds.md``.
+The derivation, the assumptions and what is guaranteed are in
+``docs/certified-bounds.md``; in short:
 
-1. **The current scale in the inversion.** A current-sensor gain error ``q`` scales
-   the current the inversion should use as well as the one entering the particle:
-   the observer at ``q`` inverts ``y_q = phi(V, q I)``. On the flat OCP plateaus
-   this is far from negligible, and far from linear in ``q``.
-2. **The nonlinearity in eps (and q) and the cross terms.** For fixed ``(eps, q)``
-   the observer is affine in ``(gamma, delta)``: ``chat = q S2 + gamma S3[y_q] +
-   delta S4``, so its range over the ``(gamma, delta)`` box is exact. That range is
-   computed on a grid of ``(eps, q)`` levels spanning their bounds (one run of the
-   column system per level); between levels the envelope deviates from its
-   interpolation by at most ``h^2/8 |f''|`` per axis, estimated from the second
-   differences of the grid and added as a margin.
-3. **The bias of inverting a noisy voltage.** ``phi`` is strongly curved around the
-   OCP steps, so zero-mean voltage noise gives a biased ``y``:
-   ``b = E[phi(V + n, I)] - phi(V, I)`` (Gauss-Hermite quadrature at the
-   observer's own, noise-filtered voltage). The observer is linear in ``y``; its
-   response to ``b`` shifts the interval.
-4. **The noise itself.** The fluctuation ``phi(V + n) - E[phi(V + n)]`` has a
-   per-sample standard deviation ``s`` (same quadrature); through the observer it
-   gives an output variance ``w^T P w`` with ``P+ = E P E^T + s^2 g g^T``
-   (independent samples). The interval is widened by ``z`` standard deviations
-   (``confidence`` two-sided, Gaussian quantile).
-5. **A model-error allowance.** The observer's model (reduced SPM, finite
-   differences) is not the cell: at nominal parameters and without noise its SOC
-   differs from the full SPM's by 0.05-0.35 % where the output is observable
-   (measured, see the docs). ``model_error`` (default 0.3 % SOC) widens both sides.
+1. **The truth is the observer driven by the truth.** An SPM anode obeys the
+   observer's own equation with the output injection fed its own surface
+   concentration, ``y = c_ss``: the true state is the observer's response to the
+   true current, the true surface concentration and the true initial state, at the
+   true ``eps``.
+2. **Voltage side: a band of admissible surface concentrations per sample.** The
+   sensors' errors, the noise bound and the model-error band make a band on the
+   cell's voltage; its preimage under the SPM output map (over the current band and
+   the band of the anode's surface-minus-bulk gap, which places the cathode) is the
+   set of surface concentrations consistent with the sample. Where the voltage
+   curve is flat the preimage is wide; where it is not monotone it may have several
+   branches, of which those the surface can reach from the previous sample's are
+   kept. Scaled by the ``gamma`` range this is ``[y_lo, y_hi]``.
+3. **Linear propagation, causal and exact in sign.** For each ``eps`` level the
+   observer's state matrix has real negative eigenvalues, so in modal coordinates
+   every mode's response to an input sequence is a positive weighting of it. The
+   output's range over interval-valued inputs is then a bank of first-order filters
+   of the inputs' lower and upper edges (exact when all modes' weights share a sign,
+   as they do here; conservative otherwise), for any sample intervals.
+4. **Noise.** Zero-mean Gaussian voltage noise moves the band's edges randomly: their
+   bias is removed (Gauss-Hermite quadrature at the observer's own voltage estimate)
+   and their spread, propagated through the same modes (a Lyapunov recursion),
+   widens the bound by ``z`` standard deviations.
+5. **``eps``** is taken on a grid of levels; between levels a margin from the grid's
+   second differences is added.
+
+Everything is computed sample by sample from the past only: the batch run and the
+streaming observer (:class:`~socbounds.estimation.streaming.IntervalObserver`)
+share :class:`CertifiedEngine` and give the same numbers.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.signal import fftconvolve, lfilter
 from scipy.stats import norm
 
+from socbounds.cell.electrochemistry import kinetic_scales
+from socbounds.cell.parameters import FARADAY
 from socbounds.cell.reduced import ReducedModel
-from socbounds.estimation.bounds import Bounds
+from socbounds.errors import ParameterError
 from socbounds.estimation.observer import ObserverModel
-from socbounds.lti import DT_RESOLUTION, interval_keys
+from socbounds.estimation.uncertainty import UncertaintyModel
 
-#: Gauss-Hermite nodes for the noise expectations
-_QUADRATURE = 9
+#: stoichiometry grid of the preimage search
+GRID = 401
+#: the noise-inclusive band that decides which branches of the preimage are kept is
+#: the deterministic band widened by this many noise standard deviations
+SELECT_Z = 4.0
+#: added to the surface's reach per interval (stoichiometry)
+REACH_FLOOR = 1e-3
+#: Gauss-Hermite nodes of the noise expectations
+QUADRATURE = 7
+#: rows per block of the vectorised preimage (memory)
+CHUNK = 1024
+#: records longer than this with one sample interval are filtered along time in one go
+UNIFORM_MIN = 64
+#: filtered inputs per mode: current lo/hi, surface lo/hi, band width, branch gaps
+CHANNELS = 6
+#: flag bits (see socbounds.estimation.flags.Flag)
+F_CLAMPED, F_AMBIGUOUS, F_WEAK, F_INCONSISTENT = 1, 2, 8, 16
+
+
+def _modes(A: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Real eigen-decomposition ``A = V diag(lam) V^-1`` (an error if it is not real)."""
+    lam, V = np.linalg.eig(A)
+    if np.abs(lam.imag).max() > 1e-9 * np.abs(lam).max():
+        raise ParameterError(
+            f"the {what} has complex eigenvalues: the certified bound needs real ones "
+            "(try another lam or n_radial)"
+        )
+    order = np.argsort(lam.real)
+    lam, V = lam.real[order], V.real[:, order]
+    return lam, V, np.linalg.inv(V)
+
+
+def _zoh(lam: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per mode, ``exp(lam dt)`` and the held-input gain ``(exp(lam dt) - 1)/lam``."""
+    x = lam * dt
+    safe = np.where(x == 0.0, 1.0, lam)
+    return np.exp(x), np.where(x == 0.0, dt, np.expm1(x) / safe)
+
+
+def _uniform_interval(dts: np.ndarray, fresh: bool) -> float | None:
+    """The one sample interval of a fresh, long record (``dts[0]`` is ``nan``), else None."""
+    if not fresh or dts.size <= UNIFORM_MIN or not np.isnan(dts[0]):
+        return None
+    keys = np.round(dts[1:] * 1e6)
+    return float(keys[0] * 1e-6) if np.all(keys == keys[0]) else None
+
+
+def _pos(a: np.ndarray) -> np.ndarray:
+    return np.where(a > 0.0, a, 0.0)
+
+
+def _neg(a: np.ndarray) -> np.ndarray:
+    return np.where(a < 0.0, a, 0.0)
+
+
+class SurfacePreimage:
+    """Anode surface stoichiometries consistent with a voltage band.
+
+    The voltage model is the SPM's with the cathode in equilibrium with the anode's
+    *bulk*, ``x_b = x_s - gap``::
+
+        V = U_p(x_p(x_b)) - U_n(x_s) + eta_p(x_p, I) - eta_n(x_s, I) - R_f I
+
+    On a grid of ``x_s`` it is evaluated at the four corners of the current band and
+    the gap band; ``vmin, vmax`` bound it there (it is monotone in ``I`` and in the
+    cathode's OCP, and the overpotentials' magnitude peaks at the corners).
+    """
+
+    def __init__(self, cell, grid: int = GRID) -> None:
+        self.cell = cell
+        self.reduced = ReducedModel(cell)
+        lo, hi = self.reduced.x_n_range
+        self.x = np.linspace(lo, hi, grid)
+        self.u_n = cell.ocp_n(self.x)
+        self.s_n, self.s_p = kinetic_scales(cell)
+        self.g_n = self.s_n * np.sqrt(self.x * (1.0 - self.x))
+        self.vt = cell.thermal_voltage
+
+    def curves(
+        self, i_lo: np.ndarray, i_hi: np.ndarray, gap_lo: np.ndarray, gap_hi: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``vmin, vmax`` of shape (rows, grid); gaps in stoichiometry."""
+        cell = self.cell
+        vmin = np.full((i_lo.size, self.x.size), np.inf)
+        vmax = np.full_like(vmin, -np.inf)
+        anode = [self.vt * np.arcsinh(cur[:, None] / self.g_n) + cell.R_f * cur[:, None]
+                 for cur in (i_lo, i_hi)]
+        for gap in (gap_lo, gap_hi):
+            xb = self.x[None, :] - gap[:, None]
+            xp = (cell.n_Li - cell.anode_capacity * xb) / cell.cathode_capacity
+            xp = np.clip(xp, 1e-6, 1.0 - 1e-6)
+            base = cell.ocp_p(xp) - self.u_n
+            g_p = self.s_p * np.sqrt(xp * (1.0 - xp))
+            for cur, neg in zip((i_lo, i_hi), anode, strict=True):
+                v = base - self.vt * np.arcsinh(cur[:, None] / g_p) - neg
+                np.minimum(vmin, v, out=vmin)
+                np.maximum(vmax, v, out=vmax)
+        return vmin, vmax
+
+    @staticmethod
+    def admissible(
+        vmin: np.ndarray, vmax: np.ndarray, v_lo: np.ndarray, v_hi: np.ndarray
+    ) -> np.ndarray:
+        """Grid cells (rows, grid - 1) where the band can be met (monotone within a cell)."""
+        cmax = np.maximum(vmax[:, :-1], vmax[:, 1:])
+        cmin = np.minimum(vmin[:, :-1], vmin[:, 1:])
+        return (cmax >= v_lo[:, None]) & (cmin <= v_hi[:, None])
+
+    def edges(
+        self,
+        vmin: np.ndarray,
+        vmax: np.ndarray,
+        v_lo: np.ndarray,
+        v_hi: np.ndarray,
+        window: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest stoichiometry of the band's preimage inside ``window``.
+
+        Parameters
+        ----------
+        v_lo, v_hi : ndarray, shape (rows, m)
+            ``m`` voltage bands per row.
+        window : ndarray of int, shape (rows, 2)
+            First and last grid cell searched.
+
+        Returns
+        -------
+        lo, hi : ndarray, shape (rows, m)
+            Where no point of the window reaches ``v_lo`` (the band is above), ``lo``
+            is the window's top; where none gets below ``v_hi``, ``hi`` is its bottom.
+        """
+        x = self.x
+        cells = np.arange(x.size - 1)
+        inside = (cells[None, :] >= window[:, :1]) & (cells[None, :] <= window[:, 1:])
+        cmax = np.where(inside, np.maximum(vmax[:, :-1], vmax[:, 1:]), -np.inf)
+        cmin = np.where(inside, np.minimum(vmin[:, :-1], vmin[:, 1:]), np.inf)
+        run_max = np.maximum.accumulate(cmax, axis=1)  # nondecreasing
+        run_min = np.minimum.accumulate(cmin[:, ::-1], axis=1)  # nondecreasing, reversed
+        rows = np.arange(v_lo.shape[0])[:, None]
+        ncell = cells.size
+        first = (run_max[:, None, :] < v_lo[:, :, None]).sum(-1)  # (rows, m)
+        found = first < ncell
+        j = np.minimum(first, ncell - 1)
+        a, b = vmax[rows, j], vmax[rows, j + 1]
+        t = np.where(a >= v_lo, 0.0, (v_lo - a) / np.where(b > a, b - a, 1.0))
+        lo = np.where(found, x[j] + np.clip(t, 0.0, 1.0) * (x[j + 1] - x[j]),
+                      x[window[:, 1:] + 1])
+        back = (run_min[:, None, :] > v_hi[:, :, None]).sum(-1)
+        found = back < ncell
+        j = np.maximum(ncell - 1 - back, 0)
+        a, b = vmin[rows, j], vmin[rows, j + 1]
+        t = np.where(b <= v_hi, 1.0, (v_hi - a) / np.where(b > a, b - a, 1.0))
+        hi = np.where(found, x[j] + np.clip(t, 0.0, 1.0) * (x[j + 1] - x[j]), x[window[:, :1]])
+        return lo, hi
+
+
+@dataclass
+class CertifiedState:
+    """What the engine carries from one sample to the next (all of it causal)."""
+
+    samples: int = 0
+    last_current: float = 0.0
+    peak: tuple[float, float] = (0.0, 0.0)
+    gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    band: tuple[float, float] | None = None
+    z: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    z_bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cov: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    free: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: a batch run on a fresh state may filter along time and not keep the modal states
+    exhausted: bool = False
 
 
 @dataclass(frozen=True)
 class CertifiedTerms:
-    """The certified bounds on paper SOC and anode surface concentration, and their parts.
+    """Certified bounds and their parts, per sample.
 
     Attributes
     ----------
-    soc_lower, soc_upper, surf_lower, surf_upper : ndarray
-        The bounds (surface in mol/m^3).
-    parametric_width, noise_width, bias : ndarray
-        SOC width from the parameter box (eps grid, exact in q, gamma, delta), the
-        noise widening ``2 z sd`` and the bias of the SOC estimate, per sample (the
-        model-error allowance adds ``2 model_error`` to the width).
-    surf_bias : ndarray
-        Bias of the surface concentration estimate [mol/m^3].
+    soc_lower, soc_upper : ndarray
+        Bounds on the paper SOC.
+    surf_lower, surf_upper : ndarray
+        Bounds on the anode surface concentration [mol/m^3].
+    y_lower, y_upper : ndarray
+        The admissible surface concentrations of each sample (voltage side, with the
+        ``gamma`` range and the noise bias removed) [mol/m^3].
+    voltage_width : ndarray
+        Paper-SOC width that the voltage side adds at ``gamma = 1`` (the band of
+        admissible surface concentrations and the noise spread, through the observer).
+    ambiguity_width : ndarray
+        Paper-SOC width that separate branches of the preimage add (their gaps, through
+        the observer at ``gamma = 1``): what :attr:`Flag.INVERSION_AMBIGUOUS` is judged on.
+    noise_width : ndarray
+        The noise spread's share of the width (``2 z sd``).
+    bias, surf_bias : ndarray
+        The nominal observer's bias from inverting a noisy voltage (SOC, surface).
+    flags : ndarray of int
+        :class:`Flag` bits raised by the certified evaluation.
     """
 
     soc_lower: np.ndarray
     soc_upper: np.ndarray
     surf_lower: np.ndarray
     surf_upper: np.ndarray
-    parametric_width: np.ndarray
+    y_lower: np.ndarray
+    y_upper: np.ndarray
+    voltage_width: np.ndarray
+    ambiguity_width: np.ndarray
     noise_width: np.ndarray
     bias: np.ndarray
     surf_bias: np.ndarray
+    flags: np.ndarray
 
 
-def _second_difference_margin(values: np.ndarray, axis: int) -> np.ndarray:
-    """``h^2/8 max|f''|`` along ``axis`` of a grid, from its second differences."""
-    if values.shape[axis] < 3:
-        return np.zeros(values.shape[2:])
-    v = np.moveaxis(values, axis, 0)
-    return np.abs(v[2:] - 2 * v[1:-1] + v[:-2]).max(0).max(0) / 8.0
-
-
-def parametric_envelope(
-    model: ObserverModel,
-    bounds: Bounds,
-    start: np.ndarray,
-    current: np.ndarray,
-    voltage: np.ndarray,
-    dts: np.ndarray,
-    functionals: np.ndarray,
-    levels: int = 5,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Range of output functionals of the observer over the whole parameter box.
-
-    On a grid of ``(eps, q)`` levels the observer is run exactly, with the
-    inversion at the scaled current, ``y_q = phi(V, q I)``; there it is affine in
-    ``(gamma, delta)``: ``chat = q S2 + gamma S3[y_q] + delta S4``, whose range over
-    the ``(gamma, delta)`` box is exact. Between grid levels the envelope deviates
-    from its interpolation by at most ``h^2/8 |f''|`` per axis, estimated from the
-    grid's second differences and added.
+class CertifiedEngine:
+    """The certified bound, sample by sample (batch: one call; streaming: one per sample).
 
     Parameters
     ----------
-    start : ndarray, shape (N, 3)
-        Initial ``S2, S3, S4``.
-    current, voltage : ndarray, shape (samples,)
-        The measurement.
-    functionals : ndarray, shape (N, k)
-        Output functionals (columns: SOC weights, surface selector, ...).
-    levels : int
-        Levels per axis (>= 3 for the margin) spanning the eps and q bounds.
-
-    Returns
-    -------
-    lower, upper : ndarray, shape (samples, k)
+    model : ObserverModel
+    theta : ndarray
+        The nominal observer's ``(eps, q, gamma, delta)`` (for its bias correction).
+    uncertainty : UncertaintyModel
+    soc0 : float
+        The observer's initial paper SOC (``delta`` scales it).
     """
-    reduced = ReducedModel(model.cell)
-    eps_grid = np.linspace(bounds.lower[0], bounds.upper[0], levels)
-    q_grid = np.linspace(bounds.lower[1], bounds.upper[1], levels)
-    lows = np.empty((levels, levels, current.size, functionals.shape[1]))
-    highs = np.empty_like(lows)
-    for j, q in enumerate(q_grid):
-        y, _ = reduced.phi(voltage, q * current)
-        inputs = np.stack([current, y], axis=1)[1:]
-        for i, eps in enumerate(eps_grid):
-            system = model.sensitivity_system(np.array([eps, 1.0, 1.0, 1.0]))
-            a = np.einsum("tnc,nk->tkc", system.columns(start, inputs, dts), functionals)
-            fixed = q * a[..., 0]
-            lo = a[..., 1:] * bounds.lower[2:]
-            hi = a[..., 1:] * bounds.upper[2:]
-            lows[i, j] = fixed + np.minimum(lo, hi).sum(-1)
-            highs[i, j] = fixed + np.maximum(lo, hi).sum(-1)
-    margin = np.maximum(
-        _second_difference_margin(lows, 0) + _second_difference_margin(lows, 1),
-        _second_difference_margin(highs, 0) + _second_difference_margin(highs, 1),
-    )
-    return lows.min((0, 1)) - margin, highs.max((0, 1)) + margin
+
+    def __init__(
+        self, model: ObserverModel, theta: np.ndarray, uncertainty: UncertaintyModel, soc0: float
+    ) -> None:
+        self.model = model
+        self.cell = cell = model.cell
+        self.unc = unc = uncertainty
+        box = unc.bounds
+        levels = unc.eps_levels if box.upper[0] > box.lower[0] else 1
+        self.eps = np.linspace(box.lower[0], box.upper[0], levels)
+        n = model.n_radial
+        readout = np.stack([model.soc_weights, np.eye(n)[-1]])  # SOC, surface
+        lam, c, b, free = [], [], [], []
+        chat0 = model.initial_profile(soc0)
+        for e in [*self.eps, float(theta[0])]:
+            A, B = model.observer_system(e)
+            lam_e, V, Vi = _modes(A, "observer's state matrix")
+            lam.append(lam_e)
+            c.append(readout @ V)
+            b.append(Vi @ B)
+            free.append(Vi @ chat0)
+        self.lam = np.array(lam[:-1])  # (L, N)
+        self.c = np.array(c[:-1])  # (L, 2, N)
+        self.b = np.array(b[:-1])  # (L, N, 2)
+        self.free0 = np.array(free[:-1])  # (L, N)
+        self.kappa = self.c[:, :, None, :] * np.moveaxis(self.b, 2, 1)[:, None, :, :]
+        self.nominal = (lam[-1], c[-1], b[-1], float(theta[2]))
+        self._gap_modes()
+        self.preimage = SurfacePreimage(cell)
+        self.ocv = cell.ocp_p(self.preimage.reduced.cathode_stoichiometry(self.preimage.x)) \
+            - self.preimage.u_n  # increasing in x
+        self.z = float(norm.ppf(0.5 + unc.confidence / 2.0))
+        nodes, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
+        self.nodes, self.weights = nodes, weights / weights.sum()
+        self._zoh_cache: dict[int, tuple] = {}
+
+    def _gap_modes(self) -> None:
+        """The plant's anode (no injection) at the ``eps`` extremes: modes of its gap."""
+        m = self.model
+        n, h, k = m.n_radial, 1.0 / m.n_radial, m.time_scale
+        diffusion = np.zeros((n, n))
+        idx = np.arange(n - 1)
+        diffusion[idx, idx] = -2.0
+        diffusion[idx[1:], idx[:-1]] = 1.0
+        diffusion[idx, idx + 1] = 1.0
+        diffusion[-1, -2] = 2.0
+        diffusion[-1, -1] = -2.0 + 2.0 * h
+        _, _, _, B1 = m.operators()
+        gap = np.eye(n)[-1] - self.cell.c_max_n * m.soc_weights  # surface - bulk
+        lam, kappa = [], []
+        for e in (self.eps[0], self.eps[-1]):
+            le, V, Vi = _modes(e * k * diffusion / h**2, "anode's diffusion matrix")
+            ke = (gap @ V) * (Vi @ (e * B1[:, 0]))
+            ke[np.abs(le) < 1e-9 * np.abs(le).max()] = 0.0  # the conserved (bulk) mode
+            lam.append(le)
+            kappa.append(ke)
+        self.gap_lam, self.gap_kappa = np.array(lam), np.array(kappa)  # (2, N)
+
+    def initial_state(self) -> CertifiedState:
+        levels, n = self.lam.shape
+        return CertifiedState(
+            gap=np.zeros((2, 2, n)),
+            z=np.zeros((CHANNELS, levels, n)),
+            z_bias=np.zeros(n),
+            cov=np.zeros((2, levels, n, n)),
+            free=self.free0.copy(),
+        )
+
+    # -- the per-interval maps ----------------------------------------------------------
+
+    def _maps(self, dt: float) -> tuple:
+        key = round(dt * 1e6)
+        hit = self._zoh_cache.get(key)
+        if hit is None:
+            dt = key * 1e-6
+            a, beta = _zoh(self.lam, dt)
+            ga, gb = _zoh(self.gap_lam, dt)
+            na, nb = _zoh(self.nominal[0], dt)
+            by = beta * self.b[:, :, 1]
+            hit = (a, beta, a[:, :, None] * a[:, None, :], by[:, :, None] * by[:, None, :],
+                   ga, gb, na, nb, math.exp(-dt / self.unc.model_error_time))
+            if len(self._zoh_cache) > 256:
+                self._zoh_cache.clear()
+            self._zoh_cache[key] = hit
+        return hit
+
+    # -- bands ------------------------------------------------------------------------------
+
+    def _current_bands(self, current: np.ndarray, state: CertifiedState):
+        unc, box = self.unc, self.unc.bounds
+        q_lo, q_hi = box.lower[1], box.upper[1]
+        lo = np.minimum(q_lo * current, q_hi * current) - unc.current_offset
+        hi = np.maximum(q_lo * current, q_hi * current) + unc.current_offset
+        if not unc.current_averaged:
+            return lo, hi, lo, hi
+        previous = np.concatenate([[state.last_current if state.samples else current[0]],
+                                   current[:-1]])
+        spread = q_hi * (unc.averaged_step_factor * np.abs(current - previous)
+                         + unc.averaged_floor_c_rate * self.cell.Q_nom)
+        return lo, hi, lo - spread, hi + spread
+
+    def run(
+        self,
+        current: np.ndarray,
+        voltage: np.ndarray,
+        dts: np.ndarray,
+        v_hat: np.ndarray,
+        x_hat: np.ndarray,
+        phi_bias: np.ndarray,
+        state: CertifiedState,
+    ) -> CertifiedTerms:
+        """Bounds at a block of consecutive samples; ``state`` is advanced in place.
+
+        Parameters
+        ----------
+        current, voltage : ndarray, shape (T,)
+            The measurement.
+        dts : ndarray, shape (T,)
+            Interval before each sample [s]; ``nan`` for the record's first sample.
+        v_hat, x_hat : ndarray, shape (T,)
+            The nominal observer's voltage estimate (where the noise is evaluated) and
+            surface stoichiometry estimate (where observability is judged).
+        phi_bias : ndarray, shape (T,)
+            Bias of the nominal inversion at ``v_hat`` (for the nominal estimate).
+        """
+        unc, cell = self.unc, self.cell
+        c_max = cell.c_max_n
+        T = current.size
+        i_lo, i_hi, inv_lo, inv_hi = self._current_bands(current, state)
+        if state.exhausted:
+            raise ParameterError("this certified state ended a batch run; start a new one")
+        fresh = state.samples == 0
+        # 1. the recent peak discharge and charge currents (sequential), the gap band
+        # and the surface's reach
+        peak = np.empty((T, 2))
+        for k in range(T):
+            size = (max(inv_hi[k], 0.0), max(-inv_lo[k], 0.0))
+            if np.isnan(dts[k]):
+                state.peak = size
+            else:
+                decay = self._maps(float(dts[k]))[8]
+                state.peak = (max(size[0], decay * state.peak[0]),
+                              max(size[1], decay * state.peak[1]))
+            peak[k] = state.peak
+        gap_lo, gap_hi, step = self._gap_band(state, dts, i_lo, i_hi, fresh)
+        reach = self._reach(dts, i_lo, i_hi, step)
+        state.last_current = float(current[-1])
+        # 2. the voltage band: V_m = (1 + g) V + a + n with V = h + e. The model's voltage
+        # h lies above the cell's by up to the polarisation the model misses in the
+        # direction of the recent discharge, below it by that of the recent charge
+        r_on, r_off = unc.model_error_resistance, unc.model_error_reverse
+        below = unc.model_error_voltage + r_on * peak[:, 1] + r_off * peak[:, 0]
+        above = unc.model_error_voltage + r_on * peak[:, 0] + r_off * peak[:, 1]
+        g, offset = unc.voltage_gain, unc.voltage_offset + unc.noise_bound
+
+        def band(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return ((v - offset) / (1.0 + g) - below[:, None],
+                    (v + offset) / (1.0 - g) + above[:, None])
+
+        sigma = unc.noise_std
+        wide = SELECT_Z * sigma
+        # voltages per row: measured, then v_hat and the quadrature nodes around it
+        volts = np.column_stack([voltage, v_hat, v_hat[:, None] + sigma * self.nodes[None, :]])
+        v_lo, v_hi = band(volts)
+        lo = np.empty(volts.shape)
+        hi = np.empty(volts.shape)
+        flags = np.zeros(T, dtype=np.int64)
+        holes = np.zeros(T)
+        for start in range(0, T, CHUNK):
+            sl = slice(start, min(start + CHUNK, T))
+            vmin, vmax = self.preimage.curves(inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl])
+            ok = self.preimage.admissible(vmin, vmax, v_lo[sl, 0] - wide, v_hi[sl, 0] + wide)
+            window, flags[sl], state.band = self._select(
+                ok, vmax.max(1), v_lo[sl, 0] - wide, state.band, reach[sl], np.isnan(dts[sl]))
+            lo[sl], hi[sl] = self.preimage.edges(vmin, vmax, v_lo[sl], v_hi[sl], window)
+            holes[sl] = self._holes(vmin, vmax, v_lo[sl, 0], v_hi[sl, 0], window)
+        lo *= c_max
+        hi *= c_max
+        # 3. the noise: bias and spread of the band's edges
+        if sigma > 0:
+            w = self.weights
+            mean_lo, mean_hi = lo[:, 2:] @ w, hi[:, 2:] @ w
+            bias_lo, bias_hi = mean_lo - lo[:, 1], mean_hi - hi[:, 1]
+            sd_lo = np.sqrt(np.maximum(((lo[:, 2:] - mean_lo[:, None]) ** 2) @ w, 0.0))
+            sd_hi = np.sqrt(np.maximum(((hi[:, 2:] - mean_hi[:, None]) ** 2) @ w, 0.0))
+        else:
+            bias_lo = bias_hi = sd_lo = sd_hi = np.zeros(T)
+        box = unc.bounds
+        x_lo, x_hi = (x * c_max for x in self.preimage.reduced.x_n_range)
+        y_lo = np.clip(box.lower[2] * (lo[:, 0] - bias_lo), x_lo, x_hi)
+        y_hi = np.clip(box.upper[2] * (hi[:, 0] - bias_hi), x_lo, x_hi)
+        s_lo, s_hi = box.lower[2] * sd_lo, box.upper[2] * sd_hi
+        # 4. observability at rest: the rest-state errors on the open-circuit curve
+        rest = (unc.voltage_offset + unc.noise_bound + unc.model_error_voltage
+                + unc.voltage_gain * np.abs(voltage))
+        x, ocv = self.preimage.x, self.ocv
+        v0 = np.interp(x_hat, x, ocv)
+        spread = np.interp(v0 + rest, ocv, x) - np.interp(v0 - rest, ocv, x)
+        flags |= np.where(spread > unc.weak_observability, F_WEAK, 0)
+        # 5. the modal bank
+        return self._propagate(state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi,
+                               hi[:, 0] - lo[:, 0], holes, phi_bias, flags, fresh)
+
+    def _gap_band(self, state, dts, i_lo, i_hi, fresh):
+        """Bounds on the plant's surface-minus-bulk stoichiometry after every sample.
+
+        Also returns, per interval, a bound on how much the true gap can change over
+        it: with the modal states ``z`` (filters of the current band's edges, ordered
+        since every mode weights the past positively), ``dz = (a - 1) z + b I`` is
+        bounded mode by mode.
+        """
+        T = dts.size
+        n = self.gap_lam.shape[1]
+        z = np.empty((T, 2, 2, n))  # eps extreme, current edge, mode
+        before = state.gap.copy()
+        ga = np.ones((T, 2, n))
+        gb = np.zeros((T, 2, n))
+        uniform = _uniform_interval(dts, fresh)
+        if uniform is not None:
+            ga[1:], gb[1:] = self._maps(uniform)[4:6]
+            z[0] = 0.0
+            u = np.column_stack([i_lo, i_hi])[1:]
+            for e in range(2):
+                for i in range(n):
+                    z[1:, e, :, i] = lfilter([gb[1, e, i]], [1.0, -ga[1, e, i]], u, axis=0)
+        else:
+            for k in range(T):
+                if not np.isnan(dts[k]):
+                    ga[k], gb[k] = self._maps(float(dts[k]))[4:6]
+                    state.gap[:, 0] = ga[k] * state.gap[:, 0] + gb[k] * i_lo[k]
+                    state.gap[:, 1] = ga[k] * state.gap[:, 1] + gb[k] * i_hi[k]
+                z[k] = state.gap
+        kp, kn = _pos(self.gap_kappa), _neg(self.gap_kappa)  # (2, N)
+        lows = np.einsum("en,ten->te", kp, z[:, :, 0]) + np.einsum("en,ten->te", kn, z[:, :, 1])
+        highs = np.einsum("en,ten->te", kp, z[:, :, 1]) + np.einsum("en,ten->te", kn, z[:, :, 0])
+        previous = np.concatenate([before[None], z[:-1]])
+        d_lo = (ga - 1.0) * previous[:, :, 1] + gb * i_lo[:, None, None]
+        d_hi = (ga - 1.0) * previous[:, :, 0] + gb * i_hi[:, None, None]
+        step_lo = np.einsum("en,ten->te", kp, d_lo) + np.einsum("en,ten->te", kn, d_hi)
+        step_hi = np.einsum("en,ten->te", kp, d_hi) + np.einsum("en,ten->te", kn, d_lo)
+        step = np.maximum(np.abs(step_lo), np.abs(step_hi)).max(1)
+        c_max = self.cell.c_max_n
+        return lows.min(1) / c_max, highs.max(1) / c_max, step / c_max
+
+    def _reach(self, dts, i_lo, i_hi, step) -> np.ndarray:
+        """Largest change of the true surface stoichiometry over each interval.
+
+        The surface is the bulk plus the gap: the bulk moves by the charge (at most
+        ``max|I| dt`` over the anode's capacity), the gap by at most ``step``
+        (:meth:`_gap_band`). Half as much again is allowed, plus ``REACH_FLOOR``.
+        """
+        charge = np.maximum(np.abs(i_lo), np.abs(i_hi)) * np.nan_to_num(dts) / (
+            self.cell.anode_capacity * FARADAY)
+        return 1.5 * (step + charge) + REACH_FLOOR
+
+    def _holes(self, vmin, vmax, v_lo, v_hi, window) -> np.ndarray:
+        """Stoichiometry between separate branches of the kept window, per row [mol/m^3].
+
+        Judged on the deterministic band at the measured voltage: the gaps its
+        admissible cells leave inside the kept window, where the band of admissible
+        surface concentrations covers branches the voltage cannot tell apart.
+        """
+        ok = self.preimage.admissible(vmin, vmax, v_lo, v_hi)
+        cells = np.arange(ok.shape[1])
+        ok &= (cells[None, :] >= window[:, :1]) & (cells[None, :] <= window[:, 1:])
+        count = ok.sum(1)
+        first = ok.argmax(1)
+        last = ok.shape[1] - 1 - ok[:, ::-1].argmax(1)
+        step = self.preimage.x[1] - self.preimage.x[0]
+        gaps = np.where(count > 0, (last - first + 1 - count) * step, 0.0)
+        return gaps * self.cell.c_max_n
+
+    def _select(self, ok, top, v_lo, band, reach, first):
+        """Which branches of each row's preimage are kept: those the surface can reach.
+
+        ``ok`` holds the admissible cells of the noise-inclusive band per row. A branch
+        (run of cells) is kept if it meets the previous row's kept band widened by the
+        surface's reach, and the band carried to the next row is their hull within that
+        reach (the surface cannot have moved further); if none does, all are kept
+        (:data:`F_INCONSISTENT`) and the band starts afresh. Returns the cell window per row, the
+        flags and the last row's band.
+        """
+        x = self.preimage.x
+        rows = ok.shape[0]
+        pad = np.zeros((rows, 1), dtype=np.int8)
+        d = np.diff(np.concatenate([pad, ok.view(np.int8), pad], axis=1), axis=1)
+        r_s, c_s = np.nonzero(d == 1)
+        _, c_e = np.nonzero(d == -1)
+        c_e = c_e - 1
+        offsets = np.concatenate([[0], np.cumsum(np.bincount(r_s, minlength=rows))])
+        window = np.empty((rows, 2), dtype=np.int64)
+        flags = np.zeros(rows, dtype=np.int64)
+        last = x.size - 2
+        for r in range(rows):
+            a, b = offsets[r], offsets[r + 1]
+            if a == b:  # nothing admissible: the band is above or below the whole range
+                cell = last if v_lo[r] > top[r] else 0
+                window[r] = cell
+                flags[r] = F_CLAMPED
+                band = (x[cell], x[cell + 1])
+                continue
+            check = band is not None and not first[r]
+            if b - a == 1:
+                s0, e0 = c_s[a], c_e[a]
+                if check and (x[e0 + 1] < band[0] - reach[r] or x[s0] > band[1] + reach[r]):
+                    flags[r] = F_INCONSISTENT
+            else:
+                starts, ends = c_s[a:b], c_e[a:b]
+                keep = np.ones(b - a, dtype=bool)
+                if check:
+                    keep = (x[ends + 1] >= band[0] - reach[r]) & (x[starts] <= band[1] + reach[r])
+                    if not keep.any():
+                        keep[:] = True
+                        flags[r] = F_INCONSISTENT
+                s0, e0 = starts[keep].min(), ends[keep].max()
+            if check and not flags[r] & F_INCONSISTENT:
+                # the surface moved by at most the reach: what it can be is the kept
+                # branches within the previous band widened by the reach
+                lo_x, hi_x = band[0] - reach[r], band[1] + reach[r]
+                s0 = max(s0, min(int(np.searchsorted(x, lo_x, "right")) - 1, e0))
+                e0 = min(e0, max(int(np.searchsorted(x, hi_x, "left")) - 1, s0))
+                band = (max(x[s0], lo_x), min(x[e0 + 1], hi_x))
+            else:
+                band = (x[s0], x[e0 + 1])
+            window[r] = (s0, e0)
+        return window, flags, band
+
+    def _histories(self, state, dts, inputs, s_lo, s_hi):
+        """Modal states after every sample: one step at a time (any intervals)."""
+        T = dts.size
+        levels, n = self.lam.shape
+        z = np.empty((T, CHANNELS, levels, n))
+        zb = np.empty((T, n))
+        free = np.empty((T, levels, n))
+        var = np.empty((T, 2, levels, 4))  # edge (lo, hi), level, (functional, sign)
+        flat = self._noise_readout()
+        for k in range(T):
+            if not np.isnan(dts[k]):
+                a, beta, aa, bb, _, _, na, nb, _ = self._maps(float(dts[k]))
+                state.z = a * state.z + beta * inputs[k, :CHANNELS, None, None]
+                state.z_bias = na * state.z_bias + nb * inputs[k, CHANNELS]
+                state.free = a * state.free
+                state.cov[0] = aa * state.cov[0] + s_lo[k] ** 2 * bb
+                state.cov[1] = aa * state.cov[1] + s_hi[k] ** 2 * bb
+            z[k], zb[k], free[k] = state.z, state.z_bias, state.free
+            var[k] = ((state.cov @ flat) * flat).sum(2)
+        return z, zb, free, var
+
+    def _histories_uniform(self, dt, inputs, s_lo, s_hi):
+        """The same for a fresh record with one sample interval: filters along time.
+
+        First-order filters per mode (``lfilter``); the noise variance as the
+        convolution of ``s^2`` with the squared impulse response of each readout.
+        """
+        T = inputs.shape[0]
+        levels, n = self.lam.shape
+        a, beta, _, _, _, _, na, nb, _ = self._maps(dt)
+        z = np.zeros((T, CHANNELS, levels, n))
+        zb = np.zeros((T, n))
+        if T > 1:
+            u = inputs[1:]
+            for lv in range(levels):
+                for i in range(n):
+                    z[1:, :, lv, i] = lfilter([beta[lv, i]], [1.0, -a[lv, i]],
+                                              u[:, :CHANNELS], axis=0)
+            for i in range(n):
+                zb[1:, i] = lfilter([nb[i]], [1.0, -na[i]], u[:, CHANNELS])
+        steps = np.arange(T, dtype=float)
+        free = self.free0[None] * np.exp(self.lam[None] * (steps[:, None, None] * dt))
+        flat = self._noise_readout()  # (L, N, 4)
+        impulse = np.einsum("tln,ln,lnf->tlf", np.exp(self.lam[None] * (steps[:-1, None, None]
+                                                                          * dt)),
+                            beta * self.b[:, :, 1], flat) if T > 1 else np.zeros((0, levels, 4))
+        var = np.zeros((T, 2, levels, 4))
+        if T > 1:
+            g2 = impulse**2
+            for e, sd in enumerate((s_lo, s_hi)):
+                var[1:, e] = fftconvolve((sd[1:] ** 2)[:, None, None], g2, axes=0)[: T - 1]
+        return z, zb, free, var
+
+    def _noise_readout(self) -> np.ndarray:
+        """Readouts of the surface channel's modes split by the sign of their weight."""
+        levels, n = self.lam.shape
+        ky = self.kappa[:, :, 1, :]  # (L, f, N)
+        readout = np.stack([np.where(ky > 0, self.c, 0.0), np.where(ky < 0, self.c, 0.0)], 2)
+        return np.moveaxis(readout.reshape(levels, 4, n), 1, 2)  # (L, N, f s)
+
+    def _propagate(self, state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi, width, holes,
+                   phi_bias, flags, fresh) -> CertifiedTerms:
+        T = dts.size
+        levels, n = self.lam.shape
+        inputs = np.column_stack([i_lo, i_hi, y_lo, y_hi, width, holes, phi_bias])
+        uniform = _uniform_interval(dts, fresh)
+        if uniform is not None:
+            z, zb, free, var = self._histories_uniform(uniform, inputs, s_lo, s_hi)
+            state.exhausted = True
+        else:
+            z, zb, free, var = self._histories(state, dts, inputs, s_lo, s_hi)
+        zc, zs, zw, zh = z[:, 0:2], z[:, 2:4], z[:, 4], z[:, 5]
+        var = var.reshape(T, 2, levels, 2, 2)
+        state.samples += T
+        sd = np.sqrt(np.maximum(var, 0.0))
+        ki, ks = self.kappa[:, :, 0, :], self.kappa[:, :, 1, :]  # (L, f, N)
+
+        def mix(k, lo, hi):  # (T, L, f)
+            return (np.einsum("lfn,tln->tlf", _pos(k), lo)
+                    + np.einsum("lfn,tln->tlf", _neg(k), hi))
+
+        low = mix(ki, zc[:, 0], zc[:, 1]) + mix(ks, zs[:, 0], zs[:, 1])
+        high = mix(ki, zc[:, 1], zc[:, 0]) + mix(ks, zs[:, 1], zs[:, 0])
+        unit = np.einsum("lfn,tln->tlf", self.c, free)
+        d_lo, d_hi = self.unc.bounds.lower[3], self.unc.bounds.upper[3]
+        low += np.minimum(d_lo * unit, d_hi * unit)
+        high += np.maximum(d_lo * unit, d_hi * unit)
+        spread_lo = sd[:, 0, :, :, 0] + sd[:, 1, :, :, 1]
+        spread_hi = sd[:, 1, :, :, 0] + sd[:, 0, :, :, 1]
+        low -= self.z * spread_lo
+        high += self.z * spread_hi
+        if levels >= 3:
+            def second(f):
+                return np.abs(f[:, 2:] - 2.0 * f[:, 1:-1] + f[:, :-2]).max(1) / 8.0
+            margin = np.maximum(second(low), second(high))
+        else:
+            margin = np.zeros((T, 2))
+        lower = low.min(1) - margin
+        upper = high.max(1) + margin
+        mid = levels // 2
+        voltage_width = (np.einsum("fn,tn->tf", np.abs(ks[mid]), zw[:, mid])[:, 0]
+                         + self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0]))
+        ambiguity = np.einsum("fn,tn->tf", np.abs(ks[mid]), zh[:, mid])[:, 0]
+        flags = flags | np.where(ambiguity > self.unc.weak_observability, F_AMBIGUOUS, 0)
+        lam0, c0, b0, gamma0 = self.nominal
+        bias = gamma0 * (zb * b0[:, 1]) @ c0.T  # (T, 2)
+        return CertifiedTerms(
+            soc_lower=lower[:, 0], soc_upper=upper[:, 0],
+            surf_lower=lower[:, 1], surf_upper=upper[:, 1],
+            y_lower=y_lo, y_upper=y_hi,
+            voltage_width=voltage_width, ambiguity_width=ambiguity,
+            noise_width=self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0]),
+            bias=bias[:, 0], surf_bias=bias[:, 1], flags=flags,
+        )
 
 
 def inversion_noise(
-    reduced: ReducedModel,
-    voltage: np.ndarray,
-    current: np.ndarray,
-    noise_std: float,
+    reduced: ReducedModel, voltage: np.ndarray, current: np.ndarray, noise_std: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Bias and standard deviation of ``phi(V + n, I)`` for ``n ~ N(0, noise_std^2)``."""
-    z, weights = np.polynomial.hermite_e.hermegauss(_QUADRATURE)
+    z, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
     weights = weights / weights.sum()
     samples = np.stack([reduced.phi(voltage + noise_std * zk, current)[0] for zk in z])
     mean = weights @ samples
     sd = np.sqrt(np.maximum(weights @ (samples - mean) ** 2, 0.0))
     return mean - reduced.phi(voltage, current)[0], sd
-
-
-def noise_response(
-    model: ObserverModel,
-    theta: np.ndarray,
-    bias: np.ndarray,
-    sd: np.ndarray,
-    dts: np.ndarray,
-    functionals: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The observer's response to the inversion bias, and the output standard deviation.
-
-    Parameters
-    ----------
-    bias, sd : ndarray, shape (intervals,)
-        Per held interval, the bias and standard deviation of ``phi``.
-    functionals : ndarray, shape (N, k)
-
-    Returns
-    -------
-    shift, std : ndarray, shape (samples, k)
-    """
-    system = model.sensitivity_system(theta)
-    gamma = theta[2]
-    unique, index = interval_keys(dts)
-    blocks = [system.blocks(key * DT_RESOLUTION) for key in unique]
-    n = model.n_radial
-    x = np.zeros(n)
-    cov = np.zeros((n, n))
-    shift = np.zeros((dts.size + 1, functionals.shape[1]))
-    var = np.zeros_like(shift)
-    for k in range(dts.size):
-        E, _, gc, _ = blocks[index[k]]
-        g = gamma * gc[:, 1]
-        x = E @ x + g * bias[k]
-        cov = E @ cov @ E.T + np.outer(g, g) * sd[k] ** 2
-        shift[k + 1] = x @ functionals
-        var[k + 1] = np.einsum("nk,nm,mk->k", functionals, cov, functionals)
-    return shift, np.sqrt(var)
-
-
-def certified_terms(
-    model: ObserverModel,
-    theta: np.ndarray,
-    bounds: Bounds,
-    start: np.ndarray,
-    current: np.ndarray,
-    voltage: np.ndarray,
-    dts: np.ndarray,
-    estimated_voltage: np.ndarray,
-    noise_std: float,
-    confidence: float = 0.997,
-    levels: int = 5,
-    model_error: float = 3e-3,
-) -> CertifiedTerms:
-    """Certified bounds on paper SOC and surface concentration (see module docstring).
-
-    Parameters
-    ----------
-    start : ndarray, shape (N, 3)
-        Initial ``S2, S3, S4`` of the observer.
-    current, voltage : ndarray, shape (samples,)
-        The measurement.
-    estimated_voltage : ndarray, shape (samples,)
-        The nominal observer's voltage estimate (the noise-filtered operating point
-        at which the inversion bias is evaluated).
-    noise_std : float
-        Standard deviation [V] of the voltage noise (for noise bounded by ``b``,
-        pass ``b``: bounded zero-mean noise is sub-Gaussian with scale ``b``).
-    confidence : float
-        Two-sided coverage of the noise widening.
-    model_error : float
-        Allowance for the observer model's own error, in paper SOC (applied to the
-        surface stoichiometry too).
-    """
-    functionals = np.stack([model.soc_weights, np.eye(model.n_radial)[-1]], axis=1)
-    lo, hi = parametric_envelope(model, bounds, start, current, voltage, dts, functionals,
-                                 levels)
-    reduced = ReducedModel(model.cell)
-    if noise_std > 0:
-        bias, sd = inversion_noise(reduced, estimated_voltage, current, noise_std)
-        shift, std = noise_response(model, theta, bias[1:], sd[1:], dts, functionals)
-    else:
-        shift = std = np.zeros_like(lo)
-    z = float(norm.ppf(0.5 + confidence / 2.0))
-    allowance = model_error * np.array([1.0, model.cell.c_max_n])
-    lower = lo - shift - z * std - allowance
-    upper = hi - shift + z * std + allowance
-    return CertifiedTerms(
-        soc_lower=lower[:, 0],
-        soc_upper=upper[:, 0],
-        surf_lower=lower[:, 1],
-        surf_upper=upper[:, 1],
-        parametric_width=hi[:, 0] - lo[:, 0],
-        noise_width=2.0 * z * std[:, 0],
-        bias=shift[:, 0],
-        surf_bias=shift[:, 1],
-    )

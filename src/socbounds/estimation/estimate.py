@@ -25,11 +25,12 @@ from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds, sensitivity_ranking
-from socbounds.estimation.certified import CertifiedTerms, certified_terms
+from socbounds.estimation.certified import CertifiedEngine, CertifiedTerms, inversion_noise
 from socbounds.estimation.evaluator import Evaluator
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import THETA_NAMES
-from socbounds.estimation.settings import certified_settings, observer_settings
+from socbounds.estimation.settings import observer_settings, uncertainty_settings
+from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.signals.measurement import Measurement
 
 if TYPE_CHECKING:
@@ -96,7 +97,10 @@ class Estimate:
     mode, bounds, theta, lam
         The settings used.
     certified : CertifiedTerms or None
-        In certified mode, the parts of the width (parameters, noise) and the bias.
+        In certified mode, the admissible surface band, the parts of the width and the
+        bias of the nominal estimate.
+    uncertainty : UncertaintyModel or None
+        In certified mode, the uncertainty model the bound assumes.
     """
 
     time: np.ndarray
@@ -124,6 +128,7 @@ class Estimate:
     lam: float = defaults.LAMBDA
     name: str = "estimate"
     certified: CertifiedTerms | None = field(default=None, repr=False)
+    uncertainty: UncertaintyModel | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return self.time.size
@@ -188,8 +193,13 @@ def estimate(
     theta: Mapping[str, float] | None = None,
     n_radial: int = defaults.OBSERVER_N_RADIAL,
     noise_std: float | None = None,
+    noise_bound: float | None = None,
+    voltage_offset: float | None = None,
+    voltage_gain: float | None = None,
+    current_offset: float | None = None,
+    current_averaged: bool | None = None,
     confidence: float | None = None,
-    model_error: float | None = None,
+    uncertainty: UncertaintyModel | None = None,
 ) -> Estimate:
     """Interval SOC estimate over a whole measurement (batch).
 
@@ -207,20 +217,25 @@ def estimate(
         Backstepping target damping ``lambda < 0``.
     mode : {"paper", "hull", "certified"}
         Interval form: the paper's (eqs. 55-56), the box hull of the first-order
-        expansion (:mod:`socbounds.estimation.bounds`), or certified bounds that add the
-        eps nonlinearity, cross terms and the measurement noise
-        (:mod:`socbounds.estimation.certified`; the SOC estimate is then bias-corrected).
+        expansion (:mod:`socbounds.estimation.bounds`), or the certified bound on the
+        true SOC under an explicit uncertainty model
+        (:mod:`socbounds.estimation.certified`, ``docs/certified-bounds.md``).
     theta : mapping, optional
         Observer parameters ``eps, q, gamma, delta`` (missing keys nominal = 1).
     n_radial : int
         Radial grid intervals of the observer.
-    noise_std : float, optional
-        Voltage noise standard deviation [V] (certified mode only; default
-        :data:`socbounds.defaults.NOISE_STD`).
+    noise_std, noise_bound, voltage_offset, voltage_gain, current_offset : float, optional
+        Certified mode only: the voltage noise's standard deviation [V] or hard bound
+        [V], bounds on the voltage sensor's offset [V] and relative gain error, and on
+        the current sensor's offset [A] (fields of :class:`UncertaintyModel`; defaults
+        in :mod:`socbounds.defaults`).
+    current_averaged : bool, optional
+        Certified mode only: each current sample is its interval's average.
     confidence : float, optional
-        Two-sided confidence of the noise widening (certified mode only).
-    model_error : float, optional
-        Allowance for the observer model's own SOC error (certified mode only).
+        Certified mode only: two-sided confidence of the noise spread.
+    uncertainty : UncertaintyModel, optional
+        Certified mode only: the whole uncertainty model (e.g. from a fitted cell);
+        the keywords above override its fields.
 
     Returns
     -------
@@ -231,26 +246,35 @@ def estimate(
     ParameterError
         For invalid settings, or a certified-only setting in another mode.
     """
-    model, theta_arr, bounds = observer_settings(cell, soc0, bounds, lam, mode, theta, n_radial)
-    certified = certified_settings(mode, noise_std, confidence, model_error)
+    model, theta_arr, box = observer_settings(cell, soc0, bounds, lam, mode, theta, n_radial)
+    unc = uncertainty_settings(mode, bounds, uncertainty, {
+        "noise_std": noise_std, "noise_bound": noise_bound, "voltage_offset": voltage_offset,
+        "voltage_gain": voltage_gain, "current_offset": current_offset,
+        "current_averaged": current_averaged, "confidence": confidence,
+    })
     if not isinstance(measurement, Measurement):
         raise ParameterError(f"measurement must be a Measurement, got {type(measurement).__name__}")
-    evaluator = Evaluator(model, theta_arr, bounds, mode)
+    if unc is not None:
+        box = unc.bounds
+        engine = CertifiedEngine(model, theta_arr, unc, soc0)
+    evaluator = Evaluator(model, theta_arr, box, mode)
     y, flags = evaluator.invert(measurement.voltage, measurement.current)
     inputs = np.stack([measurement.current, y], axis=1)[1:]
     system = model.sensitivity_system(theta_arr)
     states = system.propagate(
         model.initial_sensitivities(soc0), inputs, np.diff(measurement.time)
     )
+    flags = flags | evaluator.ambiguity(states, y, measurement.voltage, measurement.current,
+                                        flags)
     out = evaluator.evaluate(states, measurement.current, flags)
     terms = None
-    if certified is not None:
-        start = model.initial_sensitivities(soc0).reshape(4, -1)[1:].T
-        terms = certified_terms(
-            model, theta_arr, bounds, start, measurement.current, measurement.voltage,
-            np.diff(measurement.time), out["voltage"], certified.noise_std,
-            certified.confidence, model_error=certified.model_error,
-        )
+    if unc is not None:
+        dts = np.concatenate([[np.nan], np.diff(measurement.time)])
+        phi_bias = (inversion_noise(evaluator.reduced, out["voltage"], measurement.current,
+                                    unc.noise_std)[0]
+                    if unc.noise_std > 0 else np.zeros(len(measurement)))
+        terms = engine.run(measurement.current, measurement.voltage, dts, out["voltage"],
+                           out["x_surf"], phi_bias, engine.initial_state())
         out = evaluator.evaluate(states, measurement.current, flags, terms)
     return Estimate(
         time=measurement.time,
@@ -258,8 +282,9 @@ def estimate(
         measured_voltage=measurement.voltage,
         radius=model.r * cell.R_n,
         mode=mode,
-        bounds=bounds,
+        bounds=box,
         theta=dict(zip(THETA_NAMES, map(float, theta_arr), strict=True)),
+        uncertainty=unc,
         lam=float(lam),
         name=measurement.name,
         certified=terms,

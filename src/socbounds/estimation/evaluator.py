@@ -18,6 +18,12 @@ from socbounds.estimation.observer import THETA_NAMES, ObserverModel
 
 #: points at which h is evaluated across the surface interval for the voltage bounds
 _VOLTAGE_POINTS = 9
+#: inversions this close to the observer's prediction (stoichiometry) are not checked
+#: for a nearer root; the segment between them is sampled at this many points; a
+#: voltage within this margin [V] of the sample counts as a root
+AMBIGUITY_MIN = 0.02
+AMBIGUITY_POINTS = 16
+AMBIGUITY_MARGIN = 1e-4
 
 
 class Evaluator:
@@ -36,12 +42,53 @@ class Evaluator:
         self.c_range = (self.reduced.x_n_range[0] * c_max, self.reduced.x_n_range[1] * c_max)
 
     def invert(self, voltage: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``phi(V, I)`` and the inversion flags."""
+        """``phi(V, I)`` and the clamping flag (ambiguity needs the state: :meth:`ambiguity`)."""
         c, clamped = self.reduced.phi(voltage, current)
-        flags = np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
-        ambiguous = ~clamped & self.reduced.ambiguous(c, voltage, current)
-        flags |= np.where(ambiguous, Flag.INVERSION_AMBIGUOUS, 0)
-        return c, flags
+        return c, np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
+
+    def ambiguity(
+        self,
+        states: np.ndarray,
+        y: np.ndarray,
+        voltage: np.ndarray,
+        current: np.ndarray,
+        flags: np.ndarray,
+    ) -> np.ndarray:
+        """:attr:`Flag.INVERSION_AMBIGUOUS` where another root is nearer the prediction.
+
+        For the paper and hull modes. Sample ``k``'s inversion ``y_k`` is checked
+        against the observer's surface concentration before the sample (``states[k-1]``,
+        what the observer predicts): if ``h(., I_k) - V_k`` changes sign strictly between
+        the two, a root nearer the prediction exists and the one used may be the wrong
+        branch. Roots within :data:`AMBIGUITY_MIN` of the prediction are not checked.
+
+        Parameters
+        ----------
+        states : ndarray, shape (samples, 4 N)
+            The stacked states at the samples (batch), or ``(1 + 1, 4 N)`` with the
+            state before and after the sample (streaming: only the first row is used
+            for the prediction of the second).
+        """
+        if self.mode == "certified" or states.shape[0] < 2:
+            return np.zeros(np.shape(y), dtype=np.int64)
+        n = self.model.n_radial
+        _, q, gamma, delta = self.theta
+        before = states[:-1].reshape(-1, 4, n)[:, 1:, -1] @ np.array([q, gamma, delta])
+        y1, v1, i1 = y[1:], voltage[1:], current[1:]
+        far = (np.abs(y1 - before) > AMBIGUITY_MIN * self.model.cell.c_max_n) \
+            & ((flags[1:] & Flag.VOLTAGE_CLAMPED) == 0)
+        out = np.zeros(np.shape(y), dtype=np.int64)
+        rows = np.flatnonzero(far)
+        if rows.size:
+            t = np.linspace(0.0, 1.0, AMBIGUITY_POINTS + 1)[:-1]
+            c = before[rows, None] + t[None, :] * (y1[rows] - before[rows])[:, None]
+            f = self.reduced.h(np.clip(c, *self.c_range), i1[rows, None]) - v1[rows, None]
+            s = np.sign(np.where(np.abs(f) < AMBIGUITY_MARGIN, 0.0, f))
+            # the last point next to y_k may share its root's sign either way: drop it
+            s = s[:, :-1]
+            mixed = ((s.max(1) > 0) & (s.min(1) < 0)) | (s == 0).any(1)
+            out[1 + rows[mixed]] = Flag.INVERSION_AMBIGUOUS
+        return out
 
     def evaluate(
         self,
@@ -66,10 +113,12 @@ class Evaluator:
             soc_lo, soc_hi = integrated_interval(soc, sens, w, self.theta, self.bounds, mode)
             c_lo, c_hi = interval(surface, sens[:, :, -1], self.theta, self.bounds, mode)
         else:
-            soc = soc - certified.bias
-            surface = surface - certified.surf_bias
             soc_lo, soc_hi = certified.soc_lower, certified.soc_upper
             c_lo, c_hi = certified.surf_lower, certified.surf_upper
+            # the bias-corrected nominal estimate, inside the certified interval
+            soc = np.clip(soc - certified.bias, soc_lo, soc_hi)
+            surface = np.clip(surface - certified.surf_bias, c_lo, c_hi)
+            flags = certified.flags
         surf = np.stack([surface, c_lo, c_hi])
         surf_clipped = np.clip(surf, *self.c_range)
         socs = np.stack([soc, soc_lo, soc_hi])

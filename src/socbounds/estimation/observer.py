@@ -16,9 +16,13 @@ They map the estimation error onto the target system ``w_t = w_rr + lambda w``,
 misprint, see ``spec/MODEL.md`` §5).
 
 **Discretisation.** Second-order central differences on ``r_i = i/N``
-(``i = 1..N``), the Robin condition through a ghost node. With trapezoidal weights
-the discrete bulk stoichiometry obeys ``d/dt sum w c = c_r(1) - c(1)`` *exactly*,
-the discrete image of the PDE's conservation law. The observer is then
+(``i = 1..N``), the Robin condition through a ghost node. The SOC weights are the
+trapezoid rule of ``3 r chat`` rescaled by ``1/(1 + 1/(2 N^2))`` so that a uniform
+particle (``chat = r c``) reads exactly ``c/c_max`` for any ``N``; the same weights
+annihilate every interior column of the diffusion operator, so the discrete bulk
+stoichiometry changes only through the boundary, and the current enters the ghost
+node scaled by the same factor, so that it is counted exactly (``d/dt SOC =
+-3 q rho I D/(R^2 c_max)`` without injection). The observer is then
 ``dx/dt = A(eps) x + B(eps) [q I, gamma phi]`` with ``A(eps) = A0 + eps A1`` and
 ``B(eps) = B0 + eps B1`` (physical time).
 
@@ -145,11 +149,31 @@ class ObserverModel:
 
     @property
     def soc_weights(self) -> np.ndarray:
-        """Weights ``w`` with paper SOC = ``w @ c`` (trapezoid of ``3 r c / c_max``)."""
+        """Weights ``w`` with paper SOC = ``w @ chat``, exact for a uniform particle.
+
+        The trapezoid rule of ``3 r chat / c_max`` over ``r_i = i/N`` gives
+        ``sum w_i r_i = 1 + 1/(2 N^2)`` (the rule is not exact for ``r^2``); dividing by
+        that makes ``w @ (r c) = c / c_max`` exactly. Only the scale changes, so the
+        weights still annihilate the interior columns of the diffusion operator
+        (charge conservation; see :meth:`current_scale`).
+        """
+        w = self._trapezoid()
+        return w / (w @ self.r) / self.cell.c_max_n
+
+    def _trapezoid(self) -> np.ndarray:
         h = 1.0 / self.n_radial
-        w = h * self.r
+        w = 3.0 * h * self.r
         w[-1] *= 0.5
-        return 3.0 * w / self.cell.c_max_n
+        return w
+
+    @property
+    def current_scale(self) -> float:
+        """Factor on the current's boundary input: ``1 + 1/(2 N^2)``.
+
+        With the rescaled :attr:`soc_weights`, this keeps ``w . B_I = -3 rho D/(R^2 c_max)``:
+        the discrete observer counts the charge exactly.
+        """
+        return float(self._trapezoid() @ self.r)
 
     def initial_profile(self, soc0: float) -> np.ndarray:
         """``chat0(r) = r c_s0``: a uniform particle at bulk stoichiometry ``soc0``."""
@@ -174,7 +198,7 @@ class ObserverModel:
         diffusion[-1, -1] = -2.0 + 2.0 * h * (1.0 - p10)
         A1 = k * diffusion / h**2
         B1 = np.zeros((n, 2))
-        B1[-1] = k * 2.0 * h * np.array([-self.cell.rho, p10]) / h**2
+        B1[-1] = k * 2.0 * h * np.array([-self.cell.rho * self.current_scale, p10]) / h**2
         A0 = np.zeros((n, n))
         A0[:, -1] = -k * p1
         B0 = np.zeros((n, 2))

@@ -8,16 +8,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from numbers import Real
 
 import numpy as np
 
-from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.observer import ObserverModel, parse_theta
+from socbounds.estimation.uncertainty import UncertaintyModel
 
 #: interval forms: the paper's symmetric bounds, the box hull of the linearisation,
 #: and the certified bounds of :mod:`socbounds.estimation.certified`
@@ -54,54 +53,48 @@ def observer_settings(
     return ObserverModel(cell, lam, n_radial), parse_theta(theta), bounds
 
 
-@dataclass(frozen=True)
-class CertifiedSettings:
-    """What the certified mode assumes about the measurement (see ``docs/certified-bounds.md``).
-
-    Attributes
-    ----------
-    noise_std : float
-        Voltage noise standard deviation [V].
-    confidence : float
-        Two-sided confidence of the noise widening.
-    model_error : float
-        Allowance for the observer model's own SOC error (stoichiometry).
-    """
-
-    noise_std: float = defaults.NOISE_STD
-    confidence: float = defaults.CONFIDENCE
-    model_error: float = defaults.MODEL_ERROR
+#: the keywords of :func:`~socbounds.estimation.estimate.estimate` (and of the streaming
+#: observer) that set the certified mode's :class:`UncertaintyModel`
+CERTIFIED_KEYWORDS = (
+    "noise_std", "noise_bound", "voltage_offset", "voltage_gain", "current_offset",
+    "current_averaged", "confidence",
+)
 
 
-def certified_settings(
+def uncertainty_settings(
     mode: str,
-    noise_std: float | None,
-    confidence: float | None,
-    model_error: float | None,
-) -> CertifiedSettings | None:
-    """The certified mode's settings, or ``None`` in the other modes.
+    bounds: Bounds | None,
+    uncertainty: UncertaintyModel | None,
+    given: Mapping[str, object],
+) -> UncertaintyModel | None:
+    """The certified mode's :class:`UncertaintyModel`, or ``None`` in the other modes.
 
-    A certified-only setting given in another mode is an error, not silently ignored.
+    ``given`` holds the certified keywords the caller set (``None`` = not set); they
+    override the fields of ``uncertainty`` (default: the defaults' model on ``bounds``).
+    A certified-only setting in another mode is an error, not silently ignored.
     """
-    given = {
-        name: value
-        for name, value in (
-            ("noise_std", noise_std), ("confidence", confidence), ("model_error", model_error)
-        )
-        if value is not None
-    }
+    set_ = {name: value for name, value in given.items() if value is not None}
     if mode != "certified":
-        if given:
+        names = [*set_, *(["uncertainty"] if uncertainty is not None else [])]
+        if names:
             raise ParameterError(
-                f"{', '.join(given)} only apply to mode='certified', not mode={mode!r}"
+                f"{', '.join(names)} only apply to mode='certified', not mode={mode!r}"
             )
         return None
-    values = {name: real_number(value, name) for name, value in given.items()}
-    settings = CertifiedSettings(**values)
-    if settings.noise_std < 0:
-        raise ParameterError(f"noise_std must be >= 0, got {settings.noise_std:g}")
-    if not 0.0 < settings.confidence < 1.0:
-        raise ParameterError(f"confidence must lie in (0, 1), got {settings.confidence:g}")
-    if settings.model_error < 0:
-        raise ParameterError(f"model_error must be >= 0, got {settings.model_error:g}")
-    return settings
+    if uncertainty is None:
+        uncertainty = UncertaintyModel(bounds=Bounds.paper() if bounds is None else bounds)
+    elif not isinstance(uncertainty, UncertaintyModel):
+        raise ParameterError(
+            f"uncertainty must be an UncertaintyModel, got {type(uncertainty).__name__}"
+        )
+    elif bounds is not None and not (
+        np.array_equal(bounds.lower, uncertainty.bounds.lower)
+        and np.array_equal(bounds.upper, uncertainty.bounds.upper)
+    ):
+        raise ParameterError(
+            "bounds and uncertainty.bounds differ: give the box once (in the UncertaintyModel)"
+        )
+    unknown = set(set_) - set(CERTIFIED_KEYWORDS)
+    if unknown:
+        raise ParameterError(f"unknown certified setting(s) {sorted(unknown)}")
+    return uncertainty.replace(**set_)
