@@ -69,32 +69,41 @@ def plot_ranking(
 
 
 def plot_validation(summary: dict[str, Any], ax: Sequence[Axes] | None = None) -> Figure:
-    """Coverage and width (relative to the sampled hull) per interval mode (two axes)."""
-    modes = list(summary["modes"])
-    coverage = [100 * summary["modes"][m]["coverage"] for m in modes]
-    worst = [100 * summary["modes"][m]["worst_trial_coverage"] for m in modes]
-    ratio = [summary["modes"][m]["width_ratio_to_sampled_hull"] for m in modes]
-    x = np.arange(len(modes))
+    """Coverage (pooled and worst trial) and width / sampled hull per condition (two axes).
+
+    ``summary`` maps each condition to its per-mode summary
+    (:meth:`socbounds.studies.validation.ValidationResult.summary`).
+    """
+    names = list(summary)
+    y = np.arange(len(names))
     if ax is None:
-        axes = list(new_axes(1, 2, figsize=(10, 4)))
+        axes = list(new_axes(1, 2, figsize=(11, 0.32 * len(names) + 1.6)))
     else:
         axes = axes_or_new(ax, 2)
     fig = axes[0].figure
-    axes[0].bar(x - 0.2, coverage, 0.4, label="pooled")
-    axes[0].bar(x + 0.2, worst, 0.4, label="worst trial")
-    axes[0].axhline(99, color="k", ls="--", lw=0.8, label="99 %")
-    axes[0].set_xticks(x, modes)
-    axes[0].set_ylabel("true SOC inside the interval [%]")
-    axes[0].set_ylim(min(min(worst), 90) - 2, 100.5)
-    axes[0].legend(fontsize=8)
-    axes[1].bar(x, ratio, 0.5, color="tab:gray")
-    axes[1].axhline(1.0, color="k", lw=0.8)
-    axes[1].axhline(1.5, color="tab:red", ls="--", lw=0.8, label="aim 1.5x")
-    axes[1].set_xticks(x, modes)
-    axes[1].set_ylabel("mean width / sampled hull width")
-    axes[1].legend(fontsize=8)
-    fig.suptitle("Do the intervals contain the truth?", fontsize=10)
-    return axes[0].figure
+    for offset, mode, color in ((-0.2, "certified", "tab:blue"), (0.2, "paper", "tab:orange")):
+        pooled = [100 * summary[n][mode]["coverage"] for n in names]
+        worst = [100 * summary[n][mode]["worst_trial_coverage"] for n in names]
+        axes[0].barh(y + offset, pooled, 0.4, color=color, label=f"{mode} (pooled)")
+        axes[0].plot(worst, y + offset, "k|", ms=8)
+        ratio = [summary[n][mode]["width_ratio_to_sampled_hull"] for n in names]
+        axes[1].barh(y + offset, ratio, 0.4, color=color, label=mode)
+    axes[0].plot([], [], "k|", ms=8, label="worst trial")
+    axes[0].axvline(99, color="k", ls="--", lw=0.8)
+    axes[0].set_yticks(y, names, fontsize=8)
+    axes[0].invert_yaxis()
+    axes[0].set_xlim(0, 101)
+    axes[0].set_xlabel("true SOC inside the interval [%]")
+    axes[0].legend(fontsize=7, loc="lower left")
+    axes[1].axvline(1.0, color="k", lw=0.8)
+    axes[1].axvline(1.5, color="tab:red", ls="--", lw=0.8)
+    axes[1].set_yticks(y, [])
+    axes[1].invert_yaxis()
+    axes[1].set_xlabel("mean width / sampled hull width")
+    axes[1].legend(fontsize=7)
+    fig.suptitle("Do the intervals contain the truth? (per condition, after the burn-in)",
+                 fontsize=10)
+    return fig
 
 
 def plot_study(

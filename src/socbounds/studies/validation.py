@@ -1,182 +1,366 @@
-"""Do the intervals contain the truth? A Monte Carlo coverage study.
+"""Do the intervals contain the truth? A Monte Carlo coverage study over a condition matrix.
 
-Each trial draws true parameters in the box of ``spec/MODEL.md`` §7 and builds a
-"true" cell and measurement that realise them:
+Each **condition** (profile, sampling, noise, ``lambda``, sensor errors, true cell)
+runs a few **trials**. A trial draws a true cell and measures it:
 
-- ``eps``: the plant's anode diffusivity is ``eps_true D_n``;
-- ``q``: the plant sees ``q_true`` times the measured current (a current-sensor
-  gain error);
-- ``gamma``: the voltage channel is biased so that inverting it at the true current
-  returns ``gamma_true`` times the true inversion:
-  ``V_meas = h(gamma_true phi(V_true, I_true), I_true)``;
-- ``delta``: the plant starts at ``delta_true`` times the observer's initial SOC,
-  restricted to the values for which the profile keeps the plant inside its
-  stoichiometry range;
+- true ``eps, q, gamma`` uniform in the paper's box: the plant's anode diffusivity
+  is ``eps D_n``; it carries ``q I_m + a_I`` for the logged current ``I_m`` (a
+  current-sensor gain and offset error, ``|a_I| <= current_offset``); its voltage is
+  shown as that of a surface concentration ``1/gamma`` times its own, so that the
+  observer's ``y = gamma phi`` is right at the true ``gamma``;
+- the true initial paper SOC uniform over the whole range the plant can run (the
+  anode stoichiometries of 0 % and 100 % cell SOC, within the ``delta`` box); a
+  draw whose run leaves the plant's range or hits a voltage cut-off is drawn again,
+  and the redraws are counted;
+- the voltage sensor's gain error ``g`` and offset ``a_V`` uniform within their bounds,
+  then Gaussian noise: ``V_m = (1 + g) V + a_V + n``;
+- the log at 1 Hz, or at 0.1 Hz with the current sampled at the log's instants or
+  averaged over each 10 s interval;
+- or PyBaMM's DFN as the true cell (nominal parameters, given initial SOC).
 
-plus Gaussian voltage noise. The observer then runs once per mode, and the
-**sampled hull** is the ground truth of what the parameter uncertainty allows: the
-observer run at ``samples`` random parameter vectors and at the 16 box vertices
-(exactly, using the affinity in ``q, gamma, delta``: one column run per ``eps``).
+The modes then run with the sensor bounds stated (the certified mode's
+:class:`~socbounds.estimation.uncertainty.UncertaintyModel`; the paper's mode has no
+place for them). The **sampled hull** is what the uncertainty model allows the
+observer to be: the observer run at random realisations of it (``eps`` on a grid,
+``q, gamma, delta``, the sensor errors, a constant fraction of the model-error band)
+and at the 16 vertices of the paper's box (sensor errors at random signs). Coverage,
+widths and the hull are scored after a burn-in.
 """
 
 from __future__ import annotations
 
 import time
+import zlib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from socbounds import defaults
-from socbounds.cell.parameters import FARADAY, CellParameters
+from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
-from socbounds.errors import InputError
+from socbounds.errors import InputError, OutOfRangeError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.estimate import estimate
-from socbounds.estimation.observer import THETA_NAMES, ObserverModel
-from socbounds.estimation.settings import MODES
+from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
 from socbounds.studies.reporting import write_report
+from socbounds.studies.shared_data import find_shared_data
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-#: anode stoichiometries where the voltage determines the SOC: above ~0.65 the
-#: graphite and LiFePO4 plateaus are both flat and h(c, I) is not even monotone
-#: under discharge (see ReducedModel.phi), so no observer on this output can be
-#: certified there; the full box is available with window=FULL_WINDOW
-OBSERVABLE_WINDOW = (0.05, 0.62)
-FULL_WINDOW = (0.05, 0.95)
+OBSERVER_SOC0 = defaults.OBSERVER_SOC0
+#: the modes scored
+SCORED_MODES = ("paper", "certified")
+#: sensor error bounds of the study's true cells (and stated to the certified mode)
+VOLTAGE_OFFSET = 2e-3
+VOLTAGE_GAIN = 5e-4
+CURRENT_OFFSET = 0.02
+#: sampled hull: random realisations of the uncertainty model, plus the box vertices
+HULL_SAMPLES = 64
+#: eps levels of the sampled hull's draws (the observer is discretised once per level)
+HULL_EPS_LEVELS = 5
+#: the paper's drive cycles (``shared/data/paper-currents``) and their substitutes
+PAPER_CYCLES = ("UDDSx2", "US06x3", "SC04x4", "LA92x2", "DC1", "DC2")
+SUBSTITUTES = {"UDDSx2": ("UDDS", 2), "US06x3": ("US06", 3)}
+#: redraws of the initial SOC allowed per trial
+MAX_REDRAWS = 200
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One cell of the condition matrix.
+
+    Attributes
+    ----------
+    name, group : str
+        Label, and the group it belongs to (CI runs one trial per group).
+    profile : str
+        ``pulse``, ``const1C``, ``rest2h`` or one of :data:`PAPER_CYCLES`.
+    trials : int
+    noise_std : float
+        Voltage noise [V] of the measurement (and stated to the certified mode).
+    lam : float
+        The observer's ``lambda``.
+    sampling : {"1Hz", "0.1Hz", "0.1Hz-averaged"}
+    voltage_offset, voltage_gain, current_offset : float
+        Sensor error bounds of the true cell (and stated to the certified mode).
+    soc_range : (float, float) or None
+        Range of the true initial paper SOC; ``None`` is the whole range.
+    truth : {"spm", "dfn"}
+    dfn_soc0 : float
+        Initial paper SOC of the DFN truth.
+    """
+
+    name: str
+    group: str
+    profile: str
+    trials: int = 10
+    noise_std: float = 2e-3
+    lam: float = defaults.LAMBDA
+    sampling: str = "1Hz"
+    voltage_offset: float = VOLTAGE_OFFSET
+    voltage_gain: float = VOLTAGE_GAIN
+    current_offset: float = CURRENT_OFFSET
+    soc_range: tuple[float, float] | None = None
+    truth: str = "spm"
+    dfn_soc0: float = 0.6
+
+    def uncertainty(self) -> UncertaintyModel:
+        """What the certified mode is told: the defaults plus this condition's bounds."""
+        return UncertaintyModel(
+            noise_std=self.noise_std, voltage_offset=self.voltage_offset,
+            voltage_gain=self.voltage_gain, current_offset=self.current_offset,
+            current_averaged=self.sampling == "0.1Hz-averaged",
+        )
+
+    def describe(self) -> str:
+        parts = [self.profile, self.sampling, f"{self.noise_std * 1e3:g} mV",
+                 f"lambda {self.lam:g}"]
+        if self.truth == "dfn":
+            parts.append(f"DFN truth from SOC {self.dfn_soc0:g}")
+        else:
+            parts.append("true SOC0 " + ("whole range" if self.soc_range is None else
+                                         f"{self.soc_range[0]:g}-{self.soc_range[1]:g}"))
+        if self.voltage_offset or self.voltage_gain or self.current_offset:
+            parts.append(f"sensors +-{self.voltage_offset * 1e3:g} mV, +-{self.voltage_gain:g},"
+                         f" +-{self.current_offset:g} A")
+        return ", ".join(parts)
+
+
+def _matrix() -> tuple[Condition, ...]:
+    cycles = [Condition(p, "profiles", p) for p in
+              ("pulse", *PAPER_CYCLES, "const1C", "rest2h")]
+    return (
+        *cycles,
+        Condition("rest2h plateau +-2.5 mV", "plateau rest", "rest2h", voltage_offset=2.5e-3,
+                  soc_range=(0.75, 0.9)),
+        Condition("UDDSx2 0.1 Hz", "0.1 Hz logs", "UDDSx2", sampling="0.1Hz"),
+        Condition("UDDSx2 0.1 Hz averaged", "0.1 Hz logs", "UDDSx2",
+                  sampling="0.1Hz-averaged"),
+        Condition("pulse 5 mV", "noise", "pulse", noise_std=5e-3),
+        Condition("UDDSx2 5 mV", "noise", "UDDSx2", noise_std=5e-3),
+        Condition("pulse lambda -2", "lambda", "pulse", lam=-2.0),
+        Condition("pulse lambda -10", "lambda", "pulse", lam=-10.0),
+        Condition("UDDSx2 lambda -10", "lambda", "UDDSx2", lam=-10.0),
+        *(Condition(f"DFN {p} from {s:g}", "DFN", p, trials=1, truth="dfn", dfn_soc0=s,
+                    voltage_offset=0.0, voltage_gain=0.0, current_offset=0.0)
+          for p in ("UDDSx2", "US06x3") for s in (0.6, 0.8)),
+    )
+
+
+#: the full condition matrix of ``socbounds validate``
+MATRIX: tuple[Condition, ...] = _matrix()
+#: the CI subset: one trial of one condition per group (short profiles)
+CI_SUBSET: tuple[str, ...] = (
+    "pulse", "rest2h plateau +-2.5 mV", "UDDSx2 0.1 Hz averaged", "pulse 5 mV",
+    "pulse lambda -2", "DFN UDDSx2 from 0.6",
+)
+
+
+def select(names: Sequence[str] | None = None, trials: int | None = None) -> list[Condition]:
+    """Conditions of :data:`MATRIX` by name (all by default), optionally with ``trials``."""
+    by_name = {c.name: c for c in MATRIX}
+    if names is None:
+        chosen = list(MATRIX)
+    else:
+        unknown = [n for n in names if n not in by_name]
+        if unknown:
+            raise InputError(f"unknown condition(s) {unknown}; known: {list(by_name)}")
+        chosen = [by_name[n] for n in names]
+    if trials is not None:
+        if trials < 1:
+            raise InputError(f"trials must be >= 1, got {trials}")
+        chosen = [replace(c, trials=min(c.trials, trials)) for c in chosen]
+    return chosen
+
+
+def load_profile(name: str, cell: CellParameters) -> Profile | None:
+    """The condition's current profile; ``None`` when its reference data is absent."""
+    if name == "pulse":
+        return Profile.pulse(cell.Q_nom)
+    if name == "const1C":
+        return Profile.constant(cell.Q_nom, 2400.0, name="const1C")
+    if name == "rest2h":
+        return Profile.constant(0.0, 7200.0, name="rest2h")
+    if name not in PAPER_CYCLES:
+        raise InputError(f"unknown profile {name!r}")
+    shared = find_shared_data()
+    path = shared / "paper-currents" / f"{name}.csv" if shared else None
+    if path is not None and path.is_file():
+        return Profile.from_csv(path, "t_s", "I_A_positive_discharge", name=name)
+    if name in SUBSTITUTES:
+        from socbounds.drivecycles.catalogue import drive_cycle
+
+        cycle, repeats = SUBSTITUTES[name]
+        profile = drive_cycle(cycle, repeats=repeats, net_fraction=0.4, capacity_Ah=cell.Q_nom)
+        return Profile(profile.time, profile.current, name)
+    return None
 
 
 @dataclass(frozen=True)
 class Trial:
-    """One randomised true cell and what it produced."""
+    """One true cell and what it produced (the log and the true paper SOC at its samples)."""
 
-    theta: np.ndarray
+    theta: dict[str, float]
+    sensors: dict[str, float]
+    soc0: float
     measurement: Measurement
     true_soc: np.ndarray
-    stop_reason: str | None = None
+    redraws: int = 0
 
 
-def delta_range(
-    cell: CellParameters,
-    profile: Profile,
-    bounds: Bounds,
-    q_max: float,
-    window: tuple[float, float] = OBSERVABLE_WINDOW,
-) -> tuple[float, float]:
-    """The ``delta`` values whose plant stays inside ``window`` over the whole profile."""
-    capacity = cell.anode_capacity * FARADAY / 3600.0  # Ah per unit stoichiometry
-    charge = np.concatenate([[0.0], np.cumsum(profile.current[1:] * np.diff(profile.time))])
-    swing = q_max * charge / 3600.0 / capacity
-    low = (window[0] + max(swing.max(), 0.0)) / defaults.OBSERVER_SOC0
-    high = (window[1] + min(swing.min(), 0.0)) / defaults.OBSERVER_SOC0
-    lo, hi = max(bounds.lower[3], low), min(bounds.upper[3], high)
-    if lo >= hi:
-        raise InputError(
-            f"profile {profile.name!r} moves the anode stoichiometry by "
-            f"{swing.max() - swing.min():.2f}: no initial state in the delta box keeps "
-            f"the plant inside the window {window}"
-        )
-    return lo, hi
-
-
-def draw_thetas(
-    rng: np.random.Generator, count: int, bounds: Bounds, delta: tuple[float, float]
-) -> np.ndarray:
-    """Uniform random parameter vectors in the box (``delta`` in its feasible range)."""
-    lo, hi = bounds.lower.copy(), bounds.upper.copy()
-    lo[3], hi[3] = delta
-    return rng.uniform(lo, hi, size=(count, 4))
+def _resample(time_: np.ndarray, current: np.ndarray, voltage: np.ndarray, sampling: str):
+    """The log at the condition's rate: rows of the 1 Hz arrays, current as logged."""
+    if sampling == "1Hz":
+        return np.arange(time_.size), current
+    step = 10
+    rows = np.arange(0, time_.size, step)
+    if sampling == "0.1Hz":
+        return rows, current[rows]
+    averaged = np.array([current[max(r - step + 1, 0): r + 1].mean() if r else current[0]
+                         for r in rows])
+    return rows, averaged
 
 
 def make_trial(
-    cell: CellParameters, profile: Profile, theta: np.ndarray, noise_std: float, seed: int
+    cell: CellParameters, condition: Condition, profile: Profile, rng: np.random.Generator,
+    seed: int,
 ) -> Trial:
-    """Simulate the true cell of ``theta`` and measure it through the biased channel."""
-    eps, q, gamma, delta = theta
-    plant = cell.replace(D_n=cell.D_n * eps)
-    truth = simulate(plant, Profile(profile.time, q * profile.current, profile.name),
-                     defaults.OBSERVER_SOC0 * delta, stop_at_cutoff=True)
+    """Draw a true cell for ``condition`` and measure it (see the module docstring)."""
     reduced = ReducedModel(cell)
-    c_true, _ = reduced.phi(truth.voltage, truth.current)
-    lo, hi = (x * cell.c_max_n for x in reduced.x_n_range)
-    voltage = reduced.h(np.clip(gamma * c_true, lo, hi), truth.current)
-    current = profile.current[: len(truth)]
-    noise = np.random.default_rng(seed).normal(0.0, noise_std, voltage.shape)
-    measurement = Measurement(truth.time, current, voltage + noise, profile.name)
-    return Trial(np.asarray(theta, dtype=float), measurement, truth.soc, truth.stop_reason)
+    c_max = cell.c_max_n
+    box = Bounds.paper()
+    if condition.truth == "dfn":
+        from socbounds.interop.pybamm import simulate_pybamm
+
+        frame = simulate_pybamm(cell, profile, condition.dfn_soc0, model="DFN")
+        v_true = frame["Voltage [V]"].to_numpy()
+        true_soc = frame["Average negative particle stoichiometry"].to_numpy()
+        theta = {"eps": 1.0, "q": 1.0, "gamma": 1.0}
+        sensors = {"voltage_offset": 0.0, "voltage_gain": 0.0, "current_offset": 0.0}
+        soc0, redraws, t, i_m = condition.dfn_soc0, 0, profile.time, profile.current
+    else:
+        eps, q, gamma = rng.uniform(box.lower[:3], box.upper[:3])
+        sensors = {
+            "voltage_offset": float(rng.uniform(-1, 1) * condition.voltage_offset),
+            "voltage_gain": float(rng.uniform(-1, 1) * condition.voltage_gain),
+            "current_offset": float(rng.uniform(-1, 1) * condition.current_offset),
+        }
+        theta = {"eps": float(eps), "q": float(q), "gamma": float(gamma)}
+        plant = cell.replace(D_n=cell.D_n * eps)
+        lo, hi = condition.soc_range or reduced.soc_window
+        hi = min(hi, OBSERVER_SOC0 * box.upper[3])
+        i_true = q * profile.current + sensors["current_offset"]
+        for redraws in range(MAX_REDRAWS):
+            soc0 = float(rng.uniform(lo, hi))
+            try:
+                truth = simulate(plant, Profile(profile.time, i_true, profile.name), soc0,
+                                 stop_at_cutoff=True)
+            except OutOfRangeError:
+                continue
+            if truth.stop_reason is None:
+                break
+        else:
+            raise InputError(
+                f"profile {profile.name!r}: no initial SOC in [{lo:g}, {hi:g}] ran to the "
+                f"end in {MAX_REDRAWS} draws"
+            )
+        c = truth.x_surf_n * c_max
+        edge = (reduced.x_n_range[0] * c_max, reduced.x_n_range[1] * c_max)
+        v_true = truth.voltage + reduced.h(np.clip(c / gamma, *edge), truth.current) \
+            - reduced.h(c, truth.current)
+        true_soc = truth.soc
+        t, i_m = truth.time, profile.current
+    noise = np.random.default_rng(seed).normal(0.0, condition.noise_std, v_true.shape)
+    v_m = (1.0 + sensors["voltage_gain"]) * v_true + sensors["voltage_offset"] + noise
+    rows, logged = _resample(t, i_m, v_m, condition.sampling)
+    meas = Measurement(t[rows], logged, v_m[rows], profile.name)
+    return Trial(theta, sensors, soc0, meas, true_soc[rows], redraws)
+
+
+def hull_realisations(
+    rng: np.random.Generator, condition: Condition, unc: UncertaintyModel, count: int
+) -> list[dict[str, float]]:
+    """Random realisations of the uncertainty model, and the box's 16 vertices."""
+    box = unc.bounds
+    eps_levels = np.linspace(box.lower[0], box.upper[0], HULL_EPS_LEVELS)
+    out = []
+    for k in range(count + 16):
+        if k < count:
+            eps = float(rng.choice(eps_levels))
+            q, gamma, delta = rng.uniform(box.lower[1:], box.upper[1:])
+            signs = rng.uniform(-1, 1, 4)
+        else:
+            eps, q, gamma, delta = box.vertices()[k - count]
+            signs = rng.choice([-1.0, 1.0], 4)
+        out.append({
+            "eps": float(eps), "q": float(q), "gamma": float(gamma), "delta": float(delta),
+            "voltage_offset": float(signs[0] * condition.voltage_offset),
+            "voltage_gain": float(signs[1] * condition.voltage_gain),
+            "current_offset": float(signs[2] * condition.current_offset),
+            "model_error": float(signs[3]),
+        })
+    return out
 
 
 def sampled_hull(
     cell: CellParameters,
     measurement: Measurement,
-    thetas: np.ndarray,
-    soc0: float = defaults.OBSERVER_SOC0,
+    realisations: Sequence[dict[str, float]],
+    unc: UncertaintyModel,
     lam: float = defaults.LAMBDA,
-    n_radial: int = defaults.OBSERVER_N_RADIAL,
+    soc0: float = OBSERVER_SOC0,
 ) -> np.ndarray:
-    """Paper SOC of the observer run at each parameter vector, shape (runs, samples).
+    """Paper SOC of the observer under each realisation, shape (runs, samples).
 
-    Exact: for each distinct ``eps`` the observer's ``S2, S3, S4`` are computed once
-    and ``SOC(theta) = q a_2 + gamma a_3 + delta a_4``.
+    A realisation corrects the log as the uncertainty model says the truth may be:
+    the current ``q I + a_I``, the voltage ``(V - a_V)/(1 + g)`` minus a constant
+    fraction of the model-error band, then runs the observer at ``eps`` with
+    ``y = gamma phi(V, I)`` from ``delta`` times its initial state (exact: one column
+    run per realisation, affine in ``gamma`` and ``delta``).
     """
-    model = ObserverModel(cell, lam, n_radial)
+    model = ObserverModel(cell, lam, defaults.OBSERVER_N_RADIAL)
     reduced = ReducedModel(cell)
-    y, _ = reduced.phi(measurement.voltage, measurement.current)
-    inputs = np.stack([measurement.current, y], axis=1)[1:]
     dts = np.diff(measurement.time)
     start = model.initial_sensitivities(soc0).reshape(4, -1)[1:].T
-    runs = np.empty((len(thetas), len(measurement)))
-    for eps in np.unique(thetas[:, 0]):
-        rows = np.flatnonzero(thetas[:, 0] == eps)
-        system = model.sensitivity_system(np.array([eps, 1.0, 1.0, 1.0]))
+    i_m, v_m = measurement.current, measurement.voltage
+    # the model-error band's size along the record, as the certified mode takes it
+    peak = _peaks(i_m, dts, unc.model_error_time)
+    above = unc.model_error_voltage + unc.model_error_resistance * peak[:, 0] \
+        + unc.model_error_reverse * peak[:, 1]
+    below = unc.model_error_voltage + unc.model_error_resistance * peak[:, 1] \
+        + unc.model_error_reverse * peak[:, 0]
+    runs = np.empty((len(realisations), len(measurement)))
+    for k, r in enumerate(realisations):
+        current = r["q"] * i_m + r["current_offset"]
+        shift = np.where(r["model_error"] >= 0, r["model_error"] * above,
+                         r["model_error"] * below)
+        voltage = (v_m - r["voltage_offset"]) / (1.0 + r["voltage_gain"]) + shift
+        y, _ = reduced.phi(voltage, current)
+        inputs = np.stack([current, y], axis=1)[1:]
+        system = model.sensitivity_system(np.array([r["eps"], 1.0, 1.0, 1.0]))
         a = np.einsum("tnc,n->tc", system.columns(start, inputs, dts), model.soc_weights)
-        runs[rows] = thetas[rows, 1:] @ a.T
+        runs[k] = a[:, 0] + r["gamma"] * a[:, 1] + r["delta"] * a[:, 2]
     return runs
 
 
-@dataclass
-class ValidationResult:
-    """Per-trial and pooled coverage, width and cost of each mode against the sampled hull."""
-
-    trials: list[dict[str, Any]] = field(default_factory=list)
-    settings: dict[str, Any] = field(default_factory=dict)
-
-    def plot(self, ax: Sequence[Axes] | None = None) -> Figure:
-        """Coverage and width per mode (two axes; :mod:`socbounds.studies.figures`)."""
-        from socbounds.studies.figures import plot_validation
-
-        return plot_validation(self.summary(), ax=ax)
-
-    def summary(self) -> dict[str, Any]:
-        modes = {}
-        for mode in (*MODES, "sampled_hull"):
-            inside = sum(t[mode]["inside"] for t in self.trials)
-            count = sum(t[mode]["count"] for t in self.trials)
-            width = np.mean([t[mode]["mean_width"] for t in self.trials])
-            hull = np.mean([t["sampled_hull"]["mean_width"] for t in self.trials])
-            seconds = np.mean([t[mode]["seconds"] for t in self.trials])
-            hull_s = np.mean([t["sampled_hull"]["seconds"] for t in self.trials])
-            modes[mode] = {
-                "coverage": inside / count if count else None,
-                "worst_trial_coverage": min(t[mode]["coverage"] for t in self.trials),
-                "mean_width": float(width),
-                "width_ratio_to_sampled_hull": float(width / hull),
-                "seconds_per_trial": float(seconds),
-                "cost_ratio_to_sampled_hull": float(seconds / hull_s),
-            }
-        parts = {k: float(np.mean([t["certified"]["breakdown"][k] for t in self.trials]))
-                 for k in self.trials[0]["certified"]["breakdown"]}
-        return {"modes": modes, "certified_width_breakdown": parts}
-
-    def to_json(self) -> dict[str, Any]:
-        return {"settings": self.settings, "summary": self.summary(), "trials": self.trials}
+def _peaks(current: np.ndarray, dts: np.ndarray, tau: float) -> np.ndarray:
+    """Recent peak discharge and charge current (decaying with ``tau``), per sample."""
+    out = np.empty((current.size, 2))
+    p = (max(current[0], 0.0), max(-current[0], 0.0))
+    out[0] = p
+    for k in range(1, current.size):
+        d = np.exp(-dts[k - 1] / tau)
+        p = (max(current[k], 0.0, d * p[0]), max(-current[k], 0.0, d * p[1]))
+        out[k] = p
+    return out
 
 
 def _score(lower, upper, truth, after, seconds) -> dict[str, Any]:
@@ -187,146 +371,163 @@ def _score(lower, upper, truth, after, seconds) -> dict[str, Any]:
         "count": int(after.sum()),
         "mean_width": float((upper - lower)[after].mean()),
         "max_miss": float(np.maximum(lower - truth, truth - upper)[after].max()),
-        "seconds": seconds,
+        "seconds": float(seconds),
     }
 
 
 def run_trial(
-    cell: CellParameters,
-    trial: Trial,
-    bounds: Bounds,
-    hull_thetas: np.ndarray,
-    noise_std: float,
-    burn_in: float,
+    cell: CellParameters, condition: Condition, trial: Trial,
+    realisations: Sequence[dict[str, float]], burn_in: float,
 ) -> dict[str, Any]:
-    """Score every mode and the sampled hull on one trial."""
+    """Score the modes and the sampled hull on one trial."""
     meas, truth = trial.measurement, trial.true_soc
     after = meas.time - meas.time[0] >= burn_in
     if not after.any():
         raise InputError(f"the profile is shorter than the burn-in of {burn_in:g} s")
-    record: dict[str, Any] = {
-        "theta_true": dict(zip(THETA_NAMES, map(float, trial.theta), strict=True)),
-        "samples": len(meas),
-        "stop_reason": trial.stop_reason,
-    }
-    for mode in MODES:
+    unc = condition.uncertainty()
+    record: dict[str, Any] = {"theta_true": trial.theta, "sensors_true": trial.sensors,
+                              "soc0_true": trial.soc0, "redraws": trial.redraws,
+                              "samples": len(meas)}
+    for mode in SCORED_MODES:
+        extra = {"uncertainty": unc} if mode == "certified" else {}
         start = time.perf_counter()
-        extra = {"noise_std": noise_std} if mode == "certified" else {}
-        est = estimate(
-            cell, meas, soc0=defaults.OBSERVER_SOC0, bounds=bounds, mode=mode, **extra
-        )
+        est = estimate(cell, meas, soc0=OBSERVER_SOC0, lam=condition.lam, mode=mode, **extra)
         record[mode] = _score(est.soc_lower, est.soc_upper, truth, after,
                               time.perf_counter() - start)
         record[mode]["rmse"] = float(np.sqrt(np.mean((est.soc - truth)[after] ** 2)))
-        if mode == "certified":
+        if mode == "certified" and est.certified is not None:
             terms = est.certified
-            record[mode]["breakdown"] = {
-                "parametric_width": float(terms.parametric_width[after].mean()),
-                "noise_width": float(terms.noise_width[after].mean()),
-                "bias_shift": float(np.abs(terms.bias[after]).mean()),
-            }
+            record[mode]["voltage_width"] = float(terms.voltage_width[after].mean())
+            record[mode]["noise_width"] = float(terms.noise_width[after].mean())
+            warn = (est.flags[after] & 0b11011) != 0
+            record[mode]["warning_fraction"] = float(warn.mean())
     start = time.perf_counter()
-    runs = sampled_hull(cell, meas, hull_thetas)
+    runs = sampled_hull(cell, meas, realisations, unc, lam=condition.lam)
     record["sampled_hull"] = _score(runs.min(0), runs.max(0), truth, after,
                                     time.perf_counter() - start)
-    record["sampled_hull"]["runs"] = len(hull_thetas)
     return record
 
 
-def run_validation(
-    trials: int = 20,
-    profile: Profile | None = None,
-    cell: CellParameters | None = None,
-    bounds: Bounds | None = None,
-    samples: int = 256,
-    noise_std: float = defaults.NOISE_STD,
-    burn_in: float = defaults.BURN_IN,
-    seed: int = 0,
-    window: tuple[float, float] = OBSERVABLE_WINDOW,
-    progress: Callable[[int], None] | None = None,
-) -> ValidationResult:
-    """Run the coverage study.
+def _summary(trials: list[dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    hull = float(np.mean([t["sampled_hull"]["mean_width"] for t in trials]))
+    for mode in (*SCORED_MODES, "sampled_hull"):
+        width = float(np.mean([t[mode]["mean_width"] for t in trials]))
+        out[mode] = {
+            "coverage": sum(t[mode]["inside"] for t in trials)
+            / max(sum(t[mode]["count"] for t in trials), 1),
+            "worst_trial_coverage": min(t[mode]["coverage"] for t in trials),
+            "mean_width": width,
+            "width_ratio_to_sampled_hull": width / hull if hull > 0 else float("nan"),
+            "max_miss": max(t[mode]["max_miss"] for t in trials),
+            "seconds_per_trial": float(np.mean([t[mode]["seconds"] for t in trials])),
+        }
+    out["redraws"] = int(sum(t["redraws"] for t in trials))
+    return out
 
-    Parameters
-    ----------
-    trials : int
-        Randomised true cells.
-    profile : Profile, optional
-        Current profile; default the pulse cycle.
-    samples : int
-        Random parameter vectors of the sampled hull (plus the 16 box vertices).
-    noise_std : float
-        Voltage noise [V] of the measurement and assumed by the certified mode.
-    burn_in : float
-        Coverage and width are scored from this time on [s] (observer convergence).
-    seed : int
-        Seed of everything random.
-    window : (float, float)
-        Anode stoichiometries the true cell must stay within (through its initial
-        state, i.e. ``delta_true``): the observable window by default.
-    progress : callable, optional
-        Called with the number of finished trials.
+
+@dataclass
+class ValidationResult:
+    """Per condition: its trials and their summary."""
+
+    conditions: dict[str, dict[str, Any]] = field(default_factory=dict)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, dict[str, Any]]:
+        return {name: c["summary"] for name, c in self.conditions.items() if "summary" in c}
+
+    def plot(self, ax: Sequence[Axes] | None = None) -> Figure:
+        """Coverage and width ratio per condition (:func:`plot_validation`)."""
+        from socbounds.studies.figures import plot_validation
+
+        return plot_validation(self.summary(), ax=ax)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"settings": self.settings, "conditions": self.conditions}
+
+
+def run_validation(
+    conditions: Sequence[Condition] | None = None,
+    cell: CellParameters | None = None,
+    *,
+    burn_in: float = defaults.BURN_IN,
+    seed: int = defaults.SEED,
+    hull_samples: int = HULL_SAMPLES,
+    progress: Callable[[str, int], None] | None = None,
+) -> ValidationResult:
+    """Run the coverage study over ``conditions`` (default: the whole :data:`MATRIX`).
+
+    Every condition draws from its own generator, seeded by ``seed`` and its name,
+    so a condition's numbers do not depend on which others run. Conditions whose
+    reference data (``shared/data``) or PyBaMM is absent are recorded as skipped.
     """
-    if trials < 1 or samples < 1:
-        raise InputError(f"trials and samples must be >= 1, got {trials} and {samples}")
-    if not (np.isfinite(noise_std) and noise_std >= 0):
-        raise InputError(f"noise_std must be a non-negative number of volts, got {noise_std!r}")
+    if hull_samples < 1:
+        raise InputError(f"hull_samples must be >= 1, got {hull_samples}")
     cell = cell or CellParameters.perez2015()
-    bounds = bounds or Bounds.paper()
-    profile = profile or Profile.pulse(cell.Q_nom)
-    rng = np.random.default_rng(seed)
-    delta = delta_range(cell, profile, bounds, bounds.upper[1], window)
-    truths = draw_thetas(rng, trials, bounds, delta)
-    hull_thetas = np.vstack([draw_thetas(rng, samples, bounds, (bounds.lower[3],
-                                                                bounds.upper[3])),
-                             bounds.vertices()])
+    conditions = list(MATRIX if conditions is None else conditions)
     result = ValidationResult(settings={
-        "trials": trials, "profile": profile.name, "samples": samples,
-        "vertices": 16, "noise_std_V": noise_std, "burn_in_s": burn_in, "seed": seed,
-        "bounds": bounds.to_dict(), "delta_true_range": list(map(float, delta)),
-        "observer_soc0": defaults.OBSERVER_SOC0, "window": list(window),
+        "seed": seed, "burn_in_s": burn_in, "observer_soc0": OBSERVER_SOC0,
+        "hull": {"samples": hull_samples, "vertices": 16, "eps_levels": HULL_EPS_LEVELS},
+        "uncertainty_defaults": UncertaintyModel().to_dict(),
     })
-    for k, theta in enumerate(truths):
-        trial = make_trial(cell, profile, theta, noise_std, seed + 1000 + k)
-        result.trials.append(run_trial(cell, trial, bounds, hull_thetas, noise_std, burn_in))
-        if progress is not None:
-            progress(k + 1)
+    for condition in conditions:
+        entry: dict[str, Any] = {"group": condition.group, "description": condition.describe()}
+        result.conditions[condition.name] = entry
+        profile = load_profile(condition.profile, cell)
+        if profile is None:
+            entry["skipped"] = "the paper's current profile (shared/data) is absent"
+            continue
+        if condition.truth == "dfn":
+            try:
+                import pybamm  # noqa: F401
+            except ImportError:
+                entry["skipped"] = "PyBaMM is not installed"
+                continue
+        rng = np.random.default_rng([seed, zlib.crc32(condition.name.encode())])
+        realisations = hull_realisations(rng, condition, condition.uncertainty(), hull_samples)
+        trials = []
+        for k in range(condition.trials):
+            trial = make_trial(cell, condition, profile, rng, seed + 1000 + k)
+            trials.append(run_trial(cell, condition, trial, realisations, burn_in))
+            if progress is not None:
+                progress(condition.name, k + 1)
+        entry["trials"] = trials
+        entry["summary"] = _summary(trials)
     return result
 
 
 def validation_table(result: ValidationResult) -> str:
-    """Markdown: pooled coverage, width and cost of each mode against the sampled hull."""
-    summary = result.summary()
+    """Markdown: per condition, certified and paper coverage, width ratio and cost."""
     s = result.settings
     lines = [
         "## Coverage study", "",
-        f"{s['trials']} random true cells on `{s['profile']}`, {s['noise_std_V'] * 1e3:g} mV "
-        f"noise, sampled hull of {s['samples']} parameter vectors + 16 vertices, scored "
-        f"after {s['burn_in_s']:g} s; true cell kept in the anode window {s['window']}.", "",
-        "| mode | coverage | worst trial | mean width | width / sampled hull | "
-        "cost / sampled hull |",
-        "|---|---|---|---|---|---|",
+        f"Seed {s['seed']}, scored after {s['burn_in_s']:g} s; sampled hull of "
+        f"{s['hull']['samples']} realisations of the uncertainty model + 16 box vertices.",
+        "",
+        "| condition | trials | certified coverage | worst trial | width | width / hull "
+        "| s/trial | paper coverage | worst trial | width / hull |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for mode, m in summary["modes"].items():
+    for name, entry in result.conditions.items():
+        if "summary" not in entry:
+            lines.append(f"| {name} | skipped: {entry.get('skipped', '')} |||||||||")
+            continue
+        c, p = entry["summary"]["certified"], entry["summary"]["paper"]
         lines.append(
-            f"| {mode} | {100 * m['coverage']:.2f} % | {100 * m['worst_trial_coverage']:.1f} % "
-            f"| {100 * m['mean_width']:.2f} % | {m['width_ratio_to_sampled_hull']:.2f} | "
-            f"{m['cost_ratio_to_sampled_hull']:.3f} |"
+            f"| {name} | {len(entry['trials'])} | {100 * c['coverage']:.2f} % | "
+            f"{100 * c['worst_trial_coverage']:.1f} % | {100 * c['mean_width']:.1f} % | "
+            f"{c['width_ratio_to_sampled_hull']:.2f} | {c['seconds_per_trial']:.1f} | "
+            f"{100 * p['coverage']:.1f} % | {100 * p['worst_trial_coverage']:.1f} % | "
+            f"{p['width_ratio_to_sampled_hull']:.2f} |"
         )
-    parts = summary["certified_width_breakdown"]
-    lines += ["", "Certified width, mean after burn-in: parameters "
-              f"{100 * parts['parametric_width']:.2f} %, noise {100 * parts['noise_width']:.2f} %, "
-              f"bias correction {100 * parts['bias_shift']:.2f} % (shift).", ""]
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n"
 
 
 def write_validation(result: ValidationResult, out_dir) -> dict:
     """Write ``validation.json``, ``validation.md`` and ``validation.png``."""
-    from socbounds.plotting import save_figure
-
     return write_report(
         out_dir,
         {"json": "validation.json", "table": "validation.md", "figure": "validation.png"},
         result.to_json(), validation_table(result),
-        lambda path: save_figure(result.plot(), path),
+        lambda path: result.plot().savefig(path, dpi=110, bbox_inches="tight"),
     )
