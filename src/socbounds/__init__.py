@@ -12,6 +12,7 @@ from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import ObserverModel
 from socbounds.estimation.streaming import IntervalObserver
+from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.plant import SPM, SimulationResult, simulate
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
@@ -29,6 +30,7 @@ __all__ = [
     "Flag",
     "InputError",
     "IntervalObserver",
+    "UncertaintyModel",
     "Measurement",
     "ObserverModel",
     "OutOfRangeError",

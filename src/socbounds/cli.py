@@ -127,18 +127,37 @@ def estimate(
     current_column: Annotated[str | None, typer.Option()] = None,
     voltage_column: Annotated[str | None, typer.Option()] = None,
     cell: Annotated[str, typer.Option(help="parameter set")] = "Perez2015",
+    noise: Annotated[float | None, typer.Option(
+        help="certified mode: voltage noise std [V] (default 2 mV)")] = None,
+    voltage_offset: Annotated[float | None, typer.Option(
+        help="certified mode: bound on the voltage sensor's offset [V]")] = None,
+    voltage_gain: Annotated[float | None, typer.Option(
+        help="certified mode: bound on the voltage sensor's relative gain error")] = None,
+    current_offset: Annotated[float | None, typer.Option(
+        help="certified mode: bound on the current sensor's offset [A]")] = None,
+    current_averaged: Annotated[bool | None, typer.Option(
+        "--current-averaged/--current-instantaneous",
+        help="certified mode: each current sample is its interval's average")] = None,
 ) -> None:
-    """Estimate SOC with an interval from measured current and voltage."""
+    """Estimate SOC with an interval from measured current and voltage.
+
+    ``--mode certified`` bounds the true SOC under an explicit uncertainty model
+    (docs/certified-bounds.md); its sensor options apply to that mode only.
+    """
     from socbounds.estimation.estimate import estimate as run
     from socbounds.signals.io import write_frame
     from socbounds.signals.measurement import Measurement
 
     meas = Measurement.from_csv(telemetry, time_column, current_column, voltage_column,
                                 sign=sign.value)
-    est = run(_cell(cell), meas, soc0=soc0, lam=lam, mode=mode.value)
+    est = run(_cell(cell), meas, soc0=soc0, lam=lam, mode=mode.value, noise_std=noise,
+              voltage_offset=voltage_offset, voltage_gain=voltage_gain,
+              current_offset=current_offset, current_averaged=current_averaged)
     write_frame(est.to_frame(), out)
-    flagged = int((est.flags != 0).sum())
-    console.print(f"wrote {out} ({len(est)} samples, {flagged} flagged)")
+    from socbounds.estimation.flags import WARNINGS
+
+    warned = int(((est.flags & int(WARNINGS)) != 0).sum())
+    console.print(f"wrote {out} ({len(est)} samples, {warned} with a warning flag)")
     console.print(f"final paper SOC {est.soc[-1]:.4f} in [{est.soc_lower[-1]:.4f}, "
                   f"{est.soc_upper[-1]:.4f}]; ranking: {' > '.join(est.ranking().index)}")
     if plot is not None:
@@ -181,35 +200,32 @@ def reproduce(
 
 @app.command()
 def validate(
-    trials: Annotated[int, typer.Option(help="random true cells")] = 20,
-    profile: Annotated[str, typer.Option(help="pulse, udds (the paper's UDDSx2 when "
-                                              "present), a drive cycle or a CSV")] = "pulse",
     out: Annotated[Path, typer.Option(help="output folder")] = Path("validation"),
-    samples: Annotated[int, typer.Option(help="random parameter vectors in the hull")] = 256,
-    noise: Annotated[float, typer.Option(help="voltage noise std [V]")] = defaults.NOISE_STD,
+    condition: Annotated[list[str] | None, typer.Option(
+        help="run only this condition (repeatable); default the whole matrix")] = None,
+    ci: Annotated[bool, typer.Option(help="the CI subset: one trial per group")] = False,
+    trials: Annotated[int | None, typer.Option(help="at most this many trials per condition")]
+    = None,
+    hull_samples: Annotated[int, typer.Option(help="random realisations in the sampled hull")]
+    = 64,
     burn_in: Annotated[float, typer.Option(help="score from this time on [s]")] =
     defaults.BURN_IN,
     seed: Annotated[int, typer.Option(help="seed")] = defaults.SEED,
-    full_box: Annotated[bool, typer.Option(
-        help="draw delta over the whole box, also where the voltage carries no SOC "
-             "information (anode stoichiometry above ~0.62)")] = False,
+    list_conditions: Annotated[bool, typer.Option("--list", help="list the conditions")] = False,
 ) -> None:
-    """Monte Carlo coverage study: do the intervals contain the true SOC?"""
-    from rich.progress import Progress
-
-    from socbounds.cell.parameters import CellParameters
-    from socbounds.drivecycles.catalogue import profile_from_spec
+    """Monte Carlo coverage study over the condition matrix: do the intervals hold the truth?"""
     from socbounds.studies import validation as va
-    from socbounds.studies.paper import udds_profile
 
-    cell = CellParameters.perez2015()
-    prof = udds_profile(cell)[0] if profile.lower() == "udds" else profile_from_spec(profile, cell)
-    window = va.FULL_WINDOW if full_box else va.OBSERVABLE_WINDOW
-    with Progress(console=console) as bar:
-        task = bar.add_task(f"validating on {prof.name}", total=trials)
+    if list_conditions:
+        for c in va.MATRIX:
+            typer.echo(f"{c.name} [{c.group}, {c.trials} trials]: {c.describe()}")
+        return
+    names = list(va.CI_SUBSET) if ci else (condition or None)
+    chosen = va.select(names, 1 if ci else trials)
+    with console.status("validating ...") as status:
         result = va.run_validation(
-            trials, prof, cell, samples=samples, noise_std=noise, burn_in=burn_in, seed=seed,
-            window=window, progress=lambda k: bar.update(task, completed=k),
+            chosen, burn_in=burn_in, seed=seed, hull_samples=hull_samples,
+            progress=lambda name, k: status.update(f"validating: {name}, trial {k}"),
         )
     paths = va.write_validation(result, out)
     console.print(f"wrote {', '.join(str(p) for p in paths.values())}")

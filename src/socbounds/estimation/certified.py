@@ -50,8 +50,10 @@ from socbounds.errors import ParameterError
 from socbounds.estimation.observer import ObserverModel
 from socbounds.estimation.uncertainty import UncertaintyModel
 
-#: stoichiometry grid of the preimage search
+#: stoichiometry grid of the preimage search, and the sub-points of a cell where an
+#: edge of the deterministic band is pinned down
 GRID = 401
+REFINE = 16
 #: the noise-inclusive band that decides which branches of the preimage are kept is
 #: the deterministic band widened by this many noise standard deviations
 SELECT_Z = 4.0
@@ -129,24 +131,36 @@ class SurfacePreimage:
         self.vt = cell.thermal_voltage
 
     def curves(
-        self, i_lo: np.ndarray, i_hi: np.ndarray, gap_lo: np.ndarray, gap_hi: np.ndarray
+        self,
+        i_lo: np.ndarray,
+        i_hi: np.ndarray,
+        gap_lo: np.ndarray,
+        gap_hi: np.ndarray,
+        x: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``vmin, vmax`` of shape (rows, grid); gaps in stoichiometry."""
+        """``vmin, vmax`` of shape (rows, points) on the grid, or at ``x`` (rows, points)."""
         cell = self.cell
-        vmin = np.full((i_lo.size, self.x.size), np.inf)
+        if x is None:
+            x, u_n, g_n = self.x[None, :], self.u_n[None, :], self.g_n[None, :]
+        else:
+            u_n, g_n = cell.ocp_n(x), self.s_n * np.sqrt(x * (1.0 - x))
+        vmin = np.full((i_lo.size, x.shape[1]), np.inf)
         vmax = np.full_like(vmin, -np.inf)
-        anode = [self.vt * np.arcsinh(cur[:, None] / self.g_n) + cell.R_f * cur[:, None]
+        anode = [self.vt * np.arcsinh(cur[:, None] / g_n) + cell.R_f * cur[:, None]
                  for cur in (i_lo, i_hi)]
+        x_lo, x_hi = self.reduced.x_n_range
         for gap in (gap_lo, gap_hi):
-            xb = self.x[None, :] - gap[:, None]
-            xp = (cell.n_Li - cell.anode_capacity * xb) / cell.cathode_capacity
-            xp = np.clip(xp, 1e-6, 1.0 - 1e-6)
-            base = cell.ocp_p(xp) - self.u_n
+            xb = x - gap[:, None]
+            # a bulk outside the range puts the cathode outside its own: impossible
+            valid = (xb >= x_lo) & (xb <= x_hi)
+            xp = (cell.n_Li - cell.anode_capacity * np.clip(xb, x_lo, x_hi)) \
+                / cell.cathode_capacity
+            base = cell.ocp_p(xp) - u_n
             g_p = self.s_p * np.sqrt(xp * (1.0 - xp))
             for cur, neg in zip((i_lo, i_hi), anode, strict=True):
                 v = base - self.vt * np.arcsinh(cur[:, None] / g_p) - neg
-                np.minimum(vmin, v, out=vmin)
-                np.maximum(vmax, v, out=vmax)
+                np.minimum(vmin, np.where(valid, v, np.inf), out=vmin)
+                np.maximum(vmax, np.where(valid, v, -np.inf), out=vmax)
         return vmin, vmax
 
     @staticmethod
@@ -204,6 +218,46 @@ class SurfacePreimage:
         t = np.where(b <= v_hi, 1.0, (v_hi - a) / np.where(b > a, b - a, 1.0))
         hi = np.where(found, x[j] + np.clip(t, 0.0, 1.0) * (x[j + 1] - x[j]), x[window[:, :1]])
         return lo, hi
+
+
+    def refine(
+        self,
+        bands: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        v_lo: np.ndarray,
+        v_hi: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Edges from :meth:`edges` made safe against the curves' bending inside a cell.
+
+        The cell holding each edge is resampled at :data:`REFINE` points on the exact
+        curves; the edge moves out to the last sub-point before the crossing (lower)
+        or the first after it (upper): at most a cell's ``1/REFINE`` beyond the crossing.
+        """
+        x = self.x
+        step = x[1] - x[0]
+        t = np.linspace(0.0, 1.0, REFINE + 1)[None, :]
+        out = []
+        for edge, v, lower in ((lo, v_lo, True), (hi, v_hi, False)):
+            j = np.clip(np.searchsorted(x, edge, "right") - 1, 0, x.size - 2)
+            if not lower:
+                j = np.clip(np.searchsorted(x, edge, "left") - 1, 0, x.size - 2)
+            sub = x[j][:, None] + t * step
+            vmin, vmax = self.curves(*bands, x=sub)
+            if lower:
+                ok = vmax >= v[:, None]
+                first = np.where(ok.any(1), ok.argmax(1), REFINE)
+                new = sub[np.arange(sub.shape[0]), np.maximum(first - 1, 0)]
+                # the edge came from this cell only if it lies inside it
+                out.append(np.where((edge > x[j]) & (edge < x[j + 1]), np.minimum(new, edge),
+                                    edge))
+            else:
+                ok = vmin <= v[:, None]
+                last = np.where(ok.any(1), REFINE - ok[:, ::-1].argmax(1), 0)
+                new = sub[np.arange(sub.shape[0]), np.minimum(last + 1, REFINE)]
+                out.append(np.where((edge > x[j]) & (edge < x[j + 1]), np.maximum(new, edge),
+                                    edge))
+        return out[0], out[1]
 
 
 @dataclass
@@ -451,6 +505,9 @@ class CertifiedEngine:
             window, flags[sl], state.band = self._select(
                 ok, vmax.max(1), v_lo[sl, 0] - wide, state.band, reach[sl], np.isnan(dts[sl]))
             lo[sl], hi[sl] = self.preimage.edges(vmin, vmax, v_lo[sl], v_hi[sl], window)
+            bands = (inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl])
+            lo[sl, 0], hi[sl, 0] = self.preimage.refine(bands, v_lo[sl, 0], v_hi[sl, 0],
+                                                        lo[sl, 0], hi[sl, 0])
             holes[sl] = self._holes(vmin, vmax, v_lo[sl, 0], v_hi[sl, 0], window)
         lo *= c_max
         hi *= c_max
@@ -725,7 +782,11 @@ def inversion_noise(
     """Bias and standard deviation of ``phi(V + n, I)`` for ``n ~ N(0, noise_std^2)``."""
     z, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
     weights = weights / weights.sum()
-    samples = np.stack([reduced.phi(voltage + noise_std * zk, current)[0] for zk in z])
-    mean = weights @ samples
-    sd = np.sqrt(np.maximum(weights @ (samples - mean) ** 2, 0.0))
-    return mean - reduced.phi(voltage, current)[0], sd
+    v = np.asarray(voltage, dtype=float)
+    nodes = np.concatenate([[0.0], noise_std * z])
+    c, _ = reduced.phi((v[None, :] + nodes[:, None]).ravel(),
+                       np.tile(np.broadcast_to(current, v.shape), nodes.size))
+    c = c.reshape(nodes.size, v.size)
+    mean = weights @ c[1:]
+    sd = np.sqrt(np.maximum(weights @ (c[1:] - mean) ** 2, 0.0))
+    return mean - c[0], sd

@@ -264,8 +264,10 @@ def estimate(
     states = system.propagate(
         model.initial_sensitivities(soc0), inputs, np.diff(measurement.time)
     )
-    flags = flags | evaluator.ambiguity(states, y, measurement.voltage, measurement.current,
-                                        flags)
+    if unc is None and len(measurement) > 1:
+        flags[1:] |= evaluator.ambiguity(evaluator.predicted_surface(states[:-1]), y[1:],
+                                         measurement.voltage[1:], measurement.current[1:],
+                                         flags[1:])
     out = evaluator.evaluate(states, measurement.current, flags)
     terms = None
     if unc is not None:

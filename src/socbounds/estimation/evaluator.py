@@ -46,9 +46,15 @@ class Evaluator:
         c, clamped = self.reduced.phi(voltage, current)
         return c, np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
 
+    def predicted_surface(self, states: np.ndarray) -> np.ndarray:
+        """The observer's surface concentration in stacked states of shape (rows, 4 N)."""
+        n = self.model.n_radial
+        _, q, gamma, delta = self.theta
+        return states.reshape(-1, 4, n)[:, 1:, -1] @ np.array([q, gamma, delta])
+
     def ambiguity(
         self,
-        states: np.ndarray,
+        predicted: np.ndarray,
         y: np.ndarray,
         voltage: np.ndarray,
         current: np.ndarray,
@@ -56,38 +62,28 @@ class Evaluator:
     ) -> np.ndarray:
         """:attr:`Flag.INVERSION_AMBIGUOUS` where another root is nearer the prediction.
 
-        For the paper and hull modes. Sample ``k``'s inversion ``y_k`` is checked
-        against the observer's surface concentration before the sample (``states[k-1]``,
-        what the observer predicts): if ``h(., I_k) - V_k`` changes sign strictly between
-        the two, a root nearer the prediction exists and the one used may be the wrong
-        branch. Roots within :data:`AMBIGUITY_MIN` of the prediction are not checked.
-
-        Parameters
-        ----------
-        states : ndarray, shape (samples, 4 N)
-            The stacked states at the samples (batch), or ``(1 + 1, 4 N)`` with the
-            state before and after the sample (streaming: only the first row is used
-            for the prediction of the second).
+        For the paper and hull modes. A sample's inversion ``y`` is checked against
+        the observer's surface concentration before the sample (``predicted``, what the
+        observer expects): if ``h(., I) - V`` changes sign (or vanishes) strictly
+        between the two, a root nearer the prediction exists and the one used may be
+        on the wrong branch. Inversions within :data:`AMBIGUITY_MIN` of the prediction
+        and clamped ones are not checked. All arguments are per row.
         """
-        if self.mode == "certified" or states.shape[0] < 2:
-            return np.zeros(np.shape(y), dtype=np.int64)
-        n = self.model.n_radial
-        _, q, gamma, delta = self.theta
-        before = states[:-1].reshape(-1, 4, n)[:, 1:, -1] @ np.array([q, gamma, delta])
-        y1, v1, i1 = y[1:], voltage[1:], current[1:]
-        far = (np.abs(y1 - before) > AMBIGUITY_MIN * self.model.cell.c_max_n) \
-            & ((flags[1:] & Flag.VOLTAGE_CLAMPED) == 0)
         out = np.zeros(np.shape(y), dtype=np.int64)
+        if self.mode == "certified":
+            return out
+        far = (np.abs(y - predicted) > AMBIGUITY_MIN * self.model.cell.c_max_n) \
+            & ((flags & Flag.VOLTAGE_CLAMPED) == 0)
         rows = np.flatnonzero(far)
         if rows.size:
-            t = np.linspace(0.0, 1.0, AMBIGUITY_POINTS + 1)[:-1]
-            c = before[rows, None] + t[None, :] * (y1[rows] - before[rows])[:, None]
-            f = self.reduced.h(np.clip(c, *self.c_range), i1[rows, None]) - v1[rows, None]
+            # the last point next to y may share its root's sign either way: not used
+            t = np.linspace(0.0, 1.0, AMBIGUITY_POINTS + 1)[:-2]
+            c = predicted[rows, None] + t[None, :] * (y[rows] - predicted[rows])[:, None]
+            f = self.reduced.h(np.clip(c, *self.c_range), current[rows, None]) \
+                - voltage[rows, None]
             s = np.sign(np.where(np.abs(f) < AMBIGUITY_MARGIN, 0.0, f))
-            # the last point next to y_k may share its root's sign either way: drop it
-            s = s[:, :-1]
             mixed = ((s.max(1) > 0) & (s.min(1) < 0)) | (s == 0).any(1)
-            out[1 + rows[mixed]] = Flag.INVERSION_AMBIGUOUS
+            out[rows[mixed]] = Flag.INVERSION_AMBIGUOUS
         return out
 
     def evaluate(

@@ -21,7 +21,7 @@ from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class UncertaintyModel:
     """What the certified mode assumes about the cell, the sensors and the model.
 
@@ -110,7 +110,9 @@ class UncertaintyModel:
                 f"current_averaged must be True or False, got {self.current_averaged!r}"
             )
         if self.voltage_gain >= 0.5:
-            raise ParameterError(f"voltage_gain is relative (5e-4 = 0.05 %), got {self.voltage_gain!r}")
+            raise ParameterError(
+                f"voltage_gain is relative (5e-4 = 0.05 %), got {self.voltage_gain!r}"
+            )
         if not 0.0 < self.confidence < 1.0:
             raise ParameterError(f"confidence must lie in (0, 1), got {self.confidence!r}")
         if self.model_error_time <= 0:
@@ -122,6 +124,13 @@ class UncertaintyModel:
         if (isinstance(self.eps_levels, bool) or not isinstance(self.eps_levels, int)
                 or self.eps_levels < 3):
             raise ParameterError(f"eps_levels must be an integer >= 3, got {self.eps_levels!r}")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, UncertaintyModel):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
 
     def replace(self, **changes: Any) -> UncertaintyModel:
         """A copy with some fields changed (validated again)."""

@@ -1,0 +1,238 @@
+"""The certified mode: its uncertainty model, its bound, streaming, flags, rest bias."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+import socbounds as sb
+from socbounds.drivecycles.catalogue import drive_cycle
+from socbounds.estimation.certified import CertifiedEngine, SurfacePreimage
+from socbounds.estimation.flags import WARNINGS, warning_fraction
+from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.streaming import IntervalObserver
+from socbounds.estimation.uncertainty import UncertaintyModel
+
+CELL = sb.CellParameters.perez2015()
+
+
+# -- item 5: no rest bias, charge conserved ----------------------------------------------
+
+@pytest.mark.parametrize("n", [4, 7, 30, 64, 101])
+def test_uniform_particle_reads_its_own_soc_for_any_n(n: int) -> None:
+    model = ObserverModel(CELL, -5.0, n)
+    for x in (0.05, 0.3, 0.6, 0.97):
+        assert model.soc_weights @ model.initial_profile(x) == pytest.approx(x, abs=1e-12)
+
+
+def test_estimate_at_rest_started_at_the_truth_has_no_bias() -> None:
+    """No current, no noise, observer started at the plant's SOC: it stays there."""
+    x = 0.6
+    truth = sb.simulate(CELL, sb.Profile.constant(0.0, 600.0), soc0=x)
+    est = sb.estimate(CELL, truth.measure(noise_std=0.0), soc0=x)
+    np.testing.assert_allclose(est.soc, x, atol=1e-9)
+
+
+@pytest.mark.parametrize("n", [5, 30])
+def test_discrete_observer_conserves_charge_exactly(n: int) -> None:
+    """Without output injection the discretised anode counts the charge exactly."""
+    model = ObserverModel(CELL, -5.0, n)
+    A0, A1, B0, B1 = model.operators()
+    k, h = model.time_scale, 1.0 / n
+    _, p10 = sb.estimation.observer.backstepping_gains(-5.0, model.r)
+    # the plant's own anode: diffusion with the flux boundary, no injection
+    A = A1.copy()
+    A[-1, -1] += k * 2.0 * h * p10 / h**2
+    B = B1[:, :1]
+    w = model.soc_weights
+    assert np.abs(w @ A1[:, :-1]).max() < 1e-9 * np.abs(A1).max() * w.max()
+    rng = np.random.default_rng(0)
+    x = model.initial_profile(0.5)
+    charge = 0.0
+    for dt, current in zip(rng.uniform(0.5, 5.0, 40), rng.normal(0.0, 5.0, 40), strict=True):
+        aug = np.zeros((n + 1, n + 1))
+        aug[:n, :n], aug[:n, n:] = A * dt, B * dt
+        e = expm(aug)
+        x = e[:n, :n] @ x + e[:n, n] * current
+        charge += current * dt
+    capacity = CELL.anode_capacity * sb.cell.parameters.FARADAY
+    assert w @ x == pytest.approx(0.5 - charge / capacity, abs=1e-12)
+
+
+# -- the uncertainty model and the API edge ----------------------------------------------
+
+def _meas(n: int = 5) -> sb.Measurement:
+    t = np.arange(n, dtype=float)
+    return sb.Measurement(t, np.ones(n), np.full(n, 3.3))
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"voltage_offset": 2e-3}, {"current_averaged": True}, {"noise_std": 1e-3},
+    {"uncertainty": UncertaintyModel()},
+])
+def test_certified_settings_are_errors_in_other_modes(kwargs) -> None:
+    for mode in ("paper", "hull"):
+        with pytest.raises(sb.ParameterError, match="only apply to mode='certified'"):
+            sb.estimate(CELL, _meas(), mode=mode, **kwargs)
+        with pytest.raises(sb.ParameterError, match="only apply"):
+            IntervalObserver(CELL, mode=mode, **kwargs)
+
+
+@pytest.mark.parametrize("field, value", [
+    ("voltage_offset", -1e-3), ("voltage_gain", 0.7), ("current_offset", float("nan")),
+    ("noise_std", "2 mV"), ("confidence", 1.0), ("model_error_time", 0.0),
+    ("current_averaged", 1), ("eps_levels", 2),
+])
+def test_uncertainty_model_rejects_bad_values(field, value) -> None:
+    with pytest.raises(sb.ParameterError, match=field):
+        UncertaintyModel(**{field: value})
+
+
+def test_keywords_build_the_uncertainty_model_and_bounds_are_given_once() -> None:
+    est = sb.estimate(CELL, _meas(), mode="certified", voltage_offset=1e-3,
+                      current_averaged=True, noise_std=0.0)
+    assert est.uncertainty == UncertaintyModel(voltage_offset=1e-3, current_averaged=True,
+                                               noise_std=0.0)
+    box = sb.Bounds([0.95, 0.95, 0.95, 0.0], [1.05, 1.05, 1.05, 3.3])
+    assert sb.estimate(CELL, _meas(), mode="certified", bounds=box).uncertainty.bounds is box
+    with pytest.raises(sb.ParameterError, match="differ"):
+        sb.estimate(CELL, _meas(), mode="certified", bounds=box, uncertainty=UncertaintyModel())
+
+
+# -- the bound's ingredients ----------------------------------------------------------
+
+def test_preimage_contains_every_consistent_surface_concentration() -> None:
+    """Brute force on a fine grid: every x whose voltage range meets the band is inside."""
+    pre = SurfacePreimage(CELL)
+    rng = np.random.default_rng(1)
+    fine = np.linspace(pre.x[0], pre.x[-1], 40001)[None, :]
+    for _ in range(40):
+        i = rng.uniform(-10, 15)
+        bands = tuple(np.array([v]) for v in (
+            i - abs(i) * 0.1 - 0.05, i + abs(i) * 0.1 + 0.05, *sorted(rng.uniform(-0.05, 0.02, 2))))
+        v0, half = rng.uniform(3.15, 3.42), rng.uniform(0.2e-3, 8e-3)
+        vmin, vmax = pre.curves(*bands, x=fine)
+        truth = fine[0][(vmax[0] >= v0 - half) & (vmin[0] <= v0 + half)]
+        vmin, vmax = pre.curves(*bands)
+        lo, hi = pre.edges(vmin, vmax, np.array([[v0 - half]]), np.array([[v0 + half]]),
+                           np.array([[0, pre.x.size - 2]]))
+        lo, hi = pre.refine(bands, np.array([v0 - half]), np.array([v0 + half]), lo[:, 0],
+                            hi[:, 0])
+        # within 3 % of the range's ends, or with the bulk within 1 % of full, the map
+        # has features narrower than the grid (a known limit, docs/certified-bounds.md):
+        # checked away from them
+        top = pre.reduced.x_n_range[1] - 0.01
+        every = truth
+        truth = truth[(truth > 0.03) & (truth < 0.97) & (truth - bands[2][0] < top)]
+        if truth.size:
+            assert lo[0] <= truth.min() and hi[0] >= truth.max()
+            truth = every
+            # and not much more: within a cell's sixteenth of the brute-force edges
+            step = 2 * (pre.x[1] - pre.x[0]) / 16
+            assert truth.min() - lo[0] < step + 1e-6 or lo[0] < 0.03
+            assert hi[0] - truth.max() < step + 1e-6 or hi[0] > 0.97
+
+
+def test_observer_modes_are_real_and_the_bank_bounds_every_input_in_the_band() -> None:
+    """Random inputs inside the current and surface bands stay inside the bank's bound."""
+    model = ObserverModel(CELL, -5.0, 30)
+    unc = UncertaintyModel(bounds=sb.Bounds([1, 1, 1, 1], [1, 1, 1, 1]), noise_std=0.0)
+    engine = CertifiedEngine(model, np.ones(4), unc, 0.3)
+    rng = np.random.default_rng(2)
+    T = 300
+    dts = np.concatenate([[np.nan], rng.uniform(0.5, 3.0, T - 1)])
+    i_lo = rng.normal(0, 3, T)
+    i_hi = i_lo + rng.uniform(0, 1, T)
+    y_lo = rng.uniform(0.2, 0.7, T) * CELL.c_max_n
+    y_hi = y_lo + rng.uniform(0, 0.1, T) * CELL.c_max_n
+    zeros = np.zeros(T)
+    terms = engine._propagate(engine.initial_state(), dts, i_lo, i_hi, y_lo, y_hi, zeros,
+                              zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64), True)
+    A, B = model.observer_system(1.0)
+    n = model.n_radial
+    for _ in range(20):
+        u_i = i_lo + rng.uniform(0, 1, T) * (i_hi - i_lo)
+        u_y = y_lo + rng.choice([0.0, 1.0], T) * (y_hi - y_lo)
+        x = model.initial_profile(0.3)
+        soc = [model.soc_weights @ x]
+        for k in range(1, T):
+            aug = np.zeros((n + 2, n + 2))
+            aug[:n, :n], aug[:n, n:] = A * dts[k], B * dts[k]
+            e = expm(aug)
+            x = e[:n, :n] @ x + e[:n, n:] @ np.array([u_i[k], u_y[k]])
+            soc.append(model.soc_weights @ x)
+        assert np.all(np.array(soc) >= terms.soc_lower - 1e-9)
+        assert np.all(np.array(soc) <= terms.soc_upper + 1e-9)
+
+
+# -- item 3: streaming equals batch --------------------------------------------------------
+
+@pytest.mark.parametrize("jitter", [False, True])
+def test_streaming_certified_equals_batch(jitter: bool) -> None:
+    profile = sb.Profile.pulse(CELL.Q_nom, duration=420.0)
+    truth = sb.simulate(CELL, profile, soc0=0.55)
+    meas = truth.measure(noise_std=2e-3, seed=4)
+    if jitter:
+        rng = np.random.default_rng(5)
+        # a few distinct intervals (the batch coarsens beyond 128 distinct ones)
+        steps = rng.choice([0.5, 1.0, 2.0], len(meas) - 1)
+        time = np.concatenate([[0.0], np.cumsum(steps)])
+        meas = sb.Measurement(time, meas.current, meas.voltage)
+    kw = {"mode": "certified", "voltage_offset": 2e-3, "voltage_gain": 5e-4,
+          "current_offset": 0.02}
+    est = sb.estimate(CELL, meas, **kw)
+    obs = IntervalObserver(CELL, **kw)
+    got = []
+    for k in range(len(meas)):
+        dt = None if k == 0 else meas.time[k] - meas.time[k - 1]
+        got.append(obs.update(meas.current[k], meas.voltage[k], dt))
+    for name in ("soc", "soc_lower", "soc_upper", "x_surf_lower", "x_surf_upper",
+                 "cell_soc_lower", "cell_soc_upper"):
+        np.testing.assert_allclose([getattr(s, name) for s in got], getattr(est, name),
+                                   rtol=0, atol=1e-9, err_msg=name)
+    for name in ("voltage_lower", "voltage_upper"):  # h is steep near empty: relative
+        np.testing.assert_allclose([getattr(s, name) for s in got], getattr(est, name),
+                                   rtol=1e-9, atol=0, err_msg=name)
+    np.testing.assert_array_equal([int(s.flags) for s in got], est.flags)
+    with pytest.raises(sb.ParameterError, match="one cell"):
+        IntervalObserver(CELL, mode="certified").update(np.ones(2), np.full(2, 3.3))
+
+
+# -- item 2 and 6: honest where unobservable, flags that mean something ------------------
+
+def test_plateau_rest_with_voltage_offset_is_wide_flagged_and_contains_the_truth() -> None:
+    """The issue's case: a rest on the upper plateau read through a +2.5 mV offset."""
+    truth = sb.simulate(CELL, sb.Profile.constant(0.0, 1800.0), soc0=0.82)
+    meas = truth.measure(noise_std=2e-3, seed=6)
+    meas = sb.Measurement(meas.time, meas.current, meas.voltage + 2.5e-3)
+    est = sb.estimate(CELL, meas, mode="certified", voltage_offset=2.5e-3)
+    after = meas.time >= 600
+    assert np.all((truth.soc >= est.soc_lower) & (truth.soc <= est.soc_upper))
+    assert np.all(est.flags[after] & sb.Flag.WEAKLY_OBSERVABLE)
+    assert (est.soc_upper - est.soc_lower)[after].min() > 0.1
+
+
+@pytest.mark.slow
+def test_clean_record_has_few_warning_flags() -> None:
+    """UDDS x2 from SOC 0.6, 2 mV noise, nominal cell: <= 2 % warned after 10 min."""
+    profile = drive_cycle("UDDS", repeats=2, net_fraction=0.4, capacity_Ah=CELL.Q_nom)
+    truth = sb.simulate(CELL, profile, soc0=0.6)
+    meas = truth.measure(noise_std=2e-3, seed=0)
+    after = meas.time >= 600
+    for mode in ("paper", "hull", "certified"):
+        est = sb.estimate(CELL, meas, mode=mode)
+        fraction = warning_fraction(est.flags[after])
+        print(f"\n{mode}: {100 * fraction:.2f} % of the samples after 10 min warned")
+        assert fraction <= 0.02
+        inside = (truth.soc >= est.soc_lower) & (truth.soc <= est.soc_upper)
+        if mode == "certified":
+            assert inside.all()
+    assert not WARNINGS & sb.Flag.BOUNDS_CLIPPED
+
+
+def test_startup_clipping_is_informational() -> None:
+    truth = sb.simulate(CELL, sb.Profile.pulse(CELL.Q_nom, duration=120.0), soc0=0.6)
+    est = sb.estimate(CELL, truth.measure(noise_std=2e-3, seed=0), mode="certified")
+    assert est.flags[0] & sb.Flag.BOUNDS_CLIPPED  # the initial interval is [0, 0.99]
+    assert warning_fraction(est.flags) < 1.0
