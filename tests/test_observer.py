@@ -145,7 +145,9 @@ def test_error_system_decays_at_target_rate(cell: sb.CellParameters) -> None:
     lap[-1, -1] = -2.0 + 2.0 * h
     a_plant = k * lap / h**2
     b_plant = np.zeros(n)
-    b_plant[-1] = k * 2.0 * h * (-rho) / h**2
+    # the same discretisation as the observer's: its current input carries the factor
+    # that keeps the charge exact with the exact-uniform SOC weights
+    b_plant[-1] = k * 2.0 * h * (-rho * model.current_scale) / h**2
     a_obs, b_obs = model.observer_system(1.0)
     # joint state (c, chat), input I; observer inputs (q I, gamma y) = (I, c_N)
     a = np.zeros((2 * n, 2 * n))

@@ -51,7 +51,7 @@ def test_bounded_cache_forgets_the_oldest() -> None:
     lambda: sb.IntervalObserver(CELL).update(1.0, 3.3, dt="one"),
     lambda: sb.estimate(CELL, sb.Measurement([0.0, 1.0], [1.0, 1.0], [3.3, 3.3]),
                         mode="certified", noise_std="a"),
-    lambda: run_validation(trials=1, samples=2, noise_std=-1.0),
+    lambda: run_validation(hull_samples=0),
 ])
 def test_bad_values_are_socbounds_errors(call) -> None:
     with pytest.raises(sb.SocboundsError):

@@ -1,136 +1,102 @@
-"""The coverage study, the sampled hull and the certified mode."""
+"""The coverage study: its condition matrix, the sampled hull, and the CI subset."""
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import socbounds as sb
-from socbounds.estimation.certified import parametric_envelope
-from socbounds.estimation.observer import ObserverModel
 from socbounds.studies import validation as va
 
 CELL = sb.CellParameters.perez2015()
-PULSE = sb.Profile.pulse(CELL.Q_nom)
-BOX = sb.Bounds.paper()
+ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def study() -> va.ValidationResult:
-    return va.run_validation(trials=4, profile=PULSE, samples=256, seed=3)
+def test_matrix_covers_the_issue_conditions() -> None:
+    names = {c.name for c in va.MATRIX}
+    profiles = {c.profile for c in va.MATRIX}
+    assert {"pulse", "UDDSx2", "US06x3", "SC04x4", "LA92x2", "DC1", "DC2", "const1C",
+            "rest2h"} <= profiles
+    assert {c.sampling for c in va.MATRIX} == {"1Hz", "0.1Hz", "0.1Hz-averaged"}
+    assert {c.noise_std for c in va.MATRIX} == {2e-3, 5e-3}
+    assert {c.lam for c in va.MATRIX} == {-2.0, -5.0, -10.0}
+    dfn = {(c.profile, c.dfn_soc0) for c in va.MATRIX if c.truth == "dfn"}
+    assert dfn == {("UDDSx2", 0.6), ("UDDSx2", 0.8), ("US06x3", 0.6), ("US06x3", 0.8)}
+    assert set(va.CI_SUBSET) <= names
+    groups = {c.group for c in va.MATRIX}
+    assert {c.group for c in va.select(va.CI_SUBSET)} == groups - {"profiles"} | {"profiles"}
+    with pytest.raises(sb.SocboundsError, match="unknown condition"):
+        va.select(["nope"])
 
 
-def test_small_fixed_seed_study_certified_coverage(study: va.ValidationResult) -> None:
-    summary = study.summary()
-    for mode, m in summary["modes"].items():
-        print(f"\n{mode}: coverage {m['coverage']:.4f} (worst trial "
-              f"{m['worst_trial_coverage']:.4f}), width ratio to sampled hull "
-              f"{m['width_ratio_to_sampled_hull']:.3f}, cost ratio "
-              f"{m['cost_ratio_to_sampled_hull']:.4f}")
-    print(summary["certified_width_breakdown"])
-    certified = summary["modes"]["certified"]
-    assert certified["coverage"] >= 0.99
-    assert np.isfinite(certified["width_ratio_to_sampled_hull"])
-    assert certified["width_ratio_to_sampled_hull"] >= 1.0
-    assert summary["modes"]["sampled_hull"]["width_ratio_to_sampled_hull"] == 1.0
-    assert len(study.trials) == 4
-
-
-def test_study_writes_json_table_and_figure(study: va.ValidationResult, tmp_path) -> None:
-    import json
-
-    paths = va.write_validation(study, tmp_path)
-    data = json.loads(paths["json"].read_text())
-    assert set(data["summary"]["modes"]) == {"paper", "hull", "certified", "sampled_hull"}
-    assert data["settings"]["samples"] == 256 and data["settings"]["vertices"] == 16
-    assert paths["figure"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "certified" in paths["table"].read_text()
-
-
-@pytest.fixture(scope="module")
-def measurement() -> sb.Measurement:
-    return sb.simulate(CELL, PULSE, 0.5).measure(noise_std=2e-3, seed=1)
-
-
-def test_sampled_hull_runs_are_the_observer_off_nominal(measurement) -> None:
-    thetas = np.vstack([BOX.vertices()[[0, 5, 15]], [[1.05, 0.95, 1.07, 2.0]]])
-    runs = va.sampled_hull(CELL, measurement, thetas)
-    for theta, run in zip(thetas, runs, strict=True):
-        direct = sb.estimate(CELL, measurement, soc0=0.3, theta=dict(zip(
-            ("eps", "q", "gamma", "delta"), theta, strict=True)))
-        np.testing.assert_allclose(run, direct.soc, rtol=1e-10, atol=1e-12)
-
-
-def test_sampled_hull_contains_every_run_and_the_vertices(measurement) -> None:
+def test_true_initial_soc_spans_the_range_and_redraws_are_counted() -> None:
+    condition = va.select(["pulse"])[0]
+    profile = va.load_profile("pulse", CELL)
     rng = np.random.default_rng(0)
-    thetas = np.vstack([va.draw_thetas(rng, 64, BOX, (0.0, 3.3)), BOX.vertices()])
-    runs = va.sampled_hull(CELL, measurement, thetas)
-    lo, hi = runs.min(0), runs.max(0)
-    assert np.all(lo <= runs) and np.all(runs <= hi)
-    # the vertices are part of the hull and the extremes of the affine part are vertices
-    vertex_runs = runs[-16:]
-    assert vertex_runs.min(0).min() >= lo.min() - 1e-15
-    assert np.all(thetas[-16:] == BOX.vertices())
-    # delta in [0, 3.3]: the (q, gamma, delta) extremes are reached at the corners
-    at_eps_hi = runs[-8:]  # vertices with eps = 1.1 (last half of the grid)
-    assert np.isfinite(at_eps_hi).all()
+    trials = [va.make_trial(CELL, condition, profile, rng, k) for k in range(12)]
+    socs = np.array([t.soc0 for t in trials])
+    window = sb.ReducedModel(CELL).soc_window
+    assert socs.min() < 0.3 and socs.max() > 0.7
+    assert np.all((socs >= window[0]) & (socs <= 0.99))
+    assert all(t.redraws >= 0 for t in trials)
+    # sensor errors drawn within their bounds
+    for t in trials:
+        assert abs(t.sensors["voltage_offset"]) <= condition.voltage_offset
+        assert abs(t.sensors["voltage_gain"]) <= condition.voltage_gain
 
 
-def test_certified_envelope_contains_the_observer_family(measurement) -> None:
-    """Every observer of the certified family (inversion at the scaled current q I)
-    lies inside the parametric envelope; runs computed by plain ``estimate`` calls."""
-    rng = np.random.default_rng(1)
-    thetas = np.vstack([va.draw_thetas(rng, 12, BOX, (0.0, 3.3)), BOX.vertices()[::3]])
-    runs = []
-    for eps, q, gamma, delta in thetas:
-        scaled = sb.Measurement(measurement.time, q * measurement.current, measurement.voltage)
-        est = sb.estimate(CELL, scaled, soc0=0.3, theta={"eps": eps, "gamma": gamma, "delta": delta})
-        runs.append(est.soc)
-    runs = np.array(runs)
-    model = ObserverModel(CELL)
-    start = model.initial_sensitivities(0.3).reshape(4, -1)[1:].T
-    lo, hi = parametric_envelope(model, BOX, start, measurement.current, measurement.voltage,
-                                 np.diff(measurement.time), model.soc_weights[:, None])
-    assert np.all(runs >= lo[:, 0] - 1e-12) and np.all(runs <= hi[:, 0] + 1e-12)
-    # and it is not loose: the family's own extremes come close to it
-    print(f"\nmean slack below {np.mean(runs.min(0) - lo[:, 0]):.2e}, "
-          f"above {np.mean(hi[:, 0] - runs.max(0)):.2e}")
-    assert np.mean(runs.min(0) - lo[:, 0]) < 0.01 and np.mean(hi[:, 0] - runs.max(0)) < 0.01
+def test_sampled_hull_run_is_the_observer_on_the_corrected_log() -> None:
+    truth = sb.simulate(CELL, sb.Profile.pulse(CELL.Q_nom, duration=300.0), 0.5)
+    meas = truth.measure(noise_std=2e-3, seed=1)
+    unc = sb.UncertaintyModel(voltage_offset=2e-3)
+    r = {"eps": 1.05, "q": 0.95, "gamma": 1.04, "delta": 1.6, "voltage_offset": 1e-3,
+         "voltage_gain": 0.0, "current_offset": 0.01, "model_error": 0.0}
+    run = va.sampled_hull(CELL, meas, [r], unc)[0]
+    corrected = sb.Measurement(meas.time, 0.95 * meas.current + 0.01, meas.voltage - 1e-3)
+    direct = sb.estimate(CELL, corrected, soc0=0.3,
+                         theta={"eps": 1.05, "gamma": 1.04, "delta": 1.6})
+    np.testing.assert_allclose(run, direct.soc, atol=1e-9)
 
 
-def test_trial_realises_the_true_parameters() -> None:
-    theta = np.array([1.0, 1.0, 1.05, 1.5])
-    trial = va.make_trial(CELL, PULSE, theta, noise_std=0.0, seed=0)
-    truth = sb.simulate(CELL, PULSE, 0.3 * 1.5)
-    np.testing.assert_allclose(trial.true_soc, truth.soc, rtol=1e-12)
-    red = sb.ReducedModel(CELL)
-    y, _ = red.phi(trial.measurement.voltage, trial.measurement.current)
-    y_true, _ = red.phi(truth.voltage, truth.current)
-    np.testing.assert_allclose(y, 1.05 * y_true, rtol=1e-7)  # q = 1: I_true = I_meas
-    # q scales the current the plant carries, not the measured one
-    trial_q = va.make_trial(CELL, PULSE, np.array([1.0, 1.1, 1.0, 1.5]), 0.0, 0)
-    np.testing.assert_allclose(trial_q.measurement.current, PULSE.current)
-    charge = np.sum(PULSE.current[1:] * np.diff(PULSE.time)) * 1.1
-    drop = (trial_q.true_soc[0] - trial_q.true_soc[-1]) * CELL.anode_capacity * 96487.0
-    assert drop == pytest.approx(charge, rel=1e-9)
+def test_averaged_log_averages_the_current_over_each_interval() -> None:
+    t = np.arange(31, dtype=float)
+    current = np.arange(31, dtype=float)
+    rows, logged = va._resample(t, current, current, "0.1Hz-averaged")
+    np.testing.assert_array_equal(rows, [0, 10, 20, 30])
+    np.testing.assert_allclose(logged, [0.0, 5.5, 15.5, 25.5])
+    rows, logged = va._resample(t, current, current, "0.1Hz")
+    np.testing.assert_allclose(logged, [0, 10, 20, 30])
 
 
-def test_delta_range_keeps_the_plant_in_the_window() -> None:
-    lo, hi = va.delta_range(CELL, PULSE, BOX, 1.1)
-    assert 0.0 <= lo < hi <= 3.3
-    assert 0.3 * hi <= va.OBSERVABLE_WINDOW[1]
-    long_discharge = sb.Profile.constant(2.3, 3.0 * 3600.0, dt=10.0)
-    with pytest.raises(sb.SocboundsError, match="window"):
-        va.delta_range(CELL, long_discharge, BOX, 1.1)
+@pytest.mark.slow
+def test_ci_subset_certified_coverage(tmp_path) -> None:
+    """One fixed-seed trial of each CI condition: certified coverage >= 0.99 in each."""
+    result = va.run_validation(va.select(va.CI_SUBSET, trials=1), hull_samples=16)
+    print("\n" + va.validation_table(result))
+    ran = [n for n, e in result.conditions.items() if "summary" in e]
+    assert "rest2h plateau +-2.5 mV" in ran and "UDDSx2 0.1 Hz averaged" in ran
+    for name, entry in result.conditions.items():
+        if "summary" not in entry:
+            print(f"{name}: skipped ({entry['skipped']})")
+            continue
+        certified = entry["summary"]["certified"]
+        assert certified["coverage"] >= 0.99, name
+        assert np.isfinite(certified["width_ratio_to_sampled_hull"])
+    paths = va.write_validation(result, tmp_path)
+    data = json.loads(paths["json"].read_text())
+    assert set(data["conditions"]) == set(va.CI_SUBSET)
+    assert paths["figure"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_certified_mode_is_batch_only_and_validates() -> None:
-    with pytest.raises(sb.ParameterError, match="batch-only"):
-        sb.IntervalObserver(CELL, mode="certified")
-    meas = sb.simulate(CELL, PULSE, 0.5).measure()
-    with pytest.raises(sb.ParameterError, match="noise_std"):
-        sb.estimate(CELL, meas, mode="certified", noise_std=-1.0)
-    est = sb.estimate(CELL, meas, mode="certified")
-    assert np.all(est.soc_lower <= est.soc) and np.all(est.soc <= est.soc_upper)
-    assert not np.isnan(est.to_frame().to_numpy(dtype=float)).any()
-    assert est.certified is not None and np.all(est.certified.noise_width >= 0)
+def test_readme_table_is_the_committed_study() -> None:
+    """The README's coverage table is ``validation_table`` of ``docs/validation.json``."""
+    data = json.loads((ROOT / "docs" / "validation.json").read_text())
+    result = va.ValidationResult(conditions=data["conditions"], settings=data["settings"])
+    rows = [line for line in va.validation_table(result).splitlines() if line.startswith("| ")]
+    readme = (ROOT / "README.md").read_text()
+    for row in rows:
+        assert row in readme, row
+    assert set(data["conditions"]) == {c.name for c in va.MATRIX}

@@ -19,8 +19,8 @@ from socbounds.estimation.observer import THETA_NAMES, ObserverModel
 #: points at which h is evaluated across the surface interval for the voltage bounds
 _VOLTAGE_POINTS = 9
 #: inversions this close to the observer's prediction (stoichiometry) are not checked
-#: for a nearer root; the segment between them is sampled at this many points; a
-#: voltage within this margin [V] of the sample counts as a root
+#: for a nearer root; the segment between them is sampled at this many points; a sign
+#: change counts from this margin [V] on
 AMBIGUITY_MIN = 0.02
 AMBIGUITY_POINTS = 16
 AMBIGUITY_MARGIN = 1e-4
@@ -64,8 +64,8 @@ class Evaluator:
 
         For the paper and hull modes. A sample's inversion ``y`` is checked against
         the observer's surface concentration before the sample (``predicted``, what the
-        observer expects): if ``h(., I) - V`` changes sign (or vanishes) strictly
-        between the two, a root nearer the prediction exists and the one used may be
+        observer expects): if ``h(., I) - V`` changes sign (by more than
+        :data:`AMBIGUITY_MARGIN` either way) strictly between the two, a root nearer the prediction exists and the one used may be
         on the wrong branch. Inversions within :data:`AMBIGUITY_MIN` of the prediction
         and clamped ones are not checked. All arguments are per row.
         """
@@ -82,7 +82,7 @@ class Evaluator:
             f = self.reduced.h(np.clip(c, *self.c_range), current[rows, None]) \
                 - voltage[rows, None]
             s = np.sign(np.where(np.abs(f) < AMBIGUITY_MARGIN, 0.0, f))
-            mixed = ((s.max(1) > 0) & (s.min(1) < 0)) | (s == 0).any(1)
+            mixed = (s.max(1) > 0) & (s.min(1) < 0)
             out[rows[mixed]] = Flag.INVERSION_AMBIGUOUS
         return out
 

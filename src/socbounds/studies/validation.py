@@ -101,7 +101,7 @@ class Condition:
     name: str
     group: str
     profile: str
-    trials: int = 10
+    trials: int = 6
     noise_std: float = 2e-3
     lam: float = defaults.LAMBDA
     sampling: str = "1Hz"
