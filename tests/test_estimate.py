@@ -52,6 +52,7 @@ def _assert_batch_equals_stream(est: sb.Estimate, samples: list[sb.EstimateSampl
 # -- batch equals streaming ---------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", MODES)
 def test_batch_equals_streaming(
     cell: sb.CellParameters, measurement: sb.Measurement,
@@ -60,6 +61,7 @@ def test_batch_equals_streaming(
     _assert_batch_equals_stream(estimates[mode], _stream(cell, measurement, soc0=0.3, mode=mode))
 
 
+@pytest.mark.slow
 def test_batch_equals_streaming_uneven_dt_off_nominal(
     cell: sb.CellParameters, uneven: tuple[sb.SimulationResult, sb.Measurement],
 ) -> None:
@@ -93,7 +95,7 @@ def test_streaming_docstring_example(cell: sb.CellParameters) -> None:
     assert out.soc_lower <= out.soc <= out.soc_upper
 
 
-# -- the paper's pulse experiment (MODEL.md §8) -------------------------------------
+# -- the paper's pulse experiment (docs/model.md §12) -------------------------------------
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -119,7 +121,7 @@ def test_pulse_convergence_and_coverage(
     assert t_conv <= 600.0
     assert coverage >= 0.95
     # after convergence the error stays at the noise level (2 mV on the LiFePO4
-    # plateau is ~1 % of stoichiometry after inversion: MODEL.md §2)
+    # plateau is ~1-10 % of stoichiometry after inversion: docs/model.md §3)
     assert rmse < 0.02
     assert error[k:].max() < 0.05
     # the truth starts inside the interval too (delta in [0, 3.3] spans 0.6)
@@ -289,9 +291,11 @@ def test_bad_measurement(time, voltage, words) -> None:
         assert word in message, message
 
 
+@pytest.mark.slow
 def test_streaming_many_cells_at_once_equals_one_by_one(cell: sb.CellParameters) -> None:
     """A fleet of cells in one observer gives each cell's own estimate."""
-    runs = [sb.simulate(cell, sb.Profile.pulse(duration=600.0), soc0=s0).measure(noise_std=2e-3, seed=k)
+    pulse = sb.Profile.pulse(duration=600.0)
+    runs = [sb.simulate(cell, pulse, soc0=s0).measure(noise_std=2e-3, seed=k)
             for k, s0 in enumerate((0.45, 0.55, 0.6))]
     fleet = sb.IntervalObserver(cell, soc0=0.3, mode="hull")
     singles = [sb.IntervalObserver(cell, soc0=0.3, mode="hull") for _ in runs]

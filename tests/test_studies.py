@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import socbounds as sb
+from conftest import recomputed_coverage
 from socbounds.cell.parameters import FARADAY
 from socbounds.studies.measured import run_measured
 from socbounds.studies.reporting import summarise_study, write_study
@@ -19,13 +20,14 @@ def measured():
     return run_measured(path)
 
 
+@pytest.mark.slow
 def test_measured_study_reports_every_mode(measured) -> None:
     summary = summarise_study(measured)
     assert set(summary["modes"]) == {"paper", "hull", "certified"}
     for mode, m in summary["modes"].items():
         print(f"\n{mode}: RMS {m['rmse_after_10min']:.4f}, inside "
               f"{m['coverage_after_10min']:.3f}, width {m['mean_width_after']:.3f}")
-        assert 0.0 <= m["coverage_after_10min"] <= 1.0
+        assert m["coverage_after_10min"] == recomputed_coverage(measured, mode)
         assert np.isfinite(m["rmse_after_10min"])
     # the certified interval is wider and contains the reference at least as often
     modes = summary["modes"]
@@ -33,6 +35,7 @@ def test_measured_study_reports_every_mode(measured) -> None:
     assert modes["certified"]["coverage_after_10min"] >= modes["hull"]["coverage_after_10min"]
 
 
+@pytest.mark.slow
 def test_reference_is_coulomb_counting_from_the_rest_voltage(measured) -> None:
     cell = sb.CellParameters.perez2015()
     x0 = measured["initial_paper_soc_from_ocv"]
@@ -49,6 +52,7 @@ def test_measured_study_needs_the_data(tmp_path) -> None:
         run_measured(tmp_path / "missing.csv")
 
 
+@pytest.mark.slow
 def test_study_files(measured, tmp_path) -> None:
     paths = write_study(measured, "measured", tmp_path)
     assert paths["figure"].read_bytes()[:4] == b"\x89PNG"

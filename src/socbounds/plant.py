@@ -1,4 +1,4 @@
-"""The simulated "true" cell: the full single particle model (``spec/MODEL.md`` §3).
+"""The simulated "true" cell: the full single particle model (docs/model.md §5).
 
 Model -> discretise -> solve:
 
@@ -292,7 +292,7 @@ def _initial_anode_stoichiometry(
     if len(given) > 1:
         raise InputError(f"give one initial state, not {' and '.join(given)}")
     if not given:
-        return 0.6
+        return defaults.PLANT_SOC0
     (key, value), = given.items()
     if not isinstance(value, Real) or not np.isfinite(value):
         raise InputError(f"{key} must be a finite number, got {value!r}")
@@ -316,9 +316,8 @@ def _first_violation(
     """First sample where a stoichiometry leaves (0, 1), with a description."""
     first: tuple[int, str] | None = None
     for label, x in (*x_surf.items(), *x_shell.items()):
-        bad = ~((x > 0.0) & (x < 1.0))
-        if x.ndim > 1:
-            bad = bad.any(axis=1)
+        outside = ~((x > 0.0) & (x < 1.0))
+        bad = outside.any(axis=1) if x.ndim > 1 else np.asarray(outside)
         k = np.flatnonzero(bad)
         if k.size and (first is None or k[0] < first[0]):
             first = (int(k[0]), label)
@@ -345,7 +344,8 @@ def simulate(
     profile : Profile
         Current profile (positive on discharge), held between samples.
     soc0 : float, optional
-        Initial paper SOC (bulk anode stoichiometry), default 0.6. The cell starts
+        Initial paper SOC (bulk anode stoichiometry), default
+        :data:`socbounds.defaults.PLANT_SOC0`. The cell starts
         at rest (uniform concentrations).
     cell_soc0 : float, optional
         Initial cell SOC (0..1) instead of ``soc0``.

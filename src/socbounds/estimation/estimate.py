@@ -28,7 +28,7 @@ from socbounds.estimation.bounds import Bounds, sensitivity_ranking
 from socbounds.estimation.certified import CertifiedEngine, CertifiedTerms, inversion_noise
 from socbounds.estimation.evaluator import Evaluator
 from socbounds.estimation.flags import Flag
-from socbounds.estimation.observer import THETA_NAMES
+from socbounds.estimation.observer import THETA_NAMES, held_inputs
 from socbounds.estimation.settings import observer_settings, uncertainty_settings
 from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.signals.measurement import Measurement
@@ -259,7 +259,7 @@ def estimate(
         engine = CertifiedEngine(model, theta_arr, unc, soc0)
     evaluator = Evaluator(model, theta_arr, box, mode)
     y, flags = evaluator.invert(measurement.voltage, measurement.current)
-    inputs = np.stack([measurement.current, y], axis=1)[1:]
+    inputs = held_inputs(measurement.current, y)
     system = model.sensitivity_system(theta_arr)
     states = system.propagate(
         model.initial_sensitivities(soc0), inputs, np.diff(measurement.time)

@@ -132,8 +132,6 @@ class IntervalObserver:
             raise ParameterError(
                 f"current and voltage must be finite, got {current!r}, {voltage!r}"
             )
-        # no warm start from the previous sample: where h is not monotone the root
-        # found depends on the start, and batch and streaming must agree
         if self._engine is not None and i.size != 1:
             raise ParameterError(
                 f"the certified mode follows one cell per observer, got {i.size} samples"
