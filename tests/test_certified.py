@@ -38,7 +38,7 @@ def test_estimate_at_rest_started_at_the_truth_has_no_bias() -> None:
 def test_discrete_observer_conserves_charge_exactly(n: int) -> None:
     """Without output injection the discretised anode counts the charge exactly."""
     model = ObserverModel(CELL, -5.0, n)
-    A0, A1, B0, B1 = model.operators()
+    _, A1, _, B1 = model.operators()
     k, h = model.time_scale, 1.0 / n
     _, p10 = sb.estimation.observer.backstepping_gains(-5.0, model.r)
     # the plant's own anode: diffusion with the flux boundary, no injection

@@ -30,7 +30,6 @@ __all__ = [
     "Flag",
     "InputError",
     "IntervalObserver",
-    "UncertaintyModel",
     "Measurement",
     "ObserverModel",
     "OutOfRangeError",
@@ -40,6 +39,7 @@ __all__ = [
     "SimulationResult",
     "SocboundsError",
     "TabulatedOCP",
+    "UncertaintyModel",
     "estimate",
     "simulate",
 ]

@@ -212,10 +212,21 @@ def validate(
     defaults.BURN_IN,
     seed: Annotated[int, typer.Option(help="seed")] = defaults.SEED,
     list_conditions: Annotated[bool, typer.Option("--list", help="list the conditions")] = False,
+    calibrate: Annotated[bool, typer.Option(
+        help="instead: calibrate the model-error band against PyBaMM's DFN")] = False,
 ) -> None:
     """Monte Carlo coverage study over the condition matrix: do the intervals hold the truth?"""
     from socbounds.studies import validation as va
 
+    if calibrate:
+        with console.status("calibrating the model-error band against the DFN ..."):
+            report = va.calibrate_model_error()
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "calibration.json").write_text(json.dumps(report, indent=2) + "\n")
+        console.print(f"wrote {out / 'calibration.json'}")
+        typer.echo(json.dumps({k: report[k] for k in (
+            "resistance_needed_ohm", "resistance_in_use_ohm", "max_abs_error_V")}))
+        return
     if list_conditions:
         for c in va.MATRIX:
             typer.echo(f"{c.name} [{c.group}, {c.trials} trials]: {c.describe()}")

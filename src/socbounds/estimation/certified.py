@@ -195,6 +195,10 @@ class SurfacePreimage:
             Where no point of the window reaches ``v_lo`` (the band is above), ``lo``
             is the window's top; where none gets below ``v_hi``, ``hi`` is its bottom.
         """
+        with np.errstate(invalid="ignore"):  # +-inf where a point is impossible
+            return self._edges(vmin, vmax, v_lo, v_hi, window)
+
+    def _edges(self, vmin, vmax, v_lo, v_hi, window):
         x = self.x
         cells = np.arange(x.size - 1)
         inside = (cells[None, :] >= window[:, :1]) & (cells[None, :] <= window[:, 1:])
@@ -723,7 +727,7 @@ class CertifiedEngine:
     def _propagate(self, state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi, width, holes,
                    phi_bias, flags, fresh) -> CertifiedTerms:
         T = dts.size
-        levels, n = self.lam.shape
+        levels = self.lam.shape[0]
         inputs = np.column_stack([i_lo, i_hi, y_lo, y_hi, width, holes, phi_bias])
         uniform = _uniform_interval(dts, fresh)
         if uniform is not None:
@@ -764,7 +768,7 @@ class CertifiedEngine:
                          + self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0]))
         ambiguity = np.einsum("fn,tn->tf", np.abs(ks[mid]), zh[:, mid])[:, 0]
         flags = flags | np.where(ambiguity > self.unc.weak_observability, F_AMBIGUOUS, 0)
-        lam0, c0, b0, gamma0 = self.nominal
+        _, c0, b0, gamma0 = self.nominal
         bias = gamma0 * (zb * b0[:, 1]) @ c0.T  # (T, 2)
         return CertifiedTerms(
             soc_lower=lower[:, 0], soc_upper=upper[:, 0],

@@ -67,9 +67,10 @@ class Evaluator:
         For the paper and hull modes. A sample's inversion ``y`` is checked against
         the observer's surface concentration before the sample (``predicted``, what the
         observer expects): if ``h(., I) - V`` changes sign (by more than
-        :data:`AMBIGUITY_MARGIN` either way) strictly between the two, a root nearer the prediction exists and the one used may be
-        on the wrong branch. Inversions within :data:`AMBIGUITY_MIN` of the prediction
-        and clamped ones are not checked. All arguments are per row.
+        :data:`AMBIGUITY_MARGIN` either way) strictly between the two, a root nearer
+        the prediction exists and the one used may be on the wrong branch. Inversions
+        within :data:`AMBIGUITY_MIN` of the prediction and clamped ones are not
+        checked. All arguments are per row.
         """
         out = np.zeros(np.shape(y), dtype=np.int64)
         if self.mode == "certified":

@@ -156,11 +156,11 @@ class IntervalObserver:
             flags = flags | self._evaluator.ambiguity(
                 self._evaluator.predicted_surface(before.T), y, v, i, flags)
         out = self._evaluator.evaluate(self.state.T, i, flags)
-        if self._engine is not None:
+        if self._engine is not None and self._certified is not None:
             noise = self._engine.unc.noise_std
             phi_bias = (inversion_noise(self._evaluator.reduced, out["voltage"], i, noise)[0]
                         if noise > 0 else np.zeros(1))
-            dts = np.array([np.nan if before is None else float(dt)])
+            dts = np.array([np.nan if before is None or dt is None else dt])
             terms = self._engine.run(i, v, dts, out["voltage"], out["x_surf"], phi_bias,
                                      self._certified)
             out = self._evaluator.evaluate(self.state.T, i, flags, terms)

@@ -258,8 +258,8 @@ def make_trial(
         lo, hi = condition.soc_range or reduced.soc_window
         hi = min(hi, OBSERVER_SOC0 * box.upper[3])
         i_true = q * profile.current + sensors["current_offset"]
-        for redraws in range(MAX_REDRAWS):
-            soc0 = float(rng.uniform(lo, hi))
+        for attempt in range(MAX_REDRAWS):
+            soc0, redraws = float(rng.uniform(lo, hi)), attempt
             try:
                 truth = simulate(plant, Profile(profile.time, i_true, profile.name), soc0,
                                  stop_at_cutoff=True)
@@ -389,9 +389,9 @@ def run_trial(
                               "soc0_true": trial.soc0, "redraws": trial.redraws,
                               "samples": len(meas)}
     for mode in SCORED_MODES:
-        extra = {"uncertainty": unc} if mode == "certified" else {}
         start = time.perf_counter()
-        est = estimate(cell, meas, soc0=OBSERVER_SOC0, lam=condition.lam, mode=mode, **extra)
+        est = estimate(cell, meas, soc0=OBSERVER_SOC0, lam=condition.lam, mode=mode,
+                       uncertainty=unc if mode == "certified" else None)
         record[mode] = _score(est.soc_lower, est.soc_upper, truth, after,
                               time.perf_counter() - start)
         record[mode]["rmse"] = float(np.sqrt(np.mean((est.soc - truth)[after] ** 2)))
@@ -531,3 +531,62 @@ def write_validation(result: ValidationResult, out_dir) -> dict:
         result.to_json(), validation_table(result),
         lambda path: result.plot().savefig(path, dpi=110, bbox_inches="tight"),
     )
+
+
+#: the model-error calibration: current pulses (C-rates, 20 s each way with 40 s rests)
+#: from these initial paper SOCs, the DFN against the SPM
+CALIBRATION_C_RATES = (0.5, 1.0, 2.0, 4.0, 6.0)
+CALIBRATION_SOCS = (0.2, 0.4, 0.6, 0.8, 0.9)
+
+
+def calibration_profile(cell: CellParameters) -> Profile:
+    """Discharge and charge pulses at :data:`CALIBRATION_C_RATES` (not a validation profile)."""
+    steps: list[float] = []
+    for rate in CALIBRATION_C_RATES:
+        steps += [rate] * 20 + [0.0] * 40 + [-rate] * 20 + [0.0] * 40
+    current = np.array([0.0, *steps]) * cell.Q_nom
+    return Profile(np.arange(current.size, dtype=float), current, "calibration pulses")
+
+
+def calibrate_model_error(
+    cell: CellParameters | None = None,
+    socs: Sequence[float] = CALIBRATION_SOCS,
+    unc: UncertaintyModel | None = None,
+) -> dict[str, Any]:
+    """What the model-error band must hold to cover PyBaMM's DFN of ``cell``.
+
+    On :func:`calibration_profile` from each SOC, ``e = V_DFN - V_SPM`` (same current,
+    same initial state). With the floor and the reverse resistance of ``unc`` fixed,
+    returns the smallest resistance ``R`` with ``-m0 - R J_d - r J_c <= e <= m0 + R J_c
+    + r J_d`` at every sample (``J`` the decaying peaks), and the largest ``|e|``.
+    """
+    from socbounds.interop.pybamm import simulate_pybamm
+
+    cell = cell or CellParameters.perez2015()
+    unc = unc or UncertaintyModel()
+    profile = calibration_profile(cell)
+    peaks = _peaks(profile.current, np.diff(profile.time), unc.model_error_time)
+    jd, jc = peaks[:, 0], peaks[:, 1]
+    m0, r = unc.model_error_voltage, unc.model_error_reverse
+    needed, largest = 0.0, 0.0
+    per_soc = {}
+    for soc in socs:
+        dfn = simulate_pybamm(cell, profile, soc, model="DFN")["Voltage [V]"].to_numpy()
+        e = dfn - simulate(cell, profile, soc).voltage
+        with np.errstate(divide="ignore", invalid="ignore"):
+            below = np.where(jd > 0, (-e - m0 - r * jc) / jd, 0.0)
+            above = np.where(jc > 0, (e - m0 - r * jd) / jc, 0.0)
+        uncovered = (jd == 0) & (-e > m0 + r * jc) | (jc == 0) & (e > m0 + r * jd)
+        if uncovered.any():
+            raise InputError(f"the floor of {m0:g} V does not cover the DFN at rest (SOC {soc})")
+        need = float(max(np.nanmax(below), np.nanmax(above), 0.0))
+        per_soc[str(soc)] = {"resistance_needed_ohm": need, "max_abs_error_V":
+                             float(np.abs(e).max())}
+        needed, largest = max(needed, need), max(largest, float(np.abs(e).max()))
+    return {
+        "profile": "pulses at " + ", ".join(f"{c:g}C" for c in CALIBRATION_C_RATES),
+        "socs": list(socs), "floor_V": m0, "reverse_ohm": r,
+        "time_constant_s": unc.model_error_time,
+        "resistance_needed_ohm": needed, "max_abs_error_V": largest,
+        "resistance_in_use_ohm": unc.model_error_resistance, "per_soc": per_soc,
+    }
