@@ -147,8 +147,8 @@ def test_estimate_from_simulated_telemetry(telemetry: Path, tmp_path: Path) -> N
     # the voltage the estimator saw is the noisy column, not the truth
     np.testing.assert_allclose(est["Measured voltage [V]"], truth["Measured voltage [V]"])
     np.testing.assert_allclose(est["Current [A]"], truth["Current [A]"])
-    # the observer's trapezoid SOC weights read a uniform 0.3 as 0.3 * (1 + 1/(2 N^2))
-    assert est["Paper SOC"].iloc[0] == pytest.approx(0.3, abs=1e-3)
+    # the observer's SOC weights read a uniform 0.3 as exactly 0.3
+    assert est["Paper SOC"].iloc[0] == pytest.approx(0.3, abs=1e-12)
     # the command gives exactly what the library gives on the same telemetry
     cell = sb.CellParameters.perez2015()
     meas = sb.Measurement(truth["Time [s]"], truth["Current [A]"],
@@ -162,6 +162,35 @@ def test_estimate_from_simulated_telemetry(telemetry: Path, tmp_path: Path) -> N
     assert abs(est["Paper SOC"].iloc[-1] - truth["Paper SOC"].iloc[-1]) < 0.02
     assert_png(png)
     assert "final paper SOC" in result.stderr
+
+
+def test_estimate_certified_with_sensor_bounds(telemetry: Path, tmp_path: Path) -> None:
+    out = tmp_path / "cert.csv"
+    result = invoke("estimate", telemetry, "--out", out, "--voltage-column",
+                    "Measured voltage [V]", "--mode", "certified", "--noise", "0.002",
+                    "--voltage-offset", "0.002", "--current-offset", "0.02",
+                    "--current-averaged")
+    est = pd.read_csv(out)
+    truth = pd.read_csv(telemetry)
+    meas = sb.Measurement(truth["Time [s]"], truth["Current [A]"],
+                          truth["Measured voltage [V]"])
+    direct = sb.estimate(sb.CellParameters.perez2015(), meas, mode="certified",
+                         voltage_offset=2e-3, current_offset=0.02, current_averaged=True)
+    np.testing.assert_allclose(est["Paper SOC lower"], direct.soc_lower, atol=1e-12)
+    assert "warning flag" in result.stderr
+
+
+def test_certified_options_in_another_mode_are_an_error(telemetry, tmp_path, monkeypatch,
+                                                         capsys) -> None:
+    code, _, err = run_main(monkeypatch, capsys, "estimate", str(telemetry),
+                            "--voltage-offset", "0.002", "--out", str(tmp_path / "o.csv"))
+    assert_one_line_error(code, err, "voltage_offset", "mode='certified'")
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_validate_lists_the_conditions() -> None:
+    result = invoke("validate", "--list")
+    assert "rest2h plateau +-2.5 mV" in result.output and "DFN US06x3 from 0.8" in result.output
 
 
 # -- reproduce, cycles --------------------------------------------------------------------
