@@ -433,7 +433,10 @@ class CertifiedEngine:
                                    current[:-1]])
         spread = q_hi * (unc.averaged_step_factor * np.abs(current - previous)
                          + unc.averaged_floor_c_rate * self.cell.Q_nom)
-        return lo, hi, lo - spread, hi + spread
+        # the current anywhere inside the interval is unknown within the spread: for the
+        # inversion, the gap and the observer's input alike (the average still carries
+        # the charge, and lies inside)
+        return lo - spread, hi + spread, lo - spread, hi + spread
 
     def run(
         self,
@@ -526,8 +529,11 @@ class CertifiedEngine:
             bias_lo = bias_hi = sd_lo = sd_hi = np.zeros(T)
         box = unc.bounds
         x_lo, x_hi = (x * c_max for x in self.preimage.reduced.x_n_range)
-        y_lo = np.clip(box.lower[2] * (lo[:, 0] - bias_lo), x_lo, x_hi)
-        y_hi = np.clip(box.upper[2] * (hi[:, 0] - bias_hi), x_lo, x_hi)
+        # the observer holds each sample's band over the interval before it, while the
+        # true surface moves inside the interval: by at most the change bound
+        moved = self._change(dts, i_lo, i_hi, step) * c_max
+        y_lo = np.clip(box.lower[2] * (lo[:, 0] - bias_lo - moved), x_lo, x_hi)
+        y_hi = np.clip(box.upper[2] * (hi[:, 0] - bias_hi + moved), x_lo, x_hi)
         s_lo, s_hi = box.lower[2] * sd_lo, box.upper[2] * sd_hi
         # 4. observability at rest: the rest-state errors on the open-circuit curve
         rest = (unc.voltage_offset + unc.noise_bound + unc.model_error_voltage
@@ -588,9 +594,13 @@ class CertifiedEngine:
         ``max|I| dt`` over the anode's capacity), the gap by at most ``step``
         (:meth:`_gap_band`). Half as much again is allowed, plus ``REACH_FLOOR``.
         """
+        return 1.5 * self._change(dts, i_lo, i_hi, step) + REACH_FLOOR
+
+    def _change(self, dts, i_lo, i_hi, step) -> np.ndarray:
+        """Bound on the surface stoichiometry's change over each interval (no margin)."""
         charge = np.maximum(np.abs(i_lo), np.abs(i_hi)) * np.nan_to_num(dts) / (
             self.cell.anode_capacity * FARADAY)
-        return 1.5 * (step + charge) + REACH_FLOOR
+        return step + charge
 
     def _holes(self, vmin, vmax, v_lo, v_hi, window) -> np.ndarray:
         """Stoichiometry between separate branches of the kept window, per row [mol/m^3].
