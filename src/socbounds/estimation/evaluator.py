@@ -20,6 +20,12 @@ from socbounds.estimation.observer import THETA_NAMES, ObserverModel
 
 #: points at which h is evaluated across the surface interval for the voltage bounds
 _VOLTAGE_POINTS = 9
+#: inversions this close to the observer's prediction (stoichiometry) are not checked
+#: for a nearer root; the segment between them is sampled at this many points; a sign
+#: change counts from this margin [V] on
+AMBIGUITY_MIN = 0.02
+AMBIGUITY_POINTS = 16
+AMBIGUITY_MARGIN = 1e-4
 
 
 class Evaluator:
@@ -38,12 +44,50 @@ class Evaluator:
         self.c_range = (self.reduced.x_n_range[0] * c_max, self.reduced.x_n_range[1] * c_max)
 
     def invert(self, voltage: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``phi(V, I)`` and the inversion flags."""
+        """``phi(V, I)`` and the clamping flag (ambiguity needs the state: :meth:`ambiguity`)."""
         c, clamped = self.reduced.phi(voltage, current)
-        flags = np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
-        ambiguous = ~clamped & self.reduced.ambiguous(c, voltage, current)
-        flags |= np.where(ambiguous, Flag.INVERSION_AMBIGUOUS, 0)
-        return c, flags
+        return c, np.where(clamped, Flag.VOLTAGE_CLAMPED, 0)
+
+    def predicted_surface(self, states: np.ndarray) -> np.ndarray:
+        """The observer's surface concentration in stacked states of shape (rows, 4 N)."""
+        n = self.model.n_radial
+        _, q, gamma, delta = self.theta
+        return states.reshape(-1, 4, n)[:, 1:, -1] @ np.array([q, gamma, delta])
+
+    def ambiguity(
+        self,
+        predicted: np.ndarray,
+        y: np.ndarray,
+        voltage: np.ndarray,
+        current: np.ndarray,
+        flags: np.ndarray,
+    ) -> np.ndarray:
+        """:attr:`Flag.INVERSION_AMBIGUOUS` where another root is nearer the prediction.
+
+        For the paper and hull modes. A sample's inversion ``y`` is checked against
+        the observer's surface concentration before the sample (``predicted``, what the
+        observer expects): if ``h(., I) - V`` changes sign (by more than
+        :data:`AMBIGUITY_MARGIN` either way) strictly between the two, a root nearer
+        the prediction exists and the one used may be on the wrong branch. Inversions
+        within :data:`AMBIGUITY_MIN` of the prediction and clamped ones are not
+        checked. All arguments are per row.
+        """
+        out = np.zeros(np.shape(y), dtype=np.int64)
+        if self.mode == "certified":
+            return out
+        far = (np.abs(y - predicted) > AMBIGUITY_MIN * self.model.cell.c_max_n) \
+            & ((flags & Flag.VOLTAGE_CLAMPED) == 0)
+        rows = np.flatnonzero(far)
+        if rows.size:
+            # the last point next to y may share its root's sign either way: not used
+            t = np.linspace(0.0, 1.0, AMBIGUITY_POINTS + 1)[:-2]
+            c = predicted[rows, None] + t[None, :] * (y[rows] - predicted[rows])[:, None]
+            f = self.reduced.h(np.clip(c, *self.c_range), current[rows, None]) \
+                - voltage[rows, None]
+            s = np.sign(np.where(np.abs(f) < AMBIGUITY_MARGIN, 0.0, f))
+            mixed = (s.max(1) > 0) & (s.min(1) < 0)
+            out[rows[mixed]] = Flag.INVERSION_AMBIGUOUS
+        return out
 
     def evaluate(
         self,
@@ -68,10 +112,12 @@ class Evaluator:
             soc_lo, soc_hi = integrated_interval(soc, sens, w, self.theta, self.bounds, mode)
             c_lo, c_hi = interval(surface, sens[:, :, -1], self.theta, self.bounds, mode)
         else:
-            soc = soc - certified.bias
-            surface = surface - certified.surf_bias
             soc_lo, soc_hi = certified.soc_lower, certified.soc_upper
             c_lo, c_hi = certified.surf_lower, certified.surf_upper
+            # the bias-corrected nominal estimate, inside the certified interval
+            soc = np.clip(soc - certified.bias, soc_lo, soc_hi)
+            surface = np.clip(surface - certified.surf_bias, c_lo, c_hi)
+            flags = certified.flags
         surf = np.stack([surface, c_lo, c_hi])
         surf_clipped = np.clip(surf, *self.c_range)
         socs = np.stack([soc, soc_lo, soc_hi])
