@@ -266,11 +266,11 @@ def validate(
 
     if calibrate:
         with console.status("calibrating the model-error band against the DFN ..."):
-            report = va.calibrate_model_error()
+            calibration = va.calibrate_model_error()
         out.mkdir(parents=True, exist_ok=True)
-        (out / "calibration.json").write_text(json.dumps(report, indent=2) + "\n")
+        (out / "calibration.json").write_text(json.dumps(calibration, indent=2) + "\n")
         console.print(f"wrote {out / 'calibration.json'}")
-        typer.echo(json.dumps({k: report[k] for k in (
+        typer.echo(json.dumps({k: calibration[k] for k in (
             "resistance_needed_ohm", "resistance_in_use_ohm", "max_abs_error_V")}))
         return
     if list_conditions:
