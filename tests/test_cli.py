@@ -66,6 +66,7 @@ def telemetry(tmp_path_factory: pytest.TempPathFactory) -> Path:
 # -- simulate -----------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_simulate_pulse_csv_and_plot(tmp_path: Path) -> None:
     out, png = tmp_path / "truth.csv", tmp_path / "truth.png"
     result = invoke("simulate", "--profile", "pulse", "--out", out, "--plot", png)
@@ -146,8 +147,8 @@ def test_estimate_from_simulated_telemetry(telemetry: Path, tmp_path: Path) -> N
     # the voltage the estimator saw is the noisy column, not the truth
     np.testing.assert_allclose(est["Measured voltage [V]"], truth["Measured voltage [V]"])
     np.testing.assert_allclose(est["Current [A]"], truth["Current [A]"])
-    # the observer's trapezoid SOC weights read a uniform 0.3 as 0.3 * (1 + 1/(2 N^2))
-    assert est["Paper SOC"].iloc[0] == pytest.approx(0.3, abs=1e-3)
+    # the observer's SOC weights read a uniform 0.3 as exactly 0.3
+    assert est["Paper SOC"].iloc[0] == pytest.approx(0.3, abs=1e-12)
     # the command gives exactly what the library gives on the same telemetry
     cell = sb.CellParameters.perez2015()
     meas = sb.Measurement(truth["Time [s]"], truth["Current [A]"],
@@ -161,6 +162,35 @@ def test_estimate_from_simulated_telemetry(telemetry: Path, tmp_path: Path) -> N
     assert abs(est["Paper SOC"].iloc[-1] - truth["Paper SOC"].iloc[-1]) < 0.02
     assert_png(png)
     assert "final paper SOC" in result.stderr
+
+
+def test_estimate_certified_with_sensor_bounds(telemetry: Path, tmp_path: Path) -> None:
+    out = tmp_path / "cert.csv"
+    result = invoke("estimate", telemetry, "--out", out, "--voltage-column",
+                    "Measured voltage [V]", "--mode", "certified", "--noise", "0.002",
+                    "--voltage-offset", "0.002", "--current-offset", "0.02",
+                    "--current-averaged")
+    est = pd.read_csv(out)
+    truth = pd.read_csv(telemetry)
+    meas = sb.Measurement(truth["Time [s]"], truth["Current [A]"],
+                          truth["Measured voltage [V]"])
+    direct = sb.estimate(sb.CellParameters.perez2015(), meas, mode="certified",
+                         voltage_offset=2e-3, current_offset=0.02, current_averaged=True)
+    np.testing.assert_allclose(est["Paper SOC lower"], direct.soc_lower, atol=1e-12)
+    assert "warning flag" in result.stderr
+
+
+def test_certified_options_in_another_mode_are_an_error(telemetry, tmp_path, monkeypatch,
+                                                         capsys) -> None:
+    code, _, err = run_main(monkeypatch, capsys, "estimate", str(telemetry),
+                            "--voltage-offset", "0.002", "--out", str(tmp_path / "o.csv"))
+    assert_one_line_error(code, err, "voltage_offset", "mode='certified'")
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_validate_lists_the_conditions() -> None:
+    result = invoke("validate", "--list")
+    assert "rest2h plateau +-2.5 mV" in result.output and "DFN US06x3 from 0.8" in result.output
 
 
 # -- reproduce, cycles --------------------------------------------------------------------
@@ -247,6 +277,7 @@ def _python_m(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120, env=env, check=False)
 
 
+@pytest.mark.slow
 def test_python_m_entry_point(tmp_path: Path) -> None:
     ok = _python_m(tmp_path, "cycles")
     assert ok.returncode == 0, ok.stderr
@@ -257,6 +288,7 @@ def test_python_m_entry_point(tmp_path: Path) -> None:
     assert bad.stdout == ""
 
 
+@pytest.mark.slow
 def test_python_m_bad_telemetry(tmp_path: Path) -> None:
     path = tmp_path / "bad.csv"
     path.write_text("Time [s],Current [A],Voltage [V]\n0,1,3.3\n1,oops,3.3\n")

@@ -159,7 +159,8 @@ def test_fit_uncertainty_and_figures(fitted) -> None:
     assert u.q == (0.999, 1.001) and u.eps[0] < 1 < u.eps[1] and u.model_error > 0
     assert u.noise_std == pytest.approx(NOISE, rel=0.2)  # measured on the rests
     options = estimate_options(u, cell, cell_soc0=0.5)
-    assert options["bounds"].lower[3] < 1 < options["bounds"].upper[3]
+    box = options["uncertainty"].bounds
+    assert box.lower[3] < 1 < box.upper[3]
     assert options["soc0"] == pytest.approx(float(sb.ReducedModel(cell).paper_soc(0.5)))
     for name in ("ocv_fit.png", "pulse_fit.png"):
         assert (fitted["plots"] / name).read_bytes()[:4] == b"\x89PNG"

@@ -12,6 +12,7 @@ from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import ObserverModel
 from socbounds.estimation.streaming import IntervalObserver
+from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.plant import SPM, SimulationResult, simulate
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
@@ -48,6 +49,7 @@ __all__ = [
     "SimulationResult",
     "SocboundsError",
     "TabulatedOCP",
+    "UncertaintyModel",
     "estimate",
     "fit_cell",
     "simulate",

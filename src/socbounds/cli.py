@@ -146,17 +146,33 @@ def estimate(
     voltage_column: Annotated[str | None, typer.Option()] = None,
     cell: Annotated[str, typer.Option(
         help="parameter set, or a cell file written by `socbounds fit`")] = "Perez2015",
+    report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
+    = None,
+    noise: Annotated[float | None, typer.Option(
+        help="certified mode: voltage noise std [V] (default 2 mV)")] = None,
+    voltage_offset: Annotated[float | None, typer.Option(
+        help="certified mode: bound on the voltage sensor's offset [V]")] = None,
+    voltage_gain: Annotated[float | None, typer.Option(
+        help="certified mode: bound on the voltage sensor's relative gain error")] = None,
+    current_offset: Annotated[float | None, typer.Option(
+        help="certified mode: bound on the current sensor's offset [A]")] = None,
+    current_averaged: Annotated[bool | None, typer.Option(
+        "--current-averaged/--current-instantaneous",
+        help="certified mode: each current sample is its interval's average")] = None,
 ) -> None:
     """Estimate SOC with an interval from measured current and voltage.
 
-    With a fitted cell file, the observer gain is the fit's and, in certified mode, the
-    interval uses the fit's uncertainty model (parameter intervals, OCV-fit residual,
-    sensor accuracy; the initial state anywhere in the cell-SOC window).
+    ``--mode certified`` bounds the true SOC under an explicit uncertainty model
+    (docs/certified-bounds.md); its sensor options apply to that mode only. With a
+    fitted cell file, the observer gain is the fit's and, in certified mode, the
+    uncertainty model is the fit's (parameter intervals, OCV-fit residual, sensor
+    accuracy; the initial state anywhere in the cell-SOC window).
     """
     from socbounds.cell.reduced import ReducedModel
     from socbounds.estimation.estimate import estimate as run
     from socbounds.signals.io import write_frame
     from socbounds.signals.measurement import Measurement
+    from socbounds.studies.report import SETTINGS_ATTR, estimate_settings
 
     meas = Measurement.from_file(telemetry, sign=sign.value, time_column=time_column,
                                  current_column=current_column, voltage_column=voltage_column)
@@ -172,22 +188,63 @@ def estimate(
 
         start = cell_soc0 if cell_soc0 is not None else float(ReducedModel(params).cell_soc(soc0))
         fitted = estimate_options(uncertainty, params, cell_soc0=start)  # type: ignore[arg-type]
-        options["lam"] = fitted["lam"]
+        options["lam"] = fitted.pop("lam")
         if mode is Mode.certified:
-            options.update({k: fitted[k] for k in ("bounds", "noise_std", "model_error")})
+            options.update(fitted)
     if lam is not None:
         options["lam"] = lam
     options.setdefault("lam", defaults.LAMBDA)
+    sensors = {"noise_std": noise, "voltage_offset": voltage_offset, "voltage_gain": voltage_gain,
+               "current_offset": current_offset, "current_averaged": current_averaged}
+    options.update({k: v for k, v in sensors.items() if v is not None})
     est = run(params, meas, mode=mode.value, **options)  # type: ignore[arg-type]
-    write_frame(est.to_frame(), out)
-    flagged = int((est.flags != 0).sum())
-    console.print(f"wrote {out} ({len(est)} samples, {flagged} flagged)")
+    frame = est.to_frame()
+    settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
+    frame.attrs[SETTINGS_ATTR] = settings  # kept by Parquet, read back by `socbounds report`
+    write_frame(frame, out)
+    from socbounds.estimation.flags import WARNINGS
+
+    warned = int(((est.flags & int(WARNINGS)) != 0).sum())
+    console.print(f"wrote {out} ({len(est)} samples, {warned} with a warning flag)")
     console.print(f"final paper SOC {est.soc[-1]:.4f} in [{est.soc_lower[-1]:.4f}, "
                   f"{est.soc_upper[-1]:.4f}]; ranking: {' > '.join(est.ranking().index)}")
     console.print(f"final cell SOC {est.cell_soc[-1]:.4f} in [{est.cell_soc_lower[-1]:.4f}, "
                   f"{est.cell_soc_upper[-1]:.4f}]")
     if plot is not None:
         _save_plot(est.plot(), plot)
+    if report is not None:
+        from socbounds.studies.report import estimate_report
+
+        console.print(f"wrote {estimate_report(est, settings=settings).write(report)}")
+
+
+class SocKind(StrEnum):
+    paper = "paper"
+    cell = "cell"
+
+
+@app.command("report")
+def report_command(
+    result: Annotated[Path, typer.Argument(help="an estimate written by `socbounds estimate` "
+                                                "(.csv or .parquet)")],
+    out: Annotated[Path, typer.Option(help="the page (HTML)")] = Path("report.html"),
+    truth: Annotated[Path | None, typer.Option(
+        help="true or reference SOC: a table with the time and a 'Paper SOC' or 'Cell SOC' "
+             "column (e.g. from `socbounds simulate`)")] = None,
+    soc: Annotated[SocKind, typer.Option(help="which SOC to show and score")] = SocKind.paper,
+) -> None:
+    """An interactive HTML page of an estimate: one file that works offline.
+
+    Linked, zoomable panels of SOC with its interval (and the truth when known), the
+    error, voltage, current, sensitivities and flags; settings and metrics on top.
+    """
+    from socbounds.studies.report import estimate_report, read_estimate
+
+    frame = read_estimate(result)
+    page = estimate_report(frame, truth, soc=soc.value, source=str(result),
+                           title=f"Interval SOC estimate: {result.name}",
+                           reference_name="truth" if truth is not None else "reference")
+    console.print(f"wrote {page.write(out)}")
 
 
 @app.command()
@@ -243,6 +300,9 @@ def reproduce(
     experiment: Annotated[Experiment, typer.Argument(help="which experiment")] = Experiment.all,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("results"),
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
+    report: Annotated[Path | None, typer.Option(
+        help="also write an interactive page (HTML); with `all`, one per study beside it "
+             "and this one links to them")] = None,
 ) -> None:
     """Reproduce the paper's experiments: figures, metrics.json and a markdown table.
 
@@ -255,19 +315,21 @@ def reproduce(
     from socbounds.studies.reproduce import reproduce_all, reproduce_one
 
     if experiment is Experiment.all:
-        def report(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
+        def report_done(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
             if paths is None:
                 console.print(f"{name}: skipped: {escape(str(reason))}")
             else:
                 console.print(f"{name}: wrote " + ", ".join(str(p) for p in paths.values()))
 
         with console.status("reproducing ..."):
-            done, summary = reproduce_all(out, mode.value, report)
+            done, summary = reproduce_all(out, mode.value, report_done, report=report)
         console.print(f"wrote {summary}")
+        if report is not None:
+            console.print(f"wrote {report}")
     else:
         done = []
         with console.status(f"reproducing {experiment.value} ..."):
-            paths = reproduce_one(experiment.value, mode.value, out, done)
+            paths = reproduce_one(experiment.value, mode.value, out, done, report=report)
         console.print(f"{experiment.value}: wrote " + ", ".join(str(p) for p in paths.values()))
     for exp in done:
         typer.echo(json.dumps({exp.name: {k: exp.metrics[k] for k in (
@@ -276,37 +338,51 @@ def reproduce(
 
 @app.command()
 def validate(
-    trials: Annotated[int, typer.Option(help="random true cells")] = 20,
-    profile: Annotated[str, typer.Option(help="pulse, udds (the paper's UDDSx2 when "
-                                              "present), a drive cycle or a CSV")] = "pulse",
     out: Annotated[Path, typer.Option(help="output folder")] = Path("validation"),
-    samples: Annotated[int, typer.Option(help="random parameter vectors in the hull")] = 256,
-    noise: Annotated[float, typer.Option(help="voltage noise std [V]")] = defaults.NOISE_STD,
+    condition: Annotated[list[str] | None, typer.Option(
+        help="run only this condition (repeatable); default the whole matrix")] = None,
+    ci: Annotated[bool, typer.Option(help="the CI subset: one trial per group")] = False,
+    trials: Annotated[int | None, typer.Option(help="at most this many trials per condition")]
+    = None,
+    hull_samples: Annotated[int, typer.Option(help="random realisations in the sampled hull")]
+    = 64,
     burn_in: Annotated[float, typer.Option(help="score from this time on [s]")] =
     defaults.BURN_IN,
     seed: Annotated[int, typer.Option(help="seed")] = defaults.SEED,
-    full_box: Annotated[bool, typer.Option(
-        help="draw delta over the whole box, also where the voltage carries no SOC "
-             "information (anode stoichiometry above ~0.62)")] = False,
+    report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
+    = None,
+    list_conditions: Annotated[bool, typer.Option("--list", help="list the conditions")] = False,
+    calibrate: Annotated[bool, typer.Option(
+        help="instead: calibrate the model-error band against PyBaMM's DFN")] = False,
 ) -> None:
-    """Monte Carlo coverage study: do the intervals contain the true SOC?"""
-    from rich.progress import Progress
-
-    from socbounds.cell.parameters import CellParameters
-    from socbounds.drivecycles.catalogue import profile_from_spec
+    """Monte Carlo coverage study over the condition matrix: do the intervals hold the truth?"""
     from socbounds.studies import validation as va
-    from socbounds.studies.paper import udds_profile
 
-    cell = CellParameters.perez2015()
-    prof = udds_profile(cell)[0] if profile.lower() == "udds" else profile_from_spec(profile, cell)
-    window = va.FULL_WINDOW if full_box else va.OBSERVABLE_WINDOW
-    with Progress(console=console) as bar:
-        task = bar.add_task(f"validating on {prof.name}", total=trials)
+    if calibrate:
+        with console.status("calibrating the model-error band against the DFN ..."):
+            calibration = va.calibrate_model_error()
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "calibration.json").write_text(json.dumps(calibration, indent=2) + "\n")
+        console.print(f"wrote {out / 'calibration.json'}")
+        typer.echo(json.dumps({k: calibration[k] for k in (
+            "resistance_needed_ohm", "resistance_in_use_ohm", "max_abs_error_V")}))
+        return
+    if list_conditions:
+        for c in va.MATRIX:
+            typer.echo(f"{c.name} [{c.group}, {c.trials} trials]: {c.describe()}")
+        return
+    names = list(va.CI_SUBSET) if ci else (condition or None)
+    chosen = va.select(names, 1 if ci else trials)
+    with console.status("validating ...") as status:
         result = va.run_validation(
-            trials, prof, cell, samples=samples, noise_std=noise, burn_in=burn_in, seed=seed,
-            window=window, progress=lambda k: bar.update(task, completed=k),
+            chosen, burn_in=burn_in, seed=seed, hull_samples=hull_samples,
+            progress=lambda name, k: status.update(f"validating: {name}, trial {k}"),
         )
     paths = va.write_validation(result, out)
+    if report is not None:
+        from socbounds.studies.report import validation_report
+
+        paths["report"] = validation_report(result.to_json()).write(report)
     console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
     typer.echo(va.validation_table(result))
 
@@ -327,15 +403,24 @@ def cycles() -> None:
 
 @app.command()
 def bench(
-    duration: Annotated[float, typer.Option(help="profile length [s]")] = 3600.0,
-    repeats: Annotated[int, typer.Option(help="best of")] = 5,
-    pybamm: Annotated[bool, typer.Option(help="include PyBaMM's SPM as the baseline")] = True,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the report (JSON)")] =
+    None,
+    table: Annotated[Path | None, typer.Option(help="write the table (markdown)")] = None,
+    quick: Annotated[bool, typer.Option(help="short form: 10 min profile, fewer repeats")] =
+    False,
 ) -> None:
-    """Benchmarks, as ratios against baselines run in the same process."""
-    from socbounds.studies.bench import run_all
+    """Speed, as ratios against PyBaMM's SPM run as its users run a drive cycle."""
+    from socbounds.studies.bench import bench_table, run_bench
 
-    report = run_all(duration=duration, repeats=repeats, pybamm=pybamm)
-    typer.echo(json.dumps(report, indent=2))
+    with console.status("benchmarking ..."):
+        report = run_bench(quick=quick)
+    text = bench_table(report)
+    for path, content in ((json_out, json.dumps(report, indent=2) + "\n"), (table, text)):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(content)
+            console.print(f"wrote {path}")
+    typer.echo(text)
 
 
 def main() -> None:

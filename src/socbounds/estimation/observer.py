@@ -13,12 +13,16 @@ with the backstepping gains (``z = sqrt(lambda (r^2 - 1))``, ``lambda < 0``)::
 
 They map the estimation error onto the target system ``w_t = w_rr + lambda w``,
 ``w(0) = 0``, ``w_r(1) = -w(1)/2`` (the paper prints ``p10 = (3 - lambda)/x``: a
-misprint, see ``spec/MODEL.md`` §5).
+misprint, see docs/model.md §7).
 
 **Discretisation.** Second-order central differences on ``r_i = i/N``
-(``i = 1..N``), the Robin condition through a ghost node. With trapezoidal weights
-the discrete bulk stoichiometry obeys ``d/dt sum w c = c_r(1) - c(1)`` *exactly*,
-the discrete image of the PDE's conservation law. The observer is then
+(``i = 1..N``), the Robin condition through a ghost node. The SOC weights are the
+trapezoid rule of ``3 r chat`` rescaled by ``1/(1 + 1/(2 N^2))`` so that a uniform
+particle (``chat = r c``) reads exactly ``c/c_max`` for any ``N``; the same weights
+annihilate every interior column of the diffusion operator, so the discrete bulk
+stoichiometry changes only through the boundary, and the current enters the ghost
+node scaled by the same factor, so that it is counted exactly (``d/dt SOC =
+-3 q rho I D/(R^2 c_max)`` without injection). The observer is then
 ``dx/dt = A(eps) x + B(eps) [q I, gamma phi]`` with ``A(eps) = A0 + eps A1`` and
 ``B(eps) = B0 + eps B1`` (physical time).
 
@@ -46,6 +50,7 @@ from numbers import Real
 import numpy as np
 from scipy.special import iv
 
+from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.lti import (
@@ -53,7 +58,6 @@ from socbounds.lti import (
     BoundedCache,
     DiscretisedLTI,
     interval_keys,
-    matrix_powers,
     recurse,
 )
 
@@ -108,6 +112,16 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
     return values
 
 
+def held_inputs(current: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The observer's inputs ``(I, phi)`` held over each interval ``k -> k + 1``.
+
+    Sample ``k + 1``'s current flowed over ``(t_k, t_{k+1}]`` and its voltage is read
+    at ``t_{k+1}``, so the interval is driven by sample ``k + 1``; shape
+    ``(samples - 1, 2)``.
+    """
+    return np.stack([current, y], axis=1)[1:]
+
+
 @dataclass(frozen=True)
 class ObserverModel:
     """The discretised observer operator of a cell, shared by observer and sensitivities.
@@ -122,8 +136,8 @@ class ObserverModel:
     """
 
     cell: CellParameters
-    lam: float = -5.0
-    n_radial: int = 30
+    lam: float = defaults.LAMBDA
+    n_radial: int = defaults.OBSERVER_N_RADIAL
 
     def __post_init__(self) -> None:
         if not isinstance(self.lam, Real) or not np.isfinite(self.lam) or self.lam >= 0:
@@ -145,11 +159,31 @@ class ObserverModel:
 
     @property
     def soc_weights(self) -> np.ndarray:
-        """Weights ``w`` with paper SOC = ``w @ c`` (trapezoid of ``3 r c / c_max``)."""
+        """Weights ``w`` with paper SOC = ``w @ chat``, exact for a uniform particle.
+
+        The trapezoid rule of ``3 r chat / c_max`` over ``r_i = i/N`` gives
+        ``sum w_i r_i = 1 + 1/(2 N^2)`` (the rule is not exact for ``r^2``); dividing by
+        that makes ``w @ (r c) = c / c_max`` exactly. Only the scale changes, so the
+        weights still annihilate the interior columns of the diffusion operator
+        (charge conservation; see :meth:`current_scale`).
+        """
+        w = self._trapezoid()
+        return w / (w @ self.r) / self.cell.c_max_n
+
+    def _trapezoid(self) -> np.ndarray:
         h = 1.0 / self.n_radial
-        w = h * self.r
+        w = 3.0 * h * self.r
         w[-1] *= 0.5
-        return 3.0 * w / self.cell.c_max_n
+        return w
+
+    @property
+    def current_scale(self) -> float:
+        """Factor on the current's boundary input: ``1 + 1/(2 N^2)``.
+
+        With the rescaled :attr:`soc_weights`, this keeps ``w . B_I = -3 rho D/(R^2 c_max)``:
+        the discrete observer counts the charge exactly.
+        """
+        return float(self._trapezoid() @ self.r)
 
     def initial_profile(self, soc0: float) -> np.ndarray:
         """``chat0(r) = r c_s0``: a uniform particle at bulk stoichiometry ``soc0``."""
@@ -174,7 +208,7 @@ class ObserverModel:
         diffusion[-1, -1] = -2.0 + 2.0 * h * (1.0 - p10)
         A1 = k * diffusion / h**2
         B1 = np.zeros((n, 2))
-        B1[-1] = k * 2.0 * h * np.array([-self.cell.rho, p10]) / h**2
+        B1[-1] = k * 2.0 * h * np.array([-self.cell.rho * self.current_scale, p10]) / h**2
         A0 = np.zeros((n, n))
         A0[:, -1] = -k * p1
         B0 = np.zeros((n, 2))
@@ -232,29 +266,6 @@ class SensitivitySystem:
         pair_a[n:, :n] = A1
         self.pair = DiscretisedLTI(pair_a, np.vstack([B, B1]))
         self._stacked: BoundedCache = BoundedCache(64)
-        self._powers: BoundedCache = BoundedCache(8)
-        self._continuous = (A, A1, B, B1)
-
-    @property
-    def n_states(self) -> int:
-        return 4 * self.n
-
-    @property
-    def A(self) -> np.ndarray:
-        """Continuous-time state matrix of the stack (4 N x 4 N)."""
-        A, A1, _, _ = self._continuous
-        _, q, gamma, delta = self.theta
-        n = self.n
-        big = np.kron(np.eye(4), A)
-        for j, weight in ((1, q), (2, gamma), (3, delta)):
-            big[:n, j * n : (j + 1) * n] = weight * A1
-        return big
-
-    @property
-    def B(self) -> np.ndarray:
-        """Continuous-time input matrix of the stack for inputs ``(I, phi)``."""
-        _, _, B, B1 = self._continuous
-        return self._stack_inputs(B, B1)
 
     def _stack_inputs(self, gc: np.ndarray, g1: np.ndarray) -> np.ndarray:
         _, q, gamma, _ = self.theta
@@ -264,6 +275,14 @@ class SensitivitySystem:
         big[n : 2 * n, 0] = gc[:, 0]
         big[2 * n : 3 * n, 1] = gc[:, 1]
         return big
+
+    def _observer_powers(self, key: int) -> np.ndarray:
+        """Powers of the observer's ``E``: the top-left block of the pair's powers.
+
+        The pair matrix is block lower-triangular, so its powers' top-left blocks are
+        the powers of ``E``.
+        """
+        return self.pair.powers(key * DT_RESOLUTION)[:, : self.n, : self.n]
 
     def blocks(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``E, F, Gc, G1`` for the interval ``dt``."""
@@ -303,7 +322,7 @@ class SensitivitySystem:
         columns = self.columns(x0[n:].reshape(3, n).T, inputs, dts)  # (T, N, 3)
         chat = columns @ np.array([q, gamma, delta])
         s1_forcing = chat[:-1] @ F.T + (inputs * np.array([q, gamma])) @ g1.T
-        s1 = recurse(E, s1_forcing, x0[:n], self._powers_of(int(unique[0])))
+        s1 = recurse(E, s1_forcing, x0[:n], self._observer_powers(unique[0]))
         return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
             s1.shape[0], 4 * n
         )
@@ -333,11 +352,6 @@ class SensitivitySystem:
             s1.shape[0], 4 * n
         )
 
-    def _powers_of(self, key: int) -> np.ndarray:
-        if key not in self._powers:
-            self._powers[key] = matrix_powers(self.blocks(key * DT_RESOLUTION)[0])
-        return self._powers[key]
-
     def columns(self, start: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
         """``S2, S3, S4`` as the columns of one ``N``-state recursion.
 
@@ -362,7 +376,7 @@ class SensitivitySystem:
             gc = blocks[0][2]
             forcing[:, :, 0] = np.outer(inputs[:, 0], gc[:, 0])
             forcing[:, :, 1] = np.outer(inputs[:, 1], gc[:, 1])
-            return recurse(blocks[0][0], forcing, start, self._powers_of(int(unique[0])))
+            return recurse(blocks[0][0], forcing, start, self._observer_powers(unique[0]))
         out = np.empty((inputs.shape[0] + 1, self.n, 3))
         out[0] = x = start
         for k in range(inputs.shape[0]):

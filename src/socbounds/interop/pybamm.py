@@ -3,7 +3,7 @@
 PyBaMM is an optional dependency (``pip install socbounds[pybamm]``); it is imported
 inside the functions, so this module imports without it.
 
-What maps to what (``spec/MODEL.md`` §2-3):
+What maps to what (docs/model.md §2-5):
 
 - every numerical attribute of :class:`~socbounds.cell.parameters.CellParameters`
   overrides PyBaMM's ``Prada2013`` set (the same A123 cell), which supplies only what
@@ -57,8 +57,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from socbounds.cell import ocp as _ocp
-from socbounds.cell.parameters import CellParameters
+from socbounds.cell.ocp import BUILTIN_OCPS, OCP, AnalyticOCP, TabulatedOCP
+from socbounds.cell.parameters import PYBAMM_NAMES, CellParameters
 from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import ParameterError, SocboundsError
 from socbounds.signals.profile import Profile
@@ -84,40 +84,12 @@ def _import_pybamm() -> Any:
 # -- parameters ------------------------------------------------------------------------
 
 
-def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
+def _ocp_expression(curve: OCP, label: str) -> Any:
     """A function of the PyBaMM stoichiometry symbol implementing ``curve``."""
     pybamm = _import_pybamm()
-    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._graphite:
-
-        def graphite(sto: Any) -> Any:
-            u = 1.9793 * pybamm.exp(-39.3631 * sto) + 0.2482
-            for amp, slope, centre in _ocp._GRAPHITE_TANH:
-                u = u - amp * pybamm.tanh(slope * (sto - centre))
-            return u
-
-        return graphite
-    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._lfp:
-
-        def lfp(sto: Any) -> Any:
-            return (
-                3.4077
-                - 0.020269 * sto
-                + 0.5 * pybamm.exp(-150.0 * sto)
-                - 0.9 * pybamm.exp(-30.0 * (1.0 - sto))
-            )
-
-        return lfp
-    if isinstance(curve, _ocp.AnalyticOCP) and curve.function is _ocp._nca:
-
-        def nca(sto: Any) -> Any:
-            amp, scale, power = _ocp._NCA_STEP
-            u = 0.0 * sto
-            for c in _ocp._NCA_POLY:
-                u = u * sto + c
-            return u - amp * pybamm.exp(scale * sto**power)
-
-        return nca
-    if isinstance(curve, _ocp.TabulatedOCP):
+    if isinstance(curve, AnalyticOCP) and curve.symbolic:
+        return lambda sto: curve.expression(sto, pybamm)
+    if isinstance(curve, TabulatedOCP):
         x, u = curve.stoichiometry, curve.potential
 
         def table(sto: Any) -> Any:
@@ -127,8 +99,8 @@ def _ocp_expression(curve: _ocp.OCP, label: str) -> Any:
 
         return table
     raise SocboundsError(
-        f"cannot express the {label} OCP {curve!r} in PyBaMM: only the built-in analytic "
-        "curves (graphite_chen2020, lfp_afshar2017, nca_kim2011) and TabulatedOCP are supported"
+        f"cannot express the {label} OCP {curve!r} in PyBaMM: only analytic curves written "
+        "for numpy and PyBaMM alike (AnalyticOCP(symbolic=True)) and TabulatedOCP are supported"
     )
 
 
@@ -242,22 +214,15 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
     pybamm = _import_pybamm()
     x_n, x_p = initial_stoichiometries(cell, soc0)
     values = pybamm.ParameterValues("Prada2013")
+    shared = ("L_n", "L_sep", "L_p", "R_n", "R_p", "eps_s_n", "eps_s_p", "c_max_n", "c_max_p",
+              "c_e", "Q_nom")
     values.update(
         {
-            "Negative electrode thickness [m]": cell.L_n,
-            "Separator thickness [m]": cell.L_sep,
-            "Positive electrode thickness [m]": cell.L_p,
+            **{PYBAMM_NAMES[attr]: getattr(cell, attr) for attr in shared},
             "Electrode height [m]": cell.A,
             "Electrode width [m]": 1.0,
-            "Negative particle radius [m]": cell.R_n,
-            "Positive particle radius [m]": cell.R_p,
-            "Negative electrode active material volume fraction": cell.eps_s_n,
-            "Positive electrode active material volume fraction": cell.eps_s_p,
             "Negative particle diffusivity [m2.s-1]": _diffusivity(cell.D_n, cell.E_D_n, cell.T),
             "Positive particle diffusivity [m2.s-1]": _diffusivity(cell.D_p, cell.E_D_p, cell.T),
-            "Maximum concentration in negative electrode [mol.m-3]": cell.c_max_n,
-            "Maximum concentration in positive electrode [mol.m-3]": cell.c_max_p,
-            "Initial concentration in electrolyte [mol.m-3]": cell.c_e,
             "Negative electrode charge transfer coefficient": cell.alpha,
             "Positive electrode charge transfer coefficient": cell.alpha,
             "Negative electrode exchange-current density [A.m-2]": _exchange_current(
@@ -274,7 +239,6 @@ def parameter_values(cell: CellParameters, soc0: float = 0.6) -> pybamm.Paramete
             "Reference temperature [K]": cell.T,
             "Ambient temperature [K]": cell.T,
             "Initial temperature [K]": cell.T,
-            "Nominal cell capacity [A.h]": cell.Q_nom,
             "Number of electrodes connected in parallel to make a cell": 1.0,
             "Number of cells connected in series to make a battery": 1.0,
             "Lower voltage cut-off [V]": 0.0,
@@ -669,15 +633,15 @@ def _arrhenius_energy(low: float, high: float, temperature: float) -> float:
     return float(GAS_CONSTANT * np.log(high / low) / inverse)
 
 
-def _read_ocp(reader: _Reader, electrode: str) -> _ocp.OCP:
+def _read_ocp(reader: _Reader, electrode: str) -> OCP:
     key = f"{electrode} electrode OCP [V]"
     tagged = reader.source(key)
-    if isinstance(tagged, _ocp.OCP):
+    if isinstance(tagged, OCP):
         return tagged
     x = np.linspace(0.0, 1.0, OCP_TABLE_POINTS)
     u = reader.function(key, {f"{electrode} particle stoichiometry": x})
     inner = slice(1, -1)  # PyBaMM clips the stoichiometry at the ends
-    for curve in _ocp.BUILTIN_OCPS.values():
+    for curve in BUILTIN_OCPS.values():
         if np.max(np.abs(curve(x[inner]) - u[inner])) < _BUILTIN_MATCH:
             return curve
     rises = np.flatnonzero(np.diff(u) > 0)
@@ -688,7 +652,7 @@ def _read_ocp(reader: _Reader, electrode: str) -> _ocp.OCP:
             f"{x[k]:.4f} ({u[k]:.6f} V to {u[k + 1]:.6f} V): socbounds needs a "
             "non-increasing OCP"
         )
-    return _ocp.TabulatedOCP(x, u, name=f"{electrode.lower()} OCP (PyBaMM, tabulated)")
+    return TabulatedOCP(x, u, name=f"{electrode.lower()} OCP (PyBaMM, tabulated)")
 
 
 def _unsupported(reader: _Reader) -> None:

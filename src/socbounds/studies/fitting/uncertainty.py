@@ -52,6 +52,7 @@ from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import InputError, ParameterError
 from socbounds.estimation.bounds import Bounds
+from socbounds.estimation.uncertainty import UncertaintyModel as CertifiedUncertainty
 
 
 @dataclass(frozen=True)
@@ -209,8 +210,9 @@ def estimate_options(
     """Keyword arguments of :func:`socbounds.estimate` for ``mode="certified"``.
 
     Returns ``soc0`` (the paper SOC of ``cell_soc0``), ``lam``, ``bounds`` (with
-    ``delta`` spanning the whole cell-SOC window from that start), ``noise_std``
-    and ``model_error``.
+    ``delta`` spanning the whole cell-SOC window from that start) and the noise and
+    model-error band inside ``uncertainty``
+    (:class:`socbounds.estimation.uncertainty.UncertaintyModel`).
     """
     if isinstance(cell_soc0, bool) or not isinstance(cell_soc0, int | float) or not (
         0.0 < cell_soc0 < 1.0
@@ -223,5 +225,13 @@ def estimate_options(
         lower=np.array([model.eps[0], model.q[0], model.gamma[0], x0 / soc0]),
         upper=np.array([model.eps[1], model.q[1], model.gamma[1], x100 / soc0]),
     )
-    return {"soc0": soc0, "lam": model.lam, "bounds": bounds, "noise_std": model.noise_std,
-            "model_error": model.model_error}
+    # the certified mode's uncertainty model: the fit's parameter box, the tester's noise,
+    # and as the model-error voltage band the voltage errors the fit could not absorb
+    # (sigma_V at the fit's confidence); no resistance term: sigma_V already holds the
+    # pulse-fit residual, the polarisation the fitted SPM misses
+    z = float(norm.ppf(0.5 + 0.5 * model.confidence))
+    certified = CertifiedUncertainty(
+        bounds=bounds, noise_std=model.noise_std, model_error_voltage=z * model.voltage_error,
+        model_error_resistance=0.0, model_error_reverse=0.0,
+    )
+    return {"soc0": soc0, "lam": model.lam, "uncertainty": certified}
