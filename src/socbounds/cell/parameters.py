@@ -182,7 +182,7 @@ class CellParameters:
         for attr, label in _ARRHENIUS_NAMES.items():
             value = getattr(self, attr)
             if isinstance(value, bool) or not isinstance(value, Real) or not (
-                math.isfinite(value) and value >= 0
+                math.isfinite(value) and float(value) >= 0
             ):
                 raise ParameterError(f"{attr} ({label}) must be a number >= 0, got {value!r}")
 

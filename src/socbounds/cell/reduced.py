@@ -75,12 +75,12 @@ class ReducedModel:
         x0, x100 = c / self.cell.c_max_n
         return float(x0), float(x100)
 
-    def cell_soc(self, paper_soc: np.ndarray) -> np.ndarray:
+    def cell_soc(self, paper_soc: float | np.ndarray) -> np.ndarray:
         """Cell SOC (0..1) from the paper SOC (bulk anode stoichiometry)."""
         x0, x100 = self.soc_window
         return (np.asarray(paper_soc) - x0) / (x100 - x0)
 
-    def paper_soc(self, cell_soc: np.ndarray) -> np.ndarray:
+    def paper_soc(self, cell_soc: float | np.ndarray) -> np.ndarray:
         """Paper SOC (bulk anode stoichiometry) from the cell SOC (0..1)."""
         x0, x100 = self.soc_window
         return x0 + np.asarray(cell_soc) * (x100 - x0)
