@@ -1,4 +1,6 @@
-"""The same cell in PyBaMM: parameter values and a solve on a socbounds profile.
+"""The same cell in PyBaMM: parameter values and a solve on a socbounds profile, and
+the reverse, a socbounds cell from a PyBaMM parameter set (:func:`cell_from_pybamm`,
+behind :meth:`CellParameters.from_pybamm`).
 
 PyBaMM is an optional dependency (``pip install socbounds[pybamm]``); it is imported
 inside the functions, so this module imports without it.

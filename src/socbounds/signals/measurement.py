@@ -86,22 +86,6 @@ class Measurement:
             frame["Discharge capacity [A.h]"] = self.discharge_capacity
         return frame
 
-    def window(self, start: int, stop: int | None = None) -> Measurement:
-        """Samples ``start:stop`` as a measurement (extras and start time follow)."""
-        sl = slice(start, stop)
-        first = int(np.arange(self.time.size)[sl][0]) if self.time[sl].size else 0
-
-        def part(a: np.ndarray | None) -> np.ndarray | None:
-            return None if a is None else a[sl]
-
-        return Measurement(
-            self.time[sl], self.current[sl], self.voltage[sl], self.name,
-            temperature=part(self.temperature),
-            discharge_capacity=part(self.discharge_capacity),
-            start_time=None if self.start_time is None
-            else self.start_time + float(self.time[first] - self.time[0]),
-        )
-
     @classmethod
     def from_file(
         cls,

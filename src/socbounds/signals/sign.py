@@ -6,8 +6,7 @@ current steps up: the instantaneous (ohmic and charge-transfer) response to a st
 convention shows the opposite: the voltage rises at the current's upward steps.
 
 :func:`check_current_sign` looks at the samples where the current changes by a
-large step (at least :data:`STEP_FRACTION` of the record's largest step and of its
-current range) and counts how often the voltage moves against the current
+large step (at least :data:`STEP_FRACTION` of the record's largest step) and counts how often the voltage moves against the current
 (``dV dI < 0``, as it should) and with it. When at least :data:`MIN_STEPS` such
 steps moved the voltage and most (more than :data:`WRONG_FRACTION`) moved it the
 wrong way, the record is refused with a message saying which ``sign`` to use. With
@@ -23,8 +22,7 @@ import numpy as np
 
 from socbounds.errors import InputError
 
-#: a step counts when |dI| is at least this fraction of the largest |dI| and of the
-#: current's range
+#: a step counts when |dI| is at least this fraction of the record's largest |dI|
 STEP_FRACTION = 0.2
 #: steps needed before the check decides
 MIN_STEPS = 3
@@ -65,11 +63,9 @@ def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck
         return SignCheck(0, 0)
     di, dv = np.diff(i), np.diff(v)
     largest = float(np.max(np.abs(di)))
-    span = float(np.ptp(i))
     if largest == 0.0:
         return SignCheck(0, 0)
-    steps = (np.abs(di) >= STEP_FRACTION * largest) & (np.abs(di) >= STEP_FRACTION * span)
-    steps &= dv != 0
+    steps = (np.abs(di) >= STEP_FRACTION * largest) & (dv != 0)
     product = di[steps] * dv[steps]
     return SignCheck(int(steps.sum()), int((product > 0).sum()))
 
