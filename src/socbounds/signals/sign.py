@@ -6,8 +6,9 @@ current steps up: the instantaneous (ohmic and charge-transfer) response to a st
 convention shows the opposite: the voltage rises at the current's upward steps.
 
 :func:`check_current_sign` looks at the samples where the current changes by a
-large step (at least :data:`STEP_FRACTION` of the record's largest step) and counts how often the voltage moves against the current
-(``dV dI < 0``, as it should) and with it. When at least :data:`MIN_STEPS` such
+large step (at least :data:`STEP_FRACTION` of the record's largest step) and counts
+how often the voltage moves against the current (``dV dI < 0``, as it should) and
+with it. When at least :data:`MIN_STEPS` such
 steps moved the voltage and most (more than :data:`WRONG_FRACTION`) moved it the
 wrong way, the record is refused with a message saying which ``sign`` to use. With
 fewer steps (a rest, a constant current) the check cannot tell and passes. It costs
