@@ -153,6 +153,8 @@ def estimate(
     interval uses the fit's uncertainty model (parameter intervals, OCV-fit residual,
     sensor accuracy; the initial state anywhere in the cell-SOC window).
     """
+    import numpy as np
+
     from socbounds.cell.reduced import ReducedModel
     from socbounds.estimation.estimate import estimate as run
     from socbounds.signals.io import write_frame
@@ -164,13 +166,14 @@ def estimate(
     if cell_soc0 is not None:
         if not 0.0 < cell_soc0 < 1.0:
             raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")
-        soc0 = float(ReducedModel(params).paper_soc(cell_soc0))
+        soc0 = float(ReducedModel(params).paper_soc(np.array(cell_soc0)))
     uncertainty = _cell_uncertainty(cell)
     options: dict[str, object] = {"soc0": soc0}
     if uncertainty is not None:
         from socbounds.studies.fitting.uncertainty import estimate_options
 
-        start = cell_soc0 if cell_soc0 is not None else float(ReducedModel(params).cell_soc(soc0))
+        start = (cell_soc0 if cell_soc0 is not None
+                 else float(ReducedModel(params).cell_soc(np.array(soc0))))
         fitted = estimate_options(uncertainty, params, cell_soc0=start)  # type: ignore[arg-type]
         options["lam"] = fitted["lam"]
         if mode is Mode.certified:

@@ -139,7 +139,7 @@ def _exchange_current(k: float, energy: float = 0.0, t_ref: float = 298.15) -> A
 
     With an activation energy ``k`` follows Arrhenius' law around ``t_ref``.
     """
-    pybamm = _import_pybamm() if energy else None
+    pybamm: Any = _import_pybamm() if energy else None
 
     def i0(c_e: Any, c_s_surf: Any, c_s_max: Any, T: Any) -> Any:
         value = k * (c_e * c_s_surf * (c_s_max - c_s_surf)) ** 0.5

@@ -325,8 +325,8 @@ def fit_cell(
             "fit_range": list(FIT_RANGE),
             "hysteresis": hysteresis,
             "windows": {"x0": float(x0), "x100": float(x100),
-                        "y0": float(reduced.cathode_stoichiometry(x0)),
-                        "y100": float(reduced.cathode_stoichiometry(x100))},
+                        "y0": float(reduced.cathode_stoichiometry(np.array(x0))),
+                        "y100": float(reduced.cathode_stoichiometry(np.array(x100)))},
             "correlation": win_corr.tolist(),
         },
         "pulses": {

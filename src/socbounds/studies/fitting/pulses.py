@@ -210,7 +210,7 @@ def prepare_pulses(
     keep[starts] = True
     keep[np.maximum(starts - 1, 0)] = True
     idx = np.flatnonzero(keep)
-    segments = np.searchsorted(idx, starts)
+    segments = np.asarray(np.searchsorted(idx, starts), dtype=int)
     # the kept samples carry the mean current of the intervals they merge
     charge_in = np.r_[0.0, np.cumsum(current[1:end] * np.diff(time[:end]))]
     held = np.r_[current[0], np.diff(charge_in[idx]) / np.diff(time[idx])]

@@ -217,7 +217,7 @@ def estimate_options(
     ):
         raise ParameterError(f"cell_soc0 must lie in (0, 1), got {cell_soc0!r}")
     reduced = ReducedModel(cell)
-    soc0 = float(reduced.paper_soc(cell_soc0))
+    soc0 = float(reduced.paper_soc(np.array(cell_soc0)))
     x0, x100 = reduced.soc_window
     bounds = Bounds(
         lower=np.array([model.eps[0], model.q[0], model.gamma[0], x0 / soc0]),
