@@ -170,3 +170,19 @@ def test_records_of_one_test_are_joined_on_timestamps(tmp_path: Path) -> None:
     with pytest.raises(sb.InputError, match="no wall-clock start time"):
         join_records([pulses, sb.Measurement(t, current, truth.voltage)])
     assert join_records([pulses]) is pulses
+
+
+def test_sign_check_on_a_measured_1hz_drive_log(tmp_path: Path) -> None:
+    """The paper's measured UDDSx2 (smooth 1 Hz current): read inverted, it is refused."""
+    from conftest import shared_data_path
+
+    source = shared_data_path("paper-currents", "UDDSx2.csv")
+    frame = pd.read_csv(source)
+    flipped = tmp_path / "flipped.csv"
+    pd.DataFrame({"t_s": frame["t_s"], "I_A": -frame["I_A_positive_discharge"],
+                  "V_V": frame["V_V"]}).to_csv(flipped, index=False)
+    meas = sb.Measurement.from_csv(source, "t_s", "I_A_positive_discharge", "V_V")
+    found = current_sign_evidence(meas.current, meas.voltage)
+    assert found.steps > 100 and found.wrong < 0.05 * found.steps
+    with pytest.raises(sb.InputError, match="current looks inverted"):
+        sb.Measurement.from_file(flipped)
