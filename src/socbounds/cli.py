@@ -127,6 +127,8 @@ def estimate(
     current_column: Annotated[str | None, typer.Option()] = None,
     voltage_column: Annotated[str | None, typer.Option()] = None,
     cell: Annotated[str, typer.Option(help="parameter set")] = "Perez2015",
+    report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
+    = None,
     noise: Annotated[float | None, typer.Option(
         help="certified mode: voltage noise std [V] (default 2 mV)")] = None,
     voltage_offset: Annotated[float | None, typer.Option(
@@ -147,13 +149,17 @@ def estimate(
     from socbounds.estimation.estimate import estimate as run
     from socbounds.signals.io import write_frame
     from socbounds.signals.measurement import Measurement
+    from socbounds.studies.report import SETTINGS_ATTR, estimate_settings
 
     meas = Measurement.from_csv(telemetry, time_column, current_column, voltage_column,
                                 sign=sign.value)
     est = run(_cell(cell), meas, soc0=soc0, lam=lam, mode=mode.value, noise_std=noise,
               voltage_offset=voltage_offset, voltage_gain=voltage_gain,
               current_offset=current_offset, current_averaged=current_averaged)
-    write_frame(est.to_frame(), out)
+    frame = est.to_frame()
+    settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
+    frame.attrs[SETTINGS_ATTR] = settings  # kept by Parquet, read back by `socbounds report`
+    write_frame(frame, out)
     from socbounds.estimation.flags import WARNINGS
 
     warned = int(((est.flags & int(WARNINGS)) != 0).sum())
@@ -162,6 +168,39 @@ def estimate(
                   f"{est.soc_upper[-1]:.4f}]; ranking: {' > '.join(est.ranking().index)}")
     if plot is not None:
         _save_plot(est.plot(), plot)
+    if report is not None:
+        from socbounds.studies.report import estimate_report
+
+        console.print(f"wrote {estimate_report(est, settings=settings).write(report)}")
+
+
+class SocKind(StrEnum):
+    paper = "paper"
+    cell = "cell"
+
+
+@app.command("report")
+def report_command(
+    result: Annotated[Path, typer.Argument(help="an estimate written by `socbounds estimate` "
+                                                "(.csv or .parquet)")],
+    out: Annotated[Path, typer.Option(help="the page (HTML)")] = Path("report.html"),
+    truth: Annotated[Path | None, typer.Option(
+        help="true or reference SOC: a table with the time and a 'Paper SOC' or 'Cell SOC' "
+             "column (e.g. from `socbounds simulate`)")] = None,
+    soc: Annotated[SocKind, typer.Option(help="which SOC to show and score")] = SocKind.paper,
+) -> None:
+    """An interactive HTML page of an estimate: one file that works offline.
+
+    Linked, zoomable panels of SOC with its interval (and the truth when known), the
+    error, voltage, current, sensitivities and flags; settings and metrics on top.
+    """
+    from socbounds.studies.report import estimate_report, read_estimate
+
+    frame = read_estimate(result)
+    page = estimate_report(frame, truth, soc=soc.value, source=str(result),
+                           title=f"Interval SOC estimate: {result.name}",
+                           reference_name="truth" if truth is not None else "reference")
+    console.print(f"wrote {page.write(out)}")
 
 
 @app.command()
@@ -169,6 +208,9 @@ def reproduce(
     experiment: Annotated[Experiment, typer.Argument(help="which experiment")] = Experiment.all,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("results"),
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
+    report: Annotated[Path | None, typer.Option(
+        help="also write an interactive page (HTML); with `all`, one per study beside it "
+             "and this one links to them")] = None,
 ) -> None:
     """Reproduce the paper's experiments: figures, metrics.json and a markdown table.
 
@@ -179,19 +221,21 @@ def reproduce(
     from socbounds.studies.reproduce import reproduce_all, reproduce_one
 
     if experiment is Experiment.all:
-        def report(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
+        def report_done(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
             if paths is None:
                 console.print(f"{name}: skipped: {escape(str(reason))}")
             else:
                 console.print(f"{name}: wrote " + ", ".join(str(p) for p in paths.values()))
 
         with console.status("reproducing ..."):
-            done, summary = reproduce_all(out, mode.value, report)
+            done, summary = reproduce_all(out, mode.value, report_done, report=report)
         console.print(f"wrote {summary}")
+        if report is not None:
+            console.print(f"wrote {report}")
     else:
         done = []
         with console.status(f"reproducing {experiment.value} ..."):
-            paths = reproduce_one(experiment.value, mode.value, out, done)
+            paths = reproduce_one(experiment.value, mode.value, out, done, report=report)
         console.print(f"{experiment.value}: wrote " + ", ".join(str(p) for p in paths.values()))
     for exp in done:
         typer.echo(json.dumps({exp.name: {k: exp.metrics[k] for k in (
@@ -211,6 +255,8 @@ def validate(
     burn_in: Annotated[float, typer.Option(help="score from this time on [s]")] =
     defaults.BURN_IN,
     seed: Annotated[int, typer.Option(help="seed")] = defaults.SEED,
+    report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
+    = None,
     list_conditions: Annotated[bool, typer.Option("--list", help="list the conditions")] = False,
     calibrate: Annotated[bool, typer.Option(
         help="instead: calibrate the model-error band against PyBaMM's DFN")] = False,
@@ -220,11 +266,11 @@ def validate(
 
     if calibrate:
         with console.status("calibrating the model-error band against the DFN ..."):
-            report = va.calibrate_model_error()
+            calibration = va.calibrate_model_error()
         out.mkdir(parents=True, exist_ok=True)
-        (out / "calibration.json").write_text(json.dumps(report, indent=2) + "\n")
+        (out / "calibration.json").write_text(json.dumps(calibration, indent=2) + "\n")
         console.print(f"wrote {out / 'calibration.json'}")
-        typer.echo(json.dumps({k: report[k] for k in (
+        typer.echo(json.dumps({k: calibration[k] for k in (
             "resistance_needed_ohm", "resistance_in_use_ohm", "max_abs_error_V")}))
         return
     if list_conditions:
@@ -239,6 +285,10 @@ def validate(
             progress=lambda name, k: status.update(f"validating: {name}, trial {k}"),
         )
     paths = va.write_validation(result, out)
+    if report is not None:
+        from socbounds.studies.report import validation_report
+
+        paths["report"] = validation_report(result.to_json()).write(report)
     console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
     typer.echo(va.validation_table(result))
 
@@ -259,15 +309,24 @@ def cycles() -> None:
 
 @app.command()
 def bench(
-    duration: Annotated[float, typer.Option(help="profile length [s]")] = 3600.0,
-    repeats: Annotated[int, typer.Option(help="best of")] = 5,
-    pybamm: Annotated[bool, typer.Option(help="include PyBaMM's SPM as the baseline")] = True,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the report (JSON)")] =
+    None,
+    table: Annotated[Path | None, typer.Option(help="write the table (markdown)")] = None,
+    quick: Annotated[bool, typer.Option(help="short form: 10 min profile, fewer repeats")] =
+    False,
 ) -> None:
-    """Benchmarks, as ratios against baselines run in the same process."""
-    from socbounds.studies.bench import run_all
+    """Speed, as ratios against PyBaMM's SPM run as its users run a drive cycle."""
+    from socbounds.studies.bench import bench_table, run_bench
 
-    report = run_all(duration=duration, repeats=repeats, pybamm=pybamm)
-    typer.echo(json.dumps(report, indent=2))
+    with console.status("benchmarking ..."):
+        report = run_bench(quick=quick)
+    text = bench_table(report)
+    for path, content in ((json_out, json.dumps(report, indent=2) + "\n"), (table, text)):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(content)
+            console.print(f"wrote {path}")
+    typer.echo(text)
 
 
 def main() -> None:
