@@ -184,21 +184,23 @@ def test_reproduce_page_numbers_equal_the_json(tmp_path: Path) -> None:
 def test_validation_page_numbers_equal_the_json(tmp_path: Path) -> None:
     out = tmp_path / "validation"
     page = tmp_path / "validation.html"
-    result = CliRunner().invoke(cli.app, ["validate", "--trials", "2", "--samples", "8",
-                                          "--out", str(out), "--report", str(page)])
+    result = CliRunner().invoke(cli.app, [
+        "validate", "--condition", "pulse", "--condition", "rest2h", "--trials", "1",
+        "--hull-samples", "4", "--out", str(out), "--report", str(page)])
     assert result.exit_code == 0, (result.output, result.exception)
     data = json.loads((out / "validation.json").read_text())
     shown = page_metrics(page.read_text())
-    modes = data["summary"]["modes"]
-    assert set(modes) == {"paper", "hull", "certified", "sampled_hull"}
-    for mode, m in modes.items():
-        assert shown[f"summary.modes.{mode}.coverage"] == m["coverage"]
-        assert shown[f"summary.modes.{mode}.mean_width"] == m["mean_width"]
-    # coverage per trial, per mode, is drawn
-    fig = page_figures(page.read_text())[1]
-    for mode in modes:
-        y = next(t for t in fig["data"] if t["name"] == mode)["y"]
-        np.testing.assert_allclose(y, [100 * t[mode]["coverage"] for t in data["trials"]])
+    assert set(data["conditions"]) == {"pulse", "rest2h"}
+    for name, c in data["conditions"].items():
+        for mode in ("certified", "paper"):
+            key = f"conditions.{name}.summary.{mode}.coverage"
+            assert shown[key] == c["summary"][mode]["coverage"], key
+    # the pooled coverage per condition is drawn, one bar per condition and mode
+    fig = page_figures(page.read_text())[0]
+    bars = next(t for t in fig["data"] if t["name"] == "certified")
+    np.testing.assert_allclose(
+        bars["y"], [100 * data["conditions"][n]["summary"]["certified"]["coverage"]
+                    for n in bars["x"]])
 
 
 def test_estimate_page_scores_with_the_study_function(estimates, truth) -> None:

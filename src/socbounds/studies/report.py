@@ -1340,57 +1340,54 @@ def ranking_report(ranking: Mapping[str, Any]) -> Report:
 
 
 def validation_report(result: Mapping[str, Any]) -> Report:
-    """The coverage study's page from its JSON (``validation.json``: settings, summary, trials).
+    """The coverage study's page from its JSON (``validation.json``: settings, conditions).
 
-    Coverage and width per mode (pooled and per trial, i.e. per true cell), against
-    the sampled hull.
+    Per condition of the matrix and per mode: coverage (pooled and worst trial), mean
+    width and the width against the sampled hull; then every trial.
     """
     try:
-        settings, summary, trials = result["settings"], result["summary"], result["trials"]
-        modes = summary["modes"]
-    except (KeyError, TypeError):
-        raise InputError("not a validation result: needs 'settings', 'summary' with "
-                         "'modes', and 'trials'") from None
+        settings, conditions = result["settings"], result["conditions"]
+        summaries = {name: {m: v for m, v in c["summary"].items() if isinstance(v, Mapping)}
+                     for name, c in conditions.items()}
+    except (KeyError, TypeError, AttributeError):
+        raise InputError("not a validation result: needs 'settings' and 'conditions', each "
+                         "with a 'summary'") from None
+    names = list(summaries)
+    modes = list(dict.fromkeys(m for s in summaries.values() for m in s))
     metrics: dict[str, Metric] = {}
-    for mode, m in modes.items():
-        metrics[f"{mode}: coverage"] = percent(m["coverage"], f"summary.modes.{mode}.coverage")
-        metrics[f"{mode}: mean width"] = percent(m["mean_width"],
-                                                 f"summary.modes.{mode}.mean_width")
+    for name, summary in summaries.items():
+        for mode in ("certified", "paper"):
+            if mode in summary:
+                metrics[f"{name}: {mode} coverage"] = percent(
+                    summary[mode]["coverage"], f"conditions.{name}.summary.{mode}.coverage")
+    trials = sum(len(c.get("trials", [])) for c in conditions.values())
     rep = Report("Coverage study: do the intervals contain the true SOC?", settings, metrics,
-                 subtitle=f"{len(trials)} random true cells; coverage scored after the burn-in")
-    names = list(modes)
-    p = rep.panels("Per mode", buckets=None, height=560)
-    p.panel("coverage", "true SOC inside [%]", title="Coverage: pooled and worst trial")
-    p.panel("width", "mean width [%]", title="Mean interval width")
-    p.bar("coverage", names, [100 * modes[m]["coverage"] for m in names], name="pooled",
-          color=COLORS["paper"])
-    p.bar("coverage", names, [100 * modes[m]["worst_trial_coverage"] for m in names],
-          name="worst trial", color=COLORS["hull"])
-    p.bar("width", names, [100 * modes[m]["mean_width"] for m in names], name="mean width",
-          color=COLORS["sampled_hull"])
-    index = np.arange(1, len(trials) + 1, dtype=float)
-    q = rep.panels("Per trial (one random true cell each)", index, x_label="trial",
-                   buckets=None, height=560, sample_name="trials",
-                   x_dtick=1.0 if len(trials) <= 30 else None)
-    q.panel("coverage", "true SOC inside [%]", title="Coverage per trial")
-    q.panel("width", "mean width [%]", title="Mean width per trial")
-    for mode in names:
+                 subtitle=f"{len(names)} conditions, {trials} random true cells; coverage "
+                          "scored after the burn-in")
+    p = rep.panels("Per condition", buckets=None, height=720)
+    p.panel("coverage", "true SOC inside [%]", title="Coverage, pooled over the trials")
+    p.panel("worst", "worst trial [%]", title="Coverage of the worst trial")
+    p.panel("ratio", "width / sampled hull", title="Mean width against the sampled hull")
+    for mode in modes:
         color = COLORS.get(mode, "#333333")
-        q.line("coverage", [100 * t[mode]["coverage"] for t in trials], name=mode, color=color,
-               markers=True)
-        q.line("width", [100 * t[mode]["mean_width"] for t in trials], name=mode, color=color,
-               markers=True, legend=False)
-    rep.table("Summary per mode", pd.DataFrame([{"mode": m, **modes[m]} for m in names]),
+        rows = [summaries[n].get(mode, {}) for n in names]
+        p.bar("coverage", names, [100 * r.get("coverage", np.nan) for r in rows], name=mode,
+              color=color)
+        p.bar("worst", names, [100 * r.get("worst_trial_coverage", np.nan) for r in rows],
+              name=mode, color=color)
+        p.bar("ratio", names, [r.get("width_ratio_to_sampled_hull", np.nan) for r in rows],
+              name=mode, color=color)
+    table = [{"condition": n, "mode": m, **summaries[n][m]} for n in names for m in summaries[n]]
+    rep.table("Summary per condition and mode", pd.DataFrame(table),
               formats={"coverage": "{:.2%}", "worst_trial_coverage": "{:.2%}",
                        "mean_width": "{:.2%}"})
     rows = []
-    for k, t in enumerate(trials, 1):
-        row: dict[str, Any] = {"trial": k}
-        row.update({f"θ {n}": v for n, v in t.get("theta_true", {}).items()})
-        row.update({f"{m} coverage": t[m]["coverage"] for m in names})
-        rows.append(row)
-    rep.table("Trials", pd.DataFrame(rows),
-              formats={f"{m} coverage": "{:.2%}" for m in names})
+    for name, c in conditions.items():
+        for k, t in enumerate(c.get("trials", []), 1):
+            row: dict[str, Any] = {"condition": name, "trial": k}
+            row.update({f"{m} coverage": t[m]["coverage"] for m in modes if m in t})
+            rows.append(row)
+    rep.table("Trials", pd.DataFrame(rows), formats={f"{m} coverage": "{:.2%}" for m in modes})
     return rep
 
 
