@@ -36,8 +36,8 @@ AVERAGED_FLOOR_C_RATE = 1.0
 #: MODEL_ERROR_RESISTANCE times the recent peak current on the side the current pushes the
 #: voltage (lower on discharge), MODEL_ERROR_REVERSE on the other; peaks decay with
 #: MODEL_ERROR_TIME. Calibrated against PyBaMM's DFN of the paper's cell (0.5-6C pulses
-#: at SOC 0.2-0.9, ``socbounds validate --calibrate``), with margin; the SPM itself stays
-#: within 0.1 mV of the certified mode's voltage model
+#: at SOC 0.2-0.9, ``socbounds validate --calibrate``: R = 1.43 mOhm needed), with margin;
+#: the SPM itself stays within 0.1 mV of the certified mode's voltage model
 MODEL_ERROR_VOLTAGE = 0.5e-3
 MODEL_ERROR_RESISTANCE = 1.6e-3
 MODEL_ERROR_REVERSE = 0.2e-3
