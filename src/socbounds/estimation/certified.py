@@ -47,7 +47,7 @@ from socbounds.cell.electrochemistry import kinetic_scales
 from socbounds.cell.parameters import FARADAY
 from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import ParameterError
-from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.observer import ObserverModel, second_difference
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 #: stoichiometry grid of the preimage search, and the sub-points of a cell where an
@@ -374,13 +374,7 @@ class CertifiedEngine:
         """The plant's anode (no injection) at the ``eps`` extremes: modes of its gap."""
         m = self.model
         n, h, k = m.n_radial, 1.0 / m.n_radial, m.time_scale
-        diffusion = np.zeros((n, n))
-        idx = np.arange(n - 1)
-        diffusion[idx, idx] = -2.0
-        diffusion[idx[1:], idx[:-1]] = 1.0
-        diffusion[idx, idx + 1] = 1.0
-        diffusion[-1, -2] = 2.0
-        diffusion[-1, -1] = -2.0 + 2.0 * h
+        diffusion = second_difference(n)
         _, _, _, B1 = m.operators()
         gap = np.eye(n)[-1] - self.cell.c_max_n * m.soc_weights  # surface - bulk
         lam, kappa = [], []

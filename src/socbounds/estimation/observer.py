@@ -112,6 +112,24 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
     return values
 
 
+def second_difference(n: int, injection: float = 0.0) -> np.ndarray:
+    """The second difference of ``chat = r c`` on ``N`` nodes, with the ghost-node boundary.
+
+    At the surface the ghost node is ``c_{N+1} = c_{N-1} + 2 h (c_N (1 - injection) + ...)``:
+    ``injection = p10`` for the observer, 0 for the plain anode (the terms driven by the
+    inputs are added by the callers). Times ``1/h^2`` it is the diffusion operator.
+    """
+    h = 1.0 / n
+    diffusion = np.zeros((n, n))
+    idx = np.arange(n - 1)
+    diffusion[idx, idx] = -2.0
+    diffusion[idx[1:], idx[:-1]] = 1.0
+    diffusion[idx, idx + 1] = 1.0
+    diffusion[-1, -2] = 2.0
+    diffusion[-1, -1] = -2.0 + 2.0 * h * (1.0 - injection)
+    return diffusion
+
+
 def held_inputs(current: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The observer's inputs ``(I, phi)`` held over each interval ``k -> k + 1``.
 
@@ -198,15 +216,8 @@ class ObserverModel:
         """
         n, h, k = self.n_radial, 1.0 / self.n_radial, self.time_scale
         p1, p10 = backstepping_gains(self.lam, self.r)
-        diffusion = np.zeros((n, n))
-        idx = np.arange(n - 1)
-        diffusion[idx, idx] = -2.0
-        diffusion[idx[1:], idx[:-1]] = 1.0
-        diffusion[idx, idx + 1] = 1.0
         # ghost node c_{N+1} = c_{N-1} + 2 h (c_N + g), g = -rho I + p10 (y - c_N)
-        diffusion[-1, -2] = 2.0
-        diffusion[-1, -1] = -2.0 + 2.0 * h * (1.0 - p10)
-        A1 = k * diffusion / h**2
+        A1 = k * second_difference(n, p10) / h**2
         B1 = np.zeros((n, 2))
         B1[-1] = k * 2.0 * h * np.array([-self.cell.rho * self.current_scale, p10]) / h**2
         A0 = np.zeros((n, n))
