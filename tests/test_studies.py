@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -56,4 +58,8 @@ def test_measured_study_needs_the_data(tmp_path) -> None:
 def test_study_files(measured, tmp_path) -> None:
     paths = write_study(measured, "measured", tmp_path)
     assert paths["figure"].read_bytes()[:4] == b"\x89PNG"
-    assert "coulomb" in paths["table"].read_text()
+    table = paths["table"].read_text()
+    for mode in ("paper", "hull", "certified"):
+        assert f"| {mode} |" in table
+    saved = json.loads(paths["json"].read_text())
+    assert set(saved["modes"]) == {"paper", "hull", "certified"}
