@@ -6,13 +6,12 @@ before any work is done; the numerical core behind it assumes valid settings.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from numbers import Real
 
 import numpy as np
 
 from socbounds.cell.parameters import CellParameters
+from socbounds.checks import real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.observer import ObserverModel, parse_theta
@@ -21,13 +20,6 @@ from socbounds.estimation.uncertainty import UncertaintyModel
 #: interval forms: the paper's symmetric bounds, the box hull of the linearisation,
 #: and the certified bounds of :mod:`socbounds.estimation.certified`
 MODES = ("paper", "hull", "certified")
-
-
-def real_number(value: object, name: str) -> float:
-    """``value`` as a finite float; strings and booleans are not numbers."""
-    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-        raise ParameterError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
 
 
 def observer_settings(
