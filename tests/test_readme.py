@@ -48,8 +48,7 @@ BLOCK = re.compile(
 BLOCKS = {
     "reproduce-table": ("socbounds reproduce all --out results", "results/paper.md"),
     "ranking-table": ("socbounds reproduce all --out results", "results/ranking/ranking.md"),
-    "validation-table": ("socbounds validate --trials 20 --profile pulse --out validation",
-                         "validation/validation.md"),
+    "validation-table": ("socbounds validate --out validation", "validation/validation.md"),
     "measured-table": ("socbounds reproduce all --out results", "results/measured/measured.md"),
     "mismatch-table": ("socbounds reproduce all --out results", "results/mismatch/mismatch.md"),
     "bench-table": ("socbounds bench --json bench.json --table bench.md", "bench.md"),
@@ -124,8 +123,8 @@ def test_expensive_blocks_have_their_generated_form() -> None:
     blocks = readme_blocks()
     assert EXPENSIVE <= set(blocks)
     validation = blocks["validation-table"]
-    assert validation.startswith("## Coverage study\n\n20 random true cells on `pulse`")
-    assert "| mode | coverage | worst trial |" in validation
+    assert validation.startswith("## Coverage study\n\nSeed 0, scored after 600 s")
+    assert "| condition | trials | certified coverage | worst trial |" in validation
     mismatch = blocks["mismatch-table"]
     assert mismatch.startswith("The DFN's voltage is ")
     assert "| certified |" in mismatch
