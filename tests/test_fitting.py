@@ -105,16 +105,16 @@ def fitted(tmp_path_factory) -> dict:
     truth = true_cell()
     ocv = write_mat(ocv_test(truth), folder / "C20_OCV.mat")
     pulses = write_mat(pulse_test(truth), folder / "HPPC.mat")
-    out, plots = folder / "cell.json", folder / "figures"
+    out, plots, page = folder / "cell.json", folder / "figures", folder / "fit.html"
     result = CliRunner().invoke(app, [
         "fit", "--ocv", str(ocv), "--pulses", str(pulses), "--sign", "charge",
-        "--out", str(out), "--plot", str(plots), "--name", "synthetic",
+        "--out", str(out), "--plot", str(plots), "--name", "synthetic", "--report", str(page),
         "--v-min", repr(truth.V_min), "--v-max", repr(truth.V_max)])
     assert result.exit_code == 0, result.output
     file = read_cell_file(out)
     return {"truth": truth, "cell": file.cell, "report": file.sections["fit"],
             "uncertainty": UncertaintyModel.from_dict(file.sections["uncertainty"]),
-            "cell_file": out, "plots": plots, "folder": folder, "pulses": pulses,
+            "cell_file": out, "plots": plots, "folder": folder, "pulses": pulses, "page": page,
             "output": result.output}
 
 
@@ -224,3 +224,25 @@ def test_a_pulse_log_with_gaps_is_split_and_each_segment_starts_from_the_counter
     # while ignoring the gaps (no counter: the integral of the current) cannot
     with pytest.raises(sb.InputError, match="no charge counter"):
         prepare_pulses(sb.Measurement(gapped.time, gapped.current, gapped.voltage), truth.Q_nom)
+
+
+@pytest.mark.slow
+def test_fit_page_shows_the_fits_and_the_numbers_of_the_cell_file(fitted) -> None:
+    """`fit --report`: the OCV and pulse fits with residuals; the header equals cell.json."""
+    from _report_data import page_metrics
+
+    html = fitted["page"].read_text()
+    shown = page_metrics(html)
+    report = fitted["report"]
+    for key in ("ocv.rms_V", "pulses.rms_V", "rest_check.rms_V", "ocv.capacity_Ah",
+                "unidentified"):
+        value = report
+        for part in key.split("."):
+            value = value[part]
+        assert shown[key] == value, key
+    for section in ("OCV fit", "Pulse fits", "Fitted parameters", "Residual (model"):
+        assert section in html, section
+    # one set of pulses per SOC level of the synthetic test (four), picked by a menu
+    assert html.count("(from cell SOC") >= 4
+    for name in report["parameters"]:
+        assert f"<td>{name}</td>" in html, name

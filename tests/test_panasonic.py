@@ -72,3 +72,21 @@ def test_reference_and_outputs(study, tmp_path) -> None:
     assert paths[CYCLE].read_bytes()[:4] == b"\x89PNG"
     table = paths["table"].read_text()
     assert "Kollmeyer" in table and CYCLE in table
+
+
+@pytest.mark.slow
+def test_study_page_numbers_equal_the_json(study, tmp_path) -> None:
+    """`reproduce panasonic --report`: the page's per-cycle numbers are panasonic.json's."""
+    from _report_data import page_metrics
+
+    from socbounds.studies.report import panasonic_report
+
+    paths = panasonic.write_panasonic(study, tmp_path)
+    saved = json.loads(paths["json"].read_text())
+    html = panasonic_report(study).write(tmp_path / "panasonic.html").read_text()
+    shown = page_metrics(html)
+    for key in ("rmse", "coverage", "mean_width"):
+        assert shown[f"cycles.{CYCLE}.{key}"] == saved["cycles"][CYCLE][key], key
+    for section in (CYCLE, "coulomb-counted reference", "OCV fit", "Pulse fits",
+                    "Fitted parameters", "Temperature [degC]"):
+        assert section in html, section

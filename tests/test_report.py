@@ -328,6 +328,33 @@ def test_estimate_command_writes_its_page_and_settings(tmp_path: Path, truth) ->
         assert "interval (hull)" in html
 
 
+def test_estimate_command_scores_a_coulomb_counted_reference(tmp_path: Path, truth) -> None:
+    """`estimate --counted-from SOC`: the reference counted from the current is drawn,
+    written beside the estimate and scored on the page."""
+    telemetry = tmp_path / "truth.csv"
+    frame = truth.to_frame()
+    frame["Measured voltage [V]"] = truth.measure(noise_std=2e-3, seed=0).voltage
+    frame.to_csv(telemetry, index=False)
+    start = float(truth.cell_soc[0])
+    out, page = tmp_path / "estimate.parquet", tmp_path / "estimate.html"
+    result = CliRunner().invoke(cli.app, [
+        "estimate", str(telemetry), "--voltage-column", "Measured voltage [V]",
+        "--counted-from", repr(start), "--out", str(out), "--report", str(page)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    written = pd.read_parquet(out)
+    # the plant's own cell SOC is what counting its current gives
+    assert np.max(np.abs(written["Reference cell SOC"] - truth.cell_soc)) < 1e-3
+    html = page.read_text()
+    assert "coulomb-counted reference" in html
+    est = rp.read_estimate(out)
+    scored = rp.score(rp.estimate_from_frame(est), written["Reference cell SOC"].to_numpy(),
+                      "cell")
+    assert page_metrics(html)["coverage"] == scored["coverage"]
+    bad = CliRunner().invoke(cli.app, ["estimate", str(telemetry), "--counted-from", "1.5",
+                                       "--out", str(tmp_path / "x.csv")])
+    assert bad.exit_code != 0 and "--counted-from" in str(bad.exception)
+
+
 def test_readme_shows_a_report_and_its_command() -> None:
     root = Path(__file__).resolve().parents[1]
     readme = (root / "README.md").read_text()

@@ -148,6 +148,10 @@ def estimate(
         help="parameter set, or a cell file written by `socbounds fit`")] = "Perez2015",
     report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
     = None,
+    counted_from: Annotated[float | None, typer.Option(
+        help="cell SOC at the record's start: add a coulomb-counted reference (the file's "
+             "charge counter, else the current, against the charge of the cell-SOC window), "
+             "scored on the page")] = None,
     noise: Annotated[float | None, typer.Option(
         help="certified mode: voltage noise std [V] (default 2 mV)")] = None,
     voltage_offset: Annotated[float | None, typer.Option(
@@ -176,6 +180,8 @@ def estimate(
     from socbounds.signals.measurement import Measurement
     from socbounds.studies.report import SETTINGS_ATTR, estimate_settings
 
+    if counted_from is not None and not 0.0 <= counted_from <= 1.0:
+        raise SocboundsError(f"--counted-from is a cell SOC in [0, 1], got {counted_from:g}")
     meas = Measurement.from_file(telemetry, sign=sign.value, time_column=time_column,
                                  current_column=current_column, voltage_column=voltage_column)
     params = _cell(cell)
@@ -203,6 +209,13 @@ def estimate(
     est = run(params, meas, mode=mode.value, **options)  # type: ignore[arg-type]
     frame = est.to_frame()
     settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
+    reference = None
+    if counted_from is not None:
+        capacity = ReducedModel(params).capacity_window()  # the charge of the cell-SOC scale
+        reference = meas.counted_soc(counted_from, capacity)
+        frame["Reference cell SOC"] = reference
+        settings["reference"] = (f"coulomb-counted from cell SOC {counted_from:g} against "
+                                 f"{capacity:.4g} Ah")
     frame.attrs[SETTINGS_ATTR] = settings  # kept by Parquet, read back by `socbounds report`
     write_frame(frame, out)
     from socbounds.estimation.flags import WARNINGS
@@ -218,7 +231,10 @@ def estimate(
     if report is not None:
         from socbounds.studies.report import estimate_report
 
-        console.print(f"wrote {estimate_report(est, settings=settings).write(report)}")
+        page = estimate_report(est, reference, settings=settings,
+                               soc="paper" if reference is None else "cell",
+                               reference_name="coulomb-counted reference")
+        console.print(f"wrote {page.write(report)}")
 
 
 class SocKind(StrEnum):
@@ -268,6 +284,8 @@ def fit(
     v_min: Annotated[float, typer.Option(help="lower voltage limit (0 % cell SOC) [V]")] = 2.5,
     v_max: Annotated[float, typer.Option(help="upper voltage limit (100 % cell SOC) [V]")] =
     4.2,
+    report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
+    = None,
 ) -> None:
     """Fit an SPM to a cell's own tests (OCV, pulses) and write it as a cell file.
 
@@ -288,6 +306,12 @@ def fit(
                           template=template, pulses_start_soc=pulses_start_soc, plot_dir=plot)
     result.save(out)
     console.print(f"wrote {out}")
+    if report is not None:
+        from socbounds.studies.report import cell_fit_report
+
+        sources = {"OCV test": ocv, **{f"pulse test ({k + 1})": p for k, p in enumerate(pulses)},
+                   **({"check": check} if check is not None else {})}
+        console.print(f"wrote {cell_fit_report(result, sources=sources).write(report)}")
     typer.echo(fit_summary(result.report))
 
 

@@ -75,6 +75,27 @@ class Measurement:
     def __len__(self) -> int:
         return self.time.size
 
+    def counted_soc(self, start_soc: float, capacity: float) -> np.ndarray:
+        """Coulomb-counted cell SOC from ``start_soc`` at the first sample.
+
+        ``start_soc - Q(t) / capacity`` with ``Q`` the logged discharge capacity
+        (the tester's charge counter) when there is one, else the current integrated
+        as the plant and the observer hold it (each sample's current over the
+        interval that ends at it).
+
+        Parameters
+        ----------
+        start_soc : float
+            Cell SOC at the first sample (1.0: the record starts full).
+        capacity : float
+            The capacity the SOC counts against [Ah].
+        """
+        if self.discharge_capacity is not None:
+            charge = self.discharge_capacity - self.discharge_capacity[0]
+        else:
+            charge = np.r_[0.0, np.cumsum(self.current[1:] * np.diff(self.time))] / 3600.0
+        return start_soc - charge / capacity
+
     def to_frame(self) -> pd.DataFrame:
         """Columns ``Time [s]``, ``Current [A]``, ``Voltage [V]`` (and the logged extras)."""
         frame = pd.DataFrame(

@@ -92,7 +92,7 @@ def reference_soc(meas: Measurement, capacity: float) -> np.ndarray:
     """``1 + Ah(t)/Q_C20``: the tester's counter, from full at the record's start."""
     if meas.discharge_capacity is None:
         raise InputError(f"record {meas.name!r} has no charge counter (Ah) for the reference")
-    return 1.0 - (meas.discharge_capacity - meas.discharge_capacity[0]) / capacity
+    return meas.counted_soc(1.0, capacity)
 
 
 def score(time: np.ndarray, reference: np.ndarray, est: Estimate,

@@ -21,6 +21,7 @@ import dataclasses
 import gzip
 import html
 import inspect
+import itertools
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -1468,6 +1469,147 @@ def fit_report(
                          "max |residual| [mV]": float(1e3 * np.max(np.abs(model - measured)))})
         rep.table("Pulses", pd.DataFrame(rows), formats={"RMS residual [mV]": "{:.3g}",
                                                          "max |residual| [mV]": "{:.3g}"})
+    return rep
+
+
+#: a rest longer than this [s], after this fraction of the capacity has moved since the
+#: set began, starts a new set of pulses on the fit page (one set per SOC level)
+PULSE_SET_REST = 600.0
+PULSE_SET_CHARGE = 0.03
+
+
+def _pulse_sets(time: np.ndarray, on: np.ndarray, charge: np.ndarray,
+                capacity: float) -> list[slice]:
+    """The pulse test cut into its sets: one per SOC level (see :data:`PULSE_SET_REST`)."""
+    starts = np.flatnonzero(on & ~np.r_[False, on[:-1]])
+    cuts = [0]
+    for s in starts[starts > 0]:
+        before = np.flatnonzero(on[:s])
+        rest = time[s] - time[before[-1]] if before.size else time[s] - time[0]
+        moved = abs(charge[s] - charge[cuts[-1]]) >= PULSE_SET_CHARGE * capacity
+        if rest >= PULSE_SET_REST and moved:
+            cuts.append(int(s))
+    cuts.append(time.size)
+    return [slice(a, b) for a, b in itertools.pairwise(cuts) if b - a > 1]
+
+
+def cell_fit_report(fit: Any, *, title: str | None = None,
+                    sources: Mapping[str, Any] | None = None) -> Report:
+    """The page of :func:`socbounds.studies.fitting.fit_cell`'s result (``socbounds fit``).
+
+    The OCV fit against charge, the pulse test cut into its sets (one at a time,
+    a menu picks it) and the 1C check when there is one, each with its residual; the
+    parameters with their 95 % intervals and whether the data identify them; the
+    header's numbers are those of the fit report (``cell.json``'s ``fit`` section).
+
+    Parameters
+    ----------
+    fit : CellFit
+    sources : mapping, optional
+        The files the fit read (label -> path), shown in the header.
+    """
+    from socbounds.cell.reduced import ReducedModel
+    from socbounds.studies.fitting.report import DESCRIPTIONS
+
+    report, cell = fit.report, fit.cell
+    branch = fit.ocv_test.discharge
+    reduced = ReducedModel(cell)
+    capacity = fit.ocv_test.capacity
+    ocv = {"Capacity [Ah]": branch.charge,
+           "Measured voltage [V]": fit.pseudo_ocv,
+           "Model voltage [V]": reduced.ocv(reduced.paper_soc(1.0 - branch.charge / capacity))}
+    record = fit.pulse_record
+    pulses: dict[str, dict[str, np.ndarray]] = {}
+    for k, sl in enumerate(_pulse_sets(record.time, record.on, record.charge,
+                                                 record.capacity)):
+        name = f"set {k + 1} (from cell SOC {100 * record.soc[sl.start]:.0f} %)"
+        pulses[name] = {"Time [s]": record.time[sl], "Measured voltage [V]": record.voltage[sl],
+                        "Model voltage [V]": fit.pulse_model[sl],
+                        "Current [A]": record.current[sl]}
+    if fit.check is not None and fit.check_model is not None:
+        n = fit.check_model.size
+        pulses["1C check (not fitted)"] = {
+            "Time [s]": fit.check.time[:n], "Measured voltage [V]": fit.check.voltage[:n],
+            "Model voltage [V]": fit.check_model, "Current [A]": fit.check.current[:n]}
+    rows = []
+    for name, p in report["parameters"].items():
+        rows.append({"parameter": name, "meaning": DESCRIPTIONS.get(name, ""),
+                     "value": p["value"], "unit": p["unit"], "95 % lower": p["ci95"][0],
+                     "95 % upper": p["ci95"][1],
+                     "identified": "yes" if p["identified"] else f"no: {p['note']}"})
+    metrics: dict[str, Metric] = {
+        "OCV fit RMS residual": _mv_metric(report["ocv"]["rms_V"], "ocv.rms_V"),
+        "pulse fit RMS residual": _mv_metric(report["pulses"]["rms_V"], "pulses.rms_V"),
+        "rest check RMS (relaxed voltage vs OCV)": _mv_metric(report["rest_check"]["rms_V"],
+                                                               "rest_check.rms_V"),
+    }
+    if report.get("check"):
+        metrics["1C check RMS (not fitted)"] = _mv_metric(report["check"]["rms_V"],
+                                                          "check.rms_V")
+    metrics["capacity (C/20 discharge)"] = Metric(report["ocv"]["capacity_Ah"],
+                                                  f"{report['ocv']['capacity_Ah']:.4f} Ah",
+                                                  "ocv.capacity_Ah")
+    metrics["parameters the data cannot identify"] = Metric(
+        list(report["unidentified"]), ", ".join(report["unidentified"]) or "none",
+        "unidentified")
+    settings: dict[str, Any] = {"cell": cell.name, **{k: str(v) for k, v in
+                                                     (sources or {}).items()},
+                                "OCV branch": report["ocv"]["branch"],
+                                "observer lambda (chosen on the pulse test)":
+                                report["observer"]["lambda"]}
+    rep = fit_report(ocv, pulses, title=title or f"Parameter fit: {cell.name}",
+                     settings=settings, metrics=metrics, parameters=pd.DataFrame(rows))
+    rep.text("Uncertainty model (certified mode)", [
+        ", ".join(f"{k} = {v}" for k, v in fit.uncertainty.to_dict().items())])
+    return rep
+
+
+def _mv_metric(value: float | None, key: str) -> Metric:
+    text = "-" if value is None or value != value else f"{1e3 * value:.2f} mV"
+    return Metric(value, text, key)
+
+
+def panasonic_report(study: Mapping[str, Any], *, buckets: int | None = BUCKETS) -> Report:
+    """The page of ``reproduce panasonic``: every drive cycle and the fit behind them.
+
+    Per cycle the cell SOC with its certified interval against the coulomb-counted
+    reference, the error, measured and estimated voltage, current and battery
+    temperature (one figure per cycle); a table of the study's metrics (the keys of
+    ``panasonic.json``); then the fit (:func:`cell_fit_report`'s sections).
+    """
+    from socbounds.studies.panasonic import AIM, MUST, summarise
+
+    summary = summarise(dict(study))
+    fit = study["fit"]
+    metrics: dict[str, Metric] = {}
+    for name, m in summary["cycles"].items():
+        metrics[f"{name}: RMS cell-SOC error"] = percent(m["rmse"], f"cycles.{name}.rmse")
+        metrics[f"{name}: reference inside the interval"] = percent(
+            m["coverage"], f"cycles.{name}.coverage")
+        metrics[f"{name}: mean width"] = percent(m["mean_width"], f"cycles.{name}.mean_width")
+    settings = {"cell": fit.cell.name, "mode": "certified",
+                "observer start (cell SOC)": summary["cell_soc0"],
+                "scored after": duration(summary["burn_in_s"]).text,
+                "must": MUST, "aim": AIM, "data": summary["citation"]}
+    rep = Report("A real cell: Panasonic 18650PF (25 degC)", settings, metrics,
+                 subtitle="Fitted on the characterisation tests only; each drive cycle "
+                          "scored against the tester's charge counter")
+    rows = [{"cycle": name, **{k: m[k] for k in ("rmse", "max_error", "coverage",
+                                                  "mean_width")},
+             "error first < 2 %": duration(m["first_within_2pct_s"]).text,
+             "stays < 2 % from": duration(m["settled_within_2pct_s"]).text}
+            for name, m in summary["cycles"].items()]
+    rep.table("Per cycle (after the first 10 minutes)", pd.DataFrame(rows),
+              formats={k: "{:.2%}" for k in ("rmse", "max_error", "coverage", "mean_width")})
+    for name, result in study["cycles"].items():
+        meas = result["measurement"]
+        temperature = (None if meas.temperature is None else
+                       ("Temperature [degC]", np.asarray(meas.temperature) - 273.15))
+        add_estimate_panels(rep, result["estimate"], result["reference"], soc="cell",
+                            reference_name="coulomb-counted reference",
+                            temperature=temperature, buckets=buckets, title=name)
+    for kind, item in cell_fit_report(fit).sections:
+        rep.sections.append((kind, item))
     return rep
 
 

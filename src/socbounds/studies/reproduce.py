@@ -70,10 +70,12 @@ def reproduce_one(
         study = run_experiment(name, mode=mode)
         done.append(study)
         paths = write_experiment(study, target)
-    if report is not None and name != "panasonic":  # its page: the per-cycle figures
-        from socbounds.studies.report import study_report
+    if report is not None:
+        from socbounds.studies.report import panasonic_report, study_report
 
-        paths["report"] = study_report(study, name).write(report)
+        page = (panasonic_report(study) if name == "panasonic" and isinstance(study, dict)
+                else study_report(study, name))
+        paths["report"] = page.write(report)
     return paths
 
 
