@@ -59,13 +59,41 @@ def _cell(name: str) -> CellParameters:
     from socbounds.cell.parameters import CellParameters
 
     if name.lower().endswith(".json") or Path(name).is_file():
+        from socbounds.interop.bpx import is_bpx_file
+
+        if is_bpx_file(name):
+            return CellParameters.from_bpx(name)
         return CellParameters.load(name)
     return CellParameters.from_name(name)
+
+
+def _read_telemetry(path: Path, **options: object) -> object:
+    """``Measurement.from_file`` with its notes (stated conversions) printed as ``note:``."""
+    import warnings
+
+    from socbounds.signals.measurement import Measurement
+    from socbounds.signals.notices import TelemetryWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TelemetryWarning)
+        meas = Measurement.from_file(path, **options)  # type: ignore[arg-type]
+    for warning in caught:
+        if issubclass(warning.category, TelemetryWarning):
+            console.print(f"note: {escape(str(warning.message))}", highlight=False,
+                          soft_wrap=True)
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)
+    return meas
 
 
 def _cell_uncertainty(name: str) -> object | None:
     """The uncertainty model stored in a fitted cell file, if any."""
     if not (name.lower().endswith(".json") or Path(name).is_file()):
+        return None
+    from socbounds.interop.bpx import is_bpx_file
+
+    if is_bpx_file(name):
         return None
     from socbounds.cell.serialization import read_cell_file
     from socbounds.studies.fitting.uncertainty import UncertaintyModel
@@ -139,13 +167,21 @@ def estimate(
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
     lam: Annotated[float | None, typer.Option(
         help="backstepping damping lambda < 0 (default: the fitted cell's, else -5)")] = None,
-    sign: Annotated[Sign, typer.Option(help="what a positive current in the file means")] =
-    Sign.discharge,
-    time_column: Annotated[str | None, typer.Option()] = None,
-    current_column: Annotated[str | None, typer.Option()] = None,
-    voltage_column: Annotated[str | None, typer.Option()] = None,
+    sign: Annotated[Sign | None, typer.Option(
+        help="what a positive current in the file means (default: the format's convention, "
+             "else discharge; docs/telemetry.md)")] = None,
+    time_column: Annotated[str | None, typer.Option(help="the time column")] = None,
+    current_column: Annotated[str | None, typer.Option(help="the current column")] = None,
+    voltage_column: Annotated[str | None, typer.Option(help="the voltage column")] = None,
+    time_unit: Annotated[str | None, typer.Option(
+        help="unit of the time column (s, ms, min, h, h:mm:ss), overriding its name")] = None,
+    current_unit: Annotated[str | None, typer.Option(
+        help="unit of the current column (A, mA, uA), overriding its name")] = None,
+    voltage_unit: Annotated[str | None, typer.Option(
+        help="unit of the voltage column (V, mV), overriding its name")] = None,
     cell: Annotated[str, typer.Option(
-        help="parameter set, or a cell file written by `socbounds fit`")] = "Perez2015",
+        help="parameter set, a cell file written by `socbounds fit`, or a BPX file")] =
+    "Perez2015",
     report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
     = None,
     noise: Annotated[float | None, typer.Option(
@@ -176,9 +212,13 @@ def estimate(
     from socbounds.signals.measurement import Measurement
     from socbounds.studies.report import SETTINGS_ATTR, estimate_settings
 
-    meas = Measurement.from_file(telemetry, sign=sign.value, time_column=time_column,
-                                 current_column=current_column, voltage_column=voltage_column)
     params = _cell(cell)
+    units = {"time": time_unit, "current": current_unit, "voltage": voltage_unit}
+    meas = _read_telemetry(telemetry, sign=None if sign is None else sign.value,
+                           time_column=time_column, current_column=current_column,
+                           voltage_column=voltage_column, cell=params,
+                           units={k: v for k, v in units.items() if v is not None})
+    assert isinstance(meas, Measurement)
     if cell_soc0 is not None:
         if not 0.0 < cell_soc0 < 1.0:
             raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")

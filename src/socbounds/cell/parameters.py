@@ -239,6 +239,18 @@ class CellParameters:
 
         return cell_from_pybamm(parameter_values, name=name)
 
+    @classmethod
+    def from_bpx(cls, path: str | Path, *, name: str | None = None) -> CellParameters:
+        """A cell from a BPX (Battery Parameter eXchange) JSON file (needs PyBaMM and bpx).
+
+        Read by PyBaMM's ``ParameterValues.create_from_bpx``, then as
+        :meth:`from_pybamm`; details in :mod:`socbounds.interop.bpx`.
+        """
+        from socbounds.interop.bpx import cell_from_bpx
+
+        cell: CellParameters = cell_from_bpx(path, name=name)
+        return cell
+
     def save(self, path: str | Path, /, **sections: Any) -> Path:
         """Write the cell to a JSON file (``cell.json``; :mod:`socbounds.cell.serialization`).
 

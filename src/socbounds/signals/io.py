@@ -9,57 +9,17 @@ row, never a traceback or a silent NaN.
 
 from __future__ import annotations
 
+import io
+import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError
-from socbounds.signals.units import unit_scale
 
 #: sign conventions accepted by the importers: what a positive value in the file means
 SIGNS = {"discharge": 1.0, "charge": -1.0}
-#: how the importers recognise a signal's column when it is not named
-COLUMN_KEYS = {
-    "time": ("time", "t_s", "t"),
-    "current": ("current", "i_a", "i"),
-    "voltage": ("voltage", "v_v", "v", "terminal voltage"),
-}
-
-
-def read_signals(
-    path: str | Path, columns: dict[str, str | None], sign: str = "discharge"
-) -> dict[str, np.ndarray]:
-    """Numeric signals from a CSV file, the current signed positive on discharge.
-
-    Parameters
-    ----------
-    path : str or Path
-        CSV with a header row.
-    columns : dict
-        Signal (``"time"``, ``"current"``, ``"voltage"``) -> column name, or None to
-        find it by :data:`COLUMN_KEYS`. A unit stated in the name (``[h]``,
-        ``(mA)``, ``/mV``) is converted to SI (see :func:`unit_scale`).
-    sign : {"discharge", "charge"}
-        What a positive current in the file means.
-    """
-    factor = sign_factor(sign)
-    frame = read_csv(path)
-    signals = {}
-    for signal, column in columns.items():
-        column = column or find_column(frame, path, COLUMN_KEYS[signal], signal)
-        scale = unit_scale(column, signal, path)
-        signals[signal] = scale * numeric_column(frame, column, path)
-    if "current" in signals:
-        signals["current"] = factor * signals["current"]
-    return signals
-
-
-def read_extras(path: str | Path, columns: dict[str, str]) -> dict[str, np.ndarray | None]:
-    """Optional numeric columns of a table (``None`` where the column is absent)."""
-    frame = read_csv(path)
-    return {key: numeric_column(frame, col, path) if col in frame.columns else None
-            for key, col in columns.items()}
 
 
 def sign_factor(sign: str) -> float:
@@ -71,25 +31,110 @@ def sign_factor(sign: str) -> float:
 
 
 def read_csv(path: str | Path) -> pd.DataFrame:
-    """Read a CSV (or, by its suffix, a Parquet) file; every failure is one :class:`InputError`."""
+    """Read a table: CSV/TSV text, Parquet, or a cycler's text export, by suffix and content.
+
+    Every failure is one :class:`InputError`. Text files: leading ``#`` comment lines
+    and a preamble of metadata lines are skipped (a ``#`` inside the header, as in
+    Maccor's ``Rec#``, is kept); the separator is sniffed from the header (tab,
+    semicolon or comma) and a semicolon- or tab-separated file may use decimal
+    commas; a BioLogic ``.mpt`` export's header block is skipped; a file whose first
+    row is numbers has no header (see :func:`socbounds.signals.cyclers.name_headerless`).
+    ``.mpr`` (BioLogic binary) needs the optional ``galvani`` package
+    (``pip install socbounds[cyclers]``).
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
-    if path.suffix.lower() in (".parquet", ".pq"):
+    suffix = path.suffix.lower()
+    if suffix in (".parquet", ".pq"):
         try:
             frame = pd.read_parquet(path)
         except (OSError, ValueError, ImportError) as exc:
             raise InputError(f"cannot read {path} as Parquet: {exc}") from None
-        if frame.empty:
-            raise InputError(f"{path} has no data rows")
-        return frame
-    try:
-        frame = pd.read_csv(path, comment="#")
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read {path} as CSV: {exc}") from None
+    elif suffix == ".mpr":
+        from socbounds.signals.cyclers import read_mpr
+
+        frame = read_mpr(path)
+    elif suffix in (".xlsx", ".xls", ".res"):
+        raise InputError(f"{path}: socbounds reads text and Parquet exports, not {suffix} "
+                         "files: export the data sheet as CSV (or Parquet)")
+    else:
+        frame = _read_text(path)
     if frame.empty:
         raise InputError(f"{path} has no data rows")
     return frame
+
+
+#: lines looked at to find the header and the separator
+_SNIFF_LINES = 200
+
+
+def _read_text(path: Path) -> pd.DataFrame:
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read {path} as CSV: {exc}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        if b"\x00" in raw[:4096]:
+            raise InputError(f"cannot read {path} as CSV: it is a binary file") from None
+        text = raw.decode("latin-1")
+    lines = text.splitlines()
+    skip = _header_line(lines, path)
+    if skip >= len(lines) or not lines[skip].strip():
+        raise InputError(f"cannot read {path} as CSV: no header row")
+    body = lines[skip + 1: skip + _SNIFF_LINES]
+    sep = _consistent_separator(body)[0] if len(body) >= 2 else _separator(lines[skip])
+    decimal = "," if sep != "," and any(re.search(r"\d,\d", line) for line in body) else "."
+    from socbounds.signals.cyclers import name_headerless
+
+    try:
+        frame = pd.read_csv(io.StringIO("\n".join(lines[skip:])), sep=sep, decimal=decimal,
+                            skipinitialspace=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"cannot read {path} as CSV: {reason}") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    frame = frame.loc[:, [not (c.startswith("Unnamed: ") and frame[c].isna().all())
+                          for c in frame.columns]]
+    return name_headerless(frame, lines[skip:], sep, decimal, path)
+
+
+def _header_line(lines: list[str], path: Path) -> int:
+    """Index of the header row: after ``#`` comments, a BioLogic header block, a preamble."""
+    if lines and lines[0].strip().upper().startswith("EC-LAB ASCII FILE"):
+        match = re.search(r"header lines\s*:\s*(\d+)", "\n".join(lines[:3]), re.IGNORECASE)
+        if match is None:
+            raise InputError(f"{path}: a BioLogic text export without its 'Nb header lines'")
+        return int(match.group(1)) - 1
+    k = 0
+    while k < len(lines) and (not lines[k].strip() or lines[k].lstrip().startswith("#")):
+        k += 1
+    window = [line for line in lines[k: k + _SNIFF_LINES] if line.strip()]
+    if len(window) < 3:
+        return k
+    sep, typical = _consistent_separator(window[len(window) // 2:])
+    while k < len(lines) and (not lines[k].strip() or lines[k].count(sep) < typical):
+        k += 1
+    return k
+
+
+def _consistent_separator(lines: list[str]) -> tuple[str, int]:
+    """The separator that splits (almost) every line into the same number of fields:
+    tab, then semicolon, then comma (a decimal comma does not make a comma file)."""
+    for sep in ("\t", ";", ","):
+        counts = [line.count(sep) for line in lines]
+        typical = max(set(counts), key=counts.count)
+        if typical > 0 and counts.count(typical) >= 0.8 * len(counts):
+            return sep, typical
+    return ",", 0
+
+
+def _separator(header: str) -> str:
+    counts = {sep: header.count(sep) for sep in ("\t", ";", ",")}
+    best = max(counts, key=lambda s: counts[s])
+    return best if counts[best] else ","
 
 
 def find_column(

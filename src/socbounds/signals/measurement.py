@@ -13,12 +13,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError
-from socbounds.signals.io import read_extras, read_signals, sign_factor
+from socbounds.signals.io import sign_factor
 from socbounds.signals.profile import as_float_array, check_time_and_values
 
 
@@ -91,28 +92,45 @@ class Measurement:
         cls,
         path: str | Path,
         *,
-        sign: str = "discharge",
+        sign: str | None = None,
         time_column: str | None = None,
         current_column: str | None = None,
         voltage_column: str | None = None,
+        units: dict[str, str | None] | None = None,
         name: str | None = None,
         check_sign: bool = True,
+        cell: Any = None,
     ) -> Measurement:
-        """Load telemetry from a CSV, Parquet (``.parquet``) or MATLAB (``.mat``) file.
+        """Load telemetry from a table (CSV, TSV, Parquet, cycler exports) or a ``.mat`` file.
+
+        The import rules (separators, formats, columns, units, timestamps, signs,
+        plausibility) are those of :func:`socbounds.signals.reader.read_record`, listed
+        in ``docs/telemetry.md``.
 
         Parameters
         ----------
         path : str or Path
-            The file; the reader follows the suffix.
-        sign : {"discharge", "charge"}
-            What a positive current in the file means.
+            The file; the reader follows the suffix and the content.
+        sign : {"discharge", "charge"}, optional
+            What a positive current in the file means. Default: the format's
+            convention (the Battery Data Format, Arbin, Neware and BioLogic are
+            positive on charge, converted with a
+            :class:`~socbounds.signals.notices.TelemetryWarning`; Maccor's state
+            column gives the direction), else positive on discharge.
         time_column, current_column, voltage_column : str, optional
-            Column names of a table (CSV/Parquet); found by name when not given.
+            Column names of a table; chosen by name when not given (an ambiguous
+            choice is an error naming the candidates).
+        units : dict, optional
+            Signal (``"time"``, ``"current"``, ``"voltage"``) -> unit (``"ms"``,
+            ``"h"``, ``"mA"``, ``"mV"``...), overriding the column names.
         name : str, optional
             Label; default the file name without suffix.
         check_sign : bool
             Refuse a record whose voltage answers current steps with the opposite
             sign (:func:`socbounds.signals.sign.check_current_sign`).
+        cell : CellParameters, optional
+            Also check the record against the cell (voltage scale, charge moved:
+            :func:`socbounds.signals.plausibility.check_against_cell`).
 
         Notes
         -----
@@ -121,15 +139,18 @@ class Measurement:
         dropped); a table may carry ``Temperature [K]`` and ``Discharge capacity
         [A.h]`` columns, which are kept too.
         """
+        from socbounds.signals.plausibility import check_against_cell
+        from socbounds.signals.reader import read_extras, read_record
         from socbounds.signals.sign import check_current_sign
 
         path = Path(path)
         label = name or path.stem
         start = None
+        used = sign or "discharge"
         if path.suffix.lower() == ".mat":
             from socbounds.signals.matlab import read_mat
 
-            frame, start = read_mat(path, sign=sign)
+            frame, start = read_mat(path, sign=used)
             signals = {key: frame[col].to_numpy() for key, col in (
                 ("time", "Time [s]"), ("current", "Current [A]"), ("voltage", "Voltage [V]"))}
             extras = {key: frame[col].to_numpy() if col in frame else None for key, col in (
@@ -137,15 +158,21 @@ class Measurement:
                 ("discharge_capacity", "Discharge capacity [A.h]"))}
         else:
             columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
-            signals = read_signals(path, columns, sign)
-            extras = read_extras(path, {"temperature": "Temperature [K]",
-                                        "discharge_capacity": "Discharge capacity [A.h]"})
-            if extras["discharge_capacity"] is not None:
-                extras["discharge_capacity"] = sign_factor(sign) * extras["discharge_capacity"]
+            record = read_record(path, columns, sign=sign, units=units)
+            signals, start, used = record.signals, record.start_time, record.sign
+            extras = read_extras(record.frame, path, {
+                "temperature": "Temperature [K]",
+                "discharge_capacity": "Discharge capacity [A.h]"})
+            if extras["discharge_capacity"] is not None and used in ("discharge", "charge"):
+                extras["discharge_capacity"] = sign_factor(used) * extras["discharge_capacity"]
         meas = cls(signals["time"], signals["current"], signals["voltage"], label,
                    start_time=start, **extras)
         if check_sign:
-            check_current_sign(meas.current, meas.voltage, sign, str(path))
+            check_current_sign(meas.current, meas.voltage,
+                               used if used in ("discharge", "charge") else "discharge",
+                               str(path))
+        if cell is not None:
+            check_against_cell(meas.time, meas.current, meas.voltage, cell, str(path))
         return meas
 
     @classmethod
@@ -158,23 +185,33 @@ class Measurement:
         sign: str = "discharge",
         name: str | None = None,
     ) -> Measurement:
-        """Load telemetry from a CSV file with a header row.
+        """Load telemetry from a table with a header row (as :meth:`from_file`).
 
         Parameters
         ----------
         path : str or Path
             The file.
         time_column, current_column, voltage_column : str, optional
-            Column names; found by name (``Time [s]``, ``t_s``, ``Current [A]``,
+            Column names; chosen by name (``Time [s]``, ``t_s``, ``Current [A]``,
             ``I_A...``, ``Voltage [V]``, ``V_V``...) when not given.
         sign : {"discharge", "charge"}
             What a positive current in the file means.
         """
-        from socbounds.signals.sign import check_current_sign
+        return cls.from_file(path, sign=sign, time_column=time_column,
+                             current_column=current_column, voltage_column=voltage_column,
+                             name=name)
 
-        columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
-        signals = read_signals(path, columns, sign)
-        meas = cls(signals["time"], signals["current"], signals["voltage"],
-                   name or Path(path).stem)
-        check_current_sign(meas.current, meas.voltage, sign, str(path))
-        return meas
+    @classmethod
+    def from_pybamm(cls, solution: Any, *, name: str | None = None) -> Measurement:
+        """The time, current and voltage of a ``pybamm.Solution`` (needs PyBaMM).
+
+        PyBaMM's current is positive on discharge, as socbounds'. Where a solution
+        repeats a time (at the boundary of two experiment steps), the first sample
+        is kept: it ends the step before, whose current flowed over the interval up
+        to it. The cell temperature is kept when the solution has it.
+        """
+        from socbounds.interop.solution import measurement_arrays
+
+        arrays = measurement_arrays(solution)
+        return cls(arrays["time"], arrays["current"], arrays["voltage"], name or "pybamm",
+                   temperature=arrays.get("temperature"))

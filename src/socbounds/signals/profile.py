@@ -17,7 +17,7 @@ import pandas as pd
 from socbounds import defaults
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import InputError, ParameterError
-from socbounds.signals.io import read_signals
+from socbounds.signals.reader import read_signals
 
 
 def as_float_array(values: object, name: str, what: str) -> np.ndarray:
@@ -255,3 +255,35 @@ class Profile:
         """
         signals = read_signals(path, {"time": time_column, "current": current_column}, sign)
         return cls(signals["time"], signals["current"], name or Path(path).stem)
+
+    @classmethod
+    def from_experiment(
+        cls, experiment: object, *, dt: float = 1.0, capacity: float | None = None,
+        name: str | None = None,
+    ) -> Profile:
+        """The current profile of a ``pybamm.Experiment`` of constant-current and rest steps.
+
+        Parameters
+        ----------
+        experiment : pybamm.Experiment
+            Steps such as ``"Discharge at 1 A for 10 minutes"``, ``"Rest for 5
+            minutes"``, ``"Charge at C/2 for 1 hour"``.
+        dt : float
+            Sampling period [s] of a step that states none (the step's ``period``, else
+            the experiment's, wins).
+        capacity : float, optional
+            Capacity [Ah] that turns C-rates into amperes (e.g. ``cell.Q_nom``).
+        name : str, optional
+            Label; default ``"experiment"``.
+
+        Raises
+        ------
+        InputError
+            A step a profile cannot represent (voltage or power control, a
+            termination such as ``until 3 V``, no duration), named.
+        """
+        from socbounds.interop.experiment import experiment_arrays
+
+        time, current = experiment_arrays(experiment, dt=dt, capacity=capacity)
+        return cls(time, current, name or "experiment")
+

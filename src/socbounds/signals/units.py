@@ -1,4 +1,13 @@
-"""Units stated in column names (``Time [h]``, ``I/mA``, ``V (mV)``) and their factors to SI."""
+"""Units of the signals, as column names state them (``Time [h]``, ``I/mA``, ``V (mV)``,
+``time_h``, ``current_ampere``) or as an option gives them, and their factors to SI.
+
+The table covers what cyclers and their exports write: ``s``, ``sec``, ``second``,
+``ms``, ``min``, ``h``, ``hr``, ``hour``, ``d``; ``A``, ``Amps``, ``mA``, ``uA``/``µA``,
+``kA``, ``ampere``; ``V``, ``Volts``, ``mV``, ``uV``, ``volt``. A time column whose unit
+is a clock pattern (``h:min:s.ms``, ``hh:mm:ss``, as Neware writes) holds
+``h:mm:ss`` text, read by :mod:`socbounds.signals.timestamps`. A stated unit that is
+not in the table is an error naming the units that are.
+"""
 
 from __future__ import annotations
 
@@ -7,29 +16,66 @@ from pathlib import Path
 
 from socbounds.errors import InputError
 
-#: units a column name may state, per signal, with their factor to SI
-UNITS = {
-    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0},
-    "current": {"a": 1.0, "ma": 1e-3},
-    "voltage": {"v": 1.0, "mv": 1e-3},
-}
-_UNIT = re.compile(r"(?:\[\s*([^\]]+?)\s*\]|\(\s*([^)]+?)\s*\)|/\s*([A-Za-z]+))\s*$")
+_TIME = {"s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0, "seconds": 1.0,
+         "ms": 1e-3, "msec": 1e-3, "millisecond": 1e-3, "milliseconds": 1e-3,
+         "min": 60.0, "mins": 60.0, "minute": 60.0, "minutes": 60.0,
+         "h": 3600.0, "hr": 3600.0, "hrs": 3600.0, "hour": 3600.0, "hours": 3600.0,
+         "d": 86400.0, "day": 86400.0, "days": 86400.0}
+_CURRENT = {"a": 1.0, "amp": 1.0, "amps": 1.0, "ampere": 1.0, "amperes": 1.0,
+            "ma": 1e-3, "milliampere": 1e-3, "milliamp": 1e-3,
+            "ua": 1e-6, "µa": 1e-6, "μa": 1e-6, "microampere": 1e-6,
+            "ka": 1e3}
+_VOLTAGE = {"v": 1.0, "volt": 1.0, "volts": 1.0, "mv": 1e-3, "millivolt": 1e-3,
+            "uv": 1e-6, "µv": 1e-6, "μv": 1e-6, "microvolt": 1e-6, "kv": 1e3}
+
+#: units a column name or an option may state, per signal, with their factor to SI
+UNITS: dict[str, dict[str, float]] = {"time": _TIME, "current": _CURRENT, "voltage": _VOLTAGE}
+#: the "unit" of a time column holding clock text (``1:02:03.5``)
+CLOCK = "h:mm:ss"
+_CLOCK_UNIT = re.compile(r"^h+:m+(in)?:s+(\.m*s*)?$")
+_BRACKETED = re.compile(r"(?:\[\s*([^\]]+?)\s*\]|\(\s*([^)]+?)\s*\)|/\s*([^/\[\]()]+?))\s*$")
+_SEPARATOR = re.compile(r"[_\s]+")
 
 
-def unit_scale(column: str, signal: str, path: str | Path) -> float:
-    """Factor to SI for the unit a column name states (``Time [h]``, ``I/mA``, ``V (mV)``).
+def stated_unit(column: str, signal: str) -> tuple[str, str | None]:
+    """A column name split into its base name and the unit it states (lower case), if any.
 
-    A name without a bracketed, parenthesised or slashed unit is taken as SI.
+    Bracketed, parenthesised and slashed units (``Time [h]``, ``Time(h)``, ``Time / h``)
+    are taken as stated; a trailing word that is one of ``signal``'s units
+    (``time_h``, ``current_mA``, ``test_time_second``, ``I_A_positive_discharge``)
+    too. ``Time(h:min:s.ms)`` states :data:`CLOCK`.
     """
-    match = _UNIT.search(str(column))
-    if match is None:
-        return 1.0
-    unit = next(g for g in match.groups() if g).strip().lower()
+    text = str(column).strip()
+    match = _BRACKETED.search(text)
+    if match is not None:
+        unit = next(g for g in match.groups() if g).strip().lower()
+        base = text[: match.start()].strip()
+        if _CLOCK_UNIT.match(unit.replace(" ", "")):
+            return base, CLOCK
+        if base:
+            return base, unit
+    words = [w for w in _SEPARATOR.split(text) if w]
+    for k in range(1, len(words)):
+        if words[k].lower() in UNITS[signal]:
+            return " ".join(words[:k] + words[k + 1:]), words[k].lower()
+    return text, None
+
+
+def unit_factor(unit: str, signal: str, where: str) -> float:
+    """Factor to SI of ``unit`` for ``signal``; an unknown unit is an :class:`InputError`."""
+    key = unit.strip().lower()
     try:
-        return UNITS[signal][unit]
+        return UNITS[signal][key]
     except KeyError:
         known = ", ".join(UNITS[signal])
         raise InputError(
-            f"{path}: column {column!r} states the unit {unit!r}; a {signal} column must "
-            f"be in one of: {known}"
+            f"{where} states the unit {unit!r}; a {signal} column must be in one of: {known}"
         ) from None
+
+
+def unit_scale(column: str, signal: str, path: str | Path) -> float:
+    """Factor to SI for the unit a column name states; a name stating none is SI."""
+    _, unit = stated_unit(column, signal)
+    if unit is None or unit == CLOCK:
+        return 1.0
+    return unit_factor(unit, signal, f"{path}: column {column!r}")

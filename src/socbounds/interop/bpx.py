@@ -1,0 +1,62 @@
+"""BPX (Battery Parameter eXchange) files as socbounds cells, through PyBaMM.
+
+PyBaMM's :meth:`pybamm.ParameterValues.create_from_bpx` reads and validates the file
+(with the ``bpx`` package); :func:`socbounds.interop.pybamm.cell_from_pybamm` turns
+the values into a :class:`~socbounds.cell.parameters.CellParameters`, refusing
+what the SPM cannot represent. BPX's Butler-Volmer kinetics are symmetric, so a
+charge-transfer coefficient of 0.5 is filled in when the values lack one.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+from socbounds.errors import InputError, ParameterError
+
+#: BPX's (symmetric) charge-transfer coefficient
+BPX_ALPHA = 0.5
+
+
+def is_bpx_file(path: str | Path) -> bool:
+    """Whether a JSON file is a BPX file (it has BPX's ``Header`` and ``Parameterisation``)."""
+    try:
+        with Path(path).open(encoding="utf-8") as handle:
+            data = json.load(handle)
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and "Header" in data and "Parameterisation" in data
+
+
+def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> Any:
+    """PyBaMM parameter values of a BPX file (needs PyBaMM and bpx)."""
+    from socbounds.interop.pybamm import _import_pybamm
+
+    pybamm = _import_pybamm()
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"no such file: {path}")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # bpx's note on legacy v0.x files
+            values = pybamm.ParameterValues.create_from_bpx(str(path), target_soc=target_soc)
+    except ImportError:
+        raise ParameterError("reading BPX files needs the bpx package: pip install "
+                             "'socbounds[pybamm]'") from None
+    except Exception as exc:  # bpx's validation and PyBaMM's conversion, in one line
+        reason = " ".join(str(exc).split())[:300] or type(exc).__name__
+        raise ParameterError(f"cannot read {path} as a BPX file: {reason}") from None
+    for electrode in ("Negative", "Positive"):
+        key = f"{electrode} electrode charge transfer coefficient"
+        if key not in values.keys():
+            values.update({key: BPX_ALPHA}, check_already_exists=False)
+    return values
+
+
+def cell_from_bpx(path: str | Path, *, name: str | None = None) -> Any:
+    """A :class:`~socbounds.cell.parameters.CellParameters` from a BPX file."""
+    from socbounds.interop.pybamm import cell_from_pybamm
+
+    return cell_from_pybamm(parameter_values_from_bpx(path), name=name or Path(path).stem)

@@ -1,0 +1,70 @@
+"""A ``pybamm.Experiment`` of constant-current and rest steps as a current profile.
+
+Each step becomes samples every ``period`` (the step's, else the experiment's, else
+``dt``) over its duration, at its current (PyBaMM's sign: positive on discharge);
+a C-rate step needs the cell's capacity. What a profile cannot represent is an
+error naming the step: a voltage (CV), power or resistance control, a termination
+(``until 3 V``: when it ends depends on the cell), a step without a duration, a
+drive-cycle step.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from socbounds.errors import InputError
+
+
+def _step_current(step: Any, capacity: float | None) -> float:
+    kind = type(step).__name__
+    if kind in ("Current", "Rest"):
+        return float(step.value)
+    if kind == "CRate":
+        if capacity is None:
+            raise InputError(
+                f"experiment step {step.description!r} is a C-rate: pass the cell's "
+                "capacity (capacity=cell.Q_nom) to turn it into amperes"
+            )
+        return float(step.value) * float(capacity)
+    raise InputError(
+        f"experiment step {step.description!r} ({kind.lower()} control) cannot be a "
+        "current profile: only constant-current, C-rate and rest steps can"
+    )
+
+
+def experiment_arrays(experiment: Any, *, dt: float = 1.0,
+                      capacity: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times [s] and currents [A] of an experiment (see the module notes)."""
+    steps = getattr(experiment, "steps", None)
+    if steps is None:
+        raise InputError(f"expected a pybamm.Experiment, got {type(experiment).__name__}")
+    if not steps:
+        raise InputError("the experiment has no steps")
+    if not (isinstance(dt, int | float) and not isinstance(dt, bool) and dt > 0):
+        raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
+    times, currents = [np.zeros(1)], [np.zeros(1)]
+    start = 0.0
+    for step in steps:
+        if getattr(step, "is_drive_cycle", False):
+            raise InputError(f"experiment step {step.description!r} is a drive cycle: read "
+                             "its current with Profile(...) instead")
+        current = _step_current(step, capacity)
+        if step.termination:
+            raise InputError(
+                f"experiment step {step.description!r} ends on a condition "
+                f"({step.termination[0]}), which depends on the cell: give it a duration "
+                "without 'until'"
+            )
+        if getattr(step, "uses_default_duration", False) or step.duration is None:
+            raise InputError(f"experiment step {step.description!r} has no duration")
+        duration = float(step.duration)
+        period = float(step.period or getattr(experiment, "period", None) or dt)
+        n = max(1, int(np.ceil(duration / period - 1e-9)))
+        local = np.minimum(np.arange(1, n + 1) * period, duration)
+        times.append(start + local)
+        currents.append(np.full(n, current))
+        start += duration
+    currents[0][:] = currents[1][0]
+    return np.concatenate(times), np.concatenate(currents)

@@ -1,0 +1,46 @@
+"""A ``pybamm.Solution`` as socbounds signals (for :meth:`Measurement.from_pybamm`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from socbounds.errors import InputError
+
+#: two solution times closer than this [s] are one sample (a step boundary)
+SAME_TIME = 1e-6
+_TEMPERATURES = ("X-averaged cell temperature [K]", "Cell temperature [K]")
+
+
+def _entries(solution: Any, key: str) -> np.ndarray:
+    try:
+        return np.asarray(solution[key].entries, dtype=float).ravel()
+    except KeyError:
+        raise InputError(f"the PyBaMM solution has no {key!r}") from None
+    except Exception as exc:  # PyBaMM's processing of a variable, in one line
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"cannot read {key!r} from the PyBaMM solution: {reason}") from None
+
+
+def measurement_arrays(solution: Any) -> dict[str, np.ndarray]:
+    """``time``, ``current`` (positive on discharge, as in PyBaMM), ``voltage`` and, when the
+    model has it, ``temperature`` [K] of a solution; repeated times keep their first sample.
+    """
+    if not (hasattr(solution, "t") and hasattr(solution, "__getitem__")):
+        raise InputError(f"expected a pybamm.Solution, got {type(solution).__name__}")
+    time = _entries(solution, "Time [s]")
+    out = {"time": time, "current": _entries(solution, "Current [A]"),
+           "voltage": _entries(solution, "Voltage [V]")}
+    for key in _TEMPERATURES:
+        try:
+            temperature = np.asarray(solution[key].entries, dtype=float)
+        except Exception:  # not every model has a thermal variable
+            continue
+        if temperature.ndim > 1:
+            temperature = temperature.mean(axis=0)
+        if temperature.shape == time.shape:
+            out["temperature"] = temperature
+        break
+    keep = np.r_[True, np.diff(time) > SAME_TIME]
+    return {key: arr[keep] for key, arr in out.items()}

@@ -1,0 +1,171 @@
+"""From a table on disk to signals in SI, positive on discharge: the import rules in one place.
+
+1. the table is read (:func:`socbounds.signals.io.read_csv`: separators, decimal
+   commas, comment lines, preambles, Parquet, BioLogic text, header-less files);
+2. its format is recognised (:mod:`socbounds.signals.cyclers`), which fixes the sign
+   convention when the caller gives none;
+3. each signal's column is the one named by the caller, else chosen by name
+   (:mod:`socbounds.signals.columns`: an ambiguous choice is an error);
+4. units: the caller's (``units={"current": "mA"}``), else the column name's, else SI
+   (:mod:`socbounds.signals.units`); the time column may hold Unix times, ISO
+   date-times or ``h:mm:ss`` text (:mod:`socbounds.signals.timestamps`);
+5. the sign: Maccor's state column, else ``sign``, else the format's convention
+   (stated in a :class:`~socbounds.signals.notices.TelemetryWarning`);
+6. gross unit mistakes are refused (:mod:`socbounds.signals.plausibility`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from socbounds.errors import InputError
+from socbounds.signals.columns import choose_column
+from socbounds.signals.cyclers import detect_format, state_direction
+from socbounds.signals.io import numeric_column, read_csv, sign_factor
+from socbounds.signals.notices import notice
+from socbounds.signals.timestamps import time_axis
+from socbounds.signals.units import CLOCK, stated_unit, unit_factor
+
+#: signals a reader may be asked for
+SIGNALS = ("time", "current", "voltage")
+
+
+@dataclass(frozen=True)
+class Record:
+    """Signals read from a table.
+
+    Attributes
+    ----------
+    signals : dict
+        ``"time"`` [s], ``"current"`` [A, positive on discharge], ``"voltage"`` [V] (those asked).
+    columns : dict
+        Signal -> the column it was read from.
+    start_time : float or None
+        Wall-clock time of the first sample (POSIX s) when the time column was absolute.
+    format : str
+        The recognised format (``"table"`` for a plain one).
+    sign : str
+        What a positive current in the file was taken to mean (``"state column"`` for Maccor).
+    frame : pandas.DataFrame
+        The table as read (for optional columns).
+    """
+
+    signals: dict[str, np.ndarray]
+    columns: dict[str, str]
+    start_time: float | None
+    format: str
+    sign: str
+    frame: pd.DataFrame = field(repr=False)
+
+
+def _unit(column: str, signal: str, given: str | None) -> str | None:
+    if given is not None:
+        key = given.strip().lower()
+        if signal == "time" and key in (CLOCK, "hh:mm:ss", "h:min:s"):
+            return CLOCK
+        unit_factor(key, signal, f"the {signal} unit option")
+        return key
+    return stated_unit(column, signal)[1]
+
+
+def read_record(
+    path: str | Path,
+    columns: dict[str, str | None],
+    *,
+    sign: str | None = None,
+    units: dict[str, str | None] | None = None,
+) -> Record:
+    """Read the signals named in ``columns`` (keys from :data:`SIGNALS`) from a table.
+
+    Parameters
+    ----------
+    path : str or Path
+        CSV/TSV/Parquet/BioLogic text (or, with galvani, ``.mpr``).
+    columns : dict
+        Signal -> column name, or None to choose it by name.
+    sign : {"discharge", "charge"}, optional
+        What a positive current in the file means; default the format's convention.
+    units : dict, optional
+        Signal -> unit (``"mA"``, ``"min"``...), overriding what the column name says.
+    """
+    from socbounds.signals.plausibility import check_record
+
+    if sign is not None:
+        sign_factor(sign)
+    units = dict(units or {})
+    for key in units:
+        if key not in SIGNALS:
+            raise InputError(f"units: unknown signal {key!r} (one of {', '.join(SIGNALS)})")
+    frame = read_csv(path)
+    names = [str(c) for c in frame.columns]
+    fmt = detect_format(names, path)
+    chosen: dict[str, str] = {}
+    for signal, column in columns.items():
+        if column is not None and column not in names:
+            raise InputError(f"{path}: has no column {column!r} (columns: {names})")
+        chosen[signal] = column or choose_column(names, signal, path)
+    signals: dict[str, np.ndarray] = {}
+    stated: dict[str, str | None] = {}
+    start = None
+    for signal, column in chosen.items():
+        unit = _unit(column, signal, units.get(signal))
+        stated[signal] = unit
+        if signal == "time":
+            axis = time_axis(frame[column], column, unit, path)
+            signals["time"], start = axis.seconds, axis.start_time
+            if axis.kind in ("unix s", "unix ms", "date-time"):
+                notice(f"{path}: column {column!r} holds absolute times ({axis.kind}); "
+                       "read as seconds since the first sample")
+            continue
+        values = numeric_column(frame, column, path)
+        scale = 1.0 if unit is None else unit_factor(unit, signal, f"{path}: column {column!r}")
+        signals[signal] = scale * values
+    used = "discharge"
+    if "current" in signals:
+        used = _signed(signals, frame, fmt, sign, path)
+    check_record(signals.get("time", np.zeros(0)), signals.get("current", np.zeros(0)),
+                 signals.get("voltage"), chosen, stated, str(path))
+    return Record(signals, chosen, start, fmt.name, used, frame)
+
+
+def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: object, sign: str | None,
+            path: str | Path) -> str:
+    from socbounds.signals.cyclers import Format
+
+    assert isinstance(fmt, Format)
+    if fmt.state_column is not None:
+        direction = state_direction(frame[fmt.state_column], signals["current"], path)
+        if direction is not None:
+            signals["current"] = direction * signals["current"]
+            notice(f"{path}: read as a Maccor export: the current's direction is taken from "
+                   f"its state column {fmt.state_column!r} (D discharge, C charge)")
+            return "state column"
+    if sign is None:
+        sign = fmt.sign or "charge"
+        if sign != "discharge":
+            notice(f"{path}: read as {fmt.name} (current positive on charge): converted to "
+                   "positive on discharge; pass --sign / sign= to state otherwise")
+    signals["current"] = sign_factor(sign) * signals["current"]
+    return sign
+
+
+def read_signals(
+    path: str | Path, columns: dict[str, str | None], sign: str | None = "discharge",
+    units: dict[str, str | None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Numeric signals from a table, the current signed positive on discharge.
+
+    The signals of :func:`read_record` (see it for the rules).
+    """
+    return read_record(path, columns, sign=sign, units=units).signals
+
+
+def read_extras(frame: pd.DataFrame, path: str | Path,
+                columns: dict[str, str]) -> dict[str, np.ndarray | None]:
+    """Optional numeric columns of a table (``None`` where the column is absent)."""
+    return {key: numeric_column(frame, col, path) if col in frame.columns else None
+            for key, col in columns.items()}

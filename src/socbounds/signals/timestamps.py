@@ -1,0 +1,135 @@
+"""A time column as elapsed seconds: numbers, Unix times, ISO timestamps, ``h:mm:ss`` text.
+
+- Numbers in a unit (``Time [min]``) are scaled to seconds and kept as they are
+  (a record may start at any time).
+- Unix times are recognised by their size, whatever the column is called: seconds
+  between 2000 and 2100 (``9.5e8`` to ``4.1e9``; no test lasts 30 years), or
+  milliseconds in the same span. They become seconds since the first sample, and
+  the first sample's time is the record's wall-clock start.
+  Milliseconds under a column that says seconds (``Time [s]`` holding ``1.7e12``)
+  are an error that names the fix (``--time-unit ms``), not a guess.
+- Text: ``h:mm:ss[.fff]`` durations (Neware's ``Total Time``; hours may exceed 24,
+  a day prefix ``1-02:03:04`` or ``1 day, 02:03:04`` is read), else date-times
+  (ISO 8601, ``2024-01-02 03:04:05``, with or without a zone; read as UTC when
+  they carry none), converted to seconds since the first sample.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from socbounds.errors import InputError
+from socbounds.signals.units import CLOCK, unit_factor
+
+#: Unix seconds of 2000-01-01 and 2100-01-01: the span read as absolute times
+UNIX_SPAN = (946684800.0, 4102444800.0)
+_DURATION = re.compile(
+    r"^\s*(?:(?P<days>\d+)\s*(?:-|\s+days?,?\s*|d\s*))?(?P<h>\d+):(?P<m>\d{1,2}):(?P<s>\d{1,2}"
+    r"(?:[.,]\d*)?)\s*$")
+
+
+@dataclass(frozen=True)
+class TimeAxis:
+    """Elapsed seconds of each sample, and what they were read from.
+
+    Attributes
+    ----------
+    seconds : ndarray
+        Sample times [s].
+    start_time : float or None
+        Wall-clock time of the first sample (POSIX seconds), when the column held
+        absolute times.
+    kind : str
+        ``"elapsed"``, ``"unix s"``, ``"unix ms"``, ``"h:mm:ss"`` or ``"date-time"``.
+    """
+
+    seconds: np.ndarray
+    start_time: float | None
+    kind: str
+
+
+def _in_span(value: float, scale: float) -> bool:
+    return UNIX_SPAN[0] <= value * scale <= UNIX_SPAN[1]
+
+
+def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path) -> TimeAxis:
+    """Read a time column (see the module notes); every failure is an :class:`InputError`.
+
+    Parameters
+    ----------
+    values : pandas.Series
+        The column as read.
+    column : str
+        Its name, for messages.
+    unit : str or None
+        The unit stated by the name or an option (None: seconds, or a Unix time).
+    path : str or Path
+        The file, for messages.
+    """
+    where = f"{path}: column {column!r}"
+    if values.dtype == object or pd.api.types.is_string_dtype(values.dtype):
+        text = values.astype(str).str.strip()
+        numbers = pd.to_numeric(text.str.replace(",", ".", regex=False), errors="coerce")
+        if not numbers.isna().all():
+            values = numbers if not numbers.isna().any() else values
+        if values.dtype == object or pd.api.types.is_string_dtype(values.dtype):
+            return _text_axis(text, where)
+    numeric = pd.to_numeric(values, errors="coerce").to_numpy(dtype=float)
+    _first_bad(numeric, values, where)
+    if unit == CLOCK:
+        raise InputError(f"{where} states h:mm:ss but holds numbers; give its unit with "
+                         "--time-unit")
+    first = float(numeric[0])
+    if unit in (None, "s", "sec", "secs", "second", "seconds") and _in_span(first, 1.0):
+        return TimeAxis(numeric - first, first, "unix s")
+    if unit is None and _in_span(first, 1e-3):
+        return TimeAxis((numeric - first) * 1e-3, first * 1e-3, "unix ms")
+    if unit is not None and unit_factor(unit, "time", where) == 1.0 and _in_span(first, 1e-3):
+        raise InputError(
+            f"{where} says seconds but starts at {first:.6g}, a Unix time in milliseconds "
+            "(seconds would be after the year 2100): state the unit, --time-unit ms "
+            "(or name the column 'Time [ms]')"
+        )
+    scale = 1.0 if unit is None else unit_factor(unit, "time", where)
+    if unit is not None and scale == 1e-3 and _in_span(first, 1e-3):
+        return TimeAxis((numeric - first) * 1e-3, first * 1e-3, "unix ms")
+    return TimeAxis(numeric * scale, None, "elapsed")
+
+
+def _first_bad(numeric: np.ndarray, values: pd.Series, where: str) -> None:
+    bad = np.flatnonzero(~np.isfinite(numeric))
+    if bad.size:
+        k = int(bad[0])
+        raise InputError(f"{where} is not a number at sample {k} ({values.iloc[k]!r})")
+
+
+def _text_axis(text: pd.Series, where: str) -> TimeAxis:
+    durations = text.str.extract(_DURATION)
+    if not durations["h"].isna().any():
+        days = pd.to_numeric(durations["days"], errors="coerce").fillna(0.0)
+        seconds = (days * 86400.0 + durations["h"].astype(float) * 3600.0
+                   + durations["m"].astype(float) * 60.0
+                   + durations["s"].str.replace(",", ".", regex=False).astype(float))
+        return TimeAxis(seconds.to_numpy(dtype=float), None, "h:mm:ss")
+    try:
+        moments = pd.to_datetime(text, format="ISO8601", utc=True)
+    except (ValueError, TypeError):
+        try:
+            moments = pd.to_datetime(text, format="mixed", utc=True)
+        except (ValueError, TypeError, OverflowError):
+            bad = int(np.flatnonzero(pd.to_datetime(text, errors="coerce", format="mixed",
+                                                    utc=True).isna())[0]) if len(text) else 0
+            raise InputError(
+                f"{where} is neither a number, an h:mm:ss duration nor a date-time at "
+                f"sample {bad} ({text.iloc[bad]!r})"
+            ) from None
+    if moments.isna().any():
+        k = int(np.flatnonzero(moments.isna())[0])
+        raise InputError(f"{where} is not a date-time at sample {k} ({text.iloc[k]!r})")
+    elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
+    return TimeAxis(elapsed, float(moments.iloc[0].timestamp()), "date-time")

@@ -1,0 +1,442 @@
+"""The catalogue of messy telemetry: each file has its documented rule (docs/telemetry.md).
+
+Every case is a small file written into ``tmp_path`` from one clean simulated record,
+read through the public reader (``Measurement.from_file``) and the command line
+(``socbounds estimate``). A case's rule is one of:
+
+* ``same``: the same record (and the same estimate) as the clean file;
+* ``note``: the same, with a stated conversion (a ``TelemetryWarning``; ``note:`` on
+  the command line);
+* ``error``: a one-line :class:`~socbounds.errors.SocboundsError` that names the fix.
+
+None may end in a traceback, a NaN or a silently different SOC. A hypothesis test
+adds generated CSV variants (separators, decimal commas, units and their label
+forms, column order, sign conventions, extra columns, comment lines).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.io import savemat
+
+import socbounds as sb
+from socbounds.signals.notices import TelemetryWarning
+
+CELL = sb.CellParameters.perez2015()
+EPOCH = 1_714_557_600.0  # 2024-05-01 10:00:00 UTC
+
+
+def _clean() -> dict[str, np.ndarray]:
+    truth = sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6)
+    return {"t": truth.time, "i": truth.current, "v": truth.voltage}
+
+
+R = _clean()
+N = R["t"].size
+
+
+def _csv(frame: pd.DataFrame, path: Path, **kw: object) -> Path:
+    frame.to_csv(path, index=False, **kw)  # type: ignore[arg-type]
+    return path
+
+
+def _bytes(path: Path, data: bytes) -> Path:
+    path.write_bytes(data)
+    return path
+
+
+def _text(path: Path, text: str, encoding: str = "utf-8") -> Path:
+    path.write_bytes(text.encode(encoding))
+    return path
+
+
+def _table(t: object = None, i: object = None, v: object = None,
+           names: tuple[str, str, str] = ("Time [s]", "Current [A]", "Voltage [V]"),
+           **extra: object) -> pd.DataFrame:
+    data = {names[0]: R["t"] if t is None else t, names[1]: R["i"] if i is None else i,
+            names[2]: R["v"] if v is None else v}
+    data.update(extra)  # type: ignore[arg-type]
+    return pd.DataFrame(data)
+
+
+def _hms(seconds: np.ndarray) -> list[str]:
+    s = seconds.astype(int)
+    return [f"{k // 3600}:{k // 60 % 60:02d}:{k % 60:02d}" for k in s]
+
+
+def _states() -> np.ndarray:
+    return np.where(R["i"] > 0, "D", np.where(R["i"] < 0, "C", "R"))
+
+
+def _maccor(path: Path, signed: bool = False, bad_state: bool = False) -> Path:
+    states = _states()
+    amps = R["i"].copy() if signed else np.abs(R["i"])
+    if signed:
+        amps = -amps
+    if bad_state:
+        states = states.copy()
+        states[np.flatnonzero(R["i"] > 0)[0]] = "O"
+    frame = pd.DataFrame({"Rec#": np.arange(1, N + 1), "Cyc#": 0, "Step": 1,
+                          "Test Time (sec)": R["t"], "Step Time (sec)": R["t"] % 60,
+                          "Amp-hr": 0.0, "Watt-hr": 0.0, "Amps": amps, "Volts": R["v"],
+                          "State": states, "ES": 0,
+                          "DPt Time": pd.to_datetime(EPOCH + R["t"], unit="s").astype(str)})
+    return _csv(frame, path)
+
+
+def _mpt(path: Path, both: bool = False) -> Path:
+    frame = pd.DataFrame({"mode": 1, "ox/red": (R["i"] < 0).astype(int), "time/s": R["t"],
+                          "control/V/mA": -1e3 * R["i"], "Ewe/V": R["v"],
+                          "<I>/mA": -1e3 * R["i"], "(Q-Qo)/mA.h": 0.0})
+    if both:
+        frame.insert(5, "Ecell/V", R["v"])
+        frame["Ewe/V"] = R["v"] - 3.2  # a reference-electrode potential, not the cell's
+    body = frame.to_csv(sep="\t", index=False).replace(".", ",")
+    header = ["EC-Lab ASCII FILE", "Nb header lines : 6", "", "Chronopotentiometry",
+              "Run on channel : 1"]
+    return _text(path, "\n".join(header) + "\n" + body, "latin-1")
+
+
+def _mat(path: Path) -> Path:
+    savemat(path, {"meas": {"Time": R["t"], "Current": -R["i"], "Voltage": R["v"]}})
+    return path
+
+
+@dataclass(frozen=True)
+class Case:
+    """One messy file, its rule and, for errors and notes, what the message must name."""
+
+    name: str
+    write: Callable[[Path], Path]
+    rule: str
+    match: str = ""
+    options: dict[str, object] = field(default_factory=dict)
+    suffix: str = ".csv"
+
+
+def _steps_only(p: Path) -> Path:
+    return _csv(_table(t=R["t"] % 60, names=("Step Time [s]", "Current [A]", "Voltage [V]")), p)
+
+
+CASES: list[Case] = [
+    # -- separators, encodings, layout --------------------------------------------
+    Case("clean", lambda p: _csv(_table(), p), "same"),
+    Case("semicolon-decimal-comma", lambda p: _csv(_table(), p, sep=";", decimal=","), "same"),
+    Case("tab", lambda p: _csv(_table(), p, sep="\t"), "same"),
+    Case("tab-decimal-comma", lambda p: _csv(_table(), p, sep="\t", decimal=","), "same"),
+    Case("parquet", lambda p: _table().to_parquet(p) or p, "same", suffix=".parquet"),
+    Case("simulate-output-parquet",
+         lambda p: sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6).to_frame()
+         .to_parquet(p) or p, "same", suffix=".parquet"),
+    Case("simulate-output-csv",
+         lambda p: _csv(sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6).to_frame(),
+                        p), "same"),
+    Case("comment-lines", lambda p: _text(p, "# logged by rig 3\n# cell A1\n"
+                                          + _table().to_csv(index=False)), "same"),
+    Case("metadata-preamble", lambda p: _text(p, "Test name: pulse\nOperator: someone\n\n"
+                                              + _table().to_csv(index=False)), "same"),
+    Case("crlf-bom", lambda p: _text(p, "\ufeff" + _table().to_csv(index=False)
+                                     .replace("\n", "\r\n")), "same"),
+    Case("trailing-separator", lambda p: _text(p, "\n".join(
+        line + "," for line in _table().to_csv(index=False).splitlines())), "same"),
+    Case("padded-headers", lambda p: _csv(_table(names=(" Time [s] ", " Current [A]",
+                                                         "Voltage [V] ")), p), "same"),
+    Case("latin1-micro-amps", lambda p: _text(p, _table(
+        i=1e6 * R["i"], names=("Time [s]", "Current [µA]", "Voltage [V]"))
+        .to_csv(index=False), "latin-1"), "same"),
+    # -- cyclers --------------------------------------------------------------------
+    Case("maccor-rec#-state", _maccor, "note", "state column"),
+    Case("maccor-signed", lambda p: _maccor(p, signed=True), "note", "positive on charge"),
+    Case("maccor-unknown-state", lambda p: _maccor(p, bad_state=True), "error",
+         "neither charge"),
+    Case("arbin", lambda p: _csv(pd.DataFrame({
+        "Data_Point": np.arange(N), "Date_Time": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Test_Time(s)": R["t"], "Step_Time(s)": R["t"] % 60, "Step_Index": 1,
+        "Cycle_Index": 1, "Current(A)": -R["i"], "Voltage(V)": R["v"],
+        "Charge_Capacity(Ah)": 0.0, "dV/dt(V/s)": 0.0}), p), "note", "Arbin"),
+    Case("neware-hms", lambda p: _csv(pd.DataFrame({
+        "Record ID": np.arange(1, N + 1), "Realtime": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Step Type": np.where(R["i"] > 0, "CC DChg", "CC Chg"),
+        "Time": _hms(R["t"] % 60), "Total Time": _hms(R["t"]),
+        "Current(mA)": -1e3 * R["i"], "Voltage(V)": R["v"]}), p), "note", "Neware"),
+    Case("neware-unit-clock", lambda p: _csv(pd.DataFrame({
+        "Time(h:min:s.ms)": [h + ".000" for h in _hms(R["t"])],
+        "Current(mA)": 1e3 * R["i"], "Voltage(V)": R["v"]}), p), "same"),
+    Case("biologic-mpt", _mpt, "note", "BioLogic", suffix=".mpt"),
+    Case("biologic-mpt-ecell", lambda p: _mpt(p, both=True), "note", "BioLogic",
+         suffix=".mpt"),
+    Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8), "error", "galvani|mpr", suffix=".mpr"),
+    Case("excel", lambda p: _bytes(p, b"PK\x03\x04 not really"), "error",
+         "export", suffix=".xlsx"),
+    Case("bdf-labels", lambda p: _csv(pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"],
+        "Unix Time / s": EPOCH + R["t"], "Cycle Count / 1": 1}), p), "note",
+        "Battery Data Format"),
+    Case("bdf-machine", lambda p: _csv(pd.DataFrame({
+        "test_time_second": R["t"], "current_ampere": -R["i"], "voltage_volt": R["v"],
+        "unix_time_second": EPOCH + R["t"]}), p), "note", "Battery Data Format"),
+    Case("bdf-sign-stated", lambda p: _csv(pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"]}), p),
+        "same", options={"sign": "charge"}),
+    Case("bdf-sign-contradicted", lambda p: _csv(pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"]}), p),
+        "error", "--sign charge", options={"sign": "discharge"}),
+    Case("panasonic-mat", _mat, "same", options={"sign": "charge"}, suffix=".mat"),
+    Case("pybamm-headerless-3", lambda p: _csv(_table(), p, header=False), "note", "header"),
+    Case("pybamm-headerless-2", lambda p: _csv(_table()[["Time [s]", "Current [A]"]], p,
+                                               header=False), "error", "voltage"),
+    Case("headerless-4", lambda p: _csv(_table(x=0.0), p, header=False), "error",
+         "header row"),
+    # -- sign ------------------------------------------------------------------------
+    Case("positive-on-charge-unstated", lambda p: _csv(_table(i=-R["i"]), p), "error",
+         "--sign charge"),
+    Case("positive-on-charge-stated", lambda p: _csv(_table(i=-R["i"]), p), "same",
+         options={"sign": "charge"}),
+    # -- time axis -------------------------------------------------------------------
+    Case("unix-first", lambda p: _csv(pd.DataFrame({
+        "Unix Time / s": EPOCH + R["t"], "Test Time / s": R["t"], "Current [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "same"),
+    Case("unix-only", lambda p: _csv(_table(t=EPOCH + R["t"], names=(
+        "Unix Time / s", "Current [A]", "Voltage [V]")), p), "note", "absolute"),
+    Case("epoch-s-under-time-s", lambda p: _csv(_table(t=EPOCH + R["t"]), p), "note",
+         "absolute"),
+    Case("epoch-ms-labelled", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"]), names=(
+        "Time [ms]", "Current [A]", "Voltage [V]")), p), "note", "unix ms"),
+    Case("epoch-ms-under-s", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"])), p), "error",
+         "--time-unit ms"),
+    Case("epoch-ms-under-s-fixed", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"])), p),
+         "note", "unix ms", options={"units": {"time": "ms"}}),
+    Case("epoch-ms-unlabelled", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"]), names=(
+        "timestamp", "Current [A]", "Voltage [V]")), p), "note", "unix ms"),
+    Case("iso-timestamps", lambda p: _csv(_table(
+        t=pd.to_datetime(EPOCH + R["t"], unit="s").strftime("%Y-%m-%dT%H:%M:%S"),
+        names=("Timestamp", "Current [A]", "Voltage [V]")), p), "note", "date-time"),
+    Case("iso-with-zone", lambda p: _csv(_table(
+        t=[s + "+02:00" for s in pd.to_datetime(EPOCH + R["t"], unit="s")
+           .strftime("%Y-%m-%d %H:%M:%S.%f")],
+        names=("Date Time", "Current [A]", "Voltage [V]")), p), "note", "date-time"),
+    Case("step-time-first", lambda p: _csv(pd.DataFrame({
+        "Step Time [s]": R["t"] % 60, "Test Time [s]": R["t"], "Current [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "same"),
+    Case("step-time-only", _steps_only, "error", "per-step"),
+    Case("time-h-suffix", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "time_h", "current_A", "voltage_V")), p), "same"),
+    Case("time-min", lambda p: _csv(_table(t=R["t"] / 60, names=(
+        "Time (min)", "Current (A)", "Voltage (V)")), p), "same"),
+    Case("time-sec", lambda p: _csv(_table(names=("Test Time (sec)", "Amps", "Volts")), p),
+         "same"),
+    Case("time-hr", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "Test Time (Hr)", "Current (A)", "Voltage (V)")), p), "same"),
+    Case("time-ms-elapsed-under-s", lambda p: _csv(_table(t=1e3 * R["t"]), p), "error",
+         "time span"),
+    Case("time-unit-option", lambda p: _csv(_table(t=R["t"] / 60, names=(
+        "Time", "Current", "Voltage")), p), "same", options={"units": {"time": "min"}}),
+    Case("unknown-time-unit", lambda p: _csv(_table(names=(
+        "Time [fortnights]", "Current [A]", "Voltage [V]")), p), "error", "fortnights"),
+    Case("bad-unit-option", lambda p: _csv(_table(), p), "error", "furlong",
+         options={"units": {"current": "furlong"}}),
+    # -- current and voltage units ---------------------------------------------------
+    Case("current-ua", lambda p: _csv(_table(i=1e6 * R["i"], names=(
+        "Time [s]", "Current [uA]", "Voltage [V]")), p), "same"),
+    Case("current-ma-slash", lambda p: _csv(_table(i=1e3 * R["i"], names=(
+        "time/s", "I/mA", "Ewe/V")), p), "same", options={"sign": "discharge"}),
+    Case("current-ma-unlabelled", lambda p: _csv(_table(i=1e3 * R["i"], names=(
+        "time", "current", "voltage")), p), "error", "mA"),
+    Case("current-ma-option", lambda p: _csv(_table(i=1e3 * R["i"], names=(
+        "time", "current", "voltage")), p), "same", options={"units": {"current": "mA"}}),
+    Case("voltage-mv-under-v", lambda p: _csv(_table(v=1e3 * R["v"]), p), "error",
+         "--voltage-unit mV"),
+    Case("voltage-mv-unlabelled", lambda p: _csv(_table(v=1e3 * R["v"], names=(
+        "t", "I", "V")), p), "error", "millivolts"),
+    Case("voltage-mv-labelled", lambda p: _csv(_table(v=1e3 * R["v"], names=(
+        "Time [s]", "Current [A]", "Voltage [mV]")), p), "same"),
+    Case("voltage-v-under-mv", lambda p: _csv(_table(names=(
+        "Time [s]", "Current [A]", "Voltage [mV]")), p), "error", "--voltage-unit V"),
+    # -- column choice ---------------------------------------------------------------
+    Case("voltage-limit-beside-cell-voltage", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current [A]": R["i"], "Charge voltage limit [V]": 3.6,
+        "Cell voltage [V]": R["v"]}), p), "error", "--voltage-column"),
+    Case("voltage-column-picked", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current [A]": R["i"], "Charge voltage limit [V]": 3.6,
+        "Cell voltage [V]": R["v"]}), p), "same",
+        options={"voltage_column": "Cell voltage [V]"}),
+    Case("two-currents", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current limit [A]": 10.0, "Current setpoint [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "error", "--current-column"),
+    Case("no-voltage-column", lambda p: _csv(_table()[["Time [s]", "Current [A]"]], p),
+         "error", "--voltage-column"),
+    Case("column-option-missing", lambda p: _csv(_table(), p), "error", "has no column",
+         options={"current_column": "Amps"}),
+    # -- broken files ---------------------------------------------------------------
+    Case("empty", lambda p: _text(p, ""), "error", "cannot read"),
+    Case("header-only", lambda p: _text(p, "Time [s],Current [A],Voltage [V]\n"), "error",
+         "no data rows"),
+    Case("binary", lambda p: _bytes(p, b"\xff\xfe\x00\x81\x00garbage" * 20),
+         "error", "cannot read"),
+    Case("text-in-current", lambda p: _csv(_table(i=np.where(np.arange(N) == 7, "two",
+                                                             R["i"].astype(str))), p),
+         "error", "sample 7"),
+    Case("nan-voltage", lambda p: _csv(_table(v=np.where(np.arange(N) == 9, np.nan, R["v"])),
+                                       p), "error", "sample 9"),
+    Case("repeated-time", lambda p: _csv(_table(t=np.where(np.arange(N) == 5, 4.0, R["t"])),
+                                         p), "error", "not increasing"),
+    Case("missing-file", lambda p: p.parent / "nothere.csv", "error", "no such file"),
+]
+
+
+def _reader_options(case: Case) -> dict[str, object]:
+    return dict(case.options)
+
+
+def _cli_args(case: Case) -> list[str]:
+    args: list[str] = []
+    for key, value in case.options.items():
+        if key == "units":
+            assert isinstance(value, dict)
+            for signal, unit in value.items():
+                args += [f"--{signal}-unit", str(unit)]
+        else:
+            args += ["--" + key.replace("_", "-"), str(value)]
+    return args
+
+
+def _assert_same(meas: sb.Measurement) -> None:
+    assert len(meas) == N
+    np.testing.assert_allclose(meas.time - meas.time[0], R["t"] - R["t"][0], rtol=1e-9,
+                               atol=1e-6)
+    np.testing.assert_allclose(meas.current, R["i"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(meas.voltage, R["v"], rtol=1e-9, atol=1e-12)
+
+
+def _one_line(message: str) -> None:
+    assert message and "\n" not in message and "nan" not in message.lower().split()
+
+
+def test_the_catalogue_is_large_and_named_uniquely() -> None:
+    assert len(CASES) >= 45
+    assert len({c.name for c in CASES}) == len(CASES)
+    assert {c.rule for c in CASES} == {"same", "note", "error"}
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+def test_reader_follows_the_rule(case: Case, tmp_path: Path) -> None:
+    path = case.write(tmp_path / f"{case.name}{case.suffix}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if case.rule == "error":
+            with pytest.raises(sb.SocboundsError) as info:
+                sb.Measurement.from_file(path, cell=CELL, **_reader_options(case))  # type: ignore[arg-type]
+            _one_line(str(info.value))
+            assert pd.Series([str(info.value)]).str.contains(case.match).all(), str(info.value)
+            return
+        meas = sb.Measurement.from_file(path, cell=CELL, **_reader_options(case))  # type: ignore[arg-type]
+    _assert_same(meas)
+    notes = [str(w.message) for w in caught if issubclass(w.category, TelemetryWarning)]
+    if case.rule == "note":
+        assert any(pd.Series(notes).str.contains(case.match)), notes
+    else:
+        assert not notes, notes
+
+
+@pytest.fixture(scope="module")
+def clean_estimate(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
+    folder = tmp_path_factory.mktemp("clean")
+    return _cli(_csv(_table(), folder / "clean.csv"), folder / "out.csv", [])[1]
+
+
+def _cli(path: Path, out: Path, args: list[str]) -> tuple[object, pd.DataFrame | None]:
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(out), *args])
+    frame = pd.read_csv(out) if result.exit_code == 0 else None
+    return result, frame
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+def test_cli_follows_the_rule(case: Case, tmp_path: Path, clean_estimate: pd.DataFrame) -> None:
+    path = case.write(tmp_path / f"{case.name}{case.suffix}")
+    result, frame = _cli(path, tmp_path / "out.csv", _cli_args(case))
+    output = getattr(result, "output", "")
+    if case.rule == "error":
+        exc = getattr(result, "exception", None)
+        assert isinstance(exc, sb.SocboundsError), (exc, output)
+        _one_line(str(exc))
+        assert pd.Series([str(exc)]).str.contains(case.match).all(), str(exc)
+        return
+    assert getattr(result, "exit_code", 1) == 0, (getattr(result, "exception", None), output)
+    assert frame is not None
+    soc = frame["Paper SOC"].to_numpy()
+    assert np.isfinite(soc).all()
+    np.testing.assert_allclose(soc, clean_estimate["Paper SOC"].to_numpy(), rtol=0, atol=1e-9)
+    assert ("note:" in output) == (case.rule == "note"), output
+
+
+# -- generated variants -----------------------------------------------------------------
+
+_TIME_UNITS = {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0, "sec": 1.0, "hr": 3600.0}
+_CURRENT_UNITS = {"A": 1.0, "mA": 1e-3, "uA": 1e-6}
+_VOLTAGE_UNITS = {"V": 1.0, "mV": 1e-3}
+_LABELS = ("{} [{}]", "{} ({})", "{} / {}", "{}_{}")
+
+
+@st.composite
+def _variants(draw: st.DrawFn) -> dict[str, object]:
+    return {
+        "sep": draw(st.sampled_from([",", ";", "\t"])),
+        "comma": draw(st.booleans()),
+        "t_unit": draw(st.sampled_from(sorted(_TIME_UNITS))),
+        "i_unit": draw(st.sampled_from(sorted(_CURRENT_UNITS))),
+        "v_unit": draw(st.sampled_from(sorted(_VOLTAGE_UNITS))),
+        "label": draw(st.sampled_from(_LABELS)),
+        "names": draw(st.sampled_from([("Time", "Current", "Voltage"),
+                                       ("Test Time", "Current", "Voltage"),
+                                       ("time", "I", "V")])),
+        "order": draw(st.permutations([0, 1, 2])),
+        "charge": draw(st.booleans()),
+        "extras": draw(st.lists(st.sampled_from(["Step Time [s]", "Temperature [degC]",
+                                                 "Unix Time / s", "Cycle"]), unique=True)),
+        "comments": draw(st.integers(0, 2)),
+        "offset": draw(st.sampled_from([0.0, 1234.5])),
+    }
+
+
+@pytest.mark.slow
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(variant=_variants())
+def test_generated_csv_variants_read_as_the_clean_file(variant: dict, tmp_path: Path) -> None:
+    names = variant["names"]
+    label = variant["label"]
+    signals = [
+        (label.format(names[0], variant["t_unit"]),
+         (R["t"] + variant["offset"]) / _TIME_UNITS[variant["t_unit"]]),
+        (label.format(names[1], variant["i_unit"]),
+         (-1.0 if variant["charge"] else 1.0) * R["i"] / _CURRENT_UNITS[variant["i_unit"]]),
+        (label.format(names[2], variant["v_unit"]), R["v"] / _VOLTAGE_UNITS[variant["v_unit"]]),
+    ]
+    frame = pd.DataFrame({signals[k][0]: signals[k][1] for k in variant["order"]})
+    for extra in variant["extras"]:
+        frame[extra] = {"Step Time [s]": R["t"] % 60, "Temperature [degC]": 25.0,
+                        "Unix Time / s": EPOCH + R["t"], "Cycle": 1}[extra]
+    comma = variant["comma"] and variant["sep"] != ","
+    text = frame.to_csv(sep=variant["sep"], index=False, decimal="," if comma else ".")
+    path = _text(tmp_path / "variant.csv", "# generated\n" * variant["comments"] + text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TelemetryWarning)
+        meas = sb.Measurement.from_file(path, sign="charge" if variant["charge"] else None,
+                                        cell=CELL)
+    np.testing.assert_allclose(meas.time, R["t"] + variant["offset"], rtol=1e-12, atol=1e-6)
+    np.testing.assert_allclose(meas.current, R["i"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(meas.voltage, R["v"], rtol=1e-9, atol=1e-12)
