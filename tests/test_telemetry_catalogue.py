@@ -327,7 +327,16 @@ def test_the_catalogue_is_large_and_named_uniquely() -> None:
     assert {c.rule for c in CASES} == {"same", "note", "error"}
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+#: one case per class runs in the fast lane; the whole catalogue in the slow one
+FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "neware-hms",
+        "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
+        "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
+        "iso-timestamps"}
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=() if c.name in FAST else pytest.mark.slow) for c in CASES
+], ids=lambda c: c.name)
 def test_reader_follows_the_rule(case: Case, tmp_path: Path) -> None:
     path = case.write(tmp_path / f"{case.name}{case.suffix}")
     with warnings.catch_warnings(record=True) as caught:

@@ -1,0 +1,154 @@
+"""PyBaMM's objects in: BPX files, ``pybamm.Solution`` and ``pybamm.Experiment`` round trips."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import socbounds as sb
+
+pybamm = pytest.importorskip("pybamm")
+pytestmark = [pytest.mark.slow, pytest.mark.pybamm]
+
+CELL = sb.CellParameters.perez2015()
+
+
+def _bpx_file(path: Path, cell: sb.CellParameters = CELL) -> Path:
+    """A BPX (v0.4, DFN) file holding ``cell``'s geometry, transport and tabulated OCPs."""
+    x = np.linspace(0.0, 1.0, 41)
+
+    def table(ocp: sb.OCP) -> dict[str, list[float]]:
+        return {"x": x.tolist(), "y": [float(u) for u in ocp(x)]}
+
+    def electrode(thickness: float, radius: float, diffusivity: float, ocp: sb.OCP,
+                  eps: float, c_max: float, window: tuple[float, float]) -> dict:
+        return {"Particle radius [m]": radius, "Thickness [m]": thickness,
+                "Diffusivity [m2.s-1]": diffusivity, "OCP [V]": table(ocp),
+                "Entropic change coefficient [V.K-1]": 0.0,
+                "Surface area per unit volume [m-1]": 3.0 * eps / radius,
+                "Reaction rate constant [mol.m-2.s-1]": 1e-6,
+                "Minimum stoichiometry": window[0], "Maximum stoichiometry": window[1],
+                "Maximum concentration [mol.m-3]": c_max, "Porosity": 0.3,
+                "Transport efficiency": 0.16, "Conductivity [S.m-1]": 100.0}
+
+    data = {
+        "Header": {"BPX": 0.4, "Title": "socbounds test cell", "Model": "DFN"},
+        "Parameterisation": {
+            "Cell": {"Ambient temperature [K]": cell.T, "Initial temperature [K]": cell.T,
+                     "Reference temperature [K]": cell.T,
+                     "Lower voltage cut-off [V]": cell.V_min,
+                     "Upper voltage cut-off [V]": cell.V_max,
+                     "Nominal cell capacity [A.h]": cell.Q_nom,
+                     "Specific heat capacity [J.K-1.kg-1]": 900.0,
+                     "Thermal conductivity [W.m-1.K-1]": 2.0, "Density [kg.m-3]": 2000.0,
+                     "Electrode area [m2]": cell.A,
+                     "Number of electrode pairs connected in parallel to make a cell": 1,
+                     "External surface area [m2]": 0.01, "Volume [m3]": 1e-4},
+            "Electrolyte": {"Initial concentration [mol.m-3]": cell.c_e,
+                            "Cation transference number": 0.36, "Conductivity [S.m-1]": 1.0,
+                            "Diffusivity [m2.s-1]": 3e-10,
+                            "Conductivity activation energy [J.mol-1]": 0.0,
+                            "Diffusivity activation energy [J.mol-1]": 0.0},
+            "Negative electrode": electrode(cell.L_n, cell.R_n, cell.D_n, cell.ocp_n,
+                                            cell.eps_s_n, cell.c_max_n, (0.01, 0.8)),
+            "Separator": {"Thickness [m]": cell.L_sep, "Porosity": 0.5,
+                          "Transport efficiency": 0.35},
+            "Positive electrode": electrode(cell.L_p, cell.R_p, cell.D_p, cell.ocp_p,
+                                            cell.eps_s_p, cell.c_max_p, (0.1, 0.9)),
+        },
+    }
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_bpx_file_becomes_the_cell_it_describes(tmp_path: Path) -> None:
+    cell = sb.CellParameters.from_bpx(_bpx_file(tmp_path / "cell.json"))
+    for attr in ("L_n", "L_sep", "L_p", "R_n", "R_p", "D_n", "D_p", "c_max_n", "c_max_p",
+                 "c_e", "A", "T", "Q_nom", "V_min", "V_max", "eps_s_n", "eps_s_p"):
+        assert getattr(cell, attr) == pytest.approx(getattr(CELL, attr), rel=1e-12), attr
+    assert cell.alpha == 0.5 and cell.name == "cell"
+    x = np.linspace(0.05, 0.95, 19)
+    for mine, theirs in ((cell.ocp_n, CELL.ocp_n), (cell.ocp_p, CELL.ocp_p)):
+        np.testing.assert_allclose(mine(x), theirs(x), atol=2e-3)  # a 41-point table
+    # and it estimates
+    meas = sb.simulate(cell, sb.Profile.pulse(duration=180.0), 0.5).measure()
+    assert np.isfinite(sb.estimate(cell, meas, soc0=0.4).soc).all()
+
+
+def test_cli_takes_a_bpx_file_as_the_cell(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    bpx = _bpx_file(tmp_path / "cell.json")
+    truth = tmp_path / "truth.csv"
+    runner = CliRunner()
+    first = runner.invoke(app, ["simulate", "--cell", str(bpx), "--out", str(truth)])
+    assert first.exit_code == 0, first.output
+    result = runner.invoke(app, ["estimate", str(truth), "--cell", str(bpx), "--out",
+                                 str(tmp_path / "est.csv")])
+    assert result.exit_code == 0, (result.exception, result.output)
+    assert "final paper SOC" in result.output
+
+
+def test_bad_bpx_file_is_one_line_error(tmp_path: Path) -> None:
+    path = tmp_path / "bad.json"
+    data = json.loads(_bpx_file(tmp_path / "good.json").read_text())
+    del data["Parameterisation"]["Negative electrode"]["Thickness [m]"]
+    path.write_text(json.dumps(data))
+    with pytest.raises(sb.ParameterError) as info:
+        sb.CellParameters.from_bpx(path)
+    assert "BPX" in str(info.value) and "\n" not in str(info.value)
+
+
+def _solve(experiment: object) -> object:
+    from socbounds.interop.pybamm import parameter_values
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = pybamm.Simulation(pybamm.lithium_ion.SPM(),
+                                parameter_values=parameter_values(CELL, soc0=0.6),
+                                experiment=experiment)
+        return sim.solve()
+
+
+def test_experiment_and_solution_round_trip() -> None:
+    experiment = pybamm.Experiment(
+        ["Discharge at 2 A for 2 minutes", "Rest for 1 minute", "Charge at C/2 for 1 minute",
+         "Rest for 30 seconds"], period="5 seconds")
+    profile = sb.Profile.from_experiment(experiment, capacity=CELL.Q_nom)
+    solution = _solve(experiment)
+    meas = sb.Measurement.from_pybamm(solution)
+    np.testing.assert_allclose(meas.time, profile.time, atol=1e-6)
+    np.testing.assert_allclose(meas.current, profile.current, atol=1e-9)
+    assert profile.charge_throughput() == pytest.approx(
+        (2.0 * 120 - 0.5 * CELL.Q_nom * 60) / 3600, rel=1e-12)
+    assert meas.temperature is not None and (meas.temperature > 0).all()
+    # socbounds' plant on the same profile sees the voltage PyBaMM's SPM does
+    ours = sb.simulate(CELL, profile, 0.6)
+    assert np.max(np.abs(ours.voltage - meas.voltage)) < 0.02
+    est = sb.estimate(CELL, meas, soc0=0.5)
+    assert np.isfinite(est.soc).all()
+
+
+@pytest.mark.parametrize(("step", "fragment"), [
+    ("Hold at 3.5 V for 10 minutes", "voltage control"),
+    ("Discharge at 2 W for 1 minute", "power control"),
+    ("Discharge at 1 A until 2.5 V", "ends on a condition"),
+    ("Discharge at 1C for 1 minute", "capacity"),
+])
+def test_steps_a_profile_cannot_represent_are_named(step: str, fragment: str) -> None:
+    with pytest.raises(sb.InputError) as info:
+        sb.Profile.from_experiment(pybamm.Experiment([step]))
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_not_pybamm_objects() -> None:
+    with pytest.raises(sb.InputError, match="pybamm.Experiment"):
+        sb.Profile.from_experiment(["Rest for 1 minute"])
+    with pytest.raises(sb.InputError, match="pybamm.Solution"):
+        sb.Measurement.from_pybamm({"Time [s]": 1})
