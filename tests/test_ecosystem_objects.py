@@ -148,7 +148,7 @@ def test_steps_a_profile_cannot_represent_are_named(step: str, fragment: str) ->
 
 
 def test_not_pybamm_objects() -> None:
-    with pytest.raises(sb.InputError, match="pybamm.Experiment"):
+    with pytest.raises(sb.InputError, match=r"pybamm\.Experiment"):
         sb.Profile.from_experiment(["Rest for 1 minute"])
-    with pytest.raises(sb.InputError, match="pybamm.Solution"):
+    with pytest.raises(sb.InputError, match=r"pybamm\.Solution"):
         sb.Measurement.from_pybamm({"Time [s]": 1})

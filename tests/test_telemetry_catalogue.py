@@ -174,7 +174,8 @@ CASES: list[Case] = [
     Case("biologic-mpt", _mpt, "note", "BioLogic", suffix=".mpt"),
     Case("biologic-mpt-ecell", lambda p: _mpt(p, both=True), "note", "BioLogic",
          suffix=".mpt"),
-    Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8), "error", "galvani|mpr", suffix=".mpr"),
+    Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8),
+         "error", "galvani|mpr", suffix=".mpr"),
     Case("excel", lambda p: _bytes(p, b"PK\x03\x04 not really"), "error",
          "export", suffix=".xlsx"),
     Case("bdf-labels", lambda p: _csv(pd.DataFrame({

@@ -210,7 +210,7 @@ class Measurement:
         is kept: it ends the step before, whose current flowed over the interval up
         to it. The cell temperature is kept when the solution has it.
         """
-        from socbounds.interop.solution import measurement_arrays
+        from socbounds.signals.solution import measurement_arrays
 
         arrays = measurement_arrays(solution)
         return cls(arrays["time"], arrays["current"], arrays["voltage"], name or "pybamm",

@@ -282,7 +282,7 @@ class Profile:
             A step a profile cannot represent (voltage or power control, a
             termination such as ``until 3 V``, no duration), named.
         """
-        from socbounds.interop.experiment import experiment_arrays
+        from socbounds.signals.experiment import experiment_arrays
 
         time, current = experiment_arrays(experiment, dt=dt, capacity=capacity)
         return cls(time, current, name or "experiment")

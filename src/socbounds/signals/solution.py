@@ -1,4 +1,5 @@
-"""A ``pybamm.Solution`` as socbounds signals (for :meth:`Measurement.from_pybamm`)."""
+"""A ``pybamm.Solution`` as socbounds signals (for :meth:`Measurement.from_pybamm`; read by
+duck typing: this module does not import PyBaMM)."""
 
 from __future__ import annotations
 
