@@ -450,3 +450,28 @@ def test_generated_csv_variants_read_as_the_clean_file(variant: dict, tmp_path: 
     np.testing.assert_allclose(meas.time, R["t"] + variant["offset"], rtol=1e-12, atol=1e-6)
     np.testing.assert_allclose(meas.current, R["i"], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(meas.voltage, R["v"], rtol=1e-9, atol=1e-12)
+
+
+# -- profiles (``socbounds simulate --profile FILE``) -------------------------------------
+
+
+def test_pybamm_drive_cycle_without_header_is_a_profile(tmp_path: Path) -> None:
+    path = _csv(_table()[["Time [s]", "Current [A]"]], tmp_path / "US06.csv", header=False)
+    with pytest.warns(TelemetryWarning, match="PyBaMM"):
+        profile = sb.Profile.from_csv(path)
+    np.testing.assert_array_equal(profile.time, R["t"])
+    np.testing.assert_allclose(profile.current, R["i"], rtol=1e-15)
+
+
+def test_simulate_states_a_converted_profile(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    bdf = _csv(pd.DataFrame({"Test Time / s": R["t"], "Current / A": -R["i"],
+                             "Voltage / V": R["v"]}), tmp_path / "bdf.csv")
+    out = tmp_path / "truth.csv"
+    result = CliRunner().invoke(app, ["simulate", "--profile", str(bdf), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "note:" in result.output and "positive on charge" in result.output
+    np.testing.assert_allclose(pd.read_csv(out)["Current [A]"], R["i"], rtol=1e-12)

@@ -7,6 +7,8 @@ exit code 2, never a traceback.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -67,16 +69,16 @@ def _cell(name: str) -> CellParameters:
     return CellParameters.from_name(name)
 
 
-def _read_telemetry(path: Path, **options: object) -> object:
-    """``Measurement.from_file`` with its notes (stated conversions) printed as ``note:``."""
+@contextmanager
+def _notes() -> Iterator[None]:
+    """Print the readers' stated conversions (``TelemetryWarning``) as ``note: ...`` lines."""
     import warnings
 
-    from socbounds.signals.measurement import Measurement
     from socbounds.signals.notices import TelemetryWarning
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TelemetryWarning)
-        meas = Measurement.from_file(path, **options)  # type: ignore[arg-type]
+        yield
     for warning in caught:
         if issubclass(warning.category, TelemetryWarning):
             console.print(f"note: {escape(str(warning.message))}", highlight=False,
@@ -84,7 +86,6 @@ def _read_telemetry(path: Path, **options: object) -> object:
         else:
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)
-    return meas
 
 
 def _cell_uncertainty(name: str) -> object | None:
@@ -121,8 +122,9 @@ def simulate(
     rest: Annotated[float, typer.Option(help="trailing rest [s]")] = 0.0,
     net_fraction: Annotated[float | None, typer.Option(
         help="rescale so the profile removes this fraction of capacity net (authors: 0.4)")] = None,
-    sign: Annotated[Sign, typer.Option(help="what a positive current in FILE means")] =
-    Sign.discharge,
+    sign: Annotated[Sign | None, typer.Option(
+        help="what a positive current in a profile file means (default: the format's "
+             "convention, else discharge)")] = None,
     noise: Annotated[float, typer.Option(help="std of voltage noise [V] for the "
                                               "'Measured voltage [V]' column")] = 0.0,
     seed: Annotated[int, typer.Option(help="noise seed")] = defaults.SEED,
@@ -138,8 +140,10 @@ def simulate(
     if not noise >= 0:
         raise SocboundsError(f"--noise must be a non-negative number of volts, got {noise}")
     params = _cell(cell)
-    prof = profile_from_spec(profile, params, repeats=repeats, sign=sign.value, rest=rest,
-                             net_fraction=net_fraction)
+    with _notes():
+        prof = profile_from_spec(profile, params, repeats=repeats, rest=rest,
+                                 sign=None if sign is None else sign.value,
+                                 net_fraction=net_fraction)
     result = run(params, prof, soc0, n_radial=n_radial, stop_at_cutoff=stop_at_cutoff)
     frame = result.to_frame()
     if noise > 0:
@@ -214,11 +218,11 @@ def estimate(
 
     params = _cell(cell)
     units = {"time": time_unit, "current": current_unit, "voltage": voltage_unit}
-    meas = _read_telemetry(telemetry, sign=None if sign is None else sign.value,
-                           time_column=time_column, current_column=current_column,
-                           voltage_column=voltage_column, cell=params,
-                           units={k: v for k, v in units.items() if v is not None})
-    assert isinstance(meas, Measurement)
+    with _notes():
+        meas = Measurement.from_file(telemetry, sign=None if sign is None else sign.value,
+                                     time_column=time_column, current_column=current_column,
+                                     voltage_column=voltage_column, cell=params,
+                                     units={k: v for k, v in units.items() if v is not None})
     if cell_soc0 is not None:
         if not 0.0 < cell_soc0 < 1.0:
             raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")

@@ -151,14 +151,15 @@ def profile_from_spec(
     cell: CellParameters,
     *,
     repeats: int = 1,
-    sign: str = "discharge",
+    sign: str | None = None,
     rest: float = 0.0,
     net_fraction: float | None = None,
 ) -> Profile:
     """The profile a user names: ``pulse``, a shipped drive cycle, or a file.
 
     A CSV with a speed column is driven through the vehicle model; any other file is
-    read as a current profile (``sign`` says what a positive current in it means).
+    read as a current profile (``sign`` says what a positive current in it means;
+    default the format's convention, else discharge).
     Repeats, the rescaling to a net fraction of the cell's capacity and the trailing
     rest apply to every kind.
     """

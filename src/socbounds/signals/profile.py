@@ -237,10 +237,10 @@ class Profile:
         path: str | Path,
         time_column: str | None = None,
         current_column: str | None = None,
-        sign: str = "discharge",
+        sign: str | None = None,
         name: str | None = None,
     ) -> Profile:
-        """Load a current profile from a CSV file.
+        """Load a current profile from a table (CSV, TSV, Parquet, cycler exports).
 
         Parameters
         ----------
@@ -249,9 +249,17 @@ class Profile:
         time_column, current_column : str, optional
             Column names; by default the first column whose name starts with ``t``
             or contains ``time``, and the first containing ``I_`` or ``current``.
-        sign : {"discharge", "charge"}
-            What a positive current in the file means. Cycler logs are often
-            positive on charge: pass ``sign="charge"`` for those.
+        sign : {"discharge", "charge"}, optional
+            What a positive current in the file means. Default: the format's
+            convention, stated in a warning (the Battery Data Format, Arbin, Neware,
+            BioLogic are positive on charge), else discharge. Other cycler logs are
+            often positive on charge: pass ``sign="charge"`` for those.
+
+        Notes
+        -----
+        The import rules are those of :func:`socbounds.signals.reader.read_record`
+        (``docs/telemetry.md``); a header-less two-column file (PyBaMM's drive
+        cycles) is time and current.
         """
         signals = read_signals(path, {"time": time_column, "current": current_column}, sign)
         return cls(signals["time"], signals["current"], name or Path(path).stem)

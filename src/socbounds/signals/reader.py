@@ -154,7 +154,7 @@ def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: object, si
 
 
 def read_signals(
-    path: str | Path, columns: dict[str, str | None], sign: str | None = "discharge",
+    path: str | Path, columns: dict[str, str | None], sign: str | None = None,
     units: dict[str, str | None] | None = None,
 ) -> dict[str, np.ndarray]:
     """Numeric signals from a table, the current signed positive on discharge.
