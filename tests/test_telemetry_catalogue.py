@@ -277,6 +277,30 @@ CASES: list[Case] = [
          "error", "--voltage-column"),
     Case("column-option-missing", lambda p: _csv(_table(), p), "error", "has no column",
          options={"current_column": "Amps"}),
+    # -- more layouts ----------------------------------------------------------------
+    Case("units-row", lambda p: _text(p, "Time,Current,Voltage\ns,mA,V\n" + _table(
+        i=1e3 * R["i"]).to_csv(index=False, header=False)), "note", "units"),
+    Case("whitespace-aligned", lambda p: _text(p, _table(names=("t", "I", "V")).to_csv(
+        sep=" ", index=False)), "same"),
+    Case("parquet-datetime", lambda p: _table(
+        t=pd.to_datetime(EPOCH + R["t"], unit="s"), names=("Timestamp", "Current [A]",
+                                                          "Voltage [V]")).to_parquet(p) or p,
+         "note", "date-time", suffix=".parquet"),
+    Case("parquet-timedelta", lambda p: _table(t=pd.to_timedelta(R["t"], unit="s")).to_parquet(
+        p) or p, "same", suffix=".parquet"),
+    Case("maccor-day-clock", lambda p: _csv(_table(
+        t=[f"0d {h}.00" for h in _hms(R["t"])], names=("Test Time", "Current [A]",
+                                                      "Voltage [V]")), p), "same"),
+    Case("clock-text-under-s", lambda p: _csv(_table(t=_hms(R["t"])), p), "same"),
+    Case("step-time-beside-realtime", lambda p: _csv(pd.DataFrame({
+        "Record ID": np.arange(N), "Realtime": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Time": _hms(R["t"] % 60), "Current(mA)": 1e3 * R["i"],
+        "Voltage(V)": R["v"]}), p), "error", "--time-column"),
+    Case("step-time-beside-realtime-picked", lambda p: _csv(pd.DataFrame({
+        "Record ID": np.arange(N), "Realtime": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Time": _hms(R["t"] % 60), "Current(mA)": 1e3 * R["i"],
+        "Voltage(V)": R["v"]}), p), "note", "date-time",
+        options={"time_column": "Realtime", "sign": "discharge"}),
     # -- broken files ---------------------------------------------------------------
     Case("empty", lambda p: _text(p, ""), "error", "cannot read"),
     Case("header-only", lambda p: _text(p, "Time [s],Current [A],Voltage [V]\n"), "error",

@@ -91,14 +91,50 @@ def _read_text(path: Path) -> pd.DataFrame:
 
     try:
         frame = pd.read_csv(io.StringIO("\n".join(lines[skip:])), sep=sep, decimal=decimal,
-                            skipinitialspace=True)
+                            skipinitialspace=sep != WHITESPACE)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"cannot read {path} as CSV: {reason}") from None
+    units = _units_row(frame)
+    if units is not None:
+        from socbounds.signals.notices import notice
+
+        notice(f"{path}: the row under the header holds units: read into the column names")
+        frame = pd.read_csv(io.StringIO("\n".join(lines[skip:])), sep=sep, decimal=decimal,
+                            skipinitialspace=sep != WHITESPACE, skiprows=[1])
+        frame = _tidy(frame).rename(columns={c: f"{c} [{u}]" for c, u in units.items()})
+        return frame
+    return name_headerless(_tidy(frame), lines[skip:], sep, decimal, path)
+
+
+def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
+    """Names stripped; empty unnamed columns (a trailing separator) dropped."""
     frame.columns = [str(c).strip() for c in frame.columns]
-    frame = frame.loc[:, [not (c.startswith("Unnamed: ") and frame[c].isna().all())
-                          for c in frame.columns]]
-    return name_headerless(frame, lines[skip:], sep, decimal, path)
+    return frame.loc[:, [not (c.startswith("Unnamed: ") and frame[c].isna().all())
+                         for c in frame.columns]]
+
+
+def _units_row(frame: pd.DataFrame) -> dict[str, str] | None:
+    """Column -> unit when the first data row holds the units (``s``, ``A``, ``V``), else None."""
+    if len(frame) < 2:
+        return None
+    from socbounds.signals.units import UNITS
+
+    known = set().union(*UNITS.values())
+    first = {str(c).strip(): str(v).strip().strip("[]()").strip()
+             for c, v in frame.iloc[0].items() if not pd.isna(v)}
+    if not first or any(_is_number(u) for u in first.values()):
+        return None
+    units = {c: u for c, u in first.items() if u.lower() in known}
+    return units if 2 * len(units) >= len(first) else None
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text.replace(",", "."))
+    except ValueError:
+        return False
+    return True
 
 
 def _header_line(lines: list[str], path: Path) -> int:
@@ -115,7 +151,7 @@ def _header_line(lines: list[str], path: Path) -> int:
     if len(window) < 3:
         return k
     sep, typical = _consistent_separator(window[len(window) // 2:])
-    while k < len(lines) and (not lines[k].strip() or lines[k].count(sep) < typical):
+    while k < len(lines) and (not lines[k].strip() or _count(lines[k], sep) < typical):
         k += 1
     return k
 
@@ -128,7 +164,19 @@ def _consistent_separator(lines: list[str]) -> tuple[str, int]:
         typical = max(set(counts), key=counts.count)
         if typical > 0 and counts.count(typical) >= 0.8 * len(counts):
             return sep, typical
+    counts = [len(line.split()) - 1 for line in lines]
+    typical = max(set(counts), key=counts.count) if counts else 0
+    if typical > 0 and counts.count(typical) >= 0.8 * len(counts):
+        return WHITESPACE, typical
     return ",", 0
+
+
+#: the separator of a whitespace-aligned table
+WHITESPACE = r"\s+"
+
+
+def _count(line: str, sep: str) -> int:
+    return len(line.split()) - 1 if sep == WHITESPACE else line.count(sep)
 
 
 def _separator(header: str) -> str:

@@ -117,6 +117,7 @@ def read_record(
         if signal == "time":
             axis = time_axis(frame[column], column, unit, path)
             signals["time"], start = axis.seconds, axis.start_time
+            _check_increasing(axis.seconds, column, names, path)
             if axis.kind in ("unix s", "unix ms", "date-time"):
                 notice(f"{path}: column {column!r} holds absolute times ({axis.kind}); "
                        "read as seconds since the first sample")
@@ -130,6 +131,23 @@ def read_record(
     check_record(signals.get("time", np.zeros(0)), signals.get("current", np.zeros(0)),
                  signals.get("voltage"), chosen, stated, str(path))
     return Record(signals, chosen, start, fmt.name, used, frame)
+
+
+def _check_increasing(seconds: np.ndarray, column: str, names: list[str],
+                      path: str | Path) -> None:
+    """A time axis that is not increasing while another time column exists: name it."""
+    from socbounds.signals.columns import base_name, is_clock
+
+    back = np.flatnonzero(np.diff(seconds) <= 0)
+    others = [c for c in names if c != column
+              and ("time" in base_name(c, "time").split() or is_clock(c))]
+    if back.size and others:
+        k = int(back[0]) + 1
+        raise InputError(
+            f"{path}: the time column {column!r} is not increasing at sample {k}; if "
+            f"another column is the test's total time ({', '.join(map(repr, others))}), "
+            "pick it with --time-column / time_column="
+        )
 
 
 def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: object, sign: str | None,

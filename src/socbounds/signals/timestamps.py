@@ -8,6 +8,7 @@
   the first sample's time is the record's wall-clock start.
   Milliseconds under a column that says seconds (``Time [s]`` holding ``1.7e12``)
   are an error that names the fix (``--time-unit ms``), not a guess.
+- Date-time and duration columns (Parquet keeps them typed) are read as such.
 - Text: ``h:mm:ss[.fff]`` durations (Neware's ``Total Time``; hours may exceed 24,
   a day prefix ``1-02:03:04`` or ``1 day, 02:03:04`` is read), else date-times
   (ISO 8601, ``2024-01-02 03:04:05``, with or without a zone; read as UTC when
@@ -72,6 +73,17 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
         The file, for messages.
     """
     where = f"{path}: column {column!r}"
+    if pd.api.types.is_datetime64_any_dtype(values.dtype):
+        moments = pd.to_datetime(values, utc=True)
+        if moments.isna().any():
+            k = int(np.flatnonzero(moments.isna())[0])
+            raise InputError(f"{where} is not a date-time at sample {k}")
+        elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
+        return TimeAxis(elapsed, float(moments.iloc[0].timestamp()), "date-time")
+    if pd.api.types.is_timedelta64_dtype(values.dtype):
+        seconds = values.dt.total_seconds().to_numpy(dtype=float)
+        _first_bad(seconds, values, where)
+        return TimeAxis(seconds, None, "h:mm:ss")
     if values.dtype == object or pd.api.types.is_string_dtype(values.dtype):
         text = values.astype(str).str.strip()
         numbers = pd.to_numeric(text.str.replace(",", ".", regex=False), errors="coerce")
