@@ -106,6 +106,18 @@ def _mpt(path: Path, both: bool = False) -> Path:
     return _text(path, "\n".join(header) + "\n" + body, "latin-1")
 
 
+def _xlsx(path: Path) -> Path:
+    """An Arbin-style workbook: an info sheet, then the data sheet."""
+    pytest.importorskip("openpyxl")
+    with pd.ExcelWriter(path) as writer:
+        pd.DataFrame({"Channel": [1], "Schedule": ["pulse"]}).to_excel(
+            writer, sheet_name="Global_Info", index=False)
+        pd.DataFrame({"Data_Point": np.arange(N), "Test_Time(s)": R["t"], "Step_Index": 1,
+                      "Current(A)": -R["i"], "Voltage(V)": R["v"]}).to_excel(
+            writer, sheet_name="Channel_1-006", index=False)
+    return path
+
+
 def _mat(path: Path) -> Path:
     savemat(path, {"meas": {"Time": R["t"], "Current": -R["i"], "Voltage": R["v"]}})
     return path
@@ -176,8 +188,18 @@ CASES: list[Case] = [
          suffix=".mpt"),
     Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8),
          "error", "galvani|mpr", suffix=".mpr"),
-    Case("excel", lambda p: _bytes(p, b"PK\x03\x04 not really"), "error",
-         "export", suffix=".xlsx"),
+    Case("excel-garbage", lambda p: _bytes(p, b"PK\x03\x04 not really"), "error",
+         "Excel|openpyxl", suffix=".xlsx"),
+    Case("excel-arbin", _xlsx, "note", "Arbin", suffix=".xlsx"),
+    Case("xls-old-excel", lambda p: _bytes(p, b"\xd0\xcf\x11\xe0 old"), "error",
+         "export the data sheet", suffix=".xls"),
+    Case("epoch-us-unlabelled", lambda p: _csv(_table(t=1e6 * (EPOCH + R["t"]), names=(
+        "timestamp", "Current [A]", "Voltage [V]")), p), "note", "unix us"),
+    Case("arbin-spaced-names", lambda p: _csv(pd.DataFrame({
+        "Test Time (s)": R["t"], "Step Index": 1, "Current (A)": -R["i"],
+        "Voltage (V)": R["v"]}), p), "note", "Arbin"),
+    Case("potential-column", lambda p: _csv(_table(names=(
+        "Elapsed Time (s)", "Current (A)", "Cell Potential (V)")), p), "same"),
     Case("bdf-labels", lambda p: _csv(pd.DataFrame({
         "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"],
         "Unix Time / s": EPOCH + R["t"], "Cycle Count / 1": 1}), p), "note",

@@ -34,7 +34,8 @@ EXACT: dict[str, tuple[frozenset[str], ...]] = {
                 frozenset({"ewe"})),
 }
 #: a word any other candidate must contain
-WORDS = {"time": ("time",), "current": ("current", "amps"), "voltage": ("voltage", "volts")}
+WORDS = {"time": ("time",), "current": ("current", "amps"),
+         "voltage": ("voltage", "volts", "potential")}
 #: words of a time column that is per step or per cycle
 STEP_WORDS = ("step", "cycle", "segment", "loop")
 #: words of a time column that is a wall clock
@@ -43,7 +44,7 @@ CLOCK_WORDS = ("unix", "epoch", "date", "datetime", "timestamp", "stamp", "realt
 #: the option that names each signal's column
 OPTION = {"time": "--time-column / time_column=", "current": "--current-column / current_column=",
           "voltage": "--voltage-column / voltage_column="}
-_SPLIT = re.compile(r"[\s_\-<>.,:;]+")
+_SPLIT = re.compile(r"[\s_\-<>.,:;~]+")
 
 
 def base_name(column: object, signal: str) -> str:

@@ -32,11 +32,15 @@ on charge, as Maccor signs it.
 
 ``.mpr`` (BioLogic's binary format) is read by the optional ``galvani`` package
 (GPL-3, so kept out of the core: ``pip install socbounds[cyclers]``), imported only
-when such a file is opened; its text export (``.mpt``) needs nothing extra.
+when such a file is opened; its text export (``.mpt``) needs nothing extra. Excel
+exports (``.xlsx``: Arbin, Neware) are read by pandas with the optional ``openpyxl``
+(same extra); the data sheet is the first with a time, a current and a voltage
+column.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -83,10 +87,10 @@ def detect_format(columns: list[str], path: str | Path) -> Format:
     state = next((c for c in columns if c.strip().lower() in ("state", "md")), None)
     if "rec#" in names or "cyc#" in names or ("amps" in names and state is not None):
         return Format("Maccor", None, state)
-    if "test_time(s)" in names and ("step_index" in names or "cycle_index" in names):
+    squeezed = {re.sub(r"[^a-z0-9#]", "", n) for n in names}
+    if "testtimes" in squeezed and ("stepindex" in squeezed or "cycleindex" in squeezed):
         return Format("Arbin", "charge")
-    if ("total time" in names and ("step type" in names or "realtime" in names
-                                   or "record id" in names)):
+    if "totaltime" in squeezed and squeezed & {"steptype", "realtime", "recordid"}:
         return Format("Neware", "charge")
     if suffix in (".mpt", ".mpr") or any(n.startswith(("ewe/", "ecell/")) for n in names):
         return Format("BioLogic", "charge")
@@ -159,3 +163,31 @@ def read_mpr(path: Path) -> pd.DataFrame:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"cannot read {path} as a BioLogic .mpr file: {reason}") from None
     return pd.DataFrame(data)
+
+
+def read_excel(path: Path) -> pd.DataFrame:
+    """The data sheet of an ``.xlsx`` export: the first sheet with time, current and voltage."""
+    from socbounds.signals.columns import choose_column
+
+    try:
+        import openpyxl  # noqa: F401
+    except ImportError:
+        raise InputError(
+            f"{path}: reading .xlsx files needs the optional openpyxl package "
+            "(pip install socbounds[cyclers]); or export the data sheet as CSV"
+        ) from None
+    try:
+        sheets = pd.read_excel(path, sheet_name=None)
+    except Exception as exc:  # openpyxl's failures on a foreign file, in one line
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"cannot read {path} as an Excel file: {reason}") from None
+    for frame in sheets.values():
+        columns = [str(c) for c in frame.columns]
+        try:
+            for signal in ("time", "current", "voltage"):
+                choose_column(columns, signal, path)
+        except InputError:
+            continue
+        return frame
+    raise InputError(f"{path}: no sheet has time, current and voltage columns (sheets: "
+                     f"{', '.join(map(str, sheets))}); export the data sheet as CSV")

@@ -39,8 +39,8 @@ def read_csv(path: str | Path) -> pd.DataFrame:
     semicolon or comma) and a semicolon- or tab-separated file may use decimal
     commas; a BioLogic ``.mpt`` export's header block is skipped; a file whose first
     row is numbers has no header (see :func:`socbounds.signals.cyclers.name_headerless`).
-    ``.mpr`` (BioLogic binary) needs the optional ``galvani`` package
-    (``pip install socbounds[cyclers]``).
+    ``.mpr`` (BioLogic binary) needs the optional ``galvani`` package and ``.xlsx``
+    (Arbin, Neware exports) the optional ``openpyxl`` (``pip install socbounds[cyclers]``).
     """
     path = Path(path)
     if not path.is_file():
@@ -55,9 +55,13 @@ def read_csv(path: str | Path) -> pd.DataFrame:
         from socbounds.signals.cyclers import read_mpr
 
         frame = read_mpr(path)
-    elif suffix in (".xlsx", ".xls", ".res"):
-        raise InputError(f"{path}: socbounds reads text and Parquet exports, not {suffix} "
-                         "files: export the data sheet as CSV (or Parquet)")
+    elif suffix in (".xlsx", ".xlsm"):
+        from socbounds.signals.cyclers import read_excel
+
+        frame = read_excel(path)
+    elif suffix in (".xls", ".res"):
+        raise InputError(f"{path}: socbounds reads text, Parquet and .xlsx exports, not "
+                         f"{suffix} files: export the data sheet as CSV (or Parquet)")
     else:
         frame = _read_text(path)
     if frame.empty:

@@ -118,7 +118,7 @@ def read_record(
             axis = time_axis(frame[column], column, unit, path)
             signals["time"], start = axis.seconds, axis.start_time
             _check_increasing(axis.seconds, column, names, path)
-            if axis.kind in ("unix s", "unix ms", "date-time"):
+            if axis.kind.startswith("unix") or axis.kind == "date-time":
                 notice(f"{path}: column {column!r} holds absolute times ({axis.kind}); "
                        "read as seconds since the first sample")
             continue

@@ -4,10 +4,12 @@
   (a record may start at any time).
 - Unix times are recognised by their size, whatever the column is called: seconds
   between 2000 and 2100 (``9.5e8`` to ``4.1e9``; no test lasts 30 years), or
-  milliseconds in the same span. They become seconds since the first sample, and
-  the first sample's time is the record's wall-clock start.
-  Milliseconds under a column that says seconds (``Time [s]`` holding ``1.7e12``)
-  are an error that names the fix (``--time-unit ms``), not a guess.
+  milliseconds, microseconds or nanoseconds in the same span. They become seconds
+  since the first sample, and the first sample's time is the record's wall-clock
+  start.
+  A finer Unix time under a column that states a coarser unit (``Time [s]``
+  holding ``1.7e12``: milliseconds) is an error that names the fix
+  (``--time-unit ms``), not a guess.
 - Date-time and duration columns (Parquet keeps them typed) are read as such.
 - Text: ``h:mm:ss[.fff]`` durations (Neware's ``Total Time``; hours may exceed 24,
   a day prefix ``1-02:03:04`` or ``1 day, 02:03:04`` is read), else date-times
@@ -97,20 +99,24 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
         raise InputError(f"{where} states h:mm:ss but holds numbers; give its unit with "
                          "--time-unit")
     first = float(numeric[0])
-    if unit in (None, "s", "sec", "secs", "second", "seconds") and _in_span(first, 1.0):
-        return TimeAxis(numeric - first, first, "unix s")
-    if unit is None and _in_span(first, 1e-3):
-        return TimeAxis((numeric - first) * 1e-3, first * 1e-3, "unix ms")
-    if unit is not None and unit_factor(unit, "time", where) == 1.0 and _in_span(first, 1e-3):
-        raise InputError(
-            f"{where} says seconds but starts at {first:.6g}, a Unix time in milliseconds "
-            "(seconds would be after the year 2100): state the unit, --time-unit ms "
-            "(or name the column 'Time [ms]')"
-        )
     scale = 1.0 if unit is None else unit_factor(unit, "time", where)
-    if unit is not None and scale == 1e-3 and _in_span(first, 1e-3):
-        return TimeAxis((numeric - first) * 1e-3, first * 1e-3, "unix ms")
+    if _in_span(first, scale):
+        kind = _EPOCH_KINDS.get(scale, "unix")
+        return TimeAxis((numeric - first) * scale, first * scale, kind)
+    for finer, name in _EPOCH_KINDS.items():
+        if finer < scale and _in_span(first, finer):
+            if unit is None:
+                return TimeAxis((numeric - first) * finer, first * finer, name)
+            raise InputError(
+                f"{where} says {unit} but starts at {first:.6g}, a Unix time in "
+                f"{name[5:]} (in {unit} it would be after the year 2100): state the unit, "
+                f"--time-unit {name[5:]} (or name the column 'Time [{name[5:]}]')"
+            )
     return TimeAxis(numeric * scale, None, "elapsed")
+
+
+#: factor to seconds -> the kind of Unix time it makes
+_EPOCH_KINDS = {1.0: "unix s", 1e-3: "unix ms", 1e-6: "unix us", 1e-9: "unix ns"}
 
 
 def _first_bad(numeric: np.ndarray, values: pd.Series, where: str) -> None:
