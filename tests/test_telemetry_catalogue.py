@@ -261,6 +261,12 @@ CASES: list[Case] = [
         "Test Time (Hr)", "Current (A)", "Voltage (V)")), p), "same"),
     Case("time-ms-elapsed-under-s", lambda p: _csv(_table(t=1e3 * R["t"]), p), "error",
          "time span"),
+    Case("time-hours-unlabelled", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "time", "current", "voltage")), p), "error", "--time-unit h"),
+    Case("time-hours-unlabelled-stated", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "time", "current", "voltage")), p), "same", options={"units": {"time": "h"}}),
+    Case("mat-with-column-option", _mat, "error", "apply to tables",
+         options={"sign": "charge", "time_column": "Time"}, suffix=".mat"),
     Case("time-unit-option", lambda p: _csv(_table(t=R["t"] / 60, names=(
         "Time", "Current", "Voltage")), p), "same", options={"units": {"time": "min"}}),
     Case("unknown-time-unit", lambda p: _csv(_table(names=(

@@ -150,6 +150,13 @@ class Measurement:
         if path.suffix.lower() == ".mat":
             from socbounds.signals.matlab import read_mat
 
+            named = [k for k, v in (("time_column", time_column),
+                                    ("current_column", current_column),
+                                    ("voltage_column", voltage_column), ("units", units)) if v]
+            if named:
+                raise InputError(f"{path}: {', '.join(named)} apply to tables; a .mat file's "
+                                 "fields are found by name (SI units)")
+
             frame, start = read_mat(path, sign=used)
             signals = {key: frame[col].to_numpy() for key, col in (
                 ("time", "Time [s]"), ("current", "Current [A]"), ("voltage", "Voltage [V]"))}

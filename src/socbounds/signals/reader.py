@@ -130,7 +130,25 @@ def read_record(
         used = _signed(signals, frame, fmt, sign, path)
     check_record(signals.get("time", np.zeros(0)), signals.get("current", np.zeros(0)),
                  signals.get("voltage"), chosen, stated, str(path))
+    if "time" in signals and stated.get("time") is None:
+        _check_sampling(signals["time"], chosen["time"], path)
     return Record(signals, chosen, start, fmt.name, used, frame)
+
+
+#: a median sample interval below this [s] suggests hours or minutes read as seconds
+FAST_SAMPLING = 1e-3
+
+
+def _check_sampling(seconds: np.ndarray, column: str, path: str | Path) -> None:
+    """A time column without a unit whose samples come faster than 1 kHz: refuse."""
+    if seconds.size > 2:
+        step = float(np.median(np.diff(seconds)))
+        if 0 < step < FAST_SAMPLING:
+            raise InputError(
+                f"{path}: the time column {column!r} states no unit and its median sample "
+                f"interval is {step:.3g} s, faster than cyclers log: hours or minutes read "
+                "as seconds? state the unit: --time-unit h (or min, or s to keep it)"
+            )
 
 
 def _check_increasing(seconds: np.ndarray, column: str, names: list[str],
@@ -159,8 +177,9 @@ def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: object, si
         direction = state_direction(frame[fmt.state_column], signals["current"], path)
         if direction is not None:
             signals["current"] = direction * signals["current"]
+            unused = f"; sign={sign!r} is not used" if sign is not None else ""
             notice(f"{path}: read as a Maccor export: the current's direction is taken from "
-                   f"its state column {fmt.state_column!r} (D discharge, C charge)")
+                   f"its state column {fmt.state_column!r} (D discharge, C charge){unused}")
             return "state column"
     if sign is None:
         sign = fmt.sign or "charge"

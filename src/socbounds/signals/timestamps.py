@@ -35,6 +35,9 @@ _DURATION = re.compile(
     r"^\s*(?:(?P<days>\d+)\s*(?:-|\s+days?,?\s*|d\s*))?(?P<h>\d+):(?P<m>\d{1,2}):(?P<s>\d{1,2}"
     r"(?:[.,]\d*)?)\s*$")
 
+_NUMBER = re.compile(r"[-+]?(\d+([.,]\d*)?|[.,]\d+)([eE][-+]?\d+)?")
+_HMS = r"\d+:\d{1,2}:\d{1,2}(?:[.,]\d*)?"
+
 
 @dataclass(frozen=True)
 class TimeAxis:
@@ -88,8 +91,8 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
         return TimeAxis(seconds, None, "h:mm:ss")
     if values.dtype == object or pd.api.types.is_string_dtype(values.dtype):
         text = values.astype(str).str.strip()
-        numbers = pd.to_numeric(text.str.replace(",", ".", regex=False), errors="coerce")
-        if not numbers.isna().all():
+        if _NUMBER.fullmatch(str(text.iloc[0])):
+            numbers = pd.to_numeric(text.str.replace(",", ".", regex=False), errors="coerce")
             values = numbers if not numbers.isna().any() else values
         if values.dtype == object or pd.api.types.is_string_dtype(values.dtype):
             return _text_axis(text, where)
@@ -127,6 +130,10 @@ def _first_bad(numeric: np.ndarray, values: pd.Series, where: str) -> None:
 
 
 def _text_axis(text: pd.Series, where: str) -> TimeAxis:
+    if text.str.fullmatch(_HMS).all():  # the common h:mm:ss[.f]: split, not a regex per row
+        fields = [row.replace(",", ".").split(":") for row in text.to_numpy(dtype=object)]
+        clock = np.asarray(fields, dtype=float) @ np.array([3600.0, 60.0, 1.0])
+        return TimeAxis(clock, None, "h:mm:ss")
     durations = text.str.extract(_DURATION)
     if not durations["h"].isna().any():
         days = pd.to_numeric(durations["days"], errors="coerce").fillna(0.0)
