@@ -527,3 +527,50 @@ def test_simulate_states_a_converted_profile(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "note:" in result.output and "positive on charge" in result.output
     np.testing.assert_allclose(pd.read_csv(out)["Current [A]"], R["i"], rtol=1e-12)
+
+
+#: a defect and the fragment its one-line error must carry
+_DEFECTS = {
+    "millivolts under V": "--voltage-unit mV",
+    "epoch ms under s": "--time-unit ms",
+    "positive on charge, unstated": "--sign charge",
+    "voltage limit beside the voltage": "--voltage-column",
+    "only step times": "--time-column",
+    "milliamperes unlabelled": "--current-unit mA",
+}
+
+
+@pytest.mark.slow
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(variant=_variants(), defect=st.sampled_from(sorted(_DEFECTS)))
+def test_generated_defective_files_are_refused_naming_the_fix(variant: dict, defect: str,
+                                                              tmp_path: Path) -> None:
+    sep = variant["sep"]
+    comma = variant["comma"] and sep != ","
+    t, i, v = R["t"] + variant["offset"], R["i"], R["v"]
+    names = {"t": "Time [s]", "i": "Current [A]", "v": "Voltage [V]"}
+    extra: dict[str, object] = {}
+    if defect == "millivolts under V":
+        v = 1e3 * v
+    elif defect == "epoch ms under s":
+        t = 1e3 * (EPOCH + R["t"])
+    elif defect == "positive on charge, unstated":
+        i = -i
+    elif defect == "voltage limit beside the voltage":
+        names["v"] = "Cell voltage [V]"
+        extra["Charge voltage limit [V]"] = 3.6
+    elif defect == "only step times":
+        t, names["t"] = R["t"] % 60, "Step Time [s]"
+    else:
+        i, names["i"] = 1e3 * i, "Current"
+    columns = [(names["t"], t), (names["i"], i), (names["v"], v)]
+    frame = pd.DataFrame({columns[k][0]: columns[k][1] for k in variant["order"]})
+    for key, value in extra.items():
+        frame[key] = value
+    text = frame.to_csv(sep=sep, index=False, decimal="," if comma else ".")
+    path = _text(tmp_path / "defect.csv", "# generated\n" * variant["comments"] + text)
+    with pytest.raises(sb.SocboundsError) as info:
+        sb.Measurement.from_file(path, cell=CELL)
+    _one_line(str(info.value))
+    assert _DEFECTS[defect] in str(info.value), str(info.value)
