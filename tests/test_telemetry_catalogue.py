@@ -329,6 +329,16 @@ CASES: list[Case] = [
         .astype(str), "Time": _hms(R["t"] % 60), "Current(mA)": 1e3 * R["i"],
         "Voltage(V)": R["v"]}), p), "note", "date-time",
         options={"time_column": "Realtime", "sign": "discharge"}),
+    Case("trailing-empty-rows", lambda p: _text(p, _table().to_csv(index=False) + ",,\n,,\n"),
+         "same"),
+    Case("negative-voltage", lambda p: _csv(_table(v=-R["v"]), p), "error", "negative"),
+    Case("pybamm-drive-cycle-commented", lambda p: _text(p, "# Time [s],Current [A],Voltage [V]\n"
+                                                         + _table().to_csv(index=False,
+                                                                           header=False)),
+         "note", "PyBaMM"),
+    Case("bdf-parquet", lambda p: pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"]}).to_parquet(p)
+         or p, "note", "Battery Data Format", suffix=".parquet"),
     # -- broken files ---------------------------------------------------------------
     Case("empty", lambda p: _text(p, ""), "error", "cannot read"),
     Case("header-only", lambda p: _text(p, "Time [s],Current [A],Voltage [V]\n"), "error",

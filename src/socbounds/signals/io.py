@@ -112,10 +112,11 @@ def _read_text(path: Path) -> pd.DataFrame:
 
 
 def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
-    """Names stripped; empty unnamed columns (a trailing separator) dropped."""
+    """Names stripped; empty unnamed columns (a trailing separator) and empty rows dropped."""
     frame.columns = [str(c).strip() for c in frame.columns]
-    return frame.loc[:, [not (c.startswith("Unnamed: ") and frame[c].isna().all())
-                         for c in frame.columns]]
+    frame = frame.loc[:, [not (c.startswith("Unnamed: ") and frame[c].isna().all())
+                          for c in frame.columns]]
+    return frame.dropna(how="all").reset_index(drop=True)
 
 
 def _units_row(frame: pd.DataFrame) -> dict[str, str] | None:

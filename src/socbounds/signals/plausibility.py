@@ -6,6 +6,7 @@ fix; they cost a few reductions of the signals.
 
 Without a cell (:func:`check_record`):
 
+- the voltage's median negative: leads reversed or the wrong column;
 - the voltage's median above :data:`MAX_CELL_VOLTAGE` (a cell shows < 5 V): millivolts
   read as volts; below :data:`MIN_CELL_VOLTAGE` under a column that says mV: volts
   read as millivolts;
@@ -44,6 +45,12 @@ def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | No
     if voltage is not None and voltage.size:
         median = float(np.median(np.abs(voltage)))
         col = columns.get("voltage", "voltage")
+        if float(np.median(voltage)) < 0:
+            raise InputError(
+                f"{where}: the voltage ({col!r}) is negative (median {np.median(voltage):.4g} "
+                "V): a cell's terminal voltage is positive; leads reversed, or the wrong column "
+                "(--voltage-column)?"
+            )
         if median > MAX_CELL_VOLTAGE:
             raise InputError(
                 f"{where}: the voltage ({col!r}) is around {median:.4g} V, not a cell's "

@@ -184,7 +184,7 @@ def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: object, si
     if sign is None:
         sign = fmt.sign or "charge"
         if sign != "discharge":
-            notice(f"{path}: read as {fmt.name} (current positive on charge): converted to "
+            notice(f"{path}: read as a {fmt.name} file (current positive on charge): converted to "
                    "positive on discharge; pass --sign / sign= to state otherwise")
     signals["current"] = sign_factor(sign) * signals["current"]
     return sign
