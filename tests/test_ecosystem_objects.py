@@ -147,6 +147,21 @@ def test_steps_a_profile_cannot_represent_are_named(step: str, fragment: str) ->
     assert fragment in str(info.value) and "\n" not in str(info.value)
 
 
+def test_a_step_at_another_temperature_is_named() -> None:
+    experiment = pybamm.Experiment([pybamm.step.current(1.0, duration=60, temperature="35oC")])
+    with pytest.raises(sb.InputError, match="temperature"):
+        sb.Profile.from_experiment(experiment)
+
+
+def test_spm_form_bpx_is_named(tmp_path: Path) -> None:
+    data = json.loads(_bpx_file(tmp_path / "good.json").read_text())
+    data["Header"]["Model"] = "SPM"
+    path = tmp_path / "spm.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(sb.ParameterError, match="SPM-form"):
+        sb.CellParameters.from_bpx(path)
+
+
 def test_not_pybamm_objects() -> None:
     with pytest.raises(sb.InputError, match=r"pybamm\.Experiment"):
         sb.Profile.from_experiment(["Rest for 1 minute"])

@@ -39,6 +39,16 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
     if not path.is_file():
         raise InputError(f"no such file: {path}")
     try:
+        with path.open(encoding="utf-8") as handle:
+            header = json.load(handle).get("Header", {})
+    except (OSError, ValueError, AttributeError):
+        header = {}
+    if isinstance(header, dict) and str(header.get("Model", "")).upper() == "SPM":
+        raise ParameterError(
+            f"{path} is an SPM-form BPX file (no electrolyte section), which PyBaMM's "
+            "create_from_bpx cannot read: use the file's full (DFN) form"
+        )
+    try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # bpx's note on legacy v0.x files
             values = pybamm.ParameterValues.create_from_bpx(str(path), target_soc=target_soc)

@@ -5,7 +5,8 @@ Each step becomes samples every ``period`` (the step's, else the experiment's, e
 a C-rate step needs the cell's capacity. What a profile cannot represent is an
 error naming the step: a voltage (CV), power or resistance control, a termination
 (``until 3 V``: when it ends depends on the cell), a step without a duration, a
-drive-cycle step.
+drive-cycle step, a step that sets a temperature. This module does not import
+PyBaMM: the experiment is read by its attributes.
 """
 
 from __future__ import annotations
@@ -51,6 +52,12 @@ def experiment_arrays(experiment: Any, *, dt: float = 1.0,
             raise InputError(f"experiment step {step.description!r} is a drive cycle: read "
                              "its current with Profile(...) instead")
         current = _step_current(step, capacity)
+        if getattr(step, "temperature", None) is not None:
+            raise InputError(
+                f"experiment step {step.description!r} sets a temperature "
+                f"({float(step.temperature):g} K), which a current profile cannot carry: "
+                "drop it and estimate with cell.at_temperature(...)"
+            )
         if step.termination:
             raise InputError(
                 f"experiment step {step.description!r} ends on a condition "

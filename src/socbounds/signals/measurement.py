@@ -189,7 +189,7 @@ class Measurement:
         time_column: str | None = None,
         current_column: str | None = None,
         voltage_column: str | None = None,
-        sign: str = "discharge",
+        sign: str | None = None,
         name: str | None = None,
     ) -> Measurement:
         """Load telemetry from a table with a header row (as :meth:`from_file`).
@@ -201,8 +201,8 @@ class Measurement:
         time_column, current_column, voltage_column : str, optional
             Column names; chosen by name (``Time [s]``, ``t_s``, ``Current [A]``,
             ``I_A...``, ``Voltage [V]``, ``V_V``...) when not given.
-        sign : {"discharge", "charge"}
-            What a positive current in the file means.
+        sign : {"discharge", "charge"}, optional
+            What a positive current in the file means (default as in :meth:`from_file`).
         """
         return cls.from_file(path, sign=sign, time_column=time_column,
                              current_column=current_column, voltage_column=voltage_column,
