@@ -298,6 +298,12 @@ CASES: list[Case] = [
         "Time [s]": R["t"], "Current [A]": R["i"], "Charge voltage limit [V]": 3.6,
         "Cell voltage [V]": R["v"]}), p), "same",
         options={"voltage_column": "Cell voltage [V]"}),
+    Case("only-a-voltage-limit", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current [A]": R["i"], "Charge voltage limit [V]": 3.6}), p),
+         "error", "limit or a setting"),
+    Case("current-limit-beside-current", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current limit [A]": 10.0, "Current [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "same"),
     Case("two-currents", lambda p: _csv(pd.DataFrame({
         "Time [s]": R["t"], "Current limit [A]": 10.0, "Current setpoint [A]": R["i"],
         "Voltage [V]": R["v"]}), p), "error", "--current-column"),

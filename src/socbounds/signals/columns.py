@@ -5,7 +5,9 @@ Names are compared by their *base*: lower case, the stated unit removed
 Each signal has ranked groups of names; the best group with a match wins, and two
 matches in that group are an error naming both and the option that picks one
 (``--voltage-column`` / ``voltage_column=``): ``Charge voltage limit [V]`` beside
-``Cell voltage [V]`` is such a case, never a silent pick.
+``Cell voltage [V]`` is such a case, never a silent pick. A lone candidate that
+names a limit or a setting (``Charge voltage limit [V]``, ``Current setpoint``) is
+not taken either: an error asks for the option.
 
 Time: the total test time (``Test Time``, ``Total Time``, ``Elapsed time``), then a
 plain ``Time``/``t``, then any other name with ``time`` in it; per-step or per-cycle
@@ -41,6 +43,10 @@ STEP_WORDS = ("step", "cycle", "segment", "loop")
 #: words of a time column that is a wall clock
 CLOCK_WORDS = ("unix", "epoch", "date", "datetime", "timestamp", "stamp", "realtime", "real",
                "clock", "dpt", "absolute", "abs", "system", "utc", "wall")
+#: words of a column that holds a limit or a setting, not a measurement
+SETTING_WORDS = ("limit", "limits", "setpoint", "set", "target", "max", "min", "maximum",
+                 "minimum", "cutoff", "cut", "threshold", "nominal", "rated", "range",
+                 "upper", "lower", "command", "demand", "request", "requested", "control")
 #: the option that names each signal's column
 OPTION = {"time": "--time-column / time_column=", "current": "--current-column / current_column=",
           "voltage": "--voltage-column / voltage_column="}
@@ -104,6 +110,12 @@ def choose_column(columns: Iterable[object], signal: str, path: str | Path) -> s
     names = [str(c) for c in columns]
     for group in _groups(names, signal):
         if len(group) == 1:
+            if any(w in SETTING_WORDS for w in base_name(group[0], signal).split()):
+                raise InputError(
+                    f"{path}: the only {signal} column, {group[0]!r}, looks like a limit or a "
+                    f"setting, not a measurement: if it is the measured {signal}, name it "
+                    f"with {OPTION[signal]}"
+                )
             return group[0]
         if len(group) > 1:
             raise InputError(
