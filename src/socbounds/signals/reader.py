@@ -24,7 +24,7 @@ import pandas as pd
 
 from socbounds.errors import InputError
 from socbounds.signals.columns import choose_column
-from socbounds.signals.cyclers import detect_format, state_direction
+from socbounds.signals.cyclers import Format, detect_format, state_direction
 from socbounds.signals.io import numeric_column, read_csv, sign_factor
 from socbounds.signals.notices import notice
 from socbounds.signals.timestamps import time_axis
@@ -168,11 +168,10 @@ def _check_increasing(seconds: np.ndarray, column: str, names: list[str],
         )
 
 
-def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: object, sign: str | None,
+def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: Format, sign: str | None,
             path: str | Path) -> str:
-    from socbounds.signals.cyclers import Format
-
-    assert isinstance(fmt, Format)
+    """Sign the current positive on discharge (state column, else ``sign``, else the format's);
+    returns what a positive current in the file was taken to mean."""
     if fmt.state_column is not None:
         direction = state_direction(frame[fmt.state_column], signals["current"], path)
         if direction is not None:
@@ -184,8 +183,8 @@ def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: object, si
     if sign is None:
         sign = fmt.sign or "charge"
         if sign != "discharge":
-            notice(f"{path}: read as a {fmt.name} file (current positive on charge): converted to "
-                   "positive on discharge; pass --sign / sign= to state otherwise")
+            notice(f"{path}: read as a {fmt.name} file (current positive on charge): "
+                   "converted to positive on discharge; pass --sign / sign= to state otherwise")
     signals["current"] = sign_factor(sign) * signals["current"]
     return sign
 
