@@ -11,8 +11,12 @@ import pytest
 
 import socbounds as sb
 
-pybamm = pytest.importorskip("pybamm")
 pytestmark = [pytest.mark.slow, pytest.mark.pybamm]
+
+
+@pytest.fixture(scope="module")
+def pybamm():  # imported here, not at collection: the fast lane never pays for it
+    return pytest.importorskip("pybamm")
 
 CELL = sb.CellParameters.perez2015()
 
@@ -65,7 +69,7 @@ def _bpx_file(path: Path, cell: sb.CellParameters = CELL) -> Path:
     return path
 
 
-def test_bpx_file_becomes_the_cell_it_describes(tmp_path: Path) -> None:
+def test_bpx_file_becomes_the_cell_it_describes(pybamm, tmp_path: Path) -> None:
     cell = sb.CellParameters.from_bpx(_bpx_file(tmp_path / "cell.json"))
     for attr in ("L_n", "L_sep", "L_p", "R_n", "R_p", "D_n", "D_p", "c_max_n", "c_max_p",
                  "c_e", "A", "T", "Q_nom", "V_min", "V_max", "eps_s_n", "eps_s_p"):
@@ -79,7 +83,7 @@ def test_bpx_file_becomes_the_cell_it_describes(tmp_path: Path) -> None:
     assert np.isfinite(sb.estimate(cell, meas, soc0=0.4).soc).all()
 
 
-def test_cli_takes_a_bpx_file_as_the_cell(tmp_path: Path) -> None:
+def test_cli_takes_a_bpx_file_as_the_cell(pybamm, tmp_path: Path) -> None:
     from typer.testing import CliRunner
 
     from socbounds.cli import app
@@ -95,7 +99,7 @@ def test_cli_takes_a_bpx_file_as_the_cell(tmp_path: Path) -> None:
     assert "final paper SOC" in result.output
 
 
-def test_bad_bpx_file_is_one_line_error(tmp_path: Path) -> None:
+def test_bad_bpx_file_is_one_line_error(pybamm, tmp_path: Path) -> None:
     path = tmp_path / "bad.json"
     data = json.loads(_bpx_file(tmp_path / "good.json").read_text())
     del data["Parameterisation"]["Negative electrode"]["Thickness [m]"]
@@ -105,7 +109,7 @@ def test_bad_bpx_file_is_one_line_error(tmp_path: Path) -> None:
     assert "BPX" in str(info.value) and "\n" not in str(info.value)
 
 
-def _solve(experiment: object) -> object:
+def _solve(pybamm, experiment: object) -> object:
     from socbounds.interop.pybamm import parameter_values
 
     with warnings.catch_warnings():
@@ -116,12 +120,12 @@ def _solve(experiment: object) -> object:
         return sim.solve()
 
 
-def test_experiment_and_solution_round_trip() -> None:
+def test_experiment_and_solution_round_trip(pybamm) -> None:
     experiment = pybamm.Experiment(
         ["Discharge at 2 A for 2 minutes", "Rest for 1 minute", "Charge at C/2 for 1 minute",
          "Rest for 30 seconds"], period="5 seconds")
     profile = sb.Profile.from_experiment(experiment, capacity=CELL.Q_nom)
-    solution = _solve(experiment)
+    solution = _solve(pybamm, experiment)
     meas = sb.Measurement.from_pybamm(solution)
     np.testing.assert_allclose(meas.time, profile.time, atol=1e-6)
     np.testing.assert_allclose(meas.current, profile.current, atol=1e-9)
@@ -141,19 +145,19 @@ def test_experiment_and_solution_round_trip() -> None:
     ("Discharge at 1 A until 2.5 V", "ends on a condition"),
     ("Discharge at 1C for 1 minute", "capacity"),
 ])
-def test_steps_a_profile_cannot_represent_are_named(step: str, fragment: str) -> None:
+def test_steps_a_profile_cannot_represent_are_named(pybamm, step: str, fragment: str) -> None:
     with pytest.raises(sb.InputError) as info:
         sb.Profile.from_experiment(pybamm.Experiment([step]))
     assert fragment in str(info.value) and "\n" not in str(info.value)
 
 
-def test_a_step_at_another_temperature_is_named() -> None:
+def test_a_step_at_another_temperature_is_named(pybamm) -> None:
     experiment = pybamm.Experiment([pybamm.step.current(1.0, duration=60, temperature="35oC")])
     with pytest.raises(sb.InputError, match="temperature"):
         sb.Profile.from_experiment(experiment)
 
 
-def test_spm_form_bpx_is_named(tmp_path: Path) -> None:
+def test_spm_form_bpx_is_named(pybamm, tmp_path: Path) -> None:
     data = json.loads(_bpx_file(tmp_path / "good.json").read_text())
     data["Header"]["Model"] = "SPM"
     path = tmp_path / "spm.json"

@@ -531,6 +531,7 @@ def test_pybamm_drive_cycle_without_header_is_a_profile(tmp_path: Path) -> None:
     np.testing.assert_allclose(profile.current, R["i"], rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_simulate_states_a_converted_profile(tmp_path: Path) -> None:
     from typer.testing import CliRunner
 
