@@ -130,8 +130,9 @@ def _units_row(frame: pd.DataFrame) -> dict[str, str] | None:
              for c, v in frame.iloc[0].items() if not pd.isna(v)}
     if not first or any(_is_number(u) for u in first.values()):
         return None
-    units = {c: u for c, u in first.items() if u.lower() in known}
-    return units if 2 * len(units) >= len(first) else None
+    if 2 * sum(u.lower() in known for u in first.values()) < len(first):
+        return None
+    return {c: u for c, u in first.items() if u}
 
 
 def _is_number(text: str) -> bool:
