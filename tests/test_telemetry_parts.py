@@ -1,0 +1,109 @@
+"""The import rules one by one: units in names, column choice, time axes, formats."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from socbounds.errors import InputError
+from socbounds.signals.columns import choose_column
+from socbounds.signals.cyclers import detect_format
+from socbounds.signals.timestamps import time_axis
+from socbounds.signals.units import CLOCK, stated_unit
+
+
+@pytest.mark.parametrize(("column", "signal", "base", "unit"), [
+    ("Time [h]", "time", "Time", "h"),
+    ("Time (min)", "time", "Time", "min"),
+    ("Test Time / s", "time", "Test Time", "s"),
+    ("time_h", "time", "time", "h"),
+    ("test_time_second", "time", "test time", "second"),
+    ("t_s", "time", "t", "s"),
+    ("Time(h:min:s.ms)", "time", "Time", CLOCK),
+    ("I/mA", "current", "I", "ma"),
+    ("<I>/mA", "current", "<I>", "ma"),
+    ("current_ampere", "current", "current", "ampere"),
+    ("I_A_positive_discharge", "current", "I positive discharge", "a"),
+    ("Current [µA]", "current", "Current", "µa"),
+    ("Voltage (mV)", "voltage", "Voltage", "mv"),
+    ("V_V", "voltage", "V", "v"),
+    ("Cell voltage", "voltage", "Cell voltage", None),
+    ("Amp-hr", "current", "Amp-hr", None),
+])
+def test_units_stated_in_names(column: str, signal: str, base: str, unit: str | None) -> None:
+    assert stated_unit(column, signal) == (base, unit)
+
+
+@pytest.mark.parametrize(("columns", "signal", "chosen"), [
+    (["Step Time [s]", "Test Time [s]", "Current [A]"], "time", "Test Time [s]"),
+    (["Unix Time / s", "Test Time / s"], "time", "Test Time / s"),
+    (["Time", "Total Time"], "time", "Total Time"),
+    (["Date_Time", "Step_Time(s)"], "time", "Date_Time"),
+    (["Timestamp", "Current"], "time", "Timestamp"),
+    (["Voltage [V]", "Measured voltage [V]"], "voltage", "Voltage [V]"),
+    (["Ewe/V", "Ecell/V"], "voltage", "Ecell/V"),
+    (["Amp-hr", "Amps", "Volts"], "current", "Amps"),
+    (["I_A_positive_discharge", "t_s"], "current", "I_A_positive_discharge"),
+    (["Current limit [A]", "Current [A]"], "current", "Current [A]"),
+])
+def test_column_choice(columns: list[str], signal: str, chosen: str) -> None:
+    assert choose_column(columns, signal, "f") == chosen
+
+
+@pytest.mark.parametrize(("columns", "signal", "fragment"), [
+    (["Charge voltage limit [V]", "Cell voltage [V]"], "voltage", "several columns"),
+    (["Voltage [V]", "Voltage [mV]"], "voltage", "several columns"),
+    (["Step Time [s]", "Current [A]"], "time", "per-step"),
+    (["Charge voltage limit [V]", "Current [A]"], "voltage", "limit or a setting"),
+    (["seconds", "amps"], "time", "no time column"),
+])
+def test_column_choice_refused(columns: list[str], signal: str, fragment: str) -> None:
+    with pytest.raises(InputError, match=fragment):
+        choose_column(columns, signal, "f")
+
+
+@pytest.mark.parametrize(("values", "unit", "seconds", "start", "kind"), [
+    ([0.0, 1.0, 2.0], None, [0, 1, 2], None, "elapsed"),
+    ([0.0, 0.5, 1.0], "h", [0, 1800, 3600], None, "elapsed"),
+    ([1.7e9, 1.7e9 + 1], None, [0, 1], 1.7e9, "unix s"),
+    ([1.7e12, 1.7e12 + 1000], None, [0, 1], 1.7e9, "unix ms"),
+    ([1.7e12, 1.7e12 + 1000], "ms", [0, 1], 1.7e9, "unix ms"),
+    ([1.7e15, 1.7e15 + 1e6], None, [0, 1], 1.7e9, "unix us"),
+    (["0:00:00", "25:00:01"], None, [0, 90001], None, "h:mm:ss"),
+    (["1-02:03:04", "1 day, 02:03:05.5"], None, [93784, 93785.5], None, "h:mm:ss"),
+    (["2024-05-01T10:00:00Z", "2024-05-01T10:00:01.5Z"], None, [0, 1.5], 1714557600.0,
+     "date-time"),
+    (["2024-05-01 12:00:00+02:00", "2024-05-01 12:00:02+02:00"], None, [0, 2], 1714557600.0,
+     "date-time"),
+])
+def test_time_axes(values: list, unit: str | None, seconds: list, start: float | None,
+                   kind: str) -> None:
+    axis = time_axis(pd.Series(values), "t", unit, "f")
+    np.testing.assert_allclose(axis.seconds, seconds, rtol=1e-12, atol=1e-6)
+    assert axis.kind == kind
+    assert axis.start_time == (None if start is None else pytest.approx(start))
+
+
+@pytest.mark.parametrize(("values", "unit", "fragment"), [
+    ([1.7e12, 1.7e12 + 1000], "s", "--time-unit ms"),
+    (["abc", "def"], None, "neither a number"),
+    ([0.0, float("nan")], None, "not a number at sample 1"),
+])
+def test_time_axes_refused(values: list, unit: str | None, fragment: str) -> None:
+    with pytest.raises(InputError, match=fragment):
+        time_axis(pd.Series(values), "t", unit, "f")
+
+
+@pytest.mark.parametrize(("columns", "name", "sign"), [
+    (["Test Time / s", "Current / A", "Voltage / V"], "Battery Data Format", "charge"),
+    (["test_time_second", "current_ampere", "voltage_volt"], "Battery Data Format", "charge"),
+    (["Rec#", "Cyc#", "Amps", "Volts", "State"], "Maccor", None),
+    (["Test_Time(s)", "Step_Index", "Current(A)", "Voltage(V)"], "Arbin", "charge"),
+    (["Total Time", "Step Type", "Current(mA)", "Voltage(V)"], "Neware", "charge"),
+    (["time/s", "Ewe/V", "<I>/mA"], "BioLogic", "charge"),
+    (["Time [s]", "Current [A]", "Voltage [V]"], "table", "discharge"),
+])
+def test_formats_and_their_sign(columns: list[str], name: str, sign: str | None) -> None:
+    found = detect_format(columns, "f.csv")
+    assert (found.name, found.sign) == (name, sign)
