@@ -7,7 +7,8 @@ read through the public reader (``Measurement.from_file``) and the command line
 * ``same``: the same record (and the same estimate) as the clean file;
 * ``note``: the same, with a stated conversion (a ``TelemetryWarning``; ``note:`` on
   the command line);
-* ``error``: a one-line :class:`~socbounds.errors.SocboundsError` that names the fix.
+* ``error``: a one-line :class:`~socbounds.errors.SocboundsError` that names the fix;
+* ``warned``: a finite result (not the clean file's) with a warning naming the doubt.
 
 None may end in a traceback, a NaN or a silently different SOC. A hypothesis test
 adds generated CSV variants (separators, decimal commas, units and their label
@@ -269,6 +270,8 @@ CASES: list[Case] = [
          options={"sign": "charge", "time_column": "Time"}, suffix=".mat"),
     Case("time-unit-option", lambda p: _csv(_table(t=R["t"] / 60, names=(
         "Time", "Current", "Voltage")), p), "same", options={"units": {"time": "min"}}),
+    Case("another-cells-charge", lambda p: _csv(_table(t=np.arange(N) * 120.0, names=(
+        "Time [s]", "Current [A]", "Voltage [V]")), p), "warned", "another cell"),
     Case("unknown-time-unit", lambda p: _csv(_table(names=(
         "Time [fortnights]", "Current [A]", "Voltage [V]")), p), "error", "fortnights"),
     Case("bad-unit-option", lambda p: _csv(_table(), p), "error", "furlong",
@@ -280,6 +283,10 @@ CASES: list[Case] = [
         "time/s", "I/mA", "Ewe/V")), p), "same", options={"sign": "discharge"}),
     Case("current-ma-unlabelled", lambda p: _csv(_table(i=1e3 * R["i"], names=(
         "time", "current", "voltage")), p), "error", "mA"),
+    Case("small-current-ma-unlabelled", lambda p: _csv(_table(i=1e3 * R["i"] / 9.0, v=R["v"],
+                                                              names=("time", "current",
+                                                                     "voltage")), p),
+         "error", "100C|--current-unit mA"),
     Case("current-ma-option", lambda p: _csv(_table(i=1e3 * R["i"], names=(
         "time", "current", "voltage")), p), "same", options={"units": {"current": "mA"}}),
     Case("voltage-mv-under-v", lambda p: _csv(_table(v=1e3 * R["v"]), p), "error",
@@ -393,7 +400,7 @@ def _one_line(message: str) -> None:
 def test_the_catalogue_is_large_and_named_uniquely() -> None:
     assert len(CASES) >= 45
     assert len({c.name for c in CASES}) == len(CASES)
-    assert {c.rule for c in CASES} == {"same", "note", "error"}
+    assert {c.rule for c in CASES} == {"same", "note", "error", "warned"}
 
 
 #: one case per class runs in the fast lane; the whole catalogue in the slow one
@@ -417,8 +424,12 @@ def test_reader_follows_the_rule(case: Case, tmp_path: Path) -> None:
             assert pd.Series([str(info.value)]).str.contains(case.match).all(), str(info.value)
             return
         meas = sb.Measurement.from_file(path, cell=CELL, **_reader_options(case))  # type: ignore[arg-type]
-    _assert_same(meas)
     notes = [str(w.message) for w in caught if issubclass(w.category, TelemetryWarning)]
+    if case.rule == "warned":  # a record unlike the clean one: finite, and warned
+        assert any(pd.Series(notes).str.contains(case.match)), notes
+        assert np.isfinite(sb.estimate(CELL, meas, soc0=0.5).soc).all()
+        return
+    _assert_same(meas)
     if case.rule == "note":
         assert any(pd.Series(notes).str.contains(case.match)), notes
     else:
@@ -457,6 +468,9 @@ def test_cli_follows_the_rule(case: Case, tmp_path: Path, clean_estimate: pd.Dat
     assert frame is not None
     soc = frame["Paper SOC"].to_numpy()
     assert np.isfinite(soc).all()
+    if case.rule == "warned":
+        assert "note:" in output and case.match in output, output
+        return
     np.testing.assert_allclose(soc, clean_estimate["Paper SOC"].to_numpy(), rtol=0, atol=1e-9)
     assert ("note:" in output) == (case.rule == "note"), output
 

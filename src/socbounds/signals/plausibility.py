@@ -14,11 +14,14 @@ Without a cell (:func:`check_record`):
 
 With a cell (:func:`check_against_cell`):
 
+- the current above :data:`MAX_C_RATE` times the capacity: milliamperes read as
+  amperes (or another cell);
 - the voltage's median beyond 10x the cell's ``V_max`` (1000x: millivolts);
 - the charge moved between the record's fullest and emptiest point (the swing of
-  the integrated current) above :data:`MAX_SWING` times the cell's nominal
-  capacity: the time span does not fit the charge moved (mA as A, minutes or hours
-  read as seconds, or another cell).
+  the integrated current) above :data:`UNIT_SWING` times the cell's nominal
+  capacity: the time span does not fit the charge moved (mA as A, ms as s): an
+  error; above :data:`MAX_SWING` times: a warning (another cell, a current offset
+  integrated over a long record, or a unit).
 """
 
 from __future__ import annotations
@@ -35,8 +38,12 @@ MAX_CELL_VOLTAGE = 10.0
 MIN_CELL_VOLTAGE = 0.05
 #: a single cell's current stays below this [A]
 MAX_CELL_CURRENT = 2000.0
-#: refuse a record whose charge swing exceeds this many nominal capacities
+#: refuse a current above this C-rate of the cell (power cells pulse at 30-50C)
+MAX_C_RATE = 100.0
+#: warn when a record's charge swing exceeds this many nominal capacities
 MAX_SWING = 1.5
+#: refuse it beyond this many (a unit mistake: mA as A, ms as s are 1000x)
+UNIT_SWING = 20.0
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
@@ -97,12 +104,28 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
                 f"the cell's {cell.V_max:g} V: millivolts read as volts? state the unit: "
                 "--voltage-unit mV"
             )
-    swing = charge_swing(time, current)
     capacity = float(cell.Q_nom)
-    if swing > MAX_SWING * capacity:
+    if current.size:
+        peak = float(np.max(np.abs(current)))
+        if peak > MAX_C_RATE * capacity:
+            raise InputError(
+                f"{where}: the current reaches {peak:.4g} A, {peak / capacity:.0f}C for the "
+                f"cell's {capacity:g} Ah, beyond any cell: milliamperes read as amperes? "
+                "state the unit: --current-unit mA; or the cell (--cell)"
+            )
+    swing = charge_swing(time, current)
+    if swing > UNIT_SWING * capacity:
         raise InputError(
             f"{where}: the current moves {swing:.4g} Ah between the record's fullest and "
             f"emptiest point, {swing / capacity:.3g}x the cell's {capacity:g} Ah: the time "
             "span does not fit the charge moved; check the units (--current-unit mA? "
-            "--time-unit min or h?) or the cell (--cell)"
+            "--time-unit ms?) or the cell (--cell)"
+        )
+    if swing > MAX_SWING * capacity:
+        from socbounds.signals.notices import notice
+
+        notice(
+            f"{where}: the current moves {swing:.4g} Ah between the record's fullest and "
+            f"emptiest point, {swing / capacity:.3g}x the cell's {capacity:g} Ah: another "
+            "cell (--cell), a current offset over a long record, or a unit?"
         )
