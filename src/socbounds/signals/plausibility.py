@@ -10,12 +10,14 @@ Without a cell (:func:`check_record`):
 - the voltage's median above :data:`MAX_CELL_VOLTAGE` (a cell shows < 5 V): millivolts
   read as volts; below :data:`MIN_CELL_VOLTAGE` under a column that says mV: volts
   read as millivolts;
-- the current above :data:`MAX_CELL_CURRENT`: milliamperes read as amperes.
+- the current above :data:`MAX_CELL_CURRENT` in more than :data:`PEAK_SHARE` % of the
+  samples: milliamperes read as amperes (a spike in a few samples is a fault, for
+  the estimator to flag).
 
 With a cell (:func:`check_against_cell`):
 
-- the current above :data:`MAX_C_RATE` times the capacity: milliamperes read as
-  amperes (or another cell);
+- the current above :data:`MAX_C_RATE` times the capacity in more than
+  :data:`PEAK_SHARE` % of the samples: milliamperes read as amperes (or another cell);
 - the voltage's median beyond 10x the cell's ``V_max`` (1000x: millivolts);
 - the charge moved between the record's fullest and emptiest point (the swing of
   the integrated current) above :data:`UNIT_SWING` times the cell's nominal
@@ -38,6 +40,8 @@ MAX_CELL_VOLTAGE = 10.0
 MIN_CELL_VOLTAGE = 0.05
 #: a single cell's current stays below this [A]
 MAX_CELL_CURRENT = 2000.0
+#: percentage of samples that must exceed a current limit for the unit checks
+PEAK_SHARE = 10.0
 #: refuse a current above this C-rate of the cell (power cells pulse at 30-50C)
 MAX_C_RATE = 100.0
 #: warn when a record's charge swing exceeds this many nominal capacities
@@ -70,14 +74,23 @@ def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | No
                 f"{median:.4g} V: volts read as millivolts? state the unit: --voltage-unit V"
             )
     if current.size:
-        peak = float(np.max(np.abs(current)))
+        peak = typical_peak(current)
         if peak > MAX_CELL_CURRENT:
             col = columns.get("current", "current")
             raise InputError(
-                f"{where}: the current ({col!r}) reaches {peak:.4g} A, beyond any single "
+                f"{where}: the current ({col!r}) is often above {peak:.4g} A, beyond any single "
                 "cell: milliamperes read as amperes? state the unit: --current-unit mA "
                 "(or name the column 'Current [mA]')"
             )
+
+
+def typical_peak(current: np.ndarray) -> float:
+    """The current's magnitude that 10 % of the samples exceed [A].
+
+    A wrong unit scales every sample; a fault (a spike) is a few samples, left to the
+    estimator's fault flags.
+    """
+    return float(np.percentile(np.abs(current), 100.0 - PEAK_SHARE))
 
 
 def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
@@ -106,10 +119,10 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
             )
     capacity = float(cell.Q_nom)
     if current.size:
-        peak = float(np.max(np.abs(current)))
+        peak = typical_peak(current)
         if peak > MAX_C_RATE * capacity:
             raise InputError(
-                f"{where}: the current reaches {peak:.4g} A, {peak / capacity:.0f}C for the "
+                f"{where}: the current is often above {peak:.4g} A, {peak / capacity:.0f}C for the "
                 f"cell's {capacity:g} Ah, beyond any cell: milliamperes read as amperes? "
                 "state the unit: --current-unit mA; or the cell (--cell)"
             )
