@@ -7,6 +7,8 @@ exit code 2, never a traceback.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -59,13 +61,40 @@ def _cell(name: str) -> CellParameters:
     from socbounds.cell.parameters import CellParameters
 
     if name.lower().endswith(".json") or Path(name).is_file():
+        from socbounds.interop.bpx import is_bpx_file
+
+        if is_bpx_file(name):
+            return CellParameters.from_bpx(name)
         return CellParameters.load(name)
     return CellParameters.from_name(name)
+
+
+@contextmanager
+def _notes() -> Iterator[None]:
+    """Print the readers' stated conversions (``TelemetryWarning``) as ``note: ...`` lines."""
+    import warnings
+
+    from socbounds.signals.notices import TelemetryWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TelemetryWarning)
+        yield
+    for warning in caught:
+        if issubclass(warning.category, TelemetryWarning):
+            console.print(f"note: {escape(str(warning.message))}", highlight=False,
+                          soft_wrap=True)
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)
 
 
 def _cell_uncertainty(name: str) -> object | None:
     """The uncertainty model stored in a fitted cell file, if any."""
     if not (name.lower().endswith(".json") or Path(name).is_file()):
+        return None
+    from socbounds.interop.bpx import is_bpx_file
+
+    if is_bpx_file(name):
         return None
     from socbounds.cell.serialization import read_cell_file
     from socbounds.studies.fitting.uncertainty import UncertaintyModel
@@ -93,8 +122,9 @@ def simulate(
     rest: Annotated[float, typer.Option(help="trailing rest [s]")] = 0.0,
     net_fraction: Annotated[float | None, typer.Option(
         help="rescale so the profile removes this fraction of capacity net (authors: 0.4)")] = None,
-    sign: Annotated[Sign, typer.Option(help="what a positive current in FILE means")] =
-    Sign.discharge,
+    sign: Annotated[Sign | None, typer.Option(
+        help="what a positive current in a profile file means (default: the format's "
+             "convention, else discharge)")] = None,
     noise: Annotated[float, typer.Option(help="std of voltage noise [V] for the "
                                               "'Measured voltage [V]' column")] = 0.0,
     seed: Annotated[int, typer.Option(help="noise seed")] = defaults.SEED,
@@ -110,8 +140,10 @@ def simulate(
     if not noise >= 0:
         raise SocboundsError(f"--noise must be a non-negative number of volts, got {noise}")
     params = _cell(cell)
-    prof = profile_from_spec(profile, params, repeats=repeats, sign=sign.value, rest=rest,
-                             net_fraction=net_fraction)
+    with _notes():
+        prof = profile_from_spec(profile, params, repeats=repeats, rest=rest,
+                                 sign=None if sign is None else sign.value,
+                                 net_fraction=net_fraction)
     result = run(params, prof, soc0, n_radial=n_radial, stop_at_cutoff=stop_at_cutoff)
     frame = result.to_frame()
     if noise > 0:
@@ -139,13 +171,21 @@ def estimate(
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
     lam: Annotated[float | None, typer.Option(
         help="backstepping damping lambda < 0 (default: the fitted cell's, else -5)")] = None,
-    sign: Annotated[Sign, typer.Option(help="what a positive current in the file means")] =
-    Sign.discharge,
-    time_column: Annotated[str | None, typer.Option()] = None,
-    current_column: Annotated[str | None, typer.Option()] = None,
-    voltage_column: Annotated[str | None, typer.Option()] = None,
+    sign: Annotated[Sign | None, typer.Option(
+        help="what a positive current in the file means (default: the format's convention, "
+             "else discharge; docs/telemetry.md)")] = None,
+    time_column: Annotated[str | None, typer.Option(help="the time column")] = None,
+    current_column: Annotated[str | None, typer.Option(help="the current column")] = None,
+    voltage_column: Annotated[str | None, typer.Option(help="the voltage column")] = None,
+    time_unit: Annotated[str | None, typer.Option(
+        help="unit of the time column (s, ms, min, h, h:mm:ss), overriding its name")] = None,
+    current_unit: Annotated[str | None, typer.Option(
+        help="unit of the current column (A, mA, uA), overriding its name")] = None,
+    voltage_unit: Annotated[str | None, typer.Option(
+        help="unit of the voltage column (V, mV), overriding its name")] = None,
     cell: Annotated[str, typer.Option(
-        help="parameter set, or a cell file written by `socbounds fit`")] = "Perez2015",
+        help="parameter set, a cell file written by `socbounds fit`, or a BPX file")] =
+    "Perez2015",
     report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
     = None,
     counted_from: Annotated[float | None, typer.Option(
@@ -182,9 +222,13 @@ def estimate(
 
     if counted_from is not None and not 0.0 <= counted_from <= 1.0:
         raise SocboundsError(f"--counted-from is a cell SOC in [0, 1], got {counted_from:g}")
-    meas = Measurement.from_file(telemetry, sign=sign.value, time_column=time_column,
-                                 current_column=current_column, voltage_column=voltage_column)
     params = _cell(cell)
+    units = {"time": time_unit, "current": current_unit, "voltage": voltage_unit}
+    with _notes():
+        meas = Measurement.from_file(telemetry, sign=None if sign is None else sign.value,
+                                     time_column=time_column, current_column=current_column,
+                                     voltage_column=voltage_column, cell=params,
+                                     units={k: v for k, v in units.items() if v is not None})
     if cell_soc0 is not None:
         if not 0.0 < cell_soc0 < 1.0:
             raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")

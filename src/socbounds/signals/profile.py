@@ -17,7 +17,7 @@ import pandas as pd
 from socbounds import defaults
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import InputError, ParameterError
-from socbounds.signals.io import read_signals
+from socbounds.signals.reader import read_signals
 
 
 def as_float_array(values: object, name: str, what: str) -> np.ndarray:
@@ -237,10 +237,10 @@ class Profile:
         path: str | Path,
         time_column: str | None = None,
         current_column: str | None = None,
-        sign: str = "discharge",
+        sign: str | None = None,
         name: str | None = None,
     ) -> Profile:
-        """Load a current profile from a CSV file.
+        """Load a current profile from a table (CSV, TSV, Parquet, cycler exports).
 
         Parameters
         ----------
@@ -249,9 +249,49 @@ class Profile:
         time_column, current_column : str, optional
             Column names; by default the first column whose name starts with ``t``
             or contains ``time``, and the first containing ``I_`` or ``current``.
-        sign : {"discharge", "charge"}
-            What a positive current in the file means. Cycler logs are often
-            positive on charge: pass ``sign="charge"`` for those.
+        sign : {"discharge", "charge"}, optional
+            What a positive current in the file means. Default: the format's
+            convention, stated in a warning (the Battery Data Format, Arbin, Neware,
+            BioLogic are positive on charge), else discharge. Other cycler logs are
+            often positive on charge: pass ``sign="charge"`` for those.
+
+        Notes
+        -----
+        The import rules are those of :func:`socbounds.signals.reader.read_record`
+        (``docs/telemetry.md``); a header-less two-column file (PyBaMM's drive
+        cycles) is time and current.
         """
         signals = read_signals(path, {"time": time_column, "current": current_column}, sign)
         return cls(signals["time"], signals["current"], name or Path(path).stem)
+
+    @classmethod
+    def from_experiment(
+        cls, experiment: object, *, dt: float = 1.0, capacity: float | None = None,
+        name: str | None = None,
+    ) -> Profile:
+        """The current profile of a ``pybamm.Experiment`` of constant-current and rest steps.
+
+        Parameters
+        ----------
+        experiment : pybamm.Experiment
+            Steps such as ``"Discharge at 1 A for 10 minutes"``, ``"Rest for 5
+            minutes"``, ``"Charge at C/2 for 1 hour"``.
+        dt : float
+            Sampling period [s] of a step that states none (the step's ``period``, else
+            the experiment's, wins).
+        capacity : float, optional
+            Capacity [Ah] that turns C-rates into amperes (e.g. ``cell.Q_nom``).
+        name : str, optional
+            Label; default ``"experiment"``.
+
+        Raises
+        ------
+        InputError
+            A step a profile cannot represent (voltage or power control, a
+            termination such as ``until 3 V``, no duration), named.
+        """
+        from socbounds.signals.experiment import experiment_arrays
+
+        time, current = experiment_arrays(experiment, dt=dt, capacity=capacity)
+        return cls(time, current, name or "experiment")
+

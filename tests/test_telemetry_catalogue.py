@@ -1,0 +1,607 @@
+"""The catalogue of messy telemetry: each file has its documented rule (docs/telemetry.md).
+
+Every case is a small file written into ``tmp_path`` from one clean simulated record,
+read through the public reader (``Measurement.from_file``) and the command line
+(``socbounds estimate``). A case's rule is one of:
+
+* ``same``: the same record (and the same estimate) as the clean file;
+* ``note``: the same, with a stated conversion (a ``TelemetryWarning``; ``note:`` on
+  the command line);
+* ``error``: a one-line :class:`~socbounds.errors.SocboundsError` that names the fix;
+* ``warned``: a finite result (not the clean file's) with a warning naming the doubt.
+
+None may end in a traceback, a NaN or a silently different SOC. A hypothesis test
+adds generated CSV variants (separators, decimal commas, units and their label
+forms, column order, sign conventions, extra columns, comment lines).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.io import savemat
+
+import socbounds as sb
+from socbounds.signals.notices import TelemetryWarning
+
+CELL = sb.CellParameters.perez2015()
+EPOCH = 1_714_557_600.0  # 2024-05-01 10:00:00 UTC
+
+
+def _clean() -> dict[str, np.ndarray]:
+    truth = sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6)
+    return {"t": truth.time, "i": truth.current, "v": truth.voltage}
+
+
+R = _clean()
+N = R["t"].size
+
+
+def _csv(frame: pd.DataFrame, path: Path, **kw: object) -> Path:
+    frame.to_csv(path, index=False, **kw)  # type: ignore[arg-type]
+    return path
+
+
+def _bytes(path: Path, data: bytes) -> Path:
+    path.write_bytes(data)
+    return path
+
+
+def _text(path: Path, text: str, encoding: str = "utf-8") -> Path:
+    path.write_bytes(text.encode(encoding))
+    return path
+
+
+def _table(t: object = None, i: object = None, v: object = None,
+           names: tuple[str, str, str] = ("Time [s]", "Current [A]", "Voltage [V]"),
+           **extra: object) -> pd.DataFrame:
+    data = {names[0]: R["t"] if t is None else t, names[1]: R["i"] if i is None else i,
+            names[2]: R["v"] if v is None else v}
+    data.update(extra)  # type: ignore[arg-type]
+    return pd.DataFrame(data)
+
+
+def _hms(seconds: np.ndarray) -> list[str]:
+    s = seconds.astype(int)
+    return [f"{k // 3600}:{k // 60 % 60:02d}:{k % 60:02d}" for k in s]
+
+
+def _states() -> np.ndarray:
+    return np.where(R["i"] > 0, "D", np.where(R["i"] < 0, "C", "R"))
+
+
+def _maccor(path: Path, signed: bool = False, bad_state: bool = False) -> Path:
+    states = _states()
+    amps = R["i"].copy() if signed else np.abs(R["i"])
+    if signed:
+        amps = -amps
+    if bad_state:
+        states = states.copy()
+        states[np.flatnonzero(R["i"] > 0)[0]] = "O"
+    frame = pd.DataFrame({"Rec#": np.arange(1, N + 1), "Cyc#": 0, "Step": 1,
+                          "Test Time (sec)": R["t"], "Step Time (sec)": R["t"] % 60,
+                          "Amp-hr": 0.0, "Watt-hr": 0.0, "Amps": amps, "Volts": R["v"],
+                          "State": states, "ES": 0,
+                          "DPt Time": pd.to_datetime(EPOCH + R["t"], unit="s").astype(str)})
+    return _csv(frame, path)
+
+
+def _mpt(path: Path, both: bool = False) -> Path:
+    frame = pd.DataFrame({"mode": 1, "ox/red": (R["i"] < 0).astype(int), "time/s": R["t"],
+                          "control/V/mA": -1e3 * R["i"], "Ewe/V": R["v"],
+                          "<I>/mA": -1e3 * R["i"], "(Q-Qo)/mA.h": 0.0})
+    if both:
+        frame.insert(5, "Ecell/V", R["v"])
+        frame["Ewe/V"] = R["v"] - 3.2  # a reference-electrode potential, not the cell's
+    body = frame.to_csv(sep="\t", index=False).replace(".", ",")
+    header = ["EC-Lab ASCII FILE", "Nb header lines : 6", "", "Chronopotentiometry",
+              "Run on channel : 1"]
+    return _text(path, "\n".join(header) + "\n" + body, "latin-1")
+
+
+def _xlsx(path: Path) -> Path:
+    """An Arbin-style workbook: an info sheet, then the data sheet."""
+    pytest.importorskip("openpyxl")
+    with pd.ExcelWriter(path) as writer:
+        pd.DataFrame({"Channel": [1], "Schedule": ["pulse"]}).to_excel(
+            writer, sheet_name="Global_Info", index=False)
+        pd.DataFrame({"Data_Point": np.arange(N), "Test_Time(s)": R["t"], "Step_Index": 1,
+                      "Current(A)": -R["i"], "Voltage(V)": R["v"]}).to_excel(
+            writer, sheet_name="Channel_1-006", index=False)
+    return path
+
+
+def _mat(path: Path) -> Path:
+    savemat(path, {"meas": {"Time": R["t"], "Current": -R["i"], "Voltage": R["v"]}})
+    return path
+
+
+@dataclass(frozen=True)
+class Case:
+    """One messy file, its rule and, for errors and notes, what the message must name."""
+
+    name: str
+    write: Callable[[Path], Path]
+    rule: str
+    match: str = ""
+    options: dict[str, object] = field(default_factory=dict)
+    suffix: str = ".csv"
+
+
+def _steps_only(p: Path) -> Path:
+    return _csv(_table(t=R["t"] % 60, names=("Step Time [s]", "Current [A]", "Voltage [V]")), p)
+
+
+CASES: list[Case] = [
+    # -- separators, encodings, layout --------------------------------------------
+    Case("clean", lambda p: _csv(_table(), p), "same"),
+    Case("semicolon-decimal-comma", lambda p: _csv(_table(), p, sep=";", decimal=","), "same"),
+    Case("tab", lambda p: _csv(_table(), p, sep="\t"), "same"),
+    Case("tab-decimal-comma", lambda p: _csv(_table(), p, sep="\t", decimal=","), "same"),
+    Case("parquet", lambda p: _table().to_parquet(p) or p, "same", suffix=".parquet"),
+    Case("simulate-output-parquet",
+         lambda p: sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6).to_frame()
+         .to_parquet(p) or p, "same", suffix=".parquet"),
+    Case("simulate-output-csv",
+         lambda p: _csv(sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6).to_frame(),
+                        p), "same"),
+    Case("comment-lines", lambda p: _text(p, "# logged by rig 3\n# cell A1\n"
+                                          + _table().to_csv(index=False)), "same"),
+    Case("metadata-preamble", lambda p: _text(p, "Test name: pulse\nOperator: someone\n\n"
+                                              + _table().to_csv(index=False)), "same"),
+    Case("crlf-bom", lambda p: _text(p, "\ufeff" + _table().to_csv(index=False)
+                                     .replace("\n", "\r\n")), "same"),
+    Case("trailing-separator", lambda p: _text(p, "\n".join(
+        line + "," for line in _table().to_csv(index=False).splitlines())), "same"),
+    Case("padded-headers", lambda p: _csv(_table(names=(" Time [s] ", " Current [A]",
+                                                         "Voltage [V] ")), p), "same"),
+    Case("latin1-micro-amps", lambda p: _text(p, _table(
+        i=1e6 * R["i"], names=("Time [s]", "Current [µA]", "Voltage [V]"))
+        .to_csv(index=False), "latin-1"), "same"),
+    # -- cyclers --------------------------------------------------------------------
+    Case("maccor-rec#-state", _maccor, "note", "state column"),
+    Case("maccor-signed", lambda p: _maccor(p, signed=True), "note", "positive on charge"),
+    Case("maccor-unknown-state", lambda p: _maccor(p, bad_state=True), "error",
+         "neither charge"),
+    Case("arbin", lambda p: _csv(pd.DataFrame({
+        "Data_Point": np.arange(N), "Date_Time": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Test_Time(s)": R["t"], "Step_Time(s)": R["t"] % 60, "Step_Index": 1,
+        "Cycle_Index": 1, "Current(A)": -R["i"], "Voltage(V)": R["v"],
+        "Charge_Capacity(Ah)": 0.0, "dV/dt(V/s)": 0.0}), p), "note", "Arbin"),
+    Case("neware-hms", lambda p: _csv(pd.DataFrame({
+        "Record ID": np.arange(1, N + 1), "Realtime": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Step Type": np.where(R["i"] > 0, "CC DChg", "CC Chg"),
+        "Time": _hms(R["t"] % 60), "Total Time": _hms(R["t"]),
+        "Current(mA)": -1e3 * R["i"], "Voltage(V)": R["v"]}), p), "note", "Neware"),
+    Case("neware-unit-clock", lambda p: _csv(pd.DataFrame({
+        "Time(h:min:s.ms)": [h + ".000" for h in _hms(R["t"])],
+        "Current(mA)": 1e3 * R["i"], "Voltage(V)": R["v"]}), p), "same"),
+    Case("biologic-mpt", _mpt, "note", "BioLogic", suffix=".mpt"),
+    Case("biologic-mpt-ecell", lambda p: _mpt(p, both=True), "note", "BioLogic",
+         suffix=".mpt"),
+    Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8),
+         "error", "galvani|mpr", suffix=".mpr"),
+    Case("excel-garbage", lambda p: _bytes(p, b"PK\x03\x04 not really"), "error",
+         "Excel|openpyxl", suffix=".xlsx"),
+    Case("excel-arbin", _xlsx, "note", "Arbin", suffix=".xlsx"),
+    Case("xls-old-excel", lambda p: _bytes(p, b"\xd0\xcf\x11\xe0 old"), "error",
+         "export the data sheet", suffix=".xls"),
+    Case("epoch-us-unlabelled", lambda p: _csv(_table(t=1e6 * (EPOCH + R["t"]), names=(
+        "timestamp", "Current [A]", "Voltage [V]")), p), "note", "unix us"),
+    Case("arbin-spaced-names", lambda p: _csv(pd.DataFrame({
+        "Test Time (s)": R["t"], "Step Index": 1, "Current (A)": -R["i"],
+        "Voltage (V)": R["v"]}), p), "note", "Arbin"),
+    Case("potential-column", lambda p: _csv(_table(names=(
+        "Elapsed Time (s)", "Current (A)", "Cell Potential (V)")), p), "same"),
+    Case("bdf-labels", lambda p: _csv(pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"],
+        "Unix Time / s": EPOCH + R["t"], "Cycle Count / 1": 1}), p), "note",
+        "Battery Data Format"),
+    Case("bdf-machine", lambda p: _csv(pd.DataFrame({
+        "test_time_second": R["t"], "current_ampere": -R["i"], "voltage_volt": R["v"],
+        "unix_time_second": EPOCH + R["t"]}), p), "note", "Battery Data Format"),
+    Case("bdf-sign-stated", lambda p: _csv(pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"]}), p),
+        "same", options={"sign": "charge"}),
+    Case("bdf-sign-contradicted", lambda p: _csv(pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"]}), p),
+        "error", "--sign charge", options={"sign": "discharge"}),
+    Case("panasonic-mat", _mat, "same", options={"sign": "charge"}, suffix=".mat"),
+    Case("pybamm-headerless-3", lambda p: _csv(_table(), p, header=False), "note", "header"),
+    Case("pybamm-headerless-2", lambda p: _csv(_table()[["Time [s]", "Current [A]"]], p,
+                                               header=False), "error", "voltage"),
+    Case("headerless-4", lambda p: _csv(_table(x=0.0), p, header=False), "error",
+         "header row"),
+    # -- sign ------------------------------------------------------------------------
+    Case("positive-on-charge-unstated", lambda p: _csv(_table(i=-R["i"]), p), "error",
+         "--sign charge"),
+    Case("positive-on-charge-stated", lambda p: _csv(_table(i=-R["i"]), p), "same",
+         options={"sign": "charge"}),
+    # -- time axis -------------------------------------------------------------------
+    Case("unix-first", lambda p: _csv(pd.DataFrame({
+        "Unix Time / s": EPOCH + R["t"], "Test Time / s": R["t"], "Current [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "same"),
+    Case("unix-only", lambda p: _csv(_table(t=EPOCH + R["t"], names=(
+        "Unix Time / s", "Current [A]", "Voltage [V]")), p), "note", "absolute"),
+    Case("epoch-s-under-time-s", lambda p: _csv(_table(t=EPOCH + R["t"]), p), "note",
+         "absolute"),
+    Case("epoch-ms-labelled", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"]), names=(
+        "Time [ms]", "Current [A]", "Voltage [V]")), p), "note", "unix ms"),
+    Case("epoch-ms-under-s", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"])), p), "error",
+         "--time-unit ms"),
+    Case("epoch-ms-under-s-fixed", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"])), p),
+         "note", "unix ms", options={"units": {"time": "ms"}}),
+    Case("epoch-ms-unlabelled", lambda p: _csv(_table(t=1e3 * (EPOCH + R["t"]), names=(
+        "timestamp", "Current [A]", "Voltage [V]")), p), "note", "unix ms"),
+    Case("iso-timestamps", lambda p: _csv(_table(
+        t=pd.to_datetime(EPOCH + R["t"], unit="s").strftime("%Y-%m-%dT%H:%M:%S"),
+        names=("Timestamp", "Current [A]", "Voltage [V]")), p), "note", "date-time"),
+    Case("iso-with-zone", lambda p: _csv(_table(
+        t=[s + "+02:00" for s in pd.to_datetime(EPOCH + R["t"], unit="s")
+           .strftime("%Y-%m-%d %H:%M:%S.%f")],
+        names=("Date Time", "Current [A]", "Voltage [V]")), p), "note", "date-time"),
+    Case("step-time-first", lambda p: _csv(pd.DataFrame({
+        "Step Time [s]": R["t"] % 60, "Test Time [s]": R["t"], "Current [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "same"),
+    Case("step-time-only", _steps_only, "error", "per-step"),
+    Case("time-h-suffix", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "time_h", "current_A", "voltage_V")), p), "same"),
+    Case("time-min", lambda p: _csv(_table(t=R["t"] / 60, names=(
+        "Time (min)", "Current (A)", "Voltage (V)")), p), "same"),
+    Case("time-sec", lambda p: _csv(_table(names=("Test Time (sec)", "Amps", "Volts")), p),
+         "same"),
+    Case("time-hr", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "Test Time (Hr)", "Current (A)", "Voltage (V)")), p), "same"),
+    Case("time-ms-elapsed-under-s", lambda p: _csv(_table(t=1e3 * R["t"]), p), "error",
+         "time span"),
+    Case("time-hours-unlabelled", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "time", "current", "voltage")), p), "error", "--time-unit h"),
+    Case("time-hours-unlabelled-stated", lambda p: _csv(_table(t=R["t"] / 3600, names=(
+        "time", "current", "voltage")), p), "same", options={"units": {"time": "h"}}),
+    Case("mat-with-column-option", _mat, "error", "apply to tables",
+         options={"sign": "charge", "time_column": "Time"}, suffix=".mat"),
+    Case("time-unit-option", lambda p: _csv(_table(t=R["t"] / 60, names=(
+        "Time", "Current", "Voltage")), p), "same", options={"units": {"time": "min"}}),
+    Case("another-cells-charge", lambda p: _csv(_table(t=np.arange(N) * 120.0, names=(
+        "Time [s]", "Current [A]", "Voltage [V]")), p), "warned", "another cell"),
+    Case("unknown-time-unit", lambda p: _csv(_table(names=(
+        "Time [fortnights]", "Current [A]", "Voltage [V]")), p), "error", "fortnights"),
+    Case("bad-unit-option", lambda p: _csv(_table(), p), "error", "furlong",
+         options={"units": {"current": "furlong"}}),
+    # -- current and voltage units ---------------------------------------------------
+    Case("current-ua", lambda p: _csv(_table(i=1e6 * R["i"], names=(
+        "Time [s]", "Current [uA]", "Voltage [V]")), p), "same"),
+    Case("current-ma-slash", lambda p: _csv(_table(i=1e3 * R["i"], names=(
+        "time/s", "I/mA", "Ewe/V")), p), "same", options={"sign": "discharge"}),
+    Case("current-ma-unlabelled", lambda p: _csv(_table(i=1e3 * R["i"], names=(
+        "time", "current", "voltage")), p), "error", "mA"),
+    Case("small-current-ma-unlabelled", lambda p: _csv(_table(i=1e3 * R["i"] / 9.0, v=R["v"],
+                                                              names=("time", "current",
+                                                                     "voltage")), p),
+         "error", "100C|--current-unit mA"),
+    Case("current-ma-option", lambda p: _csv(_table(i=1e3 * R["i"], names=(
+        "time", "current", "voltage")), p), "same", options={"units": {"current": "mA"}}),
+    Case("voltage-mv-under-v", lambda p: _csv(_table(v=1e3 * R["v"]), p), "error",
+         "--voltage-unit mV"),
+    Case("voltage-mv-unlabelled", lambda p: _csv(_table(v=1e3 * R["v"], names=(
+        "t", "I", "V")), p), "error", "millivolts"),
+    Case("voltage-mv-labelled", lambda p: _csv(_table(v=1e3 * R["v"], names=(
+        "Time [s]", "Current [A]", "Voltage [mV]")), p), "same"),
+    Case("voltage-v-under-mv", lambda p: _csv(_table(names=(
+        "Time [s]", "Current [A]", "Voltage [mV]")), p), "error", "--voltage-unit V"),
+    # -- column choice ---------------------------------------------------------------
+    Case("voltage-limit-beside-cell-voltage", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current [A]": R["i"], "Charge voltage limit [V]": 3.6,
+        "Cell voltage [V]": R["v"]}), p), "error", "--voltage-column"),
+    Case("voltage-column-picked", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current [A]": R["i"], "Charge voltage limit [V]": 3.6,
+        "Cell voltage [V]": R["v"]}), p), "same",
+        options={"voltage_column": "Cell voltage [V]"}),
+    Case("only-a-voltage-limit", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current [A]": R["i"], "Charge voltage limit [V]": 3.6}), p),
+         "error", "limit or a setting"),
+    Case("current-limit-beside-current", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current limit [A]": 10.0, "Current [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "same"),
+    Case("two-currents", lambda p: _csv(pd.DataFrame({
+        "Time [s]": R["t"], "Current limit [A]": 10.0, "Current setpoint [A]": R["i"],
+        "Voltage [V]": R["v"]}), p), "error", "--current-column"),
+    Case("no-voltage-column", lambda p: _csv(_table()[["Time [s]", "Current [A]"]], p),
+         "error", "--voltage-column"),
+    Case("column-option-missing", lambda p: _csv(_table(), p), "error", "has no column",
+         options={"current_column": "Amps"}),
+    # -- more layouts ----------------------------------------------------------------
+    Case("units-row", lambda p: _text(p, "Time,Current,Voltage\ns,mA,V\n" + _table(
+        i=1e3 * R["i"]).to_csv(index=False, header=False)), "note", "units"),
+    Case("whitespace-aligned", lambda p: _text(p, _table(names=("t", "I", "V")).to_csv(
+        sep=" ", index=False)), "same"),
+    Case("parquet-datetime", lambda p: _table(
+        t=pd.to_datetime(EPOCH + R["t"], unit="s"), names=("Timestamp", "Current [A]",
+                                                          "Voltage [V]")).to_parquet(p) or p,
+         "note", "date-time", suffix=".parquet"),
+    Case("parquet-timedelta", lambda p: _table(t=pd.to_timedelta(R["t"], unit="s")).to_parquet(
+        p) or p, "same", suffix=".parquet"),
+    Case("maccor-day-clock", lambda p: _csv(_table(
+        t=[f"0d {h}.00" for h in _hms(R["t"])], names=("Test Time", "Current [A]",
+                                                      "Voltage [V]")), p), "same"),
+    Case("clock-text-under-s", lambda p: _csv(_table(t=_hms(R["t"])), p), "same"),
+    Case("step-time-beside-realtime", lambda p: _csv(pd.DataFrame({
+        "Record ID": np.arange(N), "Realtime": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Time": _hms(R["t"] % 60), "Current(mA)": 1e3 * R["i"],
+        "Voltage(V)": R["v"]}), p), "error", "--time-column"),
+    Case("step-time-beside-realtime-picked", lambda p: _csv(pd.DataFrame({
+        "Record ID": np.arange(N), "Realtime": pd.to_datetime(EPOCH + R["t"], unit="s")
+        .astype(str), "Time": _hms(R["t"] % 60), "Current(mA)": 1e3 * R["i"],
+        "Voltage(V)": R["v"]}), p), "note", "date-time",
+        options={"time_column": "Realtime", "sign": "discharge"}),
+    Case("trailing-empty-rows", lambda p: _text(p, _table().to_csv(index=False) + ",,\n,,\n"),
+         "same"),
+    Case("negative-voltage", lambda p: _csv(_table(v=-R["v"]), p), "error", "negative"),
+    Case("pybamm-drive-cycle-commented", lambda p: _text(p, "# Time [s],Current [A],Voltage [V]\n"
+                                                         + _table().to_csv(index=False,
+                                                                           header=False)),
+         "note", "PyBaMM"),
+    Case("bdf-parquet", lambda p: pd.DataFrame({
+        "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"]}).to_parquet(p)
+         or p, "note", "Battery Data Format", suffix=".parquet"),
+    # -- broken files ---------------------------------------------------------------
+    Case("empty", lambda p: _text(p, ""), "error", "cannot read"),
+    Case("header-only", lambda p: _text(p, "Time [s],Current [A],Voltage [V]\n"), "error",
+         "no data rows"),
+    Case("binary", lambda p: _bytes(p, b"\xff\xfe\x00\x81\x00garbage" * 20),
+         "error", "cannot read"),
+    Case("text-in-current", lambda p: _csv(_table(i=np.where(np.arange(N) == 7, "two",
+                                                             R["i"].astype(str))), p),
+         "error", "sample 7"),
+    Case("nan-voltage", lambda p: _csv(_table(v=np.where(np.arange(N) == 9, np.nan, R["v"])),
+                                       p), "error", "sample 9"),
+    Case("repeated-time", lambda p: _csv(_table(t=np.where(np.arange(N) == 5, 4.0, R["t"])),
+                                         p), "error", "not increasing"),
+    Case("missing-file", lambda p: p.parent / "nothere.csv", "error", "no such file"),
+]
+
+
+def _reader_options(case: Case) -> dict[str, object]:
+    return dict(case.options)
+
+
+def _cli_args(case: Case) -> list[str]:
+    args: list[str] = []
+    for key, value in case.options.items():
+        if key == "units":
+            assert isinstance(value, dict)
+            for signal, unit in value.items():
+                args += [f"--{signal}-unit", str(unit)]
+        else:
+            args += ["--" + key.replace("_", "-"), str(value)]
+    return args
+
+
+def _assert_same(meas: sb.Measurement) -> None:
+    assert len(meas) == N
+    np.testing.assert_allclose(meas.time - meas.time[0], R["t"] - R["t"][0], rtol=1e-9,
+                               atol=1e-6)
+    np.testing.assert_allclose(meas.current, R["i"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(meas.voltage, R["v"], rtol=1e-9, atol=1e-12)
+
+
+def _one_line(message: str) -> None:
+    assert message and "\n" not in message and "nan" not in message.lower().split()
+
+
+def test_the_catalogue_is_large_and_named_uniquely() -> None:
+    assert len(CASES) >= 45
+    assert len({c.name for c in CASES}) == len(CASES)
+    assert {c.rule for c in CASES} == {"same", "note", "error", "warned"}
+
+
+#: one case per class runs in the fast lane; the whole catalogue in the slow one
+FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "neware-hms",
+        "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
+        "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
+        "iso-timestamps"}
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=() if c.name in FAST else pytest.mark.slow) for c in CASES
+], ids=lambda c: c.name)
+def test_reader_follows_the_rule(case: Case, tmp_path: Path) -> None:
+    path = case.write(tmp_path / f"{case.name}{case.suffix}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if case.rule == "error":
+            with pytest.raises(sb.SocboundsError) as info:
+                sb.Measurement.from_file(path, cell=CELL, **_reader_options(case))  # type: ignore[arg-type]
+            _one_line(str(info.value))
+            assert pd.Series([str(info.value)]).str.contains(case.match).all(), str(info.value)
+            return
+        meas = sb.Measurement.from_file(path, cell=CELL, **_reader_options(case))  # type: ignore[arg-type]
+    notes = [str(w.message) for w in caught if issubclass(w.category, TelemetryWarning)]
+    if case.rule == "warned":  # a record unlike the clean one: finite, and warned
+        assert any(pd.Series(notes).str.contains(case.match)), notes
+        assert np.isfinite(sb.estimate(CELL, meas, soc0=0.5).soc).all()
+        return
+    _assert_same(meas)
+    if case.rule == "note":
+        assert any(pd.Series(notes).str.contains(case.match)), notes
+    else:
+        assert not notes, notes
+
+
+@pytest.fixture(scope="module")
+def clean_estimate(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
+    folder = tmp_path_factory.mktemp("clean")
+    return _cli(_csv(_table(), folder / "clean.csv"), folder / "out.csv", [])[1]
+
+
+def _cli(path: Path, out: Path, args: list[str]) -> tuple[object, pd.DataFrame | None]:
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(out), *args])
+    frame = pd.read_csv(out) if result.exit_code == 0 else None
+    return result, frame
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+def test_cli_follows_the_rule(case: Case, tmp_path: Path, clean_estimate: pd.DataFrame) -> None:
+    path = case.write(tmp_path / f"{case.name}{case.suffix}")
+    result, frame = _cli(path, tmp_path / "out.csv", _cli_args(case))
+    output = getattr(result, "output", "")
+    if case.rule == "error":
+        exc = getattr(result, "exception", None)
+        assert isinstance(exc, sb.SocboundsError), (exc, output)
+        _one_line(str(exc))
+        assert pd.Series([str(exc)]).str.contains(case.match).all(), str(exc)
+        return
+    assert getattr(result, "exit_code", 1) == 0, (getattr(result, "exception", None), output)
+    assert frame is not None
+    soc = frame["Paper SOC"].to_numpy()
+    assert np.isfinite(soc).all()
+    if case.rule == "warned":
+        assert "note:" in output and case.match in output, output
+        return
+    np.testing.assert_allclose(soc, clean_estimate["Paper SOC"].to_numpy(), rtol=0, atol=1e-9)
+    assert ("note:" in output) == (case.rule == "note"), output
+
+
+# -- generated variants -----------------------------------------------------------------
+
+_TIME_UNITS = {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0, "sec": 1.0, "hr": 3600.0}
+_CURRENT_UNITS = {"A": 1.0, "mA": 1e-3, "uA": 1e-6}
+_VOLTAGE_UNITS = {"V": 1.0, "mV": 1e-3}
+_LABELS = ("{} [{}]", "{} ({})", "{} / {}", "{}_{}")
+
+
+@st.composite
+def _variants(draw: st.DrawFn) -> dict[str, object]:
+    return {
+        "sep": draw(st.sampled_from([",", ";", "\t"])),
+        "comma": draw(st.booleans()),
+        "t_unit": draw(st.sampled_from(sorted(_TIME_UNITS))),
+        "i_unit": draw(st.sampled_from(sorted(_CURRENT_UNITS))),
+        "v_unit": draw(st.sampled_from(sorted(_VOLTAGE_UNITS))),
+        "label": draw(st.sampled_from(_LABELS)),
+        "names": draw(st.sampled_from([("Time", "Current", "Voltage"),
+                                       ("Test Time", "Current", "Voltage"),
+                                       ("time", "I", "V")])),
+        "order": draw(st.permutations([0, 1, 2])),
+        "charge": draw(st.booleans()),
+        "extras": draw(st.lists(st.sampled_from(["Step Time [s]", "Temperature [degC]",
+                                                 "Unix Time / s", "Cycle"]), unique=True)),
+        "comments": draw(st.integers(0, 2)),
+        "offset": draw(st.sampled_from([0.0, 1234.5])),
+    }
+
+
+@pytest.mark.slow
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(variant=_variants())
+def test_generated_csv_variants_read_as_the_clean_file(variant: dict, tmp_path: Path) -> None:
+    names = variant["names"]
+    label = variant["label"]
+    signals = [
+        (label.format(names[0], variant["t_unit"]),
+         (R["t"] + variant["offset"]) / _TIME_UNITS[variant["t_unit"]]),
+        (label.format(names[1], variant["i_unit"]),
+         (-1.0 if variant["charge"] else 1.0) * R["i"] / _CURRENT_UNITS[variant["i_unit"]]),
+        (label.format(names[2], variant["v_unit"]), R["v"] / _VOLTAGE_UNITS[variant["v_unit"]]),
+    ]
+    frame = pd.DataFrame({signals[k][0]: signals[k][1] for k in variant["order"]})
+    for extra in variant["extras"]:
+        frame[extra] = {"Step Time [s]": R["t"] % 60, "Temperature [degC]": 25.0,
+                        "Unix Time / s": EPOCH + R["t"], "Cycle": 1}[extra]
+    comma = variant["comma"] and variant["sep"] != ","
+    text = frame.to_csv(sep=variant["sep"], index=False, decimal="," if comma else ".")
+    path = _text(tmp_path / "variant.csv", "# generated\n" * variant["comments"] + text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TelemetryWarning)
+        meas = sb.Measurement.from_file(path, sign="charge" if variant["charge"] else None,
+                                        cell=CELL)
+    np.testing.assert_allclose(meas.time, R["t"] + variant["offset"], rtol=1e-12, atol=1e-6)
+    np.testing.assert_allclose(meas.current, R["i"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(meas.voltage, R["v"], rtol=1e-9, atol=1e-12)
+
+
+# -- profiles (``socbounds simulate --profile FILE``) -------------------------------------
+
+
+def test_pybamm_drive_cycle_without_header_is_a_profile(tmp_path: Path) -> None:
+    path = _csv(_table()[["Time [s]", "Current [A]"]], tmp_path / "US06.csv", header=False)
+    with pytest.warns(TelemetryWarning, match="PyBaMM"):
+        profile = sb.Profile.from_csv(path)
+    np.testing.assert_array_equal(profile.time, R["t"])
+    np.testing.assert_allclose(profile.current, R["i"], rtol=1e-15)
+
+
+@pytest.mark.slow
+def test_simulate_states_a_converted_profile(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    bdf = _csv(pd.DataFrame({"Test Time / s": R["t"], "Current / A": -R["i"],
+                             "Voltage / V": R["v"]}), tmp_path / "bdf.csv")
+    out = tmp_path / "truth.csv"
+    result = CliRunner().invoke(app, ["simulate", "--profile", str(bdf), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "note:" in result.output and "positive on charge" in result.output
+    np.testing.assert_allclose(pd.read_csv(out)["Current [A]"], R["i"], rtol=1e-12)
+
+
+#: a defect and the fragment its one-line error must carry
+_DEFECTS = {
+    "millivolts under V": "--voltage-unit mV",
+    "epoch ms under s": "--time-unit ms",
+    "positive on charge, unstated": "--sign charge",
+    "voltage limit beside the voltage": "--voltage-column",
+    "only step times": "--time-column",
+    "milliamperes unlabelled": "--current-unit mA",
+}
+
+
+@pytest.mark.slow
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                 HealthCheck.function_scoped_fixture])
+@given(variant=_variants(), defect=st.sampled_from(sorted(_DEFECTS)))
+def test_generated_defective_files_are_refused_naming_the_fix(variant: dict, defect: str,
+                                                              tmp_path: Path) -> None:
+    sep = variant["sep"]
+    comma = variant["comma"] and sep != ","
+    t, i, v = R["t"] + variant["offset"], R["i"], R["v"]
+    names = {"t": "Time [s]", "i": "Current [A]", "v": "Voltage [V]"}
+    extra: dict[str, object] = {}
+    if defect == "millivolts under V":
+        v = 1e3 * v
+    elif defect == "epoch ms under s":
+        t = 1e3 * (EPOCH + R["t"])
+    elif defect == "positive on charge, unstated":
+        i = -i
+    elif defect == "voltage limit beside the voltage":
+        names["v"] = "Cell voltage [V]"
+        extra["Charge voltage limit [V]"] = 3.6
+    elif defect == "only step times":
+        t, names["t"] = R["t"] % 60, "Step Time [s]"
+    else:
+        i, names["i"] = 1e3 * i, "Current"
+    columns = [(names["t"], t), (names["i"], i), (names["v"], v)]
+    frame = pd.DataFrame({columns[k][0]: columns[k][1] for k in variant["order"]})
+    for key, value in extra.items():
+        frame[key] = value
+    text = frame.to_csv(sep=sep, index=False, decimal="," if comma else ".")
+    path = _text(tmp_path / "defect.csv", "# generated\n" * variant["comments"] + text)
+    with pytest.raises(sb.SocboundsError) as info:
+        sb.Measurement.from_file(path, cell=CELL)
+    _one_line(str(info.value))
+    assert _DEFECTS[defect] in str(info.value), str(info.value)
