@@ -78,7 +78,6 @@ def test_reference_and_outputs(study, tmp_path) -> None:
 def test_study_page_numbers_equal_the_json(study, tmp_path) -> None:
     """`reproduce panasonic --report`: the page's per-cycle numbers are panasonic.json's."""
     from _report_data import page_metrics
-
     from socbounds.studies.report import panasonic_report
 
     paths = panasonic.write_panasonic(study, tmp_path)
