@@ -131,13 +131,26 @@ def _layer(module: str) -> str | None:
 MODULES = {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
 
+#: the only edges against the layers: ``CellParameters.from_pybamm`` / ``from_bpx`` are the
+#: constructors users look for on the cell; each is a one-line hand-off to its adapter,
+#: imported inside the method (never at module level: checked below)
+DEFERRED_ADAPTERS = {
+    "socbounds.cell.parameters": {"socbounds.interop.pybamm", "socbounds.interop.bpx"},
+}
+
+
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if _layer(m) in LAYERS))
 def test_layers_point_one_way(module: str) -> None:
     own = _layer(module)
     allowed = LAYERS[own] | LEAVES | {own}
+    adapters = DEFERRED_ADAPTERS.get(module, set())
     wrong = sorted(name for name in _imports(MODULES[module])
-                   if _layer(name) not in allowed and name in MODULES)
+                   if _layer(name) not in allowed and name in MODULES
+                   and not any(name == a or name.startswith(a + ".") for a in adapters))
     assert not wrong, f"{module} ({own}) imports {wrong}, outside {sorted(allowed)}"
+    at_top = {name for name in _imports(MODULES[module], top_level=True)
+              if any(name == a or name.startswith(a + ".") for a in adapters)}
+    assert not at_top, f"{module} imports its adapters {sorted(at_top)} at module level"
 
 
 def test_no_import_cycle() -> None:
