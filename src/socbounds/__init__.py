@@ -9,11 +9,13 @@ from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import InputError, OutOfRangeError, ParameterError, SocboundsError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
+from socbounds.estimation.fleet import FleetEstimate, estimate_fleet
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import ObserverModel
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.plant import SPM, SimulationResult, simulate
+from socbounds.signals.fleet import FleetMeasurement
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
 
@@ -38,6 +40,8 @@ __all__ = [
     "Estimate",
     "EstimateSample",
     "Flag",
+    "FleetEstimate",
+    "FleetMeasurement",
     "InputError",
     "IntervalObserver",
     "Measurement",
@@ -51,6 +55,7 @@ __all__ = [
     "TabulatedOCP",
     "UncertaintyModel",
     "estimate",
+    "estimate_fleet",
     "fit_cell",
     "simulate",
 ]

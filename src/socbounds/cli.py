@@ -426,6 +426,47 @@ def bench(
     typer.echo(text)
 
 
+@app.command()
+def fleet(
+    telemetry: Annotated[Path, typer.Argument(
+        help="Parquet dataset partitioned by cell (cell_id=... folders or a file per cell)")],
+    out: Annotated[Path, typer.Option(help="results dataset (Parquet, cell_id=... folders)")] =
+    Path("fleet-results"),
+    scheduler: Annotated[str | None, typer.Option(
+        help="Dask scheduler address (tcp://host:8786); default a LocalCluster")] = None,
+    workers: Annotated[int, typer.Option(
+        help="LocalCluster workers (1 thread each); 0: in this process, no Dask")] = 2,
+    soc0: Annotated[float, typer.Option(help="observer initial paper SOC")] =
+    defaults.OBSERVER_SOC0,
+    mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
+    cell: Annotated[str, typer.Option(help="parameter set or cell file")] = "Perez2015",
+    timeout: Annotated[float, typer.Option(help="seconds to wait for --scheduler")] = 10.0,
+) -> None:
+    """Estimate every cell of a fleet's telemetry, on Dask (dask.distributed)."""
+    from socbounds.studies.fleet import run_fleet
+
+    run = run_fleet(telemetry, out, _cell(cell), scheduler=scheduler, workers=workers,
+                    connect_timeout=timeout, soc0=soc0, mode=mode.value)
+    console.print(f"wrote {out} ({len(run.cells)} cells, {run.samples} samples in "
+                  f"{run.seconds:.1f} s: {run.throughput:.3g} cell-samples/s, {run.where})")
+
+
+@app.command("fleet-demo")
+def fleet_demo(
+    out: Annotated[Path, typer.Option(help="telemetry dataset to write")] = Path("fleet"),
+    cells: Annotated[int, typer.Option(help="number of cells")] = 8,
+    seed: Annotated[int, typer.Option(help="seed of the profiles, states and noise")] =
+    defaults.SEED,
+    duration: Annotated[float, typer.Option(help="record length per cell [s]")] = 1200.0,
+) -> None:
+    """Write a synthetic fleet: each cell its own profile, initial state and noise."""
+    from socbounds.studies.fleet import write_demo_fleet
+
+    meta = write_demo_fleet(out, cells, seed=seed, duration=duration, progress=True)
+    samples = sum(c["samples"] for c in meta["per_cell"].values())
+    console.print(f"wrote {out} ({cells} cells, {samples} samples)")
+
+
 def main() -> None:
     """Entry point of the console script: user errors become one-line messages."""
     try:
