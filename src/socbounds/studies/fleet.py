@@ -365,10 +365,10 @@ def demo_cell(
                                 charge_c_rate=float(rng.uniform(0.25, 0.75)))
     else:
         one = drive_cycle(kind)
-        reps = int(np.ceil(2 * duration / one.duration)) + 1
-        net = float(rng.uniform(0.05, 0.25))  # of capacity, over the record
-        cycle = drive_cycle(kind, repeats=reps, capacity_Ah=cell.Q_nom,
-                            net_fraction=net * reps * one.duration / duration)
+        net = float(rng.uniform(0.05, 0.25))  # of capacity over the record (at most half
+        per_cycle = min(net * one.duration / duration, 0.5)  # a cycle's worth for short ones)
+        cycle = drive_cycle(kind, net_fraction=per_cycle, capacity_Ah=cell.Q_nom).repeat(
+            int(np.ceil(2 * duration / one.duration)) + 1)
         t0 = float(np.floor(rng.uniform(0.0, one.duration)))
         keep = (cycle.time >= t0) & (cycle.time <= t0 + duration + 1e-9)
         profile = Profile(cycle.time[keep] - t0, cycle.current[keep], kind)

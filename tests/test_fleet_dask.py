@@ -1,0 +1,129 @@
+"""``socbounds fleet``: telemetry datasets, their errors, and Dask equal to one machine."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import socbounds as sb
+from socbounds.studies.fleet import (
+    find_partitions,
+    read_results,
+    read_telemetry,
+    run_fleet,
+    write_demo_fleet,
+)
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    """Three synthetic cells of 2 min (own profiles, initial states, noise)."""
+    root = tmp_path_factory.mktemp("telemetry")
+    meta = write_demo_fleet(root, 3, seed=4, duration=120.0)
+    return root, meta
+
+
+@pytest.mark.slow
+def test_demo_fleet_cells_differ(demo):
+    root, meta = demo
+    parts = find_partitions(root)
+    assert [p.cell_id for p in parts] == ["cell-00000", "cell-00001", "cell-00002"]
+    info = list(meta["per_cell"].values())
+    assert len({c["plant_soc0"] for c in info}) == 3
+    assert len({c["noise_seed"] for c in info}) == 3
+    fleet = read_telemetry(root)
+    volts = [m.voltage[:20] for _, m in fleet]
+    assert not np.array_equal(volts[0], volts[1])
+    # written again with the same seed: the same telemetry
+    again = write_demo_fleet(root.parent / "again", 3, seed=4, duration=120.0)
+    assert again["per_cell"] == meta["per_cell"]
+
+
+@pytest.mark.slow
+def test_in_process_run_equals_estimate_fleet(demo, cell, tmp_path):
+    root, _ = demo
+    run = run_fleet(root, tmp_path / "out", cell, workers=0, progress=False, soc0=0.4)
+    assert run.samples == read_telemetry(root).samples and run.throughput > 0
+    expected = sb.estimate_fleet(cell, read_telemetry(root), soc0=0.4).to_frame()
+    pd.testing.assert_frame_equal(read_results(tmp_path / "out"), expected, check_exact=True)
+
+
+def _write(root, name, frame):
+    path = root / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frame.to_parquet(path, index=False)
+
+
+def _frame(n=6, **changes):
+    frame = pd.DataFrame({"Time [s]": np.arange(n, dtype=float), "Current [A]": 1.0,
+                          "Voltage [V]": 3.7})
+    return frame.assign(**changes)
+
+
+@pytest.mark.parametrize(("files", "message"), [
+    ({"cell_id=a/p.parquet": _frame().drop(columns="Current [A]")},
+     r"missing column\(s\) \['Current \[A\]'\]"),
+    ({"cell_id=a/p.parquet": _frame(**{"Time [s]": [0.0, 1.0, 3.0, 2.0, 4.0, 5.0]})},
+     r"cell 'a': time is not increasing at sample 3"),
+    ({"cell_id=a/p.parquet": _frame(cell_id=["a"] * 5 + ["b"])},
+     r"row 5 is of cell 'b', unknown in the partition of cell 'a'"),
+    ({"one.parquet": _frame(cell_id=["a"] * 3 + ["b"] * 3)},
+     r"holds cells 'a' and 'b' \(row 3\)"),
+    ({"one.parquet": _frame()}, r"missing column\(s\) \['cell_id'\]"),
+    ({"one.parquet": _frame(cell_id="a"), "cell_id=a/p.parquet": _frame()},
+     r"cell 'a' appears in two partitions"),
+    ({"cell_id=a/p.parquet": _frame().iloc[0:0]}, "has no data rows"),
+    ({}, "empty telemetry dataset"),
+])
+def test_telemetry_errors(tmp_path, cell, files, message):
+    root = tmp_path / "telemetry"
+    root.mkdir()
+    for name, frame in files.items():
+        _write(root, name, frame)
+    with pytest.raises(sb.InputError, match=message):
+        run_fleet(root, tmp_path / "out", cell, workers=0, progress=False)
+
+
+@pytest.mark.slow
+def test_unreachable_scheduler_is_a_quick_clear_error(demo, cell, tmp_path):
+    root, _ = demo
+    start = time.perf_counter()
+    with pytest.raises(sb.InputError, match="cannot reach the Dask scheduler at "
+                                            "tcp://127.0.0.1:9 within 0.5 s"):
+        run_fleet(root, tmp_path / "out", cell, scheduler="tcp://127.0.0.1:9",
+                  connect_timeout=0.5, progress=False)
+    assert time.perf_counter() - start < 10.0
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as local:
+        yield local
+
+
+@pytest.mark.slow
+def test_dask_on_two_workers_equals_one_machine(demo, cell, cluster, tmp_path):
+    root, _ = demo
+    run = run_fleet(root, tmp_path / "dask", cell, scheduler=cluster.scheduler_address,
+                    progress=False, mode="hull", soc0=0.35)
+    assert len(cluster.workers) == 2 and cluster.scheduler_address in run.where
+    assert sorted(c["cell_id"] for c in run.cells) == ["cell-00000", "cell-00001",
+                                                       "cell-00002"]
+    single = sb.estimate_fleet(cell, read_telemetry(root), mode="hull", soc0=0.35)
+    pd.testing.assert_frame_equal(read_results(tmp_path / "dask"), single.to_frame(),
+                                  check_exact=True)
+
+
+@pytest.mark.slow
+def test_dask_reports_a_bad_partition(demo, cell, cluster, tmp_path):
+    root = tmp_path / "telemetry"
+    _write(root, "cell_id=a/p.parquet", _frame())
+    _write(root, "cell_id=b/p.parquet", _frame(cell_id=["b"] * 5 + ["zz"]))
+    with pytest.raises(sb.InputError, match="unknown in the partition of cell 'b'"):
+        run_fleet(root, tmp_path / "out", cell, scheduler=cluster.scheduler_address,
+                  progress=False)
