@@ -91,8 +91,8 @@ def test_telemetry_errors(tmp_path, cell, files, message):
 def test_unreachable_scheduler_is_a_quick_clear_error(demo, cell, tmp_path):
     root, _ = demo
     start = time.perf_counter()
-    with pytest.raises(sb.InputError, match="cannot reach the Dask scheduler at "
-                                            "tcp://127.0.0.1:9 within 0.5 s"):
+    with pytest.raises(sb.InputError, match=r"cannot reach the Dask scheduler at "
+                                            r"tcp://127\.0\.0\.1:9 within 0\.5 s"):
         run_fleet(root, tmp_path / "out", cell, scheduler="tcp://127.0.0.1:9",
                   connect_timeout=0.5, progress=False)
     assert time.perf_counter() - start < 10.0

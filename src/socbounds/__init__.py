@@ -9,8 +9,8 @@ from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import InputError, OutOfRangeError, ParameterError, SocboundsError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
-from socbounds.estimation.fleet import FleetEstimate, estimate_fleet
 from socbounds.estimation.flags import Flag
+from socbounds.estimation.fleet import FleetEstimate, estimate_fleet
 from socbounds.estimation.observer import ObserverModel
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.estimation.uncertainty import UncertaintyModel

@@ -18,7 +18,6 @@ from __future__ import annotations
 from collections import OrderedDict
 
 import numpy as np
-from scipy.linalg import expm
 
 #: resolution of the sample intervals [s]
 DT_RESOLUTION = 1e-6
@@ -183,6 +182,8 @@ class DiscretisedLTI:
             aug = np.zeros((n + m, n + m))
             aug[:n, :n] = self.A * dt
             aug[:n, n:] = self.B * dt
+            from scipy.linalg import expm
+
             e = expm(aug)
             ad, bd = e[:n, :n], e[:n, n:]
             if self.invariants is not None:

@@ -24,7 +24,6 @@ from numbers import Real
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from socbounds import defaults
 from socbounds.cell.electrochemistry import terminal_voltage
@@ -37,6 +36,7 @@ from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
@@ -268,6 +268,8 @@ class SimulationResult:
 
     def to_frame(self) -> pd.DataFrame:
         """Per-sample results with PyBaMM-style column names."""
+        import pandas as pd
+
         return pd.DataFrame(
             {
                 "Time [s]": self.time,

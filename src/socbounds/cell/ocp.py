@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from socbounds.errors import InputError
 
@@ -189,6 +188,8 @@ class TabulatedOCP(OCP):
         name : str, optional
             Label; defaults to the file name.
         """
+        import pandas as pd
+
         path = Path(path)
         try:
             frame = pd.read_csv(path)

@@ -25,12 +25,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from socbounds.errors import ParameterError
 from socbounds.estimation.observer import THETA_NAMES
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: the first-order interval forms (the certified one lives in socbounds.estimation.certified)
 FIRST_ORDER_MODES = ("paper", "hull")
@@ -195,6 +198,8 @@ def sensitivity_ranking(time: np.ndarray, sensitivity: Mapping[str, np.ndarray])
         ranks[name] = (
             float(np.trapezoid(np.abs(s), time) / span) if span > 0 else float(abs(s[0]))
         )
+    import pandas as pd
+
     series = pd.Series(ranks, name="S_rank").sort_values(ascending=False)
     series.index.name = "parameter"
     return series

@@ -10,12 +10,15 @@ row, never a traceback or a silent NaN.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from socbounds.errors import InputError
 from socbounds.signals.units import unit_scale
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: sign conventions accepted by the importers: what a positive value in the file means
 SIGNS = {"discharge": 1.0, "charge": -1.0}
@@ -72,6 +75,8 @@ def sign_factor(sign: str) -> float:
 
 def read_csv(path: str | Path) -> pd.DataFrame:
     """Read a CSV (or, by its suffix, a Parquet) file; every failure is one :class:`InputError`."""
+    import pandas as pd
+
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
@@ -115,6 +120,8 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
     """A column as floats; a non-numeric entry is an :class:`InputError` naming its row."""
     if column not in frame.columns:
         raise InputError(f"{path}: has no column {column!r} (columns: {list(frame.columns)})")
+    import pandas as pd
+
     values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
     bad = np.flatnonzero(np.isnan(values))
     if bad.size:

@@ -13,13 +13,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from socbounds.errors import InputError
 from socbounds.signals.io import read_extras, read_signals, sign_factor
 from socbounds.signals.profile import as_float_array, check_time_and_values
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,8 @@ class Measurement:
 
     def to_frame(self) -> pd.DataFrame:
         """Columns ``Time [s]``, ``Current [A]``, ``Voltage [V]`` (and the logged extras)."""
+        import pandas as pd
+
         frame = pd.DataFrame(
             {"Time [s]": self.time, "Current [A]": self.current, "Voltage [V]": self.voltage}
         )

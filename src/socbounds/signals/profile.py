@@ -10,14 +10,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from socbounds import defaults
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import InputError, ParameterError
 from socbounds.signals.io import read_signals
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def as_float_array(values: object, name: str, what: str) -> np.ndarray:
@@ -91,6 +94,8 @@ class Profile:
 
     def to_frame(self) -> pd.DataFrame:
         """The profile as a DataFrame with columns ``Time [s]`` and ``Current [A]``."""
+        import pandas as pd
+
         return pd.DataFrame({"Time [s]": self.time, "Current [A]": self.current})
 
     # -- operations ------------------------------------------------------------
