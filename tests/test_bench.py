@@ -15,7 +15,8 @@ from socbounds.cli import app
 from socbounds.errors import SocboundsError
 from socbounds.studies import bench
 
-ROWS = ("plant", "batch_paper", "batch_hull", "certified", "streaming", "fleet", "import")
+ROWS = ("plant", "batch_paper", "batch_hull", "certified", "streaming", "fleet", "fleet_batch",
+        "dask", "import")
 
 
 @pytest.fixture(scope="module")

@@ -63,13 +63,19 @@ class BenchSettings:
     fleet_cells: int = 10_000
     fleet_steps: int = 20
     import_runs: int = 3
+    batch_cells: int = 10_000
+    batch_samples: int = 60
+    dask_workers: int = 2
+    dask_cells: int = 16
+    dask_duration: float = 600.0
 
 
 #: the full benchmark (``socbounds bench``)
 FULL = BenchSettings()
 #: the short form (``socbounds bench --quick``, run by the test suite)
 QUICK = BenchSettings(duration=600.0, repeats=2, stream_samples=200, stream_warmup=5,
-                      fleet_cells=1000, fleet_steps=5, import_runs=1)
+                      fleet_cells=1000, fleet_steps=5, import_runs=1, batch_cells=20,
+                      dask_cells=2, dask_duration=60.0)
 
 #: issue 12's aims, per row: (text, test of the row); reported, never asserted
 AIMS: dict[str, tuple[str, Callable[[dict[str, Any]], bool | None]]] = {
@@ -80,6 +86,8 @@ AIMS: dict[str, tuple[str, Callable[[dict[str, Any]], bool | None]]] = {
                   lambda r: r["ours"] <= 20e-6 and r["ours_p99"] <= 50e-6),
     "fleet": (">= 2e6 cell-samples/s", lambda r: r["ours"] >= 2e6),
     "import": ("<= 0.3 s", lambda r: r["ours"] <= 0.3),
+    "fleet_batch": ("supported; >= 2e6 cell-samples/s", lambda r: r["ours"] >= 2e6),
+    "dask": ("Dask, identical to one machine", lambda r: r["identical"]),
 }
 
 
@@ -290,6 +298,54 @@ def _fleet(cell: CellParameters, meas: Any, settings: BenchSettings) -> dict[str
     return {"cell_samples_per_s": cells * steps / elapsed, "cells": cells, "steps": steps}
 
 
+def _fleet_batch(cell: CellParameters, meas: Any, settings: BenchSettings) -> dict[str, Any]:
+    """``estimate_fleet`` over many cells: each the profile's start with its own noise and SOC."""
+    from socbounds.estimation.fleet import estimate_fleet
+    from socbounds.signals.fleet import FleetMeasurement
+    from socbounds.signals.measurement import Measurement
+
+    cells, samples = settings.batch_cells, min(settings.batch_samples, len(meas))
+    rng = np.random.default_rng(defaults.SEED)
+    jitter = rng.normal(0.0, defaults.NOISE_STD, (cells, samples))
+    fleet = FleetMeasurement(tuple(
+        Measurement(meas.time[:samples], meas.current[:samples],
+                    meas.voltage[:samples] + jitter[k], f"cell-{k}") for k in range(cells)))
+    soc0 = rng.uniform(0.2, 0.4, cells)
+    with blas_pinned():
+        estimate_fleet(cell, FleetMeasurement(fleet.measurements[:1]), soc0=soc0[:1])
+        start = time.perf_counter()
+        estimate_fleet(cell, fleet, soc0=soc0)
+        elapsed = time.perf_counter() - start
+    return {"cell_samples_per_s": fleet.samples / elapsed, "cells": cells, "samples": samples}
+
+
+def _dask(cell: CellParameters, settings: BenchSettings) -> dict[str, Any]:
+    """``socbounds fleet`` on a LocalCluster: cell-samples/s (start-up apart), vs in process."""
+    import tempfile
+
+    from dask.distributed import Client, LocalCluster
+
+    from socbounds.studies.fleet import read_results, run_fleet, write_demo_fleet
+
+    with tempfile.TemporaryDirectory(prefix="socbounds-bench-") as tmp:
+        root = Path(tmp)
+        write_demo_fleet(root / "telemetry", settings.dask_cells, seed=defaults.SEED,
+                         cell=cell, duration=settings.dask_duration)
+        local = run_fleet(root / "telemetry", root / "local", cell, workers=0, progress=False)
+        start = time.perf_counter()
+        with LocalCluster(n_workers=settings.dask_workers, threads_per_worker=1,
+                          processes=True, dashboard_address=None) as cluster, \
+                Client(cluster) as client:
+            client.run(lambda: __import__("socbounds.estimation.estimate"))
+            startup = time.perf_counter() - start
+            run = run_fleet(root / "telemetry", root / "dask", cell,
+                            scheduler=cluster.scheduler_address, progress=False)
+        identical = read_results(root / "local").equals(read_results(root / "dask"))
+    return {"cell_samples_per_s": run.throughput, "in_process_per_s": local.throughput,
+            "startup_s": startup, "identical": bool(identical), "cells": settings.dask_cells,
+            "samples": run.samples, "workers": settings.dask_workers}
+
+
 def machine() -> dict[str, Any]:
     """What the benchmark ran on: platform, CPU model, cores, load and library versions."""
     cpu = platform.processor() or platform.machine()
@@ -383,6 +439,18 @@ def run_bench(*, quick: bool = False, settings: BenchSettings | None = None) -> 
                      None if per_sample is None else 1.0 / per_sample,
                      "PyBaMM SPM, one cell", "ours/baseline", baseline_unit="samples/s",
                      cells=fleet["cells"], steps=fleet["steps"]))
+    per_cell = None if per_sample is None else 1.0 / per_sample
+    batch = _fleet_batch(cell, meas, settings)
+    rows.append(_row("fleet_batch", f"fleet in batch (`estimate_fleet`), {batch['cells']} "
+                     f"cells x {batch['samples']} samples", batch["cell_samples_per_s"],
+                     "cell-samples/s", per_cell, "PyBaMM SPM, one cell", "ours/baseline",
+                     baseline_unit="samples/s", cells=batch["cells"], samples=batch["samples"]))
+    dask = _dask(cell, settings)
+    rows.append(_row("dask", f"`socbounds fleet` on Dask, {dask['workers']} local workers, "
+                     f"{dask['cells']} cells (files read and written)",
+                     dask["cell_samples_per_s"], "cell-samples/s", per_cell,
+                     "PyBaMM SPM, one cell", "ours/baseline", baseline_unit="samples/s",
+                     **{k: v for k, v in dask.items() if k != "cell_samples_per_s"}))
     ours_import = import_time("socbounds", settings.import_runs)
     try:
         pybamm_import: float | None = import_time("pybamm", settings.import_runs)
