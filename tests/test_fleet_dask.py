@@ -127,3 +127,36 @@ def test_dask_reports_a_bad_partition(demo, cell, cluster, tmp_path):
     with pytest.raises(sb.InputError, match="unknown in the partition of cell 'b'"):
         run_fleet(root, tmp_path / "out", cell, scheduler=cluster.scheduler_address,
                   progress=False)
+
+
+@pytest.mark.slow
+def test_cli_fleet_demo_then_fleet(tmp_path):
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    runner = CliRunner()
+    demo = runner.invoke(app, ["fleet-demo", "--cells", "2", "--out", str(tmp_path / "t"),
+                               "--duration", "60", "--seed", "3"])
+    assert demo.exit_code == 0, demo.output
+    run = runner.invoke(app, ["fleet", str(tmp_path / "t"), "--out", str(tmp_path / "r"),
+                              "--workers", "0"])
+    assert run.exit_code == 0, run.output
+    assert sorted(read_results(tmp_path / "r")["cell_id"].unique()) == ["cell-00000",
+                                                                        "cell-00001"]
+
+
+@pytest.mark.slow
+def test_cli_fleet_error_is_one_line(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        p for p in (src, os.environ.get("PYTHONPATH")) if p)}
+    done = subprocess.run([sys.executable, "-m", "socbounds", "fleet", str(tmp_path / "none")],
+                          capture_output=True, text=True, check=False, env=env)
+    assert done.returncode == 2
+    assert done.stderr.strip() == f"error: no such telemetry dataset: {tmp_path / 'none'}"
