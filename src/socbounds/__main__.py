@@ -2,4 +2,5 @@
 
 from socbounds.cli import main
 
-main()
+if __name__ == "__main__":  # not when a Dask worker process re-imports the main module
+    main()

@@ -22,7 +22,11 @@ socbounds' rows follow the same protocol: a first call (which fills the
 discretisation caches) excluded, then the best and median of ``repeats``. When threadpoolctl
 is installed, BLAS is pinned to one thread inside every timed region, socbounds' and
 PyBaMM's alike (default OpenBLAS threads only add contention on a shared machine).
-``import`` times are taken in fresh subprocesses.
+``import`` times are taken in fresh subprocesses. The fleet rows: one
+:class:`~socbounds.IntervalObserver` over many cells; :func:`~socbounds.estimate_fleet`
+over many cells in batch; and ``socbounds fleet`` on a Dask ``LocalCluster`` of two
+one-thread workers over a synthetic fleet (:func:`socbounds.studies.fleet.write_demo_fleet`),
+the cluster's start-up apart, files read and written, checked equal to the in-process run.
 
 The aims are those of issue 12 (:data:`AIMS`); they are reported, never asserted.
 """

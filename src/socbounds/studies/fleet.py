@@ -156,8 +156,9 @@ def read_partition(part: Partition) -> FleetMeasurement:
 
 def read_telemetry(root: str | Path) -> FleetMeasurement:
     """The whole telemetry dataset as one fleet (the single-machine path)."""
-    parts = [read_partition(p) for p in find_partitions(root)]
-    ids = _check_unique([p.cell_ids[0] for p in parts], find_partitions(root))
+    found = find_partitions(root)
+    parts = [read_partition(p) for p in found]
+    ids = _check_unique([p.cell_ids[0] for p in parts], found)
     return FleetMeasurement(tuple(p.measurements[0] for p in parts), tuple(ids))
 
 
