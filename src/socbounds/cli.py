@@ -448,7 +448,8 @@ def fleet(
     run = run_fleet(telemetry, out, _cell(cell), scheduler=scheduler, workers=workers,
                     connect_timeout=timeout, soc0=soc0, mode=mode.value)
     console.print(f"wrote {out} ({len(run.cells)} cells, {run.samples} samples in "
-                  f"{run.seconds:.1f} s: {run.throughput:.3g} cell-samples/s, {run.where})")
+                  f"{run.seconds:.1f} s, {run.startup:.1f} s of it starting up: "
+                  f"{run.throughput:.3g} cell-samples/s, {run.where})")
 
 
 @app.command("fleet-demo")

@@ -329,18 +329,19 @@ def _dask(cell: CellParameters, settings: BenchSettings) -> dict[str, Any]:
 
     from dask.distributed import Client, LocalCluster
 
-    from socbounds.studies.fleet import read_results, run_fleet, write_demo_fleet
+    from socbounds.studies.fleet import read_results, run_fleet, warm_up, write_demo_fleet
 
     with tempfile.TemporaryDirectory(prefix="socbounds-bench-") as tmp:
         root = Path(tmp)
         write_demo_fleet(root / "telemetry", settings.dask_cells, seed=defaults.SEED,
                          cell=cell, duration=settings.dask_duration)
+        warm_up(cell)
         local = run_fleet(root / "telemetry", root / "local", cell, workers=0, progress=False)
         start = time.perf_counter()
         with LocalCluster(n_workers=settings.dask_workers, threads_per_worker=1,
                           processes=True, dashboard_address=None) as cluster, \
                 Client(cluster) as client:
-            client.run(lambda: __import__("socbounds.estimation.estimate"))
+            client.run(warm_up, cell)
             startup = time.perf_counter() - start
             run = run_fleet(root / "telemetry", root / "dask", cell,
                             scheduler=cluster.scheduler_address, progress=False)

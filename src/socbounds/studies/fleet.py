@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -65,6 +66,7 @@ class FleetRun:
     cells: list[dict[str, Any]] = field(default_factory=list)
     seconds: float = 0.0
     where: str = "in process"
+    startup: float = 0.0
 
     @property
     def samples(self) -> int:
@@ -72,8 +74,9 @@ class FleetRun:
 
     @property
     def throughput(self) -> float:
-        """Cell-samples per second of wall time (reading and writing included)."""
-        return self.samples / self.seconds if self.seconds > 0 else float("nan")
+        """Cell-samples per second of wall time, reading and writing included (start-up not)."""
+        busy = self.seconds - self.startup
+        return self.samples / busy if busy > 0 else float("nan")
 
 
 # -- the telemetry dataset --------------------------------------------------------------
@@ -209,6 +212,16 @@ def estimate_partition(
             "seconds": time.perf_counter() - start}
 
 
+def warm_up(cell: CellParameters, dts: tuple[float, ...] = (1.0, 2.0)) -> None:
+    """One tiny estimate per sample interval: a worker's caches filled before timing."""
+    from socbounds.estimation.estimate import estimate
+    from socbounds.signals.measurement import Measurement
+
+    t = np.concatenate([[0.0], np.cumsum(dts)])
+    with one_blas_thread():
+        estimate(cell, Measurement(t, np.ones(t.size), np.full(t.size, 3.7)))
+
+
 def read_results(out: str | Path) -> pd.DataFrame:
     """A results dataset as one long table (``cell_id`` first), cells in id order."""
     import pandas as pd
@@ -266,17 +279,19 @@ def run_fleet(
     parts = find_partitions(telemetry)
     Path(out).mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    startup = 0.0
     if scheduler is None and workers == 0:
         cells = [estimate_partition(p, cell, out, settings)
                  for p in _progress(parts, len(parts), progress)]
         where = "in process"
     else:
         with _client(scheduler, workers, connect_timeout) as client:
+            startup = time.perf_counter() - start
             where = f"Dask scheduler {client.scheduler.address}" if scheduler else \
                 f"Dask LocalCluster, {workers} worker(s) x 1 thread"
             cells = _submit(client, parts, cell, out, settings, progress)
     _check_unique([c["cell_id"] for c in cells], parts)
-    return FleetRun(cells, time.perf_counter() - start, where)
+    return FleetRun(cells, time.perf_counter() - start, where, startup)
 
 
 def _submit(client: Any, parts: list[Partition], cell: CellParameters, out: str | Path,
@@ -321,7 +336,8 @@ def _client(scheduler: str | None, workers: int, timeout: float) -> Iterator[Any
     one = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                                   "MKL_NUM_THREADS")}
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None, env=one) as cluster, Client(cluster) as client:
+                      dashboard_address=None, env=one, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
         yield client
 
 
