@@ -327,24 +327,24 @@ def _dask(cell: CellParameters, settings: BenchSettings) -> dict[str, Any]:
     """``socbounds fleet`` on a LocalCluster: cell-samples/s (start-up apart), vs in process."""
     import tempfile
 
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import LocalCluster
 
-    from socbounds.studies.fleet import read_results, run_fleet, warm_up, write_demo_fleet
+    from socbounds.studies.fleet import read_results, run_fleet, write_demo_fleet
 
     with tempfile.TemporaryDirectory(prefix="socbounds-bench-") as tmp:
         root = Path(tmp)
         write_demo_fleet(root / "telemetry", settings.dask_cells, seed=defaults.SEED,
                          cell=cell, duration=settings.dask_duration)
-        warm_up(cell)
-        local = run_fleet(root / "telemetry", root / "local", cell, workers=0, progress=False)
+        for _ in range(2):
+            local = run_fleet(root / "telemetry", root / "local", cell, workers=0,
+                              progress=False)
         start = time.perf_counter()
         with LocalCluster(n_workers=settings.dask_workers, threads_per_worker=1,
-                          processes=True, dashboard_address=None) as cluster, \
-                Client(cluster) as client:
-            client.run(warm_up, cell)
+                          processes=True, dashboard_address=None) as cluster:
             startup = time.perf_counter() - start
-            run = run_fleet(root / "telemetry", root / "dask", cell,
-                            scheduler=cluster.scheduler_address, progress=False)
+            for _ in range(2):  # the first run fills the workers' caches and imports
+                run = run_fleet(root / "telemetry", root / "dask", cell,
+                                scheduler=cluster.scheduler_address, progress=False)
         identical = read_results(root / "local").equals(read_results(root / "dask"))
     return {"cell_samples_per_s": run.throughput, "in_process_per_s": local.throughput,
             "startup_s": startup, "identical": bool(identical), "cells": settings.dask_cells,
