@@ -93,6 +93,7 @@ def find_partitions(root: str | Path) -> list[Partition]:
     root = Path(root)
     if not root.exists():
         raise InputError(f"no such telemetry dataset: {root}")
+    root = root.resolve()  # workers on other hosts or in other folders see the same paths
     if root.is_file():
         return [Partition((root,))]
     parts: list[Partition] = []
@@ -277,7 +278,8 @@ def run_fleet(
     if not (isinstance(workers, int) and workers >= 0):
         raise ParameterError(f"workers must be a whole number >= 0, got {workers!r}")
     parts = find_partitions(telemetry)
-    Path(out).mkdir(parents=True, exist_ok=True)
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     startup = 0.0
     if scheduler is None and workers == 0:
