@@ -68,6 +68,9 @@ def test_fleet_from_arrays_and_long_table_round_trip(measurement):
     fleet = sb.FleetMeasurement.from_arrays(t, current, voltage, cell_ids=["b", "a"])
     assert fleet.shared_time and len(fleet) == 2 and fleet.samples == 100
     np.testing.assert_array_equal(fleet["a"].current, -measurement.current[:50])
+    own = sb.FleetMeasurement.from_arrays(np.stack([t, 2.0 * t]), current, voltage)
+    assert own.cell_ids == ("cell-0", "cell-1") and not own.shared_time
+    np.testing.assert_array_equal(own["cell-1"].time, 2.0 * t)
     # rows of the cells interleaved: each cell keeps its own rows, in order of appearance
     table = fleet.to_frame().iloc[np.r_[0:10, 50:70, 10:50, 70:100]]
     back = sb.FleetMeasurement.from_frame(table)
