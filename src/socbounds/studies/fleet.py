@@ -213,16 +213,6 @@ def estimate_partition(
             "seconds": time.perf_counter() - start}
 
 
-def warm_up(cell: CellParameters, dts: tuple[float, ...] = (1.0, 2.0)) -> None:
-    """One tiny estimate per sample interval: a worker's caches filled before timing."""
-    from socbounds.estimation.estimate import estimate
-    from socbounds.signals.measurement import Measurement
-
-    t = np.concatenate([[0.0], np.cumsum(dts)])
-    with one_blas_thread():
-        estimate(cell, Measurement(t, np.ones(t.size), np.full(t.size, 3.7)))
-
-
 def read_results(out: str | Path) -> pd.DataFrame:
     """A results dataset as one long table (``cell_id`` first), cells in id order."""
     import pandas as pd
