@@ -12,11 +12,14 @@ from __future__ import annotations
 import io
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from socbounds.errors import InputError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: sign conventions accepted by the importers: what a positive value in the file means
 SIGNS = {"discharge": 1.0, "charge": -1.0}
@@ -42,6 +45,8 @@ def read_csv(path: str | Path) -> pd.DataFrame:
     ``.mpr`` (BioLogic binary) needs the optional ``galvani`` package and ``.xlsx``
     (Arbin, Neware exports) the optional ``openpyxl`` (``pip install socbounds[cyclers]``).
     """
+    import pandas as pd
+
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
@@ -74,6 +79,8 @@ _SNIFF_LINES = 200
 
 
 def _read_text(path: Path) -> pd.DataFrame:
+    import pandas as pd
+
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -121,6 +128,8 @@ def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
 
 def _units_row(frame: pd.DataFrame) -> dict[str, str] | None:
     """Column -> unit when the first data row holds the units (``s``, ``A``, ``V``), else None."""
+    import pandas as pd
+
     if len(frame) < 2:
         return None
     from socbounds.signals.units import UNITS
@@ -214,6 +223,8 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
     """A column as floats; a non-numeric entry is an :class:`InputError` naming its row."""
     if column not in frame.columns:
         raise InputError(f"{path}: has no column {column!r} (columns: {list(frame.columns)})")
+    import pandas as pd
+
     values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
     bad = np.flatnonzero(np.isnan(values))
     if bad.size:
