@@ -350,9 +350,30 @@ def test_estimate_command_scores_a_coulomb_counted_reference(tmp_path: Path, tru
     scored = rp.score(rp.estimate_from_frame(est), written["Reference cell SOC"].to_numpy(),
                       "cell")
     assert page_metrics(html)["coverage"] == scored["coverage"]
+    # `socbounds report` finds the file's reference (a cell SOC) without being told
+    again = tmp_path / "again.html"
+    result = CliRunner().invoke(cli.app, ["report", str(out), "--out", str(again)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert page_metrics(again.read_text())["coverage"] == scored["coverage"]
     bad = CliRunner().invoke(cli.app, ["estimate", str(telemetry), "--counted-from", "1.5",
                                        "--out", str(tmp_path / "x.csv")])
     assert bad.exit_code != 0 and "--counted-from" in str(bad.exception)
+
+
+def test_estimate_command_draws_the_logged_temperature(tmp_path: Path, truth) -> None:
+    frame = truth.to_frame()
+    frame["Measured voltage [V]"] = truth.measure(noise_std=2e-3, seed=0).voltage
+    frame["Temperature [K]"] = 298.15 + np.linspace(0.0, 5.0, len(frame))
+    telemetry = tmp_path / "logged.csv"
+    frame.to_csv(telemetry, index=False)
+    out, page = tmp_path / "estimate.parquet", tmp_path / "estimate.html"
+    result = CliRunner().invoke(cli.app, [
+        "estimate", str(telemetry), "--voltage-column", "Measured voltage [V]",
+        "--out", str(out), "--report", str(page)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert np.array_equal(pd.read_parquet(out)["Temperature [K]"], frame["Temperature [K]"])
+    for html in (page.read_text(), rp.estimate_report(rp.read_estimate(out)).html()):
+        assert "Temperature [K]" in html
 
 
 def test_readme_shows_a_report_and_its_command() -> None:
@@ -368,19 +389,32 @@ def test_readme_shows_a_report_and_its_command() -> None:
     assert (root / "examples" / "report_screenshot.py").is_file()
 
 
+#: an estimate file made wrong in one way: what the page would draw is not what was estimated
+DEFECTS = {
+    "no-sensitivity": lambda f: f.drop(columns="dSOC/deps"),
+    "infinite-bound": lambda f: f.assign(**{"Paper SOC upper": f["Paper SOC upper"].where(
+        f.index != 5, np.inf)}),
+    "negative-flag": lambda f: f.assign(Flags=f["Flags"].where(f.index != 3, -1)),
+    "fractional-flag": lambda f: f.assign(Flags=f["Flags"].astype(float).where(
+        f.index != 3, 1.5)),
+}
+
+
 @pytest.mark.parametrize("case", ["missing", "not-an-estimate", "bad-truth", "unwritable",
-                                  "bad-parquet"])
+                                  "bad-parquet", *DEFECTS])
 def test_report_command_errors_are_one_line(case, tmp_path, monkeypatch, capsys,
                                             estimates, truth) -> None:
     good = tmp_path / "estimate.csv"
     estimates["paper"].to_frame().to_csv(good, index=False)
+    if case in DEFECTS:
+        DEFECTS[case](estimates["paper"].to_frame()).to_csv(tmp_path / "bad.csv", index=False)
     args = {
         "missing": [tmp_path / "nope.csv"],
         "not-an-estimate": [tmp_path / "truth.csv"],
         "bad-truth": [good, "--truth", tmp_path / "other.csv"],
         "unwritable": [good, "--out", tmp_path / "estimate.csv" / "page.html"],
         "bad-parquet": [tmp_path / "broken.parquet"],
-    }[case]
+    }.get(case, [tmp_path / "bad.csv"])
     truth.to_frame().to_csv(tmp_path / "truth.csv", index=False)
     pd.DataFrame({"a": [1.0]}).to_csv(tmp_path / "other.csv", index=False)
     (tmp_path / "broken.parquet").write_bytes(b"not parquet")

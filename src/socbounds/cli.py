@@ -253,6 +253,10 @@ def estimate(
     est = run(params, meas, mode=mode.value, **options)  # type: ignore[arg-type]
     frame = est.to_frame()
     settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
+    temperature = None
+    if meas.temperature is not None:  # kept beside the estimate, drawn on its page
+        frame["Temperature [K]"] = meas.temperature
+        temperature = ("Temperature [K]", meas.temperature)
     reference = None
     if counted_from is not None:
         capacity = ReducedModel(params).capacity_window()  # the charge of the cell-SOC scale
@@ -277,7 +281,8 @@ def estimate(
 
         page = estimate_report(est, reference, settings=settings,
                                soc="paper" if reference is None else "cell",
-                               reference_name="coulomb-counted reference")
+                               reference_name="coulomb-counted reference",
+                               temperature=temperature)
         console.print(f"wrote {page.write(report)}")
 
 
@@ -294,17 +299,20 @@ def report_command(
     truth: Annotated[Path | None, typer.Option(
         help="true or reference SOC: a table with the time and a 'Paper SOC' or 'Cell SOC' "
              "column (e.g. from `socbounds simulate`)")] = None,
-    soc: Annotated[SocKind, typer.Option(help="which SOC to show and score")] = SocKind.paper,
+    soc: Annotated[SocKind | None, typer.Option(
+        help="which SOC to show and score (default: that of the file's reference column, "
+             "else paper)")] = None,
 ) -> None:
     """An interactive HTML page of an estimate: one file that works offline.
 
     Linked, zoomable panels of SOC with its interval (and the truth when known), the
     error, voltage, current, sensitivities and flags; settings and metrics on top.
     """
-    from socbounds.studies.report import estimate_report, read_estimate
+    from socbounds.studies.report import estimate_report, read_estimate, reference_kind
 
     frame = read_estimate(result)
-    page = estimate_report(frame, truth, soc=soc.value, source=str(result),
+    kind = soc.value if soc is not None else ("paper" if truth else reference_kind(frame))
+    page = estimate_report(frame, truth, soc=kind, source=str(result),
                            title=f"Interval SOC estimate: {result.name}",
                            reference_name="truth" if truth is not None else "reference")
     console.print(f"wrote {page.write(out)}")

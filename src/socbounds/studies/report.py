@@ -884,6 +884,12 @@ def read_table(path: str | Path) -> pd.DataFrame:
     return frame
 
 
+def reference_kind(frame: pd.DataFrame) -> str:
+    """``"cell"`` when the frame's only reference column is a cell SOC, else ``"paper"``."""
+    has = {k: any(c in frame.columns for c in cols) for k, cols in REFERENCE_COLUMNS.items()}
+    return "cell" if has["cell"] and not has["paper"] else "paper"
+
+
 def read_estimate(path: str | Path) -> pd.DataFrame:
     """An estimate written by ``socbounds estimate`` (CSV or Parquet), checked."""
     frame = read_table(path)
@@ -899,8 +905,21 @@ def check_estimate_frame(frame: pd.DataFrame, source: str | Path = "estimate") -
             f"{source}: not an estimate written by `socbounds estimate` (no column "
             f"{missing[0]!r})"
         )
+    absent = [f"dSOC/d{n}" for n in THETA_NAMES if f"dSOC/d{n}" not in frame.columns]
+    if absent:
+        raise InputError(f"{source}: no sensitivity column {absent[0]!r} (an estimate file "
+                         "has all four: dSOC/deps, dSOC/dq, dSOC/dgamma, dSOC/ddelta)")
     for column in (*REQUIRED_COLUMNS, *_sensitivity_columns(frame)):
-        numeric_column(frame, column, source)
+        values = numeric_column(frame, column, source)
+        if not np.all(np.isfinite(values)):
+            k = int(np.flatnonzero(~np.isfinite(values))[0])
+            raise InputError(f"{source}: {column!r} is not finite at row {k} "
+                             f"({float(values[k])})")
+    flags = frame["Flags"].to_numpy(dtype=float)
+    if np.any((flags < 0) | (flags != np.round(flags))):
+        k = int(np.flatnonzero((flags < 0) | (flags != np.round(flags)))[0])
+        raise InputError(f"{source}: 'Flags' must be non-negative integers (a bit mask), "
+                         f"got {float(flags[k])} at row {k}")
     time = frame["Time [s]"].to_numpy(dtype=float)
     if time.size > 1 and not np.all(np.diff(time) > 0):
         raise InputError(f"{source}: 'Time [s]' is not strictly increasing")
@@ -932,7 +951,7 @@ def estimate_from_frame(frame: pd.DataFrame) -> Estimate:
         voltage_lower=col["Voltage lower [V]"], voltage_upper=col["Voltage upper [V]"],
         x_surf=col.get(surface, nan), x_surf_lower=col.get(surface + " lower", nan),
         x_surf_upper=col.get(surface + " upper", nan),
-        sensitivity={n_: col.get(f"dSOC/d{n_}", np.zeros(n)) for n_ in THETA_NAMES},
+        sensitivity={n_: col[f"dSOC/d{n_}"] for n_ in THETA_NAMES},
         flags=col["Flags"].astype(np.int64), concentration=np.empty((n, 0)),
         radius=np.empty(0), mode=str(meta.get("mode", "paper")),
         lam=float(meta.get("lambda", np.nan)),
@@ -946,6 +965,9 @@ def estimate_settings(est: Estimate, cell: str | None = None, **extra: Any) -> d
         settings["cell"] = cell
     settings.update({"mode": est.mode, "uncertainty (parameter box)": est.bounds.to_dict(),
                      "lambda": est.lam, "N (radial intervals)": int(est.radius.size)})
+    if est.uncertainty is not None:  # the certified mode's whole uncertainty model
+        settings["uncertainty model (certified)"] = {
+            k: v for k, v in est.uncertainty.to_dict().items() if k != "bounds"}
     settings.update(extra)
     return settings
 
@@ -1177,6 +1199,7 @@ def estimate_report(
     reference_name: str = "reference",
     buckets: int | None = BUCKETS,
     source: str = "",
+    temperature: tuple[str, np.ndarray] | None = None,
 ) -> Report:
     """The page of one estimate: settings, summary metrics and linked time panels.
 
@@ -1198,6 +1221,9 @@ def estimate_report(
         Which SOC to show and score.
     buckets : int or None
         Display buckets of the min/max decimation (None: draw every sample).
+    temperature : (label, array), optional
+        The cell's temperature per sample, drawn in its own panel; default a
+        temperature column of the frame when there is one.
     """
     if soc not in TRUTH_COLUMNS:
         raise InputError(f"soc must be 'paper' or 'cell', got {soc!r}")
@@ -1223,7 +1249,7 @@ def estimate_report(
                  subtitle=("Scored against the " + reference_name) if metrics else
                  "No reference SOC: the header shows the estimate's own numbers")
     add_estimate_panels(rep, est, ref, soc=soc, reference_name=reference_name,
-                        temperature=_temperature(frame), buckets=buckets)
+                        temperature=temperature or _temperature(frame), buckets=buckets)
     return rep
 
 
@@ -1400,6 +1426,7 @@ def fit_report(
     settings: Mapping[str, Any] | None = None,
     metrics: Mapping[str, Any] | None = None,
     parameters: pd.DataFrame | Mapping[str, Any] | None = None,
+    ocv_note: str = "",
 ) -> Report:
     """The page of a parameter fit: OCV and pulse fits with their residuals.
 
@@ -1430,7 +1457,7 @@ def fit_report(
         model = numeric_column(ocv, "Model voltage [V]", "ocv")
         order = np.argsort(x, kind="stable")
         x, measured, model = x[order], measured[order], model[order]
-        p = rep.panels("OCV fit", x, x_label=x_col, sample_name="points")
+        p = rep.panels("OCV fit", x, x_label=x_col, sample_name="points", note=ocv_note)
         p.panel("ocv", "Voltage [V]", weight=2.0, title="Open-circuit voltage")
         p.panel("residual", "Residual [mV]", title="Residual (model − measured)")
         p.line("ocv", measured, name="measured", color=COLORS["measured"], width=2.0)
@@ -1512,6 +1539,7 @@ def cell_fit_report(fit: Any, *, title: str | None = None,
     from socbounds.studies.fitting.report import DESCRIPTIONS
 
     report, cell = fit.report, fit.cell
+    lo, hi = report["ocv"]["fit_range"]
     branch = fit.ocv_test.discharge
     reduced = ReducedModel(cell)
     capacity = fit.ocv_test.capacity
@@ -1538,7 +1566,8 @@ def cell_fit_report(fit: Any, *, title: str | None = None,
                      "95 % upper": p["ci95"][1],
                      "identified": "yes" if p["identified"] else f"no: {p['note']}"})
     metrics: dict[str, Metric] = {
-        "OCV fit RMS residual": _mv_metric(report["ocv"]["rms_V"], "ocv.rms_V"),
+        f"OCV fit RMS residual ({lo:.0%}-{hi:.0%} of the charge, the fitted range)":
+        _mv_metric(report["ocv"]["rms_V"], "ocv.rms_V"),
         "pulse fit RMS residual": _mv_metric(report["pulses"]["rms_V"], "pulses.rms_V"),
         "rest check RMS (relaxed voltage vs OCV)": _mv_metric(report["rest_check"]["rms_V"],
                                                                "rest_check.rms_V"),
@@ -1557,8 +1586,12 @@ def cell_fit_report(fit: Any, *, title: str | None = None,
                                 "OCV branch": report["ocv"]["branch"],
                                 "observer lambda (chosen on the pulse test)":
                                 report["observer"]["lambda"]}
+    note = (f"The header's OCV residual is over the fitted range, {lo:.0%} to {hi:.0%} of "
+            f"the C/20 charge ({lo * capacity:.3g} to {hi * capacity:.3g} Ah); the ends, "
+            "where the test's own polarisation dominates, are drawn but not fitted.")
     rep = fit_report(ocv, pulses, title=title or f"Parameter fit: {cell.name}",
-                     settings=settings, metrics=metrics, parameters=pd.DataFrame(rows))
+                     settings=settings, metrics=metrics, parameters=pd.DataFrame(rows),
+                     ocv_note=note)
     rep.text("Uncertainty model (certified mode)", [
         ", ".join(f"{k} = {v}" for k, v in fit.uncertainty.to_dict().items())])
     return rep
