@@ -134,6 +134,27 @@ def test_preimage_contains_every_consistent_surface_concentration() -> None:
             assert hi[0] - truth.max() < step + 1e-6 or hi[0] > 0.97
 
 
+def test_tied_cell_map_follows_the_plant() -> None:
+    """One normalised diffusion time (a fitted cell): the map places the cathode by the
+    anode's surface and reads the plant's voltage; by the bulk it would not."""
+    cell = CELL.replace(D_p=CELL.R_p**2 / CELL.tau_n)
+    assert cell.tau_p == pytest.approx(cell.tau_n, rel=1e-12)
+    t = np.arange(0.0, 1200.0, 5.0)
+    current = np.where(t > 0, 1.0 * cell.Q_nom, 0.0)
+    run = sb.simulate(cell, sb.Profile(t, current), soc0=0.75)
+    gap = run.x_surf_n - run.x_bulk_n
+    pre = SurfacePreimage(cell)
+    assert pre.tied
+    vmin, vmax = pre.curves(run.current, run.current, gap, gap, x=run.x_surf_n[:, None])
+    assert np.max(np.abs(vmin[:, 0] - run.voltage)) < 1e-6
+    assert np.max(np.abs(vmax[:, 0] - run.voltage)) < 1e-6
+    # the bulk placement (a cell with a fast cathode) misses the cathode's diffusion
+    # polarisation: small on this flat LFP cathode, tens of mV on a sloped NCA one
+    pre.tied = False
+    vmin, _ = pre.curves(run.current, run.current, gap, gap, x=run.x_surf_n[:, None])
+    assert np.max(np.abs(vmin[:, 0] - run.voltage)) > 1e-4
+
+
 def test_observer_modes_are_real_and_the_bank_bounds_every_input_in_the_band() -> None:
     """Random inputs inside the current and surface bands stay inside the bank's bound."""
     model = ObserverModel(CELL, -5.0, 30)

@@ -129,6 +129,10 @@ class SurfacePreimage:
         self.s_n, self.s_p = kinetic_scales(cell)
         self.g_n = self.s_n * np.sqrt(self.x * (1.0 - self.x))
         self.vt = cell.thermal_voltage
+        # both particles with one normalised dynamics (tau_n = tau_p): the cathode's
+        # surface follows the anode's surface exactly (lithium conservation shell by
+        # shell), so it is placed by x_s, not by the bulk
+        self.tied = math.isclose(cell.tau_n, cell.tau_p, rel_tol=1e-9)
 
     def curves(
         self,
@@ -149,7 +153,7 @@ class SurfacePreimage:
         anode = [self.vt * np.arcsinh(cur[:, None] / g_n) + cell.R_f * cur[:, None]
                  for cur in (i_lo, i_hi)]
         x_lo, x_hi = self.reduced.x_n_range
-        for gap in (gap_lo, gap_hi):
+        for gap in ((np.zeros_like(gap_lo),) if self.tied else (gap_lo, gap_hi)):
             xb = x - gap[:, None]
             # a bulk outside the range puts the cathode outside its own: impossible
             valid = (xb >= x_lo) & (xb <= x_hi)

@@ -16,11 +16,12 @@ overpotential at its current; the checks; the gain; the uncertainty.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.optimize import least_squares
 from scipy.stats import norm
 
 from socbounds.cell.ocp import OCP, graphite_chen2020, nca_kim2011
@@ -298,8 +299,14 @@ def fit_cell(
     tau_index = fit.names.index(tau_name)
     sd_log = _log_sd(dyn_est[tau_index])
     observer_error = float(np.max(np.abs(errors_after_burn_in(record, gain.estimates))))
+    alignment = _align_record(cell, rest_points, pulses_start_soc)
+    aligned = replace(record, current=record.current * alignment[1],
+                      charge=record.charge * alignment[1], start_soc=alignment[0])
+    aligned_error = np.abs(record.voltage - simulate_record(cell, aligned))
     uncertainty = uncertainty_model(
         cell, tau_log_sd=sd_log, ocv_error=ocv_rms, pulse_error=_rms(pulse_res),
+        pulse_band=_time_quantile(aligned_error, record.weight**2, defaults.CONFIDENCE),
+        capacity_mismatch=abs(alignment[1] - 1.0),
         rest_error=0.0 if not np.isfinite(rest_rms) else rest_rms,
         observer_error=observer_error, noise_std=noise, lam=lam, sensor=sensor,
     )
@@ -340,7 +347,11 @@ def fit_cell(
             "segments": int(record.segments.size),
             "correlation": dyn_corr.tolist(),
         },
-        "rest_check": {"rms_V": rest_rms, "points": int(rest_points.shape[0])},
+        "rest_check": {"rms_V": rest_rms, "points": int(rest_points.shape[0]),
+                       "aligned_start_soc": alignment[0], "aligned_charge_scale": alignment[1],
+                       "aligned_rms_V": _aligned_rest_rms(cell, rest_points, alignment,
+                                                        pulses_start_soc),
+                       "model_error_band_V": uncertainty.voltage_error},
         "check": check_report,
         "noise_std_V": noise,
         "parameters": {e.name: e.to_dict() for e in estimates},
@@ -355,6 +366,46 @@ def fit_cell(
     if plot_dir is not None:
         result.plot(plot_dir)
     return result
+
+
+def _align_record(cell: CellParameters, rest_points: np.ndarray,
+                  start: float) -> tuple[float, float]:
+    """The pulse test's own charge axis against the fitted OCV: ``(start SOC, scale)``.
+
+    The relaxed rest voltages (``rest_points``: reference SOC, voltage, model OCV)
+    are matched by the OCV at ``start' - scale (start - soc)``, least squares in
+    voltage: the test's start state and its charge per unit of cell SOC (ageing
+    between the tests, another full charge), not the OCV model. ``(1, 1)`` without
+    rest points.
+    """
+    if rest_points.shape[0] < 3:
+        return 1.0, 1.0
+    reduced = ReducedModel(cell)
+    soc, voltage = rest_points[:, 0], rest_points[:, 1]
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        aligned = np.clip(p[0] - p[1] * (start - soc), 0.0, 1.0)
+        return reduced.ocv(reduced.paper_soc(aligned)) - voltage
+
+    fit = least_squares(residual, np.array([start, 1.0]),
+                        bounds=([0.5 * start, 0.5], [start, 1.5]))
+    return float(fit.x[0]), float(fit.x[1])
+
+
+def _aligned_rest_rms(cell: CellParameters, rest_points: np.ndarray,
+                      alignment: tuple[float, float], start: float) -> float:
+    if rest_points.shape[0] == 0:
+        return float("nan")
+    reduced = ReducedModel(cell)
+    soc = alignment[0] - alignment[1] * (start - rest_points[:, 0])
+    return _rms(reduced.ocv(reduced.paper_soc(np.clip(soc, 0.0, 1.0))) - rest_points[:, 1])
+
+
+def _time_quantile(values: np.ndarray, weights: np.ndarray, level: float) -> float:
+    """The ``level`` quantile of ``values``, each sample weighing ``weights`` (time)."""
+    order = np.argsort(values)
+    cumulative = np.cumsum(weights[order]) / np.sum(weights)
+    return float(values[order][min(int(np.searchsorted(cumulative, level)), values.size - 1)])
 
 
 def _log_sd(estimate: ParameterEstimate) -> float:

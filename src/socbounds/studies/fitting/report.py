@@ -40,6 +40,14 @@ def summary_text(report: dict[str, Any]) -> str:
         f"rest check (relaxed pulse-test voltages vs fitted OCV): "
         f"{_mv(report['rest_check']['rms_V'])} RMS",
     ]
+    rest = report["rest_check"]
+    if "aligned_charge_scale" in rest:
+        lines.append(
+            f"  with the pulse test's charge axis aligned to the OCV test (start SOC "
+            f"{rest['aligned_start_soc']:.4f}, charge scale {rest['aligned_charge_scale']:.4f}, "
+            f"into q): {_mv(rest['aligned_rms_V'])} RMS")
+        lines.append(f"certified model-error band m0 (pulse test, 99.7 % of the time, + "
+                     f"repeatability): {_mv(rest['model_error_band_V'])}")
     if ocv.get("hysteresis"):
         lines.append(f"hysteresis (charge above discharge branch): mean "
                      f"{_mv(ocv['hysteresis']['mean_gap_V'])}")

@@ -33,10 +33,20 @@ model from a fit, with these rules (``z`` the two-sided Gaussian quantile of
   x_100/x_init]`` for the observer's initial paper SOC ``x_init`` (the start is
   unknown).
 
-Issue 9 redesigns this mode with additive voltage and current terms; the fields of
-:class:`UncertaintyModel` already keep the voltage errors and sensor accuracies
-those need (``voltage_error``, ``current_gain``, ...), so that mapping them onto the
-new keywords changes :func:`estimate_options` only.
+- ``voltage_error`` (the certified mode's model-error voltage band ``m0``, both
+  sides): the ``confidence`` quantile over time of ``|V_measured - V_model|`` on the
+  whole pulse test, the fitted model run open loop from rest (pulses, the 1C
+  discharges between them, the rests and their relaxation, down to the lowest SOC
+  the fit uses), plus the voltage sensor's repeatability. No resistance term: the
+  band is measured under the pulses themselves. Drive cycles are not used. The
+  older rule ``z sigma_V`` (RMS errors at the Gaussian quantile) is kept for callers
+  that do not pass the band.
+
+The certified mode's voltage map places the cathode by the anode's *surface* for a
+cell with one normalised diffusion time (``tie_diffusion``, the default fit):
+exact for such a cell (``socbounds.estimation.certified.SurfacePreimage``); placing
+it by the bulk, as for a cell with a fast cathode, would offset the interval by the
+cathode's own diffusion polarisation.
 """
 
 from __future__ import annotations
@@ -88,8 +98,7 @@ class UncertaintyModel:
     lam : float
         Observer gain chosen on the pulse test.
     voltage_error : float
-        ``sigma_V`` [V], the voltage errors the fit could not absorb (kept for additive
-        voltage terms).
+        The model-error voltage band ``m0`` of the certified mode [V] (module notes).
     observer_error : float
         The observer's largest cell-SOC error on the pulse test, behind ``model_error``.
     ocv_error : float
@@ -157,6 +166,8 @@ def uncertainty_model(
     ocv_error: float,
     pulse_error: float,
     rest_error: float,
+    pulse_band: float | None = None,
+    capacity_mismatch: float = 0.0,
     observer_error: float,
     noise_std: float,
     lam: float,
@@ -173,6 +184,14 @@ def uncertainty_model(
         RMS residual [V] of the fitted OCV against the pseudo-OCV it was fitted to.
     pulse_error, rest_error : float
         RMS voltage errors [V] of the pulse fit and of the rest check.
+    pulse_band : float, optional
+        The ``confidence`` quantile over time of ``|V_measured - V_model|`` on the
+        whole pulse test, the model run open loop from rest [V]: the model-error
+        voltage band of the certified mode. Without it (older callers), ``z sigma_V``.
+    capacity_mismatch : float
+        ``|scale - 1|`` of the pulse test's charge axis against the OCV test's (its
+        relaxed rests aligned to the fitted OCV): how much the charge per unit of cell
+        SOC changed between two tests of the cell; widens ``q``.
     observer_error : float
         Largest cell-SOC error of the nominal observer on the pulse test after the
         burn-in.
@@ -186,9 +205,10 @@ def uncertainty_model(
     x, slope = ocv_slope_profile(cell)
     s_gamma = float(np.sqrt(np.mean((ocv_error / (slope * x)) ** 2)))
     sigma_v = float(np.sqrt(pulse_error**2 + rest_error**2 + sensor.voltage_repeatability**2))
+    band = z * sigma_v if pulse_band is None else float(pulse_band) + sensor.voltage_repeatability
     x0, x100 = ReducedModel(cell).soc_window
     model_error = float(observer_error) * (x100 - x0)
-    q_half = sensor.current_gain
+    q_half = max(sensor.current_gain, float(capacity_mismatch))
     return UncertaintyModel(
         eps=(float(np.exp(-z * tau_log_sd)), float(np.exp(z * tau_log_sd))),
         q=(1.0 - q_half, 1.0 + q_half),
@@ -196,7 +216,7 @@ def uncertainty_model(
         model_error=model_error,
         noise_std=float(noise_std),
         lam=float(lam),
-        voltage_error=sigma_v,
+        voltage_error=band,
         observer_error=float(observer_error),
         ocv_error=float(ocv_error),
         current_gain=sensor.current_gain,
@@ -226,12 +246,10 @@ def estimate_options(
         upper=np.array([model.eps[1], model.q[1], model.gamma[1], x100 / soc0]),
     )
     # the certified mode's uncertainty model: the fit's parameter box, the tester's noise,
-    # and as the model-error voltage band the voltage errors the fit could not absorb
-    # (sigma_V at the fit's confidence); no resistance term: sigma_V already holds the
-    # pulse-fit residual, the polarisation the fitted SPM misses
-    z = float(norm.ppf(0.5 + 0.5 * model.confidence))
+    # and as the model-error voltage band ``voltage_error`` (the pulse test's residual
+    # band, module notes); no resistance term: the band is measured under the pulses
     certified = CertifiedUncertainty(
-        bounds=bounds, noise_std=model.noise_std, model_error_voltage=z * model.voltage_error,
+        bounds=bounds, noise_std=model.noise_std, model_error_voltage=model.voltage_error,
         model_error_resistance=0.0, model_error_reverse=0.0,
     )
     return {"soc0": soc0, "lam": model.lam, "uncertainty": certified}
