@@ -24,7 +24,7 @@ def files(tmp_path_factory) -> dict[str, Path]:
     savemat(record, {"meas": {"Time": truth.time, "Current": -truth.current,
                               "Voltage": truth.voltage}})
     model = UncertaintyModel(eps=(0.9, 1.1), q=(0.99, 1.01), gamma=(0.99, 1.01),
-                             model_error=0.01, noise_std=1e-3, lam=-12.0, voltage_error=0.01,
+                             model_error=0.01, noise_std=1e-3, lam=-12.0, voltage_band=0.01,
                              observer_error=0.02, ocv_error=1e-3, current_gain=1e-3,
                              confidence=0.997)
     fitted = cell.save(folder / "cell.json", uncertainty=model.to_dict(), fit={})

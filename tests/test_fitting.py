@@ -161,14 +161,14 @@ def test_fit_uncertainty_and_figures(fitted) -> None:
     # error (within the 1.5 % stated above)
     scale = fitted["report"]["rest_check"]["aligned_charge_scale"]
     print(f"\npulse test aligned: start {fitted['report']['rest_check']['aligned_start_soc']:.4f}"
-          f", scale {scale:.4f}; band {u.voltage_error * 1e3:.2f} mV, q {u.q}")
+          f", scale {scale:.4f}; band {u.voltage_band * 1e3:.2f} mV, q {u.q}")
     assert abs(scale - 1.0) < 0.015
     assert u.q == (1.0 - max(1e-3, abs(scale - 1.0)), 1.0 + max(1e-3, abs(scale - 1.0)))
     assert u.eps[0] < 1 < u.eps[1] and u.model_error > 0
     # the model-error band: the pulse test's residual at 99.7 % of the time plus the 1 mV
     # repeatability; more than the noise (0.5 mV), less than the OCV tolerance plus the
     # polarisation the fit misses
-    assert 2e-3 < u.voltage_error < 0.02
+    assert 2e-3 < u.voltage_band < 0.02
     assert u.noise_std == pytest.approx(NOISE, rel=0.2)  # measured on the rests
     options = estimate_options(u, cell, cell_soc0=0.5)
     box = options["uncertainty"].bounds

@@ -9,7 +9,11 @@ skipped without it). Current is positive on charge in these files.
    joined with the file of the discharges between the pulse sets), the first 1C
    discharge as an unfitted check (:func:`socbounds.studies.fitting.fit_cell`).
 2. **Estimate** on each drive cycle: ``mode="certified"`` with the fit's uncertainty
-   model and observer gain, from an initial cell SOC of 0.5 (the cell is full).
+   model and observer gain, from an initial cell SOC of 0.5 (the cell is full). The
+   uncertainty model comes from the characterisation tests and the tester only
+   (:mod:`socbounds.studies.fitting.uncertainty`): the model-error band is the HPPC
+   test's residual quantile, its charge axis aligned to the C/20 test's first (the
+   mismatch widens ``q``); the drive cycles set nothing.
 3. **Score** against the reference ``1 + Ah(t)/Q_C20`` (the tester's counter,
    ``Q_C20`` the C/20 discharge capacity), from :data:`socbounds.defaults.BURN_IN`
    on: cell-SOC RMS and largest error, coverage (reference inside the interval),

@@ -351,7 +351,7 @@ def fit_cell(
                        "aligned_start_soc": alignment[0], "aligned_charge_scale": alignment[1],
                        "aligned_rms_V": _aligned_rest_rms(cell, rest_points, alignment,
                                                         pulses_start_soc),
-                       "model_error_band_V": uncertainty.voltage_error},
+                       "model_error_band_V": uncertainty.voltage_band},
         "check": check_report,
         "noise_std_V": noise,
         "parameters": {e.name: e.to_dict() for e in estimates},

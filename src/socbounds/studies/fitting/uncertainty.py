@@ -33,7 +33,7 @@ model from a fit, with these rules (``z`` the two-sided Gaussian quantile of
   x_100/x_init]`` for the observer's initial paper SOC ``x_init`` (the start is
   unknown).
 
-- ``voltage_error`` (the certified mode's model-error voltage band ``m0``, both
+- ``voltage_band`` (the certified mode's model-error voltage band ``m0``, both
   sides): the ``confidence`` quantile over time of ``|V_measured - V_model|`` on the
   whole pulse test, the fitted model run open loop from rest (pulses, the 1C
   discharges between them, the rests and their relaxation, down to the lowest SOC
@@ -97,7 +97,7 @@ class UncertaintyModel:
         Voltage noise [V].
     lam : float
         Observer gain chosen on the pulse test.
-    voltage_error : float
+    voltage_band : float
         The model-error voltage band ``m0`` of the certified mode [V] (module notes).
     observer_error : float
         The observer's largest cell-SOC error on the pulse test, behind ``model_error``.
@@ -115,7 +115,7 @@ class UncertaintyModel:
     model_error: float
     noise_std: float
     lam: float
-    voltage_error: float
+    voltage_band: float
     observer_error: float
     ocv_error: float
     current_gain: float
@@ -216,7 +216,7 @@ def uncertainty_model(
         model_error=model_error,
         noise_std=float(noise_std),
         lam=float(lam),
-        voltage_error=band,
+        voltage_band=band,
         observer_error=float(observer_error),
         ocv_error=float(ocv_error),
         current_gain=sensor.current_gain,
@@ -246,10 +246,10 @@ def estimate_options(
         upper=np.array([model.eps[1], model.q[1], model.gamma[1], x100 / soc0]),
     )
     # the certified mode's uncertainty model: the fit's parameter box, the tester's noise,
-    # and as the model-error voltage band ``voltage_error`` (the pulse test's residual
+    # and as the model-error voltage band ``voltage_band`` (the pulse test's residual
     # band, module notes); no resistance term: the band is measured under the pulses
     certified = CertifiedUncertainty(
-        bounds=bounds, noise_std=model.noise_std, model_error_voltage=model.voltage_error,
+        bounds=bounds, noise_std=model.noise_std, model_error_voltage=model.voltage_band,
         model_error_resistance=0.0, model_error_reverse=0.0,
     )
     return {"soc0": soc0, "lam": model.lam, "uncertainty": certified}
