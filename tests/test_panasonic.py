@@ -47,6 +47,14 @@ def test_fit_uses_the_characterisation_tests_only(study) -> None:
     assert report["pulses"]["rms_V"] < 0.03
     assert report["check"] is not None  # the 1C discharge, simulated, not fitted
     assert set(report["parameters"]) == {"x100", "Q_n", "y100", "Q_p", "R_f", "k_n", "k_p", "tau"}
+    # the certified model from the characterisation tests: the HPPC test's charge axis
+    # aligned to the C/20 test's explains its rests better than the raw counter, the
+    # mismatch widens q, and the band is the HPPC residual's (not a drive cycle's)
+    rest, u = report["rest_check"], fit.uncertainty
+    assert rest["aligned_rms_V"] < rest["rms_V"]
+    assert u.q[1] - 1.0 == pytest.approx(max(1e-3, abs(rest["aligned_charge_scale"] - 1.0)))
+    assert u.voltage_band == rest["model_error_band_V"]
+    assert fit.estimate_options(0.5)["uncertainty"].model_error_voltage == u.voltage_band
 
 
 @pytest.mark.slow
