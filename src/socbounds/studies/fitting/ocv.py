@@ -9,7 +9,8 @@ discharges, lie on the discharge branch (the fit reports how closely: the *rest
 check*, on the test's own charge counter and with its charge axis aligned to this
 test's, :mod:`socbounds.studies.fitting.uncertainty`), so the discharge branch is
 the OCV of a cell that is being discharged, as on a drive cycle. The charge branch
-is used only to report the hysteresis (its mean gap above the discharge branch). A drive with long charging would read high.
+is used only to report the hysteresis (its mean gap above the discharge branch).
+A drive with long charging would read high.
 
 **Pseudo-OCV.** ``U(Q) = V(Q) + eta(Q)`` with ``Q`` the charge discharged since the
 start of the discharge and ``eta`` the model's instantaneous overpotential (film
