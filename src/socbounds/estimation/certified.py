@@ -115,8 +115,9 @@ class SurfacePreimage:
 
         V = U_p(x_p(x_b)) - U_n(x_s) + eta_p(x_p, I) - eta_n(x_s, I) - R_f I
 
-    On a grid of ``x_s`` it is evaluated at the four corners of the current band and
-    the gap band; ``vmin, vmax`` bound it there (it is monotone in ``I`` and in the
+    (a cell with one normalised diffusion time, ``tau_n = tau_p``: by the surface,
+    ``x_b = x_s``). On a grid of ``x_s`` it is evaluated at the four corners of the
+    current band and the gap band; ``vmin, vmax`` bound it there (it is monotone in ``I`` and in the
     cathode's OCP, and the overpotentials' magnitude peaks at the corners).
     """
 
