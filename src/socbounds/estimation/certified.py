@@ -115,8 +115,9 @@ class SurfacePreimage:
 
         V = U_p(x_p(x_b)) - U_n(x_s) + eta_p(x_p, I) - eta_n(x_s, I) - R_f I
 
-    On a grid of ``x_s`` it is evaluated at the four corners of the current band and
-    the gap band; ``vmin, vmax`` bound it there (it is monotone in ``I`` and in the
+    (a cell with one normalised diffusion time, ``tau_n = tau_p``: by the surface,
+    ``x_b = x_s``). On a grid of ``x_s`` it is evaluated at the four corners of the
+    current band and the gap band; ``vmin, vmax`` bound it there (it is monotone in ``I`` and in the
     cathode's OCP, and the overpotentials' magnitude peaks at the corners).
     """
 
@@ -129,6 +130,10 @@ class SurfacePreimage:
         self.s_n, self.s_p = kinetic_scales(cell)
         self.g_n = self.s_n * np.sqrt(self.x * (1.0 - self.x))
         self.vt = cell.thermal_voltage
+        # both particles with one normalised dynamics (tau_n = tau_p): the cathode's
+        # surface follows the anode's surface exactly (lithium conservation shell by
+        # shell), so it is placed by x_s, not by the bulk
+        self.tied = math.isclose(cell.tau_n, cell.tau_p, rel_tol=1e-9)
 
     def curves(
         self,
@@ -149,7 +154,7 @@ class SurfacePreimage:
         anode = [self.vt * np.arcsinh(cur[:, None] / g_n) + cell.R_f * cur[:, None]
                  for cur in (i_lo, i_hi)]
         x_lo, x_hi = self.reduced.x_n_range
-        for gap in (gap_lo, gap_hi):
+        for gap in ((np.zeros_like(gap_lo),) if self.tied else (gap_lo, gap_hi)):
             xb = x - gap[:, None]
             # a bulk outside the range puts the cathode outside its own: impossible
             valid = (xb >= x_lo) & (xb <= x_hi)
