@@ -165,6 +165,7 @@ def test_cell_soc_is_the_linear_rescaling(
 def test_voltage_outside_range_is_flagged_not_nan(
     cell: sb.CellParameters, measurement: sb.Measurement,
 ) -> None:
+    # beyond what the cell can show: rejected by the screening (docs/faults.md)
     v = measurement.voltage.copy()
     high, low = [100, 400], [250, 900]
     v[high] = 5.0
@@ -172,19 +173,19 @@ def test_voltage_outside_range_is_flagged_not_nan(
     m = sb.Measurement(measurement.time, measurement.current, v)
     for mode in MODES:
         est = sb.estimate(cell, m, mode=mode)
-        clamped = (est.flags & sb.Flag.VOLTAGE_CLAMPED) != 0
-        assert set(np.flatnonzero(clamped)) == set(high + low)
+        rejected = (est.flags & sb.Flag.VOLTAGE_REJECTED) != 0
+        assert set(np.flatnonzero(rejected)) == set(high + low)
         assert not est.to_frame().isna().any().any()
         for name in ARRAY_FIELDS:
             assert np.all(np.isfinite(getattr(est, name))), name
     obs = sb.IntervalObserver(cell)
     first = obs.update(0.0, 5.0)
-    assert first.flags & sb.Flag.VOLTAGE_CLAMPED
+    assert first.flags & sb.Flag.VOLTAGE_REJECTED
     second = obs.update(2.3, -1.0, 1.0)
-    assert second.flags & sb.Flag.VOLTAGE_CLAMPED
+    assert second.flags & sb.Flag.VOLTAGE_REJECTED
     assert all(np.isfinite(getattr(second, name)) for name in ARRAY_FIELDS)
     third = obs.update(0.0, float(measurement.voltage[2]), 1.0)
-    assert not third.flags & sb.Flag.VOLTAGE_CLAMPED
+    assert not third.flags & (sb.Flag.VOLTAGE_CLAMPED | sb.Flag.VOLTAGE_REJECTED)
 
 
 def test_clean_measurement_has_no_clamp_flags(estimates: dict[str, sb.Estimate]) -> None:

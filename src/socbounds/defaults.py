@@ -17,6 +17,28 @@ OBSERVER_N_RADIAL = 30
 #: interval form of :func:`socbounds.estimate`
 MODE = "paper"
 
+# -- screening of telemetry (socbounds.estimation.screening.Screening, docs/faults.md) ------
+
+#: the cell's current limit in C (either direction): beyond it a current is a fault
+MAX_C_RATE = 10.0
+#: added on both sides of the plausible voltage range [V]
+VOLTAGE_MARGIN = 0.1
+#: a voltage repeated exactly this many times in a row while the current moves by more
+#: than STUCK_C_RATE (in C) is stuck
+STUCK_SAMPLES = 10
+STUCK_C_RATE = 0.25
+#: an interval over which the observer's slowest error mode decays by more than this
+#: (rate * dt) is coarse sampling (at lambda = -5: dt > 1.8 s) ...
+COARSE_LIMIT = 0.02
+#: ... and by more than this a gap (one time constant; at lambda = -5: dt > 89 s)
+GAP_LIMIT = 1.0
+#: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp
+MAX_INTERVAL = 1e7
+#: the backstepping damping lambda is accepted where the discretised observer's three
+#: slowest error eigenvalues are real and within this relative error of the target
+#: system's (lambda - k_n^2)
+LAMBDA_TOLERANCE = 0.02
+
 # -- certified mode (socbounds.estimation.uncertainty.UncertaintyModel) ----------------------
 
 #: voltage noise standard deviation [V] assumed by the certified mode (the paper's 2 mV)

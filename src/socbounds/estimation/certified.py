@@ -67,6 +67,8 @@ CHUNK = 1024
 UNIFORM_MIN = 64
 #: filtered inputs per mode: current lo/hi, surface lo/hi, band width, branch gaps
 CHANNELS = 6
+#: the voltage band [V] of a sample whose voltage is rejected: admits everything
+UNINFORMED = 1e3
 #: flag bits (see socbounds.estimation.flags.Flag)
 F_CLAMPED, F_AMBIGUOUS, F_WEAK, F_INCONSISTENT = 1, 2, 8, 16
 
@@ -441,6 +443,11 @@ class CertifiedEngine:
         x_hat: np.ndarray,
         phi_bias: np.ndarray,
         state: CertifiedState,
+        *,
+        reject: np.ndarray | None = None,
+        current_low: np.ndarray | None = None,
+        current_high: np.ndarray | None = None,
+        keep: bool = False,
     ) -> CertifiedTerms:
         """Bounds at a block of consecutive samples; ``state`` is advanced in place.
 
@@ -455,14 +462,27 @@ class CertifiedEngine:
             surface stoichiometry estimate (where observability is judged).
         phi_bias : ndarray, shape (T,)
             Bias of the nominal inversion at ``v_hat`` (for the nominal estimate).
+        reject : ndarray of bool, shape (T,), optional
+            Samples whose voltage says nothing (screened out): their voltage side admits
+            every surface concentration, so the kept set is the previous one widened by
+            the surface's reach (it only grows).
+        current_low, current_high : ndarray, shape (T,), optional
+            Bounds on the true current [A] where the sample does not give it (``nan``
+            elsewhere): they replace the current band there.
+        keep : bool
+            The state will be continued (chunks, streaming): never filter along time.
         """
         unc, cell = self.unc, self.cell
         c_max = cell.c_max_n
         T = current.size
         i_lo, i_hi, inv_lo, inv_hi = self._current_bands(current, state)
+        if current_low is not None and current_high is not None:
+            known = np.isnan(current_low)
+            i_lo, inv_lo = (np.where(known, a, current_low) for a in (i_lo, inv_lo))
+            i_hi, inv_hi = (np.where(known, a, current_high) for a in (i_hi, inv_hi))
         if state.exhausted:
             raise ParameterError("this certified state ended a batch run; start a new one")
-        fresh = state.samples == 0
+        fresh = state.samples == 0 and not keep
         # 1. the recent peak discharge and charge currents (sequential), the gap band
         # and the surface's reach
         peak = np.empty((T, 2))
@@ -495,6 +515,10 @@ class CertifiedEngine:
         # voltages per row: measured, then v_hat and the quadrature nodes around it
         volts = np.column_stack([voltage, v_hat, v_hat[:, None] + sigma * self.nodes[None, :]])
         v_lo, v_hi = band(volts)
+        if reject is not None and reject.any():
+            # no voltage information: every concentration is admissible (finite, so that
+            # the preimage's edges stay those of the kept window)
+            v_lo[reject], v_hi[reject] = -UNINFORMED, UNINFORMED
         lo = np.empty(volts.shape)
         hi = np.empty(volts.shape)
         flags = np.zeros(T, dtype=np.int64)

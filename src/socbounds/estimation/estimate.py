@@ -25,11 +25,11 @@ from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds, sensitivity_ranking
-from socbounds.estimation.certified import CertifiedEngine, CertifiedTerms, inversion_noise
-from socbounds.estimation.evaluator import Evaluator
+from socbounds.estimation.certified import CertifiedTerms
+from socbounds.estimation.core import ObserverCore, RunState
 from socbounds.estimation.flags import Flag
-from socbounds.estimation.observer import THETA_NAMES, held_inputs
-from socbounds.estimation.settings import observer_settings, uncertainty_settings
+from socbounds.estimation.observer import THETA_NAMES
+from socbounds.estimation.screening import Screening
 from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.signals.measurement import Measurement
 
@@ -200,6 +200,7 @@ def estimate(
     current_averaged: bool | None = None,
     confidence: float | None = None,
     uncertainty: UncertaintyModel | None = None,
+    screening: Screening | None = None,
 ) -> Estimate:
     """Interval SOC estimate over a whole measurement (batch).
 
@@ -236,6 +237,10 @@ def estimate(
     uncertainty : UncertaintyModel, optional
         Certified mode only: the whole uncertainty model (e.g. from a fitted cell);
         the keywords above override its fields.
+    screening : Screening, optional
+        Thresholds of the fault screening (:mod:`socbounds.estimation.screening`,
+        ``docs/faults.md``): samples known to be bad are flagged and do not drive the
+        estimate.
 
     Returns
     -------
@@ -244,50 +249,47 @@ def estimate(
     Raises
     ------
     ParameterError
-        For invalid settings, or a certified-only setting in another mode.
+        For invalid settings (``lam`` beyond what the observer realises, ``soc0`` outside
+        the cell's range, ``theta`` outside ``bounds``), or a certified-only setting in
+        another mode.
     """
-    model, theta_arr, box = observer_settings(cell, soc0, bounds, lam, mode, theta, n_radial)
-    unc = uncertainty_settings(mode, bounds, uncertainty, {
-        "noise_std": noise_std, "noise_bound": noise_bound, "voltage_offset": voltage_offset,
-        "voltage_gain": voltage_gain, "current_offset": current_offset,
-        "current_averaged": current_averaged, "confidence": confidence,
-    })
     if not isinstance(measurement, Measurement):
         raise ParameterError(f"measurement must be a Measurement, got {type(measurement).__name__}")
-    if unc is not None:
-        box = unc.bounds
-        engine = CertifiedEngine(model, theta_arr, unc, soc0)
-    evaluator = Evaluator(model, theta_arr, box, mode)
-    y, flags = evaluator.invert(measurement.voltage, measurement.current)
-    inputs = held_inputs(measurement.current, y)
-    system = model.sensitivity_system(theta_arr)
-    states = system.propagate(
-        model.initial_sensitivities(soc0), inputs, np.diff(measurement.time)
-    )
-    if unc is None and len(measurement) > 1:
-        flags[1:] |= evaluator.ambiguity(evaluator.predicted_surface(states[:-1]), y[1:],
-                                         measurement.voltage[1:], measurement.current[1:],
-                                         flags[1:])
-    out = evaluator.evaluate(states, measurement.current, flags)
-    terms = None
-    if unc is not None:
-        dts = np.concatenate([[np.nan], np.diff(measurement.time)])
-        phi_bias = (inversion_noise(evaluator.reduced, out["voltage"], measurement.current,
-                                    unc.noise_std)[0]
-                    if unc.noise_std > 0 else np.zeros(len(measurement)))
-        terms = engine.run(measurement.current, measurement.voltage, dts, out["voltage"],
-                           out["x_surf"], phi_bias, engine.initial_state())
-        out = evaluator.evaluate(states, measurement.current, flags, terms)
+    core = ObserverCore(
+        cell, soc0=soc0, bounds=bounds, lam=lam, mode=mode, theta=theta, n_radial=n_radial,
+        uncertainty=uncertainty, screening=screening, certified={
+            "noise_std": noise_std, "noise_bound": noise_bound,
+            "voltage_offset": voltage_offset, "voltage_gain": voltage_gain,
+            "current_offset": current_offset, "current_averaged": current_averaged,
+            "confidence": confidence,
+        })
+    return run_block(core, core.initial_state(), measurement, keep=False)
+
+
+def run_block(
+    core: ObserverCore, state: RunState, measurement: Measurement, *, keep: bool = True,
+    dt_before: float | None = None,
+) -> Estimate:
+    """The estimate at a block of consecutive samples, continuing ``state`` (advanced).
+
+    The batch :func:`estimate` is one block; the command line's chunked mode runs one per
+    chunk, ``dt_before`` being the interval from the previous chunk's last sample.
+    """
+    dts = np.concatenate([[np.nan if dt_before is None else dt_before],
+                          np.diff(measurement.time)])
+    out = core.run(measurement.current, measurement.voltage, dts, state, keep=keep)
+    box, theta_arr, cell = core.bounds, core.theta, core.cell
+    terms = out.pop("terms", None)
     return Estimate(
         time=measurement.time,
         current=measurement.current,
         measured_voltage=measurement.voltage,
-        radius=model.r * cell.R_n,
-        mode=mode,
+        radius=core.model.r * cell.R_n,
+        mode=core.mode,
         bounds=box,
         theta=dict(zip(THETA_NAMES, map(float, theta_arr), strict=True)),
-        uncertainty=unc,
-        lam=float(lam),
+        uncertainty=core.unc,
+        lam=core.lam,
         name=measurement.name,
         certified=terms,
         **out,

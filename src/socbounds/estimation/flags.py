@@ -45,11 +45,47 @@ class Flag(enum.IntFlag):
     #: certified. Check that the uncertainty model (offsets, noise, model error) is not
     #: too optimistic for this cell.
     INCONSISTENT = 16
+    #: warning (screening). The voltage is outside anything the cell can show (the
+    #: open-circuit range over the cell-SOC window, widened by the overpotential at the
+    #: cell's current limit and a margin): a drop-out (0 V) or a wrong channel. The
+    #: sample's voltage is not used: the observer propagates on the current alone (no
+    #: voltage correction); certified mode: the voltage side admits every surface
+    #: concentration reachable from the previous sample's (the set only grows).
+    VOLTAGE_REJECTED = 32
+    #: warning (screening). The voltage has kept exactly the same value for
+    #: ``Screening.stuck_samples`` samples or more while the current moved by more than
+    #: ``Screening.stuck_c_rate`` C: a frozen sensor or a repeated last value. Policy as
+    #: for :attr:`VOLTAGE_REJECTED` while it stays stuck.
+    VOLTAGE_STUCK = 64
+    #: warning (screening). The current is beyond the cell's limit (``Screening.max_c_rate``
+    #: times the nominal capacity): a spike or a wrong unit. The last good current is held
+    #: over the interval and the sample's voltage is not used (its inversion needs the
+    #: current); certified mode: the current is only known within the limit.
+    CURRENT_REJECTED = 128
+    #: warning (screening). A gap in time: the interval is longer than the observer's
+    #: memory (its slowest error mode decays by ``e`` over it). What the current did in
+    #: the gap is unknown: the observer propagates at rest without voltage correction
+    #: (the next sample's voltage corrects it); certified mode: the current is unknown
+    #: within what can move the whole window over the gap, so the interval widens.
+    TIME_GAP = 256
+    #: warning (screening). The sample interval is too long for the observer's held-input
+    #: assumption (its slowest error mode decays by more than ``Screening.coarse_limit``
+    #: per sample); estimated as usual; certified mode: the current within the interval is
+    #: only taken within its two end samples. Log faster (1 Hz) for a trusted estimate.
+    COARSE_SAMPLING = 512
+    #: warning (screening). An absurd interval (longer than ``Screening.max_interval``,
+    #: e.g. a corrupted timestamp): the sample is rejected whole: the estimate is held (the
+    #: observer does not move) and its current and voltage are not used.
+    TIME_INVALID = 1024
 
 
 #: flags that call for the user's attention
 WARNINGS = Flag.VOLTAGE_CLAMPED | Flag.INVERSION_AMBIGUOUS | Flag.WEAKLY_OBSERVABLE \
-    | Flag.INCONSISTENT
+    | Flag.INCONSISTENT | Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
+    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID
+#: the screening's flags (:mod:`socbounds.estimation.screening`): a sample known to be bad
+SCREENING = Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
+    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID
 #: flags that only say what the estimator did
 INFORMATIONAL = Flag.BOUNDS_CLIPPED
 

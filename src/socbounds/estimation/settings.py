@@ -7,14 +7,19 @@ before any work is done; the numerical core behind it assumes valid settings.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import lru_cache
 
 import numpy as np
+from scipy.optimize import brentq
 
+from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.cell.reduced import ReducedModel
 from socbounds.checks import real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
-from socbounds.estimation.observer import ObserverModel, parse_theta
+from socbounds.estimation.observer import THETA_NAMES, ObserverModel, parse_theta
+from socbounds.estimation.screening import Screening
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 #: interval forms: the paper's symmetric bounds, the box hull of the linearisation,
@@ -37,12 +42,81 @@ def observer_settings(
     soc0 = real_number(soc0, "soc0 (observer initial paper SOC)")
     if not 0.0 < soc0 < 1.0:
         raise ParameterError(f"soc0 (observer initial paper SOC) must lie in (0, 1), got {soc0:g}")
-    if mode not in MODES:
+    if not isinstance(mode, str) or mode not in MODES:
         raise ParameterError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     bounds = Bounds.paper() if bounds is None else bounds
     if not isinstance(bounds, Bounds):
         raise ParameterError(f"bounds must be a Bounds, got {type(bounds).__name__}")
-    return ObserverModel(cell, lam, n_radial), parse_theta(theta), bounds
+    lo, hi = ReducedModel(cell).x_n_range
+    if not lo < hi:
+        raise ParameterError(
+            f"cell {cell.name!r} has no stoichiometry range where both electrodes lie inside "
+            f"(0, 1) (its lithium inventory n_Li = {float(cell.n_Li):.6g} mol/m^2 does not fit)"
+        )
+    if not lo <= soc0 <= hi:
+        raise ParameterError(
+            f"soc0 (observer initial paper SOC) {soc0:.4g} is outside this cell's range "
+            f"({lo:.4g}, {hi:.4g}) where both electrodes lie inside (0, 1)"
+        )
+    theta_arr = parse_theta(theta)
+    outside = (theta_arr < bounds.lower) | (theta_arr > bounds.upper)
+    if theta is not None and outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        raise ParameterError(
+            f"theta[{THETA_NAMES[k]!r}] = {float(theta_arr[k]):.6g} is outside the bounds "
+            f"[{float(bounds.lower[k]):.6g}, {float(bounds.upper[k]):.6g}]"
+        )
+    model = ObserverModel(cell, lam, n_radial)
+    check_lambda(model)
+    return model, theta_arr, bounds
+
+
+@lru_cache(maxsize=4)
+def target_wavenumbers(count: int = 3) -> np.ndarray:
+    """``k_n`` of the target system's modes ``sin(k r)``: ``k cos k + sin(k)/2 = 0``."""
+    f = lambda k: k * np.cos(k) + 0.5 * np.sin(k)  # noqa: E731
+    return np.array([brentq(f, a, a + np.pi - 1e-9)
+                     for a in np.pi / 2 + np.pi * np.arange(count)])
+
+
+def check_lambda(model: ObserverModel) -> None:
+    """Refuse a ``lambda`` the discretised observer cannot realise.
+
+    The backstepping gains map the estimation error onto the target system
+    ``w_t = w_rr + lambda w`` (``w(0) = 0``, ``w_r(1) = -w(1)/2``), whose modes
+    ``sin(k_n r)`` decay at ``lambda - k_n^2`` (normalised time). The discretised error
+    system is the observer's state matrix ``A`` (nominal ``eps``); its slowest eigenvalues must be
+    real and match the target's within :data:`~socbounds.defaults.LAMBDA_TOLERANCE`,
+    otherwise the grid no longer resolves the gain kernel (whose boundary layer is
+    ``1/sqrt(-lambda)`` thick) and the estimate is wrong however the data look. With
+    30 grid intervals this accepts ``lambda`` down to about -90; how fast the observer
+    may correct at a given sample interval is the screening's coarse-sampling rule
+    (:mod:`socbounds.estimation.screening`).
+    """
+    A, _ = model.observer_system(1.0)
+    eig = np.linalg.eigvals(A) / model.time_scale
+    k = target_wavenumbers()
+    order = np.argsort(-eig.real)[: k.size]
+    slow = eig[order]
+    target = model.lam - k**2
+    error = np.abs(slow - target) / np.abs(target)
+    if np.abs(eig.imag).max() > 1e-9 * np.abs(eig).max() or error.max() > defaults.LAMBDA_TOLERANCE:
+        raise ParameterError(
+            f"lam = {model.lam:g} is beyond what the observer's grid of "
+            f"{model.n_radial} intervals realises (its slowest error modes miss the target "
+            f"system's by {100 * float(error.max()):.1f} %, allowed "
+            f"{100 * defaults.LAMBDA_TOLERANCE:g} %); use a smaller |lam| (the paper's -5) "
+            "or a larger n_radial"
+        )
+
+
+def screening_settings(screening: Screening | None) -> Screening:
+    """The screening thresholds (default :class:`Screening`)."""
+    if screening is None:
+        return Screening()
+    if not isinstance(screening, Screening):
+        raise ParameterError(f"screening must be a Screening, got {type(screening).__name__}")
+    return screening
 
 
 #: the keywords of :func:`~socbounds.estimation.estimate.estimate` (and of the streaming

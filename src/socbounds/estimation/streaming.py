@@ -11,18 +11,22 @@ the whole record at once, streaming one sample per call).
 from __future__ import annotations
 
 from collections.abc import Mapping
+from numbers import Real
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.checks import real_number
 from socbounds.errors import ParameterError
+from socbounds.estimation import checkpoint
 from socbounds.estimation.bounds import Bounds
-from socbounds.estimation.certified import CertifiedEngine, inversion_noise
+from socbounds.estimation.core import ObserverCore
 from socbounds.estimation.estimate import ARRAY_FIELDS, EstimateSample
-from socbounds.estimation.evaluator import Evaluator
 from socbounds.estimation.flags import Flag
-from socbounds.estimation.settings import observer_settings, uncertainty_settings
+from socbounds.estimation.screening import Screening
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 
@@ -70,31 +74,72 @@ class IntervalObserver:
         current_averaged: bool | None = None,
         confidence: float | None = None,
         uncertainty: UncertaintyModel | None = None,
+        screening: Screening | None = None,
     ) -> None:
-        self.model, self.theta, self.bounds = observer_settings(
-            cell, soc0, bounds, lam, mode, theta, n_radial
-        )
-        self.uncertainty = uncertainty_settings(mode, bounds, uncertainty, {
-            "noise_std": noise_std, "noise_bound": noise_bound,
-            "voltage_offset": voltage_offset, "voltage_gain": voltage_gain,
-            "current_offset": current_offset, "current_averaged": current_averaged,
-            "confidence": confidence,
-        })
-        self._engine = None
-        if self.uncertainty is not None:
-            self.bounds = self.uncertainty.bounds
-            self._engine = CertifiedEngine(self.model, self.theta, self.uncertainty, soc0)
-        self.soc0 = soc0
-        self._evaluator = Evaluator(self.model, self.theta, self.bounds, mode)
-        self._system = self.model.sensitivity_system(self.theta)
+        self._core = ObserverCore(
+            cell, soc0=soc0, bounds=bounds, lam=lam, mode=mode, theta=theta,
+            n_radial=n_radial, uncertainty=uncertainty, screening=screening, certified={
+                "noise_std": noise_std, "noise_bound": noise_bound,
+                "voltage_offset": voltage_offset, "voltage_gain": voltage_gain,
+                "current_offset": current_offset, "current_averaged": current_averaged,
+                "confidence": confidence,
+            })
+        self.model, self.theta, self.bounds = self._core.model, self._core.theta, \
+            self._core.bounds
+        self.uncertainty = self._core.unc
+        self.soc0 = self._core.soc0
         self.reset()
 
     def reset(self) -> None:
         """Back to the initial state, before the first sample."""
-        self.state: np.ndarray | None = None  # (4 N, cells), set by the first sample
-        self.time = 0.0
-        self.samples = 0
-        self._certified = None if self._engine is None else self._engine.initial_state()
+        self._run = self._core.initial_state()
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """Stacked sensitivity states (4 N, cells) after the last sample (None before)."""
+        return self._run.x
+
+    @property
+    def time(self) -> float:
+        """Time since the first sample [s]."""
+        return self._run.time
+
+    @property
+    def samples(self) -> int:
+        """Samples taken."""
+        return self._run.samples
+
+    def state_dict(self) -> dict[str, Any]:
+        """The observer's state and settings as plain values (a checkpoint).
+
+        Versioned and small: the settings, the cell's parameters (to check on load) and
+        the state carried from sample to sample, never the discretisation caches.
+        :meth:`from_state_dict` continues exactly where this one stopped: the resumed run
+        equals the uninterrupted one bit for bit. JSON-ready (:func:`json.dumps`).
+        """
+        return checkpoint.to_state_dict(self._core, self._run)
+
+    @classmethod
+    def from_state_dict(cls, state: Mapping[str, Any], cell: CellParameters) -> IntervalObserver:
+        """An observer restored from :meth:`state_dict` for ``cell``.
+
+        Raises
+        ------
+        ParameterError
+            For another version, another cell, or a state of the wrong shape.
+        """
+        obs = cls(cell, **checkpoint.settings_from_state(state, cell))
+        obs._run = checkpoint.run_from_state(obs._core, state)
+        return obs
+
+    def save(self, path: str | Path) -> Path:
+        """Write :meth:`state_dict` to ``path`` (JSON), atomically."""
+        return checkpoint.write_json(self.state_dict(), path)
+
+    @classmethod
+    def load(cls, path: str | Path, cell: CellParameters) -> IntervalObserver:
+        """An observer restored from a file written by :meth:`save`."""
+        return cls.from_state_dict(checkpoint.read_json(path), cell)
 
     def update(
         self, current: float | np.ndarray, voltage: float | np.ndarray, dt: float | None = None
@@ -113,16 +158,16 @@ class IntervalObserver:
         Returns
         -------
         EstimateSample
-            Floats for one cell, arrays over the cells for array input.
+            Floats for one cell, arrays over the cells for array input. Samples the
+            screening catches (``docs/faults.md``) are flagged and do not drive the
+            estimate.
         """
-        try:
-            i = np.atleast_1d(np.asarray(current, dtype=float))
-            v = np.atleast_1d(np.asarray(voltage, dtype=float))
-            dt = None if dt is None else float(dt)
-        except (TypeError, ValueError):
-            raise ParameterError(
-                f"current, voltage and dt must be numbers, got {current!r}, {voltage!r}, {dt!r}"
-            ) from None
+        i = _numbers(current, "current")
+        v = _numbers(voltage, "voltage")
+        if dt is not None:
+            if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real):
+                raise ParameterError(f"dt must be a number of seconds, got {dt!r}")
+            dt = float(dt)
         if i.ndim != 1 or i.shape != v.shape:
             raise ParameterError(
                 f"current and voltage must be scalars or equally long 1-D arrays, got "
@@ -130,44 +175,42 @@ class IntervalObserver:
             )
         if not (np.isfinite(i).all() and np.isfinite(v).all()):
             raise ParameterError(
-                f"current and voltage must be finite, got {current!r}, {voltage!r}"
+                f"current and voltage must be finite, got {_plain(current)}, {_plain(voltage)}"
             )
-        if self._engine is not None and i.size != 1:
+        if self._core.engine is not None and i.size != 1:
             raise ParameterError(
                 f"the certified mode follows one cell per observer, got {i.size} samples"
             )
-        y, flags = self._evaluator.invert(v, i)
-        before = self.state
-        if self.state is None:
-            start = self.model.initial_sensitivities(self.soc0)
-            self.state = np.repeat(start[:, None], i.size, axis=1)
-        elif i.size != self.state.shape[1]:
-            raise ParameterError(
-                f"this observer follows {self.state.shape[1]} cell(s), got {i.size} samples"
-            )
-        else:
-            if dt is None or not np.isfinite(dt) or dt <= 0:
+        if self._run.x is not None:
+            if i.size != self._run.x.shape[1]:
+                raise ParameterError(
+                    f"this observer follows {self._run.x.shape[1]} cell(s), got {i.size} samples"
+                )
+            if dt is None or not 0 < dt < np.inf:
                 raise ParameterError(f"dt must be a positive number of seconds, got {dt!r}")
-            ad, bd = self._system(dt)
-            self.state = ad @ self.state + bd @ np.stack([i, y])
-            self.time += float(dt)
-        self.samples += 1
-        if before is not None and self._engine is None:
-            flags = flags | self._evaluator.ambiguity(
-                self._evaluator.predicted_surface(before.T), y, v, i, flags)
-        out = self._evaluator.evaluate(self.state.T, i, flags)
-        if self._engine is not None and self._certified is not None:
-            noise = self._engine.unc.noise_std
-            phi_bias = (inversion_noise(self._evaluator.reduced, out["voltage"], i, noise)[0]
-                        if noise > 0 else np.zeros(1))
-            dts = np.array([np.nan if before is None or dt is None else dt])
-            terms = self._engine.run(i, v, dts, out["voltage"], out["x_surf"], phi_bias,
-                                     self._certified)
-            out = self._evaluator.evaluate(self.state.T, i, flags, terms)
+        out = self._core.step(i, v, None if dt is None else float(dt), self._run)
         pick = (lambda a: float(a[0])) if np.ndim(current) == 0 else np.asarray
         return EstimateSample(
-            time=self.time,
+            time=self._run.time,
             **{name: pick(out[name]) for name in ARRAY_FIELDS},
             sensitivity={name: pick(s) for name, s in out["sensitivity"].items()},
             flags=Flag(int(out["flags"][0])) if np.ndim(current) == 0 else out["flags"],
         )
+
+
+def _numbers(value: object, what: str) -> np.ndarray:
+    """A number or a 1-D array of numbers as floats; strings and booleans are not numbers."""
+    if isinstance(value, np.ndarray | list | tuple):
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "iuf":
+            raise ParameterError(f"{what} must be numbers, got an array of {arr.dtype}")
+        return np.atleast_1d(arr.astype(float))
+    if isinstance(value, np.bool_):
+        raise ParameterError(f"{what} must be a number, got {value!r}")
+    return np.atleast_1d(real_number(value, what))
+
+
+def _plain(value: object) -> str:
+    """A number or array as plain text (never ``np.float64(...)``)."""
+    arr = np.asarray(value, dtype=float)
+    return f"{float(arr):g}" if arr.ndim == 0 else np.array2string(arr, precision=6)

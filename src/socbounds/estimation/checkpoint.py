@@ -1,0 +1,228 @@
+"""Checkpoints of the interval observer: its state as small, versioned, plain values.
+
+A checkpoint holds the settings, a fingerprint of the cell and the state carried from
+sample to sample (:class:`~socbounds.estimation.core.RunState`): the stacked
+sensitivity states, the screening's memory and, in certified mode, the engine's modal
+states. Never the discretisation caches (they are rebuilt from the settings). Arrays
+are stored as the exact bytes of their float64 values (base64), so that a resumed run
+equals the uninterrupted one bit for bit; the certified noise covariances, symmetric by
+construction, are stored as their upper triangles. Loading validates the format, the
+version, the cell and every shape, each failure a one-line :class:`ParameterError`.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from socbounds.cell.parameters import CellParameters
+from socbounds.errors import ParameterError
+from socbounds.estimation.bounds import Bounds
+from socbounds.estimation.certified import CertifiedState
+from socbounds.estimation.core import ObserverCore, RunState
+from socbounds.estimation.observer import THETA_NAMES
+from socbounds.estimation.screening import Screening, ScreenState
+from socbounds.estimation.uncertainty import UncertaintyModel
+
+FORMAT = "socbounds.IntervalObserver"
+VERSION = 1
+#: stoichiometries at which the OCPs enter the cell's fingerprint
+_PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
+
+
+def _array(a: np.ndarray) -> dict[str, Any]:
+    a = np.ascontiguousarray(a)
+    return {"dtype": str(a.dtype), "shape": list(a.shape),
+            "data": base64.b64encode(a.tobytes()).decode("ascii")}
+
+
+def _unarray(d: Any, shape: tuple[int, ...] | None, what: str) -> np.ndarray:
+    try:
+        dtype = np.dtype(d["dtype"])
+        if dtype.kind not in "fi":
+            raise ValueError(dtype)
+        a = np.frombuffer(base64.b64decode(d["data"]), dtype=dtype).reshape(d["shape"]).copy()
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ParameterError(f"checkpoint: {what} is not a stored array ({exc})") from None
+    if shape is not None and a.shape != shape:
+        raise ParameterError(
+            f"checkpoint: {what} has shape {a.shape}, this observer needs {shape}"
+        )
+    return a
+
+
+def cell_fingerprint(cell: CellParameters) -> dict[str, Any]:
+    """The cell's parameters and its OCPs at a few points (to recognise it on load)."""
+    return {
+        "name": cell.name,
+        "parameters": cell.to_dict(),
+        "ocp_n": [float(v) for v in np.atleast_1d(cell.ocp_n(_PROBE))],
+        "ocp_p": [float(v) for v in np.atleast_1d(cell.ocp_p(_PROBE))],
+    }
+
+
+def _triangle(cov: np.ndarray) -> np.ndarray:
+    n = cov.shape[-1]
+    rows, cols = np.triu_indices(n)
+    return cov[..., rows, cols]
+
+
+def _untriangle(tri: np.ndarray, n: int) -> np.ndarray:
+    rows, cols = np.triu_indices(n)
+    cov = np.zeros((*tri.shape[:-1], n, n))
+    cov[..., rows, cols] = tri
+    cov[..., cols, rows] = tri
+    return cov
+
+
+def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
+    """Settings, the cell's fingerprint and ``run`` as plain (JSON-ready) values."""
+    screen = run.screen
+    state: dict[str, Any] = {
+        "x": None if run.x is None else _array(run.x),
+        "time": float(run.time),
+        "samples": int(run.samples),
+        "screen": {
+            "started": bool(screen.started),
+            **{name: _array(getattr(screen, name)) for name in (
+                "last_voltage", "last_current", "last_good_current", "run_length",
+                "run_low", "run_high")},
+        },
+        "certified": None,
+    }
+    c = run.certified
+    if c is not None:
+        if c.exhausted:
+            raise ParameterError("checkpoint: this certified state ended a batch run")
+        state["certified"] = {
+            "samples": int(c.samples), "last_current": float(c.last_current),
+            "peak": [float(p) for p in c.peak],
+            "band": None if c.band is None else [float(b) for b in c.band],
+            "gap": _array(c.gap), "z": _array(c.z), "z_bias": _array(c.z_bias),
+            "cov": _array(_triangle(c.cov)), "free": _array(c.free),
+        }
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "cell": cell_fingerprint(core.cell),
+        "settings": {
+            "soc0": core.soc0, "lam": core.lam, "mode": core.mode,
+            "n_radial": int(core.model.n_radial),
+            "theta": dict(zip(THETA_NAMES, map(float, core.theta), strict=True)),
+            "bounds": core.bounds.to_dict(),
+            "uncertainty": None if core.unc is None else core.unc.to_dict(),
+            "screening": core.settings.to_dict(),
+        },
+        "state": state,
+    }
+
+
+def settings_from_state(state: Mapping[str, Any], cell: CellParameters) -> dict[str, Any]:
+    """The observer's keyword arguments stored in ``state``, after checking it is ours."""
+    if not isinstance(state, Mapping) or state.get("format") != FORMAT:
+        raise ParameterError("checkpoint: not an IntervalObserver state")
+    if state.get("version") != VERSION:
+        raise ParameterError(
+            f"checkpoint: version {state.get('version')!r} is not supported (this is "
+            f"version {VERSION})"
+        )
+    if state.get("cell") != json.loads(json.dumps(cell_fingerprint(cell))):
+        stored = state.get("cell", {})
+        raise ParameterError(
+            f"checkpoint: it was written for cell {stored.get('name')!r} with other "
+            f"parameters than cell {cell.name!r}"
+        )
+    try:
+        s = state["settings"]
+        bounds = Bounds(*zip(*(s["bounds"][name] for name in THETA_NAMES), strict=True))
+        options: dict[str, Any] = {
+            "soc0": float(s["soc0"]), "lam": float(s["lam"]), "mode": s["mode"],
+            "n_radial": int(s["n_radial"]), "theta": dict(s["theta"]),
+            "screening": Screening(**s["screening"]),
+        }
+        if s["uncertainty"] is None:
+            options["bounds"] = bounds
+        else:
+            fields = dict(s["uncertainty"])
+            fields["bounds"] = bounds
+            options["uncertainty"] = UncertaintyModel(**fields)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ParameterError(f"checkpoint: its settings are incomplete ({exc})") from None
+    return options
+
+
+def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
+    """The :class:`RunState` stored in ``state``, every shape checked against ``core``."""
+    try:
+        s = state["state"]
+        n4 = 4 * core.model.n_radial
+        x = None
+        cells = None
+        if s["x"] is not None:
+            x = _unarray(s["x"], None, "the observer state")
+            if x.ndim != 2 or x.shape[0] != n4:
+                raise ParameterError(
+                    f"checkpoint: the observer state has shape {x.shape}, needs ({n4}, cells)"
+                )
+            cells = x.shape[1]
+        sc = s["screen"]
+        width = (cells or 0,) if sc["started"] else None
+        arrays = {name: _unarray(sc[name], width, f"screening {name}") for name in (
+            "last_voltage", "last_current", "last_good_current", "run_length", "run_low",
+            "run_high")}
+        screen = ScreenState(started=bool(sc["started"]), **arrays)
+        certified = None
+        if core.engine is not None:
+            c = s["certified"]
+            if c is None:
+                raise ParameterError("checkpoint: certified mode without a certified state")
+            ref = core.engine.initial_state()
+            n = core.model.n_radial
+            certified = CertifiedState(
+                samples=int(c["samples"]), last_current=float(c["last_current"]),
+                peak=(float(c["peak"][0]), float(c["peak"][1])),
+                band=None if c["band"] is None else (float(c["band"][0]), float(c["band"][1])),
+                gap=_unarray(c["gap"], ref.gap.shape, "certified gap"),
+                z=_unarray(c["z"], ref.z.shape, "certified modal states"),
+                z_bias=_unarray(c["z_bias"], ref.z_bias.shape, "certified bias states"),
+                cov=_untriangle(_unarray(c["cov"], _triangle(ref.cov).shape,
+                                         "certified covariances"), n),
+                free=_unarray(c["free"], ref.free.shape, "certified free response"),
+            )
+        return RunState(x=x, time=float(s["time"]), samples=int(s["samples"]),
+                        screen=screen, certified=certified)
+    except (KeyError, TypeError, IndexError) as exc:
+        raise ParameterError(f"checkpoint: its state is incomplete ({exc})") from None
+
+
+def write_json(data: Mapping[str, Any], path: str | Path) -> Path:
+    """Write ``data`` as JSON to ``path`` atomically (a temporary file, then a rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "w") as fh:
+            json.dump(data, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise ParameterError(f"cannot write checkpoint {path}: {exc}") from None
+    return path
+
+
+def read_json(path: str | Path) -> dict[str, Any]:
+    """Read a checkpoint written by :func:`write_json`."""
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise ParameterError(f"cannot read checkpoint {path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise ParameterError(f"checkpoint {path}: not an IntervalObserver state")
+    return data

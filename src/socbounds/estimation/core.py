@@ -1,0 +1,217 @@
+"""The estimator's run over consecutive samples, shared by batch, chunks and streaming.
+
+:class:`ObserverCore` holds what a run needs (validated settings, the discretised
+observer, the evaluator, the screening and, in certified mode, the certified engine);
+:class:`RunState` what it carries from one sample to the next. :meth:`ObserverCore.run`
+takes a block of samples of one cell (the whole record for the batch
+:func:`~socbounds.estimation.estimate.estimate`, a chunk for the command line's chunked
+mode), :meth:`ObserverCore.step` one sample of many cells (the streaming
+:meth:`~socbounds.estimation.streaming.IntervalObserver.update`). Both screen the
+samples (:mod:`socbounds.estimation.screening`) the same way and drive the observer
+with what the screening lets through: where a voltage is rejected, the observer's
+voltage input is its own surface prediction (no output-injection correction).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from socbounds.cell.parameters import CellParameters
+from socbounds.estimation.bounds import Bounds
+from socbounds.estimation.certified import CertifiedEngine, CertifiedState, inversion_noise
+from socbounds.estimation.evaluator import Evaluator
+from socbounds.estimation.observer import held_inputs
+from socbounds.estimation.screening import Screened, Screener, Screening, ScreenState
+from socbounds.estimation.settings import observer_settings, screening_settings, \
+    uncertainty_settings
+from socbounds.estimation.uncertainty import UncertaintyModel
+
+
+@dataclass
+class RunState:
+    """What a run carries from one sample to the next (all of it small and plain).
+
+    Attributes
+    ----------
+    x : ndarray of shape (4 N, cells), or None before the first sample
+        Stacked sensitivity states after the last sample.
+    time : float
+        Time since the first sample [s].
+    samples : int
+        Samples taken.
+    screen : ScreenState
+    certified : CertifiedState or None
+    """
+
+    x: np.ndarray | None
+    time: float
+    samples: int
+    screen: ScreenState
+    certified: CertifiedState | None
+
+
+class ObserverCore:
+    """Validated settings and the machinery of one observer (see the module docstring)."""
+
+    def __init__(
+        self,
+        cell: CellParameters,
+        *,
+        soc0: float,
+        bounds: Bounds | None,
+        lam: float,
+        mode: str,
+        theta: Mapping[str, float] | None,
+        n_radial: int,
+        uncertainty: UncertaintyModel | None,
+        certified: Mapping[str, object],
+        screening: Screening | None,
+    ) -> None:
+        self.model, self.theta, self.bounds = observer_settings(
+            cell, soc0, bounds, lam, mode, theta, n_radial
+        )
+        self.unc = uncertainty_settings(mode, bounds, uncertainty, certified)
+        self.engine = None
+        if self.unc is not None:
+            self.bounds = self.unc.bounds
+            self.engine = CertifiedEngine(self.model, self.theta, self.unc, soc0)
+        self.settings = screening_settings(screening)
+        self.screener = Screener(self.model, float(self.theta[0]), self.settings)
+        self.cell, self.mode, self.soc0, self.lam = cell, mode, float(soc0), float(lam)
+        self.evaluator = Evaluator(self.model, self.theta, self.bounds, mode)
+        self.system = self.model.sensitivity_system(self.theta)
+        self.gamma = float(self.theta[2])
+
+    def initial_state(self, cells: int | None = None) -> RunState:
+        """The state before the first sample (``cells`` is set by the first sample if None)."""
+        return RunState(
+            x=None, time=0.0, samples=0,
+            screen=ScreenState.initial(cells or 0),
+            certified=None if self.engine is None else self.engine.initial_state(),
+        )
+
+    def _screen(self, current, voltage, dts, state: RunState) -> Screened:
+        if not state.screen.started:
+            state.screen = ScreenState.initial(current.shape[1])
+        return self.screener.screen(current, voltage, dts, state.screen)
+
+    def _voltage_input(self, x: np.ndarray) -> np.ndarray:
+        """The inversion that makes the output injection vanish: the observer's surface."""
+        return self.evaluator.predicted_surface(x) / self.gamma
+
+    def run(
+        self,
+        current: np.ndarray,
+        voltage: np.ndarray,
+        dts: np.ndarray,
+        state: RunState,
+        *,
+        keep: bool = True,
+    ) -> dict[str, Any]:
+        """Estimates at a block of consecutive samples of one cell; ``state`` advances.
+
+        ``dts`` holds the interval before each sample (the first sample of a record has
+        none: ``nan``). With ``keep=False`` (a whole record) the certified engine may
+        filter along time and leave a state that cannot be continued.
+        """
+        T = current.size
+        scr = self._screen(current[:, None], voltage[:, None], dts, state)
+        i_used, use_v, dt_used = scr.current[:, 0], scr.use_voltage[:, 0], scr.dt
+        y, flags = self.evaluator.invert(voltage, i_used)
+        flags = np.where(use_v, flags, 0)
+        n4 = 4 * self.model.n_radial
+        states = np.empty((T, n4))
+        before = np.empty((T, n4))
+        k = 0
+        if state.x is None:
+            states[0] = before[0] = x = self.model.initial_sensitivities(self.soc0)
+            k = 1
+        else:
+            x = state.x[:, 0]
+        while k < T:
+            if use_v[k]:
+                bad = np.flatnonzero(~use_v[k:])
+                j = T if bad.size == 0 else k + int(bad[0])
+                inputs = held_inputs(np.r_[0.0, i_used[k:j]], np.r_[0.0, y[k:j]])
+                block = self.system.propagate(x, inputs, dt_used[k:j])
+                states[k:j], before[k:j] = block[1:], block[:-1]
+                x = block[-1]
+                k = j
+            else:
+                before[k] = x
+                ad, bd = self.system(float(dt_used[k]))
+                y[k] = self._voltage_input(x[None, :])[0]
+                x = ad @ x + bd @ np.array([i_used[k], y[k]])
+                states[k] = x
+                k += 1
+        check = use_v.copy()
+        if state.x is None:
+            check[0] = False
+        if self.engine is None and check.any():
+            rows = np.flatnonzero(check)
+            flags[rows] |= self.evaluator.ambiguity(
+                self.evaluator.predicted_surface(before[rows]), y[rows], voltage[rows],
+                i_used[rows], flags[rows])
+        out = self.evaluator.evaluate(states, i_used, flags)
+        if self.engine is not None and state.certified is not None:
+            engine_dts = dt_used.copy()
+            if state.samples == 0:
+                engine_dts[0] = np.nan
+            out = self._certify(states, i_used, voltage, engine_dts, scr, 0, flags, out,
+                                state.certified, keep)
+        out["flags"] = out["flags"] | scr.flags[:, 0]
+        state.x = x[:, None].copy()
+        state.time += float(np.nansum(dts))
+        state.samples += T
+        return out
+
+    def _certify(self, states, i_used, voltage, dts, scr, col, flags, out, cstate, keep):
+        unc = self.engine.unc  # type: ignore[union-attr]
+        reject = ~scr.use_voltage[:, col]
+        phi_bias = (inversion_noise(self.evaluator.reduced, out["voltage"], i_used,
+                                    unc.noise_std)[0]
+                    if unc.noise_std > 0 else np.zeros(i_used.size))
+        phi_bias = np.where(reject, 0.0, phi_bias)
+        terms = self.engine.run(  # type: ignore[union-attr]
+            i_used, voltage, dts, out["voltage"], out["x_surf"], phi_bias, cstate,
+            reject=reject, current_low=scr.current_low[:, col],
+            current_high=scr.current_high[:, col], keep=keep)
+        out = self.evaluator.evaluate(states, i_used, flags, terms)
+        out["terms"] = terms
+        return out
+
+    def step(
+        self, current: np.ndarray, voltage: np.ndarray, dt: float | None, state: RunState
+    ) -> dict[str, Any]:
+        """Estimates at one sample of many cells (arrays of shape (cells,)); ``state`` advances."""
+        first = state.x is None
+        dts = np.array([np.nan if first or dt is None else dt])
+        scr = self._screen(current[None, :], voltage[None, :], dts, state)
+        i_used, use_v = scr.current[0], scr.use_voltage[0]
+        y, flags = self.evaluator.invert(voltage, i_used)
+        flags = np.where(use_v, flags, 0)
+        before = state.x
+        if before is None:
+            start = self.model.initial_sensitivities(self.soc0)
+            x = np.repeat(start[:, None], current.size, axis=1)
+        else:
+            ad, bd = self.system(float(scr.dt[0]))
+            y = np.where(use_v, y, self._voltage_input(before.T))
+            x = ad @ before + bd @ np.stack([i_used, y])
+            state.time += float(dt)  # type: ignore[arg-type]
+        state.samples += 1
+        if before is not None and self.engine is None:
+            flags = flags | np.where(use_v, self.evaluator.ambiguity(
+                self.evaluator.predicted_surface(before.T), y, voltage, i_used, flags), 0)
+        out = self.evaluator.evaluate(x.T, i_used, flags)
+        if self.engine is not None and state.certified is not None:
+            out = self._certify(x.T, i_used, voltage, dts, scr, 0, flags, out,
+                                state.certified, True)
+        out["flags"] = out["flags"] | scr.flags[0]
+        state.x = x
+        return out
+

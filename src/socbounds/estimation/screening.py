@@ -1,0 +1,253 @@
+"""Screening of telemetry: samples known to be bad are caught, not estimated.
+
+One module, used identically by the batch :func:`~socbounds.estimation.estimate.estimate`
+(all samples at once), the chunked command line and the streaming
+:meth:`~socbounds.estimation.streaming.IntervalObserver.update` (one sample of many cells
+at a time). Every rule is causal: it looks at the sample and at what came before it
+(:class:`ScreenState`), so that a record screened in one go, in chunks or one sample at a
+time gives the same decisions. The rules, their policies and flags (``docs/faults.md``):
+
+=====================  ==================================================  ==================
+fault                  detection                                            policy
+=====================  ==================================================  ==================
+voltage implausible    ``V`` outside ``[v_low, v_high]``: the open-circuit  voltage rejected
+                       range over the cell-SOC window widened by the
+                       overpotential at the current limit and a margin
+voltage stuck          the same value ``stuck_samples`` times in a row      voltage rejected
+                       while the current moved by ``stuck_c_rate`` C
+current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
+                                                                            held, voltage
+                                                                            rejected
+gap in time            ``dt`` longer than the observer's memory             rest, voltage
+                       (``rate * dt > gap_limit``)                          rejected
+coarse sampling        ``rate * dt > coarse_limit``                         flagged
+absurd interval        ``dt > max_interval``                                sample rejected
+=====================  ==================================================  ==================
+
+``rate`` is the observer's slowest error decay rate (the largest real part of the
+discretised error system's eigenvalues, :func:`observer_rate`). *Voltage rejected*
+means the observer propagates on the current alone: its voltage input is its own
+surface prediction, so the output injection adds no correction; in certified mode the
+voltage side then admits every surface concentration reachable from the previous
+sample's set (it only grows). The certified mode's current band widens where the
+current is not known (:attr:`Screened.current_band`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from socbounds import defaults
+from socbounds.cell.reduced import ReducedModel
+from socbounds.checks import real_number, whole_number
+from socbounds.errors import ParameterError
+from socbounds.estimation.flags import Flag
+from socbounds.estimation.observer import ObserverModel
+
+
+@dataclass(frozen=True)
+class Screening:
+    """Thresholds of the screening (defaults in :mod:`socbounds.defaults`).
+
+    Attributes
+    ----------
+    max_c_rate : float
+        The cell's current limit in C (times ``Q_nom``, either direction).
+    voltage_margin : float
+        Added on both sides of the plausible voltage range [V].
+    stuck_samples : int
+        A voltage repeated exactly this many times in a row ...
+    stuck_c_rate : float
+        ... while the current moved by more than this (in C) is stuck.
+    coarse_limit : float
+        A sample interval over which the observer's slowest error mode decays by more
+        than this fraction (``rate * dt``) is coarse.
+    gap_limit : float
+        ... and by more than this (``rate * dt``; 1 = one time constant) a gap.
+    max_interval : float
+        Longer intervals [s] are absurd (a corrupted timestamp).
+    """
+
+    max_c_rate: float = defaults.MAX_C_RATE
+    voltage_margin: float = defaults.VOLTAGE_MARGIN
+    stuck_samples: int = defaults.STUCK_SAMPLES
+    stuck_c_rate: float = defaults.STUCK_C_RATE
+    coarse_limit: float = defaults.COARSE_LIMIT
+    gap_limit: float = defaults.GAP_LIMIT
+    max_interval: float = defaults.MAX_INTERVAL
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "stuck_samples":
+                whole_number(self.stuck_samples, "stuck_samples", 2)
+                continue
+            value = real_number(getattr(self, f.name), f.name)
+            if value <= 0:
+                raise ParameterError(f"{f.name} must be > 0, got {value:g}")
+        if self.coarse_limit >= self.gap_limit:
+            raise ParameterError(
+                f"coarse_limit ({self.coarse_limit:g}) must be below gap_limit "
+                f"({self.gap_limit:g})"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def observer_rate(model: ObserverModel, eps: float) -> float:
+    """The observer's slowest error decay rate [1/s]: ``-max Re eig A(eps)``."""
+    A, _ = model.observer_system(eps)
+    return float(-np.linalg.eigvals(A).real.max())
+
+
+@dataclass
+class ScreenState:
+    """What the screening carries from one sample to the next, per cell."""
+
+    started: bool = False
+    last_voltage: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    last_current: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    last_good_current: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    run_length: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    run_low: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    run_high: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def initial(cls, cells: int) -> ScreenState:
+        z = np.zeros(cells)
+        return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
+                   z.copy(), z.copy())
+
+
+@dataclass(frozen=True)
+class Screened:
+    """The screening's decisions per sample, arrays of shape (samples, cells).
+
+    Attributes
+    ----------
+    flags : ndarray of int
+        Screening :class:`Flag` bits.
+    current : ndarray
+        The current the observer is driven with [A].
+    use_voltage : ndarray of bool
+        False where the voltage must not correct the observer.
+    dt : ndarray, shape (samples,)
+        The interval the observer advances over [s] (0 where the sample is rejected
+        whole; ``nan`` for the record's first sample).
+    current_low, current_high : ndarray
+        Certified mode: bounds on the true current where it is not known from the sample
+        [A] (``nan`` elsewhere).
+    """
+
+    flags: np.ndarray
+    current: np.ndarray
+    use_voltage: np.ndarray
+    dt: np.ndarray
+    current_low: np.ndarray
+    current_high: np.ndarray
+
+
+class Screener:
+    """The screening rules of one cell model and observer (see the module docstring)."""
+
+    def __init__(self, model: ObserverModel, eps: float, settings: Screening) -> None:
+        cell = model.cell
+        self.settings = settings
+        self.i_max = settings.max_c_rate * cell.Q_nom
+        reduced = ReducedModel(cell)
+        x0, x100 = reduced.soc_window
+        c = np.linspace(x0, x100, 201) * cell.c_max_n
+        volts = np.concatenate([reduced.h(c, i) for i in (-self.i_max, 0.0, self.i_max)])
+        self.v_low = float(volts.min()) - settings.voltage_margin
+        self.v_high = float(volts.max()) + settings.voltage_margin
+        self.rate = observer_rate(model, eps)
+        #: charge [C] that moves the cell across its whole SOC window
+        self.window_charge = reduced.capacity_window() * 3600.0
+        self.stuck_current = settings.stuck_c_rate * cell.Q_nom
+
+    def screen(
+        self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray, state: ScreenState
+    ) -> Screened:
+        """Decisions for samples ``current, voltage`` of shape (T, cells); ``state`` advances.
+
+        ``dts`` (shape (T,)) holds the interval before each sample, ``nan`` for the first
+        sample of the record.
+        """
+        s, T = self.settings, current.shape[0]
+        dts = np.asarray(dts, dtype=float)
+        scaled = self.rate * dts
+        with np.errstate(invalid="ignore"):
+            invalid = dts > s.max_interval
+            gap = ~invalid & (scaled > s.gap_limit)
+            coarse = ~invalid & ~gap & (scaled > s.coarse_limit)
+        current_bad = np.abs(current) > self.i_max
+        voltage_bad = (voltage < self.v_low) | (voltage > self.v_high)
+        stuck = self._stuck(current, voltage, state)
+        # the last good current before each sample (held over a rejected current)
+        good = ~current_bad
+        rows = np.arange(T)[:, None]
+        last = np.maximum.accumulate(np.where(good, rows, -1), axis=0)
+        before = np.concatenate([np.full((1, current.shape[1]), -1), last[:-1]])
+        held = np.where(before >= 0, np.take_along_axis(current, np.maximum(before, 0), 0),
+                        state.last_good_current[None, :])
+        used = np.where(current_bad, held, current)
+        used = np.where((gap | invalid)[:, None], 0.0, used)
+        use_voltage = ~(voltage_bad | stuck | current_bad | (gap | invalid)[:, None])
+        dt_used = np.where(invalid, 0.0, dts)
+        # certified mode: bounds on the current where the sample does not give it
+        lo = np.full(current.shape, np.nan)
+        hi = np.full(current.shape, np.nan)
+        previous = np.concatenate([state.last_current[None, :], current[:-1]]) \
+            if state.started else np.concatenate([current[:1], current[:-1]])
+        c_rows = coarse[:, None] & ~current_bad
+        lo = np.where(c_rows, np.minimum(previous, current), lo)
+        hi = np.where(c_rows, np.maximum(previous, current), hi)
+        lo = np.where(current_bad, -self.i_max, lo)
+        hi = np.where(current_bad, self.i_max, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            reach = np.minimum(self.i_max, self.window_charge / dts)
+        lo = np.where(gap[:, None], -reach[:, None], lo)
+        hi = np.where(gap[:, None], reach[:, None], hi)
+        lo = np.where(invalid[:, None], 0.0, lo)
+        hi = np.where(invalid[:, None], 0.0, hi)
+        flags = (np.where(voltage_bad, Flag.VOLTAGE_REJECTED, 0)
+                 | np.where(stuck & ~voltage_bad, Flag.VOLTAGE_STUCK, 0)
+                 | np.where(current_bad, Flag.CURRENT_REJECTED, 0)
+                 | np.where(gap, Flag.TIME_GAP, 0)[:, None]
+                 | np.where(coarse, Flag.COARSE_SAMPLING, 0)[:, None]
+                 | np.where(invalid, Flag.TIME_INVALID, 0)[:, None]).astype(np.int64)
+        state.last_current = current[-1].copy()
+        state.last_good_current = np.where(last[-1] >= 0,
+                                           current[np.maximum(last[-1], 0),
+                                                   np.arange(current.shape[1])],
+                                           state.last_good_current)
+        state.started = True
+        return Screened(flags, used, use_voltage, dt_used, lo, hi)
+
+    def _stuck(self, current: np.ndarray, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
+        """Where the voltage has repeated while the current moved; ``state`` advances."""
+        T, cells = current.shape
+        first = voltage[:1] == state.last_voltage[None, :] if state.started \
+            else np.zeros((1, cells), dtype=bool)
+        same = np.concatenate([first, voltage[1:] == voltage[:-1]])
+        rows = np.arange(T)[:, None]
+        reset = np.maximum.accumulate(np.where(~same, rows, -1), axis=0)
+        carried = reset < 0  # still in the run the state ended in
+        length = np.where(carried, rows + 1 + state.run_length[None, :], rows - reset + 1)
+        segment = np.cumsum(~same, axis=0)
+        low = np.empty(current.shape)
+        high = np.empty(current.shape)
+        for c in range(cells):
+            series = pd.Series(current[:, c]).groupby(segment[:, c])
+            low[:, c] = series.cummin().to_numpy()
+            high[:, c] = series.cummax().to_numpy()
+        low = np.where(carried, np.minimum(low, state.run_low[None, :]), low)
+        high = np.where(carried, np.maximum(high, state.run_high[None, :]), high)
+        state.last_voltage = voltage[-1].copy()
+        state.run_length = length[-1].astype(np.int64)
+        state.run_low, state.run_high = low[-1].copy(), high[-1].copy()
+        return (length >= self.settings.stuck_samples) & (high - low > self.stuck_current)
