@@ -215,6 +215,7 @@ class SurfacePreimage:
         j = np.minimum(first, ncell - 1)
         a, b = vmax[rows, j], vmax[rows, j + 1]
         t = np.where(a >= v_lo, 0.0, (v_lo - a) / np.where(b > a, b - a, 1.0))
+        t = np.where(np.isnan(t), 0.0, t)  # an impossible point (-inf): the cell's start
         lo = np.where(found, x[j] + np.clip(t, 0.0, 1.0) * (x[j + 1] - x[j]),
                       x[window[:, 1:] + 1])
         back = (run_min[:, None, :] > v_hi[:, :, None]).sum(-1)
@@ -222,6 +223,7 @@ class SurfacePreimage:
         j = np.maximum(ncell - 1 - back, 0)
         a, b = vmin[rows, j], vmin[rows, j + 1]
         t = np.where(b <= v_hi, 1.0, (v_hi - a) / np.where(b > a, b - a, 1.0))
+        t = np.where(np.isnan(t), 1.0, t)  # an impossible point (+inf): the cell's end
         hi = np.where(found, x[j] + np.clip(t, 0.0, 1.0) * (x[j + 1] - x[j]), x[window[:, :1]])
         return lo, hi
 

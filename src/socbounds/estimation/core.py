@@ -8,14 +8,15 @@ takes a block of samples of one cell (the whole record for the batch
 mode), :meth:`ObserverCore.step` one sample of many cells (the streaming
 :meth:`~socbounds.estimation.streaming.IntervalObserver.update`). Both screen the
 samples (:mod:`socbounds.estimation.screening`) the same way and drive the observer
-with what the screening lets through: where a voltage is rejected, the observer's
-voltage input is its own surface prediction (no output-injection correction).
+with what the screening lets through: over a sample whose voltage is rejected the
+observer runs open loop (the same grid without output injection, driven by the
+current alone).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -84,7 +85,8 @@ class ObserverCore:
         self.cell, self.mode, self.soc0, self.lam = cell, mode, float(soc0), float(lam)
         self.evaluator = Evaluator(self.model, self.theta, self.bounds, mode)
         self.system = self.model.sensitivity_system(self.theta)
-        self.gamma = float(self.theta[2])
+        #: the observer open loop: the same grid without output injection
+        self.open_loop = replace(self.model, injection=False).sensitivity_system(self.theta)
 
     def initial_state(self, cells: int | None = None) -> RunState:
         """The state before the first sample (``cells`` is set by the first sample if None)."""
@@ -98,10 +100,6 @@ class ObserverCore:
         if not state.screen.started:
             state.screen = ScreenState.initial(current.shape[1])
         return self.screener.screen(current, voltage, dts, state.screen)
-
-    def _voltage_input(self, x: np.ndarray) -> np.ndarray:
-        """The inversion that makes the output injection vanish: the observer's surface."""
-        return self.evaluator.predicted_surface(x) / self.gamma
 
     def run(
         self,
@@ -143,9 +141,8 @@ class ObserverCore:
                 k = j
             else:
                 before[k] = x
-                ad, bd = self.system(float(dt_used[k]))
-                y[k] = self._voltage_input(x[None, :])[0]
-                x = ad @ x + bd @ np.array([i_used[k], y[k]])
+                ad, bd = self.open_loop(float(dt_used[k]))
+                x = ad @ x + bd[:, 0] * i_used[k]
                 states[k] = x
                 k += 1
         check = use_v.copy()
@@ -199,9 +196,12 @@ class ObserverCore:
             start = self.model.initial_sensitivities(self.soc0)
             x = np.repeat(start[:, None], current.size, axis=1)
         else:
-            ad, bd = self.system(float(scr.dt[0]))
-            y = np.where(use_v, y, self._voltage_input(before.T))
+            dt_used = float(scr.dt[0])
+            ad, bd = self.system(dt_used)
             x = ad @ before + bd @ np.stack([i_used, y])
+            if not use_v.all():
+                ad, bd = self.open_loop(dt_used)
+                x = np.where(use_v[None, :], x, ad @ before + bd[:, :1] * i_used[None, :])
             state.time += float(dt)  # type: ignore[arg-type]
         state.samples += 1
         if before is not None and self.engine is None:

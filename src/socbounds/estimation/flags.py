@@ -71,7 +71,8 @@ class Flag(enum.IntFlag):
     #: warning (screening). The sample interval is too long for the observer's held-input
     #: assumption (its slowest error mode decays by more than ``Screening.coarse_limit``
     #: per sample); estimated as usual; certified mode: the current within the interval is
-    #: only taken within its two end samples. Log faster (1 Hz) for a trusted estimate.
+    #: only taken within ``Screening.coarse_c_rate`` C of its two end samples' range. Log
+    #: faster (1 Hz) for a trusted estimate.
     COARSE_SAMPLING = 512
     #: warning (screening). An absurd interval (longer than ``Screening.max_interval``,
     #: e.g. a corrupted timestamp): the sample is rejected whole: the estimate is held (the

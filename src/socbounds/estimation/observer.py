@@ -151,11 +151,16 @@ class ObserverModel:
         Target-system damping ``lambda < 0`` (the paper uses -5).
     n_radial : int
         Grid intervals ``N`` on the normalised radius.
+    injection : bool
+        With the output injection (the observer); without it (``p1 = p10 = 0``) the
+        same grid is the plain anode driven by the current alone: the observer run
+        open loop over samples whose voltage is rejected.
     """
 
     cell: CellParameters
     lam: float = defaults.LAMBDA
     n_radial: int = defaults.OBSERVER_N_RADIAL
+    injection: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.lam, Real) or not np.isfinite(self.lam) or self.lam >= 0:
@@ -216,6 +221,8 @@ class ObserverModel:
         """
         n, h, k = self.n_radial, 1.0 / self.n_radial, self.time_scale
         p1, p10 = backstepping_gains(self.lam, self.r)
+        if not self.injection:
+            p1, p10 = np.zeros_like(p1), 0.0
         # ghost node c_{N+1} = c_{N-1} + 2 h (c_N + g), g = -rho I + p10 (y - c_N)
         A1 = k * second_difference(n, p10) / h**2
         B1 = np.zeros((n, 2))

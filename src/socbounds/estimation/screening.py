@@ -26,8 +26,8 @@ absurd interval        ``dt > max_interval``                                samp
 
 ``rate`` is the observer's slowest error decay rate (the largest real part of the
 discretised error system's eigenvalues, :func:`observer_rate`). *Voltage rejected*
-means the observer propagates on the current alone: its voltage input is its own
-surface prediction, so the output injection adds no correction; in certified mode the
+means the observer runs open loop over the sample (the same grid without output
+injection, driven by the current alone: no voltage correction); in certified mode the
 voltage side then admits every surface concentration reachable from the previous
 sample's set (it only grows). The certified mode's current band widens where the
 current is not known (:attr:`Screened.current_band`).
@@ -66,6 +66,9 @@ class Screening:
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
         than this fraction (``rate * dt``) is coarse.
+    coarse_c_rate : float
+        Certified mode: inside a coarse interval the current is taken within this (in C)
+        of the range of its two end samples.
     gap_limit : float
         ... and by more than this (``rate * dt``; 1 = one time constant) a gap.
     max_interval : float
@@ -77,6 +80,7 @@ class Screening:
     stuck_samples: int = defaults.STUCK_SAMPLES
     stuck_c_rate: float = defaults.STUCK_C_RATE
     coarse_limit: float = defaults.COARSE_LIMIT
+    coarse_c_rate: float = defaults.COARSE_C_RATE
     gap_limit: float = defaults.GAP_LIMIT
     max_interval: float = defaults.MAX_INTERVAL
 
@@ -157,6 +161,7 @@ class Screener:
     def __init__(self, model: ObserverModel, eps: float, settings: Screening) -> None:
         cell = model.cell
         self.settings = settings
+        self.q_nom = cell.Q_nom
         self.i_max = settings.max_c_rate * cell.Q_nom
         reduced = ReducedModel(cell)
         x0, x100 = reduced.soc_window
@@ -204,8 +209,9 @@ class Screener:
         previous = np.concatenate([state.last_current[None, :], current[:-1]]) \
             if state.started else np.concatenate([current[:1], current[:-1]])
         c_rows = coarse[:, None] & ~current_bad
-        lo = np.where(c_rows, np.minimum(previous, current), lo)
-        hi = np.where(c_rows, np.maximum(previous, current), hi)
+        spread = self.settings.coarse_c_rate * self.q_nom
+        lo = np.where(c_rows, np.minimum(previous, current) - spread, lo)
+        hi = np.where(c_rows, np.maximum(previous, current) + spread, hi)
         lo = np.where(current_bad, -self.i_max, lo)
         hi = np.where(current_bad, self.i_max, hi)
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -1,0 +1,196 @@
+"""Fault study: each telemetry fault injected into a clean record, and the recovery.
+
+For each fault of ``docs/faults.md`` a clean simulated record (the paper's cell and
+pulse cycle, 1 Hz, 2 mV noise, fixed seed) is corrupted over a window; both are
+estimated and compared sample by sample at the clean record's times. Reported per fault
+and mode: the share of the corrupted samples the screening flags, the largest SOC
+deviation from the fault-free run while the fault lasts (how well the estimate is held),
+and the **recovery**: samples after the fault's last sample until the cell SOC stays
+within :data:`TOLERANCE` of the fault-free run to the end of the record.
+
+Run ``python -m socbounds.studies.faults [OUT.md]`` to print (and write) the table.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from socbounds import defaults
+from socbounds.cell.parameters import CellParameters
+from socbounds.estimation.estimate import Estimate, estimate
+from socbounds.estimation.flags import SCREENING
+from socbounds.plant import simulate
+from socbounds.signals.measurement import Measurement
+from socbounds.signals.profile import Profile
+
+#: a cell SOC within this of the fault-free run counts as recovered
+TOLERANCE = 0.01
+#: the faults start here [s] (after the observer's start-up, from its default initial
+#: state far from the cell's, has converged)
+START = 3600
+#: the pulse cycle is repeated this many times
+CYCLES = 3
+NOISE = 2e-3
+MODES = ("paper", "certified")
+
+
+@dataclass(frozen=True)
+class FaultCase:
+    """A clean record, its corrupted twin and the corrupted samples' times."""
+
+    name: str
+    rule: str
+    clean: Measurement
+    faulty: Measurement
+    fault_times: np.ndarray
+    #: times of the faulty record's samples that must carry a screening flag
+    flag_times: np.ndarray
+
+
+def _record(cell: CellParameters, rest: float = 0.0) -> Measurement:
+    """The pulse cycle :data:`CYCLES` times (a rest at START if given), measured at 1 Hz."""
+    pulse = Profile.pulse()
+    t1, i1 = pulse.time, pulse.current
+    for _ in range(CYCLES - 1):
+        t1 = np.concatenate([t1, t1[-1] + 1.0 + pulse.time])
+        i1 = np.concatenate([i1, pulse.current])
+    if rest > 0:
+        k = int(np.searchsorted(t1, START))
+        time = np.concatenate([t1[: k + 1], t1[k] + np.arange(1, int(rest) + 1),
+                               t1[k] + rest + (t1[k + 1:] - t1[k])])
+        current = np.concatenate([i1[: k + 1], np.zeros(int(rest)), i1[k + 1:]])
+    else:
+        time, current = t1, i1
+    profile = Profile(time, current)
+    return simulate(cell, profile, defaults.PLANT_SOC0).measure(noise_std=NOISE,
+                                                                 seed=defaults.SEED)
+
+
+def _edit(meas: Measurement, rows: slice | np.ndarray, *, voltage=None, current=None,
+          keep: np.ndarray | None = None, time: np.ndarray | None = None) -> Measurement:
+    v, i = meas.voltage.copy(), meas.current.copy()
+    if voltage is not None:
+        v[rows] = voltage(v[rows]) if callable(voltage) else voltage
+    if current is not None:
+        i[rows] = current
+    t = meas.time if time is None else time
+    if keep is not None:
+        t, i, v = t[keep], i[keep], v[keep]
+    return Measurement(t, i, v, name=meas.name)
+
+
+def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
+    """The faults of ``docs/faults.md``, each injected into a clean record."""
+    cell = CellParameters.perez2015() if cell is None else cell
+    base = _record(cell)
+    cases: list[FaultCase] = []
+
+    def add(name: str, rule: str, rows: slice, clean: Measurement = base,
+            **edit: object) -> None:
+        faulty = _edit(clean, rows, **edit)  # type: ignore[arg-type]
+        cases.append(FaultCase(name, rule, clean, faulty, clean.time[rows], clean.time[rows]))
+
+    w = slice(START, START + 60)
+    add("drop-out to 0 V (60 s)", "voltage implausible", w, voltage=0.0)
+    add("spike to 9 V (10 s)", "voltage implausible", slice(START, START + 10), voltage=9.0)
+    add("stuck voltage (800 s)", "voltage stuck", slice(START, START + 800),
+        voltage=lambda v: np.full(v.shape, v[0]))
+    add("current spike 1000 A (5 s)", "current beyond limit", slice(START, START + 5),
+        current=1000.0)
+    # an absurd interval: every timestamp from the fault on jumps by 1e15 s
+    jumped = base.time.copy()
+    jumped[START:] += 1e15
+    cases.append(FaultCase("timestamp jump 1e15 s", "absurd interval", base,
+                           Measurement(jumped, base.current, base.voltage, name=base.name),
+                           base.time[START:START + 1], jumped[START:START + 1]))
+    # 10 min logged every 60 s
+    keep = np.ones(len(base), dtype=bool)
+    coarse = np.arange(START, START + 600)
+    keep[coarse[(coarse - START) % 60 != 0]] = False
+    kept = coarse[keep[coarse]][1:]
+    cases.append(FaultCase("60 s sampling (10 min)", "coarse sampling", base,
+                           _edit(base, slice(0, 0), keep=keep), base.time[coarse],
+                           base.time[kept]))
+    # gaps while the cell rests (the logger sleeps): the fault-free run logs the rest
+    for label, seconds in (("5 min", 300), ("3 h", 10800), ("3 days", 259200)):
+        clean = _record(cell, rest=seconds + 60)
+        keep = np.ones(len(clean), dtype=bool)
+        gap = np.arange(START + 1, START + seconds + 1)
+        keep[gap] = False
+        cases.append(FaultCase(f"gap of {label} at rest", "gap in time", clean,
+                               _edit(clean, slice(0, 0), keep=keep), clean.time[gap],
+                               clean.time[gap[-1] + 1:gap[-1] + 2]))
+    return cases
+
+
+def _aligned(clean: Estimate, faulty: Estimate, case: FaultCase) -> tuple[np.ndarray, ...]:
+    """The faulty run's cell SOC at the clean record's times (with the clean one's)."""
+    if len(faulty) == len(clean):
+        return clean.time, clean.cell_soc, faulty.cell_soc, faulty.flags
+    index = np.searchsorted(clean.time, faulty.time)
+    return clean.time[index], clean.cell_soc[index], faulty.cell_soc, faulty.flags
+
+
+def measure(case: FaultCase, mode: str, run: Callable[..., Estimate] = estimate) -> dict:
+    """Flagged share, largest deviation during the fault, and recovery in samples."""
+    cell = CellParameters.perez2015()
+    clean = run(cell, case.clean, mode=mode)
+    faulty = run(cell, case.faulty, mode=mode)
+    time, ref, soc, flags = _aligned(clean, faulty, case)
+    end = float(case.fault_times.max())
+    during = (time >= case.fault_times.min()) & (time <= end)
+    hit = np.isin(faulty.time, case.flag_times)
+    flagged = float(np.mean((flags[hit] & int(SCREENING)) != 0))
+    after = np.flatnonzero(time > end)
+    dev = np.abs(soc - ref)
+    bad = np.flatnonzero(dev[after] > TOLERANCE)
+    recovery = 0 if bad.size == 0 else int(bad[-1]) + 1
+    if bad.size and recovery >= after.size:
+        recovery = -1  # never recovered within the record
+    return {
+        "fault": case.name, "rule": case.rule, "mode": mode,
+        "samples in fault": int(case.fault_times.size),
+        "flagged": flagged,
+        "max deviation during": float(dev[during].max()) if during.any() else 0.0,
+        "recovery [samples]": recovery,
+        "max deviation after 30": float(dev[after[30:]].max()) if after.size > 30 else 0.0,
+        "finite": bool(np.isfinite(soc).all()),
+    }
+
+
+def fault_table(rows: list[dict]) -> str:
+    """The study's results as a markdown table."""
+    lines = ["| fault | rule | mode | flagged | max dev. during | recovery [samples] |",
+             "|---|---|---|---:|---:|---:|"]
+    for r in rows:
+        rec = "never" if r["recovery [samples]"] < 0 else str(r["recovery [samples]"])
+        lines.append(f"| {r['fault']} | {r['rule']} | {r['mode']} | {100 * r['flagged']:.0f} % "
+                     f"| {r['max deviation during']:.4f} | {rec} |")
+    return "\n".join(lines)
+
+
+#: certified runs of records longer than this [samples] are left out (minutes each)
+CERTIFIED_MAX = 20000
+
+
+def run_fault_study(modes: tuple[str, ...] = MODES) -> list[dict]:
+    """Every fault case in every mode (certified: records up to :data:`CERTIFIED_MAX`)."""
+    return [measure(case, mode) for case in fault_cases() for mode in modes
+            if mode != "certified" or len(case.clean) <= CERTIFIED_MAX]
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    text = fault_table(run_fault_study())
+    print(text)
+    if argv:
+        Path(argv[0]).write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
