@@ -7,6 +7,7 @@ exit code 2, never a traceback.
 from __future__ import annotations
 
 import json
+import os
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -74,6 +75,49 @@ def _cell_uncertainty(name: str) -> object | None:
     return None if section is None else UncertaintyModel.from_dict(section)
 
 
+def _check_output(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
+    """Refuse, before any work, an output path that cannot be written as asked."""
+    if path.suffix.lower() not in suffixes:
+        raise SocboundsError(
+            f"{option} {path}: the suffix must be one of {', '.join(suffixes)}"
+        )
+    if path.suffix.lower() == ".xlsx":
+        import importlib.util
+
+        if importlib.util.find_spec("openpyxl") is None:
+            raise SocboundsError(f"{option} {path}: writing .xlsx needs openpyxl "
+                                 "(pip install openpyxl); or use .csv or .parquet")
+    parent = path.parent if str(path.parent) else Path(".")
+    existing = parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK):
+        raise SocboundsError(f"{option} {path}: cannot write into {existing}")
+
+
+#: figure formats matplotlib writes
+PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+#: table formats the commands write
+TABLE_SUFFIXES = (".csv", ".parquet", ".pq", ".xlsx")
+
+
+def _write_table(frame: object, path: Path) -> None:
+    """CSV or Parquet via :func:`write_frame`; ``.xlsx`` as a real workbook (openpyxl)."""
+    from socbounds.signals.io import write_frame
+
+    if path.suffix.lower() == ".xlsx":
+        try:
+            frame.to_excel(path, index=False)  # type: ignore[attr-defined]
+        except OSError as exc:
+            raise SocboundsError(f"cannot write {path}: {exc}") from None
+        return
+    write_frame(frame, path)  # type: ignore[arg-type]
+
+
+#: simulate refuses a run whose state history would need more than this [bytes]
+SIMULATE_MEMORY_LIMIT = 4 * 2**30
+
+
 def _save_plot(fig: Figure, path: Path) -> None:
     from socbounds.plotting import save_figure
 
@@ -87,7 +131,8 @@ def simulate(
     "pulse",
     soc0: Annotated[float, typer.Option(help="initial paper SOC (bulk anode stoichiometry)")] =
     defaults.PLANT_SOC0,
-    out: Annotated[Path, typer.Option(help="output table (.csv or .parquet)")] = Path("truth.csv"),
+    out: Annotated[Path, typer.Option(help="output table (.csv, .parquet or .xlsx)")] = Path(
+        "truth.csv"),
     plot: Annotated[Path | None, typer.Option(help="also write a figure (PNG)")] = None,
     repeats: Annotated[int, typer.Option(help="repeat the profile")] = 1,
     rest: Annotated[float, typer.Option(help="trailing rest [s]")] = 0.0,
@@ -105,18 +150,32 @@ def simulate(
     """Simulate the full SPM plant over a current profile."""
     from socbounds.drivecycles.catalogue import profile_from_spec
     from socbounds.plant import simulate as run
-    from socbounds.signals.io import write_frame
 
     if not noise >= 0:
         raise SocboundsError(f"--noise must be a non-negative number of volts, got {noise}")
+    if repeats < 1:
+        raise SocboundsError(f"--repeats must be a whole number >= 1, got {repeats}")
+    _check_output(out, "--out", TABLE_SUFFIXES)
+    if plot is not None:
+        _check_output(plot, "--plot", PLOT_SUFFIXES)
     params = _cell(cell)
+    once = profile_from_spec(profile, params, repeats=1, sign=sign.value, rest=0.0,
+                             net_fraction=net_fraction)
+    # the plant keeps every state (2 n_radial shells) and the outputs per sample
+    samples = len(once.time) * repeats + max(rest, 0.0)
+    need = samples * 8 * (4 * n_radial + 40)
+    if need > SIMULATE_MEMORY_LIMIT:
+        raise SocboundsError(
+            f"--repeats {repeats}: about {samples:.3g} samples, {need / 2**30:.1f} GiB of "
+            f"results (limit {SIMULATE_MEMORY_LIMIT / 2**30:.0f} GiB); use fewer repeats"
+        )
     prof = profile_from_spec(profile, params, repeats=repeats, sign=sign.value, rest=rest,
                              net_fraction=net_fraction)
     result = run(params, prof, soc0, n_radial=n_radial, stop_at_cutoff=stop_at_cutoff)
     frame = result.to_frame()
     if noise > 0:
         frame["Measured voltage [V]"] = result.measure(noise_std=noise, seed=seed).voltage
-    write_frame(frame, out)
+    _write_table(frame, out)
     console.print(f"wrote {out} ({len(result)} samples)")
     if result.stop_reason:
         console.print(f"stopped: {result.stop_reason}")
@@ -132,7 +191,7 @@ def estimate(
     defaults.OBSERVER_SOC0,
     cell_soc0: Annotated[float | None, typer.Option(
         help="observer initial cell SOC (0..1), instead of --soc0")] = None,
-    out: Annotated[Path, typer.Option(help="output table (.csv or .parquet)")] = Path(
+    out: Annotated[Path, typer.Option(help="output table (.csv, .parquet or .xlsx)")] = Path(
         "estimate.csv"
     ),
     plot: Annotated[Path | None, typer.Option(help="also write a figure (PNG)")] = None,
@@ -159,6 +218,10 @@ def estimate(
     current_averaged: Annotated[bool | None, typer.Option(
         "--current-averaged/--current-instantaneous",
         help="certified mode: each current sample is its interval's average")] = None,
+    checkpoint: Annotated[Path | None, typer.Option(
+        help="process the file in chunks (constant memory) and keep the state here; "
+             "run the same command again after an interruption to resume")] = None,
+    chunk: Annotated[int, typer.Option(help="rows per chunk with --checkpoint")] = 10000,
 ) -> None:
     """Estimate SOC with an interval from measured current and voltage.
 
@@ -172,12 +235,27 @@ def estimate(
 
     from socbounds.cell.reduced import ReducedModel
     from socbounds.estimation.estimate import estimate as run
-    from socbounds.signals.io import write_frame
     from socbounds.signals.measurement import Measurement
     from socbounds.studies.report import SETTINGS_ATTR, estimate_settings
 
-    meas = Measurement.from_file(telemetry, sign=sign.value, time_column=time_column,
-                                 current_column=current_column, voltage_column=voltage_column)
+    _check_output(out, "--out", (".csv",) if checkpoint is not None else TABLE_SUFFIXES)
+    if plot is not None:
+        _check_output(plot, "--plot", PLOT_SUFFIXES)
+    if report is not None:
+        _check_output(report, "--report", (".html", ".htm"))
+    if checkpoint is not None:
+        if plot is not None or report is not None:
+            raise SocboundsError("--plot and --report need the whole record in memory: "
+                                 "not with --checkpoint")
+        if chunk < 2:
+            raise SocboundsError(f"--chunk must be a whole number >= 2, got {chunk}")
+        if telemetry.suffix.lower() == ".mat":
+            raise SocboundsError("--checkpoint reads CSV or Parquet files in chunks, not .mat")
+        meas = None
+    else:
+        meas = Measurement.from_file(telemetry, sign=sign.value, time_column=time_column,
+                                     current_column=current_column,
+                                     voltage_column=voltage_column)
     params = _cell(cell)
     if cell_soc0 is not None:
         if not 0.0 < cell_soc0 < 1.0:
@@ -200,19 +278,40 @@ def estimate(
     sensors = {"noise_std": noise, "voltage_offset": voltage_offset, "voltage_gain": voltage_gain,
                "current_offset": current_offset, "current_averaged": current_averaged}
     options.update({k: v for k, v in sensors.items() if v is not None})
+    if meas is None:
+        from socbounds.chunked import run_chunked
+
+        options["mode"] = mode.value
+        columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
+        with console.status("estimating in chunks ..."):
+            done = run_chunked(params, telemetry, out, checkpoint,  # type: ignore[arg-type]
+                               chunk=chunk, options=options, sign=sign.value, columns=columns)
+        resumed = f", resumed at row {done.resumed_at}" if done.resumed_at else ""
+        console.print(escape(f"wrote {out} ({done.rows} samples, {done.warned} with a "
+                             f"warning flag{resumed})"), highlight=False)
+        f = done.final
+        console.print(escape(f"final paper SOC {f['soc']:.4f} in [{f['soc_lower']:.4f}, "
+                             f"{f['soc_upper']:.4f}]"), highlight=False)
+        console.print(escape(f"final cell SOC {f['cell_soc']:.4f} in "
+                             f"[{f['cell_soc_lower']:.4f}, {f['cell_soc_upper']:.4f}]"),
+                      highlight=False)
+        return
     est = run(params, meas, mode=mode.value, **options)  # type: ignore[arg-type]
     frame = est.to_frame()
     settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
     frame.attrs[SETTINGS_ATTR] = settings  # kept by Parquet, read back by `socbounds report`
-    write_frame(frame, out)
+    _write_table(frame, out)
     from socbounds.estimation.flags import WARNINGS
 
     warned = int(((est.flags & int(WARNINGS)) != 0).sum())
-    console.print(f"wrote {out} ({len(est)} samples, {warned} with a warning flag)")
-    console.print(f"final paper SOC {est.soc[-1]:.4f} in [{est.soc_lower[-1]:.4f}, "
-                  f"{est.soc_upper[-1]:.4f}]; ranking: {' > '.join(est.ranking().index)}")
-    console.print(f"final cell SOC {est.cell_soc[-1]:.4f} in [{est.cell_soc_lower[-1]:.4f}, "
-                  f"{est.cell_soc_upper[-1]:.4f}]")
+    console.print(escape(f"wrote {out} ({len(est)} samples, {warned} with a warning flag)"),
+                  highlight=False)
+    console.print(escape(f"final paper SOC {est.soc[-1]:.4f} in [{est.soc_lower[-1]:.4f}, "
+                         f"{est.soc_upper[-1]:.4f}]; ranking: "
+                         f"{' > '.join(est.ranking().index)}"), highlight=False)
+    console.print(escape(f"final cell SOC {est.cell_soc[-1]:.4f} in "
+                         f"[{est.cell_soc_lower[-1]:.4f}, {est.cell_soc_upper[-1]:.4f}]"),
+                  highlight=False)
     if plot is not None:
         _save_plot(est.plot(), plot)
     if report is not None:

@@ -24,10 +24,11 @@ from socbounds.errors import ParameterError
 from socbounds.estimation import checkpoint
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.core import ObserverCore
-from socbounds.estimation.estimate import ARRAY_FIELDS, EstimateSample
+from socbounds.estimation.estimate import ARRAY_FIELDS, Estimate, EstimateSample, run_block
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.screening import Screening
 from socbounds.estimation.uncertainty import UncertaintyModel
+from socbounds.signals.measurement import Measurement
 
 
 class IntervalObserver:
@@ -140,6 +141,26 @@ class IntervalObserver:
     def load(cls, path: str | Path, cell: CellParameters) -> IntervalObserver:
         """An observer restored from a file written by :meth:`save`."""
         return cls.from_state_dict(checkpoint.read_json(path), cell)
+
+    def run(self, measurement: Measurement, dt_before: float | None = None) -> Estimate:
+        """Take a block of consecutive samples of one cell at once and continue the stream.
+
+        The same estimates as :meth:`update` sample by sample (to 1e-12; certified
+        1e-9), at the speed of the batch :func:`~socbounds.estimation.estimate.estimate`;
+        ``dt_before`` is the interval from the previous sample (needed unless this is the
+        first block). Used by the command line's chunked mode.
+        """
+        if not isinstance(measurement, Measurement):
+            raise ParameterError(
+                f"measurement must be a Measurement, got {type(measurement).__name__}")
+        if self._run.x is not None:
+            if self._run.x.shape[1] != 1:
+                raise ParameterError("run() follows one cell; this observer follows many")
+            if dt_before is None or not 0 < dt_before < np.inf:
+                raise ParameterError(
+                    f"dt_before must be a positive number of seconds, got {dt_before!r}")
+        return run_block(self._core, self._run, measurement,
+                         dt_before=None if self._run.x is None else float(dt_before))
 
     def update(
         self, current: float | np.ndarray, voltage: float | np.ndarray, dt: float | None = None
