@@ -11,6 +11,7 @@ from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.screening import Screening
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.plant import SPM, SimulationResult, simulate
@@ -40,6 +41,7 @@ __all__ = [
     "Flag",
     "InputError",
     "IntervalObserver",
+    "Screening",
     "Measurement",
     "ObserverModel",
     "OutOfRangeError",

@@ -7,7 +7,7 @@ exit code 2, never a traceback.
 from __future__ import annotations
 
 import json
-import os
+import tempfile
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -91,8 +91,12 @@ def _check_output(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
     existing = parent
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK):
-        raise SocboundsError(f"{option} {path}: cannot write into {existing}")
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        raise SocboundsError(f"{option} {path}: cannot write into {existing} "
+                             f"({exc.strerror or exc})") from None
 
 
 #: figure formats matplotlib writes

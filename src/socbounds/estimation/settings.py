@@ -55,7 +55,7 @@ def observer_settings(
         )
     if not lo <= soc0 <= hi:
         raise ParameterError(
-            f"soc0 (observer initial paper SOC) {soc0:.4g} is outside this cell's range "
+            f"soc0 (observer initial paper SOC) {soc0:.6g} is outside this cell's range "
             f"({lo:.4g}, {hi:.4g}) where both electrodes lie inside (0, 1)"
         )
     theta_arr = parse_theta(theta)

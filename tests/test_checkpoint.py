@@ -1,0 +1,192 @@
+"""Checkpoint and resume: bit-for-bit, validated on load; the chunked CLI killed and resumed."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import socbounds as sb
+from socbounds.estimation.estimate import ARRAY_FIELDS
+
+ROOT = Path(__file__).resolve().parents[1]
+CELL = sb.CellParameters.perez2015()
+
+
+@lru_cache(maxsize=1)
+def _pulse() -> sb.Measurement:
+    return sb.simulate(CELL, sb.Profile.pulse(), 0.6).measure(noise_std=2e-3, seed=0)
+
+
+def _record(samples: int) -> sb.Measurement:
+    meas = _pulse()
+    i, v = meas.current[:samples].copy(), meas.voltage[:samples].copy()
+    v[samples // 3: samples // 3 + 4] = 0.0  # a drop-out: the screening's state matters too
+    return sb.Measurement(meas.time[:samples], i, v)
+
+
+def _same(a: sb.EstimateSample, b: sb.EstimateSample) -> bool:
+    return all(getattr(a, f) == getattr(b, f) for f in (*ARRAY_FIELDS, "time", "flags")) \
+        and a.sensitivity == b.sensitivity
+
+
+def _resume_equals_uninterrupted(mode: str, samples: int) -> None:
+    m = _record(samples)
+    half = samples // 2
+    whole = sb.IntervalObserver(CELL, mode=mode)
+    ref = [whole.update(m.current[k], m.voltage[k], 1.0) for k in range(samples)]
+    first = sb.IntervalObserver(CELL, mode=mode)
+    got = [first.update(m.current[k], m.voltage[k], 1.0) for k in range(half)]
+    state = json.loads(json.dumps(first.state_dict()))
+    second = sb.IntervalObserver.from_state_dict(state, CELL)
+    got += [second.update(m.current[k], m.voltage[k], 1.0) for k in range(half, samples)]
+    assert all(_same(a, b) for a, b in zip(ref, got, strict=True))
+
+
+@pytest.mark.parametrize("mode", ["paper", "hull"])
+def test_resume_reproduces_the_uninterrupted_run_bit_for_bit(mode: str) -> None:
+    _resume_equals_uninterrupted(mode, 30)
+
+
+@pytest.mark.slow
+def test_certified_resume_reproduces_the_uninterrupted_run_bit_for_bit() -> None:
+    _resume_equals_uninterrupted("certified", 60)
+
+
+def test_state_is_small_and_plain() -> None:
+    obs = sb.IntervalObserver(CELL)
+    obs.update(0.0, 3.3)
+    obs.update(2.3, 3.25, 1.0)
+    text = json.dumps(obs.state_dict())
+    assert len(text) < 8000  # no discretisation caches
+    assert json.loads(text)["version"] == 1
+
+
+def test_block_runs_continue_like_one_batch() -> None:
+    m = _record(120)
+    batch = sb.estimate(CELL, m)
+    obs = sb.IntervalObserver(CELL)
+    parts = [obs.run(sb.Measurement(m.time[:50], m.current[:50], m.voltage[:50])),
+             obs.run(sb.Measurement(m.time[50:], m.current[50:], m.voltage[50:]), 1.0)]
+    for name in ARRAY_FIELDS:
+        np.testing.assert_allclose(np.concatenate([getattr(p, name) for p in parts]),
+                                   getattr(batch, name), rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(np.concatenate([p.flags for p in parts]), batch.flags)
+
+
+@pytest.mark.parametrize("corrupt, message", [
+    (lambda s: s.update(version=99), "version 99"),
+    (lambda s: s.update(format="pickle"), "not an IntervalObserver state"),
+    (lambda s: s["state"].update(x={"dtype": "float64", "shape": [3, 1],
+                                    "data": "AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"}), "shape"),
+    (lambda s: s["state"].pop("screen"), "incomplete"),
+    (lambda s: s["settings"].update(lam=-1e4), "lam"),
+])
+def test_a_bad_state_is_a_clear_error(corrupt, message: str) -> None:
+    obs = sb.IntervalObserver(CELL)
+    obs.update(0.0, 3.3)
+    state = json.loads(json.dumps(obs.state_dict()))
+    corrupt(state)
+    with pytest.raises(sb.ParameterError, match=message):
+        sb.IntervalObserver.from_state_dict(state, CELL)
+
+
+def test_a_state_of_another_cell_is_refused() -> None:
+    obs = sb.IntervalObserver(CELL)
+    obs.update(0.0, 3.3)
+    other = CELL.replace(D_n=CELL.D_n * 2)
+    with pytest.raises(sb.ParameterError, match="written for cell"):
+        sb.IntervalObserver.from_state_dict(obs.state_dict(), other)
+
+
+def test_save_and_load(tmp_path: Path) -> None:
+    obs = sb.IntervalObserver(CELL)
+    a = obs.update(0.0, 3.3)
+    path = obs.save(tmp_path / "obs.json")
+    again = sb.IntervalObserver.load(path, CELL)
+    assert again.samples == 1 and again.update(2.3, 3.25, 1.0).soc != a.soc
+
+
+# -- the command line in chunks ----------------------------------------------------------
+
+
+def _cli(*args: str, **kw) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    return subprocess.Popen([sys.executable, "-m", "socbounds", *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
+
+
+def _write_record(path: Path, samples: int) -> None:
+    meas = _pulse()
+    reps = -(-samples // len(meas))
+    time = np.arange(reps * len(meas), dtype=float)[:samples]
+    pd.DataFrame({"Time [s]": time,
+                  "Current [A]": np.tile(meas.current, reps)[:samples],
+                  "Voltage [V]": np.tile(meas.voltage, reps)[:samples]}).to_csv(path,
+                                                                                 index=False)
+
+
+@pytest.mark.slow
+def test_cli_killed_and_resumed_loses_and_repeats_no_sample(tmp_path: Path) -> None:
+    data = tmp_path / "log.csv"
+    _write_record(data, 60000)
+    ref, out, ckpt = tmp_path / "ref.csv", tmp_path / "out.csv", tmp_path / "ck.json"
+    assert _cli("estimate", str(data), "--out", str(ref), "--checkpoint",
+                str(tmp_path / "ref.json"), "--chunk", "2000").wait(300) == 0
+    proc = _cli("estimate", str(data), "--out", str(out), "--checkpoint", str(ckpt),
+                "--chunk", "2000")
+    deadline = time.time() + 120
+    while time.time() < deadline and not (ckpt.exists()
+                                          and json.loads(ckpt.read_text())["rows_in"] >= 8000):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(30)
+    done = json.loads(ckpt.read_text())["rows_in"]
+    assert 0 < done < 60000, "the run must be killed mid-way"
+    resumed = _cli("estimate", str(data), "--out", str(out), "--checkpoint", str(ckpt),
+                   "--chunk", "2000")
+    _, err = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, err
+    assert b"resumed at row" in err
+    a, b = pd.read_csv(ref), pd.read_csv(out)
+    assert len(b) == 60000
+    np.testing.assert_array_equal(b["Time [s]"].to_numpy(), np.arange(60000.0))
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def _peak_rss_of(args: list[str]) -> tuple[int, float]:
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    script = ("import resource, runpy, sys; sys.argv = ['socbounds'] + sys.argv[1:];\n"
+              "from socbounds.cli import main\n"
+              "try:\n    main()\nexcept SystemExit as e:\n    code = e.code\nelse:\n    code = 0\n"
+              "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+              "sys.exit(code)")
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", script, *args], env=env, capture_output=True,
+                          timeout=3600)
+    assert proc.returncode == 0, proc.stderr
+    return int(proc.stderr.split()[-1]), time.perf_counter() - start
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode, days", [("paper", 7.0), ("certified", 1.0)])
+def test_chunked_week_at_1hz_stays_under_500_mb(tmp_path: Path, mode: str, days: float) -> None:
+    samples = int(days * 86400)
+    data = tmp_path / "week.csv"
+    _write_record(data, samples)
+    kib, _ = _peak_rss_of(["estimate", str(data), "--out", str(tmp_path / "o.csv"),
+                           "--mode", mode, "--checkpoint", str(tmp_path / "ck.json")])
+    assert kib * 1024 < 500e6
+    assert len(pd.read_csv(tmp_path / "o.csv", usecols=["Time [s]"])) == samples
+    # the child's peak, seen from here too
+    assert resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024 < 500e6

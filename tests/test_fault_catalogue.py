@@ -1,0 +1,397 @@
+"""The fault catalogue: bad telemetry and misuse, each with its documented rule.
+
+Every case ends in one of three documented ways (``docs/faults.md``): a one-line
+:class:`~socbounds.errors.SocboundsError` raised before any work; a flagged, finite
+result whose estimate was not driven by the bad samples; or the same result as the clean
+record. None ends in a traceback, a NaN or a silently wrong SOC.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+import socbounds as sb
+from socbounds.cell.reduced import ReducedModel
+from socbounds.cli import app
+from socbounds.estimation.estimate import ARRAY_FIELDS
+from socbounds.estimation.flags import SCREENING
+
+CELL = sb.CellParameters.perez2015()
+F = sb.Flag
+#: the observer has converged from its default start by then (the faults come later)
+START = 300
+SAMPLES = 500
+#: while a fault lasts, the estimate stays this close to the fault-free run (it is held)
+HELD = 0.01
+
+
+@lru_cache(maxsize=1)
+def clean() -> sb.Measurement:
+    """Pulse cycle at 1 Hz with 2 mV noise, observer started at the cell's state."""
+    meas = sb.simulate(CELL, sb.Profile.pulse(), 0.6).measure(noise_std=2e-3, seed=0)
+    return sb.Measurement(meas.time[:SAMPLES], meas.current[:SAMPLES], meas.voltage[:SAMPLES])
+
+
+@lru_cache(maxsize=4)
+def clean_estimate(mode: str = "paper") -> sb.Estimate:
+    return sb.estimate(CELL, clean(), soc0=0.6, mode=mode)
+
+
+def edited(rows: slice, voltage=None, current=None) -> sb.Measurement:
+    m = clean()
+    v, i = m.voltage.copy(), m.current.copy()
+    if voltage is not None:
+        v[rows] = voltage(v[rows]) if callable(voltage) else voltage
+    if current is not None:
+        i[rows] = current
+    return sb.Measurement(m.time, i, v)
+
+
+def without(rows: np.ndarray) -> sb.Measurement:
+    m = clean()
+    keep = np.ones(len(m), dtype=bool)
+    keep[rows] = False
+    return sb.Measurement(m.time[keep], m.current[keep], m.voltage[keep])
+
+
+def shifted(k: int, by: float) -> sb.Measurement:
+    m = clean()
+    t = m.time.copy()
+    t[k:] += by
+    return sb.Measurement(t, m.current, m.voltage)
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A corrupted record: which samples must carry which flag."""
+
+    name: str
+    rule: str
+    make: Callable[[], sb.Measurement]
+    flag: sb.Flag
+    at: Callable[[sb.Measurement], np.ndarray]  # indices of the faulty record to flag
+
+
+def rows(a: int, b: int) -> Callable[[sb.Measurement], np.ndarray]:
+    return lambda m: np.arange(a, b)
+
+
+def at_time(t: float) -> Callable[[sb.Measurement], np.ndarray]:
+    return lambda m: np.flatnonzero(m.time == t)
+
+
+S = START
+FAULTS = [
+    Fault("one drop-out to 0 V", "voltage rejected, open loop",
+          lambda: edited(slice(S, S + 1), 0.0), F.VOLTAGE_REJECTED, rows(S, S + 1)),
+    Fault("30 s drop-out to 0 V", "voltage rejected, open loop",
+          lambda: edited(slice(S, S + 30), 0.0), F.VOLTAGE_REJECTED, rows(S, S + 30)),
+    Fault("spike to 9 V", "voltage rejected, open loop",
+          lambda: edited(slice(S, S + 3), 9.0), F.VOLTAGE_REJECTED, rows(S, S + 3)),
+    Fault("negative voltage", "voltage rejected, open loop",
+          lambda: edited(slice(S, S + 5), -1.0), F.VOLTAGE_REJECTED, rows(S, S + 5)),
+    Fault("voltage in mV (1000x)", "voltage rejected, open loop",
+          lambda: edited(slice(S, S + 20), lambda v: 1000 * v), F.VOLTAGE_REJECTED,
+          rows(S, S + 20)),
+    Fault("voltage in kV (1/1000)", "voltage rejected, open loop",
+          lambda: edited(slice(S, S + 20), lambda v: v / 1000), F.VOLTAGE_REJECTED,
+          rows(S, S + 20)),
+    Fault("voltage drops to 1 V under load", "voltage rejected, open loop",
+          lambda: edited(slice(S, S + 10), 1.0), F.VOLTAGE_REJECTED, rows(S, S + 10)),
+    Fault("voltage stuck across pulses (200 s)", "voltage stuck: rejected while stuck",
+          lambda: edited(slice(S, S + 200), lambda v: np.full(v.shape, v[0])), F.VOLTAGE_STUCK,
+          lambda m: np.flatnonzero((np.arange(len(m)) > S) & (np.arange(len(m)) < S + 200)
+                                   & (np.abs(m.current - m.current[S]) > 0.25 * CELL.Q_nom))),
+    Fault("current spike 1000 A", "current rejected: last good current held",
+          lambda: edited(slice(S, S + 2), current=1000.0), F.CURRENT_REJECTED, rows(S, S + 2)),
+    Fault("current spike -1000 A", "current rejected: last good current held",
+          lambda: edited(slice(S, S + 2), current=-1000.0), F.CURRENT_REJECTED, rows(S, S + 2)),
+    Fault("current in mA (1000x)", "current rejected: last good current held",
+          lambda: edited(slice(S, S + 30), current=2300.0), F.CURRENT_REJECTED,
+          rows(S, S + 30)),
+    Fault("gap of 5 min", "gap: rest, no voltage correction",
+          lambda: shifted(S, 300.0), F.TIME_GAP, rows(S, S + 1)),
+    Fault("gap of 3 h", "gap: rest, no voltage correction",
+          lambda: shifted(S, 3 * 3600.0), F.TIME_GAP, rows(S, S + 1)),
+    Fault("gap of 3 days", "gap: rest, no voltage correction",
+          lambda: shifted(S, 3 * 86400.0), F.TIME_GAP, rows(S, S + 1)),
+    Fault("samples missing for 100 s", "gap: rest, no voltage correction",
+          lambda: without(np.arange(S, S + 100)), F.TIME_GAP, at_time(float(S + 100))),
+    Fault("60 s sampling", "coarse sampling: flagged",
+          lambda: without(np.flatnonzero(np.arange(SAMPLES) % 60 != 0)), F.COARSE_SAMPLING,
+          lambda m: np.arange(1, len(m))),
+    Fault("10 s sampling", "coarse sampling: flagged",
+          lambda: without(np.flatnonzero(np.arange(SAMPLES) % 10 != 0)), F.COARSE_SAMPLING,
+          lambda m: np.arange(1, len(m))),
+    Fault("timestamp jump of 1e15 s", "absurd interval: sample rejected, estimate held",
+          lambda: shifted(S, 1e15), F.TIME_INVALID, rows(S, S + 1)),
+]
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=[f.name for f in FAULTS])
+def test_fault_is_flagged_finite_and_does_not_drive_the_estimate(fault: Fault) -> None:
+    m = fault.make()
+    est = sb.estimate(CELL, m, soc0=0.6)
+    for name in ARRAY_FIELDS:
+        assert np.isfinite(getattr(est, name)).all(), name
+    idx = fault.at(m)
+    assert idx.size and np.all(est.flags[idx] & fault.flag), fault.rule
+    # no screening flag outside the fault (nothing else is wrong with the record)
+    if fault.flag in (F.VOLTAGE_REJECTED, F.CURRENT_REJECTED, F.TIME_INVALID):
+        others = np.setdiff1d(np.arange(len(m)), idx)
+        assert not np.any(est.flags[others] & int(SCREENING))
+    # the estimate is held near the fault-free run while the fault lasts (same times)
+    ref = clean_estimate()
+    if len(m) == len(ref) and fault.flag is not F.TIME_GAP:
+        dev = np.abs(est.cell_soc - ref.cell_soc)
+        assert dev[idx].max() < HELD
+
+
+def test_update_two_volts_at_rest_is_flagged() -> None:
+    # the issue's case: the model reaches 0 V only at stoichiometry 1e-4 under load
+    obs = sb.IntervalObserver(CELL)
+    obs.update(0.0, 3.3)
+    assert obs.update(2.0, 0.0, dt=1).flags & F.VOLTAGE_REJECTED
+
+
+def test_update_with_an_absurd_dt_holds_the_estimate() -> None:
+    obs = sb.IntervalObserver(CELL)
+    first = obs.update(0.0, 3.3)
+    held = obs.update(1.0, 3.3, dt=1e15)
+    assert held.flags & F.TIME_INVALID
+    assert held.soc == pytest.approx(first.soc, abs=1e-12)
+
+
+def test_one_cell_of_many_drops_out() -> None:
+    obs = sb.IntervalObserver(CELL)
+    obs.update(np.zeros(3), np.full(3, 3.3))
+    out = obs.update(np.full(3, 2.3), np.array([3.25, 0.0, 3.25]), 1.0)
+    flags = np.asarray(out.flags)
+    assert flags[1] & F.VOLTAGE_REJECTED and not (flags[[0, 2]] & int(SCREENING)).any()
+    assert out.soc[0] == out.soc[2] and np.isfinite(out.soc).all()
+
+
+def test_batch_equals_streaming_through_faults() -> None:
+    m = edited(slice(S, S + 5), 0.0)
+    m = sb.Measurement(m.time[S - 20:S + 20], m.current[S - 20:S + 20],
+                       m.voltage[S - 20:S + 20])
+    est = sb.estimate(CELL, m)
+    obs = sb.IntervalObserver(CELL)
+    got = [obs.update(m.current[k], m.voltage[k], 1.0) for k in range(len(m))]
+    np.testing.assert_allclose([g.soc for g in got], est.soc, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal([int(g.flags) for g in got], est.flags)
+
+
+def _certified_window(mode_record: sb.Measurement) -> sb.Estimate:
+    return sb.estimate(CELL, mode_record, soc0=0.6, mode="certified")
+
+
+@pytest.mark.slow
+def test_certified_rejected_voltage_does_not_shrink_the_set() -> None:
+    ref = clean_estimate("certified")
+    est = _certified_window(edited(slice(S, S + 30), 0.0))
+    width, ref_width = est.soc_upper - est.soc_lower, ref.soc_upper - ref.soc_lower
+    during = slice(S, S + 30)
+    assert np.all(width[during] >= ref_width[during] - 1e-12)
+    assert np.all(np.diff(width[during]) >= -1e-12)  # no information: the set only grows
+    assert np.all((est.soc_lower <= ref.soc) & (ref.soc <= est.soc_upper))
+
+
+@pytest.mark.slow
+def test_certified_gap_widens_the_interval() -> None:
+    ref = clean_estimate("certified")
+    est = _certified_window(shifted(S, 3 * 3600.0))
+    assert est.flags[S] & F.TIME_GAP
+    assert (est.soc_upper - est.soc_lower)[S] > 2 * (ref.soc_upper - ref.soc_lower)[S]
+    assert np.isfinite(est.soc).all()
+
+
+# -- hypothesis: random faults of every kind -------------------------------------------------
+
+KINDS = ("zero", "high", "stuck", "current", "gap", "jump")
+
+
+@pytest.mark.slow
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(kind=st.sampled_from(KINDS), start=st.integers(50, SAMPLES - 50),
+       length=st.integers(1, 40))
+def test_random_fault_injections_are_flagged_and_finite(kind: str, start: int,
+                                                        length: int) -> None:
+    sl = slice(start, start + length)
+    m = {
+        "zero": lambda: edited(sl, 0.0),
+        "high": lambda: edited(sl, 5.0 + length),
+        "stuck": lambda: edited(sl, lambda v: np.full(v.shape, v[0])),
+        "current": lambda: edited(sl, current=50.0 * length),
+        "gap": lambda: shifted(start, 100.0 * length),
+        "jump": lambda: shifted(start, 1e12 * length),
+    }[kind]()
+    est = sb.estimate(CELL, m, soc0=0.6)
+    assert all(np.isfinite(getattr(est, n)).all() for n in ARRAY_FIELDS)
+    expected = {"zero": F.VOLTAGE_REJECTED, "high": F.VOLTAGE_REJECTED,
+                "current": F.CURRENT_REJECTED, "gap": F.TIME_GAP, "jump": F.TIME_INVALID}
+    if kind in expected:
+        hit = np.arange(start, start + (length if kind in ("zero", "high", "current") else 1))
+        assert np.all(est.flags[hit] & expected[kind])
+    else:  # stuck: flagged from the first repeat across a current step on
+        moved = np.abs(m.current[sl] - m.current[start]) > 0.25 * CELL.Q_nom
+        assert np.all(est.flags[sl][moved] & F.VOLTAGE_STUCK)
+    # before the fault: the clean run's estimate (to round-off)
+    np.testing.assert_allclose(est.cell_soc[:start], clean_estimate().cell_soc[:start],
+                               atol=1e-12)
+
+
+# -- parameters at the edge: one-line errors before any work --------------------------------
+
+ONE = sb.Measurement([0.0, 1.0], [1.0, 1.0], [3.3, 3.3])
+RICH_CELL = CELL.replace(n_Li=CELL.n_Li * 3)
+
+MISUSES = [
+    ("lam -200", lambda: sb.estimate(CELL, ONE, lam=-200.0), "lam = -200"),
+    ("lam -1e4", lambda: sb.estimate(CELL, ONE, lam=-1e4), "lam = -10000"),
+    ("lam 0", lambda: sb.estimate(CELL, ONE, lam=0.0), "lam"),
+    ("lam a string", lambda: sb.estimate(CELL, ONE, lam="-5"), "lam"),
+    ("lam -1e4 streaming", lambda: sb.IntervalObserver(CELL, lam=-1e4), "lam"),
+    ("soc0 beyond the cell's range", lambda: sb.estimate(CELL, ONE, soc0=0.99999),
+     "outside this cell's range"),
+    ("soc0 boolean", lambda: sb.estimate(CELL, ONE, soc0=True), "soc0"),
+    ("too much lithium", lambda: sb.estimate(RICH_CELL, ONE), "lithium inventory"),
+    ("theta outside the bounds", lambda: sb.estimate(CELL, ONE, theta={"q": 5.0}),
+     "outside the bounds"),
+    ("theta unknown", lambda: sb.estimate(CELL, ONE, theta={"x": 1.0}), "unknown"),
+    ("update string current", lambda: sb.IntervalObserver(CELL).update("1.5", 3.3),
+     "must be a number"),
+    ("update boolean current", lambda: sb.IntervalObserver(CELL).update(True, 3.3),
+     "must be a number"),
+    ("update string voltage", lambda: sb.IntervalObserver(CELL).update(1.0, "3.3"),
+     "must be a number"),
+    ("update boolean array", lambda: sb.IntervalObserver(CELL).update(
+        np.array([True]), np.array([3.3])), "must be numbers"),
+    ("update dt string", lambda: sb.IntervalObserver(CELL).update(1.0, 3.3, dt="1"), "dt"),
+    ("update nan current", lambda: sb.IntervalObserver(CELL).update(np.float64("nan"), 3.3),
+     "finite"),
+    ("confidence a string", lambda: sb.estimate(CELL, ONE, mode="certified",
+                                                confidence="x"), "confidence"),
+    ("confidence 2", lambda: sb.estimate(CELL, ONE, mode="certified", confidence=2.0),
+     "confidence"),
+    ("mode unknown", lambda: sb.estimate(CELL, ONE, mode="x"), "mode"),
+    ("mode not a string", lambda: sb.estimate(CELL, ONE, mode=["paper"]), "mode"),
+    ("screening negative", lambda: sb.Screening(max_c_rate=-1.0), "max_c_rate"),
+    ("screening limits crossed", lambda: sb.Screening(coarse_limit=2.0), "coarse_limit"),
+]
+
+
+@pytest.mark.parametrize("call, message", [(c, m) for _, c, m in MISUSES],
+                         ids=[n for n, _, _ in MISUSES])
+def test_misuse_is_a_one_line_error(call, message: str) -> None:
+    with pytest.raises(sb.SocboundsError, match=message) as info:
+        call()
+    text = str(info.value)
+    assert "\n" not in text and "np.float64" not in text and "array(" not in text
+
+
+# -- the command line: one-line errors before any work ---------------------------------
+
+
+@pytest.fixture(scope="module")
+def telemetry(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("cat") / "log.csv"
+    m = clean()
+    pd.DataFrame({"Time [s]": m.time[:120], "Current [A]": m.current[:120],
+                  "Voltage [V]": m.voltage[:120]}).to_csv(path, index=False)
+    return path
+
+
+CLI_CASES = [
+    ("plot into /proc", ["--plot", "/proc/p.png"], "cannot write into /proc"),
+    ("plot with an unknown suffix", ["--plot", "{d}/p.xyz"], "suffix"),
+    ("out with an unknown suffix", ["--out", "{d}/o.xyz"], "suffix"),
+    ("report with a wrong suffix", ["--report", "{d}/r.png"], "suffix"),
+    ("lam -1e4", ["--lam", "-1e4"], "lam = -10000"),
+    ("lam -200", ["--lam", "-200"], "lam = -200"),
+    ("soc0 beyond range", ["--soc0", "0.99999"], "outside this cell's range"),
+    ("checkpoint with a plot", ["--checkpoint", "{d}/c.json", "--plot", "{d}/p.png"],
+     "not with --checkpoint"),
+    ("checkpoint into parquet", ["--checkpoint", "{d}/c.json", "--out", "{d}/o.parquet"],
+     "suffix"),
+    ("checkpoint with a tiny chunk", ["--checkpoint", "{d}/c.json", "--chunk", "1"],
+     "--chunk"),
+]
+
+
+@pytest.mark.parametrize("args, message", [(a, m) for _, a, m in CLI_CASES],
+                         ids=[n for n, _, _ in CLI_CASES])
+def test_cli_errors_come_before_any_output(telemetry: Path, tmp_path: Path, args,
+                                           message: str) -> None:
+    args = [a.format(d=tmp_path) for a in args]
+    out = tmp_path / "e.csv"
+    if "--out" not in args:
+        args += ["--out", str(out)]
+    result = CliRunner().invoke(app, ["estimate", str(telemetry), *args])
+    assert isinstance(result.exception, sb.SocboundsError), result.output
+    assert message in str(result.exception)
+    assert not out.exists() and not list(tmp_path.glob("o.*"))
+
+
+def test_simulate_refuses_a_huge_run_at_once(tmp_path: Path) -> None:
+    result = CliRunner().invoke(app, ["simulate", "--repeats", "100000", "--out",
+                                      str(tmp_path / "x.csv")])
+    assert isinstance(result.exception, sb.SocboundsError)
+    assert "GiB" in str(result.exception) and not (tmp_path / "x.csv").exists()
+
+
+def test_xlsx_is_a_real_workbook_or_a_clear_error(telemetry: Path, tmp_path: Path,
+                                                  monkeypatch) -> None:
+    import importlib.util
+
+    out = tmp_path / "o.xlsx"
+    if importlib.util.find_spec("openpyxl") is not None:
+        result = CliRunner().invoke(app, ["estimate", str(telemetry), "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        assert out.read_bytes()[:2] == b"PK"  # a zip container, not CSV text
+        out.unlink()
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "openpyxl" else real(name, *a))
+    result = CliRunner().invoke(app, ["estimate", str(telemetry), "--out", str(out)])
+    assert isinstance(result.exception, sb.SocboundsError)
+    assert "openpyxl" in str(result.exception) and not out.exists()
+
+
+def test_cli_messages_keep_brackets_and_plain_numbers(capsys, monkeypatch) -> None:
+    import sys
+
+    from socbounds.cli import main
+
+    def boom() -> None:
+        raise sb.ParameterError("interval [nan, nan] at 0.5")
+
+    monkeypatch.setattr("socbounds.cli.app", boom)
+    monkeypatch.setattr(sys, "argv", ["socbounds"])
+    with pytest.raises(SystemExit) as info:
+        main()
+    assert info.value.code == 2
+    assert "[nan, nan]" in capsys.readouterr().err
+
+
+def test_cell_soc0_message_shows_plain_numbers() -> None:
+    with pytest.raises(sb.SocboundsError) as info:
+        sb.estimate(CELL, ONE, soc0=np.float64(0.99999))
+    assert "np.float64" not in str(info.value)
+
+
+def test_the_clean_record_is_not_screened() -> None:
+    est = clean_estimate()
+    assert not np.any(est.flags & int(SCREENING))
+    window = ReducedModel(CELL).soc_window
+    assert window[0] < est.soc[-1] < window[1]
