@@ -138,6 +138,7 @@ FAULTS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault", FAULTS, ids=[f.name for f in FAULTS])
 def test_fault_is_flagged_finite_and_does_not_drive_the_estimate(fault: Fault) -> None:
     m = fault.make()
@@ -181,6 +182,7 @@ def test_one_cell_of_many_drops_out() -> None:
     assert out.soc[0] == out.soc[2] and np.isfinite(out.soc).all()
 
 
+@pytest.mark.slow
 def test_batch_equals_streaming_through_faults() -> None:
     m = edited(slice(S, S + 5), 0.0)
     m = sb.Measurement(m.time[S - 20:S + 20], m.current[S - 20:S + 20],
@@ -329,6 +331,7 @@ CLI_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, message", [(a, m) for _, a, m in CLI_CASES],
                          ids=[n for n, _, _ in CLI_CASES])
 def test_cli_errors_come_before_any_output(telemetry: Path, tmp_path: Path, args,
@@ -350,6 +353,7 @@ def test_simulate_refuses_a_huge_run_at_once(tmp_path: Path) -> None:
     assert "GiB" in str(result.exception) and not (tmp_path / "x.csv").exists()
 
 
+@pytest.mark.slow
 def test_xlsx_is_a_real_workbook_or_a_clear_error(telemetry: Path, tmp_path: Path,
                                                   monkeypatch) -> None:
     import importlib.util

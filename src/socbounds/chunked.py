@@ -22,8 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import InputError, ParameterError
 from socbounds.estimation.checkpoint import read_json, write_json

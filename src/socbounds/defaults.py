@@ -30,9 +30,6 @@ STUCK_C_RATE = 0.25
 #: an interval over which the observer's slowest error mode decays by more than this
 #: (rate * dt) is coarse sampling (at lambda = -5: dt > 1.8 s) ...
 COARSE_LIMIT = 0.02
-#: certified mode: inside a coarse interval the current is taken within this (in C) of the
-#: range of the interval's two end samples
-COARSE_C_RATE = 1.0
 #: ... and by more than this a gap (one time constant; at lambda = -5: dt > 89 s)
 GAP_LIMIT = 1.0
 #: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp

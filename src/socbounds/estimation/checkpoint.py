@@ -140,7 +140,8 @@ def settings_from_state(state: Mapping[str, Any], cell: CellParameters) -> dict[
         )
     try:
         s = state["settings"]
-        bounds = Bounds(*zip(*(s["bounds"][name] for name in THETA_NAMES), strict=True))
+        pairs = np.array([s["bounds"][name] for name in THETA_NAMES], dtype=float)
+        bounds = Bounds(pairs[:, 0], pairs[:, 1])
         options: dict[str, Any] = {
             "soc0": float(s["soc0"]), "lam": float(s["lam"]), "mode": s["mode"],
             "n_radial": int(s["n_radial"]), "theta": dict(s["theta"]),

@@ -27,8 +27,11 @@ from socbounds.estimation.certified import CertifiedEngine, CertifiedState, inve
 from socbounds.estimation.evaluator import Evaluator
 from socbounds.estimation.observer import held_inputs
 from socbounds.estimation.screening import Screened, Screener, Screening, ScreenState
-from socbounds.estimation.settings import observer_settings, screening_settings, \
-    uncertainty_settings
+from socbounds.estimation.settings import (
+    observer_settings,
+    screening_settings,
+    uncertainty_settings,
+)
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 

@@ -70,9 +70,10 @@ class Flag(enum.IntFlag):
     TIME_GAP = 256
     #: warning (screening). The sample interval is too long for the observer's held-input
     #: assumption (its slowest error mode decays by more than ``Screening.coarse_limit``
-    #: per sample); estimated as usual; certified mode: the current within the interval is
-    #: only taken within ``Screening.coarse_c_rate`` C of its two end samples' range. Log
-    #: faster (1 Hz) for a trusted estimate.
+    #: per sample): what the current did inside the interval is not in the record, and a
+    #: current held over it may misplace charge. Estimated as usual and flagged; log
+    #: faster (1 Hz), or in certified mode state ``current_averaged=True`` if each current
+    #: sample is its interval's average (that model covers the interval).
     COARSE_SAMPLING = 512
     #: warning (screening). An absurd interval (longer than ``Screening.max_interval``,
     #: e.g. a corrupted timestamp): the sample is rejected whole: the estimate is held (the

@@ -20,7 +20,7 @@ current beyond limit   ``|I| > max_c_rate * Q_nom``                          las
                                                                             rejected
 gap in time            ``dt`` longer than the observer's memory             rest, voltage
                        (``rate * dt > gap_limit``)                          rejected
-coarse sampling        ``rate * dt > coarse_limit``                         flagged
+coarse sampling        ``rate * dt > coarse_limit``                         flagged only
 absurd interval        ``dt > max_interval``                                sample rejected
 =====================  ==================================================  ==================
 
@@ -66,9 +66,6 @@ class Screening:
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
         than this fraction (``rate * dt``) is coarse.
-    coarse_c_rate : float
-        Certified mode: inside a coarse interval the current is taken within this (in C)
-        of the range of its two end samples.
     gap_limit : float
         ... and by more than this (``rate * dt``; 1 = one time constant) a gap.
     max_interval : float
@@ -80,7 +77,6 @@ class Screening:
     stuck_samples: int = defaults.STUCK_SAMPLES
     stuck_c_rate: float = defaults.STUCK_C_RATE
     coarse_limit: float = defaults.COARSE_LIMIT
-    coarse_c_rate: float = defaults.COARSE_C_RATE
     gap_limit: float = defaults.GAP_LIMIT
     max_interval: float = defaults.MAX_INTERVAL
 
@@ -161,7 +157,6 @@ class Screener:
     def __init__(self, model: ObserverModel, eps: float, settings: Screening) -> None:
         cell = model.cell
         self.settings = settings
-        self.q_nom = cell.Q_nom
         self.i_max = settings.max_c_rate * cell.Q_nom
         reduced = ReducedModel(cell)
         x0, x100 = reduced.soc_window
@@ -206,12 +201,6 @@ class Screener:
         # certified mode: bounds on the current where the sample does not give it
         lo = np.full(current.shape, np.nan)
         hi = np.full(current.shape, np.nan)
-        previous = np.concatenate([state.last_current[None, :], current[:-1]]) \
-            if state.started else np.concatenate([current[:1], current[:-1]])
-        c_rows = coarse[:, None] & ~current_bad
-        spread = self.settings.coarse_c_rate * self.q_nom
-        lo = np.where(c_rows, np.minimum(previous, current) - spread, lo)
-        hi = np.where(c_rows, np.maximum(previous, current) + spread, hi)
         lo = np.where(current_bad, -self.i_max, lo)
         hi = np.where(current_bad, self.i_max, hi)
         with np.errstate(divide="ignore", invalid="ignore"):

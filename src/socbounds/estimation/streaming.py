@@ -160,7 +160,7 @@ class IntervalObserver:
                 raise ParameterError(
                     f"dt_before must be a positive number of seconds, got {dt_before!r}")
         return run_block(self._core, self._run, measurement,
-                         dt_before=None if self._run.x is None else float(dt_before))
+                         dt_before=None if self._run.x is None else dt_before)
 
     def update(
         self, current: float | np.ndarray, voltage: float | np.ndarray, dt: float | None = None

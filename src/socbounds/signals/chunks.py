@@ -24,7 +24,7 @@ CHUNKED_SUFFIXES = (".csv", ".txt", ".parquet", ".pq")
 
 def _frames(path: Path, chunk: int, skip: int) -> Iterator[pd.DataFrame]:
     if path.suffix.lower() in (".parquet", ".pq"):
-        import pyarrow.parquet as pq
+        import pyarrow.parquet as pq  # type: ignore[import-untyped]
 
         try:
             reader = pq.ParquetFile(path)

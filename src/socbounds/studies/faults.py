@@ -8,7 +8,8 @@ deviation from the fault-free run while the fault lasts (how well the estimate i
 and the **recovery**: samples after the fault's last sample until the cell SOC stays
 within :data:`TOLERANCE` of the fault-free run to the end of the record.
 
-Run ``python -m socbounds.studies.faults [OUT.md]`` to print (and write) the table.
+Run ``python -m socbounds.studies.faults [PAGE.md]`` to print the table (and write it
+into the page's ``fault-study`` block: ``docs/faults.md`` holds its output).
 """
 
 from __future__ import annotations
@@ -184,12 +185,20 @@ def run_fault_study(modes: tuple[str, ...] = MODES) -> list[dict]:
             if mode != "certified" or len(case.clean) <= CERTIFIED_MAX]
 
 
+BEGIN, END = "<!-- begin: fault-study -->", "<!-- end: fault-study -->"
+
+
 def main(argv: list[str] | None = None) -> None:
+    """Print the table; with a markdown file, replace its ``fault-study`` block by it."""
     argv = sys.argv[1:] if argv is None else argv
     text = fault_table(run_fault_study())
     print(text)
     if argv:
-        Path(argv[0]).write_text(text + "\n")
+        path = Path(argv[0])
+        page = path.read_text() if path.exists() else f"{BEGIN}\n{END}\n"
+        head, rest = page.split(BEGIN, 1)
+        _, tail = rest.split(END, 1)
+        path.write_text(f"{head}{BEGIN}\n{text}\n{END}{tail}")
 
 
 if __name__ == "__main__":
