@@ -283,7 +283,7 @@ def estimate(
                "current_offset": current_offset, "current_averaged": current_averaged}
     options.update({k: v for k, v in sensors.items() if v is not None})
     if meas is None:
-        from socbounds.chunked import run_chunked
+        from socbounds.estimation.chunked import run_chunked
 
         options["mode"] = mode.value
         columns = {"time": time_column, "current": current_column, "voltage": voltage_column}

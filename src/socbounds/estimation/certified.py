@@ -469,8 +469,10 @@ class CertifiedEngine:
             every surface concentration, so the kept set is the previous one widened by
             the surface's reach (it only grows).
         current_low, current_high : ndarray, shape (T,), optional
-            Bounds on the true current [A] where the sample does not give it (``nan``
-            elsewhere): they replace the current band there.
+            Bounds on the true current over the interval before a sample [A] where the
+            record does not give it (``nan`` elsewhere): they replace the interval's
+            current band there (the sample's own current, which its voltage answers,
+            keeps its band).
         keep : bool
             The state will be continued (chunks, streaming): never filter along time.
         """
@@ -479,9 +481,11 @@ class CertifiedEngine:
         T = current.size
         i_lo, i_hi, inv_lo, inv_hi = self._current_bands(current, state)
         if current_low is not None and current_high is not None:
+            # the interval's current (the observer's input); the sample's own current,
+            # which its voltage answers, keeps its band
             known = np.isnan(current_low)
-            i_lo, inv_lo = (np.where(known, a, current_low) for a in (i_lo, inv_lo))
-            i_hi, inv_hi = (np.where(known, a, current_high) for a in (i_hi, inv_hi))
+            i_lo = np.where(known, i_lo, current_low)
+            i_hi = np.where(known, i_hi, current_high)
         if state.exhausted:
             raise ParameterError("this certified state ended a batch run; start a new one")
         fresh = state.samples == 0 and not keep

@@ -25,6 +25,7 @@ from socbounds.cell.parameters import CellParameters
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.certified import CertifiedEngine, CertifiedState, inversion_noise
 from socbounds.estimation.evaluator import Evaluator
+from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import held_inputs
 from socbounds.estimation.screening import Screened, Screener, Screening, ScreenState
 from socbounds.estimation.settings import (
@@ -122,7 +123,8 @@ class ObserverCore:
         T = current.size
         scr = self._screen(current[:, None], voltage[:, None], dts, state)
         i_used, use_v, dt_used = scr.current[:, 0], scr.use_voltage[:, 0], scr.dt
-        y, flags = self.evaluator.invert(voltage, i_used)
+        i_now = self._instantaneous(current, scr.current, scr.flags)[:, 0]
+        y, flags = self.evaluator.invert(voltage, i_now)
         flags = np.where(use_v, flags, 0)
         n4 = 4 * self.model.n_radial
         states = np.empty((T, n4))
@@ -155,19 +157,25 @@ class ObserverCore:
             rows = np.flatnonzero(check)
             flags[rows] |= self.evaluator.ambiguity(
                 self.evaluator.predicted_surface(before[rows]), y[rows], voltage[rows],
-                i_used[rows], flags[rows])
-        out = self.evaluator.evaluate(states, i_used, flags)
+                i_now[rows], flags[rows])
+        out = self.evaluator.evaluate(states, i_now, flags)
         if self.engine is not None and state.certified is not None:
             engine_dts = dt_used.copy()
             if state.samples == 0:
                 engine_dts[0] = np.nan
-            out = self._certify(states, i_used, voltage, engine_dts, scr, 0, flags, out,
+            out = self._certify(states, i_now, voltage, engine_dts, scr, 0, flags, out,
                                 state.certified, keep)
         out["flags"] = out["flags"] | scr.flags[:, 0]
         state.x = x[:, None].copy()
         state.time += float(np.nansum(dts))
         state.samples += T
         return out
+
+    @staticmethod
+    def _instantaneous(current, used, flags):
+        """The sample's own current (what its voltage answers), unless it is rejected."""
+        bad = (flags & int(Flag.CURRENT_REJECTED)) != 0
+        return np.where(bad, used, current.reshape(used.shape))
 
     def _certify(self, states, i_used, voltage, dts, scr, col, flags, out, cstate, keep):
         unc = self.engine.unc  # type: ignore[union-attr]
@@ -192,7 +200,8 @@ class ObserverCore:
         dts = np.array([np.nan if first or dt is None else dt])
         scr = self._screen(current[None, :], voltage[None, :], dts, state)
         i_used, use_v = scr.current[0], scr.use_voltage[0]
-        y, flags = self.evaluator.invert(voltage, i_used)
+        i_now = self._instantaneous(current[None, :], scr.current, scr.flags)[0]
+        y, flags = self.evaluator.invert(voltage, i_now)
         flags = np.where(use_v, flags, 0)
         before = state.x
         if before is None:
@@ -209,10 +218,10 @@ class ObserverCore:
         state.samples += 1
         if before is not None and self.engine is None:
             flags = flags | np.where(use_v, self.evaluator.ambiguity(
-                self.evaluator.predicted_surface(before.T), y, voltage, i_used, flags), 0)
-        out = self.evaluator.evaluate(x.T, i_used, flags)
+                self.evaluator.predicted_surface(before.T), y, voltage, i_now, flags), 0)
+        out = self.evaluator.evaluate(x.T, i_now, flags)
         if self.engine is not None and state.certified is not None:
-            out = self._certify(x.T, i_used, voltage, dts, scr, 0, flags, out,
+            out = self._certify(x.T, i_now, voltage, dts, scr, 0, flags, out,
                                 state.certified, True)
         out["flags"] = out["flags"] | scr.flags[0]
         state.x = x

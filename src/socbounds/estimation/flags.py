@@ -64,9 +64,12 @@ class Flag(enum.IntFlag):
     CURRENT_REJECTED = 128
     #: warning (screening). A gap in time: the interval is longer than the observer's
     #: memory (its slowest error mode decays by ``e`` over it). What the current did in
-    #: the gap is unknown: the observer propagates at rest without voltage correction
-    #: (the next sample's voltage corrects it); certified mode: the current is unknown
-    #: within what can move the whole window over the gap, so the interval widens.
+    #: the gap is unknown: the observer takes it as rest (no current is held across the
+    #: gap) and runs open loop over it (one noisy voltage held over a long gap would
+    #: pull it onto that sample's inversion); the samples after the gap correct it.
+    #: Certified mode: the current over
+    #: the gap is unknown within what can move the whole SOC window, so the interval
+    #: widens.
     TIME_GAP = 256
     #: warning (screening). The sample interval is too long for the observer's held-input
     #: assumption (its slowest error mode decays by more than ``Screening.coarse_limit``

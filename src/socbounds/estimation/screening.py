@@ -18,8 +18,8 @@ voltage stuck          the same value ``stuck_samples`` times in a row      volt
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
-gap in time            ``dt`` longer than the observer's memory             rest, voltage
-                       (``rate * dt > gap_limit``)                          rejected
+gap in time            ``dt`` longer than the observer's memory             rest, open loop
+                       (``rate * dt > gap_limit``)
 coarse sampling        ``rate * dt > coarse_limit``                         flagged only
 absurd interval        ``dt > max_interval``                                sample rejected
 =====================  ==================================================  ==================
@@ -132,7 +132,8 @@ class Screened:
     flags : ndarray of int
         Screening :class:`Flag` bits.
     current : ndarray
-        The current the observer is driven with [A].
+        The current the observer is driven with over the interval before the sample [A]
+        (the sample's own current is what the voltage is inverted with, unless rejected).
     use_voltage : ndarray of bool
         False where the voltage must not correct the observer.
     dt : ndarray, shape (samples,)
