@@ -399,3 +399,30 @@ def test_the_clean_record_is_not_screened() -> None:
     assert not np.any(est.flags & int(SCREENING))
     window = ReducedModel(CELL).soc_window
     assert window[0] < est.soc[-1] < window[1]
+
+
+# -- recovery after each fault (the study of docs/faults.md) ----------------------------------
+
+
+@lru_cache(maxsize=1)
+def _study_cases():
+    from socbounds.studies.faults import fault_cases
+
+    return fault_cases()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(9))
+def test_each_fault_is_flagged_held_and_recovers(index: int) -> None:
+    from socbounds.studies.faults import RECOVERY, SLOWER, measure
+
+    case = _study_cases()[index]
+    result = measure(case, "paper")
+    assert result["finite"]
+    # the corrupted samples are flagged, except a stuck voltage's first repeats before
+    # the current moves (indistinguishable from a steady reading)
+    assert result["flagged"] >= (0.99 if case.rule == "voltage stuck" else 1.0)
+    if case.rule not in ("coarse sampling", "gap in time"):
+        assert result["max deviation during"] < 0.03  # held, not driven by the fault
+    bound = SLOWER.get(case.rule, SLOWER.get(case.name, RECOVERY))
+    assert 0 <= result["recovery [samples]"] <= bound, case.name

@@ -4,7 +4,8 @@ Two kinds: **warnings** (:data:`WARNINGS`) say that something about the sample
 needs the user's attention; **informational** states (:data:`INFORMATIONAL`) say
 what the estimator did and are expected, e.g. while the observer starts up. Each
 flag's comment says what it means and what to do about it; ``docs/certified-bounds.md``
-has the same list.
+has the same list, ``docs/faults.md`` the screening's flags (from ``VOLTAGE_REJECTED`` on)
+with their rules and policies.
 """
 
 from __future__ import annotations
