@@ -288,6 +288,11 @@ MISUSES = [
      "confidence"),
     ("mode unknown", lambda: sb.estimate(CELL, ONE, mode="x"), "mode"),
     ("mode not a string", lambda: sb.estimate(CELL, ONE, mode=["paper"]), "mode"),
+    ("theta numpy nan", lambda: sb.estimate(CELL, ONE, theta={"q": np.float64("nan")}),
+     "got nan"),
+    ("numpy noise below zero", lambda: sb.estimate(CELL, ONE, mode="certified",
+                                                   noise_std=np.float64(-1.0)), "got -1.0"),
+    ("numpy lam above zero", lambda: sb.estimate(CELL, ONE, lam=np.float64(1.0)), "got 1.0"),
     ("screening negative", lambda: sb.Screening(max_c_rate=-1.0), "max_c_rate"),
     ("screening limits crossed", lambda: sb.Screening(coarse_limit=2.0), "coarse_limit"),
 ]

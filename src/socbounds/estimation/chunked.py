@@ -29,6 +29,7 @@ from socbounds.estimation.flags import WARNINGS
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.signals.chunks import read_chunks
 from socbounds.signals.measurement import Measurement
+from socbounds.signals.sign import check_current_sign
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
 CHECKPOINT_VERSION = 1
@@ -97,6 +98,8 @@ def run_chunked(
                 f"{telemetry}: time is not strictly increasing at row {rows_in} "
                 f"({time[0]:g} s after {last_time:g} s)"
             )
+        if rows_in == 0:
+            check_current_sign(meas.current, meas.voltage, sign, str(telemetry))
         est = observer.run(meas, None if last_time is None else float(time[0] - last_time))
         frame = est.to_frame()
         with open(out, "a", newline="") as fh:

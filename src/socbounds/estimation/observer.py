@@ -52,6 +52,7 @@ from scipy.special import iv
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.checks import plain
 from socbounds.errors import ParameterError
 from socbounds.lti import (
     DT_RESOLUTION,
@@ -105,7 +106,7 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
         if name in theta:
             value = theta[name]
             if not isinstance(value, Real) or not np.isfinite(value):
-                raise ParameterError(f"theta[{name!r}] must be a finite number, got {value!r}")
+                raise ParameterError(f"theta[{name!r}] must be a finite number, got {plain(value)}")
             values[i] = float(value)
     if values[0] <= 0:
         raise ParameterError(f"theta['eps'] scales the diffusivity: must be > 0, got {values[0]}")
@@ -164,9 +165,9 @@ class ObserverModel:
 
     def __post_init__(self) -> None:
         if not isinstance(self.lam, Real) or not np.isfinite(self.lam) or self.lam >= 0:
-            raise ParameterError(f"lam must be a finite number < 0, got {self.lam!r}")
+            raise ParameterError(f"lam must be a finite number < 0, got {plain(self.lam)}")
         if not isinstance(self.n_radial, int | np.integer) or self.n_radial < 4:
-            raise ParameterError(f"n_radial must be an integer >= 4, got {self.n_radial!r}")
+            raise ParameterError(f"n_radial must be an integer >= 4, got {plain(self.n_radial)}")
 
     # -- grid -----------------------------------------------------------------------
 

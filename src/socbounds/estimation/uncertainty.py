@@ -17,6 +17,7 @@ from numbers import Real
 from typing import Any
 
 from socbounds import defaults
+from socbounds.checks import plain
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
 
@@ -102,28 +103,30 @@ class UncertaintyModel:
             if f.name in ("bounds", "current_averaged", "eps_levels"):
                 continue
             if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-                raise ParameterError(f"{f.name} must be a finite number, got {value!r}")
+                raise ParameterError(f"{f.name} must be a finite number, got {plain(value)}")
             if value < 0:
-                raise ParameterError(f"{f.name} must be >= 0, got {value!r}")
+                raise ParameterError(f"{f.name} must be >= 0, got {plain(value)}")
         if not isinstance(self.current_averaged, bool):
             raise ParameterError(
                 f"current_averaged must be True or False, got {self.current_averaged!r}"
             )
         if self.voltage_gain >= 0.5:
             raise ParameterError(
-                f"voltage_gain is relative (5e-4 = 0.05 %), got {self.voltage_gain!r}"
+                f"voltage_gain is relative (5e-4 = 0.05 %), got {plain(self.voltage_gain)}"
             )
         if not 0.0 < self.confidence < 1.0:
-            raise ParameterError(f"confidence must lie in (0, 1), got {self.confidence!r}")
+            raise ParameterError(f"confidence must lie in (0, 1), got {plain(self.confidence)}")
         if self.model_error_time <= 0:
-            raise ParameterError(f"model_error_time must be > 0 s, got {self.model_error_time!r}")
+            raise ParameterError(
+                f"model_error_time must be > 0 s, got {plain(self.model_error_time)}")
         if self.weak_observability <= 0:
             raise ParameterError(
-                f"weak_observability must be > 0, got {self.weak_observability!r}"
+                f"weak_observability must be > 0, got {plain(self.weak_observability)}"
             )
         if (isinstance(self.eps_levels, bool) or not isinstance(self.eps_levels, int)
                 or self.eps_levels < 3):
-            raise ParameterError(f"eps_levels must be an integer >= 3, got {self.eps_levels!r}")
+            raise ParameterError(
+                f"eps_levels must be an integer >= 3, got {plain(self.eps_levels)}")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, UncertaintyModel):
