@@ -235,12 +235,15 @@ class Screener:
         carried = reset < 0  # still in the run the state ended in
         length = np.where(carried, rows + 1 + state.run_length[None, :], rows - reset + 1)
         segment = np.cumsum(~same, axis=0)
-        low = np.empty(current.shape)
-        high = np.empty(current.shape)
-        for c in range(cells):
-            series = pd.Series(current[:, c]).groupby(segment[:, c])
-            low[:, c] = series.cummin().to_numpy()
-            high[:, c] = series.cummax().to_numpy()
+        if T == 1:  # one sample (streaming): its own current
+            low, high = current.copy(), current.copy()
+        else:
+            low = np.empty(current.shape)
+            high = np.empty(current.shape)
+            for c in range(cells):
+                series = pd.Series(current[:, c]).groupby(segment[:, c])
+                low[:, c] = series.cummin().to_numpy()
+                high[:, c] = series.cummax().to_numpy()
         low = np.where(carried, np.minimum(low, state.run_low[None, :]), low)
         high = np.where(carried, np.maximum(high, state.run_high[None, :]), high)
         state.last_voltage = voltage[-1].copy()
