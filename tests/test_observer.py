@@ -24,6 +24,10 @@ LAMBDAS = (-5.0, -2.0, -10.0)
 GRIDS = (10, 20, 40, 80)
 N_MODES = 4
 
+#: a box holding every theta these tests try (theta outside the box is refused)
+WIDE = sb.Bounds({"eps": 1e-5, "q": 0.0, "gamma": 0.0, "delta": 0.0},
+                 {"eps": 10.0, "q": 10.0, "gamma": 10.0, "delta": 10.0})
+
 
 # -- fixtures -----------------------------------------------------------------------
 
@@ -250,8 +254,8 @@ def test_sensitivities_match_central_differences(
     step: float,
     tol: float,
 ) -> None:
-    plus = sb.estimate(cell, measurement, theta={name: 1.0 + step})
-    minus = sb.estimate(cell, measurement, theta={name: 1.0 - step})
+    plus = sb.estimate(cell, measurement, theta={name: 1.0 + step}, bounds=WIDE)
+    minus = sb.estimate(cell, measurement, theta={name: 1.0 - step}, bounds=WIDE)
     i = THETA_NAMES.index(name)
     # paper SOC (public output) and the whole concentration profile
     fd_soc = (plus.soc - minus.soc) / (2 * step)
@@ -273,7 +277,7 @@ def test_observer_is_affine_in_q_gamma_delta(
     cases = [{"q": 1.6}, {"gamma": 0.4}, {"delta": 3.3}, {"delta": 0.0},
              {"q": 0.7, "gamma": 1.3, "delta": 2.5}]
     for theta in cases:
-        est = sb.estimate(cell, measurement, theta=theta)
+        est = sb.estimate(cell, measurement, theta=theta, bounds=WIDE)
         expansion = chat0.copy()
         soc = nominal.soc.copy()
         for name, value in theta.items():
