@@ -268,6 +268,8 @@ MISUSES = [
      "outside this cell's range"),
     ("soc0 boolean", lambda: sb.estimate(CELL, ONE, soc0=True), "soc0"),
     ("too much lithium", lambda: sb.estimate(RICH_CELL, ONE), "lithium inventory"),
+    ("too much lithium in simulate", lambda: sb.simulate(RICH_CELL, sb.Profile.pulse(), 0.5),
+     "lithium inventory"),
     ("theta outside the bounds", lambda: sb.estimate(CELL, ONE, theta={"q": 5.0}),
      "outside the bounds"),
     ("theta unknown", lambda: sb.estimate(CELL, ONE, theta={"x": 1.0}), "unknown"),

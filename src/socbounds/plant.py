@@ -149,6 +149,13 @@ class SPM:
         """Rest state at anode stoichiometry ``x_n``, cathode from the inventory."""
         cell = self.cell
         x_p = float(self.reduced.cathode_stoichiometry(x_n))
+        lo, hi = self.reduced.x_n_range
+        if not lo < hi:
+            raise OutOfRangeError(
+                f"cell {cell.name!r} has no stoichiometry range where both electrodes lie "
+                f"inside (0, 1) (its lithium inventory n_Li = {float(cell.n_Li):.6g} mol/m^2 "
+                "does not fit)"
+            )
         for label, x in (("negative", x_n), ("positive", x_p)):
             if not 0.0 < x < 1.0:
                 raise OutOfRangeError(
