@@ -12,6 +12,7 @@ from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.fleet import FleetEstimate, estimate_fleet
 from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.screening import Screening
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.estimation.uncertainty import UncertaintyModel
 from socbounds.plant import SPM, SimulationResult, simulate
@@ -50,6 +51,7 @@ __all__ = [
     "ParameterError",
     "Profile",
     "ReducedModel",
+    "Screening",
     "SimulationResult",
     "SocboundsError",
     "TabulatedOCP",

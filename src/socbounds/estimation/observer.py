@@ -52,6 +52,7 @@ from scipy.special import iv
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.checks import plain
 from socbounds.errors import ParameterError
 from socbounds.lti import (
     DT_RESOLUTION,
@@ -105,7 +106,7 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
         if name in theta:
             value = theta[name]
             if not isinstance(value, Real) or not np.isfinite(value):
-                raise ParameterError(f"theta[{name!r}] must be a finite number, got {value!r}")
+                raise ParameterError(f"theta[{name!r}] must be a finite number, got {plain(value)}")
             values[i] = float(value)
     if values[0] <= 0:
         raise ParameterError(f"theta['eps'] scales the diffusivity: must be > 0, got {values[0]}")
@@ -151,17 +152,22 @@ class ObserverModel:
         Target-system damping ``lambda < 0`` (the paper uses -5).
     n_radial : int
         Grid intervals ``N`` on the normalised radius.
+    injection : bool
+        With the output injection (the observer); without it (``p1 = p10 = 0``) the
+        same grid is the plain anode driven by the current alone: the observer run
+        open loop over samples whose voltage is rejected.
     """
 
     cell: CellParameters
     lam: float = defaults.LAMBDA
     n_radial: int = defaults.OBSERVER_N_RADIAL
+    injection: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.lam, Real) or not np.isfinite(self.lam) or self.lam >= 0:
-            raise ParameterError(f"lam must be a finite number < 0, got {self.lam!r}")
+            raise ParameterError(f"lam must be a finite number < 0, got {plain(self.lam)}")
         if not isinstance(self.n_radial, int | np.integer) or self.n_radial < 4:
-            raise ParameterError(f"n_radial must be an integer >= 4, got {self.n_radial!r}")
+            raise ParameterError(f"n_radial must be an integer >= 4, got {plain(self.n_radial)}")
 
     # -- grid -----------------------------------------------------------------------
 
@@ -216,6 +222,8 @@ class ObserverModel:
         """
         n, h, k = self.n_radial, 1.0 / self.n_radial, self.time_scale
         p1, p10 = backstepping_gains(self.lam, self.r)
+        if not self.injection:
+            p1, p10 = np.zeros_like(p1), 0.0
         # ghost node c_{N+1} = c_{N-1} + 2 h (c_N + g), g = -rho I + p10 (y - c_N)
         A1 = k * second_difference(n, p10) / h**2
         B1 = np.zeros((n, 2))
