@@ -82,7 +82,8 @@ def test_certified_settings_are_errors_in_other_modes(kwargs) -> None:
 @pytest.mark.parametrize("field, value", [
     ("voltage_offset", -1e-3), ("voltage_gain", 0.7), ("current_offset", float("nan")),
     ("noise_std", "2 mV"), ("confidence", 1.0), ("model_error_time", 0.0),
-    ("current_averaged", 1), ("eps_levels", 2),
+    ("current_averaged", 1), ("eps_levels", 2), ("calibrated_range", (0.6, 0.4)),
+    ("calibrated_range", (-0.1, 1.0)), ("calibrated_range", (0.2,)),
 ])
 def test_uncertainty_model_rejects_bad_values(field, value) -> None:
     with pytest.raises(sb.ParameterError, match=field):
@@ -257,3 +258,39 @@ def test_startup_clipping_is_informational() -> None:
     est = sb.estimate(CELL, truth.measure(noise_std=2e-3, seed=0), mode="certified")
     assert est.flags[0] & sb.Flag.BOUNDS_CLIPPED  # the initial interval is [0, 0.99]
     assert warning_fraction(est.flags) < 1.0
+
+
+# -- the calibrated range: no promise where the model error was not measured ------------
+
+@pytest.mark.slow
+def test_an_interval_outside_the_calibrated_range_is_widened_and_flagged() -> None:
+    """Below ``calibrated_range[0]`` the interval reaches the bottom of the stoichiometry
+    range and at least up to the calibrated edge; elsewhere nothing changes."""
+    profile = drive_cycle("UDDS", repeats=2, net_fraction=0.4, capacity_Ah=CELL.Q_nom)
+    truth = sb.simulate(CELL, profile, soc0=0.75)
+    meas = truth.measure(noise_std=2e-3, seed=3)
+    plain = sb.estimate(CELL, meas, mode="certified", soc0=0.6)
+    edge = float(np.quantile(plain.soc_lower, 0.3))  # the lower bound crosses it
+    cut = sb.estimate(CELL, meas, mode="certified", soc0=0.6,
+                      uncertainty=UncertaintyModel(calibrated_range=(edge, 1.0)))
+    flagged = (cut.flags & int(sb.Flag.UNCALIBRATED)) != 0
+    assert flagged.any() and not flagged.all()
+    assert sb.Flag.UNCALIBRATED & WARNINGS
+    lo_range = sb.ReducedModel(CELL).x_n_range[0]
+    assert np.all(cut.soc_lower[flagged] <= max(lo_range, 0.0) + 1e-12)
+    assert np.all(cut.soc_upper[flagged] >= min(edge, 1.0) - 1e-12)
+    # where the interval stays inside, it is the same interval
+    inside = ~flagged
+    np.testing.assert_array_equal(cut.soc_lower[inside], plain.soc_lower[inside])
+    np.testing.assert_array_equal(cut.soc_upper[inside], plain.soc_upper[inside])
+    # the interval is widened where it reaches below the edge: it covers the truth there
+    truth_soc = np.interp(cut.time, truth.time, truth.soc)
+    assert np.all((truth_soc[flagged] >= cut.soc_lower[flagged])
+                  & (truth_soc[flagged] <= cut.soc_upper[flagged]))
+    # batch = streaming with the range
+    obs = IntervalObserver(CELL, mode="certified", soc0=0.6,
+                           uncertainty=UncertaintyModel(calibrated_range=(edge, 1.0)))
+    stream = obs.run(meas)
+    np.testing.assert_allclose(stream.soc_lower, cut.soc_lower, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(stream.soc_upper, cut.soc_upper, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(stream.flags, cut.flags)

@@ -24,9 +24,9 @@ def files(tmp_path_factory) -> dict[str, Path]:
     savemat(record, {"meas": {"Time": truth.time, "Current": -truth.current,
                               "Voltage": truth.voltage}})
     model = UncertaintyModel(eps=(0.9, 1.1), q=(0.99, 1.01), gamma=(0.99, 1.01),
-                             model_error=0.01, noise_std=1e-3, lam=-12.0, voltage_band=0.01,
+                             noise_std=1e-3, lam=-12.0, voltage_band=0.01,
                              observer_error=0.02, ocv_error=1e-3, current_gain=1e-3,
-                             confidence=0.997)
+                             confidence=0.997, calibrated=(0.1, 1.0))
     fitted = cell.save(folder / "cell.json", uncertainty=model.to_dict(), fit={})
     plain = cell.save(folder / "plain.json")
     return {"record": record, "fitted": fitted, "plain": plain, "folder": folder,

@@ -70,7 +70,7 @@ CHANNELS = 6
 #: the voltage band [V] of a sample whose voltage is rejected: admits everything
 UNINFORMED = 1e3
 #: flag bits (see socbounds.estimation.flags.Flag)
-F_CLAMPED, F_AMBIGUOUS, F_WEAK, F_INCONSISTENT = 1, 2, 8, 16
+F_CLAMPED, F_AMBIGUOUS, F_WEAK, F_INCONSISTENT, F_UNCALIBRATED = 1, 2, 8, 16, 2048
 
 
 def _modes(A: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -763,6 +763,26 @@ class CertifiedEngine:
         readout = np.stack([np.where(ky > 0, self.c, 0.0), np.where(ky < 0, self.c, 0.0)], 2)
         return np.moveaxis(readout.reshape(levels, 4, n), 1, 2)  # (L, N, f s)
 
+    def _uncalibrated(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """Widen the SOC interval where it leaves the calibrated range (in place); flags.
+
+        The model-error band holds only where it was measured: an interval reaching
+        below ``calibrated_range[0]`` may hold the truth anywhere down to the bottom of
+        the stoichiometry range, and up to the calibrated edge at least (the band does
+        not bind there); likewise above ``calibrated_range[1]``.
+        """
+        cal_lo, cal_hi = self.unc.calibrated_range
+        x_lo, x_hi = self.preimage.reduced.x_n_range
+        # the default (0, 1) is everywhere: nothing to widen (bounds beyond the physical
+        # range are clipped later, as BOUNDS_CLIPPED)
+        below = (lower < cal_lo) if cal_lo > 0.0 else np.zeros(lower.shape, dtype=bool)
+        above = (upper > cal_hi) if cal_hi < 1.0 else np.zeros(upper.shape, dtype=bool)
+        upper[below] = np.maximum(upper[below], cal_lo)
+        lower[below] = x_lo
+        lower[above] = np.minimum(lower[above], cal_hi)
+        upper[above] = x_hi
+        return np.where(below | above, F_UNCALIBRATED, 0)
+
     def _propagate(self, state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi, width, holes,
                    phi_bias, flags, fresh) -> CertifiedTerms:
         T = dts.size
@@ -802,6 +822,7 @@ class CertifiedEngine:
             margin = np.zeros((T, 2))
         lower = low.min(1) - margin
         upper = high.max(1) + margin
+        flags = flags | self._uncalibrated(lower[:, 0], upper[:, 0])
         mid = levels // 2
         voltage_width = (np.einsum("fn,tn->tf", np.abs(ks[mid]), zw[:, mid])[:, 0]
                          + self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0]))

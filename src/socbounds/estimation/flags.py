@@ -83,12 +83,20 @@ class Flag(enum.IntFlag):
     #: e.g. a corrupted timestamp): the sample is rejected whole: the estimate is held (the
     #: observer does not move) and its current and voltage are not used.
     TIME_INVALID = 1024
+    #: warning (certified mode). Part of the interval lies outside the SOC range where
+    #: the model-error band was measured (``UncertaintyModel.calibrated_range``, e.g. a
+    #: fitted cell's pulse test): the band says nothing there, so the interval is widened
+    #: over the whole stoichiometry range on that side (and to the edge of the measured
+    #: range on the other). Normal while the observer starts up; near empty or full it
+    #: means the data cannot certify the SOC more tightly. Characterise the cell over
+    #: the range it is used in.
+    UNCALIBRATED = 2048
 
 
 #: flags that call for the user's attention
 WARNINGS = Flag.VOLTAGE_CLAMPED | Flag.INVERSION_AMBIGUOUS | Flag.WEAKLY_OBSERVABLE \
     | Flag.INCONSISTENT | Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
-    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID
+    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID | Flag.UNCALIBRATED
 #: the screening's flags (:mod:`socbounds.estimation.screening`): a sample known to be bad
 SCREENING = Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
     | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID

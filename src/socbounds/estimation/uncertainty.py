@@ -76,6 +76,10 @@ class UncertaintyModel:
         is flagged :attr:`Flag.WEAKLY_OBSERVABLE`.
     eps_levels : int
         Levels of the ``eps`` grid (>= 3 for the interpolation margin).
+    calibrated_range : (float, float)
+        Paper-SOC range where the model-error band was measured (default everywhere).
+        Where the interval reaches outside it, it is widened over the whole
+        stoichiometry range on that side and flagged :attr:`Flag.UNCALIBRATED`.
     """
 
     bounds: Bounds = field(default_factory=Bounds.paper)
@@ -94,13 +98,14 @@ class UncertaintyModel:
     confidence: float = defaults.CONFIDENCE
     weak_observability: float = defaults.WEAK_OBSERVABILITY
     eps_levels: int = defaults.EPS_LEVELS
+    calibrated_range: tuple[float, float] = (0.0, 1.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.bounds, Bounds):
             raise ParameterError(f"bounds must be a Bounds, got {type(self.bounds).__name__}")
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("bounds", "current_averaged", "eps_levels"):
+            if f.name in ("bounds", "current_averaged", "eps_levels", "calibrated_range"):
                 continue
             if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
                 raise ParameterError(f"{f.name} must be a finite number, got {plain(value)}")
@@ -123,6 +128,16 @@ class UncertaintyModel:
             raise ParameterError(
                 f"weak_observability must be > 0, got {plain(self.weak_observability)}"
             )
+        cal = self.calibrated_range
+        if isinstance(cal, list):  # read back from JSON (a checkpoint, a report)
+            cal = tuple(cal)
+            object.__setattr__(self, "calibrated_range", cal)
+        if not (isinstance(cal, tuple) and len(cal) == 2
+                and all(isinstance(v, Real) and not isinstance(v, bool) for v in cal)
+                and 0.0 <= cal[0] < cal[1] <= 1.0):
+            raise ParameterError(
+                f"calibrated_range must be a (low, high) pair of paper SOCs with "
+                f"0 <= low < high <= 1, got {cal!r}")
         if (isinstance(self.eps_levels, bool) or not isinstance(self.eps_levels, int)
                 or self.eps_levels < 3):
             raise ParameterError(

@@ -304,10 +304,11 @@ def fit_cell(
                       charge=record.charge * alignment[1], start_soc=alignment[0])
     aligned_error = np.abs(record.voltage - simulate_record(cell, aligned))
     uncertainty = uncertainty_model(
-        cell, tau_log_sd=sd_log, ocv_error=ocv_rms, pulse_error=_rms(pulse_res),
+        cell, tau_log_sd=sd_log, ocv_error=ocv_rms,
         pulse_band=_time_quantile(aligned_error, record.weight**2, defaults.CONFIDENCE),
+        # the band holds where the pulse test went: from its lowest SOC up to full
+        calibrated=(float(np.clip(aligned.soc.min(), 0.0, 1.0)), 1.0),
         capacity_mismatch=abs(alignment[1] - 1.0),
-        rest_error=0.0 if not np.isfinite(rest_rms) else rest_rms,
         observer_error=observer_error, noise_std=noise, lam=lam, sensor=sensor,
     )
     x0, x100 = reduced.soc_window

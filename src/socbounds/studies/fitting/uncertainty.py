@@ -1,46 +1,42 @@
 r"""The certified mode's uncertainty model of a fitted cell: from the fit and the sensors.
 
-One function, :func:`estimate_options`, turns an :class:`UncertaintyModel` into the
-keyword arguments of :func:`socbounds.estimate` for ``mode="certified"`` (today's
-options: ``bounds``, ``noise_std``, ``model_error``; ``lam``, the observer gain
-chosen on the pulse test, travels with them). :func:`uncertainty_model` builds the
-model from a fit, with these rules (``z`` the two-sided Gaussian quantile of
-``confidence``):
+:func:`uncertainty_model` builds it from a fit (:class:`UncertaintyModel`, saved in
+``cell.json``) and :func:`estimate_options` turns it into the keyword arguments of
+:func:`socbounds.estimate` for ``mode="certified"``: ``soc0``, ``lam`` (the observer
+gain chosen on the pulse test) and ``uncertainty``
+(:class:`socbounds.estimation.uncertainty.UncertaintyModel`). The rules (``z`` the
+two-sided Gaussian quantile of ``confidence``); only the characterisation tests and
+the tester's accuracy enter, never a drive cycle:
 
 - ``eps`` (observer diffusivity scale): ``[exp(-z s), exp(+z s)]``, ``s`` the
   log-scale standard deviation of the fitted diffusion time;
-- ``q`` (current-to-stoichiometry gain): ``1 +- g``, ``g`` the current sensor's gain
-  accuracy: cell SOC counts charge against ``Q_C20``, measured by the same counter;
-  the anode capacity ``Q_n`` behind the stoichiometry is poorly identified by the OCV
-  alone (see the fit report) but does not enter: the cathode table is refitted to
-  the same OCV-against-charge curve for any ``Q_n``;
+- ``q`` (current-to-stoichiometry gain): ``1 +- g``, ``g`` the larger of the current
+  sensor's gain accuracy and the charge-scale mismatch between the pulse test and
+  the OCV test (the pulse test's relaxed rests aligned to the fitted OCV: how much
+  the charge per unit of cell SOC changed between two tests of the cell). The anode
+  capacity ``Q_n`` behind the stoichiometry is poorly identified by the OCV alone
+  (see the fit report) but does not enter: the cathode table is refitted to the same
+  OCV-against-charge curve for any ``Q_n``;
 - ``gamma`` (scale of the inverted surface concentration): ``1 +- z s_g`` with
   ``s_g`` the RMS over the cell-SOC window of ``sigma_OCV / (|dOCV/dx| x)``:
   what the OCV table's own misfit ``sigma_OCV`` (its residual RMS) does to ``phi``;
-- ``model_error`` (paper SOC, both sides): what the SPM does not model (hysteresis,
-  relaxation beyond one diffusion time, ageing between the tests, temperature),
-  measured where the SOC is known: the largest cell-SOC error of the nominal
-  observer (the chosen gain, from cell SOC 0.5) on the pulse test after the burn-in,
-  in stoichiometry. The voltage errors the fit could not absorb (``sigma_V``: the
-  pulse-fit residual, the rest check and the voltage sensor's repeatability, its
-  offset cancelling on the same channel) are kept beside it: mapped through the
-  OCV slope at ``z`` they would give a far wider allowance, because the observer
-  filters the fast part of them (the pulse transients);
+- ``delta`` (initial state): the whole cell-SOC window, ``[x_0/x_init,
+  x_100/x_init]`` for the observer's initial paper SOC ``x_init`` (the start is
+  unknown);
 - ``noise_std``: the tester's own voltage noise, measured on the pulse test's rests
   (standard deviation of successive differences over sqrt 2, quantisation
   included);
-- ``delta`` (initial state): the whole cell-SOC window, ``[x_0/x_init,
-  x_100/x_init]`` for the observer's initial paper SOC ``x_init`` (the start is
-  unknown).
-
-- ``voltage_band`` (the certified mode's model-error voltage band ``m0``, both
-  sides): the ``confidence`` quantile over time of ``|V_measured - V_model|`` on the
-  whole pulse test, the fitted model run open loop from rest (pulses, the 1C
-  discharges between them, the rests and their relaxation, down to the lowest SOC
-  the fit uses), plus the voltage sensor's repeatability. No resistance term: the
-  band is measured under the pulses themselves. Drive cycles are not used. The
-  older rule ``z sigma_V`` (RMS errors at the Gaussian quantile) is kept for callers
-  that do not pass the band.
+- ``voltage_band`` (the model-error voltage band ``m0``, both sides): the
+  ``confidence`` quantile over time of ``|V_measured - V_model|`` on the whole pulse
+  test, the fitted model run open loop from rest on the aligned charge axis (pulses,
+  the discharges between them, the rests and their relaxation), plus the voltage
+  sensor's repeatability. No resistance term: the band is measured under the pulses
+  themselves;
+- ``calibrated`` (cell-SOC range where that band was measured): from the pulse
+  test's lowest SOC (aligned) to full. Below it the band says nothing (the SPM's
+  polarisation near empty is where the fit is weakest, as the 1C check shows), so
+  the certified mode widens an interval reaching there and flags it
+  (``UncertaintyModel.calibrated_range``, :attr:`Flag.UNCALIBRATED`).
 
 The certified mode's voltage map places the cathode by the anode's *surface* for a
 cell with one normalised diffusion time (``tie_diffusion``, the default fit):
@@ -91,8 +87,6 @@ class UncertaintyModel:
     ----------
     eps, q, gamma : tuple of float
         Ranges of the observer's parameters.
-    model_error : float
-        Allowance in paper SOC (anode stoichiometry).
     noise_std : float
         Voltage noise [V].
     lam : float
@@ -100,19 +94,21 @@ class UncertaintyModel:
     voltage_band : float
         The model-error voltage band ``m0`` of the certified mode [V] (module notes).
     observer_error : float
-        The observer's largest cell-SOC error on the pulse test, behind ``model_error``.
+        The nominal observer's largest cell-SOC error on the pulse test after the
+        burn-in (reported; not part of the certified model).
     ocv_error : float
         ``sigma_OCV`` [V] behind ``gamma``.
     current_gain : float
         The current sensor's gain accuracy behind part of ``q``.
     confidence : float
         The ``z`` used.
+    calibrated : tuple of float
+        Cell-SOC range where ``voltage_band`` was measured (the pulse test's).
     """
 
     eps: tuple[float, float]
     q: tuple[float, float]
     gamma: tuple[float, float]
-    model_error: float
     noise_std: float
     lam: float
     voltage_band: float
@@ -120,6 +116,7 @@ class UncertaintyModel:
     ocv_error: float
     current_gain: float
     confidence: float
+    calibrated: tuple[float, float]
 
     def to_dict(self) -> dict[str, Any]:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
@@ -133,7 +130,7 @@ class UncertaintyModel:
             raise InputError(f"an uncertainty model needs the keys {sorted(names)}, got {got}")
         values: dict[str, Any] = {}
         for key, value in data.items():
-            if key in ("eps", "q", "gamma"):
+            if key in ("eps", "q", "gamma", "calibrated"):
                 if not (isinstance(value, list) and len(value) == 2):
                     raise InputError(f"uncertainty.{key} must be a [low, high] pair")
                 values[key] = (float(value[0]), float(value[1]))
@@ -164,9 +161,8 @@ def uncertainty_model(
     *,
     tau_log_sd: float,
     ocv_error: float,
-    pulse_error: float,
-    rest_error: float,
-    pulse_band: float | None = None,
+    pulse_band: float,
+    calibrated: tuple[float, float],
     capacity_mismatch: float = 0.0,
     observer_error: float,
     noise_std: float,
@@ -182,12 +178,12 @@ def uncertainty_model(
         Log-scale standard deviation of the fitted diffusion time.
     ocv_error : float
         RMS residual [V] of the fitted OCV against the pseudo-OCV it was fitted to.
-    pulse_error, rest_error : float
-        RMS voltage errors [V] of the pulse fit and of the rest check.
-    pulse_band : float, optional
+    pulse_band : float
         The ``confidence`` quantile over time of ``|V_measured - V_model|`` on the
         whole pulse test, the model run open loop from rest [V]: the model-error
-        voltage band of the certified mode. Without it (older callers), ``z sigma_V``.
+        voltage band of the certified mode.
+    calibrated : (float, float)
+        Cell-SOC range the pulse test covers (where ``pulse_band`` holds).
     capacity_mismatch : float
         ``|scale - 1|`` of the pulse test's charge axis against the OCV test's (its
         relaxed rests aligned to the fitted OCV): how much the charge per unit of cell
@@ -204,16 +200,12 @@ def uncertainty_model(
     z = _z(confidence)
     x, slope = ocv_slope_profile(cell)
     s_gamma = float(np.sqrt(np.mean((ocv_error / (slope * x)) ** 2)))
-    sigma_v = float(np.sqrt(pulse_error**2 + rest_error**2 + sensor.voltage_repeatability**2))
-    band = z * sigma_v if pulse_band is None else float(pulse_band) + sensor.voltage_repeatability
-    x0, x100 = ReducedModel(cell).soc_window
-    model_error = float(observer_error) * (x100 - x0)
+    band = float(pulse_band) + sensor.voltage_repeatability
     q_half = max(sensor.current_gain, float(capacity_mismatch))
     return UncertaintyModel(
         eps=(float(np.exp(-z * tau_log_sd)), float(np.exp(z * tau_log_sd))),
         q=(1.0 - q_half, 1.0 + q_half),
         gamma=(1.0 - z * s_gamma, 1.0 + z * s_gamma),
-        model_error=model_error,
         noise_std=float(noise_std),
         lam=float(lam),
         voltage_band=band,
@@ -221,6 +213,7 @@ def uncertainty_model(
         ocv_error=float(ocv_error),
         current_gain=sensor.current_gain,
         confidence=float(confidence),
+        calibrated=(float(calibrated[0]), float(calibrated[1])),
     )
 
 
@@ -248,8 +241,10 @@ def estimate_options(
     # the certified mode's uncertainty model: the fit's parameter box, the tester's noise,
     # and as the model-error voltage band ``voltage_band`` (the pulse test's residual
     # band, module notes); no resistance term: the band is measured under the pulses
+    calibrated = tuple(float(x) for x in reduced.paper_soc(np.array(model.calibrated)))
     certified = CertifiedUncertainty(
         bounds=bounds, noise_std=model.noise_std, model_error_voltage=model.voltage_band,
         model_error_resistance=0.0, model_error_reverse=0.0,
+        calibrated_range=(min(calibrated), max(calibrated)),
     )
     return {"soc0": soc0, "lam": model.lam, "uncertainty": certified}
