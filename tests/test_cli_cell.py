@@ -74,6 +74,10 @@ def test_a_cell_file_without_uncertainty_uses_the_defaults(files) -> None:
          "no such cell file"),
         (["estimate", "{record}"], "--sign charge"),
         (["fit", "--ocv", "missing.mat", "--pulses", "{record}"], "no such file"),
+        # outputs are checked before the fit (which takes minutes on a real cell)
+        (["fit", "--ocv", "{record}", "--pulses", "{record}", "--report", "/proc/fit.html"],
+         "--report"),
+        (["fit", "--ocv", "{record}", "--pulses", "{record}", "--out", "cell.txt"], "--out"),
     ],
 )
 def test_errors_are_one_line(files, args: list[str], fragment: str) -> None:

@@ -51,11 +51,13 @@ BLOCKS = {
     "validation-table": ("socbounds validate --out validation", "validation/validation.md"),
     "measured-table": ("socbounds reproduce all --out results", "results/measured/measured.md"),
     "mismatch-table": ("socbounds reproduce all --out results", "results/mismatch/mismatch.md"),
+    "panasonic-table": ("socbounds reproduce all --out results",
+                        "results/panasonic/panasonic.md"),
     "bench-table": ("socbounds bench --json bench.json --table bench.md", "bench.md"),
 }
 #: blocks too expensive to regenerate in the tests (Monte Carlo study, a DFN solve, timing):
 #: checked for presence, command and form only
-EXPENSIVE = {"validation-table", "mismatch-table", "bench-table"}
+EXPENSIVE = {"validation-table", "mismatch-table", "bench-table", "panasonic-table"}
 
 
 def readme_blocks() -> dict[str, str]:
@@ -128,6 +130,11 @@ def test_expensive_blocks_have_their_generated_form() -> None:
     mismatch = blocks["mismatch-table"]
     assert mismatch.startswith("The DFN's voltage is ")
     assert "| certified |" in mismatch
+    real = blocks["panasonic-table"]
+    assert real.startswith("## A real cell: Panasonic 18650PF (25 degC)\n\nData: Kollmeyer")
+    assert "| cycle | RMSE | max error | coverage | mean width |" in real
+    for cycle in ("Cycle_1", "Cycle_2", "Cycle_3", "Cycle_4", "US06", "HWFTa"):
+        assert f"| {cycle} |" in real, cycle
     speed = blocks["bench-table"]
     assert speed.startswith("Measured by `socbounds bench` on "), "the full benchmark"
     assert " cores (" in speed.splitlines()[0] and "PyBaMM " in speed.splitlines()[0]

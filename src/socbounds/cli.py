@@ -459,6 +459,9 @@ def fit(
     def read(path: Path) -> Measurement:
         return Measurement.from_file(path, sign=sign.value)
 
+    _check_output(out, "--out", (".json",))
+    if report is not None:
+        _check_output(report, "--report", (".html", ".htm"))
     with console.status("fitting ..."):
         template = default_template(name=name).replace(V_min=v_min, V_max=v_max)
         result = fit_cell(read(ocv), join_records([read(p) for p in pulses]),
