@@ -164,7 +164,11 @@ def test_fit_uncertainty_and_figures(fitted) -> None:
           f", scale {scale:.4f}; band {u.voltage_band * 1e3:.2f} mV, q {u.q}")
     assert abs(scale - 1.0) < 0.015
     assert u.q == (1.0 - max(1e-3, abs(scale - 1.0)), 1.0 + max(1e-3, abs(scale - 1.0)))
-    assert u.eps[0] < 1 < u.eps[1] and u.model_error > 0
+    assert u.eps[0] < 1 < u.eps[1]
+    # the band is measured from the pulse test's lowest SOC (four levels, 20 % apart) to
+    # its start: the certified mode makes no promise outside that
+    lo, hi = u.calibrated
+    assert 0.05 < lo < 0.4 and hi == pytest.approx(1.0, abs=0.015)
     # the model-error band: the pulse test's residual at 99.7 % of the time plus the 1 mV
     # repeatability; more than the noise (0.5 mV), less than the OCV tolerance plus the
     # polarisation the fit misses

@@ -766,10 +766,12 @@ class CertifiedEngine:
     def _uncalibrated(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
         """Widen the SOC interval where it leaves the calibrated range (in place); flags.
 
-        The model-error band holds only where it was measured: an interval reaching
-        below ``calibrated_range[0]`` may hold the truth anywhere down to the bottom of
-        the stoichiometry range, and up to the calibrated edge at least (the band does
-        not bind there); likewise above ``calibrated_range[1]``.
+        The model-error band holds only where it was measured, and so does the
+        certificate. Where the interval reaches below ``calibrated_range[0]`` it is
+        widened down to the bottom of the stoichiometry range and up to the calibrated
+        edge at least (likewise above ``calibrated_range[1]``) and flagged: a margin
+        for the part the band cannot speak for, not a guarantee (a model error beyond
+        the band there could also hold the interval wrongly inside the range).
         """
         cal_lo, cal_hi = self.unc.calibrated_range
         x_lo, x_hi = self.preimage.reduced.x_n_range

@@ -85,11 +85,13 @@ class Flag(enum.IntFlag):
     TIME_INVALID = 1024
     #: warning (certified mode). Part of the interval lies outside the SOC range where
     #: the model-error band was measured (``UncertaintyModel.calibrated_range``, e.g. a
-    #: fitted cell's pulse test): the band says nothing there, so the interval is widened
-    #: over the whole stoichiometry range on that side (and to the edge of the measured
-    #: range on the other). Normal while the observer starts up; near empty or full it
-    #: means the data cannot certify the SOC more tightly. Characterise the cell over
-    #: the range it is used in.
+    #: fitted cell's pulse test). There the certificate does not hold: the band may not
+    #: describe the cell, and the interval is widened over the whole stoichiometry range
+    #: on that side (and to the edge of the measured range on the other) as a margin,
+    #: not a guarantee. The widening only acts once the interval reaches the edge: a
+    #: model error beyond the band could also keep an interval wrongly above it. Normal
+    #: while the observer starts up; near empty or full it means the SOC cannot be
+    #: certified there. Characterise the cell over the range it is used in.
     UNCALIBRATED = 2048
 
 

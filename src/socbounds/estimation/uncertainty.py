@@ -77,9 +77,10 @@ class UncertaintyModel:
     eps_levels : int
         Levels of the ``eps`` grid (>= 3 for the interpolation margin).
     calibrated_range : (float, float)
-        Paper-SOC range where the model-error band was measured (default everywhere).
-        Where the interval reaches outside it, it is widened over the whole
-        stoichiometry range on that side and flagged :attr:`Flag.UNCALIBRATED`.
+        Paper-SOC range where the model-error band was measured (default everywhere):
+        the certificate holds inside it only. Where the interval reaches outside, it
+        is flagged :attr:`Flag.UNCALIBRATED` and widened over the whole stoichiometry
+        range on that side, a margin rather than a guarantee (see the flag).
     """
 
     bounds: Bounds = field(default_factory=Bounds.paper)

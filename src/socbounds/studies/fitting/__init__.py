@@ -306,8 +306,9 @@ def fit_cell(
     uncertainty = uncertainty_model(
         cell, tau_log_sd=sd_log, ocv_error=ocv_rms,
         pulse_band=_time_quantile(aligned_error, record.weight**2, defaults.CONFIDENCE),
-        # the band holds where the pulse test went: from its lowest SOC up to full
-        calibrated=(float(np.clip(aligned.soc.min(), 0.0, 1.0)), 1.0),
+        # the band was measured where the pulse test went (on the aligned charge axis)
+        calibrated=(float(np.clip(aligned.soc.min(), 0.0, 1.0)),
+                    float(np.clip(aligned.soc.max(), 0.0, 1.0))),
         capacity_mismatch=abs(alignment[1] - 1.0),
         observer_error=observer_error, noise_std=noise, lam=lam, sensor=sensor,
     )

@@ -32,11 +32,12 @@ the tester's accuracy enter, never a drive cycle:
   the discharges between them, the rests and their relaxation), plus the voltage
   sensor's repeatability. No resistance term: the band is measured under the pulses
   themselves;
-- ``calibrated`` (cell-SOC range where that band was measured): from the pulse
-  test's lowest SOC (aligned) to full. Below it the band says nothing (the SPM's
-  polarisation near empty is where the fit is weakest, as the 1C check shows), so
-  the certified mode widens an interval reaching there and flags it
-  (``UncertaintyModel.calibrated_range``, :attr:`Flag.UNCALIBRATED`).
+- ``calibrated`` (cell-SOC range where that band was measured): the pulse test's,
+  on the aligned charge axis. Outside it the band says nothing (the SPM's
+  polarisation near empty is where the fit is weakest, as the 1C check shows): the
+  certificate does not hold there, and the certified mode says so with
+  :attr:`Flag.UNCALIBRATED` and widens an interval reaching there to the end of the
+  range, as a margin, not a guarantee (``UncertaintyModel.calibrated_range``).
 
 The certified mode's voltage map places the cathode by the anode's *surface* for a
 cell with one normalised diffusion time (``tie_diffusion``, the default fit):
