@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
+import json
 
 import numpy as np
 import pandas as pd
@@ -109,15 +109,9 @@ def test_fleet_argument_errors(cell, fleet):
 
 
 def _state_bytes(observer: sb.IntervalObserver) -> int:
-    """Bytes of the arrays an observer carries from one sample to the next."""
-    total = observer.state.nbytes if observer.state is not None else 0
-    certified = getattr(observer, "_certified", None)
-    if certified is not None:
-        for f in dataclasses.fields(certified):
-            value = getattr(certified, f.name)
-            for item in value if isinstance(value, tuple) else (value,):
-                total += item.nbytes if isinstance(item, np.ndarray) else 8
-    return total
+    """Bytes of what an observer carries from one sample to the next: the ``state`` part
+    of its checkpoint (no settings, no caches), as JSON."""
+    return len(json.dumps(observer.state_dict()["state"]))
 
 
 @pytest.mark.parametrize("mode", ["paper", "hull"])
@@ -133,7 +127,7 @@ def test_streaming_state_per_cell_at_most_8_kib(cell, measurement, mode):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="the certified engine's state holds a covariance "
-                   "(2, levels, N, N): ~80 KB per cell (issue 12, must 3, not met)")
+                   "(2, levels, N, N): ~60 KB per cell (issue 12, must 3, not met)")
 def test_certified_streaming_state_at_most_8_kib(cell, measurement):
     observer = sb.IntervalObserver(cell, mode="certified")
     for k in range(4):
