@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -166,10 +165,17 @@ def test_cli_killed_and_resumed_loses_and_repeats_no_sample(tmp_path: Path) -> N
 
 def _peak_rss_of(args: list[str]) -> tuple[int, float]:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    # the peak RSS of the child's own memory: VmHWM of its address space (ru_maxrss would
+    # carry over the parent's peak across fork and exec: pytest's, late in a full run)
     script = ("import resource, runpy, sys; sys.argv = ['socbounds'] + sys.argv[1:];\n"
               "from socbounds.cli import main\n"
               "try:\n    main()\nexcept SystemExit as e:\n    code = e.code\nelse:\n    code = 0\n"
-              "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+              "try:\n"
+              "    status = open('/proc/self/status').read().split('VmHWM:')[1]\n"
+              "    peak = int(status.split()[0])\n"
+              "except (OSError, IndexError):\n"
+              "    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+              "print(peak, file=sys.stderr)\n"
               "sys.exit(code)")
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", script, *args], env=env, capture_output=True,
@@ -188,5 +194,3 @@ def test_chunked_week_at_1hz_stays_under_500_mb(tmp_path: Path, mode: str, days:
                            "--mode", mode, "--checkpoint", str(tmp_path / "ck.json")])
     assert kib * 1024 < 500e6
     assert len(pd.read_csv(tmp_path / "o.csv", usecols=["Time [s]"])) == samples
-    # the child's peak, seen from here too
-    assert resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024 < 500e6

@@ -205,14 +205,22 @@ def test_week_page_in_the_browser(browser, tmp_path: Path) -> None:
     bare = rp.Report("bare")
     bare.panels("one line", [0.0, 1.0, 2.0], buckets=None).panel("y", "y").line(
         "y", [0.0, 1.0, 0.5], name="estimate")
-    floor = Opened(browser, bare.write(tmp_path / "bare.html"))
-    floor.close()
+    bare_path = bare.write(tmp_path / "bare.html")
+    # the best of two opens of each: a loaded machine (CI) adds noise to both
+    floors = [Opened(browser, bare_path) for _ in range(2)]
+    for f in floors:
+        f.close()
+    floor = min(floors, key=lambda f: f.cpu_s)
+    again = Opened(browser, path)
+    again.close()
     opened = Opened(browser, path)
     try:
         _check_drawn(opened)
         _check_zoom_and_hover(opened, "BOUNDS_CLIPPED")
     finally:
         opened.close()
+    if again.cpu_s < opened.cpu_s:
+        opened.cpu_s, opened.open_s = again.cpu_s, again.open_s
     numbers = (f"7-day page: {size / 1e6:.2f} MB, open {opened.open_s:.2f} s wall, "
                f"{opened.cpu_s:.2f} s main-thread CPU; a bare plotly page here: "
                f"{floor.open_s:.2f} s wall, {floor.cpu_s:.2f} s CPU")
