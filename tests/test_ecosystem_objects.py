@@ -137,6 +137,11 @@ def test_experiment_and_solution_round_trip(pybamm) -> None:
     assert np.max(np.abs(ours.voltage - meas.voltage)) < 0.02
     est = sb.estimate(CELL, meas, soc0=0.5)
     assert np.isfinite(est.soc).all()
+    # the solution itself is a measurement: the same estimate, number for number
+    direct = sb.estimate(CELL, solution, soc0=0.5)
+    np.testing.assert_array_equal(direct.soc, est.soc)
+    np.testing.assert_array_equal(direct.flags, est.flags)
+    assert direct.name == est.name == "pybamm"
 
 
 @pytest.mark.parametrize(("step", "fragment"), [
@@ -171,3 +176,5 @@ def test_not_pybamm_objects() -> None:
         sb.Profile.from_experiment(["Rest for 1 minute"])
     with pytest.raises(sb.InputError, match=r"pybamm\.Solution"):
         sb.Measurement.from_pybamm({"Time [s]": 1})
+    with pytest.raises(sb.InputError, match=r"Measurement or a pybamm\.Solution, got dict"):
+        sb.estimate(CELL, {"Time [s]": [0, 1]})

@@ -419,17 +419,17 @@ def _study_cases():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("index", range(9))
-def test_each_fault_is_flagged_held_and_recovers(index: int) -> None:
-    from socbounds.studies.faults import RECOVERY, SLOWER, measure
+@pytest.mark.parametrize(("index", "mode"), [(i, "paper") for i in range(9)]
+                         + [(i, "certified") for i in (5, 6)])
+def test_each_fault_is_flagged_held_and_recovers(index: int, mode: str) -> None:
+    from socbounds.studies.faults import RECOVERY, measure
 
     case = _study_cases()[index]
-    result = measure(case, "paper")
+    result = measure(case, mode)
     assert result["finite"]
     # the corrupted samples are flagged, except a stuck voltage's first repeats before
     # the current moves (indistinguishable from a steady reading)
     assert result["flagged"] >= (0.99 if case.rule == "voltage stuck" else 1.0)
-    if case.rule not in ("coarse sampling", "gap in time"):
+    if case.rule != "gap in time":  # a gap has no samples to deviate at
         assert result["max deviation during"] < 0.03  # held, not driven by the fault
-    bound = SLOWER.get(case.rule, SLOWER.get(case.name, RECOVERY))
-    assert 0 <= result["recovery [samples]"] <= bound, case.name
+    assert 0 <= result["recovery [samples]"] <= RECOVERY, case.name

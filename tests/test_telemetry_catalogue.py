@@ -605,3 +605,70 @@ def test_generated_defective_files_are_refused_naming_the_fix(variant: dict, def
         sb.Measurement.from_file(path, cell=CELL)
     _one_line(str(info.value))
     assert _DEFECTS[defect] in str(info.value), str(info.value)
+
+
+# -- the same rules in chunks (socbounds estimate FILE --checkpoint) --------------------------
+
+
+def _chunked(path: Path, case: Case, chunk: int, skip: int = 0) -> tuple[np.ndarray, ...]:
+    from socbounds.signals.chunks import read_chunks
+
+    options = _reader_options(case)
+    columns = {s: options.get(f"{s}_column") for s in ("time", "current", "voltage")}
+    parts = list(read_chunks(path, chunk=chunk, sign=options.get("sign"),  # type: ignore[arg-type]
+                             columns=columns, units=options.get("units"),  # type: ignore[arg-type]
+                             skip=skip))
+    out = tuple(np.concatenate([getattr(p, k) for p in parts])
+                for k in ("time", "current", "voltage"))
+    # rows consumed: the data rows, and any empty ones among them
+    assert out[0].size == N - skip <= sum(p.rows for p in parts)
+    return out
+
+
+_CHUNKED = [c for c in CASES if c.rule != "error" and c.suffix in (".csv", ".parquet", ".mpt",
+                                                                     ".txt", ".tsv")]
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=() if c.name in FAST else pytest.mark.slow) for c in _CHUNKED
+], ids=lambda c: c.name)
+def test_chunked_reading_equals_the_whole_file(case: Case, tmp_path: Path) -> None:
+    path = case.write(tmp_path / f"{case.name}{case.suffix}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TelemetryWarning)
+        whole = sb.Measurement.from_file(path, **_reader_options(case))  # type: ignore[arg-type]
+        time, current, voltage = _chunked(path, case, chunk=37)
+        # resumed part way (a kill after three chunks): the same samples, same times
+        later = _chunked(path, case, chunk=37, skip=111)
+    np.testing.assert_array_equal(time, whole.time)
+    np.testing.assert_array_equal(current, whole.current)
+    np.testing.assert_array_equal(voltage, whole.voltage)
+    for got, full in zip(later, (time, current, voltage), strict=True):
+        np.testing.assert_array_equal(got, full[111:])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", [c for c in CASES if c.suffix in (".csv", ".parquet", ".mpt",
+                                                                 ".txt", ".tsv")],
+                         ids=lambda c: c.name)
+def test_cli_in_chunks_follows_the_rule(case: Case, tmp_path: Path,
+                                        clean_estimate: pd.DataFrame) -> None:
+    path = case.write(tmp_path / f"{case.name}{case.suffix}")
+    args = [*_cli_args(case), "--checkpoint", str(tmp_path / "ck.json"), "--chunk", "50"]
+    result, frame = _cli(path, tmp_path / "out.csv", args)
+    output = getattr(result, "output", "")
+    if case.rule == "error":
+        exc = getattr(result, "exception", None)
+        assert isinstance(exc, sb.SocboundsError), (exc, output)
+        _one_line(str(exc))
+        assert pd.Series([str(exc)]).str.contains(case.match).all(), str(exc)
+        return
+    assert getattr(result, "exit_code", 1) == 0, (getattr(result, "exception", None), output)
+    assert frame is not None
+    soc = frame["Paper SOC"].to_numpy()
+    assert np.isfinite(soc).all()
+    if case.rule == "warned":
+        assert "note:" in output and case.match in output, output
+        return
+    np.testing.assert_allclose(soc, clean_estimate["Paper SOC"].to_numpy(), rtol=0, atol=1e-9)
+    assert ("note:" in output) == (case.rule == "note"), output

@@ -301,10 +301,8 @@ def estimate(
         if chunk < 2:
             raise SocboundsError(f"--chunk must be a whole number >= 2, got {chunk}")
         if telemetry.suffix.lower() == ".mat":
-            raise SocboundsError("--checkpoint reads CSV or Parquet files in chunks, not .mat")
-        if any(u is not None for u in (time_unit, current_unit, voltage_unit)):
-            raise SocboundsError("--checkpoint takes the units from the column names "
-                                 "('Time [s]', 'Current [mA]', ...), not from unit options")
+            raise SocboundsError("--checkpoint reads text tables and Parquet in chunks, not "
+                                 ".mat: run without --checkpoint (a .mat file is read whole)")
     params = _cell(cell)
     units = {"time": time_unit, "current": current_unit, "voltage": voltage_unit}
     meas = None
@@ -340,11 +338,11 @@ def estimate(
 
         options["mode"] = mode.value
         columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
-        with console.status("estimating in chunks ..."):
+        with console.status("estimating in chunks ..."), _notes():
             done = run_chunked(params, telemetry, out, checkpoint,  # type: ignore[arg-type]
                                chunk=chunk, options=options,
-                               sign="discharge" if sign is None else sign.value,
-                               columns=columns)
+                               sign=None if sign is None else sign.value, columns=columns,
+                               units={k: v for k, v in units.items() if v is not None})
         resumed = f", resumed at row {done.resumed_at}" if done.resumed_at else ""
         console.print(escape(f"wrote {out} ({done.rows} samples, {done.warned} with a "
                              f"warning flag{resumed})"), highlight=False)

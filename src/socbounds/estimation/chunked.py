@@ -27,8 +27,9 @@ from socbounds.errors import InputError, ParameterError
 from socbounds.estimation.checkpoint import read_json, write_json
 from socbounds.estimation.flags import WARNINGS
 from socbounds.estimation.streaming import IntervalObserver
-from socbounds.signals.chunks import read_chunks
+from socbounds.signals.chunks import CHECK_ROWS, read_chunks
 from socbounds.signals.measurement import Measurement
+from socbounds.signals.plausibility import check_against_cell
 from socbounds.signals.sign import check_current_sign
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
@@ -53,11 +54,16 @@ def run_chunked(
     *,
     chunk: int,
     options: Mapping[str, Any],
-    sign: str = "discharge",
+    sign: str | None = None,
     columns: dict[str, str | None] | None = None,
+    units: dict[str, str | None] | None = None,
     after_chunk: Callable[[int], None] | None = None,
 ) -> ChunkedResult:
-    """Estimate ``telemetry`` chunk by chunk into ``out`` (CSV), resuming from ``checkpoint``."""
+    """Estimate ``telemetry`` chunk by chunk into ``out`` (CSV), resuming from ``checkpoint``.
+
+    ``sign``, ``columns`` and ``units`` as for a whole file
+    (:func:`socbounds.signals.reader.read_record`; ``sign`` None: the format's convention).
+    """
     telemetry, out, checkpoint = Path(telemetry), Path(out), Path(checkpoint)
     if out.suffix.lower() != ".csv":
         raise ParameterError(f"--checkpoint writes the output incrementally as CSV, not {out}")
@@ -89,17 +95,24 @@ def run_chunked(
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_bytes(b"")
     resumed_at = rows_in
+    if rows_in == 0:  # the record against the cell and the current's sign, on its first rows
+        head = next(read_chunks(telemetry, chunk=CHECK_ROWS, sign=sign, columns=columns,
+                                units=units))
+        check_against_cell(head.time, head.current, head.voltage, cell, str(telemetry))
+        check_current_sign(head.current, head.voltage,
+                           head.sign if head.sign in ("discharge", "charge") else "discharge",
+                           str(telemetry))
+        del head
     final: dict[str, float] = {}
-    for time, current, voltage in read_chunks(telemetry, chunk=chunk, sign=sign,
-                                              columns=columns, skip=rows_in):
-        meas = Measurement(time, current, voltage, name=telemetry.stem)
+    for part in read_chunks(telemetry, chunk=chunk, sign=sign, columns=columns, units=units,
+                            skip=rows_in):
+        time = part.time
+        meas = Measurement(time, part.current, part.voltage, name=telemetry.stem)
         if last_time is not None and not time[0] > last_time:
             raise InputError(
                 f"{telemetry}: time is not strictly increasing at row {rows_in} "
                 f"({time[0]:g} s after {last_time:g} s)"
             )
-        if rows_in == 0:
-            check_current_sign(meas.current, meas.voltage, sign, str(telemetry))
         est = observer.run(meas, None if last_time is None else float(time[0] - last_time))
         frame = est.to_frame()
         with open(out, "a", newline="") as fh:
@@ -107,7 +120,7 @@ def run_chunked(
             fh.flush()
             os.fsync(fh.fileno())
             out_bytes = fh.tell()
-        rows_in += len(meas)
+        rows_in += part.rows
         rows_out += len(frame)
         last_time = float(time[-1])
         warned += int(((est.flags & int(WARNINGS)) != 0).sum())

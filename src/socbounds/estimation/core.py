@@ -123,6 +123,7 @@ class ObserverCore:
         T = current.size
         scr = self._screen(current[:, None], voltage[:, None], dts, state)
         i_used, use_v, dt_used = scr.current[:, 0], scr.use_voltage[:, 0], scr.dt
+        short = use_v & (scr.hold < dt_used)  # corrected over the interval's end only
         i_now = self._instantaneous(current, scr.current, scr.flags)[:, 0]
         y, flags = self.evaluator.invert(voltage, i_now)
         flags = np.where(use_v, flags, 0)
@@ -136,8 +137,8 @@ class ObserverCore:
         else:
             x = state.x[:, 0]
         while k < T:
-            if use_v[k]:
-                bad = np.flatnonzero(~use_v[k:])
+            if use_v[k] and not short[k]:
+                bad = np.flatnonzero(~use_v[k:] | short[k:])
                 j = T if bad.size == 0 else k + int(bad[0])
                 inputs = held_inputs(np.r_[0.0, i_used[k:j]], np.r_[0.0, y[k:j]])
                 block = self.system.propagate(x, inputs, dt_used[k:j])
@@ -146,8 +147,8 @@ class ObserverCore:
                 k = j
             else:
                 before[k] = x
-                ad, bd = self.open_loop(float(dt_used[k]))
-                x = ad @ x + bd[:, 0] * i_used[k]
+                x = self._advance(x[:, None], i_used[k:k + 1], y[k:k + 1], float(dt_used[k]),
+                                  float(scr.hold[k]), use_v[k:k + 1])[:, 0]
                 states[k] = x
                 k += 1
         check = use_v.copy()
@@ -171,6 +172,25 @@ class ObserverCore:
         state.samples += T
         return out
 
+    def _advance(self, x, current, y, dt, hold, use_v):
+        """States of many cells (columns) one interval on, sample by sample.
+
+        Open loop where the voltage is not used; where it is, open loop up to ``hold``
+        before the sample and corrected by its voltage over that last ``hold``.
+        """
+        ad, bd = self.open_loop(dt)
+        open_loop = ad @ x + bd[:, :1] * current[None, :]
+        if not use_v.any():
+            return open_loop
+        if hold >= dt:
+            ad, bd = self.system(dt)
+            closed = ad @ x + bd @ np.stack([current, y])
+        else:
+            ad, bd = self.open_loop(dt - hold)
+            ac, bc = self.system(hold)
+            closed = ac @ (ad @ x + bd[:, :1] * current[None, :]) + bc @ np.stack([current, y])
+        return np.where(use_v[None, :], closed, open_loop)
+
     @staticmethod
     def _instantaneous(current, used, flags):
         """The sample's own current (what its voltage answers), unless it is rejected."""
@@ -179,7 +199,8 @@ class ObserverCore:
 
     def _certify(self, states, i_used, voltage, dts, scr, col, flags, out, cstate, keep):
         unc = self.engine.unc  # type: ignore[union-attr]
-        reject = ~scr.use_voltage[:, col]
+        # the certified set takes no voltage across a gap (the current over it is unknown)
+        reject = ~scr.use_voltage[:, col] | ((scr.flags[:, col] & int(Flag.TIME_GAP)) != 0)
         phi_bias = (inversion_noise(self.evaluator.reduced, out["voltage"], i_used,
                                     unc.noise_std)[0]
                     if unc.noise_std > 0 else np.zeros(i_used.size))
@@ -208,12 +229,7 @@ class ObserverCore:
             start = self.model.initial_sensitivities(self.soc0)
             x = np.repeat(start[:, None], current.size, axis=1)
         else:
-            dt_used = float(scr.dt[0])
-            ad, bd = self.system(dt_used)
-            x = ad @ before + bd @ np.stack([i_used, y])
-            if not use_v.all():
-                ad, bd = self.open_loop(dt_used)
-                x = np.where(use_v[None, :], x, ad @ before + bd[:, :1] * i_used[None, :])
+            x = self._advance(before, i_used, y, float(scr.dt[0]), float(scr.hold[0]), use_v)
             state.time += float(dt)  # type: ignore[arg-type]
         state.samples += 1
         if before is not None and self.engine is None:

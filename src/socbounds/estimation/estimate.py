@@ -23,7 +23,6 @@ import pandas as pd
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds, sensitivity_ranking
 from socbounds.estimation.certified import CertifiedTerms
 from socbounds.estimation.core import ObserverCore, RunState
@@ -31,7 +30,7 @@ from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import THETA_NAMES
 from socbounds.estimation.screening import Screening
 from socbounds.estimation.uncertainty import UncertaintyModel
-from socbounds.signals.measurement import Measurement
+from socbounds.signals.measurement import Measurement, as_measurement
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -208,8 +207,9 @@ def estimate(
     ----------
     cell : CellParameters
         The observer's (nominal) cell model.
-    measurement : Measurement
-        Sampled current [A] (positive on discharge) and voltage [V].
+    measurement : Measurement or pybamm.Solution
+        Sampled current [A] (positive on discharge) and voltage [V]; a PyBaMM solution
+        is read with :meth:`Measurement.from_pybamm`.
     soc0 : float
         The observer's initial paper SOC (uniform particle); ``delta`` scales it.
     bounds : Bounds, optional
@@ -253,8 +253,7 @@ def estimate(
         the cell's range, ``theta`` outside ``bounds``), or a certified-only setting in
         another mode.
     """
-    if not isinstance(measurement, Measurement):
-        raise ParameterError(f"measurement must be a Measurement, got {type(measurement).__name__}")
+    measurement = as_measurement(measurement)
     core = ObserverCore(
         cell, soc0=soc0, bounds=bounds, lam=lam, mode=mode, theta=theta, n_radial=n_radial,
         uncertainty=uncertainty, screening=screening, certified={

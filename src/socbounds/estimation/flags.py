@@ -66,18 +66,20 @@ class Flag(enum.IntFlag):
     #: warning (screening). A gap in time: the interval is longer than the observer's
     #: memory (its slowest error mode decays by ``e`` over it). What the current did in
     #: the gap is unknown: the observer takes it as rest (no current is held across the
-    #: gap) and runs open loop over it (one noisy voltage held over a long gap would
-    #: pull it onto that sample's inversion); the samples after the gap correct it.
-    #: Certified mode: the current over
-    #: the gap is unknown within what can move the whole SOC window, so the interval
-    #: widens.
+    #: gap), runs open loop over it and is corrected by the voltage after it as by one
+    #: fine sample (one noisy voltage held over a long gap would pull it onto that
+    #: sample's inversion); the samples after the gap correct it. Certified mode: the
+    #: current over the gap is unknown within what can move the whole SOC window, so the
+    #: interval widens.
     TIME_GAP = 256
     #: warning (screening). The sample interval is too long for the observer's held-input
     #: assumption (its slowest error mode decays by more than ``Screening.coarse_limit``
     #: per sample): what the current did inside the interval is not in the record, and a
-    #: current held over it may misplace charge. Estimated as usual and flagged; log
-    #: faster (1 Hz), or in certified mode state ``current_averaged=True`` if each current
-    #: sample is its interval's average (that model covers the interval).
+    #: current held over it may misplace charge. The sample's voltage, a reading at one
+    #: instant, corrects the observer as one fine sample would (over the interval's last
+    #: ``coarse_limit / rate`` seconds; open loop before). Log faster (1 Hz), or in
+    #: certified mode state ``current_averaged=True`` if each current sample is its
+    #: interval's average (that model covers the interval).
     COARSE_SAMPLING = 512
     #: warning (screening). An absurd interval (longer than ``Screening.max_interval``,
     #: e.g. a corrupted timestamp): the sample is rejected whole: the estimate is held (the

@@ -18,9 +18,12 @@ voltage stuck          the same value ``stuck_samples`` times in a row      volt
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
-gap in time            ``dt`` longer than the observer's memory             rest, open loop
-                       (``rate * dt > gap_limit``)
-coarse sampling        ``rate * dt > coarse_limit``                         flagged only
+gap in time            ``dt`` longer than the observer's memory             rest, open loop;
+                       (``rate * dt > gap_limit``)                          the voltage after
+                                                                            it weighs as one
+                                                                            fine sample
+coarse sampling        ``rate * dt > coarse_limit``                         the voltage weighs
+                                                                            as one fine sample
 absurd interval        ``dt > max_interval``                                sample rejected
 =====================  ==================================================  ==================
 
@@ -31,6 +34,16 @@ injection, driven by the current alone: no voltage correction); in certified mod
 voltage side then admits every surface concentration reachable from the previous
 sample's set (it only grows). The certified mode's current band widens where the
 current is not known (:attr:`Screened.current_band`).
+
+*Weighs as one fine sample*: the observer's discrete update holds the sample's voltage
+(its inversion) over the interval before it. A voltage is a reading at one instant; held
+over a long interval it would count as that much evidence (a 60 s interval: half the
+observer's error corrected by one reading, taken in the middle of a pulse, say). Over an
+interval longer than the finest coarse one, ``h = coarse_limit / rate`` (1.8 s at
+``lambda = -5``), the observer runs open loop, driven by the current alone, up to ``h``
+before the sample and is corrected by its voltage over that last ``h`` only
+(:attr:`Screened.hold`). A log sampled coarsely throughout is still corrected, by
+``coarse_limit`` of the error per sample.
 """
 
 from __future__ import annotations
@@ -142,6 +155,9 @@ class Screened:
     current_low, current_high : ndarray
         Certified mode: bounds on the true current where it is not known from the sample
         [A] (``nan`` elsewhere).
+    hold : ndarray, shape (samples,)
+        How long before the sample its voltage corrects the observer [s]: ``dt``, or the
+        finest coarse interval after a gap or over coarse sampling (open loop before).
     """
 
     flags: np.ndarray
@@ -150,6 +166,7 @@ class Screened:
     dt: np.ndarray
     current_low: np.ndarray
     current_high: np.ndarray
+    hold: np.ndarray
 
 
 class Screener:
@@ -166,6 +183,8 @@ class Screener:
         self.v_low = float(volts.min()) - settings.voltage_margin
         self.v_high = float(volts.max()) + settings.voltage_margin
         self.rate = observer_rate(model, eps)
+        #: the longest interval over which a voltage corrects the observer [s]
+        self.hold = settings.coarse_limit / self.rate
         #: charge [C] that moves the cell across its whole SOC window
         self.window_charge = reduced.capacity_window() * 3600.0
         self.stuck_current = settings.stuck_c_rate * cell.Q_nom
@@ -197,8 +216,9 @@ class Screener:
                         state.last_good_current[None, :])
         used = np.where(current_bad, held, current)
         used = np.where((gap | invalid)[:, None], 0.0, used)
-        use_voltage = ~(voltage_bad | stuck | current_bad | (gap | invalid)[:, None])
+        use_voltage = ~(voltage_bad | stuck | current_bad | invalid[:, None])
         dt_used = np.where(invalid, 0.0, dts)
+        hold = np.where(gap | coarse, self.hold, dt_used)
         # certified mode: bounds on the current where the sample does not give it
         lo = np.full(current.shape, np.nan)
         hi = np.full(current.shape, np.nan)
@@ -222,7 +242,7 @@ class Screener:
                                                    np.arange(current.shape[1])],
                                            state.last_good_current)
         state.started = True
-        return Screened(flags, used, use_voltage, dt_used, lo, hi)
+        return Screened(flags, used, use_voltage, dt_used, lo, hi, hold)
 
     def _stuck(self, current: np.ndarray, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
         """Where the voltage has repeated while the current moved; ``state`` advances."""

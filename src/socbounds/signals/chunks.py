@@ -1,84 +1,183 @@
 """Reading a long telemetry table in chunks (constant memory), optionally from a row on.
 
-The command line's chunked mode (``socbounds estimate FILE --checkpoint CKPT``) reads
-CSV (pandas' chunked reader) or Parquet (pyarrow's record batches) a chunk at a time;
-columns are chosen (:func:`socbounds.signals.columns.choose_column`) and units converted
-(:func:`socbounds.signals.units.unit_scale`) as for a whole file, once, on the first
-chunk. Plain tables only: numeric elapsed time, no cycler formats or timestamps (read
-those whole, or convert them first).
+The command line's chunked mode (``socbounds estimate FILE --checkpoint CKPT``) reads a
+text table (pandas' chunked reader) or Parquet (pyarrow's record batches) a chunk at a
+time, under the same import rules as a whole file (:mod:`socbounds.signals.reader`):
+the text layout (preamble, separator, decimal comma, units row, header-less file) is
+found from the file's first lines, the format, columns and units from the first chunk,
+and every chunk is converted alike: absolute timestamps (Unix, ISO) are counted from the
+file's first sample, Maccor's state column signs each chunk, the format's sign
+convention holds unless ``sign`` is given. The checks of a whole file run on the first
+chunk. Binary cycler files (``.mpr``, ``.xlsx``) are read whole (or converted first).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import warnings
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from itertools import islice
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError
-from socbounds.signals.columns import choose_column
-from socbounds.signals.io import numeric_column, sign_factor
-from socbounds.signals.units import unit_scale
+from socbounds.signals.io import TextLayout, decode, text_layout
+from socbounds.signals.notices import TelemetryWarning
+from socbounds.signals.reader import (
+    ReadPlan,
+    absolute_notice,
+    check_increasing,
+    check_planned,
+    plan_record,
+    read_planned,
+)
+from socbounds.signals.timestamps import TimeAxis
 
 #: suffixes read in chunks
-CHUNKED_SUFFIXES = (".csv", ".txt", ".parquet", ".pq")
+CHUNKED_SUFFIXES = (".csv", ".txt", ".tsv", ".dat", ".mpt", ".parquet", ".pq")
+#: lines read to find a text table's layout (its header may follow a long preamble)
+_HEAD_LINES = 2000
+#: the whole-file checks (units, time span against the charge moved, current sign) look
+#: at this many first rows, whatever the chunk size
+CHECK_ROWS = 100_000
 
 
-def _frames(path: Path, chunk: int, skip: int) -> Iterator[pd.DataFrame]:
-    if path.suffix.lower() in (".parquet", ".pq"):
-        import pyarrow.parquet as pq  # type: ignore[import-untyped]
+@dataclass(frozen=True)
+class Chunk:
+    """Signals of consecutive rows: SI, current positive on discharge.
 
-        try:
-            reader = pq.ParquetFile(path)
-        except (OSError, ValueError) as exc:
-            raise InputError(f"cannot read {path} as Parquet: {exc}") from None
-        seen = 0
-        for batch in reader.iter_batches(batch_size=chunk):
-            frame = batch.to_pandas()
-            if seen + len(frame) <= skip:
-                seen += len(frame)
-                continue
-            frame = frame.iloc[max(skip - seen, 0):]
-            seen += len(frame) + max(skip - seen, 0)
-            yield frame.reset_index(drop=True)
-        return
+    ``rows`` counts the table rows the chunk consumed (what a resume skips); ``sign``
+    is what a positive current in the file was taken to mean (``"state column"``: Maccor's
+    state column gave each sample's direction).
+    """
+
+    time: np.ndarray
+    current: np.ndarray
+    voltage: np.ndarray
+    rows: int
+    sign: str
+
+
+def _parquet_frames(path: Path, chunk: int, skip: int) -> Iterator[pd.DataFrame]:
+    import pyarrow.parquet as pq  # type: ignore[import-untyped]
+
     try:
-        reader = pd.read_csv(path, chunksize=chunk,
-                             skiprows=(lambda i: 0 < i <= skip) if skip else None)
-        yield from reader
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        reader = pq.ParquetFile(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot read {path} as Parquet: {exc}") from None
+    seen = 0
+    for batch in reader.iter_batches(batch_size=chunk):
+        frame = batch.to_pandas()
+        if seen + len(frame) <= skip:
+            seen += len(frame)
+            continue
+        start = max(skip - seen, 0)
+        seen += len(frame)
+        yield frame.iloc[start:].reset_index(drop=True)
+
+
+def _layout(path: Path) -> TextLayout:
+    try:
+        with open(path, "rb") as fh:
+            head = b"".join(islice(fh, _HEAD_LINES))
+    except OSError as exc:
         raise InputError(f"cannot read {path} as CSV: {exc}") from None
+    text, encoding = decode(head, path)
+    return text_layout(text.splitlines(), path, encoding)
+
+
+def _text_frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFrame, TextLayout]]:
+    layout = _layout(path)
+    # row 0 of what pandas reads is the header (no header: the first data row)
+    first_data = 0 if layout.names is not None else 1 + (layout.units is not None)
+    skipped: Callable[[int], bool] | None = (
+        (lambda i: first_data <= i < first_data + skip) if skip else None)
+    try:
+        with open(path, encoding=layout.encoding, newline="") as fh:
+            for _ in range(layout.header):
+                fh.readline()
+            for frame in layout.read(fh, chunksize=chunk, skiprows=skipped):
+                yield frame, layout
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
+            ValueError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"cannot read {path} as CSV: {reason}") from None
+
+
+def _frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFrame, int]]:
+    """Tidy frames and the table rows each consumed."""
+    if path.suffix.lower() in (".parquet", ".pq"):
+        for frame in _parquet_frames(path, chunk, skip):
+            frame.columns = [str(c).strip() for c in frame.columns]
+            yield frame, len(frame)
+        return
+    for frame, layout in _text_frames(path, chunk, skip):
+        rows = len(frame)
+        yield layout.tidy(frame), rows
 
 
 def read_chunks(
     path: str | Path,
     *,
     chunk: int,
-    sign: str = "discharge",
+    sign: str | None = None,
     columns: dict[str, str | None] | None = None,
+    units: dict[str, str | None] | None = None,
     skip: int = 0,
-) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``(time, current, voltage)`` chunks of at most ``chunk`` rows, from row ``skip`` on.
+) -> Iterator[Chunk]:
+    """Chunks of at most ``chunk`` rows of ``path``'s time, current and voltage, from row
+    ``skip`` on (the import rules of :func:`socbounds.signals.reader.read_record`).
 
-    The current is signed positive on discharge and every signal is in SI units.
+    ``sign`` and ``units`` as there; times are seconds since the file's first sample.
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
     if path.suffix.lower() not in CHUNKED_SUFFIXES:
         raise InputError(
-            f"{path}: chunked reading takes CSV or Parquet files, not {path.suffix or 'no suffix'}"
+            f"{path}: chunked reading takes text tables (CSV, TSV, .mpt) or Parquet, not "
+            f"{path.suffix or 'no suffix'}: read it whole (without --checkpoint) or convert it"
         )
-    factor = sign_factor(sign)
-    wanted = columns or {}
-    picked: dict[str, tuple[str, float]] | None = None
-    for frame in _frames(path, chunk, skip):
-        if picked is None:
-            picked = {}
-            for signal in ("time", "current", "voltage"):
-                column = wanted.get(signal) or choose_column(frame.columns, signal, path)
-                picked[signal] = (column, unit_scale(column, signal, path))
-        values = [scale * numeric_column(frame, column, path)
-                  for column, scale in picked.values()]
-        yield values[0], factor * values[1], values[2]
+    wanted = {signal: (columns or {}).get(signal) for signal in ("time", "current", "voltage")}
+    # the plan, the time origin and the whole-file checks come from the file's first rows
+    head = next(_frames(path, max(chunk, CHECK_ROWS), 0), None)
+    if head is None or head[0].empty:
+        raise InputError(f"{path} has no data rows")
+    names = [str(c) for c in head[0].columns]
+    plan = plan_record(names, wanted, units, sign, path)
+    with warnings.catch_warnings():
+        if skip:  # said when the run started
+            warnings.simplefilter("ignore", TelemetryWarning)
+        signals, first, _ = read_planned(plan, head[0], sign, path)
+        assert first is not None
+        absolute_notice(first, plan.columns["time"], path)
+    if not skip:
+        check_planned(plan, signals, names, path)
+    del head, signals
+    sample, last = skip, None
+    for frame, rows in _frames(path, chunk, skip):
+        if frame.empty:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
+            signals, axis, used = read_planned(plan, frame, sign, path)
+        assert axis is not None
+        time = signals["time"] + _offset(first, axis, plan, path)
+        check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
+                         names, path, sample - (last is not None))
+        sample, last = sample + rows, float(time[-1])
+        yield Chunk(time, signals["current"], signals["voltage"], rows, used)
+
+
+def _offset(first: TimeAxis, axis: TimeAxis, plan: ReadPlan, path: Path) -> float:
+    """Seconds to add to a chunk's times to count them from the file's first sample."""
+    if axis.kind != first.kind:
+        raise InputError(
+            f"{path}: the time column {plan.columns['time']!r} changes form further down "
+            f"({first.kind} at the start, {axis.kind} later)"
+        )
+    if first.start_time is None or axis.start_time is None:
+        return 0.0
+    return float(axis.start_time - first.start_time)

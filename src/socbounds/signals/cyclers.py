@@ -119,18 +119,19 @@ def state_direction(states: pd.Series, current: np.ndarray, path: str | Path) ->
     return np.where(direction == 0.0, 1.0, direction)
 
 
-def name_headerless(frame: pd.DataFrame, lines: list[str], sep: str, decimal: str,
-                    path: str | Path) -> pd.DataFrame:
-    """A table whose "header" is numbers (PyBaMM's drive cycles): named columns.
+def headerless_names(first_line: str, sep: str, decimal: str,
+                     path: str | Path) -> list[str] | None:
+    """Names for a table whose "header" is numbers (PyBaMM's drive cycles), else None.
 
     Two columns are ``Time [s]``, ``Current [A]``; three add ``Voltage [V]``;
     other widths are an error asking for a header row.
     """
-    fields = [f.strip() for f in lines[0].split(sep)]
+    fields = [f.strip() for f in re.split(sep, first_line)] if sep == r"\s+" \
+        else [f.strip() for f in first_line.split(sep)]
     try:
         [float(f.replace(",", ".") if decimal == "," else f) for f in fields if f]
     except ValueError:
-        return frame
+        return None
     width = len([f for f in fields if f])
     names = ["Time [s]", "Current [A]", "Voltage [V]"]
     if width not in (2, 3):
@@ -138,14 +139,11 @@ def name_headerless(frame: pd.DataFrame, lines: list[str], sep: str, decimal: st
             f"{path} has no header row and {width} columns: a header-less table must be "
             "time and current (and voltage); add a header naming the columns"
         )
-    import io
-
     from socbounds.signals.notices import notice
 
     notice(f"{path}: the first row is numbers, not a header: read as "
            f"{', '.join(names[:width])} (PyBaMM's drive-cycle layout)")
-    return pd.read_csv(io.StringIO("\n".join(lines)), sep=sep, decimal=decimal, header=None,
-                       names=names[:width])
+    return names[:width]
 
 
 def read_mpr(path: Path) -> pd.DataFrame:

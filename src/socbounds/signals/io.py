@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import io
 import re
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ def read_csv(path: str | Path) -> pd.DataFrame:
     Maccor's ``Rec#``, is kept); the separator is sniffed from the header (tab,
     semicolon or comma) and a semicolon- or tab-separated file may use decimal
     commas; a BioLogic ``.mpt`` export's header block is skipped; a file whose first
-    row is numbers has no header (see :func:`socbounds.signals.cyclers.name_headerless`).
+    row is numbers has no header (see :func:`socbounds.signals.cyclers.headerless_names`).
     ``.mpr`` (BioLogic binary) needs the optional ``galvani`` package and ``.xlsx``
     (Arbin, Neware exports) the optional ``openpyxl`` (``pip install socbounds[cyclers]``).
     """
@@ -78,6 +79,94 @@ def read_csv(path: str | Path) -> pd.DataFrame:
 _SNIFF_LINES = 200
 
 
+@dataclass(frozen=True)
+class TextLayout:
+    """How a text table is laid out: found once from its first lines, used to read it all.
+
+    Attributes
+    ----------
+    encoding : str
+    header : int
+        Index of the header line (comment lines, a preamble or a BioLogic header block
+        come before it).
+    sep, decimal : str
+        Field separator (a regular expression for whitespace-aligned tables) and decimal mark.
+    units : dict or None
+        Column -> unit when the row under the header holds the units (read into the
+        names, ``"Time [s]"``).
+    names : list of str or None
+        A header-less table (its first row is numbers): the names given to its columns.
+    """
+
+    encoding: str
+    header: int
+    sep: str
+    decimal: str
+    units: dict[str, str] | None
+    names: list[str] | None
+
+    def read(self, source: Any, **options: Any) -> Any:
+        """``pandas.read_csv`` of the table from its header line on (``source`` there)."""
+        import pandas as pd
+
+        if self.names is not None:
+            options.update(header=None, names=self.names)
+        elif self.units is not None:
+            skip = options.pop("skiprows", None)
+            options["skiprows"] = (lambda i: i == 1 or (skip is not None and skip(i))) \
+                if callable(skip) else [1]
+        return pd.read_csv(source, sep=self.sep, decimal=self.decimal,
+                           skipinitialspace=self.sep != WHITESPACE, **options)
+
+    def tidy(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """Names stripped (units read into them); empty columns and rows dropped."""
+        frame = _tidy(frame)
+        if self.units is not None:
+            frame = frame.rename(columns={c: f"{c} [{u}]" for c, u in self.units.items()})
+        return frame
+
+
+def decode(raw: bytes, path: Path) -> tuple[str, str]:
+    """``(text, encoding)`` of a text file's bytes (UTF-8, with or without BOM, else Latin-1)."""
+    try:
+        return raw.decode("utf-8-sig"), "utf-8-sig"
+    except UnicodeDecodeError:
+        if b"\x00" in raw[:4096]:
+            raise InputError(f"cannot read {path} as CSV: it is a binary file") from None
+        return raw.decode("latin-1"), "latin-1"
+
+
+def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
+    """The layout of a text table from its first lines (all of them, or enough: a few hundred
+    past the header); states what it found in a notice (units row, header-less file)."""
+    import pandas as pd
+
+    skip = _header_line(lines, path)
+    if skip >= len(lines) or not lines[skip].strip():
+        raise InputError(f"cannot read {path} as CSV: no header row")
+    body = lines[skip + 1: skip + _SNIFF_LINES]
+    sep = _consistent_separator(body)[0] if len(body) >= 2 else _separator(lines[skip])
+    decimal = "," if sep != "," and any(re.search(r"\d,\d", line) for line in body) else "."
+    head_text = "\n".join(lines[skip: skip + _SNIFF_LINES])
+    try:
+        head = pd.read_csv(io.StringIO(head_text), sep=sep, decimal=decimal,
+                           skipinitialspace=sep != WHITESPACE)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"cannot read {path} as CSV: {reason}") from None
+    units = _units_row(head)
+    from socbounds.signals.notices import notice
+
+    names = None
+    if units is not None:
+        notice(f"{path}: the row under the header holds units: read into the column names")
+    else:
+        from socbounds.signals.cyclers import headerless_names
+
+        names = headerless_names(lines[skip], sep, decimal, path)
+    return TextLayout(encoding, skip, sep, decimal, units, names)
+
+
 def _read_text(path: Path) -> pd.DataFrame:
     import pandas as pd
 
@@ -85,37 +174,15 @@ def _read_text(path: Path) -> pd.DataFrame:
         raw = path.read_bytes()
     except OSError as exc:
         raise InputError(f"cannot read {path} as CSV: {exc}") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        if b"\x00" in raw[:4096]:
-            raise InputError(f"cannot read {path} as CSV: it is a binary file") from None
-        text = raw.decode("latin-1")
+    text, encoding = decode(raw, path)
     lines = text.splitlines()
-    skip = _header_line(lines, path)
-    if skip >= len(lines) or not lines[skip].strip():
-        raise InputError(f"cannot read {path} as CSV: no header row")
-    body = lines[skip + 1: skip + _SNIFF_LINES]
-    sep = _consistent_separator(body)[0] if len(body) >= 2 else _separator(lines[skip])
-    decimal = "," if sep != "," and any(re.search(r"\d,\d", line) for line in body) else "."
-    from socbounds.signals.cyclers import name_headerless
-
+    layout = text_layout(lines, path, encoding)
     try:
-        frame = pd.read_csv(io.StringIO("\n".join(lines[skip:])), sep=sep, decimal=decimal,
-                            skipinitialspace=sep != WHITESPACE)
+        frame = layout.read(io.StringIO("\n".join(lines[layout.header:])))
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"cannot read {path} as CSV: {reason}") from None
-    units = _units_row(frame)
-    if units is not None:
-        from socbounds.signals.notices import notice
-
-        notice(f"{path}: the row under the header holds units: read into the column names")
-        frame = pd.read_csv(io.StringIO("\n".join(lines[skip:])), sep=sep, decimal=decimal,
-                            skipinitialspace=sep != WHITESPACE, skiprows=[1])
-        frame = _tidy(frame).rename(columns={c: f"{c} [{u}]" for c, u in units.items()})
-        return frame
-    return name_headerless(_tidy(frame), lines[skip:], sep, decimal, path)
+    return layout.tidy(frame)
 
 
 def _tidy(frame: pd.DataFrame) -> pd.DataFrame:

@@ -247,3 +247,21 @@ class Measurement:
         arrays = measurement_arrays(solution)
         return cls(arrays["time"], arrays["current"], arrays["voltage"], name or "pybamm",
                    temperature=arrays.get("temperature"))
+
+
+def as_measurement(data: Any, name: str = "measurement") -> Measurement:
+    """``data`` as a :class:`Measurement`: itself, or a ``pybamm.Solution`` converted.
+
+    Raises
+    ------
+    InputError
+        For anything else, naming what was given and what is accepted.
+    """
+    if isinstance(data, Measurement):
+        return data
+    if type(data).__module__.split(".")[0] == "pybamm" and hasattr(data, "t"):
+        return Measurement.from_pybamm(data)
+    raise InputError(f"{name} must be a Measurement or a pybamm.Solution, got "
+                     f"{type(data).__name__} (read a file with sb.read_measurement or "
+                     "sb.Measurement.from_csv)")
+

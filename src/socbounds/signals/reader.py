@@ -27,7 +27,7 @@ from socbounds.signals.columns import choose_column
 from socbounds.signals.cyclers import Format, detect_format, state_direction
 from socbounds.signals.io import numeric_column, read_csv, sign_factor
 from socbounds.signals.notices import notice
-from socbounds.signals.timestamps import time_axis
+from socbounds.signals.timestamps import TimeAxis, time_axis
 from socbounds.signals.units import CLOCK, stated_unit, unit_factor
 
 #: signals a reader may be asked for
@@ -72,6 +72,87 @@ def _unit(column: str, signal: str, given: str | None) -> str | None:
     return stated_unit(column, signal)[1]
 
 
+@dataclass(frozen=True)
+class ReadPlan:
+    """What to read from a table, decided once from its column names.
+
+    Attributes
+    ----------
+    format : Format
+        The recognised format.
+    columns : dict
+        Signal -> the column it is read from.
+    units : dict
+        Signal -> the unit stated (by an option or the column's name), or None.
+    """
+
+    format: Format
+    columns: dict[str, str]
+    units: dict[str, str | None]
+
+
+def plan_record(names: list[str], columns: dict[str, str | None],
+                units: dict[str, str | None] | None, sign: str | None,
+                path: str | Path) -> ReadPlan:
+    """The columns and units of the signals named in ``columns`` (steps 2-4 of the rules)."""
+    if sign is not None:
+        sign_factor(sign)
+    units = dict(units or {})
+    for key in units:
+        if key not in SIGNALS:
+            raise InputError(f"units: unknown signal {key!r} (one of {', '.join(SIGNALS)})")
+    fmt = detect_format(names, path)
+    chosen: dict[str, str] = {}
+    for signal, column in columns.items():
+        if column is not None and column not in names:
+            raise InputError(f"{path}: has no column {column!r} (columns: {names})")
+        chosen[signal] = column or choose_column(names, signal, path)
+    stated = {signal: _unit(column, signal, units.get(signal))
+              for signal, column in chosen.items()}
+    return ReadPlan(fmt, chosen, stated)
+
+
+def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
+                 path: str | Path) -> tuple[dict[str, np.ndarray], TimeAxis | None, str]:
+    """The planned signals of ``frame`` (a whole table or a chunk of one): SI, signed
+    positive on discharge; with the time axis read and what a positive current meant."""
+    signals: dict[str, np.ndarray] = {}
+    axis = None
+    for signal, column in plan.columns.items():
+        unit = plan.units[signal]
+        if signal == "time":
+            axis = time_axis(frame[column], column, unit, path)
+            signals["time"] = axis.seconds
+            continue
+        values = numeric_column(frame, column, path)
+        scale = 1.0 if unit is None else unit_factor(unit, signal, f"{path}: column {column!r}")
+        signals[signal] = scale * values
+    used = "discharge"
+    if "current" in signals:
+        used = _signed(signals, frame, plan.format, sign, path)
+    return signals, axis, used
+
+
+def check_planned(plan: ReadPlan, signals: dict[str, np.ndarray], names: list[str],
+                  path: str | Path) -> None:
+    """The checks of a record's first samples (or all): increasing time, plausible units."""
+    from socbounds.signals.plausibility import check_record
+
+    if "time" in signals:
+        check_increasing(signals["time"], plan.columns["time"], names, path)
+    check_record(signals.get("time", np.zeros(0)), signals.get("current", np.zeros(0)),
+                 signals.get("voltage"), plan.columns, plan.units, str(path))
+    if "time" in signals and plan.units.get("time") is None:
+        _check_sampling(signals["time"], plan.columns["time"], path)
+
+
+def absolute_notice(axis: TimeAxis, column: str, path: str | Path) -> None:
+    """Say that a time column of absolute times is read relative to the first sample."""
+    if axis.kind.startswith("unix") or axis.kind == "date-time":
+        notice(f"{path}: column {column!r} holds absolute times ({axis.kind}); "
+               "read as seconds since the first sample")
+
+
 def read_record(
     path: str | Path,
     columns: dict[str, str | None],
@@ -92,47 +173,18 @@ def read_record(
     units : dict, optional
         Signal -> unit (``"mA"``, ``"min"``...), overriding what the column name says.
     """
-    from socbounds.signals.plausibility import check_record
-
     if sign is not None:
         sign_factor(sign)
-    units = dict(units or {})
-    for key in units:
-        if key not in SIGNALS:
-            raise InputError(f"units: unknown signal {key!r} (one of {', '.join(SIGNALS)})")
     frame = read_csv(path)
     names = [str(c) for c in frame.columns]
-    fmt = detect_format(names, path)
-    chosen: dict[str, str] = {}
-    for signal, column in columns.items():
-        if column is not None and column not in names:
-            raise InputError(f"{path}: has no column {column!r} (columns: {names})")
-        chosen[signal] = column or choose_column(names, signal, path)
-    signals: dict[str, np.ndarray] = {}
-    stated: dict[str, str | None] = {}
+    plan = plan_record(names, columns, units, sign, path)
+    signals, axis, used = read_planned(plan, frame, sign, path)
     start = None
-    for signal, column in chosen.items():
-        unit = _unit(column, signal, units.get(signal))
-        stated[signal] = unit
-        if signal == "time":
-            axis = time_axis(frame[column], column, unit, path)
-            signals["time"], start = axis.seconds, axis.start_time
-            _check_increasing(axis.seconds, column, names, path)
-            if axis.kind.startswith("unix") or axis.kind == "date-time":
-                notice(f"{path}: column {column!r} holds absolute times ({axis.kind}); "
-                       "read as seconds since the first sample")
-            continue
-        values = numeric_column(frame, column, path)
-        scale = 1.0 if unit is None else unit_factor(unit, signal, f"{path}: column {column!r}")
-        signals[signal] = scale * values
-    used = "discharge"
-    if "current" in signals:
-        used = _signed(signals, frame, fmt, sign, path)
-    check_record(signals.get("time", np.zeros(0)), signals.get("current", np.zeros(0)),
-                 signals.get("voltage"), chosen, stated, str(path))
-    if "time" in signals and stated.get("time") is None:
-        _check_sampling(signals["time"], chosen["time"], path)
-    return Record(signals, chosen, start, fmt.name, used, frame)
+    if axis is not None:
+        start = axis.start_time
+        absolute_notice(axis, plan.columns["time"], path)
+    check_planned(plan, signals, names, path)
+    return Record(signals, plan.columns, start, plan.format.name, used, frame)
 
 
 #: a median sample interval below this [s] suggests hours or minutes read as seconds
@@ -151,16 +203,17 @@ def _check_sampling(seconds: np.ndarray, column: str, path: str | Path) -> None:
             )
 
 
-def _check_increasing(seconds: np.ndarray, column: str, names: list[str],
-                      path: str | Path) -> None:
-    """A time axis that is not increasing while another time column exists: name it."""
+def check_increasing(seconds: np.ndarray, column: str, names: list[str],
+                     path: str | Path, first: int = 0) -> None:
+    """A time axis that is not increasing while another time column exists: name it
+    (``first``: the sample number of ``seconds[0]``)."""
     from socbounds.signals.columns import base_name, is_clock
 
     back = np.flatnonzero(np.diff(seconds) <= 0)
     others = [c for c in names if c != column
               and ("time" in base_name(c, "time").split() or is_clock(c))]
     if back.size and others:
-        k = int(back[0]) + 1
+        k = first + int(back[0]) + 1
         raise InputError(
             f"{path}: the time column {column!r} is not increasing at sample {k}; if "
             f"another column is the test's total time ({', '.join(map(repr, others))}), "

@@ -31,12 +31,8 @@ from socbounds.signals.profile import Profile
 
 #: a cell SOC within this of the fault-free run counts as recovered
 TOLERANCE = 0.01
-#: the recovery the estimator is held to [samples] (tests/test_fault_catalogue.py) and the
-#: faults measured slower, with the bound they are held to instead: after coarse sampling
-#: the estimate re-converges at the observer's rate, as it does after a short gap during
-#: which the fault-free run was still correcting itself
+#: the recovery every fault is held to [samples] (tests/test_fault_catalogue.py)
 RECOVERY = 30
-SLOWER = {"coarse sampling": 80, "gap of 5 min at rest": 40}
 #: the faults start here [s] (after the observer's start-up, from its default initial
 #: state far from the cell's, has converged)
 START = 3600
