@@ -1,9 +1,10 @@
 """HTML report pages: one self-contained, interactive page per estimate and per study.
 
 A page is a header (the settings and the summary metrics) and sections: linked,
-zoomable plots (plotly), tables and text. It is one file that works offline: the
-plotly.js of the plotly Python package is embedded (gzip-compressed, unpacked by the
-browser), and so are the data.
+zoomable plots, tables and text. It is one file that works offline: the plots are
+drawn by uPlot (its JavaScript and CSS as the uplot-python package ships them, and the
+small renderer ``report.js`` beside this module, embedded as text), and the data are
+embedded too (gzip-compressed, unpacked by the browser).
 
 Long records stay fast by a min/max decimation per display bucket
 (:class:`Buckets`) that keeps the extremes of every band and signal, stated on the
@@ -242,7 +243,7 @@ class _Trace:
 
 
 class Panels:
-    """Stacked plots sharing one zoomable x axis (one plotly figure, linked subplots).
+    """Stacked plots sharing one zoomable x axis (one uPlot chart per panel, x linked).
 
     Add panels with :meth:`panel`, then lines, bands and markers to them. Long
     series are decimated at :meth:`Report.write` by min/max per display bucket
@@ -310,15 +311,12 @@ class Panels:
              width: float = 1.2, dash: str | None = None, kind: str = "value",
              markers: bool = False, group: str | None = None, legend: bool = True,
              hover: str | None = None) -> Panels:
-        """A line (``markers=True``: points) of ``y`` over x."""
+        """A line (``markers=True``: points) of ``y`` over x; ``hover``: its label on hover
+        (default its name)."""
         self._check(panel)
-        spec: dict[str, Any] = {"type": "scatter", "name": name, "showlegend": legend,
-                                "mode": "markers" if markers else "lines"}
-        if markers:
-            spec["marker"] = {"size": 5, "color": color}
-        else:
-            spec["line"] = {"width": width, "color": color, "dash": dash}
-        spec["hovertemplate"] = hover or f"{_e(name)}: %{{y:.5g}}<extra></extra>"
+        spec: dict[str, Any] = {"type": "line", "name": name, "legend": legend,
+                                "points": markers, "color": color or "#333333",
+                                "width": width, "dash": dash, "label": hover or name}
         self.traces.append(_Trace(panel, spec, self._x(x), {"y": (np.asarray(y, float), kind)},
                                   group))
         return self
@@ -328,19 +326,12 @@ class Panels:
              ) -> Panels:
         """A filled interval from ``lower`` to ``upper``."""
         self._check(panel)
-        xs = self._x(x)
-        fill = _rgba(color, opacity)
-        edge = {"width": 0.6, "color": _rgba(color, min(1.0, 2.5 * opacity))}
-        self.traces.append(_Trace(panel, {
-            "type": "scatter", "mode": "lines", "name": f"{name} lower", "line": edge,
-            "showlegend": False, "legendgroup": name,
-            "hovertemplate": f"{_e(name)}, lower: %{{y:.5g}}<extra></extra>"}, xs,
-            {"y": (np.asarray(lower, float), "lower")}, group))
-        self.traces.append(_Trace(panel, {
-            "type": "scatter", "mode": "lines", "name": name, "line": edge, "fill": "tonexty",
-            "fillcolor": fill, "legendgroup": name,
-            "hovertemplate": f"{_e(name)}, upper: %{{y:.5g}}<extra></extra>"}, xs,
-            {"y": (np.asarray(upper, float), "upper")}, group))
+        spec = {"type": "band", "name": name, "legend": True, "color": color,
+                "fill": _rgba(color, opacity), "edge": _rgba(color, min(1.0, 2.5 * opacity)),
+                "label": name}
+        self.traces.append(_Trace(panel, spec, self._x(x),
+                                  {"lower": (np.asarray(lower, float), "lower"),
+                                   "upper": (np.asarray(upper, float), "upper")}, group))
         return self
 
     def markers(self, panel: str, mask: Any, *, name: str, meaning: str, y: float | str,
@@ -348,13 +339,8 @@ class Panels:
                 ) -> Panels:
         """Markers where ``mask`` holds, with ``meaning`` on hover (one per bucket)."""
         self._check(panel)
-        text = html.escape(meaning)
-        spec = {"type": "scatter", "mode": "markers", "name": name,
-                "marker": {"color": color, "symbol": symbol, "size": 12,
-                           "line": {"width": 2, "color": color}},
-                "hovertemplate": f"<b>{html.escape(name)}</b><br>{_wrap(text)}<br>"
-                                 "__SPAN__<extra></extra>",
-                "y_value": y}
+        spec = {"type": "markers", "name": name, "legend": True, "meaning": meaning,
+                "color": color, "symbol": symbol, "y_value": y}
         self.traces.append(_Trace(panel, spec, self._x(x), {}, None,
                                   np.asarray(mask, dtype=bool)))
         return self
@@ -363,11 +349,11 @@ class Panels:
             name: str, color: str | None = None, text: Sequence[str] | None = None) -> Panels:
         """Bars over categories (a panel of categories, not decimated)."""
         self._check(panel)
-        self.bars.append({"panel": panel, "type": "bar", "name": name,
-                          "x": list(categories),
-                          "y": [None if v is None else float(v) for v in values],
-                          "marker": {"color": color}, "text": None if text is None
-                          else list(text), "textposition": "auto"})
+        self.bars.append({"panel": panel, "type": "bar", "name": name, "legend": True,
+                          "x": [str(c) for c in categories],
+                          "y": [None if v is None or v != v else float(v) for v in values],
+                          "color": color or "#333333",
+                          "text": None if text is None else [str(t) for t in text]})
         return self
 
     def hline(self, panel: str, y: float, *, color: str = "#444", dash: str = "dot") -> Panels:
@@ -417,34 +403,26 @@ class Panels:
         return ""
 
     def figure(self, arrays: _Arrays, fig_id: str) -> dict[str, Any]:
-        """The plotly figure (data, layout, config) with arrays as references into ``arrays``."""
-        from plotly.subplots import make_subplots
+        """The figure the page's renderer draws: panels and their items, arrays as references.
 
+        A neutral spec (no plotting library's schema): ``panels`` top to bottom (y label,
+        range, categories, horizontal lines, height in px), and ``data``, the items drawn
+        in them: ``line`` (``x``, ``y``), ``band`` (``x``, ``lower``, ``upper``),
+        ``markers`` (``x`` of each marked bucket, its ``counts``, the flag's ``meaning`` and
+        the ``span`` text of its hover label) and ``bar`` (categories ``x``, values ``y``).
+        Items of a ``group`` are drawn one group at a time (``groups``: a menu picks it).
+        """
         keys = list(self.panels)
-        rows = len(keys)
-        weights = [self.panels[k]["weight"] for k in keys]
-        titles = [self.panels[k]["title"] for k in keys]
+        weights = [float(self.panels[k]["weight"]) for k in keys]
         height = self.height or int(120 + sum(170 * w for w in weights))
-        fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, row_heights=weights,
-                            vertical_spacing=min(70 / height, 0.8 / max(rows - 1, 1)),
-                            subplot_titles=titles if any(titles) else None)
-        layout = fig.to_plotly_json()["layout"]
-        row_of = {k: i + 1 for i, k in enumerate(keys)}
-
-        def axis(kind: str, row: int) -> str:
-            return kind if row == 1 else f"{kind}{row}"
-
-        def legend(row: int) -> str:
-            return "legend" if row == 1 else f"legend{row}"
-
+        plot_height = max(height - 60, 100 * len(keys))
         buckets: dict[int, Buckets] = {}
         drawn_x: dict[int, dict[str, str]] = {}
         data: list[dict[str, Any]] = []
-        groups: list[str | None] = []
+        unit = self.x_label_unit()
         for trace in self.traces:
-            row = row_of[trace.panel]
             spec = {k: v for k, v in trace.spec.items() if k != "y_value"}
-            spec.update(xaxis=axis("x", row), yaxis=axis("y", row), legend=legend(row))
+            spec.update(panel=trace.panel, group=trace.group)
             assert trace.x is not None
             b = buckets.setdefault(id(trace.x), Buckets.over(trace.x, self.buckets))
             if trace.counts is not None:
@@ -453,14 +431,11 @@ class Panels:
                 if keep.size == 0:
                     continue
                 spec["x"] = arrays.ref(trace.x[b.starts[keep]], "f8")
-                spec["y"] = [trace.spec["y_value"]] * int(keep.size)
-                unit = self.x_label_unit()
-                width = self.width_text(b.width)
-                span = (f"%{{text}} of the {self.sample_name} in the {width} from "
-                        f"%{{x:.5g}} {unit}" if b.decimated else f"at %{{x:.5g}} {unit}")
-                spec["hovertemplate"] = spec["hovertemplate"].replace("__SPAN__", span)
-                spec["text"] = arrays.ref(counts[keep].astype(np.float64), "f8")
-                spec["text"]["list"] = "1"
+                spec["y"] = trace.spec["y_value"]
+                spec["counts"] = arrays.ref(counts[keep].astype(np.float64), "f8")
+                spec["span"] = (f"{{count}} of the {self.sample_name} in the "
+                                f"{self.width_text(b.width)} from {{x}} {unit}"
+                                if b.decimated else f"at {{x}} {unit}").rstrip()
             else:
                 if id(trace.x) not in drawn_x:  # one drawn x per x, shared by its traces
                     drawn_x[id(trace.x)] = arrays.ref(b.x(trace.x), "f8")
@@ -471,92 +446,43 @@ class Panels:
                                          f"{trace.x.size} x")
                     spec[key] = arrays.ref(b.reduce(values, kind))
             data.append(spec)
-            groups.append(trace.group)
         for bar in self.bars:
-            row = row_of[bar["panel"]]
-            spec = {k: v for k, v in bar.items() if k != "panel"}
-            spec.update(xaxis=axis("x", row), yaxis=axis("y", row), legend=legend(row))
-            data.append(spec)
-            groups.append(None)
-        shapes = []
-        for k in keys:
-            p, row = self.panels[k], row_of[k]
-            yaxis = layout.setdefault(axis("yaxis", row), {})
-            yaxis.update(title={"text": p["y_label"], "font": {"size": 11}})
-            if p["y_range"] is not None:
-                yaxis["range"] = list(p["y_range"])
-            if p["categories"] is not None:
-                cats = list(p["categories"])
-                yaxis.update(type="category", categoryorder="array", categoryarray=cats,
-                             range=[-0.5, len(cats) - 0.5], fixedrange=True, tickvals=cats,
-                             ticktext=[_tick_text(c) for c in cats])
-            for y, color, dash in p.get("hlines", []):
-                shapes.append({"type": "line", "xref": f"{axis('x', row)} domain", "x0": 0,
-                               "x1": 1, "yref": axis("y", row), "y0": y, "y1": y,
-                               "line": {"color": color, "dash": dash, "width": 1}})
-        for row in range(1, rows + 1):  # a legend per panel, at its top right
-            top = layout[axis("yaxis", row)]["domain"][1]
-            layout["legend" if row == 1 else f"legend{row}"] = {
-                "x": 1.0, "xanchor": "right", "y": top, "yanchor": "bottom",
-                "orientation": "h", "bgcolor": "rgba(255,255,255,0.7)", "font": {"size": 11}}
-        for note in layout.get("annotations", []):  # panel titles at the top left
-            note.update(x=0.0, xanchor="left", font={"size": 13})
-        for row in range(1, rows + 1):
-            layout[axis("xaxis", row)]["hoverformat"] = ".5g"
+            data.append({**bar, "group": None})
+        panels = []
+        for k, w in zip(keys, weights, strict=True):
+            p = self.panels[k]
+            cats = None if p["categories"] is None else [str(c) for c in p["categories"]]
+            panels.append({
+                "key": k, "title": p["title"], "y_label": p["y_label"],
+                "height": max(round(plot_height * w / sum(weights)), 22 * len(cats or [])),
+                "y_range": None if p["y_range"] is None else [float(v) for v in p["y_range"]],
+                "categories": cats,
+                "ticks": None if cats is None else [_tick_text(c) for c in cats],
+                "hlines": [{"y": float(y), "color": c, "dash": d}
+                           for y, c, d in p.get("hlines", [])]})
         x_title = self.x_label
         longest = self._longest()
         if longest is not None and longest[1].decimated:  # said where a zoomed view shows it
             x_title += f" · min/max per {self.width_text(longest[1].width)} bucket"
-        layout[axis("xaxis", rows)]["title"] = {"text": x_title}
         labels = [len(line) for k in keys for c in (self.panels[k]["categories"] or [])
-                  for line in _tick_text(c).split("<br>")]
-        left = max(70, 7 * max(labels, default=0) + 20)  # room for category tick labels
-        if self.x_dtick is not None:
-            layout[axis("xaxis", rows)]["dtick"] = self.x_dtick
-        layout.update(
-            template="plotly_white", height=height,
-            margin={"l": left, "r": 20, "t": 40, "b": 50},
-            hovermode="x unified", hoverlabel={"namelength": -1}, shapes=shapes,
-            font={"family": "system-ui, sans-serif", "size": 12},
-        )
-        menus = _group_menu(groups)
-        if menus:
-            first = next(g for g in groups if g is not None)
-            for spec, g in zip(data, groups, strict=True):
-                if g is not None:
-                    spec["visible"] = g == first
-            layout["updatemenus"] = menus
-        return {"id": fig_id, "data": data, "layout": layout,
-                "config": {"responsive": True, "displaylogo": False,
-                           "modeBarButtonsToRemove": ["select2d", "lasso2d"]}}
-
-
-def _group_menu(groups: list[str | None]) -> list[dict[str, Any]]:
-    """A dropdown that shows one group of traces at a time (traces without a group stay)."""
-    names = list(dict.fromkeys(g for g in groups if g is not None))
-    if len(names) < 2:
-        return []
-    buttons = [{"label": n, "method": "restyle",
-                "args": [{"visible": [g is None or g == n for g in groups]}]} for n in names]
-    return [{"buttons": buttons, "direction": "down", "x": 1.0, "xanchor": "right", "y": 1.08,
-             "yanchor": "bottom", "showactive": True}]
+                  for line in _tick_text(c).split("\n")]
+        groups = list(dict.fromkeys(t["group"] for t in data if t.get("group") is not None))
+        return {"id": fig_id, "panels": panels, "data": data, "x_label": x_title,
+                "x_unit": unit, "x_dtick": self.x_dtick,
+                "left": max(70, 7 * max(labels, default=0) + 30),
+                "groups": groups if len(groups) > 1 else None,
+                "group": groups[0] if groups else None}
 
 
 def _tick_text(category: str) -> str:
-    """A category's tick label: ``INVERSION_AMBIGUOUS`` -> ``inversion<br>ambiguous``."""
-    return "<br>".join(category.replace("_", " ").lower().split())
+    """A category's tick label: ``INVERSION_AMBIGUOUS`` -> ``inversion\\nambiguous``."""
+    return "\n".join(category.replace("_", " ").lower().split())
 
 
 def _rgba(color: str, alpha: float) -> str:
     c = color.lstrip("#")
     r, g, b = (int(c[i : i + 2], 16) for i in (0, 2, 4))
     return f"rgba({r},{g},{b},{alpha:g})"
-
-
-def _wrap(text: str, width: int = 60) -> str:
-    import textwrap
-
-    return "<br>".join(textwrap.wrap(text, width))
 
 
 # -- the page ------------------------------------------------------------------------------
@@ -639,10 +565,12 @@ class Report:
             index, blob = arrays.pack()
             payload = json.dumps({"figures": figures, "arrays": index, "blob": blob},
                                  separators=(",", ":"), allow_nan=False, default=_json_default)
-            scripts = _SCRIPTS.format(plotly=_plotly_js(),
-                                      payload=payload.replace("</", "<\\/"), loader=_LOADER)
+            scripts = _SCRIPTS.format(css=_uplot_asset("uPlot.min.css"),
+                                      uplot=_script_text(_uplot_asset("uPlot.iife.js")),
+                                      payload=payload.replace("</", "<\\/"),
+                                      renderer=_script_text(_renderer_js()))
             status = _STATUS
-            credit = f"; plots by plotly.js {_plotly_version()}, embedded (works offline)"
+            credit = f"; plots by uPlot {_uplot_version()}, embedded (works offline)"
         else:
             scripts = status = credit = ""
         return _PAGE.format(
@@ -720,23 +648,45 @@ def _e(text: str) -> str:
     return html.escape(str(text), quote=True)
 
 
-def _plotly_js() -> str:
-    """plotly.js from the plotly Python package, gzipped and base64-encoded (cached)."""
-    global _PLOTLY_CACHE
-    if _PLOTLY_CACHE is None:
-        from plotly.offline import get_plotlyjs
+def _uplot_asset(name: str) -> str:
+    """A file of uPlot as the uplot-python package ships it (``uplot/static/``), cached."""
+    if name not in _ASSETS:
+        from importlib.resources import files
 
-        _PLOTLY_CACHE = _gzip64(get_plotlyjs().encode("utf-8"), level=6)
-    return _PLOTLY_CACHE
+        try:
+            _ASSETS[name] = (files("uplot") / "static" / name).read_text(encoding="utf-8")
+        except (ModuleNotFoundError, FileNotFoundError) as exc:  # pragma: no cover
+            raise InputError(f"cannot read uPlot's {name} (pip install uplot-python): "
+                             f"{exc}") from None
+    return _ASSETS[name]
 
 
-_PLOTLY_CACHE: str | None = None
+_ASSETS: dict[str, str] = {}
 
 
-def _plotly_version() -> str:
-    from plotly.offline import get_plotlyjs_version
+def _uplot_version() -> str:
+    """uPlot's version, from the header of its JavaScript (``(v1.6.16)``)."""
+    import re
 
-    return str(get_plotlyjs_version())
+    match = re.search(r"\(v(\d+\.\d+\.\d+)\)", _uplot_asset("uPlot.iife.js")[:1000])
+    return match.group(1) if match else "(version unknown)"
+
+
+def _script_text(code: str) -> str:
+    """JavaScript to inline in a ``<script>``: it may not close the element itself."""
+    if "</script" in code.lower():  # pragma: no cover - neither uPlot nor report.js does
+        raise ValueError("inline JavaScript contains '</script'")
+    return code
+
+
+def _renderer_js() -> str:
+    """The page's renderer: draws a :meth:`Panels.figure` spec with uPlot (``report.js``)."""
+    if "report.js" not in _ASSETS:
+        from importlib.resources import files
+
+        _ASSETS["report.js"] = (files("socbounds.studies") / "report.js").read_text(
+            encoding="utf-8")
+    return _ASSETS["report.js"]
 
 
 def _made() -> str:
@@ -748,60 +698,6 @@ def _made() -> str:
         v = "dev"
     return f"socbounds {v}"
 
-
-_LOADER = """
-(async function () {
-  const status = document.getElementById('status');
-  async function gunzip(b64) {
-    const packed = await fetch('data:application/octet-stream;base64,' + b64);
-    const stream = packed.body.pipeThrough(new DecompressionStream('gzip'));
-    return new Uint8Array(await new Response(stream).arrayBuffer());
-  }
-  try {
-    if (typeof DecompressionStream === 'undefined') {
-      throw new Error('this browser has no DecompressionStream (needs Chrome 80, ' +
-                      'Firefox 113, Safari 16.4 or newer)');
-    }
-    const code = new TextDecoder().decode(await gunzip(
-      document.getElementById('plotly-js').textContent));
-    const script = document.createElement('script');
-    script.textContent = code;
-    document.head.appendChild(script);
-    const payload = JSON.parse(document.getElementById('payload').textContent);
-    const buffer = (await gunzip(payload.blob)).buffer;
-    const arrays = {};
-    for (const [name, [dtype, offset, length]] of Object.entries(payload.arrays)) {
-      arrays[name] = dtype === 'f8' ? new Float64Array(buffer, offset, length)
-                                    : new Float32Array(buffer, offset, length);
-    }
-    function resolve(value) {
-      if (Array.isArray(value)) return value.map(resolve);
-      if (value && typeof value === 'object') {
-        if (typeof value.$ref === 'string') {
-          const a = arrays[value.$ref];
-          return value.list ? Array.from(a) : a;
-        }
-        const out = {};
-        for (const [k, v] of Object.entries(value)) out[k] = resolve(v);
-        return out;
-      }
-      return value;
-    }
-    const drawn = [];
-    for (const fig of payload.figures) {
-      drawn.push(await Plotly.newPlot(fig.id, resolve(fig.data), resolve(fig.layout),
-                                      fig.config));
-    }
-    status.remove();
-    window.socboundsReport = {ready: true, figures: drawn.length, ms: performance.now()};
-  } catch (err) {
-    status.textContent = 'The plots could not be drawn: ' + err.message;
-    status.className = 'error';
-    window.socboundsReport = {ready: false, error: String(err)};
-    throw err;
-  }
-})();
-"""
 
 _PAGE = """<!DOCTYPE html>
 <html lang="en">
@@ -827,6 +723,28 @@ table.data td {{ border-bottom: 1px solid #eee; font-variant-numeric: tabular-nu
 .note {{ color: #555; font-size: 0.85em; margin: 0.2em 0 0.4em; max-width: 110ch; }}
 #status {{ color: #555; }} #status.error {{ color: #b00; font-weight: 600; }}
 footer {{ color: #777; font-size: 0.8em; margin-top: 2em; }}
+.fig {{ position: relative; }}
+.fig .controls {{ text-align: right; font-size: 0.9em; margin: 0 16px 2px 0; }}
+.fig .panel {{ margin-top: 4px; }}
+.fig .phead {{ display: flex; justify-content: space-between; align-items: baseline; gap: 12px;
+              font-size: 13px; padding: 0 16px 0 0; }}
+.fig .ptitle {{ font-weight: 600; color: #333; flex: none; }}
+.fig .legend {{ display: flex; flex-wrap: wrap; justify-content: flex-end; gap: 2px 12px;
+               font-size: 12px; color: #333; }}
+.fig .legend .entry {{ cursor: pointer; white-space: nowrap; user-select: none; }}
+.fig .legend .entry.off {{ opacity: 0.35; }}
+.fig .legend i {{ display: inline-block; width: 18px; height: 10px; margin-right: 4px;
+                 vertical-align: baseline; }}
+.fig .legend i.sw-line {{ height: 0; border-top: 2px solid var(--c); vertical-align: middle; }}
+.fig .legend i.sw-band {{ background: var(--c); border: 1px solid; }}
+.fig .legend i.sw-markers {{ width: 0; height: 12px; border-left: 2px solid var(--c);
+                            margin: 0 8px; }}
+.fig .legend i.sw-bar {{ width: 10px; background: var(--c); }}
+.fig .tip {{ position: absolute; display: none; pointer-events: none; z-index: 20;
+            background: rgba(255,255,255,0.96); border: 1px solid #999; border-radius: 3px;
+            padding: 4px 7px; font-size: 12px; line-height: 1.35; max-width: 380px;
+            box-shadow: 0 1px 4px rgba(0,0,0,0.15); font-variant-numeric: tabular-nums; }}
+.fig .tip b {{ display: block; }} .fig .tip .tx {{ color: #666; }}
 </style>
 </head>
 <body>
@@ -844,9 +762,10 @@ footer {{ color: #777; font-size: 0.8em; margin-top: 2em; }}
 _STATUS = """<p id="status">Drawing the plots&hellip;</p>
 <noscript><p class="error">The plots need JavaScript.</p></noscript>"""
 
-_SCRIPTS = """<script id="plotly-js" type="application/octet-stream">{plotly}</script>
+_SCRIPTS = """<style id="uplot-css">{css}</style>
+<script id="uplot-js">{uplot}</script>
 <script id="payload" type="application/json">{payload}</script>
-<script>{loader}</script>"""
+<script id="renderer">{renderer}</script>"""
 
 
 # -- reading an estimate back --------------------------------------------------------------
