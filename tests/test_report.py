@@ -74,17 +74,18 @@ def test_the_drawn_week_envelope_contains_every_raw_sample(
     t_raw = week["Time [s]"].to_numpy()
     x_raw = t_raw / 3600.0  # the page's axis is in hours for a week
 
-    def drawn(name: str) -> tuple[np.ndarray, np.ndarray]:
+    def drawn(name: str, key: str = "y") -> tuple[np.ndarray, np.ndarray]:
         tr = trace(fig, name)
-        return np.asarray(tr["x"]), np.asarray(tr["y"])
+        return np.asarray(tr["x"]), np.asarray(tr[key])
 
     checked = 0
-    for lower_name, upper_name, lower_col, upper_col in (
-        ("interval (paper) lower", "interval (paper)", "Paper SOC lower", "Paper SOC upper"),
-        ("voltage bounds lower", "voltage bounds", "Voltage lower [V]", "Voltage upper [V]"),
+    for band, lower_col, upper_col in (
+        ("interval (paper)", "Paper SOC lower", "Paper SOC upper"),
+        ("voltage bounds", "Voltage lower [V]", "Voltage upper [V]"),
     ):
-        x_lo, y_lo = drawn(lower_name)
-        x_hi, y_hi = drawn(upper_name)
+        assert trace(fig, band)["type"] == "band"
+        x_lo, y_lo = drawn(band, "lower")
+        x_hi, y_hi = drawn(band, "upper")
         assert x_lo.size < 10_000, "the week is decimated"
         # the band is drawn as straight lines between its points: interpolate it
         assert np.all(np.interp(x_raw, x_lo, y_lo) <= week[lower_col].to_numpy())
@@ -115,13 +116,12 @@ def test_a_zoomed_view_still_says_it_is_decimated(week_page: Path) -> None:
     """The bucket width is on the time axis (seen when zoomed in), in a readable unit."""
     html = week_page.read_text()
     fig = page_figures(html)[0]
-    bottom = max((k for k in fig["layout"] if re.fullmatch(r"xaxis\d*", k)),
-                 key=lambda k: int(k[5:] or 1))
     width = 7 * 86400 / rp.BUCKETS  # the week's span over the buckets, in seconds
-    assert fig["layout"][bottom]["title"]["text"] == f"Time [h] · min/max per {width:.4g} s bucket"
+    # the time axis's title, under the bottom panel
+    assert fig["x_label"] == f"Time [h] · min/max per {width:.4g} s bucket"
     assert f"display buckets of at most {width:.4g} s each" in html
     flag = next(t for t in fig["data"] if t["name"] == Flag.BOUNDS_CLIPPED.name)
-    assert f"in the {width:.4g} s from" in flag["hovertemplate"]
+    assert f"of the samples in the {width:.4g} s from {{x}} h" in flag["span"]
 
 
 def test_voltage_axis_shows_every_measured_sample(estimates) -> None:
@@ -130,7 +130,7 @@ def test_voltage_axis_shows_every_measured_sample(estimates) -> None:
     frame.loc[len(frame) // 2, "Measured voltage [V]"] = 4.5
     fig = page_figures(rp.estimate_report(frame).html())[0]
     voltage = trace(fig, "measured voltage")
-    lo, hi = fig["layout"][voltage["yaxis"].replace("y", "yaxis")]["range"]
+    lo, hi = next(p for p in fig["panels"] if p["key"] == voltage["panel"])["y_range"]
     assert lo < frame["Measured voltage [V]"].min() and frame["Measured voltage [V]"].max() < hi
 
 
@@ -142,8 +142,9 @@ def test_week_page_size_budget(week_page: Path) -> None:
 def test_short_record_draws_every_sample(estimates) -> None:
     est = estimates["paper"]
     fig = page_figures(rp.estimate_report(est).html())[0]
-    tr = trace(fig, "interval (paper) lower")
-    np.testing.assert_array_equal(tr["y"], est.soc_lower)
+    tr = trace(fig, "interval (paper)")
+    np.testing.assert_array_equal(tr["lower"], est.soc_lower)
+    np.testing.assert_array_equal(tr["upper"], est.soc_upper)
     assert len(tr["x"]) == len(est)
     assert "temperature" not in [t["name"] for t in fig["data"]]
 
@@ -246,9 +247,9 @@ def test_flag_markers_carry_their_meaning(estimates) -> None:
             assert flag.name not in names
             continue
         tr = trace(fig, flag.name)
-        assert sum(tr["text"]) == count
-        hover = tr["hovertemplate"].replace("<br>", " ")
-        assert meaning.split()[0] in hover and meaning.split()[-1] in hover
+        assert tr["type"] == "markers" and tr["y"] == flag.name
+        assert sum(tr["counts"]) == count
+        assert tr["meaning"] == meaning
 
 
 # -- the page ------------------------------------------------------------------------------
@@ -257,8 +258,14 @@ def test_flag_markers_carry_their_meaning(estimates) -> None:
 def test_page_is_self_contained(estimates) -> None:
     html = rp.estimate_report(estimates["paper"]).html()
     assert "<script src" not in html and "<link" not in html
-    assert not re.search(r"https?://", html.split('<script id="plotly-js"')[0])
-    assert 'id="plotly-js"' in html
+    assert not re.search(r"https?://", html.split('<script id="uplot-js"')[0])
+    # uPlot's own JavaScript and CSS, as the uplot-python package ships them
+    from importlib.resources import files
+
+    static = files("uplot") / "static"
+    assert (static / "uPlot.iife.js").read_text(encoding="utf-8") in html
+    assert (static / "uPlot.min.css").read_text(encoding="utf-8") in html
+    assert re.search(r"plots by uPlot \d+\.\d+\.\d+, embedded \(works offline\)", html)
 
 
 def test_generic_builder_for_a_fit() -> None:
@@ -276,8 +283,10 @@ def test_generic_builder_for_a_fit() -> None:
     np.testing.assert_allclose(trace(ocv, "residual")["y"], 2.0)
     residuals = [t for t in pulse["data"] if t["name"] == "residual"]
     np.testing.assert_allclose([r["y"][0] for r in residuals], [1.0, 2.0])
-    assert [r["visible"] for r in residuals] == [True, False]  # one pulse at a time
-    assert pulse["layout"]["updatemenus"][0]["buttons"][1]["label"] == "pulse 1"
+    # one pulse at a time: a menu of the groups, the first shown
+    assert [r["group"] for r in residuals] == ["pulse 0", "pulse 1"]
+    assert pulse["groups"] == ["pulse 0", "pulse 1"] and pulse["group"] == "pulse 0"
+    assert ocv["groups"] is None
     assert "R0 [Ohm]" in html
 
 
@@ -446,7 +455,7 @@ def test_measured_study_page_numbers_equal_the_json(tmp_path: Path) -> None:
             assert shown[f"modes.{mode}.{key}"] == m[key], (mode, key)
     fig = page_figures(html)[0]
     for mode, r in study["results"].items():  # each mode's band is the estimate's
-        np.testing.assert_array_equal(trace(fig, f"interval ({mode}) lower")["y"],
+        np.testing.assert_array_equal(trace(fig, f"interval ({mode})")["lower"],
                                       r["estimate"].soc_lower)
 
 
@@ -477,7 +486,7 @@ def test_reproduce_all_links_one_page_per_study(tmp_path: Path, monkeypatch) -> 
     assert 'href="report-pulse.html"' in html and (tmp_path / "pages" / "report-pulse.html"
                                                    ).is_file()
     assert "nonesuch: not run" in html
-    assert 'id="plotly-js"' not in html  # a page without plots carries no plotly.js
+    assert 'id="uplot-js"' not in html  # a page without plots carries no uPlot
 
 
 def _fail_unknown(run):

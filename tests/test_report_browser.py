@@ -2,9 +2,11 @@
 
 Checks that a page loads offline with no console error, that its plots are drawn
 (a screenshot that is not blank, the SOC band present), that zooming with the mouse
-moves every linked axis and that hovering shows a label (a flag's with its meaning),
-on a short estimate and on a 7-day record at 1 Hz, and the 7-day page's size and
-opening time.
+(a drag, the wheel) moves every linked axis and a double-click restores them, and
+that hovering shows a label (a flag's with its meaning), on a short estimate and on a
+7-day record at 1 Hz; and the 7-day page's size and opening time (under 2 s from
+navigation to drawn, the better of two opens). The page's uPlot charts are reached
+through ``window.socboundsReport.charts``.
 
 Skipped, with the reason, where playwright or a Chromium is missing (``.ci/run``
 installs Debian's ``chromium`` when it can; playwright is in the test extra). The
@@ -16,7 +18,6 @@ from __future__ import annotations
 import io
 import os
 import shutil
-import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -59,7 +60,11 @@ def browser() -> Iterator[Any]:
 
 
 class Opened:
-    """A page opened in a fresh browser context, and what happened on the way."""
+    """A page opened in a fresh browser context, and what happened on the way.
+
+    ``open_s`` is the page's own clock from navigation to ``socboundsReport.ready``
+    (``performance.now()``), ``cpu_s`` the main thread's CPU time over the same open.
+    """
 
     def __init__(self, browser: Any, path: Path) -> None:
         self.context = browser.new_context(viewport={"width": 1300, "height": 900})
@@ -76,8 +81,9 @@ class Opened:
         self.page.goto(path.resolve().as_uri())
         self.page.wait_for_function("window.socboundsReport !== undefined", timeout=120_000)
         self.cpu_s = _thread_time(cdp) - before
-        self.state = self.page.evaluate("window.socboundsReport")
-        self.open_s = self.state.get("ms", float("nan")) / 1000
+        self.state = self.page.evaluate("""() => { const r = window.socboundsReport;
+            return {ready: r.ready, figures: r.figures, ms: r.ms, error: r.error}; }""")
+        self.open_s = (self.state.get("ms") or float("nan")) / 1000
 
     def close(self) -> None:
         self.context.close()
@@ -85,23 +91,34 @@ class Opened:
     def external_requests(self) -> list[str]:
         return [u for u in self.requests if not u.startswith(("file:", "data:", "blob:"))]
 
-    def axis_ranges(self) -> dict[str, list[float]]:
-        return self.page.evaluate("""() => {
-            const fl = document.getElementById('fig0')._fullLayout, out = {};
-            for (const k of Object.keys(fl)) if (/^xaxis\\d*$/.test(k)) out[k] = fl[k].range;
-            return out; }""")
+    def axis_ranges(self) -> list[list[float]]:
+        """The x range of every panel (one uPlot chart each) of the first figure."""
+        return self.page.evaluate("""() => window.socboundsReport.charts[0].charts
+            .map(u => [u.scales.x.min, u.scales.x.max])""")
 
-    def point(self, trace_name: str, index: int | None = None) -> tuple[float, float]:
-        """Page pixel of a point of a trace of the first figure (the middle one by default)."""
+    def plot_box(self, chart: int = 0) -> list[float]:
+        """Left, width, top, height of a panel's plotting area, in page pixels."""
+        return self.page.evaluate("""(k) => {
+            const r = window.socboundsReport.charts[0].charts[k].over.getBoundingClientRect();
+            return [r.left, r.width, r.top, r.height]; }""", chart)
+
+    def point(self, name: str, index: int | None = None) -> tuple[float, float]:
+        """Page pixel of a point of an item of the first figure (the middle one by default)."""
         return tuple(self.page.evaluate("""([name, index]) => {
-            const gd = document.getElementById('fig0');
-            const t = gd._fullData.find(d => d.name === name);
-            const i = index === null ? Math.floor(t.x.length / 2) : index;
-            const xa = gd._fullLayout[t.xaxis.replace('x', 'xaxis')];
-            const ya = gd._fullLayout[t.yaxis.replace('y', 'yaxis')];
-            const box = gd.getBoundingClientRect();
-            return [box.left + xa._offset + xa.d2p(t.x[i]),
-                    box.top + ya._offset + ya.d2p(t.y[i])]; }""", [trace_name, index]))
+            const f = window.socboundsReport.charts[0];
+            const it = f.items.find(d => d.name === name);
+            const u = f.charts[it.chart];
+            let x, y;
+            if (it.type === 'markers') {  // drawn at the flag's row, at each marked bucket
+                const i = index === null ? Math.floor(it.x.length / 2) : index;
+                x = it.x[i]; y = it.markerY;
+            } else {  // a line: its value at one of the chart's x
+                const i = index === null ? Math.floor(u.data[0].length / 2) : index;
+                x = u.data[0][i]; y = u.data[it.series[0]][i];
+            }
+            const r = u.over.getBoundingClientRect();
+            return [r.left + u.valToPos(x, 'x'), r.top + u.valToPos(y, 'y')]; }""",
+                                            [name, index]))
 
 
 def _thread_time(cdp: Any) -> float:
@@ -120,29 +137,39 @@ def _check_drawn(opened: Opened) -> None:
     assert opened.state.get("ready") is True, opened.state
     assert opened.errors == [], opened.errors
     assert opened.external_requests() == [], opened.external_requests()
-    # the SOC band itself, in the first panel (the error and voltage panels have bands too)
-    fills = opened.page.evaluate("""() => Array.from(
-        document.querySelectorAll('#fig0 .subplot.xy .scatterlayer .js-fill'))
-        .map(p => (p.getAttribute('d') || '').length)""")
-    assert max(fills, default=0) > 200, f"no SOC band drawn (fill paths: {fills})"
+    # the SOC band itself: a band of the first panel, between two drawn series
+    bands = opened.page.evaluate("""() => { const u = window.socboundsReport.charts[0].charts[0];
+        return u.bands.map(b => [b.series.map(s => u.data[s].length), b.fill(u, 0)]); }""")
+    assert bands and min(bands[0][0]) > 100, f"no SOC band in the first panel: {bands}"
     pixels = _image(opened.page.locator("#fig0").screenshot())
     assert pixels.shape[0] > 500 and pixels.shape[1] > 800
     not_white = np.any(pixels < 245, axis=2).mean()
     assert not_white > 0.05, f"the plot is blank ({100 * not_white:.1f} % drawn)"
     band = np.all(np.abs(pixels - BAND_RGB) <= 6, axis=2).mean()
     assert band > 0.01, f"the SOC band is not visible ({100 * band:.2f} % of the pixels)"
+    first = _image(opened.page.locator("#fig0 .panel").first.screenshot())
+    in_first = np.all(np.abs(first - BAND_RGB) <= 6, axis=2).mean()
+    assert in_first > 0.03, f"no SOC band in the SOC panel ({100 * in_first:.2f} %)"
+
+
+def _check_same(ranges: list[list[float]]) -> None:
+    for k, rng in enumerate(ranges):  # every panel follows: the time axes are linked
+        assert rng == pytest.approx(ranges[0], rel=1e-12, abs=1e-12), (k, ranges)
+
+
+def _check_restored(ranges: list[list[float]], before: list[list[float]]) -> None:
+    assert len(ranges) == len(before)
+    for now, then in zip(ranges, before, strict=True):
+        assert now == pytest.approx(then, rel=1e-12, abs=1e-12), (ranges, before)
 
 
 def _check_zoom_and_hover(opened: Opened, flag: str | None) -> None:
     page = opened.page
     before = opened.axis_ranges()
     assert len(before) >= 5
+    _check_same(before)
     # drag a zoom box across the middle third of the SOC panel
-    box = page.evaluate("""() => { const gd = document.getElementById('fig0');
-        const xa = gd._fullLayout.xaxis, ya = gd._fullLayout.yaxis;
-        const b = gd.getBoundingClientRect();
-        return [b.left + xa._offset, xa._length, b.top + ya._offset, ya._length]; }""")
-    left, width, top, height = box
+    left, width, top, height = opened.plot_box(0)
     page.mouse.move(left + width / 3, top + height / 2)
     page.mouse.down()
     page.mouse.move(left + width / 2, top + height / 2 + 2, steps=5)
@@ -150,14 +177,26 @@ def _check_zoom_and_hover(opened: Opened, flag: str | None) -> None:
     page.mouse.up()
     page.wait_for_timeout(300)
     after = opened.axis_ranges()
-    span = before["xaxis"][1] - before["xaxis"][0]
-    zoomed = after["xaxis"][1] - after["xaxis"][0]
-    assert 0.2 * span < zoomed < 0.5 * span, (before["xaxis"], after["xaxis"])
-    for name, rng in after.items():  # every panel follows: the time axes are linked
-        assert rng == pytest.approx(after["xaxis"]), name
+    span = before[0][1] - before[0][0]
+    zoomed = after[0][1] - after[0][0]
+    assert 0.2 * span < zoomed < 0.5 * span, (before[0], after[0])
+    _check_same(after)
     page.mouse.dblclick(left + width / 2, top + height / 2)
     page.wait_for_timeout(300)
-    assert opened.axis_ranges()["xaxis"] == pytest.approx(before["xaxis"])
+    _check_restored(opened.axis_ranges(), before)
+    # the wheel over another panel (the current) zooms every panel around the mouse
+    left, width, top, height = opened.plot_box(len(before) - 3)
+    page.evaluate(f"window.scrollBy(0, {top + height / 2} - innerHeight / 2)")
+    left, width, top, height = opened.plot_box(len(before) - 3)
+    page.mouse.move(left + width / 2, top + height / 2)
+    page.mouse.wheel(0, -200)
+    page.wait_for_timeout(300)
+    wheeled = opened.axis_ranges()
+    assert wheeled[0][1] - wheeled[0][0] < 0.9 * span, (before[0], wheeled[0])
+    _check_same(wheeled)
+    page.mouse.dblclick(left + width / 2, top + height / 2)
+    page.wait_for_timeout(300)
+    _check_restored(opened.axis_ranges(), before)
     # hover over the estimate: a label with the estimate and its bounds appears
     label = _hover(opened, "estimate")
     assert "estimate:" in label and "lower:" in label and "upper:" in label, label
@@ -165,29 +204,39 @@ def _check_zoom_and_hover(opened: Opened, flag: str | None) -> None:
         label = _hover(opened, flag, 0)
         meaning = {f.name: m for f, m in rp.flag_meanings().items()}[flag]
         assert flag in label and " ".join(meaning.split()[:4]) in label, label
+        assert " ".join(meaning.split()[-3:]) in label, label
 
 
-def _hover(opened: Opened, trace_name: str, index: int | None = None) -> str:
-    """Move the mouse onto a point of a trace; the hover label's text (words joined)."""
+def _hover(opened: Opened, name: str, index: int | None = None) -> str:
+    """Move the mouse onto a point of an item; the hover label's text (words joined)."""
     page = opened.page
     page.mouse.move(5, 5)
-    page.wait_for_function("!document.querySelector('#fig0 .hoverlayer').textContent")
-    x, y = opened.point(trace_name, index)
+    page.wait_for_function("!document.querySelector('#fig0 .tip').textContent")
+    x, y = opened.point(name, index)
     page.evaluate(f"window.scrollBy(0, {y} - innerHeight / 2)")  # bring it into view
-    x, y = opened.point(trace_name, index)
+    x, y = opened.point(name, index)
     page.mouse.move(x - 6, y - 3)
     page.mouse.move(x, y, steps=4)
-    page.wait_for_function("document.querySelector('#fig0 .hoverlayer').textContent",
+    page.wait_for_function("document.querySelector('#fig0 .tip').textContent",
                            timeout=5000)
     return " ".join(page.evaluate(
-        "document.querySelector('#fig0 .hoverlayer').textContent").split())
+        "document.querySelector('#fig0 .tip').textContent").split())
+
+
+def _open_twice(browser: Any, path: Path) -> tuple[Opened, Opened]:
+    """Two opens of a page: the first closed again, the second left open to interact with.
+
+    The budgets are judged on the better of the two (a shared machine adds noise)."""
+    first = Opened(browser, path)
+    first.close()
+    return first, Opened(browser, path)
 
 
 def test_short_estimate_page_in_the_browser(browser, tmp_path: Path, estimates, truth) -> None:
     est = estimates["paper"]
     path = rp.estimate_report(est.to_frame(), truth.to_frame(),
                               reference_name="truth").write(tmp_path / "pulse.html")
-    opened = Opened(browser, path)
+    first, opened = _open_twice(browser, path)
     try:
         _check_drawn(opened)
         flagged = [f.name for f in rp.flag_meanings() if np.any(est.flags & int(f))]
@@ -195,43 +244,30 @@ def test_short_estimate_page_in_the_browser(browser, tmp_path: Path, estimates, 
         _check_zoom_and_hover(opened, flagged[0])
     finally:
         opened.close()
+    wall, cpu = min(first.open_s, opened.open_s), min(first.cpu_s, opened.cpu_s)
+    numbers = (f"short page: {path.stat().st_size / 1e6:.2f} MB, open {wall:.2f} s from "
+               f"navigation to ready, {cpu:.2f} s main-thread CPU (best of two opens)")
+    print(numbers)
+    assert wall < OPEN_BUDGET_S, numbers
 
 
 def test_week_page_in_the_browser(browser, tmp_path: Path) -> None:
-    """7 days at 1 Hz: under 5 MB, and opening it costs little beyond plotly's start-up."""
+    """7 days at 1 Hz: under 5 MB, and it opens in under 2 s (the best of two opens)."""
     path = rp.estimate_report(week_frame(), reference_name="truth").write(tmp_path / "week.html")
     size = path.stat().st_size
     assert size < SIZE_BUDGET, f"{size / 1e6:.2f} MB"
-    bare = rp.Report("bare")
-    bare.panels("one line", [0.0, 1.0, 2.0], buckets=None).panel("y", "y").line(
-        "y", [0.0, 1.0, 0.5], name="estimate")
-    bare_path = bare.write(tmp_path / "bare.html")
-    # the best of two opens of each: a loaded machine (CI) adds noise to both
-    floors = [Opened(browser, bare_path) for _ in range(2)]
-    for f in floors:
-        f.close()
-    floor = min(floors, key=lambda f: f.cpu_s)
-    again = Opened(browser, path)
-    again.close()
-    opened = Opened(browser, path)
+    first, opened = _open_twice(browser, path)
     try:
         _check_drawn(opened)
         _check_zoom_and_hover(opened, "BOUNDS_CLIPPED")
     finally:
         opened.close()
-    if again.cpu_s < opened.cpu_s:
-        opened.cpu_s, opened.open_s = again.cpu_s, again.open_s
-    numbers = (f"7-day page: {size / 1e6:.2f} MB, open {opened.open_s:.2f} s wall, "
-               f"{opened.cpu_s:.2f} s main-thread CPU; a bare plotly page here: "
-               f"{floor.open_s:.2f} s wall, {floor.cpu_s:.2f} s CPU")
+    wall, cpu = min(first.open_s, opened.open_s), min(first.cpu_s, opened.cpu_s)
+    numbers = (f"7-day page: {size / 1e6:.2f} MB, open {wall:.2f} s from navigation "
+               f"to ready, {cpu:.2f} s main-thread CPU (best of two opens)")
     print(numbers)
-    # what the page adds to the plotting library's own start-up (decoding, drawing 4000
-    # points per signal) is well inside the budget, however loaded the machine
-    assert opened.cpu_s - floor.cpu_s < OPEN_BUDGET_S, numbers
-    # the wall-clock budget holds where the library itself starts as on a desktop; a
-    # loaded shared machine (CI) cannot judge it, and says so
-    if floor.open_s < 0.5:
-        assert opened.open_s < OPEN_BUDGET_S, numbers
-    else:
-        warnings.warn(f"wall-clock budget not judged, this machine is slow: {numbers}",
-                      stacklevel=1)
+    assert first.state.get("ready") is True, first.state
+    # the issue's budget, on the wall clock, however loaded the machine
+    assert wall < OPEN_BUDGET_S, numbers
+    # and the page's own work on the main thread (decoding, drawing 4000 points a signal)
+    assert cpu < OPEN_BUDGET_S, numbers

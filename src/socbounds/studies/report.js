@@ -14,7 +14,7 @@
     if (v === null || v === undefined || Number.isNaN(v)) return '\u2013';
     return String(Number(Number(v).toPrecision(5)));
   }
-  function ticks(u, splits, axis, space, incr) {  // enough decimals to tell ticks apart
+  function tickValues(u, splits, axis, space, incr) {  // enough decimals to tell ticks apart
     const d = Math.min(12, Math.max(0, Math.ceil(-Math.log10(incr) - 1e-9)));
     return splits.map(v => (Math.abs(v) < 1e-12 * incr ? 0 : v).toFixed(d));
   }
@@ -221,7 +221,7 @@
     const ticks = {stroke: '#bbb', width: 1, size: 4};
     const xAxis = {scale: 'x', font: FONT, labelFont: LABEL_FONT, grid, ticks, stroke: '#333',
                    size: last ? 30 : 4, gap: 3};
-    if (last) { xAxis.label = fig.x_label; xAxis.labelSize = 18; xAxis.values = ticks; }
+    if (last) { xAxis.label = fig.x_label; xAxis.labelSize = 18; xAxis.values = tickValues; }
     else xAxis.values = (u, splits) => splits.map(() => '');
     if (cats) {
       xAxis.splits = () => cats.map((_, i) => i);
@@ -232,7 +232,7 @@
     }
     const yAxis = {scale: 'y', font: FONT, labelFont: LABEL_FONT, grid, ticks, stroke: '#333',
                    size: fig.left - 18, label: p.y_label, labelSize: 18, gap: 3,
-                   values: ticks};
+                   values: tickValues};
     if (p.categories) {
       yAxis.splits = () => p.categories.map((_, i) => i);
       yAxis.values = (u, splits) => splits.map(i => p.ticks[i] === undefined ? '' : p.ticks[i]);
