@@ -7,8 +7,9 @@
 
 Needs playwright (``pip install playwright``) and a Chromium (Debian:
 ``apt-get install chromium``); nothing is downloaded. The page is opened offline,
-its SOC panel is hovered in the middle of the record, and the top of the page
-(header, SOC and error, voltage) is saved as a 256-colour PNG.
+its SOC panel is hovered in the middle of the record (the cursor is drawn on every
+linked panel), and the whole page (header, SOC and error, voltage, current,
+sensitivities, flags) is saved as a 256-colour PNG.
 """
 
 from __future__ import annotations
@@ -25,29 +26,34 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-net
         "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-def screenshot(page_path: Path, png_path: Path, width: int = 1320, height: int = 1000) -> Path:
+def screenshot(page_path: Path, png_path: Path, width: int = 1320) -> Path:
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
         raise SystemExit("no Chromium found (Debian: apt-get install chromium)")
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=ARGS)
-        page = browser.new_page(viewport={"width": width, "height": height})
+        page = browser.new_page(viewport={"width": width, "height": 1000})
         page.goto(page_path.resolve().as_uri())
         page.wait_for_function("window.socboundsReport && window.socboundsReport.ready",
                                timeout=120_000)
+        # the whole page in one viewport (a full-page screenshot would resize it and
+        # lose the hover)
+        height = page.evaluate("document.documentElement.scrollHeight")
+        page.set_viewport_size({"width": width, "height": height})
+        page.wait_for_timeout(300)
         # hover the estimate in the middle of the record: the label shows the values
         x, y = page.evaluate("""() => {
-            const gd = document.getElementById('fig0');
-            const t = gd._fullData.find(d => d.name === 'estimate');
-            const i = Math.floor(0.62 * t.x.length);
-            const b = gd.getBoundingClientRect(), xa = gd._fullLayout.xaxis;
-            const ya = gd._fullLayout.yaxis;
-            return [b.left + xa._offset + xa.d2p(t.x[i]), b.top + ya._offset + ya.d2p(t.y[i])];
+            const f = window.socboundsReport.charts[0];  // the uPlot charts of the page
+            const it = f.items.find(d => d.name === 'estimate'), u = f.charts[it.chart];
+            const i = Math.floor(0.62 * u.data[0].length);
+            const r = u.over.getBoundingClientRect();
+            return [r.left + u.valToPos(u.data[0][i], 'x'),
+                    r.top + u.valToPos(u.data[it.series[0]][i], 'y')];
         }""")
         page.mouse.move(x - 5, y - 5)
         page.mouse.move(x, y, steps=4)
         page.wait_for_timeout(500)
-        png = page.screenshot(clip={"x": 0, "y": 0, "width": width, "height": height})
+        png = page.screenshot()
         browser.close()
     image = Image.open(io.BytesIO(png)).convert("RGB").quantize(colors=256)
     png_path.parent.mkdir(parents=True, exist_ok=True)

@@ -14,9 +14,10 @@
     if (v === null || v === undefined || Number.isNaN(v)) return '\u2013';
     return String(Number(Number(v).toPrecision(5)));
   }
-  function tickValues(u, splits, axis, space, incr) {  // enough decimals to tell ticks apart
-    const d = Math.min(12, Math.max(0, Math.ceil(-Math.log10(incr) - 1e-9)));
-    return splits.map(v => (Math.abs(v) < 1e-12 * incr ? 0 : v).toFixed(d));
+  function tickValues(u, splits, axis, space, incr) {  // the decimals the increment has
+    let d = 0;
+    while (d < 12 && Math.abs(Math.round(incr * 10 ** d) - incr * 10 ** d) > 1e-6 * incr * 10 ** d) d++;
+    return splits.map(v => (Math.abs(v) < 1e-9 * incr ? 0 : v).toFixed(d));
   }
   function el(tag, cls, text) {
     const e = document.createElement(tag);
@@ -251,6 +252,7 @@
         y: {range: yRange},
       },
       cursor: {
+        y: false,
         sync: {key: fig.id, setSeries: false, filters: {pub: type => type === 'mousemove'}},
         drag: {x: !cats, y: false, setScale: true, dist: 4},
         points: cats ? {fill: 'rgba(0,0,0,0)', stroke: 'rgba(0,0,0,0)'} : {size: 6},

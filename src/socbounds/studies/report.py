@@ -454,7 +454,7 @@ class Panels:
             cats = None if p["categories"] is None else [str(c) for c in p["categories"]]
             panels.append({
                 "key": k, "title": p["title"], "y_label": p["y_label"],
-                "height": max(round(plot_height * w / sum(weights)), 22 * len(cats or [])),
+                "height": max(round(plot_height * w / sum(weights)), 20 * len(cats or [])),
                 "y_range": None if p["y_range"] is None else [float(v) for v in p["y_range"]],
                 "categories": cats,
                 "ticks": None if cats is None else [_tick_text(c) for c in cats],
@@ -475,8 +475,8 @@ class Panels:
 
 
 def _tick_text(category: str) -> str:
-    """A category's tick label: ``INVERSION_AMBIGUOUS`` -> ``inversion\\nambiguous``."""
-    return "\n".join(category.replace("_", " ").lower().split())
+    """A category's tick label: ``INVERSION_AMBIGUOUS`` -> ``inversion ambiguous``."""
+    return " ".join(category.replace("_", " ").lower().split())
 
 
 def _rgba(color: str, alpha: float) -> str:
