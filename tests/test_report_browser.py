@@ -271,3 +271,39 @@ def test_week_page_in_the_browser(browser, tmp_path: Path) -> None:
     assert wall < OPEN_BUDGET_S, numbers
     # and the page's own work on the main thread (decoding, drawing 4000 points a signal)
     assert cpu < OPEN_BUDGET_S, numbers
+
+
+def test_fit_page_menu_and_legend_in_the_browser(browser, tmp_path: Path) -> None:
+    """The pulse menu shows one pulse at a time; a legend entry hides its line."""
+    cap = np.linspace(0.0, 2.3, 50)
+    measured = 3.4 - 0.1 * cap
+    pulses = {f"pulse {k}": {"Time [s]": np.arange(20.0 + 10 * k) + 100 * k,
+                             "Measured voltage [V]": np.full(20 + 10 * k, 3.3),
+                             "Model voltage [V]": np.full(20 + 10 * k, 3.3 + 1e-3 * (k + 1))}
+              for k in range(2)}
+    rep = rp.fit_report({"Capacity [Ah]": cap, "Measured voltage [V]": measured,
+                         "Model voltage [V]": measured + 2e-3}, pulses)
+    path = rep.write(tmp_path / "fit.html")
+    opened = Opened(browser, path)
+    try:
+        assert opened.state.get("ready") is True and opened.state["figures"] == 2, opened.state
+        page = opened.page
+        residual = """() => { const f = window.socboundsReport.charts[1];
+            const it = f.items.find(d => d.name === 'residual'), u = f.charts[it.chart];
+            return [u.data[0].length, u.data[it.series[0]][0], u.scales.x.max]; }"""
+        assert page.evaluate(residual) == pytest.approx([20, 1.0, 19.0])
+        page.select_option("#fig1 select", "pulse 1")
+        page.wait_for_timeout(200)
+        assert page.evaluate(residual) == pytest.approx([30, 2.0, 29.0])
+        # the legend of the OCV panel: a click hides the model, another shows it again
+        shown = """() => { const f = window.socboundsReport.charts[0];
+            const it = f.items.find(d => d.name === 'model');
+            return f.charts[it.chart].series[it.series[0]].show; }"""
+        entry = page.locator("#fig0 .legend .entry", has_text="model")
+        entry.click()
+        assert page.evaluate(shown) is False
+        entry.click()
+        assert page.evaluate(shown) is True
+        assert opened.errors == [], opened.errors
+    finally:
+        opened.close()
