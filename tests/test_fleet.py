@@ -53,6 +53,16 @@ def test_fleet_batch_equals_single_cell(cell, fleet, mode):
     pd.testing.assert_frame_equal(one, out["cell-2"].to_frame(), check_exact=True)
 
 
+def test_estimate_takes_a_fleet(cell, fleet):
+    """``sb.estimate`` on a fleet is ``estimate_fleet``: each cell its single-cell estimate."""
+    small = sb.FleetMeasurement(fleet.measurements[1:3])
+    out = sb.estimate(cell, small, soc0={"cell-1": 0.45, "cell-2": 0.3}, mode="hull")
+    assert isinstance(out, sb.FleetEstimate) and out.soc0 == (0.45, 0.3)
+    _same(out["cell-2"], sb.estimate(cell, small["cell-2"], soc0=0.3, mode="hull"))
+    with pytest.raises(sb.ParameterError, match="2 values for 1 cells"):
+        sb.estimate(cell, sb.FleetMeasurement(fleet.measurements[:1]), soc0=[0.3, 0.4])
+
+
 @pytest.mark.slow
 def test_fleet_certified_equals_single_cell(cell, fleet):
     small = sb.FleetMeasurement(fleet.measurements[:2])

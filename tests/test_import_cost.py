@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-HEAVY = ("scipy.stats", "scipy.signal", "pandas", "matplotlib", "pybamm", "dask")
+HEAVY = ("scipy", "scipy.stats", "scipy.signal", "pandas", "matplotlib", "pybamm", "dask")
 
 
 def _loaded_after_import() -> dict[str, bool]:
@@ -30,14 +30,7 @@ def loaded() -> dict[str, bool]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("module", ["matplotlib", "pybamm", "dask"])
+@pytest.mark.parametrize("module", HEAVY)
 def test_import_socbounds_defers(loaded, module):
-    assert not loaded[module], f"`import socbounds` imports {module}"
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="imported at the top of estimation/certified.py "
-                   "(scipy.signal, scipy.stats) and estimation/estimate.py (pandas)")
-@pytest.mark.parametrize("module", ["scipy.stats", "scipy.signal", "pandas"])
-def test_import_socbounds_defers_scipy_stats_and_pandas(loaded, module):
+    """Only numpy loads with socbounds; scipy, pandas and the rest where they are used."""
     assert not loaded[module], f"`import socbounds` imports {module}"

@@ -353,7 +353,7 @@ def estimate(
                              f"[{f['cell_soc_lower']:.4f}, {f['cell_soc_upper']:.4f}]"),
                       highlight=False)
         return
-    est = run(params, meas, mode=mode.value, **options)  # type: ignore[arg-type]
+    est = run(params, meas, mode=mode.value, **options)  # type: ignore[call-overload]
     frame = est.to_frame()
     settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
     temperature = None

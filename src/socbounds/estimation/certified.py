@@ -40,8 +40,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import fftconvolve, lfilter
-from scipy.stats import norm
 
 from socbounds.cell.electrochemistry import kinetic_scales
 from socbounds.cell.parameters import FARADAY
@@ -374,7 +372,9 @@ class CertifiedEngine:
         self.preimage = SurfacePreimage(cell)
         self.ocv = cell.ocp_p(self.preimage.reduced.cathode_stoichiometry(self.preimage.x)) \
             - self.preimage.u_n  # increasing in x
-        self.z = float(norm.ppf(0.5 + unc.confidence / 2.0))
+        from scipy.special import ndtri  # the normal quantile (scipy: not at import)
+
+        self.z = float(ndtri(0.5 + unc.confidence / 2.0))
         nodes, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
         self.nodes, self.weights = nodes, weights / weights.sum()
         self._zoh_cache: dict[int, tuple] = {}
@@ -583,6 +583,8 @@ class CertifiedEngine:
         since every mode weights the past positively), ``dz = (a - 1) z + b I`` is
         bounded mode by mode.
         """
+        from scipy.signal import lfilter  # scipy.signal loads in 0.5-2 s: not at import
+
         T = dts.size
         n = self.gap_lam.shape[1]
         z = np.empty((T, 2, 2, n))  # eps extreme, current edge, mode
@@ -730,6 +732,8 @@ class CertifiedEngine:
         First-order filters per mode (``lfilter``); the noise variance as the
         convolution of ``s^2`` with the squared impulse response of each readout.
         """
+        from scipy.signal import fftconvolve, lfilter
+
         T = inputs.shape[0]
         levels, n = self.lam.shape
         a, beta, _, _, _, _, na, nb, _ = self._maps(dt)

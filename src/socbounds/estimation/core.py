@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from socbounds.cell.parameters import CellParameters
+from socbounds.estimation.blas import one_thread
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.certified import CertifiedEngine, CertifiedState, inversion_noise
 from socbounds.estimation.evaluator import Evaluator
@@ -118,8 +119,13 @@ class ObserverCore:
 
         ``dts`` holds the interval before each sample (the first sample of a record has
         none: ``nan``). With ``keep=False`` (a whole record) the certified engine may
-        filter along time and leave a state that cannot be continued.
+        filter along time and leave a state that cannot be continued. BLAS runs on one
+        thread meanwhile (:mod:`socbounds.estimation.blas`).
         """
+        with one_thread():
+            return self._run(current, voltage, dts, state, keep)
+
+    def _run(self, current, voltage, dts, state: RunState, keep: bool) -> dict[str, Any]:
         T = current.size
         scr = self._screen(current[:, None], voltage[:, None], dts, state)
         i_used, use_v, dt_used = scr.current[:, 0], scr.use_voltage[:, 0], scr.dt
@@ -217,6 +223,12 @@ class ObserverCore:
         self, current: np.ndarray, voltage: np.ndarray, dt: float | None, state: RunState
     ) -> dict[str, Any]:
         """Estimates at one sample of many cells (arrays of shape (cells,)); ``state`` advances."""
+        with one_thread():
+            return self._step(current, voltage, dt, state)
+
+    def _step(
+        self, current: np.ndarray, voltage: np.ndarray, dt: float | None, state: RunState
+    ) -> dict[str, Any]:
         first = state.x is None
         dts = np.array([np.nan if first or dt is None else dt])
         scr = self._screen(current[None, :], voltage[None, :], dts, state)

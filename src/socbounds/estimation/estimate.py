@@ -16,10 +16,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
-import pandas as pd
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
@@ -30,11 +29,15 @@ from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import THETA_NAMES
 from socbounds.estimation.screening import Screening
 from socbounds.estimation.uncertainty import UncertaintyModel
+from socbounds.signals.fleet import FleetMeasurement
 from socbounds.signals.measurement import Measurement, as_measurement
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+
+    from socbounds.estimation.fleet import FleetEstimate
 
 #: a per-sample value: one cell's float, or an array over many cells
 Value = float | np.ndarray
@@ -155,6 +158,8 @@ class Estimate:
 
     def to_frame(self) -> pd.DataFrame:
         """Per-sample results with PyBaMM-style column names."""
+        import pandas as pd
+
         frame = pd.DataFrame(
             {
                 "Time [s]": self.time,
@@ -181,11 +186,57 @@ class Estimate:
 
 
 
+@overload
 def estimate(
     cell: CellParameters,
-    measurement: Measurement,
+    measurement: FleetMeasurement,
     *,
-    soc0: float = defaults.OBSERVER_SOC0,
+    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray = ...,
+    bounds: Bounds | None = ...,
+    lam: float = ...,
+    mode: str = ...,
+    theta: Mapping[str, float] | None = ...,
+    n_radial: int = ...,
+    noise_std: float | None = ...,
+    noise_bound: float | None = ...,
+    voltage_offset: float | None = ...,
+    voltage_gain: float | None = ...,
+    current_offset: float | None = ...,
+    current_averaged: bool | None = ...,
+    confidence: float | None = ...,
+    uncertainty: UncertaintyModel | None = ...,
+    screening: Screening | None = ...,
+) -> FleetEstimate: ...
+
+
+@overload
+def estimate(
+    cell: CellParameters,
+    measurement: Measurement | Any,
+    *,
+    soc0: float = ...,
+    bounds: Bounds | None = ...,
+    lam: float = ...,
+    mode: str = ...,
+    theta: Mapping[str, float] | None = ...,
+    n_radial: int = ...,
+    noise_std: float | None = ...,
+    noise_bound: float | None = ...,
+    voltage_offset: float | None = ...,
+    voltage_gain: float | None = ...,
+    current_offset: float | None = ...,
+    current_averaged: bool | None = ...,
+    confidence: float | None = ...,
+    uncertainty: UncertaintyModel | None = ...,
+    screening: Screening | None = ...,
+) -> Estimate: ...
+
+
+def estimate(
+    cell: CellParameters,
+    measurement: Measurement | FleetMeasurement | Any,
+    *,
+    soc0: Any = defaults.OBSERVER_SOC0,
     bounds: Bounds | None = None,
     lam: float = defaults.LAMBDA,
     mode: str = defaults.MODE,
@@ -200,18 +251,21 @@ def estimate(
     confidence: float | None = None,
     uncertainty: UncertaintyModel | None = None,
     screening: Screening | None = None,
-) -> Estimate:
+) -> Estimate | FleetEstimate:
     """Interval SOC estimate over a whole measurement (batch).
 
     Parameters
     ----------
     cell : CellParameters
         The observer's (nominal) cell model.
-    measurement : Measurement or pybamm.Solution
+    measurement : Measurement, pybamm.Solution or FleetMeasurement
         Sampled current [A] (positive on discharge) and voltage [V]; a PyBaMM solution
-        is read with :meth:`Measurement.from_pybamm`.
+        is read with :meth:`Measurement.from_pybamm`; a fleet is estimated cell by cell
+        (:func:`~socbounds.estimation.fleet.estimate_fleet`, a :class:`FleetEstimate`
+        back, each cell's estimate exactly its single-cell one).
     soc0 : float
-        The observer's initial paper SOC (uniform particle); ``delta`` scales it.
+        The observer's initial paper SOC (uniform particle); ``delta`` scales it. For a
+        fleet also one per cell (a sequence in fleet order, or a mapping by cell id).
     bounds : Bounds, optional
         Parameter box; default :meth:`Bounds.paper`.
     lam : float
@@ -253,6 +307,15 @@ def estimate(
         the cell's range, ``theta`` outside ``bounds``), or a certified-only setting in
         another mode.
     """
+    if isinstance(measurement, FleetMeasurement):
+        from socbounds.estimation.fleet import estimate_fleet
+
+        return estimate_fleet(
+            cell, measurement, soc0=soc0, bounds=bounds, lam=lam, mode=mode, theta=theta,
+            n_radial=n_radial, noise_std=noise_std, noise_bound=noise_bound,
+            voltage_offset=voltage_offset, voltage_gain=voltage_gain,
+            current_offset=current_offset, current_averaged=current_averaged,
+            confidence=confidence, uncertainty=uncertainty, screening=screening)
     measurement = as_measurement(measurement)
     core = ObserverCore(
         cell, soc0=soc0, bounds=bounds, lam=lam, mode=mode, theta=theta, n_radial=n_radial,

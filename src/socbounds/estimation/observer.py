@@ -48,7 +48,6 @@ from functools import lru_cache
 from numbers import Real
 
 import numpy as np
-from scipy.special import iv
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
@@ -84,6 +83,8 @@ def backstepping_gains(lam: float, r: np.ndarray) -> tuple[np.ndarray, float]:
     p10 : float
         Boundary gain ``(3 - lambda)/2``.
     """
+    from scipy.special import iv  # scipy.special loads in ~0.3 s: not at import
+
     r = np.asarray(r, dtype=float)
     z = np.sqrt(lam * (r**2 - 1.0))
     safe = np.where(z > 0.0, z, 1.0)

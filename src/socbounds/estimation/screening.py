@@ -52,7 +52,6 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from socbounds import defaults
 from socbounds.cell.reduced import ReducedModel
@@ -260,6 +259,8 @@ class Screener:
         else:
             low = np.empty(current.shape)
             high = np.empty(current.shape)
+            import pandas as pd  # a batch's grouped running extremes (not at import)
+
             for c in range(cells):
                 series = pd.Series(current[:, c]).groupby(segment[:, c])
                 low[:, c] = series.cummin().to_numpy()

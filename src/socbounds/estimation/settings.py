@@ -10,7 +10,6 @@ from collections.abc import Mapping
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
@@ -74,6 +73,8 @@ def observer_settings(
 @lru_cache(maxsize=4)
 def target_wavenumbers(count: int = 3) -> np.ndarray:
     """``k_n`` of the target system's modes ``sin(k r)``: ``k cos k + sin(k)/2 = 0``."""
+    from scipy.optimize import brentq  # scipy.optimize loads in ~0.3 s: not at import
+
     f = lambda k: k * np.cos(k) + 0.5 * np.sin(k)  # noqa: E731
     return np.array([brentq(f, a, a + np.pi - 1e-9)
                      for a in np.pi / 2 + np.pi * np.arange(count)])

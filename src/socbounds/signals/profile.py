@@ -17,7 +17,6 @@ import numpy as np
 from socbounds import defaults
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import InputError, ParameterError
-from socbounds.signals.reader import read_signals
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -266,6 +265,8 @@ class Profile:
         (``docs/telemetry.md``); a header-less two-column file (PyBaMM's drive
         cycles) is time and current.
         """
+        from socbounds.signals.reader import read_signals  # pandas: not at import
+
         signals = read_signals(path, {"time": time_column, "current": current_column}, sign)
         return cls(signals["time"], signals["current"], name or Path(path).stem)
 
