@@ -163,6 +163,48 @@ def test_cli_killed_and_resumed_loses_and_repeats_no_sample(tmp_path: Path) -> N
     pd.testing.assert_frame_equal(a, b, check_exact=True)
 
 
+class _Killed(Exception):
+    pass
+
+
+def _messy_log(path: Path) -> Path:
+    """A semicolon, decimal-comma log with a preamble, blank lines and an empty row inside."""
+    meas = _pulse()
+    rows = [f"{t:g};{str(i).replace('.', ',')};{str(v).replace('.', ',')}"
+            for t, i, v in zip(meas.time[:700], meas.current[:700], meas.voltage[:700],
+                               strict=True)]
+    for k in (150, 151, 420):
+        rows[k] += "\n"  # blank lines
+    rows[300] += "\n;;"  # an empty row
+    path.write_text("Rig: 3\nOperator: someone\n\nTime [s];Current [A];Voltage [V]\n"
+                    + "\n".join(rows) + "\n", encoding="utf-8")
+    return path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["paper", "certified"])
+def test_chunked_run_killed_and_resumed_through_blank_lines(tmp_path: Path, mode: str) -> None:
+    """Killed after chunks 1, 3 and 5, resumed: the uninterrupted run, bit for bit."""
+    from socbounds.estimation.chunked import run_chunked
+
+    data = _messy_log(tmp_path / "log.csv")
+    options = {"mode": mode, "soc0": 0.5}
+    ref = tmp_path / "ref.csv"
+    run_chunked(CELL, data, ref, tmp_path / "ref.json", chunk=64, options=options)
+    for kill_after in (64, 192, 320):
+        out, ckpt = tmp_path / f"out{kill_after}.csv", tmp_path / f"ck{kill_after}.json"
+
+        def stop(rows: int, at: int = kill_after) -> None:
+            if rows >= at:
+                raise _Killed
+
+        with pytest.raises(_Killed):
+            run_chunked(CELL, data, out, ckpt, chunk=64, options=options, after_chunk=stop)
+        done = run_chunked(CELL, data, out, ckpt, chunk=64, options=options)
+        assert done.resumed_at >= kill_after and done.rows == 700
+        assert out.read_bytes() == ref.read_bytes()
+
+
 def _peak_rss_of(args: list[str]) -> tuple[int, float]:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     # the peak RSS of the child's own memory: VmHWM of its address space (ru_maxrss would

@@ -218,6 +218,23 @@ def test_certified_gap_widens_the_interval() -> None:
     assert np.isfinite(est.soc).all()
 
 
+def test_an_outage_shorter_than_the_observers_memory_is_a_gap() -> None:
+    """40 s missing from a 1 Hz log (under the 89 s memory, but 40 times the interval
+    before): a gap, so the current after it is not held across it (the issue's bug)."""
+    m = clean()
+    loaded = np.flatnonzero(np.abs(m.current[START:]) > 1.0) + START
+    end = int(loaded[loaded > START + 40][0])  # the outage ends as a load starts
+    est = sb.estimate(CELL, without(np.arange(end - 40, end)), soc0=0.6)
+    k = int(np.searchsorted(est.time, m.time[end]))
+    assert est.flags[k] & F.TIME_GAP and not est.flags[k] & F.COARSE_SAMPLING
+    held = m.current[end] * 41.0 / 3600.0 / ReducedModel(CELL).capacity_window()
+    assert abs(est.cell_soc[k] - est.cell_soc[k - 1]) < 0.2 * abs(held)
+    # a regular coarse log is coarse, not a string of gaps
+    coarse = sb.Measurement(m.time[::30], m.current[::30], m.voltage[::30])
+    flags = sb.estimate(CELL, coarse, soc0=0.6).flags[1:]
+    assert np.all(flags & F.COARSE_SAMPLING) and not np.any(flags & F.TIME_GAP)
+
+
 # -- hypothesis: random faults of every kind -------------------------------------------------
 
 KINDS = ("zero", "high", "stuck", "current", "gap", "jump")

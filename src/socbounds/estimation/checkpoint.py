@@ -31,7 +31,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 1
+VERSION = 2
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -92,7 +92,7 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
             "started": bool(screen.started),
             **{name: _array(getattr(screen, name)) for name in (
                 "last_voltage", "last_current", "last_good_current", "run_length",
-                "run_low", "run_high")},
+                "run_low", "run_high", "last_dt")},
         },
         "certified": None,
     }
@@ -176,7 +176,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         width = (cells or 0,) if sc["started"] else None
         arrays = {name: _unarray(sc[name], width, f"screening {name}") for name in (
             "last_voltage", "last_current", "last_good_current", "run_length", "run_low",
-            "run_high")}
+            "run_high", "last_dt")}
         screen = ScreenState(started=bool(sc["started"]), **arrays)
         certified = None
         if core.engine is not None:

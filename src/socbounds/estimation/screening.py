@@ -19,7 +19,8 @@ current beyond limit   ``|I| > max_c_rate * Q_nom``                          las
                                                                             held, voltage
                                                                             rejected
 gap in time            ``dt`` longer than the observer's memory             rest, open loop;
-                       (``rate * dt > gap_limit``)                          the voltage after
+                       (``rate * dt > gap_limit``), or ``gap_ratio``        the voltage after
+                       times the interval before it (an outage)
                                                                             it weighs as one
                                                                             fine sample
 coarse sampling        ``rate * dt > coarse_limit``                         the voltage weighs
@@ -80,6 +81,9 @@ class Screening:
         than this fraction (``rate * dt``) is coarse.
     gap_limit : float
         ... and by more than this (``rate * dt``; 1 = one time constant) a gap.
+    gap_ratio : float
+        An interval more than this many times the interval before it is a gap too (an
+        outage in a regular log), whatever the observer's memory.
     max_interval : float
         Longer intervals [s] are absurd (a corrupted timestamp).
     """
@@ -90,6 +94,7 @@ class Screening:
     stuck_c_rate: float = defaults.STUCK_C_RATE
     coarse_limit: float = defaults.COARSE_LIMIT
     gap_limit: float = defaults.GAP_LIMIT
+    gap_ratio: float = defaults.GAP_RATIO
     max_interval: float = defaults.MAX_INTERVAL
 
     def __post_init__(self) -> None:
@@ -100,6 +105,8 @@ class Screening:
             value = real_number(getattr(self, f.name), f.name)
             if value <= 0:
                 raise ParameterError(f"{f.name} must be > 0, got {value:g}")
+        if self.gap_ratio <= 1:
+            raise ParameterError(f"gap_ratio must be > 1, got {self.gap_ratio:g}")
         if self.coarse_limit >= self.gap_limit:
             raise ParameterError(
                 f"coarse_limit ({self.coarse_limit:g}) must be below gap_limit "
@@ -127,12 +134,14 @@ class ScreenState:
     run_length: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     run_low: np.ndarray = field(default_factory=lambda: np.zeros(0))
     run_high: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the interval before the last sample [s] (nan before the second sample)
+    last_dt: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
         z = np.zeros(cells)
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
-                   z.copy(), z.copy())
+                   z.copy(), z.copy(), np.full(cells, np.nan))
 
 
 @dataclass(frozen=True)
@@ -199,9 +208,12 @@ class Screener:
         s, T = self.settings, current.shape[0]
         dts = np.asarray(dts, dtype=float)
         scaled = self.rate * dts
+        previous_dt = np.concatenate([state.last_dt[:1] if state.last_dt.size else [np.nan],
+                                      dts[:-1]])
         with np.errstate(invalid="ignore"):
             invalid = dts > s.max_interval
-            gap = ~invalid & (scaled > s.gap_limit)
+            outage = dts > s.gap_ratio * previous_dt
+            gap = ~invalid & ((scaled > s.gap_limit) | outage)
             coarse = ~invalid & ~gap & (scaled > s.coarse_limit)
         current_bad = np.abs(current) > self.i_max
         voltage_bad = (voltage < self.v_low) | (voltage > self.v_high)
@@ -236,6 +248,7 @@ class Screener:
                  | np.where(coarse, Flag.COARSE_SAMPLING, 0)[:, None]
                  | np.where(invalid, Flag.TIME_INVALID, 0)[:, None]).astype(np.int64)
         state.last_current = current[-1].copy()
+        state.last_dt = np.full(current.shape[1], dts[-1])
         state.last_good_current = np.where(last[-1] >= 0,
                                            current[np.maximum(last[-1], 0),
                                                    np.arange(current.shape[1])],

@@ -38,7 +38,7 @@ from socbounds.signals.timestamps import TimeAxis
 #: suffixes read in chunks
 CHUNKED_SUFFIXES = (".csv", ".txt", ".tsv", ".dat", ".mpt", ".parquet", ".pq")
 #: lines read to find a text table's layout (its header may follow a long preamble)
-_HEAD_LINES = 2000
+_HEAD_LINES = 20_000
 #: the whole-file checks (units, time span against the charge moved, current sign) look
 #: at this many first rows, whatever the chunk size
 CHECK_ROWS = 100_000
@@ -85,7 +85,15 @@ def _layout(path: Path) -> TextLayout:
     except OSError as exc:
         raise InputError(f"cannot read {path} as CSV: {exc}") from None
     text, encoding = decode(head, path)
-    return text_layout(text.splitlines(), path, encoding)
+    lines = text.splitlines()
+    try:
+        return text_layout(lines, path, encoding)
+    except InputError:
+        if len(lines) < _HEAD_LINES:
+            raise
+        raise InputError(f"{path}: no header row within its first {_HEAD_LINES} lines for "
+                         "chunked reading: read it whole (without --checkpoint), or cut the "
+                         "preamble") from None
 
 
 def _text_frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFrame, TextLayout]]:
@@ -98,7 +106,10 @@ def _text_frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFra
         with open(path, encoding=layout.encoding, newline="") as fh:
             for _ in range(layout.header):
                 fh.readline()
-            for frame in layout.read(fh, chunksize=chunk, skiprows=skipped):
+            # blank lines as (empty) rows: the rows consumed then count every line after
+            # the header, as the resumed run's skip does
+            for frame in layout.read(fh, chunksize=chunk, skiprows=skipped,
+                                     skip_blank_lines=False):
                 yield frame, layout
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             ValueError) as exc:
