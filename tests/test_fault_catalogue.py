@@ -229,6 +229,9 @@ def test_an_outage_shorter_than_the_observers_memory_is_a_gap() -> None:
     assert est.flags[k] & F.TIME_GAP and not est.flags[k] & F.COARSE_SAMPLING
     held = m.current[end] * 41.0 / 3600.0 / ReducedModel(CELL).capacity_window()
     assert abs(est.cell_soc[k] - est.cell_soc[k - 1]) < 0.2 * abs(held)
+    # the samples after it say the estimate is re-converging, for three time constants
+    recovering = (est.flags & F.RECOVERING) != 0
+    assert not recovering[: k + 1].any() and recovering[k + 1: k + 260].all()
     # a regular coarse log is coarse, not a string of gaps
     coarse = sb.Measurement(m.time[::30], m.current[::30], m.voltage[::30])
     flags = sb.estimate(CELL, coarse, soc0=0.6).flags[1:]

@@ -35,6 +35,8 @@ GAP_LIMIT = 1.0
 #: an interval more than this many times the one before it is a gap too, however slow
 #: the observer (an outage in a regular log; LFP cells' observers remember for ~17 min)
 GAP_RATIO = 10.0
+#: after a gap the estimate is flagged RECOVERING for this many observer time constants
+RECOVERY_TIME_CONSTANTS = 3.0
 #: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp
 MAX_INTERVAL = 1e7
 #: the backstepping damping lambda is accepted where the discretised observer's three

@@ -92,7 +92,7 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
             "started": bool(screen.started),
             **{name: _array(getattr(screen, name)) for name in (
                 "last_voltage", "last_current", "last_good_current", "run_length",
-                "run_low", "run_high", "last_dt")},
+                "run_low", "run_high", "last_dt", "since_gap")},
         },
         "certified": None,
     }
@@ -176,7 +176,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         width = (cells or 0,) if sc["started"] else None
         arrays = {name: _unarray(sc[name], width, f"screening {name}") for name in (
             "last_voltage", "last_current", "last_good_current", "run_length", "run_low",
-            "run_high", "last_dt")}
+            "run_high", "last_dt", "since_gap")}
         screen = ScreenState(started=bool(sc["started"]), **arrays)
         certified = None
         if core.engine is not None:

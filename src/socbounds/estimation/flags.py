@@ -95,12 +95,20 @@ class Flag(enum.IntFlag):
     #: while the observer starts up; near empty or full it means the SOC cannot be
     #: certified there. Characterise the cell over the range it is used in.
     UNCALIBRATED = 2048
+    #: warning (screening). Within ``Screening.recovery_time_constants`` (3) of the
+    #: observer's time constants after a gap: the estimate re-converges at the
+    #: observer's rate from where the gap left it. What the current did and what the
+    #: voltage said during the gap are not in the record, so a run that saw them may
+    #: differ by a few percent SOC here (more than the paper and hull intervals allow
+    #: for; the certified interval widened over the gap and holds).
+    RECOVERING = 4096
 
 
 #: flags that call for the user's attention
 WARNINGS = Flag.VOLTAGE_CLAMPED | Flag.INVERSION_AMBIGUOUS | Flag.WEAKLY_OBSERVABLE \
     | Flag.INCONSISTENT | Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
-    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID | Flag.UNCALIBRATED
+    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID | Flag.UNCALIBRATED \
+    | Flag.RECOVERING
 #: the screening's flags (:mod:`socbounds.estimation.screening`): a sample known to be bad
 SCREENING = Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
     | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID

@@ -84,6 +84,9 @@ class Screening:
     gap_ratio : float
         An interval more than this many times the interval before it is a gap too (an
         outage in a regular log), whatever the observer's memory.
+    recovery_time_constants : float
+        After a gap the samples are flagged :attr:`Flag.RECOVERING` for this many of
+        the observer's time constants (``1/rate``).
     max_interval : float
         Longer intervals [s] are absurd (a corrupted timestamp).
     """
@@ -95,6 +98,7 @@ class Screening:
     coarse_limit: float = defaults.COARSE_LIMIT
     gap_limit: float = defaults.GAP_LIMIT
     gap_ratio: float = defaults.GAP_RATIO
+    recovery_time_constants: float = defaults.RECOVERY_TIME_CONSTANTS
     max_interval: float = defaults.MAX_INTERVAL
 
     def __post_init__(self) -> None:
@@ -136,12 +140,14 @@ class ScreenState:
     run_high: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the interval before the last sample [s] (nan before the second sample)
     last_dt: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: time from the last gap to the last sample [s] (inf: no gap yet)
+    since_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
         z = np.zeros(cells)
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
-                   z.copy(), z.copy(), np.full(cells, np.nan))
+                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf))
 
 
 @dataclass(frozen=True)
@@ -241,12 +247,14 @@ class Screener:
         hi = np.where(gap[:, None], reach[:, None], hi)
         lo = np.where(invalid[:, None], 0.0, lo)
         hi = np.where(invalid[:, None], 0.0, hi)
+        recovering = self._recovering(gap, dt_used, state)
         flags = (np.where(voltage_bad, Flag.VOLTAGE_REJECTED, 0)
                  | np.where(stuck & ~voltage_bad, Flag.VOLTAGE_STUCK, 0)
                  | np.where(current_bad, Flag.CURRENT_REJECTED, 0)
                  | np.where(gap, Flag.TIME_GAP, 0)[:, None]
                  | np.where(coarse, Flag.COARSE_SAMPLING, 0)[:, None]
-                 | np.where(invalid, Flag.TIME_INVALID, 0)[:, None]).astype(np.int64)
+                 | np.where(invalid, Flag.TIME_INVALID, 0)[:, None]
+                 | np.where(recovering, Flag.RECOVERING, 0)[:, None]).astype(np.int64)
         state.last_current = current[-1].copy()
         state.last_dt = np.full(current.shape[1], dts[-1])
         state.last_good_current = np.where(last[-1] >= 0,
@@ -255,6 +263,16 @@ class Screener:
                                            state.last_good_current)
         state.started = True
         return Screened(flags, used, use_voltage, dt_used, lo, hi, hold)
+
+    def _recovering(self, gap: np.ndarray, dts: np.ndarray, state: ScreenState) -> np.ndarray:
+        """Samples within the recovery window after a gap (not the gap's own); ``state``
+        advances. The cells of one call share their sample times, so one clock serves."""
+        elapsed = np.cumsum(np.nan_to_num(dts, nan=0.0))
+        last = np.maximum.accumulate(np.where(gap, elapsed, -np.inf))
+        carried = state.since_gap[0] if state.since_gap.size else np.inf
+        since = np.where(np.isfinite(last), elapsed - last, carried + elapsed)
+        state.since_gap = np.full(state.since_gap.shape, since[-1])
+        return ~gap & (since <= self.settings.recovery_time_constants / self.rate)
 
     def _stuck(self, current: np.ndarray, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
         """Where the voltage has repeated while the current moved; ``state`` advances."""

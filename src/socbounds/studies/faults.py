@@ -55,7 +55,8 @@ class FaultCase:
     flag_times: np.ndarray
 
 
-def _record(cell: CellParameters, rest: float = 0.0) -> Measurement:
+def _record(cell: CellParameters, rest: float = 0.0,
+            soc0: float = defaults.PLANT_SOC0) -> Measurement:
     """The pulse cycle :data:`CYCLES` times (a rest at START if given), measured at 1 Hz."""
     pulse = Profile.pulse()
     t1, i1 = pulse.time, pulse.current
@@ -70,8 +71,7 @@ def _record(cell: CellParameters, rest: float = 0.0) -> Measurement:
     else:
         time, current = t1, i1
     profile = Profile(time, current)
-    return simulate(cell, profile, defaults.PLANT_SOC0).measure(noise_std=NOISE,
-                                                                 seed=defaults.SEED)
+    return simulate(cell, profile, soc0).measure(noise_std=NOISE, seed=defaults.SEED)
 
 
 def _edit(meas: Measurement, rows: slice | np.ndarray, *, voltage=None, current=None,
@@ -131,6 +131,42 @@ def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
     return cases
 
 
+def _gap_case(label: str, clean: Measurement, first: int, seconds: int) -> FaultCase:
+    """``seconds`` of ``clean`` from sample ``first`` on missing (a logger outage)."""
+    keep = np.ones(len(clean), dtype=bool)
+    gap = np.arange(first, first + seconds)
+    keep[gap] = False
+    return FaultCase(label, "gap in time", clean, _edit(clean, slice(0, 0), keep=keep),
+                     clean.time[gap], clean.time[gap[-1] + 1:gap[-1] + 2])
+
+
+def other_cases(cell: CellParameters | None = None) -> list[FaultCase]:
+    """Faults beside the documented ones: other moments, other SOC, gaps under load.
+
+    Not tuned to anything: the same kinds at conditions the rules were not written
+    for, to say where the 30-sample recovery holds and where it does not.
+    """
+    cell = CellParameters.perez2015() if cell is None else cell
+    base = _record(cell)
+    cases = [_gap_case(f"gap of {s // 60} min while driving (from {a} s)", base, a, s)
+             for a, s in ((3600, 300), (3700, 600), (3650, 900))]
+    for soc0 in (0.3, 0.9):
+        clean = _record(cell, rest=360, soc0=soc0)
+        cases.append(_gap_case(f"gap of 5 min at rest, plant SOC {soc0}", clean, START + 1, 300))
+    rest = _record(cell, rest=420)
+    stuck = slice(START + 120, START + 220)
+    cases.append(FaultCase("stuck voltage at rest (100 s)", "voltage stuck", rest,
+                           _edit(rest, stuck, voltage=lambda v: np.full(v.shape, v[0])),
+                           rest.time[stuck], rest.time[stuck]))
+    keep = np.ones(len(base), dtype=bool)
+    coarse = np.arange(START + 15, START + 615)
+    keep[coarse[(coarse - START - 15) % 89 != 0]] = False
+    cases.append(FaultCase("89 s sampling (10 min)", "coarse sampling", base,
+                           _edit(base, slice(0, 0), keep=keep), base.time[coarse],
+                           base.time[coarse[keep[coarse]][1:]]))
+    return cases
+
+
 def _aligned(clean: Estimate, faulty: Estimate, case: FaultCase) -> tuple[np.ndarray, ...]:
     """The faulty run's cell SOC at the clean record's times (with the clean one's)."""
     if len(faulty) == len(clean):
@@ -187,20 +223,26 @@ def run_fault_study(modes: tuple[str, ...] = MODES) -> list[dict]:
             if mode != "certified" or len(case.clean) <= CERTIFIED_MAX]
 
 
-BEGIN, END = "<!-- begin: fault-study -->", "<!-- end: fault-study -->"
+BLOCKS = {"fault-study": run_fault_study,
+          "fault-study-other": lambda: [measure(c, "paper") for c in other_cases()]}
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print the table; with a markdown file, replace its ``fault-study`` block by it."""
+    """Print the tables; with a markdown file, replace its ``fault-study`` and
+    ``fault-study-other`` blocks by them."""
     argv = sys.argv[1:] if argv is None else argv
-    text = fault_table(run_fault_study())
-    print(text)
-    if argv:
-        path = Path(argv[0])
-        page = path.read_text() if path.exists() else f"{BEGIN}\n{END}\n"
-        head, rest = page.split(BEGIN, 1)
-        _, tail = rest.split(END, 1)
-        path.write_text(f"{head}{BEGIN}\n{text}\n{END}{tail}")
+    path = Path(argv[0]) if argv else None
+    for name, run in BLOCKS.items():
+        text = fault_table(run())
+        print(text)
+        if path is not None:
+            begin, end = f"<!-- begin: {name} -->", f"<!-- end: {name} -->"
+            page = path.read_text() if path.exists() else ""
+            if begin not in page:
+                page += f"\n{begin}\n{end}\n"
+            head, rest = page.split(begin, 1)
+            _, tail = rest.split(end, 1)
+            path.write_text(f"{head}{begin}\n{text}\n{end}{tail}")
 
 
 if __name__ == "__main__":
