@@ -80,7 +80,8 @@ def test_the_drawn_week_envelope_contains_every_raw_sample(
 
     checked = 0
     for band, lower_col, upper_col in (
-        ("interval (paper)", "Paper SOC lower", "Paper SOC upper"),
+        # a frame without its settings (as a CSV comes back) does not say its mode
+        (f"interval ({rp.MODE_UNKNOWN})", "Paper SOC lower", "Paper SOC upper"),
         ("voltage bounds", "Voltage lower [V]", "Voltage upper [V]"),
     ):
         assert trace(fig, band)["type"] == "band"
@@ -232,9 +233,10 @@ def test_flag_meanings_come_from_the_flag_enum() -> None:
     assert set(meanings) == set(Flag)
     for flag, meaning in meanings.items():
         assert len(meaning) > 30, (flag, meaning)
-        # each meaning is the flag's own comment, word for word
-        words = meaning.split()
-        assert " ".join(words[:5]) in " ".join(source.split()), flag
+        # each meaning is the flag's own comment, word for word, in plain text
+        assert "``" not in meaning and ":attr:" not in meaning, meaning
+        plain = re.sub(r":\w+:`~?([^`]+)`", r"\1", " ".join(source.split())).replace("``", "")
+        assert " ".join(meaning.split()[:5]) in plain, flag
 
 
 def test_flag_markers_carry_their_meaning(estimates) -> None:

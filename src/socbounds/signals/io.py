@@ -296,10 +296,9 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
     bad = np.flatnonzero(np.isnan(values))
     if bad.size:
         k = int(bad[0])
-        raise InputError(
-            f"{path}: column {column!r} is not a number at sample {k} "
-            f"({frame[column].iloc[k]!r})"
-        )
+        value = frame[column].iloc[k]
+        shown = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
+        raise InputError(f"{path}: column {column!r} is not a number at sample {k} ({shown})")
     return values
 
 

@@ -34,6 +34,12 @@
     }
     return Math.abs(xs[lo] - v) <= Math.abs(xs[hi] - v) ? lo : hi;
   }
+  function nulled(v) {  // NaN (no value: a gap) as uPlot's null, which its scales skip
+    for (let i = 0; i < v.length; i++) {
+      if (Number.isNaN(v[i])) return Array.from(v, x => (Number.isNaN(x) ? null : x));
+    }
+    return v;
+  }
   function lowerBound(xs, v) {
     let lo = 0, hi = xs.length;
     while (lo < hi) { const mid = (lo + hi) >> 1; if (xs[mid] < v) lo = mid + 1; else hi = mid; }
@@ -182,7 +188,7 @@
           for (const key of ['lower', 'upper']) {
             series.push({label: d.name + ' ' + key, scale: 'y', stroke: d.edge, width: 0.6,
                          spanGaps: gaps, points: {show: false}});
-            data.push(col(d, key));
+            data.push(nulled(col(d, key)));
           }
           bands.push({series: [lo + 1, lo], fill: d.fill});
           meta.push({item: d, series: [lo, lo + 1]});
@@ -193,7 +199,7 @@
                        paths: d.points ? () => null : undefined,
                        points: d.points ? {show: true, size: 5, fill: d.color, stroke: d.color}
                                         : {show: false}});
-          data.push(col(d, 'y'));
+          data.push(nulled(col(d, 'y')));
         }
       }
       if (series.length === 1) {  // a panel of markers only: an empty series keeps the y scale
@@ -487,6 +493,8 @@
     const figures = payload.figures.map(f => drawFigure(resolve(f)));
     await Promise.resolve();  // uPlot draws in a microtask queued when it is made
     status.remove();
+    // ready once the page with its plots has been painted: the frame after the next one
+    await new Promise(done => requestAnimationFrame(() => requestAnimationFrame(done)));
     const report = {ready: true, figures: figures.length, ms: performance.now()};
     // the charts, for tests and the console (not enumerable: the state stays plain data)
     Object.defineProperty(report, 'charts', {value: figures, enumerable: false});

@@ -24,7 +24,8 @@ import html
 import inspect
 import itertools
 import json
-from collections.abc import Mapping, Sequence
+import re
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -666,8 +667,6 @@ _ASSETS: dict[str, str] = {}
 
 def _uplot_version() -> str:
     """uPlot's version, from the header of its JavaScript (``(v1.6.16)``)."""
-    import re
-
     match = re.search(r"\(v(\d+\.\d+\.\d+)\)", _uplot_asset("uPlot.iife.js")[:1000])
     return match.group(1) if match else "(version unknown)"
 
@@ -783,6 +782,8 @@ REFERENCE_COLUMNS = {
 }
 #: the SOC columns of a truth file (``socbounds simulate``), per SOC kind
 TRUTH_COLUMNS = {"paper": "Paper SOC", "cell": "Cell SOC"}
+#: the mode of an estimate read from a file that does not record it (CSV)
+MODE_UNKNOWN = "mode not recorded"
 #: key of the settings an estimate file carries (``DataFrame.attrs``, kept by Parquet)
 SETTINGS_ATTR = "socbounds"
 
@@ -872,7 +873,7 @@ def estimate_from_frame(frame: pd.DataFrame) -> Estimate:
         x_surf_upper=col.get(surface + " upper", nan),
         sensitivity={n_: col[f"dSOC/d{n_}"] for n_ in THETA_NAMES},
         flags=col["Flags"].astype(np.int64), concentration=np.empty((n, 0)),
-        radius=np.empty(0), mode=str(meta.get("mode", "paper")),
+        radius=np.empty(0), mode=str(meta.get("mode", MODE_UNKNOWN)),
         lam=float(meta.get("lambda", np.nan)),
     )
 
@@ -964,7 +965,9 @@ def flag_meanings() -> dict[Flag, str]:
             continue
         name = line.split("=", 1)[0].strip() if "=" in line else ""
         if name in Flag.__members__ and pending:
-            text[name] = " ".join(pending)
+            # plain text for the page: ``code`` and :attr:`roles` of the docstrings dropped
+            plain = re.sub(r":\w+:`~?([^`]+)`", r"\1", " ".join(pending))
+            text[name] = plain.replace("``", "")
         pending = []
     return {flag: text.get(flag.name or "", (flag.name or "").replace("_", " ").lower())
             for flag in Flag}
@@ -1103,7 +1106,15 @@ def _temperature(frame: pd.DataFrame | None) -> tuple[str, np.ndarray] | None:
         return None
     for column in frame.columns:
         if "temperature" in str(column).lower():
-            return str(column), numeric_column(frame, column, "estimate")
+            raw = frame[column]
+            values = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
+            text = np.flatnonzero(np.isnan(values) & raw.notna().to_numpy()
+                                  & (raw.astype(str).str.lower() != "nan").to_numpy())
+            if text.size:
+                raise InputError(f"estimate: column {column!r} is not a number at sample "
+                                 f"{int(text[0])} ({raw.iloc[int(text[0])]!r})")
+            # missing readings are gaps in the panel; none at all, no panel
+            return None if np.isnan(values).all() else (str(column), values)
     return None
 
 
@@ -1203,6 +1214,18 @@ def study_report(study: Any, name: str | None = None, *, buckets: int | None = B
     raise InputError(f"no report page for a {type(study).__name__}")
 
 
+def _observer_settings(estimates: Iterable[Estimate]) -> dict[str, Any]:
+    """lambda, N and each mode's uncertainty model, for a page of several estimates."""
+    out: dict[str, Any] = {}
+    for est in estimates:
+        out.setdefault("lambda", est.lam)
+        out.setdefault("N (radial intervals)", int(est.radius.size))
+        model = est.uncertainty.to_dict() if est.uncertainty is not None \
+            else {"parameter box": est.bounds.to_dict()}
+        out[f"uncertainty ({est.mode})"] = model
+    return out
+
+
 def modes_report(study: Mapping[str, Any], name: str, *, buckets: int | None = BUCKETS
                  ) -> Report:
     """One estimate per interval mode against a reference (the measured and DFN studies)."""
@@ -1220,6 +1243,7 @@ def modes_report(study: Mapping[str, Any], name: str, *, buckets: int | None = B
         metrics[f"{mode}: SOC first within 1 %"] = duration(
             m["soc_within_1pct_s"], f"modes.{mode}.soc_within_1pct_s")
     settings = {k: v for k, v in summary.items() if k != "modes"}
+    settings.update(_observer_settings(r["estimate"] for r in study["results"].values()))
     rep = Report(STUDY_TITLES.get(name, name), settings, metrics,
                  subtitle="Each interval mode against the reference SOC")
     time = np.asarray(study["time"], dtype=float)
@@ -1233,8 +1257,12 @@ def modes_report(study: Mapping[str, Any], name: str, *, buckets: int | None = B
     first = next(iter(results.values()))["estimate"]
     p.panel("voltage", "Voltage [V]", weight=1.2, title="Voltage")
     p.panel("current", "Current [A]", title="Current (positive on discharge)")
+    p.panel("sens", "dSOC/dθ [-]", title=f"Sensitivities dSOC/dθ ({first.mode} mode)")
     p.panel("flags", "", weight=0.8, title=f"Flags of the {next(iter(results))} mode",
             categories=[f.name or "" for f in Flag])
+    for theta, values in first.sensitivity.items():
+        p.line("sens", values, name=f"dSOC/d{_SYMBOLS.get(theta, theta)}",
+               color=COLORS.get(theta, COLORS["soc"]))
     for mode, r in results.items():
         est = r["estimate"]
         p.band(mode, est.soc_lower, est.soc_upper, name=f"interval ({mode})",
@@ -1244,6 +1272,8 @@ def modes_report(study: Mapping[str, Any], name: str, *, buckets: int | None = B
         p.line("error", est.soc - truth, name=f"error ({mode})",
                color=COLORS.get(mode, COLORS["soc"]))
     p.hline("error", 0.0)
+    p.band("voltage", first.voltage_lower, first.voltage_upper,
+           name=f"voltage bounds ({first.mode})", color=COLORS["voltage"])
     p.line("voltage", first.measured_voltage, name="measured voltage", color=COLORS["measured"],
            width=0.8)
     p.line("voltage", first.voltage, name="estimated voltage", color=COLORS["voltage"])
@@ -1356,8 +1386,10 @@ def fit_report(
         is absent), ``"Measured voltage [V]"`` and ``"Model voltage [V]"``.
     pulses : mapping, optional
         Per pulse name, columns ``"Time [s]"``, ``"Measured voltage [V]"``, ``"Model
-        voltage [V]"`` and optionally ``"Current [A]"``; one pulse is shown at a time
-        (a menu picks it), with a table of the RMS residual of each.
+        voltage [V]"`` and optionally ``"Current [A]"`` and ``"Residual about the rests
+        [V]"`` (what a fit of the voltage changes minimises, drawn beside the plain
+        residual); one pulse is shown at a time (a menu picks it), with a table of the
+        RMS residual of each.
     settings, metrics : mapping, optional
         The header (see :class:`Report`).
     parameters : DataFrame or mapping, optional
@@ -1405,19 +1437,27 @@ def fit_report(
                    width=2.0, group=name)
             p.line("voltage", model, x=t, name="model", color=COLORS["model"], group=name)
             p.line("residual", 1e3 * (model - measured), x=t, name="residual",
-                   color=COLORS["model"], group=name, legend=False)
+                   color=COLORS["model"], group=name)
+            row = {"pulse": name, "samples": int(t.size),
+                   "RMS residual [mV]": float(1e3 * np.sqrt(np.mean((model - measured) ** 2))),
+                   "max |residual| [mV]": float(1e3 * np.max(np.abs(model - measured)))}
+            if ABOUT_RESTS in frame.columns:
+                about = numeric_column(frame, ABOUT_RESTS, name)
+                p.line("residual", 1e3 * about, x=t, name="about the rests (fitted)",
+                       color=COLORS["reference"], group=name)
+                row["RMS about the rests [mV]"] = float(1e3 * np.sqrt(np.mean(about**2)))
             if "Current [A]" in frame.columns:
                 p.line("current", numeric_column(frame, "Current [A]", name), x=t,
                        name="current", color=COLORS["current"], group=name, legend=False)
-            rows.append({"pulse": name, "samples": int(t.size),
-                         "RMS residual [mV]": float(1e3 * np.sqrt(np.mean((model - measured)
-                                                                          ** 2))),
-                         "max |residual| [mV]": float(1e3 * np.max(np.abs(model - measured)))})
-        rep.table("Pulses", pd.DataFrame(rows), formats={"RMS residual [mV]": "{:.3g}",
-                                                         "max |residual| [mV]": "{:.3g}"})
+            rows.append(row)
+        rep.table("Pulses", pd.DataFrame(rows), formats={
+            "RMS residual [mV]": "{:.3g}", "max |residual| [mV]": "{:.3g}",
+            "RMS about the rests [mV]": "{:.3g}"})
     return rep
 
 
+#: a pulse's residual of the voltage changes about its rests (what the pulse fit minimises)
+ABOUT_RESTS = "Residual about the rests [V]"
 #: a rest longer than this [s], after this fraction of the capacity has moved since the
 #: set began, starts a new set of pulses on the fit page (one set per SOC level)
 PULSE_SET_REST = 600.0
@@ -1465,14 +1505,18 @@ def cell_fit_report(fit: Any, *, title: str | None = None,
     ocv = {"Capacity [Ah]": branch.charge,
            "Measured voltage [V]": fit.pseudo_ocv,
            "Model voltage [V]": reduced.ocv(reduced.paper_soc(1.0 - branch.charge / capacity))}
+    from socbounds.studies.fitting.pulses import event_path
+
     record = fit.pulse_record
+    about = (fit.pulse_model - event_path(fit.pulse_model, record.on, record.charge,
+                                          record.segments)) - (record.voltage - record.reference)
     pulses: dict[str, dict[str, np.ndarray]] = {}
     for k, sl in enumerate(_pulse_sets(record.time, record.on, record.charge,
                                                  record.capacity)):
         name = f"set {k + 1} (from cell SOC {100 * record.soc[sl.start]:.0f} %)"
         pulses[name] = {"Time [s]": record.time[sl], "Measured voltage [V]": record.voltage[sl],
                         "Model voltage [V]": fit.pulse_model[sl],
-                        "Current [A]": record.current[sl]}
+                        "Current [A]": record.current[sl], ABOUT_RESTS: about[sl]}
     if fit.check is not None and fit.check_model is not None:
         n = fit.check_model.size
         pulses["1C check (not fitted)"] = {
@@ -1487,7 +1531,8 @@ def cell_fit_report(fit: Any, *, title: str | None = None,
     metrics: dict[str, Metric] = {
         f"OCV fit RMS residual ({lo:.0%}-{hi:.0%} of the charge, the fitted range)":
         _mv_metric(report["ocv"]["rms_V"], "ocv.rms_V"),
-        "pulse fit RMS residual": _mv_metric(report["pulses"]["rms_V"], "pulses.rms_V"),
+        "pulse fit RMS residual (of the voltage changes about the rests, what the fit "
+        "minimises)": _mv_metric(report["pulses"]["rms_V"], "pulses.rms_V"),
         "rest check RMS (relaxed voltage vs OCV)": _mv_metric(report["rest_check"]["rms_V"],
                                                                "rest_check.rms_V"),
     }
@@ -1539,7 +1584,10 @@ def panasonic_report(study: Mapping[str, Any], *, buckets: int | None = BUCKETS)
         metrics[f"{name}: reference inside the interval"] = percent(
             m["coverage"], f"cycles.{name}.coverage")
         metrics[f"{name}: mean width"] = percent(m["mean_width"], f"cycles.{name}.mean_width")
+        metrics[f"{name}: error first < 2 %"] = duration(
+            m["first_within_2pct_s"], f"cycles.{name}.first_within_2pct_s")
     settings = {"cell": fit.cell.name, "mode": "certified",
+                **_observer_settings(r["estimate"] for r in study["cycles"].values()),
                 "observer start (cell SOC)": summary["cell_soc0"],
                 "scored after": duration(summary["burn_in_s"]).text,
                 "must": MUST, "aim": AIM, "data": summary["citation"]}
