@@ -197,8 +197,9 @@
           series.push({label: d.label, scale: 'y', stroke: d.color, width: d.width,
                        dash: DASHES[d.dash] || undefined, spanGaps: gaps,
                        paths: d.points ? () => null : undefined,
-                       points: d.points ? {show: true, size: 5, fill: d.color, stroke: d.color}
-                                        : {show: false}});
+                       points: d.points || xs.length === 1  // one sample: a dot, not nothing
+                         ? {show: true, size: 5, fill: d.color, stroke: d.color}
+                         : {show: false}});
           data.push(nulled(col(d, 'y')));
         }
       }
