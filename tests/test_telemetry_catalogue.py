@@ -456,7 +456,12 @@ def _cli(path: Path, out: Path, args: list[str]) -> tuple[object, pd.DataFrame |
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
 def test_cli_follows_the_rule(case: Case, tmp_path: Path, clean_estimate: pd.DataFrame) -> None:
     path = case.write(tmp_path / f"{case.name}{case.suffix}")
-    result, frame = _cli(path, tmp_path / "out.csv", _cli_args(case))
+    _check_cli(case, *_cli(path, tmp_path / "out.csv", _cli_args(case)), clean_estimate)
+
+
+def _check_cli(case: Case, result: object, frame: pd.DataFrame | None,
+               clean_estimate: pd.DataFrame) -> None:
+    """The command line's run of a case followed its rule."""
     output = getattr(result, "output", "")
     if case.rule == "error":
         exc = getattr(result, "exception", None)
@@ -655,20 +660,4 @@ def test_cli_in_chunks_follows_the_rule(case: Case, tmp_path: Path,
                                         clean_estimate: pd.DataFrame) -> None:
     path = case.write(tmp_path / f"{case.name}{case.suffix}")
     args = [*_cli_args(case), "--checkpoint", str(tmp_path / "ck.json"), "--chunk", "50"]
-    result, frame = _cli(path, tmp_path / "out.csv", args)
-    output = getattr(result, "output", "")
-    if case.rule == "error":
-        exc = getattr(result, "exception", None)
-        assert isinstance(exc, sb.SocboundsError), (exc, output)
-        _one_line(str(exc))
-        assert pd.Series([str(exc)]).str.contains(case.match).all(), str(exc)
-        return
-    assert getattr(result, "exit_code", 1) == 0, (getattr(result, "exception", None), output)
-    assert frame is not None
-    soc = frame["Paper SOC"].to_numpy()
-    assert np.isfinite(soc).all()
-    if case.rule == "warned":
-        assert "note:" in output and case.match in output, output
-        return
-    np.testing.assert_allclose(soc, clean_estimate["Paper SOC"].to_numpy(), rtol=0, atol=1e-9)
-    assert ("note:" in output) == (case.rule == "note"), output
+    _check_cli(case, *_cli(path, tmp_path / "out.csv", args), clean_estimate)
