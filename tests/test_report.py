@@ -155,6 +155,11 @@ def test_temperature_is_drawn_when_present(estimates) -> None:
     frame["Temperature [degC]"] = np.linspace(25.0, 31.0, len(frame))
     fig = page_figures(rp.estimate_report(frame).html())[0]
     np.testing.assert_array_equal(trace(fig, "temperature")["y"], frame["Temperature [degC]"])
+    # readings missing for a while are a gap in the panel, not an error or an empty panel
+    frame.loc[10:20, "Temperature [degC]"] = np.nan
+    fig = page_figures(rp.estimate_report(frame).html())[0]
+    drawn = np.asarray(trace(fig, "temperature")["y"], dtype=float)
+    assert np.isnan(drawn[10:21]).all() and np.isfinite(np.delete(drawn, range(10, 21))).all()
 
 
 # -- the header's numbers are the studies' ---------------------------------------------
@@ -408,6 +413,9 @@ DEFECTS = {
     "negative-flag": lambda f: f.assign(Flags=f["Flags"].where(f.index != 3, -1)),
     "fractional-flag": lambda f: f.assign(Flags=f["Flags"].astype(float).where(
         f.index != 3, 1.5)),
+    "unknown-flag-bit": lambda f: f.assign(Flags=f["Flags"].where(f.index != 3, 2**40)),
+    "huge-flag": lambda f: f.assign(Flags=f["Flags"].astype(float).where(f.index != 3, 1e30)),
+    "text-temperature": lambda f: f.assign(**{"Temperature [K]": ["warm"] * len(f)}),
 }
 
 

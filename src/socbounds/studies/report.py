@@ -836,10 +836,16 @@ def check_estimate_frame(frame: pd.DataFrame, source: str | Path = "estimate") -
             raise InputError(f"{source}: {column!r} is not finite at row {k} "
                              f"({float(values[k])})")
     flags = frame["Flags"].to_numpy(dtype=float)
-    if np.any((flags < 0) | (flags != np.round(flags))):
-        k = int(np.flatnonzero((flags < 0) | (flags != np.round(flags)))[0])
-        raise InputError(f"{source}: 'Flags' must be non-negative integers (a bit mask), "
-                         f"got {float(flags[k])} at row {k}")
+    known = float(int(sum(Flag)))  # every bit a flag uses
+    bad = (flags < 0) | (flags != np.round(flags)) | (flags > known)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise InputError(f"{source}: 'Flags' must be a bit mask of socbounds' flags (integers "
+                         f"from 0 to {int(known)}), got {float(flags[k]):g} at row {k}")
+    if np.any(flags.astype(np.int64) & ~int(known)):
+        k = int(np.flatnonzero(flags.astype(np.int64) & ~int(known))[0])
+        raise InputError(f"{source}: 'Flags' at row {k} ({int(flags[k])}) sets bits no "
+                         "socbounds flag uses")
     time = frame["Time [s]"].to_numpy(dtype=float)
     if time.size > 1 and not np.all(np.diff(time) > 0):
         raise InputError(f"{source}: 'Time [s]' is not strictly increasing")
