@@ -32,8 +32,9 @@ STUCK_C_RATE = 0.25
 COARSE_LIMIT = 0.02
 #: ... and by more than this a gap (one time constant; at lambda = -5: dt > 89 s)
 GAP_LIMIT = 1.0
-#: an interval more than this many times the one before it is a gap too, however slow
-#: the observer (an outage in a regular log; LFP cells' observers remember for ~17 min)
+#: an interval more than this many times the one before it (and the finest coarse one)
+#: is a gap too, however slow the observer (an outage in a regular log; an LFP cell's
+#: observer remembers for ~17 min)
 GAP_RATIO = 10.0
 #: after a gap the estimate is flagged RECOVERING for this many observer time constants
 RECOVERY_TIME_CONSTANTS = 3.0

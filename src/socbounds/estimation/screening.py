@@ -20,7 +20,8 @@ current beyond limit   ``|I| > max_c_rate * Q_nom``                          las
                                                                             rejected
 gap in time            ``dt`` longer than the observer's memory             rest, open loop;
                        (``rate * dt > gap_limit``), or ``gap_ratio``        the voltage after
-                       times the interval before it (an outage)
+                       times the interval before it and the finest coarse
+                       interval (an outage)
                                                                             it weighs as one
                                                                             fine sample
 coarse sampling        ``rate * dt > coarse_limit``                         the voltage weighs
@@ -82,7 +83,8 @@ class Screening:
     gap_limit : float
         ... and by more than this (``rate * dt``; 1 = one time constant) a gap.
     gap_ratio : float
-        An interval more than this many times the interval before it is a gap too (an
+        An interval more than this many times the interval before it, and more than this
+        many times the finest coarse interval (``coarse_limit / rate``), is a gap too (an
         outage in a regular log), whatever the observer's memory.
     recovery_time_constants : float
         After a gap the samples are flagged :attr:`Flag.RECOVERING` for this many of
@@ -218,7 +220,9 @@ class Screener:
                                       dts[:-1]])
         with np.errstate(invalid="ignore"):
             invalid = dts > s.max_interval
-            outage = dts > s.gap_ratio * previous_dt
+            # an outage: many times the interval before it, and many times the finest
+            # coarse interval (a logger's hiccup of a second or two stays coarse sampling)
+            outage = (dts > s.gap_ratio * previous_dt) & (dts > s.gap_ratio * self.hold)
             gap = ~invalid & ((scaled > s.gap_limit) | outage)
             coarse = ~invalid & ~gap & (scaled > s.coarse_limit)
         current_bad = np.abs(current) > self.i_max
