@@ -184,10 +184,9 @@ class ObserverCore:
         Open loop where the voltage is not used; where it is, open loop up to ``hold``
         before the sample and corrected by its voltage over that last ``hold``.
         """
-        ad, bd = self.open_loop(dt)
-        open_loop = ad @ x + bd[:, :1] * current[None, :]
         if not use_v.any():
-            return open_loop
+            ad, bd = self.open_loop(dt)
+            return ad @ x + bd[:, :1] * current[None, :]
         if hold >= dt:
             ad, bd = self.system(dt)
             closed = ad @ x + bd @ np.stack([current, y])
@@ -195,7 +194,10 @@ class ObserverCore:
             ad, bd = self.open_loop(dt - hold)
             ac, bc = self.system(hold)
             closed = ac @ (ad @ x + bd[:, :1] * current[None, :]) + bc @ np.stack([current, y])
-        return np.where(use_v[None, :], closed, open_loop)
+        if use_v.all():
+            return closed
+        ad, bd = self.open_loop(dt)
+        return np.where(use_v[None, :], closed, ad @ x + bd[:, :1] * current[None, :])
 
     @staticmethod
     def _instantaneous(current, used, flags):
