@@ -20,3 +20,11 @@ class InputError(SocboundsError):
 
 class OutOfRangeError(SocboundsError):
     """A simulation left the range where the model is defined."""
+
+
+def first_line(exc: BaseException) -> str:
+    """An exception's message in one line (its first), or its type's name when it has none:
+    how a third-party library's failure is reported inside a one-line error."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+

@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.errors import InputError
+from socbounds.errors import InputError, first_line
 
 
 @dataclass(frozen=True)
@@ -158,8 +158,7 @@ def read_mpr(path: Path) -> pd.DataFrame:
     try:
         data = BioLogic.MPRfile(str(path)).data
     except Exception as exc:  # a third-party parser's failure, reported in one line
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"cannot read {path} as a BioLogic .mpr file: {reason}") from None
+        raise InputError(f"cannot read {path} as a BioLogic .mpr file: {first_line(exc)}") from None
     return pd.DataFrame(data)
 
 
@@ -177,8 +176,7 @@ def read_excel(path: Path) -> pd.DataFrame:
     try:
         sheets = pd.read_excel(path, sheet_name=None)
     except Exception as exc:  # openpyxl's failures on a foreign file, in one line
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"cannot read {path} as an Excel file: {reason}") from None
+        raise InputError(f"cannot read {path} as an Excel file: {first_line(exc)}") from None
     for frame in sheets.values():
         columns = [str(c) for c in frame.columns]
         try:

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from socbounds.errors import InputError
+from socbounds.errors import InputError, first_line
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -152,8 +152,7 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
         head = pd.read_csv(io.StringIO(head_text), sep=sep, decimal=decimal,
                            skipinitialspace=sep != WHITESPACE)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"cannot read {path} as CSV: {reason}") from None
+        raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
     units = _units_row(head)
     from socbounds.signals.notices import notice
 
@@ -180,8 +179,7 @@ def _read_text(path: Path) -> pd.DataFrame:
     try:
         frame = layout.read(io.StringIO("\n".join(lines[layout.header:])))
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"cannot read {path} as CSV: {reason}") from None
+        raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
     return layout.tidy(frame)
 
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from socbounds.errors import InputError
+from socbounds.errors import InputError, first_line
 
 #: field names per signal, lower case, in order of preference
 FIELD_KEYS: dict[str, tuple[str, ...]] = {
@@ -60,8 +60,7 @@ def _load(path: Path) -> dict[str, Any]:
             "MATLAB with save(..., '-v7')"
         ) from None
     except Exception as exc:  # scipy's reader fails in many ways on a foreign file
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"cannot read {path} as a MATLAB file: {reason}") from None
+        raise InputError(f"cannot read {path} as a MATLAB file: {first_line(exc)}") from None
 
 
 def _signals(contents: dict[str, Any], path: Path) -> dict[str, Any]:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from socbounds.errors import InputError
+from socbounds.errors import InputError, first_line
 
 #: two solution times closer than this [s] are one sample (a step boundary)
 SAME_TIME = 1e-6
@@ -20,8 +20,8 @@ def _entries(solution: Any, key: str) -> np.ndarray:
     except KeyError:
         raise InputError(f"the PyBaMM solution has no {key!r}") from None
     except Exception as exc:  # PyBaMM's processing of a variable, in one line
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"cannot read {key!r} from the PyBaMM solution: {reason}") from None
+        raise InputError(
+            f"cannot read {key!r} from the PyBaMM solution: {first_line(exc)}") from None
 
 
 def measurement_arrays(solution: Any) -> dict[str, np.ndarray]:

@@ -33,7 +33,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.errors import InputError, ParameterError
+from socbounds.errors import InputError, ParameterError, first_line
 from socbounds.signals.fleet import CELL_COLUMN, SIGNAL_COLUMNS, FleetMeasurement
 
 if TYPE_CHECKING:
@@ -315,7 +315,7 @@ def _client(scheduler: str | None, workers: int, timeout: float) -> Iterator[Any
         try:
             client = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as exc:
-            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            reason = first_line(exc)
             raise InputError(f"cannot reach the Dask scheduler at {scheduler} within "
                              f"{timeout:g} s: {reason}") from None
         try:
