@@ -121,13 +121,8 @@ def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
                            base.time[kept]))
     # gaps while the cell rests (the logger sleeps): the fault-free run logs the rest
     for label, seconds in (("5 min", 300), ("3 h", 10800), ("3 days", 259200)):
-        clean = _record(cell, rest=seconds + 60)
-        keep = np.ones(len(clean), dtype=bool)
-        gap = np.arange(START + 1, START + seconds + 1)
-        keep[gap] = False
-        cases.append(FaultCase(f"gap of {label} at rest", "gap in time", clean,
-                               _edit(clean, slice(0, 0), keep=keep), clean.time[gap],
-                               clean.time[gap[-1] + 1:gap[-1] + 2]))
+        cases.append(_gap_case(f"gap of {label} at rest", _record(cell, rest=seconds + 60),
+                               START + 1, seconds))
     return cases
 
 
