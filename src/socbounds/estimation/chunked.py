@@ -27,7 +27,7 @@ from socbounds.errors import InputError, ParameterError
 from socbounds.estimation.checkpoint import read_json, write_json
 from socbounds.estimation.flags import WARNINGS
 from socbounds.estimation.streaming import IntervalObserver
-from socbounds.signals.chunks import CHECK_ROWS, read_chunks
+from socbounds.signals.chunks import ChunkReader
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.plausibility import check_against_cell
 from socbounds.signals.sign import check_current_sign
@@ -95,17 +95,16 @@ def run_chunked(
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_bytes(b"")
     resumed_at = rows_in
+    reader = ChunkReader(telemetry, sign=sign, columns=columns, units=units,
+                         resumed=rows_in > 0)
     if rows_in == 0:  # the record against the cell and the current's sign, on its first rows
-        head = next(read_chunks(telemetry, chunk=CHECK_ROWS, sign=sign, columns=columns,
-                                units=units))
+        head = reader.head
         check_against_cell(head.time, head.current, head.voltage, cell, str(telemetry))
         check_current_sign(head.current, head.voltage,
                            head.sign if head.sign in ("discharge", "charge") else "discharge",
                            str(telemetry))
-        del head
     final: dict[str, float] = {}
-    for part in read_chunks(telemetry, chunk=chunk, sign=sign, columns=columns, units=units,
-                            skip=rows_in):
+    for part in reader.chunks(chunk, skip=rows_in):
         time = part.time
         meas = Measurement(time, part.current, part.voltage, name=telemetry.stem)
         if last_time is not None and not time[0] > last_time:

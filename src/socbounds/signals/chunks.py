@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.errors import InputError
+from socbounds.errors import InputError, first_line
 from socbounds.signals.io import TextLayout, decode, text_layout
 from socbounds.signals.notices import TelemetryWarning
 from socbounds.signals.reader import (
@@ -113,8 +113,7 @@ def _text_frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFra
                 yield frame, layout
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             ValueError) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"cannot read {path} as CSV: {reason}") from None
+        raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
 
 
 def _frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFrame, int]]:
@@ -129,6 +128,64 @@ def _frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFrame, i
         yield layout.tidy(frame), rows
 
 
+class ChunkReader:
+    """A long table read a chunk at a time, under the import rules of a whole file.
+
+    Made from the file's first :data:`CHECK_ROWS` rows, once: the plan (format, columns,
+    units, sign), the time origin, the whole-file checks and the stated conversions;
+    :attr:`head` holds those rows. ``resumed`` (a run continuing after an interruption):
+    the checks and notices were made when the run started, and are not repeated.
+    """
+
+    def __init__(self, path: str | Path, *, sign: str | None = None,
+                 columns: dict[str, str | None] | None = None,
+                 units: dict[str, str | None] | None = None, resumed: bool = False) -> None:
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"no such file: {path}")
+        if path.suffix.lower() not in CHUNKED_SUFFIXES:
+            raise InputError(
+                f"{path}: chunked reading takes text tables (CSV, TSV, .mpt) or Parquet, not "
+                f"{path.suffix or 'no suffix'}: read it whole (without --checkpoint) or "
+                "convert it"
+            )
+        frame, rows = next(_frames(path, CHECK_ROWS, 0), (pd.DataFrame(), 0))
+        if frame.empty:
+            raise InputError(f"{path} has no data rows")
+        self.path, self.sign = path, sign
+        self.names = [str(c) for c in frame.columns]
+        wanted = {s: (columns or {}).get(s) for s in ("time", "current", "voltage")}
+        self.plan = plan_record(self.names, wanted, units, sign, path)
+        with warnings.catch_warnings():
+            if resumed:
+                warnings.simplefilter("ignore", TelemetryWarning)
+            signals, first, used = read_planned(self.plan, frame, sign, path)
+            assert first is not None
+            absolute_notice(first, self.plan.columns["time"], path)
+        if not resumed:
+            check_planned(self.plan, signals, self.names, path)
+        #: the time axis of the file's first rows: every chunk's times count from it
+        self.origin: TimeAxis = first
+        self.head = Chunk(signals["time"], signals["current"], signals["voltage"], rows, used)
+
+    def chunks(self, chunk: int, skip: int = 0) -> Iterator[Chunk]:
+        """Chunks of at most ``chunk`` rows, from row ``skip`` on."""
+        path, plan = self.path, self.plan
+        sample, last = skip, None
+        for frame, rows in _frames(path, chunk, skip):
+            if frame.empty:
+                continue
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
+                signals, axis, used = read_planned(plan, frame, self.sign, path)
+            assert axis is not None
+            time = signals["time"] + _offset(self.origin, axis, plan, path)
+            check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
+                             self.names, path, sample - (last is not None))
+            sample, last = sample + rows, float(time[-1])
+            yield Chunk(time, signals["current"], signals["voltage"], rows, used)
+
+
 def read_chunks(
     path: str | Path,
     *,
@@ -139,47 +196,13 @@ def read_chunks(
     skip: int = 0,
 ) -> Iterator[Chunk]:
     """Chunks of at most ``chunk`` rows of ``path``'s time, current and voltage, from row
-    ``skip`` on (the import rules of :func:`socbounds.signals.reader.read_record`).
+    ``skip`` on (the import rules of :func:`socbounds.signals.reader.read_record`;
+    :class:`ChunkReader`).
 
     ``sign`` and ``units`` as there; times are seconds since the file's first sample.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"no such file: {path}")
-    if path.suffix.lower() not in CHUNKED_SUFFIXES:
-        raise InputError(
-            f"{path}: chunked reading takes text tables (CSV, TSV, .mpt) or Parquet, not "
-            f"{path.suffix or 'no suffix'}: read it whole (without --checkpoint) or convert it"
-        )
-    wanted = {signal: (columns or {}).get(signal) for signal in ("time", "current", "voltage")}
-    # the plan, the time origin and the whole-file checks come from the file's first rows
-    head = next(_frames(path, max(chunk, CHECK_ROWS), 0), None)
-    if head is None or head[0].empty:
-        raise InputError(f"{path} has no data rows")
-    names = [str(c) for c in head[0].columns]
-    plan = plan_record(names, wanted, units, sign, path)
-    with warnings.catch_warnings():
-        if skip:  # said when the run started
-            warnings.simplefilter("ignore", TelemetryWarning)
-        signals, first, _ = read_planned(plan, head[0], sign, path)
-        assert first is not None
-        absolute_notice(first, plan.columns["time"], path)
-    if not skip:
-        check_planned(plan, signals, names, path)
-    del head, signals
-    sample, last = skip, None
-    for frame, rows in _frames(path, chunk, skip):
-        if frame.empty:
-            continue
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
-            signals, axis, used = read_planned(plan, frame, sign, path)
-        assert axis is not None
-        time = signals["time"] + _offset(first, axis, plan, path)
-        check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
-                         names, path, sample - (last is not None))
-        sample, last = sample + rows, float(time[-1])
-        yield Chunk(time, signals["current"], signals["voltage"], rows, used)
+    reader = ChunkReader(path, sign=sign, columns=columns, units=units, resumed=skip > 0)
+    return reader.chunks(chunk, skip)
 
 
 def _offset(first: TimeAxis, axis: TimeAxis, plan: ReadPlan, path: Path) -> float:
