@@ -228,7 +228,10 @@ def test_an_outage_shorter_than_the_observers_memory_is_a_gap() -> None:
     k = int(np.searchsorted(est.time, m.time[end]))
     assert est.flags[k] & F.TIME_GAP and not est.flags[k] & F.COARSE_SAMPLING
     held = m.current[end] * 41.0 / 3600.0 / ReducedModel(CELL).capacity_window()
-    assert abs(est.cell_soc[k] - est.cell_soc[k - 1]) < 0.2 * abs(held)
+    # taken as a rest (the default re-anchors after a gap under load, below)
+    rest = sb.estimate(CELL, without(np.arange(end - 40, end)), soc0=0.6,
+                       screening=sb.Screening(rest_c_rate=1e3))
+    assert abs(rest.cell_soc[k] - rest.cell_soc[k - 1]) < 0.2 * abs(held)
     # the samples after it say the estimate is re-converging, for three time constants
     recovering = (est.flags & F.RECOVERING) != 0
     assert not recovering[: k + 1].any() and recovering[k + 1: k + 260].all()
@@ -453,3 +456,72 @@ def test_each_fault_is_flagged_held_and_recovers(index: int, mode: str) -> None:
     if case.rule != "gap in time":  # a gap has no samples to deviate at
         assert result["max deviation during"] < 0.03  # held, not driven by the fault
     assert 0 <= result["recovery [samples]"] <= RECOVERY, case.name
+
+
+# -- re-anchoring after a gap under load --------------------------------------------------------
+
+
+def _loaded_outage(seconds: int = 120) -> tuple[sb.Measurement, int]:
+    """``seconds`` missing from the clean record, ending as a load starts (its row)."""
+    m = clean()
+    loaded = np.flatnonzero(np.abs(m.current[START:]) > 1.0) + START
+    end = int(loaded[loaded > START + seconds][0])
+    return without(np.arange(end - seconds, end)), end - seconds
+
+
+def test_a_gap_at_rest_is_not_re_anchored_and_one_under_load_is() -> None:
+    m, first = _loaded_outage()
+    at_rest = sb.Screening(rest_c_rate=1e3)  # every gap taken as a rest
+    est, rest = sb.estimate(CELL, m, soc0=0.6), sb.estimate(CELL, m, soc0=0.6, screening=at_rest)
+    k = first  # the first sample after the outage
+    assert est.flags[k] & F.TIME_GAP and rest.flags[k] & F.TIME_GAP
+    np.testing.assert_array_equal(est.soc[:k], rest.soc[:k])
+    # re-anchoring: open loop, shifted by the residuals' running mean, not the observer
+    assert np.abs(est.soc[k:] - rest.soc[k:]).max() > 1e-4
+    assert np.isfinite(est.soc).all() and np.all(est.flags[k + 1:] & F.RECOVERING)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["paper", "certified"])
+def test_a_gap_under_load_is_back_within_30_samples(mode: str) -> None:
+    """15 minutes missing while driving: the charge moved is not known. Re-anchored on
+    the voltages after it, the estimate is back within 1 % of the fault-free run (and
+    as accurate as it) in 30 samples; taken as a rest (the held estimate corrected at
+    the observer's rate) it is not."""
+    from functools import partial
+
+    from socbounds.studies.faults import RECOVERY, measure, other_cases
+
+    case = next(c for c in other_cases() if c.name.startswith("gap of 15 min"))
+    result = measure(case, mode)
+    assert 0 <= result["recovery [samples]"] <= RECOVERY
+    assert 0 <= result["recovery to accuracy [samples]"] <= RECOVERY
+    if mode == "paper":
+        held = measure(case, mode, partial(sb.estimate, screening=sb.Screening(rest_c_rate=1e3)))
+        assert held["recovery [samples]"] > RECOVERY
+
+
+@pytest.mark.parametrize("mode", ["paper", "hull"])
+def test_re_anchoring_batch_equals_streaming_and_resumes_bit_for_bit(mode: str) -> None:
+    import json
+
+    m, first = _loaded_outage()
+    rows = slice(first - 20, first + 60)
+    m = sb.Measurement(m.time[rows], m.current[rows], m.voltage[rows])
+    est = sb.estimate(CELL, m, soc0=0.6, mode=mode)
+    dts = np.r_[np.nan, np.diff(m.time)]
+
+    def feed(obs, ks):
+        return [obs.update(m.current[k], m.voltage[k], None if k == 0 else float(dts[k]))
+                for k in ks]
+
+    got = feed(sb.IntervalObserver(CELL, soc0=0.6, mode=mode), range(len(m)))
+    np.testing.assert_allclose([g.soc for g in got], est.soc, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal([int(g.flags) for g in got], est.flags)
+    # stopped inside the re-anchoring and resumed from its state
+    part = sb.IntervalObserver(CELL, soc0=0.6, mode=mode)
+    again = feed(part, range(25))
+    state = json.loads(json.dumps(part.state_dict()))
+    again += feed(sb.IntervalObserver.from_state_dict(state, CELL), range(25, len(m)))
+    assert [g.soc for g in again] == [g.soc for g in got]
+    assert [int(g.flags) for g in again] == [int(g.flags) for g in got]

@@ -31,7 +31,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 2
+VERSION = 3
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -88,11 +88,12 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
         "x": None if run.x is None else _array(run.x),
         "time": float(run.time),
         "samples": int(run.samples),
+        "anchor": _array(run.anchor),
         "screen": {
             "started": bool(screen.started),
             **{name: _array(getattr(screen, name)) for name in (
                 "last_voltage", "last_current", "last_good_current", "run_length",
-                "run_low", "run_high", "last_dt", "since_gap")},
+                "run_low", "run_high", "last_dt", "since_gap", "coarse_run")},
         },
         "certified": None,
     }
@@ -176,7 +177,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         width = (cells or 0,) if sc["started"] else None
         arrays = {name: _unarray(sc[name], width, f"screening {name}") for name in (
             "last_voltage", "last_current", "last_good_current", "run_length", "run_low",
-            "run_high", "last_dt", "since_gap")}
+            "run_high", "last_dt", "since_gap", "coarse_run")}
         screen = ScreenState(started=bool(sc["started"]), **arrays)
         certified = None
         if core.engine is not None:
@@ -196,8 +197,9 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                                          "certified covariances"), n),
                 free=_unarray(c["free"], ref.free.shape, "certified free response"),
             )
+        anchor = _unarray(s["anchor"], (cells or 0,), "the re-anchoring counts")
         return RunState(x=x, time=float(s["time"]), samples=int(s["samples"]),
-                        screen=screen, certified=certified)
+                        screen=screen, certified=certified, anchor=anchor)
     except (KeyError, TypeError, IndexError) as exc:
         raise ParameterError(f"checkpoint: its state is incomplete ({exc})") from None
 

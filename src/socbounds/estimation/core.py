@@ -16,7 +16,7 @@ current alone).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,13 @@ from socbounds.estimation.settings import (
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 
+#: in a re-anchoring the held estimate weighs as this many readings: the k-th reading
+#: after a restart corrects by 1/(k + ANCHOR_PRIOR) of its residual, so that one noisy
+#: reading (its inversion scatters by a few percent SOC where the OCV is flat) does not
+#: replace the estimate
+ANCHOR_PRIOR = 2
+
+
 @dataclass
 class RunState:
     """What a run carries from one sample to the next (all of it small and plain).
@@ -51,6 +58,9 @@ class RunState:
         Samples taken.
     screen : ScreenState
     certified : CertifiedState or None
+    anchor : ndarray of int, shape (cells,)
+        Re-anchoring after a restart (:meth:`ObserverCore._anchor`): the voltages
+        averaged so far, or -1 when the observer runs as usual.
     """
 
     x: np.ndarray | None
@@ -58,6 +68,7 @@ class RunState:
     samples: int
     screen: ScreenState
     certified: CertifiedState | None
+    anchor: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
 
 class ObserverCore:
@@ -92,6 +103,12 @@ class ObserverCore:
         self.system = self.model.sensitivity_system(self.theta)
         #: the observer open loop: the same grid without output injection
         self.open_loop = replace(self.model, injection=False).sensitivity_system(self.theta)
+        #: a uniform shift of the particle's concentration by 1 mol/m^3, in the stacked
+        #: states (through S3, the voltage's share: chat = ... + gamma S3 + ...)
+        n, gamma = self.model.n_radial, float(self.theta[2])
+        self.shift = np.zeros(4 * n)
+        if gamma != 0.0:  # gamma = 0: the voltage is not used, nor re-anchored on
+            self.shift[2 * n:3 * n] = self.model.r / gamma
 
     def initial_state(self, cells: int | None = None) -> RunState:
         """The state before the first sample (``cells`` is set by the first sample if None)."""
@@ -104,6 +121,8 @@ class ObserverCore:
     def _screen(self, current, voltage, dts, state: RunState) -> Screened:
         if not state.screen.started:
             state.screen = ScreenState.initial(current.shape[1])
+        if state.anchor.size != current.shape[1]:
+            state.anchor = np.full(current.shape[1], -1, dtype=np.int64)
         return self.screener.screen(current, voltage, dts, state.screen)
 
     def run(
@@ -136,6 +155,9 @@ class ObserverCore:
         n4 = 4 * self.model.n_radial
         states = np.empty((T, n4))
         before = np.empty((T, n4))
+        anchor, restart = state.anchor, scr.restart[:, 0]
+        # coarse samples keep their own policy (one fine sample's weight) in a re-anchoring
+        coarse = (scr.flags[:, 0] & int(Flag.COARSE_SAMPLING)) != 0
         k = 0
         if state.x is None:
             states[0] = before[0] = x = self.model.initial_sensitivities(self.soc0)
@@ -143,20 +165,26 @@ class ObserverCore:
         else:
             x = state.x[:, 0]
         while k < T:
-            if use_v[k] and not short[k]:
-                bad = np.flatnonzero(~use_v[k:] | short[k:])
-                j = T if bad.size == 0 else k + int(bad[0])
+            if restart[k]:
+                anchor = np.zeros(1, dtype=np.int64)
+            if anchor[0] < 0 and use_v[k] and not short[k]:
+                bad = np.flatnonzero(~use_v[k:] | short[k:] | restart[k:])
+                j = T if bad.size == 0 else k + max(int(bad[0]), 1)
                 inputs = held_inputs(np.r_[0.0, i_used[k:j]], np.r_[0.0, y[k:j]])
                 block = self.system.propagate(x, inputs, dt_used[k:j])
                 states[k:j], before[k:j] = block[1:], block[:-1]
                 x = block[-1]
                 k = j
+                continue
+            before[k] = x
+            args = (x[:, None], i_used[k:k + 1], y[k:k + 1], float(dt_used[k]))
+            if anchor[0] >= 0 and not coarse[k]:
+                x2, anchor = self._anchor(*args, use_v[k:k + 1], anchor)
             else:
-                before[k] = x
-                x = self._advance(x[:, None], i_used[k:k + 1], y[k:k + 1], float(dt_used[k]),
-                                  float(scr.hold[k]), use_v[k:k + 1])[:, 0]
-                states[k] = x
-                k += 1
+                x2 = self._advance(*args, float(scr.hold[k]), use_v[k:k + 1])
+            states[k] = x = x2[:, 0]
+            k += 1
+        state.anchor = anchor
         check = use_v.copy()
         if state.x is None:
             check[0] = False
@@ -198,6 +226,32 @@ class ObserverCore:
             return closed
         ad, bd = self.open_loop(dt)
         return np.where(use_v[None, :], closed, ad @ x + bd[:, :1] * current[None, :])
+
+    def _anchor(self, x, current, y, dt, use_v, anchor):
+        """One interval on while re-anchoring after a restart (cells in columns).
+
+        After a restart (a gap under load, a long run of coarse intervals) the charge
+        moved meanwhile is not known, and the observer would take several of its time
+        constants to forget the estimate it held. So it re-anchors instead: it runs open
+        loop (driven by the current alone) and its particle is shifted uniformly towards
+        the voltages' running mean, the k-th reading since the restart by
+        ``1/(k + ANCHOR_PRIOR)`` of its residual ``y - chat(1)``. A uniform shift of the
+        concentration commutes with the open-loop diffusion (it is the conserved mode),
+        so this is the recursive least-squares offset of the open-loop run from the
+        readings, with the held estimate weighing as ``ANCHOR_PRIOR`` readings. When the
+        gain falls to the observer's own correction per interval (``rate * dt``, after
+        about one time constant of fine samples) the observer takes over from there.
+        Returns the states and the updated counts (-1: handed over).
+        """
+        ad, bd = self.open_loop(dt)
+        x = ad @ x + bd[:, :1] * current[None, :]
+        taken = use_v & (anchor >= 0)
+        count = anchor + taken
+        residual = y - self.evaluator.predicted_surface(x.T)
+        x = x + self.shift[:, None] * np.where(taken, residual / (count + ANCHOR_PRIOR), 0.0)
+        gain = -np.expm1(-self.screener.rate * min(dt, self.screener.hold))
+        done = taken & (1.0 / (count + 1 + ANCHOR_PRIOR) <= gain)
+        return x, np.where(done, -1, count).astype(np.int64)
 
     @staticmethod
     def _instantaneous(current, used, flags):
@@ -243,7 +297,15 @@ class ObserverCore:
             start = self.model.initial_sensitivities(self.soc0)
             x = np.repeat(start[:, None], current.size, axis=1)
         else:
+            state.anchor = np.where(scr.restart[0], 0, state.anchor)
+            coarse = (scr.flags[0] & int(Flag.COARSE_SAMPLING)) != 0
+            anchoring = (state.anchor >= 0) & ~coarse
             x = self._advance(before, i_used, y, float(scr.dt[0]), float(scr.hold[0]), use_v)
+            if anchoring.any():
+                xa, anchor = self._anchor(before, i_used, y, float(scr.dt[0]), use_v,
+                                          state.anchor)
+                x = np.where(anchoring[None, :], xa, x)
+                state.anchor = np.where(anchoring, anchor, state.anchor)
             state.time += float(dt)  # type: ignore[arg-type]
         state.samples += 1
         if before is not None and self.engine is None:

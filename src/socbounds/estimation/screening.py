@@ -86,6 +86,10 @@ class Screening:
         An interval more than this many times the interval before it, and more than this
         many times the finest coarse interval (``coarse_limit / rate``), is a gap too (an
         outage in a regular log), whatever the observer's memory.
+    rest_c_rate : float
+        A gap with the current at most this (in C) on both sides is taken as a rest (the
+        cell was parked and the logger asleep); with more on either side the charge it
+        moved is unknown and the estimate re-anchors on the voltages after it.
     recovery_time_constants : float
         After a gap the samples are flagged :attr:`Flag.RECOVERING` for this many of
         the observer's time constants (``1/rate``).
@@ -100,6 +104,7 @@ class Screening:
     coarse_limit: float = defaults.COARSE_LIMIT
     gap_limit: float = defaults.GAP_LIMIT
     gap_ratio: float = defaults.GAP_RATIO
+    rest_c_rate: float = defaults.REST_C_RATE
     recovery_time_constants: float = defaults.RECOVERY_TIME_CONSTANTS
     max_interval: float = defaults.MAX_INTERVAL
 
@@ -142,14 +147,16 @@ class ScreenState:
     run_high: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the interval before the last sample [s] (nan before the second sample)
     last_dt: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: time from the last gap to the last sample [s] (inf: no gap yet)
+    #: time from the last gap (or long coarse run) to the last sample [s] (inf: none yet)
     since_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the length of the run of coarse intervals the last sample ended [s]
+    coarse_run: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
         z = np.zeros(cells)
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
-                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf))
+                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf), z.copy())
 
 
 @dataclass(frozen=True)
@@ -174,6 +181,11 @@ class Screened:
     hold : ndarray, shape (samples,)
         How long before the sample its voltage corrects the observer [s]: ``dt``, or the
         finest coarse interval after a gap or over coarse sampling (open loop before).
+    restart : ndarray of bool
+        The samples before say too little about the cell now: a gap with current on
+        either side of it, or the first fine sample after coarse intervals longer,
+        together, than the observer's memory (``gap_limit / rate``): the charge moved
+        meanwhile is not known. The estimator re-anchors on the voltages from here on.
     """
 
     flags: np.ndarray
@@ -183,6 +195,7 @@ class Screened:
     current_low: np.ndarray
     current_high: np.ndarray
     hold: np.ndarray
+    restart: np.ndarray
 
 
 class Screener:
@@ -204,6 +217,7 @@ class Screener:
         #: charge [C] that moves the cell across its whole SOC window
         self.window_charge = reduced.capacity_window() * 3600.0
         self.stuck_current = settings.stuck_c_rate * cell.Q_nom
+        self.rest_current = settings.rest_c_rate * cell.Q_nom
 
     def screen(
         self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray, state: ScreenState
@@ -251,7 +265,12 @@ class Screener:
         hi = np.where(gap[:, None], reach[:, None], hi)
         lo = np.where(invalid[:, None], 0.0, lo)
         hi = np.where(invalid[:, None], 0.0, hi)
-        recovering = self._recovering(gap, dt_used, state)
+        long_coarse = self._long_coarse(coarse, invalid, gap, dts, state)
+        previous = np.concatenate([state.last_current[None, :] if state.started
+                                   else np.zeros((1, current.shape[1])), current[:-1]])
+        at_rest = np.maximum(np.abs(previous), np.abs(current)) <= self.rest_current
+        restart = long_coarse[:, None] | (gap[:, None] & ~at_rest)
+        recovering = self._recovering(gap | long_coarse, dt_used, state)
         flags = (np.where(voltage_bad, Flag.VOLTAGE_REJECTED, 0)
                  | np.where(stuck & ~voltage_bad, Flag.VOLTAGE_STUCK, 0)
                  | np.where(current_bad, Flag.CURRENT_REJECTED, 0)
@@ -266,7 +285,7 @@ class Screener:
                                                    np.arange(current.shape[1])],
                                            state.last_good_current)
         state.started = True
-        return Screened(flags, used, use_voltage, dt_used, lo, hi, hold)
+        return Screened(flags, used, use_voltage, dt_used, lo, hi, hold, restart)
 
     def _recovering(self, gap: np.ndarray, dts: np.ndarray, state: ScreenState) -> np.ndarray:
         """Samples within the recovery window after a gap (not the gap's own); ``state``
@@ -277,6 +296,20 @@ class Screener:
         since = np.where(np.isfinite(last), elapsed - last, carried + elapsed)
         state.since_gap = np.full(state.since_gap.shape, since[-1])
         return ~gap & (since <= self.settings.recovery_time_constants / self.rate)
+
+    def _long_coarse(self, coarse, invalid, gap, dts, state: ScreenState) -> np.ndarray:
+        """Fine samples ending a run of coarse intervals longer, together, than the
+        observer's memory; ``state`` advances. One clock serves the cells of a call."""
+        T = gap.size
+        ends = ~coarse & ~invalid  # a fine sample or a gap ends a coarse run
+        total = np.cumsum(np.where(coarse, np.nan_to_num(dts, nan=0.0), 0.0))
+        last_end = np.maximum.accumulate(np.where(ends, np.arange(T), -1))
+        carried = state.coarse_run[0] if state.coarse_run.size else 0.0
+        base = np.where(last_end >= 0, total[np.maximum(last_end, 0)], -carried)
+        run = total - base  # coarse time in the run up to and including each sample
+        before = np.concatenate([[carried], run[:-1]])
+        state.coarse_run = np.full(state.coarse_run.shape, run[-1])
+        return ends & ~gap & (before > self.settings.gap_limit / self.rate)
 
     def _stuck(self, current: np.ndarray, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
         """Where the voltage has repeated while the current moved; ``state`` advances."""

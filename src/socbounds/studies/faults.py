@@ -53,10 +53,12 @@ class FaultCase:
     fault_times: np.ndarray
     #: times of the faulty record's samples that must carry a screening flag
     flag_times: np.ndarray
+    #: the simulated cell's true cell SOC at the clean record's times
+    truth: np.ndarray
 
 
 def _record(cell: CellParameters, rest: float = 0.0,
-            soc0: float = defaults.PLANT_SOC0) -> Measurement:
+            soc0: float = defaults.PLANT_SOC0) -> tuple[Measurement, np.ndarray]:
     """The pulse cycle :data:`CYCLES` times (a rest at START if given), measured at 1 Hz."""
     pulse = Profile.pulse()
     t1, i1 = pulse.time, pulse.current
@@ -71,7 +73,8 @@ def _record(cell: CellParameters, rest: float = 0.0,
     else:
         time, current = t1, i1
     profile = Profile(time, current)
-    return simulate(cell, profile, soc0).measure(noise_std=NOISE, seed=defaults.SEED)
+    run = simulate(cell, profile, soc0)
+    return run.measure(noise_std=NOISE, seed=defaults.SEED), run.cell_soc
 
 
 def _edit(meas: Measurement, rows: slice | np.ndarray, *, voltage=None, current=None,
@@ -90,13 +93,13 @@ def _edit(meas: Measurement, rows: slice | np.ndarray, *, voltage=None, current=
 def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
     """The faults of ``docs/faults.md``, each injected into a clean record."""
     cell = CellParameters.perez2015() if cell is None else cell
-    base = _record(cell)
+    base, truth = _record(cell)
     cases: list[FaultCase] = []
 
-    def add(name: str, rule: str, rows: slice, clean: Measurement = base,
-            **edit: object) -> None:
-        faulty = _edit(clean, rows, **edit)  # type: ignore[arg-type]
-        cases.append(FaultCase(name, rule, clean, faulty, clean.time[rows], clean.time[rows]))
+    def add(name: str, rule: str, rows: slice, **edit: object) -> None:
+        faulty = _edit(base, rows, **edit)  # type: ignore[arg-type]
+        cases.append(FaultCase(name, rule, base, faulty, base.time[rows], base.time[rows],
+                               truth))
 
     w = slice(START, START + 60)
     add("drop-out to 0 V (60 s)", "voltage implausible", w, voltage=0.0)
@@ -110,7 +113,7 @@ def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
     jumped[START:] += 1e15
     cases.append(FaultCase("timestamp jump 1e15 s", "absurd interval", base,
                            Measurement(jumped, base.current, base.voltage, name=base.name),
-                           base.time[START:START + 1], jumped[START:START + 1]))
+                           base.time[START:START + 1], jumped[START:START + 1], truth))
     # 10 min logged every 60 s
     keep = np.ones(len(base), dtype=bool)
     coarse = np.arange(START, START + 600)
@@ -118,21 +121,22 @@ def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
     kept = coarse[keep[coarse]][1:]
     cases.append(FaultCase("60 s sampling (10 min)", "coarse sampling", base,
                            _edit(base, slice(0, 0), keep=keep), base.time[coarse],
-                           base.time[kept]))
+                           base.time[kept], truth))
     # gaps while the cell rests (the logger sleeps): the fault-free run logs the rest
     for label, seconds in (("5 min", 300), ("3 h", 10800), ("3 days", 259200)):
-        cases.append(_gap_case(f"gap of {label} at rest", _record(cell, rest=seconds + 60),
+        cases.append(_gap_case(f"gap of {label} at rest", *_record(cell, rest=seconds + 60),
                                START + 1, seconds))
     return cases
 
 
-def _gap_case(label: str, clean: Measurement, first: int, seconds: int) -> FaultCase:
+def _gap_case(label: str, clean: Measurement, truth: np.ndarray, first: int,
+              seconds: int) -> FaultCase:
     """``seconds`` of ``clean`` from sample ``first`` on missing (a logger outage)."""
     keep = np.ones(len(clean), dtype=bool)
     gap = np.arange(first, first + seconds)
     keep[gap] = False
     return FaultCase(label, "gap in time", clean, _edit(clean, slice(0, 0), keep=keep),
-                     clean.time[gap], clean.time[gap[-1] + 1:gap[-1] + 2])
+                     clean.time[gap], clean.time[gap[-1] + 1:gap[-1] + 2], truth)
 
 
 def other_cases(cell: CellParameters | None = None) -> list[FaultCase]:
@@ -142,32 +146,41 @@ def other_cases(cell: CellParameters | None = None) -> list[FaultCase]:
     for, to say where the 30-sample recovery holds and where it does not.
     """
     cell = CellParameters.perez2015() if cell is None else cell
-    base = _record(cell)
-    cases = [_gap_case(f"gap of {s // 60} min while driving (from {a} s)", base, a, s)
+    base, truth = _record(cell)
+    cases = [_gap_case(f"gap of {s // 60} min while driving (from {a} s)", base, truth, a, s)
              for a, s in ((3600, 300), (3700, 600), (3650, 900))]
     for soc0 in (0.3, 0.9):
-        clean = _record(cell, rest=360, soc0=soc0)
-        cases.append(_gap_case(f"gap of 5 min at rest, plant SOC {soc0}", clean, START + 1, 300))
-    rest = _record(cell, rest=420)
+        clean, true = _record(cell, rest=360, soc0=soc0)
+        cases.append(_gap_case(f"gap of 5 min at rest, plant SOC {soc0}", clean, true,
+                               START + 1, 300))
+    rest, rest_truth = _record(cell, rest=420)
     stuck = slice(START + 120, START + 220)
     cases.append(FaultCase("stuck voltage at rest (100 s)", "voltage stuck", rest,
                            _edit(rest, stuck, voltage=lambda v: np.full(v.shape, v[0])),
-                           rest.time[stuck], rest.time[stuck]))
+                           rest.time[stuck], rest.time[stuck], rest_truth))
     keep = np.ones(len(base), dtype=bool)
     coarse = np.arange(START + 15, START + 615)
     keep[coarse[(coarse - START - 15) % 89 != 0]] = False
     cases.append(FaultCase("89 s sampling (10 min)", "coarse sampling", base,
                            _edit(base, slice(0, 0), keep=keep), base.time[coarse],
-                           base.time[coarse[keep[coarse]][1:]]))
+                           base.time[coarse[keep[coarse]][1:]], truth))
     return cases
 
 
 def _aligned(clean: Estimate, faulty: Estimate, case: FaultCase) -> tuple[np.ndarray, ...]:
-    """The faulty run's cell SOC at the clean record's times (with the clean one's)."""
-    if len(faulty) == len(clean):
-        return clean.time, clean.cell_soc, faulty.cell_soc, faulty.flags
-    index = np.searchsorted(clean.time, faulty.time)
-    return clean.time[index], clean.cell_soc[index], faulty.cell_soc, faulty.flags
+    """The faulty run's cell SOC at the clean record's times (with the clean one's and
+    the truth)."""
+    index = np.arange(len(clean)) if len(faulty) == len(clean) \
+        else np.searchsorted(clean.time, faulty.time)
+    return (clean.time[index], clean.cell_soc[index], faulty.cell_soc, faulty.flags,
+            case.truth[index])
+
+
+def _recovery(off: np.ndarray) -> int:
+    """Samples until ``off`` (True: not recovered) stays False to the end; -1: never."""
+    bad = np.flatnonzero(off)
+    recovery = 0 if bad.size == 0 else int(bad[-1]) + 1
+    return -1 if bad.size and recovery >= off.size else recovery
 
 
 def measure(case: FaultCase, mode: str, run: Callable[..., Estimate] = estimate) -> dict:
@@ -175,23 +188,23 @@ def measure(case: FaultCase, mode: str, run: Callable[..., Estimate] = estimate)
     cell = CellParameters.perez2015()
     clean = run(cell, case.clean, mode=mode)
     faulty = run(cell, case.faulty, mode=mode)
-    time, ref, soc, flags = _aligned(clean, faulty, case)
+    time, ref, soc, flags, truth = _aligned(clean, faulty, case)
     end = float(case.fault_times.max())
     during = (time >= case.fault_times.min()) & (time <= end)
     hit = np.isin(faulty.time, case.flag_times)
     flagged = float(np.mean((flags[hit] & int(SCREENING)) != 0))
     after = np.flatnonzero(time > end)
     dev = np.abs(soc - ref)
-    bad = np.flatnonzero(dev[after] > TOLERANCE)
-    recovery = 0 if bad.size == 0 else int(bad[-1]) + 1
-    if bad.size and recovery >= after.size:
-        recovery = -1  # never recovered within the record
+    error, clean_error = np.abs(soc - truth)[after], np.abs(ref - truth)[after]
     return {
         "fault": case.name, "rule": case.rule, "mode": mode,
         "samples in fault": int(case.fault_times.size),
         "flagged": flagged,
         "max deviation during": float(dev[during].max()) if during.any() else 0.0,
-        "recovery [samples]": recovery,
+        "recovery [samples]": _recovery(dev[after] > TOLERANCE),
+        # as accurate as the fault-free run, to within the tolerance
+        "recovery to accuracy [samples]": _recovery(error > clean_error + TOLERANCE),
+        "fault-free error after": float(clean_error[:RECOVERY].max()) if after.size else 0.0,
         "max deviation after 30": float(dev[after[30:]].max()) if after.size > 30 else 0.0,
         "finite": bool(np.isfinite(soc).all()),
     }
@@ -199,12 +212,18 @@ def measure(case: FaultCase, mode: str, run: Callable[..., Estimate] = estimate)
 
 def fault_table(rows: list[dict]) -> str:
     """The study's results as a markdown table."""
-    lines = ["| fault | rule | mode | flagged | max dev. during | recovery [samples] |",
-             "|---|---|---|---:|---:|---:|"]
+    lines = ["| fault | rule | mode | flagged | max dev. during | recovery [samples] "
+             "| fault-free run's error | recovery to its accuracy [samples] |",
+             "|---|---|---|---:|---:|---:|---:|---:|"]
+
+    def samples(n: int) -> str:
+        return "never" if n < 0 else str(n)
+
     for r in rows:
-        rec = "never" if r["recovery [samples]"] < 0 else str(r["recovery [samples]"])
         lines.append(f"| {r['fault']} | {r['rule']} | {r['mode']} | {100 * r['flagged']:.1f} % "
-                     f"| {r['max deviation during']:.4f} | {rec} |")
+                     f"| {r['max deviation during']:.4f} | {samples(r['recovery [samples]'])} "
+                     f"| {r['fault-free error after']:.4f} "
+                     f"| {samples(r['recovery to accuracy [samples]'])} |")
     return "\n".join(lines)
 
 
