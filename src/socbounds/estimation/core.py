@@ -36,7 +36,6 @@ from socbounds.estimation.settings import (
 )
 from socbounds.estimation.uncertainty import UncertaintyModel
 
-
 #: in a re-anchoring the held estimate weighs as this many readings: the k-th reading
 #: after a restart corrects by 1/(k + ANCHOR_PRIOR) of its residual, so that one noisy
 #: reading (its inversion scatters by a few percent SOC where the OCV is flat) does not

@@ -18,14 +18,15 @@ voltage stuck          the same value ``stuck_samples`` times in a row      volt
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
-gap in time            ``dt`` longer than the observer's memory             rest, open loop;
-                       (``rate * dt > gap_limit``), or ``gap_ratio``        the voltage after
-                       times the interval before it and the finest coarse
-                       interval (an outage)
-                                                                            it weighs as one
-                                                                            fine sample
+gap in time            ``dt`` longer than the observer's memory             open loop across
+                       (``rate * dt > gap_limit``), or ``gap_ratio``        it, no current
+                       times the interval before it and the finest coarse   held; under load
+                       interval (an outage)                                 at either side:
+                                                                            re-anchored after
 coarse sampling        ``rate * dt > coarse_limit``                         the voltage weighs
-                                                                            as one fine sample
+                                                                            as one fine
+                                                                            sample; a long
+                                                                            run: re-anchored
 absurd interval        ``dt > max_interval``                                sample rejected
 =====================  ==================================================  ==================
 
@@ -36,6 +37,13 @@ injection, driven by the current alone: no voltage correction); in certified mod
 voltage side then admits every surface concentration reachable from the previous
 sample's set (it only grows). The certified mode's current band widens where the
 current is not known (:attr:`Screened.current_band`).
+
+*Re-anchored* (:attr:`Screened.restart`): after a gap with current flowing on either
+side of it (more than ``rest_c_rate``), or a run of coarse intervals longer, together,
+than the observer's memory, the charge moved meanwhile is not known; the estimator
+re-anchors on the voltages that follow
+(:meth:`~socbounds.estimation.core.ObserverCore._anchor`). A gap with the cell at rest
+on both sides is taken as a rest: the held estimate stands and the observer corrects it.
 
 *Weighs as one fine sample*: the observer's discrete update holds the sample's voltage
 (its inversion) over the interval before it. A voltage is a reading at one instant; held

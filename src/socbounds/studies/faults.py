@@ -25,6 +25,7 @@ from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.estimation.estimate import Estimate, estimate
 from socbounds.estimation.flags import SCREENING
+from socbounds.estimation.screening import Screening
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
@@ -237,8 +238,24 @@ def run_fault_study(modes: tuple[str, ...] = MODES) -> list[dict]:
             if mode != "certified" or len(case.clean) <= CERTIFIED_MAX]
 
 
-BLOCKS = {"fault-study": run_fault_study,
-          "fault-study-other": lambda: [measure(c, "paper") for c in other_cases()]}
+def run_other_cases() -> list[dict]:
+    """:func:`other_cases` in paper mode; the gaps under load also taken as rests (what
+    the estimator did before it re-anchored), for comparison."""
+    rows = []
+    rest = Screening(rest_c_rate=1e9)
+
+    def as_rest(cell: CellParameters, meas: Measurement, *, mode: str) -> Estimate:
+        return estimate(cell, meas, mode=mode, screening=rest)
+
+    for case in other_cases():
+        rows.append(measure(case, "paper"))
+        if "while driving" in case.name:
+            row = measure(case, "paper", as_rest)
+            rows.append({**row, "fault": f"{case.name}, taken as a rest"})
+    return rows
+
+
+BLOCKS = {"fault-study": run_fault_study, "fault-study-other": run_other_cases}
 
 
 def main(argv: list[str] | None = None) -> None:
