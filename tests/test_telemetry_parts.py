@@ -107,3 +107,11 @@ def test_time_axes_refused(values: list, unit: str | None, fragment: str) -> Non
 def test_formats_and_their_sign(columns: list[str], name: str, sign: str | None) -> None:
     found = detect_format(columns, "f.csv")
     assert (found.name, found.sign) == (name, sign)
+
+
+def test_a_text_row_in_a_column_of_numbers_is_named() -> None:
+    """A `#` comment line inside the data turns the column to text: the message names
+    that row, not the first sample."""
+    values = pd.Series(["0", "1", "# paused", "3"])
+    with pytest.raises(InputError, match=r"sample 2 \('# paused'\) \(a comment line"):
+        time_axis(values, "t", None, "f")

@@ -129,6 +129,16 @@ def _first_bad(numeric: np.ndarray, values: pd.Series, where: str) -> None:
         raise InputError(f"{where} is not a number at sample {k} ({values.iloc[k]!r})")
 
 
+def _mostly_numbers(text: pd.Series, where: str) -> None:
+    """A column of numbers with a few text rows: name the first of them."""
+    numeric = pd.to_numeric(text, errors="coerce")
+    if numeric.notna().mean() > 0.5:
+        k = int(np.flatnonzero(numeric.isna())[0])
+        hint = " (a comment line inside the data?)" if str(text.iloc[k]).lstrip().startswith(
+            "#") else ""
+        raise InputError(f"{where} is not a number at sample {k} ({text.iloc[k]!r}){hint}")
+
+
 def _text_axis(text: pd.Series, where: str) -> TimeAxis:
     if text.str.fullmatch(_HMS).all():  # the common h:mm:ss[.f]: split, not a regex per row
         fields = [row.replace(",", ".").split(":") for row in text.to_numpy(dtype=object)]
@@ -147,6 +157,7 @@ def _text_axis(text: pd.Series, where: str) -> TimeAxis:
         try:
             moments = pd.to_datetime(text, format="mixed", utc=True)
         except (ValueError, TypeError, OverflowError):
+            _mostly_numbers(text, where)
             bad = int(np.flatnonzero(pd.to_datetime(text, errors="coerce", format="mixed",
                                                     utc=True).isna())[0]) if len(text) else 0
             raise InputError(

@@ -379,6 +379,8 @@ class Panels:
             return ""
         x, b = longest
         if not b.decimated:
+            if x.size == 1:
+                return f"The one {self.sample_name.removesuffix('s')} is drawn."
             return f"Every one of the {x.size} {self.sample_name} is drawn."
         return (
             f"{x.size} {self.sample_name} drawn in {len(b)} display buckets of at most "
