@@ -228,9 +228,9 @@ def test_an_outage_shorter_than_the_observers_memory_is_a_gap() -> None:
     k = int(np.searchsorted(est.time, m.time[end]))
     assert est.flags[k] & F.TIME_GAP and not est.flags[k] & F.COARSE_SAMPLING
     held = m.current[end] * 41.0 / 3600.0 / ReducedModel(CELL).capacity_window()
-    # taken as a rest (the default re-anchors after a gap under load, below)
+    # without re-anchoring (the default re-anchors after a gap under load, below)
     rest = sb.estimate(CELL, without(np.arange(end - 40, end)), soc0=0.6,
-                       screening=sb.Screening(rest_c_rate=1e3))
+                       screening=sb.Screening(reanchor=False))
     assert abs(rest.cell_soc[k] - rest.cell_soc[k - 1]) < 0.2 * abs(held)
     # the samples after it say the estimate is re-converging, for three time constants
     recovering = (est.flags & F.RECOVERING) != 0
@@ -470,14 +470,21 @@ def _loaded_outage(seconds: int = 120) -> tuple[sb.Measurement, int]:
 
 
 def test_a_gap_at_rest_is_not_re_anchored_and_one_under_load_is() -> None:
-    m, first = _loaded_outage()
-    at_rest = sb.Screening(rest_c_rate=1e3)  # every gap taken as a rest
-    est, rest = sb.estimate(CELL, m, soc0=0.6), sb.estimate(CELL, m, soc0=0.6, screening=at_rest)
-    k = first  # the first sample after the outage
-    assert est.flags[k] & F.TIME_GAP and rest.flags[k] & F.TIME_GAP
-    np.testing.assert_array_equal(est.soc[:k], rest.soc[:k])
-    # re-anchoring: open loop, shifted by the residuals' running mean, not the observer
-    assert np.abs(est.soc[k:] - rest.soc[k:]).max() > 1e-4
+    off = sb.Screening(reanchor=False)  # the observer goes on from the held estimate
+    # 20 s missing inside a rest of the pulse cycle: a rest on both sides moves no charge
+    rests = np.flatnonzero(np.abs(clean().current[START:]) < 1e-9) + START
+    first = int(rests[(rests + 25 <= rests.max()) & np.isin(rests + 25, rests)][0]) + 2
+    resting = without(np.arange(first, first + 20))
+    est = sb.estimate(CELL, resting, soc0=0.6)
+    assert est.flags[first] & F.TIME_GAP
+    np.testing.assert_array_equal(est.soc, sb.estimate(CELL, resting, soc0=0.6,
+                                                      screening=off).soc)
+    # 120 s missing while a load starts: the charge moved is not known, re-anchored
+    m, k = _loaded_outage()
+    est, held = sb.estimate(CELL, m, soc0=0.6), sb.estimate(CELL, m, soc0=0.6, screening=off)
+    assert est.flags[k] & F.TIME_GAP and held.flags[k] & F.TIME_GAP
+    np.testing.assert_array_equal(est.soc[:k], held.soc[:k])
+    assert np.abs(est.soc[k:] - held.soc[k:]).max() > 1e-3
     assert np.isfinite(est.soc).all() and np.all(est.flags[k + 1:] & F.RECOVERING)
 
 
@@ -497,7 +504,7 @@ def test_a_gap_under_load_is_back_within_30_samples(mode: str) -> None:
     assert 0 <= result["recovery [samples]"] <= RECOVERY
     assert 0 <= result["recovery to accuracy [samples]"] <= RECOVERY
     if mode == "paper":
-        held = measure(case, mode, partial(sb.estimate, screening=sb.Screening(rest_c_rate=1e3)))
+        held = measure(case, mode, partial(sb.estimate, screening=sb.Screening(reanchor=False)))
         assert held["recovery [samples]"] > RECOVERY
 
 

@@ -36,8 +36,6 @@ GAP_LIMIT = 1.0
 #: is a gap too, however slow the observer (an outage in a regular log; an LFP cell's
 #: observer remembers for ~17 min)
 GAP_RATIO = 10.0
-#: a gap with at most this current (in C) on both sides is a rest (the logger asleep)
-REST_C_RATE = 0.02
 #: after a gap the estimate is flagged RECOVERING for this many observer time constants
 RECOVERY_TIME_CONSTANTS = 3.0
 #: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp

@@ -23,6 +23,7 @@ import numpy as np
 
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
+from socbounds.estimation.anchoring import AnchorState
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.certified import CertifiedState
 from socbounds.estimation.core import ObserverCore, RunState
@@ -88,12 +89,12 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
         "x": None if run.x is None else _array(run.x),
         "time": float(run.time),
         "samples": int(run.samples),
-        "anchor": _array(run.anchor),
+        "anchor": {name: _array(getattr(run.anchor, name)) for name in AnchorState.names()},
         "screen": {
             "started": bool(screen.started),
             **{name: _array(getattr(screen, name)) for name in (
                 "last_voltage", "last_current", "last_good_current", "run_length",
-                "run_low", "run_high", "last_dt", "since_gap", "coarse_run")},
+                "run_low", "run_high", "last_dt", "since_gap")},
         },
         "certified": None,
     }
@@ -177,7 +178,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         width = (cells or 0,) if sc["started"] else None
         arrays = {name: _unarray(sc[name], width, f"screening {name}") for name in (
             "last_voltage", "last_current", "last_good_current", "run_length", "run_low",
-            "run_high", "last_dt", "since_gap", "coarse_run")}
+            "run_high", "last_dt", "since_gap")}
         screen = ScreenState(started=bool(sc["started"]), **arrays)
         certified = None
         if core.engine is not None:
@@ -197,7 +198,9 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                                          "certified covariances"), n),
                 free=_unarray(c["free"], ref.free.shape, "certified free response"),
             )
-        anchor = _unarray(s["anchor"], (cells or 0,), "the re-anchoring counts")
+        anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),
+                                               f"re-anchoring {name}")
+                                for name in AnchorState.names()})
         return RunState(x=x, time=float(s["time"]), samples=int(s["samples"]),
                         screen=screen, certified=certified, anchor=anchor)
     except (KeyError, TypeError, IndexError) as exc:

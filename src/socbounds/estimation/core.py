@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from socbounds.cell.parameters import CellParameters
+from socbounds.estimation.anchoring import Anchoring, AnchorState
 from socbounds.estimation.blas import one_thread
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.certified import CertifiedEngine, CertifiedState, inversion_noise
@@ -35,12 +36,6 @@ from socbounds.estimation.settings import (
     uncertainty_settings,
 )
 from socbounds.estimation.uncertainty import UncertaintyModel
-
-#: in a re-anchoring the held estimate weighs as this many readings: the k-th reading
-#: after a restart corrects by 1/(k + ANCHOR_PRIOR) of its residual, so that one noisy
-#: reading (its inversion scatters by a few percent SOC where the OCV is flat) does not
-#: replace the estimate
-ANCHOR_PRIOR = 2
 
 
 @dataclass
@@ -57,9 +52,8 @@ class RunState:
         Samples taken.
     screen : ScreenState
     certified : CertifiedState or None
-    anchor : ndarray of int, shape (cells,)
-        Re-anchoring after a restart (:meth:`ObserverCore._anchor`): the voltages
-        averaged so far, or -1 when the observer runs as usual.
+    anchor : AnchorState
+        The re-anchoring after gaps (:mod:`socbounds.estimation.anchoring`).
     """
 
     x: np.ndarray | None
@@ -67,7 +61,7 @@ class RunState:
     samples: int
     screen: ScreenState
     certified: CertifiedState | None
-    anchor: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    anchor: AnchorState = field(default_factory=lambda: AnchorState.initial(0))
 
 
 class ObserverCore:
@@ -99,6 +93,8 @@ class ObserverCore:
         self.screener = Screener(self.model, float(self.theta[0]), self.settings)
         self.cell, self.mode, self.soc0, self.lam = cell, mode, float(soc0), float(lam)
         self.evaluator = Evaluator(self.model, self.theta, self.bounds, mode)
+        self.anchoring = Anchoring(self.evaluator.reduced, self.screener.rate,
+                                   self.screener.hold, enabled=self.settings.reanchor)
         self.system = self.model.sensitivity_system(self.theta)
         #: the observer open loop: the same grid without output injection
         self.open_loop = replace(self.model, injection=False).sensitivity_system(self.theta)
@@ -120,8 +116,8 @@ class ObserverCore:
     def _screen(self, current, voltage, dts, state: RunState) -> Screened:
         if not state.screen.started:
             state.screen = ScreenState.initial(current.shape[1])
-        if state.anchor.size != current.shape[1]:
-            state.anchor = np.full(current.shape[1], -1, dtype=np.int64)
+        if state.anchor.count.size != current.shape[1]:
+            state.anchor = AnchorState.initial(current.shape[1])
         return self.screener.screen(current, voltage, dts, state.screen)
 
     def run(
@@ -154,36 +150,47 @@ class ObserverCore:
         n4 = 4 * self.model.n_radial
         states = np.empty((T, n4))
         before = np.empty((T, n4))
-        anchor, restart = state.anchor, scr.restart[:, 0]
+        an = state.anchor
+        gap = (scr.flags[:, 0] & int(Flag.TIME_GAP)) != 0
         # coarse samples keep their own policy (one fine sample's weight) in a re-anchoring
         coarse = (scr.flags[:, 0] & int(Flag.COARSE_SAMPLING)) != 0
         k = 0
         if state.x is None:
             states[0] = before[0] = x = self.model.initial_sensitivities(self.soc0)
+            an.last_current = i_now[:1].copy()
             k = 1
         else:
             x = state.x[:, 0]
         while k < T:
-            if restart[k]:
-                anchor = np.zeros(1, dtype=np.int64)
-            if anchor[0] < 0 and use_v[k] and not short[k]:
-                bad = np.flatnonzero(~use_v[k:] | short[k:] | restart[k:])
+            if gap[k]:
+                self.anchoring.start(an, i_now[k:k + 1], float(dt_used[k]),
+                                     np.ones(1, dtype=bool))
+            if not an.open[0] and use_v[k] and not short[k]:
+                bad = np.flatnonzero(~use_v[k:] | short[k:] | gap[k:])
                 j = T if bad.size == 0 else k + max(int(bad[0]), 1)
                 inputs = held_inputs(np.r_[0.0, i_used[k:j]], np.r_[0.0, y[k:j]])
                 block = self.system.propagate(x, inputs, dt_used[k:j])
                 states[k:j], before[k:j] = block[1:], block[:-1]
                 x = block[-1]
+                self.anchoring.observe(an, self._residual(y[k:j], states[k:j])[:, None],
+                                       np.ones((j - k, 1), dtype=bool), dt_used[k:j])
+                an.last_current = i_now[j - 1:j].copy()
                 k = j
                 continue
             before[k] = x
             args = (x[:, None], i_used[k:k + 1], y[k:k + 1], float(dt_used[k]))
-            if anchor[0] >= 0 and not coarse[k]:
-                x2, anchor = self._anchor(*args, use_v[k:k + 1], anchor)
+            was_open = an.open.copy()
+            if was_open[0] and not coarse[k]:
+                gain = self.anchoring.gains(an, use_v[k:k + 1], float(dt_used[k]))
+                x = self._anchor(*args, gain)[:, 0]
             else:
-                x2 = self._advance(*args, float(scr.hold[k]), use_v[k:k + 1])
-            states[k] = x = x2[:, 0]
+                x = self._advance(*args, float(scr.hold[k]), use_v[k:k + 1])[:, 0]
+            states[k] = x
+            self.anchoring.observe(an, self._residual(y[k:k + 1], x[None, :])[:, None],
+                                   use_v[k:k + 1, None] & ~was_open[None, :],
+                                   dt_used[k:k + 1])
+            an.last_current = i_now[k:k + 1].copy()
             k += 1
-        state.anchor = anchor
         check = use_v.copy()
         if state.x is None:
             check[0] = False
@@ -226,31 +233,18 @@ class ObserverCore:
         ad, bd = self.open_loop(dt)
         return np.where(use_v[None, :], closed, ad @ x + bd[:, :1] * current[None, :])
 
-    def _anchor(self, x, current, y, dt, use_v, anchor):
-        """One interval on while re-anchoring after a restart (cells in columns).
+    def _residual(self, y: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Inverted minus estimated surface concentration, per row of ``states``."""
+        return y - self.evaluator.predicted_surface(states)
 
-        After a restart (a gap under load, a long run of coarse intervals) the charge
-        moved meanwhile is not known, and the observer would take several of its time
-        constants to forget the estimate it held. So it re-anchors instead: it runs open
-        loop (driven by the current alone) and its particle is shifted uniformly towards
-        the voltages' running mean, the k-th reading since the restart by
-        ``1/(k + ANCHOR_PRIOR)`` of its residual ``y - chat(1)``. A uniform shift of the
-        concentration commutes with the open-loop diffusion (it is the conserved mode),
-        so this is the recursive least-squares offset of the open-loop run from the
-        readings, with the held estimate weighing as ``ANCHOR_PRIOR`` readings. When the
-        gain falls to the observer's own correction per interval (``rate * dt``, after
-        about one time constant of fine samples) the observer takes over from there.
-        Returns the states and the updated counts (-1: handed over).
-        """
+    def _anchor(self, x, current, y, dt, gain):
+        """One interval on while re-anchoring (cells in columns): open loop, then the
+        particle shifted uniformly by ``gain`` of the reading's residual
+        (:mod:`socbounds.estimation.anchoring`)."""
         ad, bd = self.open_loop(dt)
         x = ad @ x + bd[:, :1] * current[None, :]
-        taken = use_v & (anchor >= 0)
-        count = anchor + taken
-        residual = y - self.evaluator.predicted_surface(x.T)
-        x = x + self.shift[:, None] * np.where(taken, residual / (count + ANCHOR_PRIOR), 0.0)
-        gain = -np.expm1(-self.screener.rate * min(dt, self.screener.hold))
-        done = taken & (1.0 / (count + 1 + ANCHOR_PRIOR) <= gain)
-        return x, np.where(done, -1, count).astype(np.int64)
+        residual = self._residual(y, x.T)
+        return x + self.shift[:, None] * (gain * residual)[None, :]
 
     @staticmethod
     def _instantaneous(current, used, flags):
@@ -292,20 +286,25 @@ class ObserverCore:
         y, flags = self.evaluator.invert(voltage, i_now)
         flags = np.where(use_v, flags, 0)
         before = state.x
+        an = state.anchor
         if before is None:
             start = self.model.initial_sensitivities(self.soc0)
             x = np.repeat(start[:, None], current.size, axis=1)
         else:
-            state.anchor = np.where(scr.restart[0], 0, state.anchor)
-            coarse = (scr.flags[0] & int(Flag.COARSE_SAMPLING)) != 0
-            anchoring = (state.anchor >= 0) & ~coarse
-            x = self._advance(before, i_used, y, float(scr.dt[0]), float(scr.hold[0]), use_v)
-            if anchoring.any():
-                xa, anchor = self._anchor(before, i_used, y, float(scr.dt[0]), use_v,
-                                          state.anchor)
-                x = np.where(anchoring[None, :], xa, x)
-                state.anchor = np.where(anchoring, anchor, state.anchor)
+            step = float(scr.dt[0])
+            gap = (scr.flags[0] & int(Flag.TIME_GAP)) != 0
+            if gap.any():
+                self.anchoring.start(an, i_now, step, gap)
+            was_open = an.open.copy()
+            anchored = was_open & ((scr.flags[0] & int(Flag.COARSE_SAMPLING)) == 0)
+            x = self._advance(before, i_used, y, step, float(scr.hold[0]), use_v)
+            if anchored.any():
+                gain = self.anchoring.gains(an, use_v & anchored, step)
+                x = np.where(anchored[None, :], self._anchor(before, i_used, y, step, gain), x)
+            self.anchoring.observe(an, self._residual(y, x.T)[None, :],
+                                   (use_v & ~was_open)[None, :], scr.dt[:1])
             state.time += float(dt)  # type: ignore[arg-type]
+        an.last_current = i_now.copy()
         state.samples += 1
         if before is not None and self.engine is None:
             flags = flags | np.where(use_v, self.evaluator.ambiguity(

@@ -96,12 +96,12 @@ class Flag(enum.IntFlag):
     #: certified there. Characterise the cell over the range it is used in.
     UNCALIBRATED = 2048
     #: warning (screening). Within ``Screening.recovery_time_constants`` (3) of the
-    #: observer's time constants after a gap or a long run of coarse intervals: the
-    #: estimate re-anchors on the voltages after it (under load: the charge moved is not
-    #: known) or re-converges at the observer's rate from where a rest left it. What
-    #: the current did and what the voltage said meanwhile are not in the record, so a
-    #: run that saw them may differ by a few percent SOC here (more than the paper and
-    #: hull intervals allow for; the certified interval widened over the gap and holds).
+    #: observer's time constants after a gap: the estimate re-anchors on the voltages
+    #: after it (under load: the charge moved is not known) or re-converges at the
+    #: observer's rate from where a rest left it. What the current did and what the
+    #: voltage said meanwhile are not in the record, so a run that saw them may differ
+    #: by a few percent SOC here (more than the paper and hull intervals allow for; the
+    #: certified interval widened over the gap and holds).
     RECOVERING = 4096
 
 

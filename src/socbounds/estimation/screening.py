@@ -18,15 +18,13 @@ voltage stuck          the same value ``stuck_samples`` times in a row      volt
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
-gap in time            ``dt`` longer than the observer's memory             open loop across
-                       (``rate * dt > gap_limit``), or ``gap_ratio``        it, no current
-                       times the interval before it and the finest coarse   held; under load
-                       interval (an outage)                                 at either side:
-                                                                            re-anchored after
+gap in time            ``dt`` longer than the observer's memory             rest, open loop;
+                       (``rate * dt > gap_limit``), or ``gap_ratio``        the voltage after
+                       times the interval before it and the finest coarse   it weighs as one
+                       interval (an outage)                                 fine sample; under
+                                                                            load: re-anchored
 coarse sampling        ``rate * dt > coarse_limit``                         the voltage weighs
-                                                                            as one fine
-                                                                            sample; a long
-                                                                            run: re-anchored
+                                                                            as one fine sample
 absurd interval        ``dt > max_interval``                                sample rejected
 =====================  ==================================================  ==================
 
@@ -36,14 +34,9 @@ means the observer runs open loop over the sample (the same grid without output
 injection, driven by the current alone: no voltage correction); in certified mode the
 voltage side then admits every surface concentration reachable from the previous
 sample's set (it only grows). The certified mode's current band widens where the
-current is not known (:attr:`Screened.current_band`).
-
-*Re-anchored* (:attr:`Screened.restart`): after a gap with current flowing on either
-side of it (more than ``rest_c_rate``), or a run of coarse intervals longer, together,
-than the observer's memory, the charge moved meanwhile is not known; the estimator
-re-anchors on the voltages that follow
-(:meth:`~socbounds.estimation.core.ObserverCore._anchor`). A gap with the cell at rest
-on both sides is taken as a rest: the held estimate stands and the observer corrects it.
+current is not known (:attr:`Screened.current_band`). *Re-anchored*: after a gap whose
+edges carry current, the charge it moved is not known; the estimator weighs the held
+estimate against the readings that follow (:mod:`socbounds.estimation.anchoring`).
 
 *Weighs as one fine sample*: the observer's discrete update holds the sample's voltage
 (its inversion) over the interval before it. A voltage is a reading at one instant; held
@@ -94,13 +87,14 @@ class Screening:
         An interval more than this many times the interval before it, and more than this
         many times the finest coarse interval (``coarse_limit / rate``), is a gap too (an
         outage in a regular log), whatever the observer's memory.
-    rest_c_rate : float
-        A gap with the current at most this (in C) on both sides is taken as a rest (the
-        cell was parked and the logger asleep); with more on either side the charge it
-        moved is unknown and the estimate re-anchors on the voltages after it.
     recovery_time_constants : float
         After a gap the samples are flagged :attr:`Flag.RECOVERING` for this many of
         the observer's time constants (``1/rate``).
+    reanchor : bool
+        After a gap under load (one that may have moved charge the record does not
+        show) re-anchor the estimate on the voltages that follow
+        (:mod:`socbounds.estimation.anchoring`); False: the observer goes on from the
+        held estimate.
     max_interval : float
         Longer intervals [s] are absurd (a corrupted timestamp).
     """
@@ -112,14 +106,19 @@ class Screening:
     coarse_limit: float = defaults.COARSE_LIMIT
     gap_limit: float = defaults.GAP_LIMIT
     gap_ratio: float = defaults.GAP_RATIO
-    rest_c_rate: float = defaults.REST_C_RATE
     recovery_time_constants: float = defaults.RECOVERY_TIME_CONSTANTS
+    reanchor: bool = True
     max_interval: float = defaults.MAX_INTERVAL
 
     def __post_init__(self) -> None:
         for f in fields(self):
             if f.name == "stuck_samples":
                 whole_number(self.stuck_samples, "stuck_samples", 2)
+                continue
+            if f.name == "reanchor":
+                if not isinstance(self.reanchor, bool | np.bool_):
+                    raise ParameterError(f"reanchor must be True or False, got "
+                                         f"{self.reanchor!r}")
                 continue
             value = real_number(getattr(self, f.name), f.name)
             if value <= 0:
@@ -155,16 +154,14 @@ class ScreenState:
     run_high: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the interval before the last sample [s] (nan before the second sample)
     last_dt: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: time from the last gap (or long coarse run) to the last sample [s] (inf: none yet)
+    #: time from the last gap to the last sample [s] (inf: no gap yet)
     since_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: the length of the run of coarse intervals the last sample ended [s]
-    coarse_run: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
         z = np.zeros(cells)
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
-                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf), z.copy())
+                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf))
 
 
 @dataclass(frozen=True)
@@ -189,11 +186,6 @@ class Screened:
     hold : ndarray, shape (samples,)
         How long before the sample its voltage corrects the observer [s]: ``dt``, or the
         finest coarse interval after a gap or over coarse sampling (open loop before).
-    restart : ndarray of bool
-        The samples before say too little about the cell now: a gap with current on
-        either side of it, or the first fine sample after coarse intervals longer,
-        together, than the observer's memory (``gap_limit / rate``): the charge moved
-        meanwhile is not known. The estimator re-anchors on the voltages from here on.
     """
 
     flags: np.ndarray
@@ -203,7 +195,6 @@ class Screened:
     current_low: np.ndarray
     current_high: np.ndarray
     hold: np.ndarray
-    restart: np.ndarray
 
 
 class Screener:
@@ -225,7 +216,6 @@ class Screener:
         #: charge [C] that moves the cell across its whole SOC window
         self.window_charge = reduced.capacity_window() * 3600.0
         self.stuck_current = settings.stuck_c_rate * cell.Q_nom
-        self.rest_current = settings.rest_c_rate * cell.Q_nom
 
     def screen(
         self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray, state: ScreenState
@@ -273,12 +263,7 @@ class Screener:
         hi = np.where(gap[:, None], reach[:, None], hi)
         lo = np.where(invalid[:, None], 0.0, lo)
         hi = np.where(invalid[:, None], 0.0, hi)
-        long_coarse = self._long_coarse(coarse, invalid, gap, dts, state)
-        previous = np.concatenate([state.last_current[None, :] if state.started
-                                   else np.zeros((1, current.shape[1])), current[:-1]])
-        at_rest = np.maximum(np.abs(previous), np.abs(current)) <= self.rest_current
-        restart = long_coarse[:, None] | (gap[:, None] & ~at_rest)
-        recovering = self._recovering(gap | long_coarse, dt_used, state)
+        recovering = self._recovering(gap, dt_used, state)
         flags = (np.where(voltage_bad, Flag.VOLTAGE_REJECTED, 0)
                  | np.where(stuck & ~voltage_bad, Flag.VOLTAGE_STUCK, 0)
                  | np.where(current_bad, Flag.CURRENT_REJECTED, 0)
@@ -293,7 +278,7 @@ class Screener:
                                                    np.arange(current.shape[1])],
                                            state.last_good_current)
         state.started = True
-        return Screened(flags, used, use_voltage, dt_used, lo, hi, hold, restart)
+        return Screened(flags, used, use_voltage, dt_used, lo, hi, hold)
 
     def _recovering(self, gap: np.ndarray, dts: np.ndarray, state: ScreenState) -> np.ndarray:
         """Samples within the recovery window after a gap (not the gap's own); ``state``
@@ -304,20 +289,6 @@ class Screener:
         since = np.where(np.isfinite(last), elapsed - last, carried + elapsed)
         state.since_gap = np.full(state.since_gap.shape, since[-1])
         return ~gap & (since <= self.settings.recovery_time_constants / self.rate)
-
-    def _long_coarse(self, coarse, invalid, gap, dts, state: ScreenState) -> np.ndarray:
-        """Fine samples ending a run of coarse intervals longer, together, than the
-        observer's memory; ``state`` advances. One clock serves the cells of a call."""
-        T = gap.size
-        ends = ~coarse & ~invalid  # a fine sample or a gap ends a coarse run
-        total = np.cumsum(np.where(coarse, np.nan_to_num(dts, nan=0.0), 0.0))
-        last_end = np.maximum.accumulate(np.where(ends, np.arange(T), -1))
-        carried = state.coarse_run[0] if state.coarse_run.size else 0.0
-        base = np.where(last_end >= 0, total[np.maximum(last_end, 0)], -carried)
-        run = total - base  # coarse time in the run up to and including each sample
-        before = np.concatenate([[carried], run[:-1]])
-        state.coarse_run = np.full(state.coarse_run.shape, run[-1])
-        return ends & ~gap & (before > self.settings.gap_limit / self.rate)
 
     def _stuck(self, current: np.ndarray, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
         """Where the voltage has repeated while the current moved; ``state`` advances."""

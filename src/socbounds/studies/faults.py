@@ -239,10 +239,10 @@ def run_fault_study(modes: tuple[str, ...] = MODES) -> list[dict]:
 
 
 def run_other_cases() -> list[dict]:
-    """:func:`other_cases` in paper mode; the gaps under load also taken as rests (what
-    the estimator did before it re-anchored), for comparison."""
+    """:func:`other_cases` in paper mode; the gaps while driving also without the
+    re-anchoring (the observer going on from the held estimate), for comparison."""
     rows = []
-    rest = Screening(rest_c_rate=1e9)
+    rest = Screening(reanchor=False)
 
     def as_rest(cell: CellParameters, meas: Measurement, *, mode: str) -> Estimate:
         return estimate(cell, meas, mode=mode, screening=rest)
@@ -251,7 +251,7 @@ def run_other_cases() -> list[dict]:
         rows.append(measure(case, "paper"))
         if "while driving" in case.name:
             row = measure(case, "paper", as_rest)
-            rows.append({**row, "fault": f"{case.name}, taken as a rest"})
+            rows.append({**row, "fault": f"{case.name}, not re-anchored"})
     return rows
 
 
