@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -115,3 +117,33 @@ def test_a_text_row_in_a_column_of_numbers_is_named() -> None:
     values = pd.Series(["0", "1", "# paused", "3"])
     with pytest.raises(InputError, match=r"sample 2 \('# paused'\) \(a comment line"):
         time_axis(values, "t", None, "f")
+
+
+def _pulses(n: int = 60) -> pd.DataFrame:
+    """A small record of current pulses (positive on discharge: the voltage sags)."""
+    t = np.arange(n, dtype=float)
+    current = np.where((t // 10) % 2 == 1, 2.3, 0.0)
+    return pd.DataFrame({"Time": t, "Current": current, "Voltage": 3.7 - 0.03 * current
+                         - 1e-4 * t})
+
+
+@pytest.mark.parametrize("layout", ["units-row", "header-less"])
+def test_chunked_reading_states_each_notice_once(layout: str, tmp_path: Path) -> None:
+    """The layout's notice (units row, header-less file) is said once, not once per pass."""
+    import warnings
+
+    from socbounds.signals.chunks import read_chunks
+    from socbounds.signals.notices import TelemetryWarning
+
+    frame = _pulses()
+    path = tmp_path / "a.csv"
+    if layout == "units-row":
+        path.write_text("Time,Current,Voltage\ns,A,V\n" + frame.to_csv(index=False, header=False))
+    else:
+        path.write_text(frame.to_csv(index=False, header=False))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        parts = list(read_chunks(path, chunk=5))
+    notes = [str(w.message) for w in caught if issubclass(w.category, TelemetryWarning)]
+    assert len(notes) == 1, notes
+    assert sum(len(p.time) for p in parts) == len(frame)

@@ -96,8 +96,8 @@ def _layout(path: Path) -> TextLayout:
                          "preamble") from None
 
 
-def _text_frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFrame, TextLayout]]:
-    layout = _layout(path)
+def _text_frames(path: Path, layout: TextLayout, chunk: int,
+                 skip: int) -> Iterator[pd.DataFrame]:
     # row 0 of what pandas reads is the header (no header: the first data row)
     first_data = 0 if layout.names is not None else 1 + (layout.units is not None)
     skipped: Callable[[int], bool] | None = (
@@ -108,22 +108,23 @@ def _text_frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFra
                 fh.readline()
             # blank lines as (empty) rows: the rows consumed then count every line after
             # the header, as the resumed run's skip does
-            for frame in layout.read(fh, chunksize=chunk, skiprows=skipped,
-                                     skip_blank_lines=False):
-                yield frame, layout
+            yield from layout.read(fh, chunksize=chunk, skiprows=skipped,
+                                   skip_blank_lines=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             ValueError) as exc:
         raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
 
 
-def _frames(path: Path, chunk: int, skip: int) -> Iterator[tuple[pd.DataFrame, int]]:
-    """Tidy frames and the table rows each consumed."""
-    if path.suffix.lower() in (".parquet", ".pq"):
+def _frames(path: Path, layout: TextLayout | None, chunk: int,
+            skip: int) -> Iterator[tuple[pd.DataFrame, int]]:
+    """Tidy frames and the table rows each consumed (``layout``: a text table's, found
+    once; None for Parquet)."""
+    if layout is None:
         for frame in _parquet_frames(path, chunk, skip):
             frame.columns = [str(c).strip() for c in frame.columns]
             yield frame, len(frame)
         return
-    for frame, layout in _text_frames(path, chunk, skip):
+    for frame in _text_frames(path, layout, chunk, skip):
         rows = len(frame)
         yield layout.tidy(frame), rows
 
@@ -149,16 +150,19 @@ class ChunkReader:
                 f"{path.suffix or 'no suffix'}: read it whole (without --checkpoint) or "
                 "convert it"
             )
-        frame, rows = next(_frames(path, CHECK_ROWS, 0), (pd.DataFrame(), 0))
-        if frame.empty:
-            raise InputError(f"{path} has no data rows")
-        self.path, self.sign = path, sign
-        self.names = [str(c) for c in frame.columns]
-        wanted = {s: (columns or {}).get(s) for s in ("time", "current", "voltage")}
-        self.plan = plan_record(self.names, wanted, units, sign, path)
         with warnings.catch_warnings():
             if resumed:
                 warnings.simplefilter("ignore", TelemetryWarning)
+            # the layout (and its notices: units row, header-less file) once, for every chunk
+            self.layout: TextLayout | None = (
+                None if path.suffix.lower() in (".parquet", ".pq") else _layout(path))
+            frame, rows = next(_frames(path, self.layout, CHECK_ROWS, 0), (pd.DataFrame(), 0))
+            if frame.empty:
+                raise InputError(f"{path} has no data rows")
+            self.path, self.sign = path, sign
+            self.names = [str(c) for c in frame.columns]
+            wanted = {s: (columns or {}).get(s) for s in ("time", "current", "voltage")}
+            self.plan = plan_record(self.names, wanted, units, sign, path)
             signals, first, used = read_planned(self.plan, frame, sign, path)
             assert first is not None
             absolute_notice(first, self.plan.columns["time"], path)
@@ -172,7 +176,7 @@ class ChunkReader:
         """Chunks of at most ``chunk`` rows, from row ``skip`` on."""
         path, plan = self.path, self.plan
         sample, last = skip, None
-        for frame, rows in _frames(path, chunk, skip):
+        for frame, rows in _frames(path, self.layout, chunk, skip):
             if frame.empty:
                 continue
             with warnings.catch_warnings():
