@@ -150,6 +150,14 @@ CASES: list[Case] = [
     Case("simulate-output-parquet",
          lambda p: sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6).to_frame()
          .to_parquet(p) or p, "same", suffix=".parquet"),
+    Case("parquet-time-index", lambda p: _table().set_index("Time [s]").to_parquet(p) or p,
+         "same", suffix=".parquet"),
+    Case("parquet-time-index-picked", lambda p: _table(names=(
+        "clock [s]", "Current [A]", "Voltage [V]")).set_index("clock [s]").to_parquet(p) or p,
+         "same", options={"time_column": "clock [s]"}, suffix=".parquet"),
+    Case("parquet-datetime-index", lambda p: _table().set_index(pd.DatetimeIndex(
+        pd.to_datetime(EPOCH + R["t"], unit="s"))).drop(columns="Time [s]").to_parquet(p) or p,
+         "note", "date-time", suffix=".parquet"),
     Case("simulate-output-csv",
          lambda p: _csv(sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6).to_frame(),
                         p), "same"),
@@ -407,7 +415,7 @@ def test_the_catalogue_is_large_and_named_uniquely() -> None:
 FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "neware-hms",
         "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
         "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
-        "iso-timestamps"}
+        "iso-timestamps", "parquet-time-index", "parquet-datetime-index"}
 
 
 @pytest.mark.parametrize("case", [

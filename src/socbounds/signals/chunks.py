@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError, first_line
-from socbounds.signals.io import TextLayout, decode, text_layout
+from socbounds.signals.io import TextLayout, decode, index_as_columns, text_layout
 from socbounds.signals.notices import TelemetryWarning
 from socbounds.signals.reader import (
     ReadPlan,
@@ -75,7 +75,7 @@ def _parquet_frames(path: Path, chunk: int, skip: int) -> Iterator[pd.DataFrame]
             continue
         start = max(skip - seen, 0)
         seen += len(frame)
-        yield frame.iloc[start:].reset_index(drop=True)
+        yield index_as_columns(frame.iloc[start:])
 
 
 def _layout(path: Path) -> TextLayout:

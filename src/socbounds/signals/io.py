@@ -57,6 +57,7 @@ def read_csv(path: str | Path) -> pd.DataFrame:
             frame = pd.read_parquet(path)
         except (OSError, ValueError, ImportError) as exc:
             raise InputError(f"cannot read {path} as Parquet: {exc}") from None
+        frame = index_as_columns(frame)
     elif suffix == ".mpr":
         from socbounds.signals.cyclers import read_mpr
 
@@ -73,6 +74,31 @@ def read_csv(path: str | Path) -> pd.DataFrame:
     if frame.empty:
         raise InputError(f"{path} has no data rows")
     return frame
+
+
+def index_as_columns(frame: pd.DataFrame) -> pd.DataFrame:
+    """A Parquet table's index brought back as columns when it holds data: a named index
+    (``df.set_index("Time [s]").to_parquet(p)``) keeps its name, an unnamed date-time index
+    is ``Timestamp`` (an unnamed duration index ``Time``); a plain row number is dropped."""
+    import pandas as pd
+
+    index = frame.index
+    levels = list(index.names)
+    if isinstance(index, pd.MultiIndex):
+        names = [str(n) if n is not None else None for n in levels]
+    elif index.name is not None:
+        names = [str(index.name)]
+    elif isinstance(index, pd.DatetimeIndex):
+        names = ["Timestamp"]
+    elif isinstance(index, pd.TimedeltaIndex):
+        names = ["Time"]
+    else:
+        names = [None]
+    keep = [k for k, n in enumerate(names) if n is not None and n not in frame.columns]
+    if not keep:
+        return frame.reset_index(drop=True)
+    front = pd.DataFrame({names[k]: index.get_level_values(k) for k in keep})
+    return pd.concat([front, frame.reset_index(drop=True)], axis=1)
 
 
 #: lines looked at to find the header and the separator
