@@ -174,6 +174,11 @@ CASES: list[Case] = [
     Case("latin1-micro-amps", lambda p: _text(p, _table(
         i=1e6 * R["i"], names=("Time [s]", "Current [µA]", "Voltage [V]"))
         .to_csv(index=False), "latin-1"), "same"),
+    Case("utf16-excel-unicode-text", lambda p: _text(p, "\ufeff" + _table().to_csv(
+        index=False, sep="\t").replace("\n", "\r\n"), "utf-16-le"), "same", suffix=".txt"),
+    Case("utf32-bom", lambda p: _text(p, _table().to_csv(index=False), "utf-32"), "same"),
+    Case("utf16-without-bom", lambda p: _text(p, _table().to_csv(index=False), "utf-16-le"),
+         "error", "UTF-16"),
     # -- cyclers --------------------------------------------------------------------
     Case("maccor-rec#-state", _maccor, "note", "state column"),
     Case("maccor-signed", lambda p: _maccor(p, signed=True), "note", "positive on charge"),
@@ -415,7 +420,8 @@ def test_the_catalogue_is_large_and_named_uniquely() -> None:
 FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "neware-hms",
         "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
         "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
-        "iso-timestamps", "parquet-time-index", "parquet-datetime-index"}
+        "iso-timestamps", "parquet-time-index", "parquet-datetime-index",
+        "utf16-excel-unicode-text"}
 
 
 @pytest.mark.parametrize("case", [

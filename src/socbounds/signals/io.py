@@ -9,6 +9,7 @@ row, never a traceback or a silent NaN.
 
 from __future__ import annotations
 
+import codecs
 import io
 import re
 from dataclasses import dataclass
@@ -152,13 +153,36 @@ class TextLayout:
         return frame
 
 
+#: byte-order marks of the wide Unicode encodings (UTF-32 first: its LE mark starts as UTF-16's)
+_WIDE_BOMS = ((codecs.BOM_UTF32_LE, "utf-32", 4), (codecs.BOM_UTF32_BE, "utf-32", 4),
+              (codecs.BOM_UTF16_LE, "utf-16", 2), (codecs.BOM_UTF16_BE, "utf-16", 2))
+
+
 def decode(raw: bytes, path: Path) -> tuple[str, str]:
-    """``(text, encoding)`` of a text file's bytes (UTF-8, with or without BOM, else Latin-1)."""
+    """``(text, encoding)`` of a text file's bytes: UTF-16/UTF-32 by their byte-order mark
+    (Excel's "Unicode Text"), UTF-8 with or without BOM, else Latin-1. ``raw`` may be the
+    file's first lines only: a code unit cut at its end is left out."""
+    for bom, encoding, width in _WIDE_BOMS:
+        if raw.startswith(bom):
+            try:
+                text = raw[: len(raw) - len(raw) % width].decode(encoding)
+            except UnicodeDecodeError:
+                text = ""
+            head = text[:4096]
+            if "\n" not in head or any(ord(c) < 32 and c not in "\t\r\n" for c in head):
+                raise InputError(f"cannot read {path} as CSV: it is a binary file (it starts "
+                                 f"as {encoding.upper()} text, but its lines are not text)")
+            return text, encoding
+    head = raw[:4096]
+    if b"\x00" in head:
+        half = len(head) / 2
+        if len(head) > 8 and max(head[1::2].count(0), head[0::2].count(0)) > 0.4 * half:
+            raise InputError(f"cannot read {path}: it looks like UTF-16 text without a "
+                             "byte-order mark: save it as UTF-8 (or UTF-16 with its BOM)")
+        raise InputError(f"cannot read {path} as CSV: it is a binary file")
     try:
         return raw.decode("utf-8-sig"), "utf-8-sig"
     except UnicodeDecodeError:
-        if b"\x00" in raw[:4096]:
-            raise InputError(f"cannot read {path} as CSV: it is a binary file") from None
         return raw.decode("latin-1"), "latin-1"
 
 
