@@ -168,8 +168,8 @@ def decode(raw: bytes, path: Path) -> tuple[str, str]:
                 text = raw[: len(raw) - len(raw) % width].decode(encoding)
             except UnicodeDecodeError:
                 text = ""
-            head = text[:4096]
-            if "\n" not in head or any(ord(c) < 32 and c not in "\t\r\n" for c in head):
+            start = text[:4096]
+            if "\n" not in start or any(ord(c) < 32 and c not in "\t\r\n" for c in start):
                 raise InputError(f"cannot read {path} as CSV: it is a binary file (it starts "
                                  f"as {encoding.upper()} text, but its lines are not text)")
             return text, encoding
