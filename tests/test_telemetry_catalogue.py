@@ -69,6 +69,23 @@ def _table(t: object = None, i: object = None, v: object = None,
     return pd.DataFrame(data)
 
 
+def _grouping(values: np.ndarray, decimal: str, group: str, fmt: str = ",.3f") -> list[str]:
+    """Numbers written with their thousands grouped (``1.000,000``, ``1,000.000``, ``1 000``)."""
+    return [format(x, fmt).replace(",", "\0").replace(".", decimal).replace("\0", group)
+            for x in values]
+
+
+def _grouped_table(path: Path, decimal: str, group: str, sep: str,
+                   quote: bool = False) -> Path:
+    """The clean record, time in ms with its thousands grouped; the other numbers in full."""
+    columns = [_grouping(1e3 * R["t"], decimal, group),
+               *([repr(float(x)).replace(".", decimal) for x in R[k]] for k in "iv")]
+    q = '"' if quote else ""
+    lines = [sep.join(f"{q}{c}{q}" for c in ("Time [ms]", "Current [A]", "Voltage [V]"))]
+    lines += [sep.join(f"{q}{c}{q}" for c in row) for row in zip(*columns, strict=True)]
+    return _text(path, "\n".join(lines) + "\n")
+
+
 def _hms(seconds: np.ndarray) -> list[str]:
     s = seconds.astype(int)
     return [f"{k // 3600}:{k // 60 % 60:02d}:{k % 60:02d}" for k in s]
@@ -179,6 +196,20 @@ CASES: list[Case] = [
     Case("utf32-bom", lambda p: _text(p, _table().to_csv(index=False), "utf-32"), "same"),
     Case("utf16-without-bom", lambda p: _text(p, _table().to_csv(index=False), "utf-16-le"),
          "error", "UTF-16"),
+    Case("thousands-dot-decimal-comma", lambda p: _grouped_table(p, ",", ".", ";"), "same"),
+    Case("thousands-comma-quoted", lambda p: _grouped_table(p, ".", ",", ",", quote=True),
+         "same"),
+    Case("thousands-comma-semicolon", lambda p: _grouped_table(p, ".", ",", ";"), "same"),
+    Case("thousands-thin-space", lambda p: _grouped_table(p, ",", "\u202f", ";"), "same"),
+    Case("thousands-space-quoted", lambda p: _grouped_table(p, ".", " ", ",", quote=True),
+         "same"),
+    Case("quoted-decimal-comma", lambda p: _text(p, _table().map(
+        lambda x: repr(float(x)).replace(".", ",")).to_csv(index=False, quoting=1)), "same"),
+    Case("thousands-ambiguous", lambda p: _text(p, "Time [ms];Current [A];Voltage [V]\n"
+                                                + "".join(f"{k},000;2;3\n" for k in range(1, 9))),
+         "error", "Time \\[ms\\].*sample 0.*'1,000'.*decimal comma or a thousands"),
+    Case("decimal-marks-mixed", lambda p: _text(p, _table().to_csv(index=False, sep=";")
+                                                .replace("3.", "3,")), "error", "mix"),
     # -- cyclers --------------------------------------------------------------------
     Case("maccor-rec#-state", _maccor, "note", "state column"),
     Case("maccor-signed", lambda p: _maccor(p, signed=True), "note", "positive on charge"),
@@ -421,7 +452,7 @@ FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "
         "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
         "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
         "iso-timestamps", "parquet-time-index", "parquet-datetime-index",
-        "utf16-excel-unicode-text"}
+        "utf16-excel-unicode-text", "thousands-dot-decimal-comma", "thousands-comma-quoted"}
 
 
 @pytest.mark.parametrize("case", [

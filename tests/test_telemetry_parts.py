@@ -147,3 +147,33 @@ def test_chunked_reading_states_each_notice_once(layout: str, tmp_path: Path) ->
     notes = [str(w.message) for w in caught if issubclass(w.category, TelemetryWarning)]
     assert len(notes) == 1, notes
     assert sum(len(p.time) for p in parts) == len(frame)
+
+
+@pytest.mark.parametrize(("token", "mark"), [
+    ("3,28", ","), ("3.28", "."), ("0,000", ","), ("1234,567", ","), ("1.000,5", ","),
+    ("1,000.5", "."), ("1.000.000", ","), ("1,000,000", "."), ("1 000,5", ","),
+    ("1,000", "?"), ("-2,300", "?"), ("1.000", None), ("12", None), ("01.05.2024", None),
+    ("0:00:01.5", None), ("abc", None), ("1,2,3", None),
+])
+def test_what_a_number_says_of_the_decimal_mark(token: str, mark: str | None) -> None:
+    from socbounds.signals.decimals import evidence
+
+    assert evidence(token) == mark
+
+
+@pytest.mark.parametrize(("values", "decimal", "numbers"), [
+    (["0", "1.000", "2.000,5"], ",", [0.0, 1000.0, 2000.5]),
+    (["0", "1,000.0", "-12,345"], ".", [0.0, 1000.0, -12345.0]),
+    (["1 000", "2\u2009000,25"], ",", [1000.0, 2000.25]),
+    (["1,5"], ".", None),  # not a number with a decimal point: left for the error naming it
+    (["01.05.2024"], ",", None),
+])
+def test_grouped_thousands_read(values: list[str], decimal: str,
+                                numbers: list[float] | None) -> None:
+    from socbounds.signals.decimals import grouped_numbers
+
+    got = grouped_numbers(pd.Series(values), decimal)
+    assert (got is None) == (numbers is None)
+    if numbers is not None:
+        assert got is not None
+        np.testing.assert_array_equal(got.to_numpy(), numbers)

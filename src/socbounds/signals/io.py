@@ -10,6 +10,7 @@ row, never a traceback or a silent NaN.
 from __future__ import annotations
 
 import codecs
+import csv
 import io
 import re
 from dataclasses import dataclass
@@ -146,8 +147,18 @@ class TextLayout:
                            skipinitialspace=self.sep != WHITESPACE, **options)
 
     def tidy(self, frame: pd.DataFrame) -> pd.DataFrame:
-        """Names stripped (units read into them); empty columns and rows dropped."""
+        """Names stripped (units read into them); empty columns and rows dropped; numbers
+        with grouped thousands read (:mod:`socbounds.signals.decimals`)."""
+        import pandas as pd
+
         frame = _tidy(frame)
+        from socbounds.signals.decimals import grouped_numbers
+
+        for column in frame.columns:
+            if not pd.api.types.is_numeric_dtype(frame[column]):
+                numbers = grouped_numbers(frame[column], self.decimal)
+                if numbers is not None:  # thousands grouped: 1.000,5 / 1,000.5 / 1 000
+                    frame[column] = numbers
         if self.units is not None:
             frame = frame.rename(columns={c: f"{c} [{u}]" for c, u in self.units.items()})
         return frame
@@ -196,7 +207,7 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
         raise InputError(f"cannot read {path} as CSV: no header row")
     body = lines[skip + 1: skip + _SNIFF_LINES]
     sep = _consistent_separator(body)[0] if len(body) >= 2 else _separator(lines[skip])
-    decimal = "," if sep != "," and any(re.search(r"\d,\d", line) for line in body) else "."
+    decimal = decimal_mark(lines, skip, sep, path)
     head_text = "\n".join(lines[skip: skip + _SNIFF_LINES])
     try:
         head = pd.read_csv(io.StringIO(head_text), sep=sep, decimal=decimal,
@@ -214,6 +225,27 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
 
         names = headerless_names(lines[skip], sep, decimal, path)
     return TextLayout(encoding, skip, sep, decimal, units, names)
+
+
+#: lines after the header looked at for the decimal mark when the first ones do not tell it
+#: (as many as the chunked reader has: the same answer whole and in chunks)
+_DECIMAL_LINES = 20_000
+
+
+def decimal_mark(lines: list[str], header: int, sep: str, path: Path) -> str:
+    """The decimal mark of a table's numbers, from their fields (a quoted ``"3,28"`` in a
+    comma-separated file counts; a date-time does not); see
+    :func:`socbounds.signals.decimals.sniff_decimal`."""
+    from socbounds.signals.decimals import sniff_decimal
+
+    names = [f.strip() for f in fields(lines[header], sep)]
+    for stop in (_SNIFF_LINES, _DECIMAL_LINES):
+        rows = [fields(line, sep) for line in lines[header + 1: header + stop] if line.strip()]
+        mark = sniff_decimal(names, rows, path, last=stop >= _DECIMAL_LINES
+                             or header + stop >= len(lines))
+        if mark is not None:
+            return mark
+    return "."
 
 
 def _read_text(path: Path) -> pd.DataFrame:
@@ -288,9 +320,10 @@ def _header_line(lines: list[str], path: Path) -> int:
 
 def _consistent_separator(lines: list[str]) -> tuple[str, int]:
     """The separator that splits (almost) every line into the same number of fields:
-    tab, then semicolon, then comma (a decimal comma does not make a comma file)."""
+    tab, then semicolon, then comma (a decimal comma does not make a comma file; a
+    separator inside a quoted field does not count)."""
     for sep in ("\t", ";", ","):
-        counts = [line.count(sep) for line in lines]
+        counts = [_count(line, sep) for line in lines]
         typical = max(set(counts), key=counts.count)
         if typical > 0 and counts.count(typical) >= 0.8 * len(counts):
             return sep, typical
@@ -305,12 +338,21 @@ def _consistent_separator(lines: list[str]) -> tuple[str, int]:
 WHITESPACE = r"\s+"
 
 
+def fields(line: str, sep: str) -> list[str]:
+    """The fields of a line (CSV quoting respected: ``"1,000.0"`` is one field)."""
+    if sep == WHITESPACE:
+        return line.split()
+    if '"' not in line:
+        return line.split(sep)
+    return next(csv.reader([line], delimiter=sep, skipinitialspace=True), [])
+
+
 def _count(line: str, sep: str) -> int:
-    return len(line.split()) - 1 if sep == WHITESPACE else line.count(sep)
+    return len(fields(line, sep)) - 1
 
 
 def _separator(header: str) -> str:
-    counts = {sep: header.count(sep) for sep in ("\t", ";", ",")}
+    counts = {sep: _count(header, sep) for sep in ("\t", ";", ",")}
     best = max(counts, key=lambda s: counts[s])
     return best if counts[best] else ","
 
