@@ -186,6 +186,16 @@ CASES: list[Case] = [
                                      .replace("\n", "\r\n")), "same"),
     Case("trailing-separator", lambda p: _text(p, "\n".join(
         line + "," for line in _table().to_csv(index=False).splitlines())), "same"),
+    Case("trailing-separator-data-only", lambda p: _text(p, "\n".join(
+        line + ("," if k else "") for k, line in enumerate(
+            _table().to_csv(index=False).splitlines()))), "same"),
+    Case("trailing-separator-some-rows", lambda p: _text(p, "\n".join(
+        line + ("," if k % 3 == 2 else "") for k, line in enumerate(
+            _table().to_csv(index=False).splitlines()))), "same"),
+    Case("value-past-last-column", lambda p: _text(p, "\n".join(
+        line + (",7" if k == 40 else "") for k, line in enumerate(
+            _table().to_csv(index=False).splitlines()))), "error",
+         r"line 41 has a value past the last column \('7'"),
     Case("padded-headers", lambda p: _csv(_table(names=(" Time [s] ", " Current [A]",
                                                          "Voltage [V] ")), p), "same"),
     Case("latin1-micro-amps", lambda p: _text(p, _table(
@@ -452,7 +462,8 @@ FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "
         "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
         "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
         "iso-timestamps", "parquet-time-index", "parquet-datetime-index",
-        "utf16-excel-unicode-text", "thousands-dot-decimal-comma", "thousands-comma-quoted"}
+        "utf16-excel-unicode-text", "thousands-dot-decimal-comma", "thousands-comma-quoted",
+        "trailing-separator-data-only", "value-past-last-column"}
 
 
 @pytest.mark.parametrize("case", [

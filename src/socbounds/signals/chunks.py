@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.errors import InputError, first_line
+from socbounds.errors import InputError
 from socbounds.signals.io import TextLayout, decode, index_as_columns, text_layout
 from socbounds.signals.notices import TelemetryWarning
 from socbounds.signals.reader import (
@@ -99,7 +99,7 @@ def _layout(path: Path) -> TextLayout:
 def _text_frames(path: Path, layout: TextLayout, chunk: int,
                  skip: int) -> Iterator[pd.DataFrame]:
     # row 0 of what pandas reads is the header (no header: the first data row)
-    first_data = 0 if layout.names is not None else 1 + (layout.units is not None)
+    first_data = layout.first_data
     skipped: Callable[[int], bool] | None = (
         (lambda i: first_data <= i < first_data + skip) if skip else None)
     try:
@@ -112,7 +112,7 @@ def _text_frames(path: Path, layout: TextLayout, chunk: int,
                                    skip_blank_lines=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             ValueError) as exc:
-        raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
+        raise layout.parser_error(exc, path) from None
 
 
 def _frames(path: Path, layout: TextLayout | None, chunk: int,
@@ -126,7 +126,7 @@ def _frames(path: Path, layout: TextLayout | None, chunk: int,
         return
     for frame in _text_frames(path, layout, chunk, skip):
         rows = len(frame)
-        yield layout.tidy(frame), rows
+        yield layout.tidy(frame, path, skip), rows
 
 
 class ChunkReader:

@@ -103,6 +103,9 @@ def index_as_columns(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([front, frame.reset_index(drop=True)], axis=1)
 
 
+#: the name of the column read past the header's last (a separator ending the data rows)
+EXTRA = "\x00past the last column"
+
 #: lines looked at to find the header and the separator
 _SNIFF_LINES = 200
 
@@ -124,6 +127,8 @@ class TextLayout:
         names, ``"Time [s]"``).
     names : list of str or None
         A header-less table (its first row is numbers): the names given to its columns.
+    columns : list of str
+        The names of the columns as read (the header's, or ``names``).
     """
 
     encoding: str
@@ -132,25 +137,53 @@ class TextLayout:
     decimal: str
     units: dict[str, str] | None
     names: list[str] | None
+    columns: list[str]
+
+    @property
+    def first_data(self) -> int:
+        """The row of the first data line counted from the header line (0 when header-less)."""
+        return 0 if self.names is not None else 1 + (self.units is not None)
 
     def read(self, source: Any, **options: Any) -> Any:
-        """``pandas.read_csv`` of the table from its header line on (``source`` there)."""
+        """``pandas.read_csv`` of the table from its header line on (``source`` there): the
+        header (and units) rows skipped, ``skiprows`` (a callable) skipping more; one column
+        more than the header names, to catch a separator ending the data rows."""
         import pandas as pd
 
-        if self.names is not None:
-            options.update(header=None, names=self.names)
-        elif self.units is not None:
-            skip = options.pop("skiprows", None)
-            options["skiprows"] = (lambda i: i == 1 or (skip is not None and skip(i))) \
-                if callable(skip) else [1]
-        return pd.read_csv(source, sep=self.sep, decimal=self.decimal,
+        first, skip = self.first_data, options.pop("skiprows", None)
+        options["skiprows"] = list(range(first)) if skip is None \
+            else (lambda i: i < first or skip(i))
+        return pd.read_csv(source, sep=self.sep, decimal=self.decimal, header=None,
+                           names=[*self.columns, EXTRA], dtype={EXTRA: "string"},
                            skipinitialspace=self.sep != WHITESPACE, **options)
 
-    def tidy(self, frame: pd.DataFrame) -> pd.DataFrame:
+    def parser_error(self, exc: Exception, path: Path) -> InputError:
+        """The one-line error of a table pandas cannot split (a row with too many fields)."""
+        match = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(exc))
+        if match is None:
+            return InputError(f"cannot read {path} as CSV: {first_line(exc)}")
+        line, saw = self.header + int(match.group(2)), int(match.group(3))
+        return InputError(f"{path}: line {line} has {saw} fields, the header "
+                          f"{len(self.columns)}: a value past the last column")
+
+    def tidy(self, frame: pd.DataFrame, path: Path, skipped: int = 0) -> pd.DataFrame:
         """Names stripped (units read into them); empty columns and rows dropped; numbers
-        with grouped thousands read (:mod:`socbounds.signals.decimals`)."""
+        with grouped thousands read (:mod:`socbounds.signals.decimals`). An empty field past
+        the last column (a separator ending the data rows) is dropped; a value there is an
+        error naming its line (``skipped``: data rows skipped before ``frame``)."""
         import pandas as pd
 
+        first = self.header + self.first_data + skipped + 1  # the line of row 0, from 1
+        if not isinstance(frame.index, pd.RangeIndex):  # pandas took column 0 as the index
+            raise InputError(f"{path}: line {first} has more fields than the header "
+                             f"({len(self.columns)}): a value past the last column")
+        extra = frame.pop(EXTRA).to_numpy()
+        filled = np.flatnonzero(pd.notna(extra))
+        if filled.size:
+            k = int(filled[0])
+            raise InputError(f"{path}: line {first + int(frame.index[k])} has a value past "
+                             f"the last column ({str(extra[k])!r}; the header names "
+                             f"{len(self.columns)})")
         frame = _tidy(frame)
         from socbounds.signals.decimals import grouped_numbers
 
@@ -210,11 +243,16 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
     decimal = decimal_mark(lines, skip, sep, path)
     head_text = "\n".join(lines[skip: skip + _SNIFF_LINES])
     try:
-        head = pd.read_csv(io.StringIO(head_text), sep=sep, decimal=decimal,
-                           skipinitialspace=sep != WHITESPACE)
+        columns = [str(c) for c in pd.read_csv(io.StringIO(lines[skip]), sep=sep, nrows=0,
+                                               skipinitialspace=sep != WHITESPACE).columns]
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
         raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
-    units = _units_row(head)
+    plain = TextLayout(encoding, skip, sep, decimal, None, None, columns)
+    try:
+        head = plain.read(io.StringIO(head_text))
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
+        raise plain.parser_error(exc, path) from None
+    units = _units_row(head.drop(columns=EXTRA))
     from socbounds.signals.notices import notice
 
     names = None
@@ -224,7 +262,7 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
         from socbounds.signals.cyclers import headerless_names
 
         names = headerless_names(lines[skip], sep, decimal, path)
-    return TextLayout(encoding, skip, sep, decimal, units, names)
+    return TextLayout(encoding, skip, sep, decimal, units, names, names or columns)
 
 
 #: lines after the header looked at for the decimal mark when the first ones do not tell it
@@ -259,10 +297,12 @@ def _read_text(path: Path) -> pd.DataFrame:
     lines = text.splitlines()
     layout = text_layout(lines, path, encoding)
     try:
-        frame = layout.read(io.StringIO("\n".join(lines[layout.header:])))
+        # blank lines as (empty) rows, dropped by tidy: an error's line number is the file's
+        frame = layout.read(io.StringIO("\n".join(lines[layout.header:])),
+                            skip_blank_lines=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
-        raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
-    return layout.tidy(frame)
+        raise layout.parser_error(exc, path) from None
+    return layout.tidy(frame, path)
 
 
 def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
@@ -312,10 +352,21 @@ def _header_line(lines: list[str], path: Path) -> int:
     window = [line for line in lines[k: k + _SNIFF_LINES] if line.strip()]
     if len(window) < 3:
         return k
-    sep, typical = _consistent_separator(window[len(window) // 2:])
-    while k < len(lines) and (not lines[k].strip() or _count(lines[k], sep) < typical):
+    sep = _consistent_separator(window[len(window) // 2:])[0]
+    # fields counted without empty ones at the end: a separator ending the data rows only
+    widths = [_width(line, sep) for line in window[len(window) // 2:]]
+    typical = max(set(widths), key=widths.count)
+    while k < len(lines) and (not lines[k].strip() or _width(lines[k], sep) < typical):
         k += 1
     return k
+
+
+def _width(line: str, sep: str) -> int:
+    """The number of fields of a line but for empty ones at its end."""
+    parts = fields(line, sep)
+    while parts and not parts[-1].strip():
+        parts.pop()
+    return len(parts)
 
 
 def _consistent_separator(lines: list[str]) -> tuple[str, int]:
