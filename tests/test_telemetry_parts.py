@@ -152,7 +152,7 @@ def test_chunked_reading_states_each_notice_once(layout: str, tmp_path: Path) ->
 @pytest.mark.parametrize(("token", "mark"), [
     ("3,28", ","), ("3.28", "."), ("0,000", ","), ("1234,567", ","), ("1.000,5", ","),
     ("1,000.5", "."), ("1.000.000", ","), ("1,000,000", "."), ("1 000,5", ","),
-    ("1,000", "?"), ("-2,300", "?"), ("1.000", None), ("12", None), ("01.05.2024", None),
+    ("1,000", "?"), ("-2,300", "?"), ("1.000", "?."), ("12", None), ("01.05.2024", None),
     ("0:00:01.5", None), ("abc", None), ("1,2,3", None),
 ])
 def test_what_a_number_says_of_the_decimal_mark(token: str, mark: str | None) -> None:

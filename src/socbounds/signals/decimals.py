@@ -4,9 +4,10 @@ A number in a text table may group its thousands: ``1.000`` (a thousand, in a fi
 whose decimal mark is the comma), ``1,000.5`` (in a file with a decimal point: in a
 quoted field of a comma-separated file, or in a semicolon- or tab-separated one),
 ``1 000`` (a space, a no-break or a thin space). The decimal mark is found from the
-file's numbers (:func:`sniff_decimal`); a grouping that could also be a decimal mark
-(``1,000`` and nothing else telling) is an error naming the column, the sample and the
-value, never a guess. :func:`grouped_numbers` then reads the grouped numbers of a column.
+file's numbers, column by column (:func:`sniff_decimal`); a grouping that could
+also be a decimal mark (``1,000`` and nothing else telling) is an error naming the
+column, the sample and the value, never a guess. :func:`grouped_numbers` then reads
+the grouped numbers of a column.
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ def _grouped(integer: str, group: str) -> bool:
 
 def evidence(token: str) -> str | None:
     """What a field says of the decimal mark: ``","`` or ``"."`` (it can only be read with
-    that mark), ``"?"`` (``1,000``: a decimal comma or a grouping comma), or None (no mark,
-    or not a number)."""
+    that mark), ``"?"`` (``1,000``: a decimal comma or a grouping comma), ``"?."``
+    (``1.000``: likewise with a dot), or None (no mark, or not a number)."""
     match = _MANTISSA.fullmatch(token.strip())
     if match is None:
         return None
@@ -63,45 +64,60 @@ def evidence(token: str) -> str | None:
     if not frac.isdigit() and frac:
         return None
     if len(frac) == 3 and integer_part and _grouped(f"{integer_part}{mark}{frac}", mark):
-        return "?" if mark == "," else None  # a dot alone is a decimal point by default
+        return "?" if mark == "," else "?."  # either; a dot alone is a point by default
     return mark
 
 
 def sniff_decimal(names: list[str], rows: list[list[str]], path: str | Path,
-                  last: bool = True) -> str | None:
-    """The decimal mark of a text table from the fields of its first rows.
+                  last: bool = True) -> tuple[str, dict[int, str]] | None:
+    """The decimal mark of a text table from the fields of its first rows: the file's, and
+    the columns' (by position) that differ from it.
 
-    A field that can only be read with one mark decides it; both marks so decided is an
-    error (the columns disagree). Without such a field a ``1,000`` is an error naming its
-    column, sample and value (``last``: no more rows to look at; else None, to look
-    further); without either the mark is the point.
+    A field that can only be read with one mark decides its column's; both marks in one
+    column is an error. A column with only a ``1,000`` follows the others; when they do
+    not tell (none decided, or they disagree) it is an error naming its column, sample and
+    value (``last``: no more rows to look at; else None, to look further). Without any
+    mark the decimal mark is the point.
     """
-    seen: dict[str, tuple[int, int, str]] = {}
+    seen: dict[int, dict[str, tuple[int, str]]] = {}
     for k, row in enumerate(rows):
         for j, token in enumerate(row):
             kind = evidence(token)
-            if kind is not None and kind not in seen:
-                seen[kind] = (j, k, token.strip())
+            if kind is not None:
+                seen.setdefault(j, {}).setdefault(kind, (k, token.strip()))
 
-    def where(kind: str) -> str:
-        j, k, token = seen[kind]
+    def where(j: int, kind: str, named: bool = True) -> str:
+        k, token = seen[j][kind]
         name = names[j] if j < len(names) else f"field {j + 1}"
-        return f"column {name!r}, sample {k} ({token!r})"
+        return (f"column {name!r}, " if named else "") + f"sample {k} ({token!r})"
 
-    if "," in seen and "." in seen:
-        raise InputError(
-            f"{path}: its numbers mix a decimal comma ({where(',')}) and a decimal point "
-            f"({where('.')}): write every number with the same decimal mark")
-    if "," in seen or "." in seen:
-        return "," if "," in seen else "."
-    if "?" in seen:
-        if not last:
-            return None
-        raise InputError(
-            f"{path}: {where('?')} could be a decimal comma or a thousands separator, and "
-            "no other number tells which: write the numbers with a decimal point (or more "
-            "decimals)")
-    return "."
+    marks: dict[int, str] = {}
+    for j, kinds in seen.items():
+        if "," in kinds and "." in kinds:
+            raise InputError(
+                f"{path}: {where(j, ',')} has a decimal comma, {where(j, '.', False)} a "
+                "decimal point: the column mixes decimal marks; write it with one")
+        if "," in kinds or "." in kinds:
+            marks[j] = "," if "," in kinds else "."
+    found = set(marks.values())
+    for j, kinds in seen.items():
+        if j in marks:
+            continue
+        if "?." in kinds and "?" not in kinds and found != {",", "."}:
+            marks[j] = "," if found == {","} else "."  # a dot groups only in a comma file
+        elif "?" in kinds or "?." in kinds:
+            if len(found) != 1:
+                if not last:
+                    return None
+                kind = "?" if "?" in kinds else "?."
+                raise InputError(
+                    f"{path}: {where(j, kind)} could be a decimal mark or a thousands "
+                    "separator, and no other number tells which: write the numbers with "
+                    "one decimal mark (or more decimals)")
+            marks[j] = next(iter(found))
+    commas = sum(m == "," for m in marks.values())
+    mark = "," if 2 * commas > len(marks) else "."
+    return mark, {j: m for j, m in marks.items() if m != mark}
 
 
 def _pattern(decimal: str) -> re.Pattern[str]:

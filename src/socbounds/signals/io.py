@@ -129,6 +129,9 @@ class TextLayout:
         A header-less table (its first row is numbers): the names given to its columns.
     columns : list of str
         The names of the columns as read (the header's, or ``names``).
+    decimals : dict
+        Column position -> its decimal mark, where it is not ``decimal`` (a column of decimal
+        commas in a file of decimal points).
     """
 
     encoding: str
@@ -138,6 +141,7 @@ class TextLayout:
     units: dict[str, str] | None
     names: list[str] | None
     columns: list[str]
+    decimals: dict[int, str]
 
     @property
     def first_data(self) -> int:
@@ -187,9 +191,11 @@ class TextLayout:
         frame = _tidy(frame)
         from socbounds.signals.decimals import grouped_numbers
 
+        marks = {self.columns[j].strip(): m for j, m in self.decimals.items()
+                 if j < len(self.columns)}
         for column in frame.columns:
             if not pd.api.types.is_numeric_dtype(frame[column]):
-                numbers = grouped_numbers(frame[column], self.decimal)
+                numbers = grouped_numbers(frame[column], marks.get(column, self.decimal))
                 if numbers is not None:  # thousands grouped: 1.000,5 / 1,000.5 / 1 000
                     frame[column] = numbers
         if self.units is not None:
@@ -240,14 +246,14 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
         raise InputError(f"cannot read {path} as CSV: no header row")
     body = lines[skip + 1: skip + _SNIFF_LINES]
     sep = _consistent_separator(body)[0] if len(body) >= 2 else _separator(lines[skip])
-    decimal = decimal_mark(lines, skip, sep, path)
+    decimal, decimals = decimal_mark(lines, skip, sep, path)
     head_text = "\n".join(lines[skip: skip + _SNIFF_LINES])
     try:
         columns = [str(c) for c in pd.read_csv(io.StringIO(lines[skip]), sep=sep, nrows=0,
                                                skipinitialspace=sep != WHITESPACE).columns]
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
         raise InputError(f"cannot read {path} as CSV: {first_line(exc)}") from None
-    plain = TextLayout(encoding, skip, sep, decimal, None, None, columns)
+    plain = TextLayout(encoding, skip, sep, decimal, None, None, columns, decimals)
     try:
         head = plain.read(io.StringIO(head_text))
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
@@ -262,7 +268,7 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
         from socbounds.signals.cyclers import headerless_names
 
         names = headerless_names(lines[skip], sep, decimal, path)
-    return TextLayout(encoding, skip, sep, decimal, units, names, names or columns)
+    return TextLayout(encoding, skip, sep, decimal, units, names, names or columns, decimals)
 
 
 #: lines after the header looked at for the decimal mark when the first ones do not tell it
@@ -270,7 +276,8 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
 _DECIMAL_LINES = 20_000
 
 
-def decimal_mark(lines: list[str], header: int, sep: str, path: Path) -> str:
+def decimal_mark(lines: list[str], header: int, sep: str,
+                 path: Path) -> tuple[str, dict[int, str]]:
     """The decimal mark of a table's numbers, from their fields (a quoted ``"3,28"`` in a
     comma-separated file counts; a date-time does not); see
     :func:`socbounds.signals.decimals.sniff_decimal`."""
@@ -283,7 +290,7 @@ def decimal_mark(lines: list[str], header: int, sep: str, path: Path) -> str:
                              or header + stop >= len(lines))
         if mark is not None:
             return mark
-    return "."
+    return ".", {}
 
 
 def _read_text(path: Path) -> pd.DataFrame:
