@@ -115,3 +115,88 @@ def test_a_text_row_in_a_column_of_numbers_is_named() -> None:
     values = pd.Series(["0", "1", "# paused", "3"])
     with pytest.raises(InputError, match=r"sample 2 \('# paused'\) \(a comment line"):
         time_axis(values, "t", None, "f")
+
+
+@pytest.mark.slow
+def test_an_unsigned_current_is_refused(tmp_path) -> None:
+    """A cycler's current magnitude without its direction: one sign only, the voltage
+    answering its steps both ways. A one-direction record (discharge pulses) passes."""
+    import socbounds as sb
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(), 0.6).measure(
+        noise_std=2e-3, seed=0)
+    path = tmp_path / "unsigned.csv"
+    pd.DataFrame({"Time [s]": meas.time, "Current [A]": np.abs(meas.current),
+                  "Voltage [V]": meas.voltage}).to_csv(path, index=False)
+    with pytest.raises(InputError, match="looks unsigned"):
+        sb.Measurement.from_file(path)
+    discharging = np.maximum(meas.current, 0.0) > 0  # the discharge pulses alone
+    rows = np.flatnonzero(discharging | (meas.current == 0))
+    ok = tmp_path / "discharge.csv"
+    sim = sb.simulate(sb.CellParameters.perez2015(),
+                      sb.Profile(meas.time[rows] - meas.time[rows[0]],
+                                 np.maximum(meas.current[rows], 0.0)), 0.6).measure(
+        noise_std=2e-3, seed=0)
+    pd.DataFrame({"Time [s]": sim.time, "Current [A]": sim.current,
+                  "Voltage [V]": sim.voltage}).to_csv(ok, index=False)
+    assert len(sb.Measurement.from_file(ok)) == len(sim)
+
+
+@pytest.mark.parametrize(("values", "kind", "start"), [
+    # dotted dates are day first (European), across midnight
+    (["01.05.2024 23:59:58", "01.05.2024 23:59:59", "02.05.2024 00:00:00"], "d/m/y",
+     "2024-05-01 23:59:58"),
+    # a first field above 12: day first; a second one: month first
+    (["13/05/2024 10:00:00", "13/05/2024 10:00:01"], "d/m/y", "2024-05-13 10:00:00"),
+    (["05/13/2024 10:00:00", "05/13/2024 10:00:01"], "m/d/y", "2024-05-13 10:00:00"),
+    # neither: the order under which the log is regular (no month's jump at midnight)
+    (["01/05/2024 23:59:59", "02/05/2024 00:00:00", "02/05/2024 00:00:01"], "d/m/y",
+     "2024-05-01 23:59:59"),
+    (["05/01/2024 23:59:59", "05/02/2024 00:00:00", "05/02/2024 00:00:01"], "m/d/y",
+     "2024-05-01 23:59:59"),
+])
+def test_day_and_month_order_of_dates(values: list, kind: str, start: str) -> None:
+    axis = time_axis(pd.Series(values), "t", None, "f")
+    assert axis.kind == f"date-time {kind}"
+    np.testing.assert_array_equal(axis.seconds, np.arange(len(values), dtype=float))
+    assert pd.Timestamp(axis.start_time, unit="s") == pd.Timestamp(start)
+
+
+def test_dates_within_one_day_say_their_order_is_uncertain() -> None:
+    from socbounds.signals.notices import TelemetryWarning
+
+    with pytest.warns(TelemetryWarning, match="do not tell the day from the month"):
+        axis = time_axis(pd.Series(["01/05/2024 10:00:00", "01/05/2024 10:00:01"]), "t",
+                         None, "f")
+    np.testing.assert_array_equal(axis.seconds, [0.0, 1.0])
+    # a later chunk keeps the first rows' order (13 cannot be a month there)
+    with pytest.raises(InputError, match=r"not a date-time \(m/d/y\)"):
+        time_axis(pd.Series(["13/05/2024 10:00:00"]), "t", None, "f", order="m/d/y")
+
+
+def test_api_types_at_the_edge() -> None:
+    """Date-times are converted, durations too; text, booleans, masked samples and
+    NumPy's timedelta as a current are one-line errors; 0-d arrays are numbers."""
+    import datetime
+
+    import socbounds as sb
+
+    t = np.arange(5.0)
+    i, v = np.ones(5), np.full(5, 3.6)
+    stamps = pd.date_range("2024-05-01", periods=5, freq="2s").values
+    m = sb.Measurement(stamps, i, v)
+    np.testing.assert_array_equal(m.time, 2.0 * t)
+    assert m.start_time == pd.Timestamp("2024-05-01").timestamp()
+    np.testing.assert_array_equal(sb.Measurement(stamps - stamps[0], i, v).time, 2.0 * t)
+    for current, message in ((i.astype(str), "got text"), (i > 0, "got booleans"),
+                             (np.ma.masked_array(i, mask=[0, 0, 1, 0, 0]), "masked at sample 2"),
+                             (i[:, None], r"shape \(5, 1\)")):
+        with pytest.raises(sb.InputError, match=message):
+            sb.Measurement(t, current, v)
+    obs = sb.IntervalObserver(sb.CellParameters.perez2015(), soc0=np.array(0.5))
+    obs.update(0.0, 3.6)
+    a = obs.update(0.0, 3.6, dt=np.timedelta64(1500, "ms"))
+    b = obs.update(0.0, 3.6, dt=datetime.timedelta(seconds=1.5))
+    assert a.time == 1.5 and b.time == 3.0
+    with pytest.raises(sb.ParameterError, match="current must be a number"):
+        obs.update(np.timedelta64(1, "s"), 3.6, dt=1.0)

@@ -12,8 +12,21 @@ from numbers import Integral, Real
 from socbounds.errors import ParameterError
 
 
+def _dated(value: object) -> bool:
+    """NumPy's datetime64 and timedelta64 pass as integers, but are not numbers."""
+    return type(value).__name__ in ("datetime64", "timedelta64")
+
+
 def plain(value: object) -> str:
-    """A value for a message: numbers as plain numbers (never ``np.float64(...)``)."""
+    """A value for a message: numbers as plain numbers (never ``np.float64(...)``), one
+    line whatever the value (arrays and series by their type and shape)."""
+    if _dated(value):
+        return str(value)
+    shape = getattr(value, "shape", None)
+    if shape is not None and shape != ():
+        return f"a {type(value).__name__} of shape {tuple(shape)}"
+    if shape == () and hasattr(value, "item") and not isinstance(value, Real):
+        value = value.item()  # a 0-d array
     if isinstance(value, Real) and not isinstance(value, bool):
         number = float(value)
         return str(int(number)) if isinstance(value, Integral) else repr(number)
@@ -21,8 +34,11 @@ def plain(value: object) -> str:
 
 
 def real_number(value: object, what: str) -> float:
-    """``value`` as a finite float."""
-    if isinstance(value, bool) or not isinstance(value, Real):
+    """``value`` (or a 0-d array of it) as a finite float."""
+    if getattr(value, "shape", None) == () and hasattr(value, "item") \
+            and not isinstance(value, Real):
+        value = value.item()  # a 0-d array
+    if isinstance(value, bool) or not isinstance(value, Real) or _dated(value):
         raise ParameterError(f"{what} must be a number, got {plain(value)}")
     if not math.isfinite(value):
         raise ParameterError(f"{what} must be finite, got {float(value)}")

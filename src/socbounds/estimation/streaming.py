@@ -10,6 +10,7 @@ the whole record at once, streaming one sample per call).
 
 from __future__ import annotations
 
+import datetime
 from collections.abc import Mapping
 from numbers import Real
 from pathlib import Path
@@ -19,7 +20,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.checks import real_number
+from socbounds.checks import plain, real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation import checkpoint
 from socbounds.estimation.bounds import Bounds
@@ -186,9 +187,7 @@ class IntervalObserver:
         i = _numbers(current, "current")
         v = _numbers(voltage, "voltage")
         if dt is not None:
-            if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real):
-                raise ParameterError(f"dt must be a number of seconds, got {dt!r}")
-            dt = float(dt)
+            dt = _seconds(dt)
         if i.ndim != 1 or i.shape != v.shape:
             raise ParameterError(
                 f"current and voltage must be scalars or equally long 1-D arrays, got "
@@ -219,8 +218,22 @@ class IntervalObserver:
         )
 
 
+def _seconds(dt: object) -> float:
+    """An interval in seconds: a number, or a ``timedelta`` (NumPy's or Python's)."""
+    if type(dt).__name__ == "timedelta64":
+        return float(dt / np.timedelta64(1, "s"))  # type: ignore[operator]
+    if isinstance(dt, datetime.timedelta):
+        return dt.total_seconds()
+    if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real) \
+            or type(dt).__name__ == "datetime64":
+        raise ParameterError(f"dt must be a number of seconds, got {plain(dt)}")
+    return float(dt)
+
+
 def _numbers(value: object, what: str) -> np.ndarray:
     """A number or a 1-D array of numbers as floats; strings and booleans are not numbers."""
+    if hasattr(value, "to_numpy") and not isinstance(value, np.ndarray):
+        value = value.to_numpy()  # a pandas Series
     if isinstance(value, np.ndarray | list | tuple):
         arr = np.asarray(value)
         if arr.dtype.kind not in "iuf":

@@ -177,7 +177,8 @@ class ChunkReader:
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
-                signals, axis, used = read_planned(plan, frame, self.sign, path)
+                signals, axis, used = read_planned(plan, frame, self.sign, path,
+                                                   like=self.origin)
             assert axis is not None
             time = signals["time"] + _offset(self.origin, axis, plan, path)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],

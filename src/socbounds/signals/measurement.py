@@ -25,6 +25,22 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
+def _time_seconds(time: object, what: str) -> tuple[np.ndarray, float | None]:
+    """Sample times as seconds; date-times (NumPy's or pandas') count from the first one,
+    which is returned as the wall-clock start, and durations are converted."""
+    arr = np.asarray(time)
+    if arr.dtype.kind == "M":
+        if arr.size == 0 or np.isnat(arr).any():
+            raise InputError(f"{what}: time has a missing date-time (NaT)")
+        stamps = arr.astype("datetime64[ns]").astype(np.int64)
+        return (stamps - stamps[0]) / 1e9, float(stamps[0]) / 1e9
+    if arr.dtype.kind == "m":
+        if np.isnat(arr).any():
+            raise InputError(f"{what}: time has a missing duration (NaT)")
+        return arr.astype("timedelta64[ns]").astype(np.int64) / 1e9, None
+    return as_float_array(time, "time", what), None
+
+
 @dataclass(frozen=True)
 class Measurement:
     """Telemetry of one cell: sample times, current and terminal voltage.
@@ -65,7 +81,9 @@ class Measurement:
         for extra in ("temperature", "discharge_capacity"):
             if getattr(self, extra) is not None:
                 values[extra] = as_float_array(getattr(self, extra), extra, what)
-        time = as_float_array(self.time, "time", what)
+        time, start = _time_seconds(self.time, what)
+        if start is not None and self.start_time is None:
+            object.__setattr__(self, "start_time", start)
         check_time_and_values(time, values, what)
         object.__setattr__(self, "time", time)
         for key, arr in values.items():
@@ -262,6 +280,6 @@ def as_measurement(data: Any, name: str = "measurement") -> Measurement:
     if type(data).__module__.split(".")[0] == "pybamm" and hasattr(data, "t"):
         return Measurement.from_pybamm(data)
     raise InputError(f"{name} must be a Measurement or a pybamm.Solution, got "
-                     f"{type(data).__name__} (read a file with sb.read_measurement or "
-                     "sb.Measurement.from_csv)")
+                     f"{type(data).__name__} (read a file with sb.Measurement.from_file, or give "
+                     "the arrays to sb.Measurement)")
 

@@ -23,7 +23,21 @@ if TYPE_CHECKING:
 
 
 def as_float_array(values: object, name: str, what: str) -> np.ndarray:
-    """``values`` as a float array, or an :class:`InputError` naming what is wrong."""
+    """``values`` as a float array, or an :class:`InputError` naming what is wrong.
+
+    Text, booleans, date-times and masked samples are not numbers here.
+    """
+    if np.ma.isMaskedArray(values) and np.ma.getmaskarray(values).any():
+        k = int(np.flatnonzero(np.ma.getmaskarray(values).ravel())[0])
+        raise InputError(f"{what}: {name} is masked at sample {k}: drop or fill the masked "
+                         "samples first")
+    raw = np.asarray(values)
+    if raw.dtype.kind not in "iuf":
+        kinds = {"b": "booleans", "U": "text", "S": "text", "M": "date-times",
+                 "m": "durations"}
+        got = kinds.get(raw.dtype.kind)
+        if got is not None:
+            raise InputError(f"{what}: {name} must be numbers, got {got}")
     try:
         return np.asarray(values, dtype=float)
     except (TypeError, ValueError):
@@ -36,7 +50,9 @@ def check_time_and_values(time: np.ndarray, values: dict[str, np.ndarray], what:
         raise InputError(f"{what}: time must be a non-empty 1-D array")
     for name, arr in {"time": time, **values}.items():
         if arr.shape != time.shape:
-            raise InputError(f"{what}: {name} has {arr.size} samples, time has {time.size}")
+            raise InputError(f"{what}: {name} has shape {arr.shape}, time has {time.shape}"
+                             if arr.size == time.size else
+                             f"{what}: {name} has {arr.size} samples, time has {time.size}")
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             k = int(bad[0])

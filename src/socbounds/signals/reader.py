@@ -113,15 +113,20 @@ def plan_record(names: list[str], columns: dict[str, str | None],
 
 
 def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
-                 path: str | Path) -> tuple[dict[str, np.ndarray], TimeAxis | None, str]:
+                 path: str | Path, *, like: TimeAxis | None = None,
+                 ) -> tuple[dict[str, np.ndarray], TimeAxis | None, str]:
     """The planned signals of ``frame`` (a whole table or a chunk of one): SI, signed
-    positive on discharge; with the time axis read and what a positive current meant."""
+    positive on discharge; with the time axis read and what a positive current meant.
+    ``like``: the time axis of the file's first rows (a chunk's dates keep its day and
+    month order)."""
     signals: dict[str, np.ndarray] = {}
     axis = None
     for signal, column in plan.columns.items():
         unit = plan.units[signal]
         if signal == "time":
-            axis = time_axis(frame[column], column, unit, path)
+            order = like.kind[len("date-time "):] if like is not None \
+                and like.kind.startswith("date-time ") else None
+            axis = time_axis(frame[column], column, unit, path, order=order)
             signals["time"] = axis.seconds
             continue
         values = numeric_column(frame, column, path)
@@ -148,7 +153,7 @@ def check_planned(plan: ReadPlan, signals: dict[str, np.ndarray], names: list[st
 
 def absolute_notice(axis: TimeAxis, column: str, path: str | Path) -> None:
     """Say that a time column of absolute times is read relative to the first sample."""
-    if axis.kind.startswith("unix") or axis.kind == "date-time":
+    if axis.kind.startswith(("unix", "date-time")):
         notice(f"{path}: column {column!r} holds absolute times ({axis.kind}); "
                "read as seconds since the first sample")
 

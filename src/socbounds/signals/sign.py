@@ -29,6 +29,11 @@ STEP_FRACTION = 0.2
 MIN_STEPS = 3
 #: refuse when more than this fraction of the steps moved the voltage with the current
 WRONG_FRACTION = 0.8
+#: a current that never changes sign (the smaller side within this fraction of the
+#: larger) while more than UNSIGNED_FRACTION of its steps moved the voltage with it is
+#: a magnitude without its direction (a cycler's unsigned current)
+ONE_SIGNED = 0.01
+UNSIGNED_FRACTION = 0.25
 
 
 @dataclass(frozen=True)
@@ -46,11 +51,19 @@ class SignCheck:
 
     steps: int
     wrong: int
+    one_signed: bool = False
 
     @property
     def inverted(self) -> bool:
         """Whether the evidence says the current is signed the wrong way."""
         return self.steps >= MIN_STEPS and self.wrong > WRONG_FRACTION * self.steps
+
+    @property
+    def unsigned(self) -> bool:
+        """Whether the current looks like a magnitude: one sign only, while the voltage
+        answers its steps both ways (a charge step read as a discharge one)."""
+        return (self.one_signed and self.steps >= MIN_STEPS and not self.inverted
+                and self.wrong > UNSIGNED_FRACTION * self.steps)
 
 
 def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck:
@@ -68,7 +81,9 @@ def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck
         return SignCheck(0, 0)
     steps = (np.abs(di) >= STEP_FRACTION * largest) & (dv != 0)
     product = di[steps] * dv[steps]
-    return SignCheck(int(steps.sum()), int((product > 0).sum()))
+    low, high = float(np.min(i)), float(np.max(i))
+    one_signed = min(abs(low), abs(high)) <= ONE_SIGNED * max(abs(low), abs(high))
+    return SignCheck(int(steps.sum()), int((product > 0).sum()), one_signed)
 
 
 def check_current_sign(current: np.ndarray, voltage: np.ndarray, sign: str, where: str) -> None:
@@ -84,6 +99,14 @@ def check_current_sign(current: np.ndarray, voltage: np.ndarray, sign: str, wher
         The record's name or path, for the message.
     """
     found = current_sign_evidence(current, voltage)
+    if found.unsigned:
+        raise InputError(
+            f"{where}: the current looks unsigned: it never changes sign, yet the voltage "
+            f"moves with it (as under charge) at {found.wrong} of {found.steps} current "
+            f"steps and against it at the others; the record probably holds the current's "
+            f"magnitude only: export the signed current, or the step state column that "
+            f"gives its direction (e.g. Maccor's 'MD' / 'State')"
+        )
     if found.inverted:
         other = "charge" if sign == "discharge" else "discharge"
         raise InputError(

@@ -14,7 +14,14 @@
 - Text: ``h:mm:ss[.fff]`` durations (Neware's ``Total Time``; hours may exceed 24,
   a day prefix ``1-02:03:04`` or ``1 day, 02:03:04`` is read), else date-times
   (ISO 8601, ``2024-01-02 03:04:05``, with or without a zone; read as UTC when
-  they carry none), converted to seconds since the first sample.
+  they carry none), converted to seconds since the first sample. Dates written with
+  the day and month in front: ``dd.mm.yyyy`` is day first (the dotted form is
+  European); ``a/b/yyyy`` is day first when a value of ``a`` exceeds 12, month first
+  when one of ``b`` does, and otherwise the order under which the samples' intervals
+  are regular (a log does not jump by a month at midnight); where both orders give the
+  same intervals (a record within one day) month first, as US cyclers write, with a
+  notice that the start date is uncertain. In chunks, the order of the first rows is
+  kept.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError
+from socbounds.signals.notices import notice
 from socbounds.signals.units import CLOCK, unit_factor
 
 #: Unix seconds of 2000-01-01 and 2100-01-01: the span read as absolute times
@@ -51,7 +59,9 @@ class TimeAxis:
         Wall-clock time of the first sample (POSIX seconds), when the column held
         absolute times.
     kind : str
-        ``"elapsed"``, ``"unix s"``, ``"unix ms"``, ``"h:mm:ss"`` or ``"date-time"``.
+        ``"elapsed"``, ``"unix s"``, ``"unix ms"``, ``"h:mm:ss"``, ``"date-time"`` (ISO
+        or unambiguous), ``"date-time d/m/y"`` or ``"date-time m/d/y"`` (the day and
+        month order chosen, see the module notes).
     """
 
     seconds: np.ndarray
@@ -63,7 +73,8 @@ def _in_span(value: float, scale: float) -> bool:
     return UNIX_SPAN[0] <= value * scale <= UNIX_SPAN[1]
 
 
-def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path) -> TimeAxis:
+def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path, *,
+              order: str | None = None) -> TimeAxis:
     """Read a time column (see the module notes); every failure is an :class:`InputError`.
 
     Parameters
@@ -76,6 +87,9 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
         The unit stated by the name or an option (None: seconds, or a Unix time).
     path : str or Path
         The file, for messages.
+    order : {"d/m/y", "m/d/y"}, optional
+        The day and month order of ``a/b/y`` dates, as chosen on a file's first rows
+        (chunks); None: chosen from ``values``.
     """
     where = f"{path}: column {column!r}"
     if pd.api.types.is_datetime64_any_dtype(values.dtype):
@@ -95,7 +109,7 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
             numbers = pd.to_numeric(text.str.replace(",", ".", regex=False), errors="coerce")
             values = numbers if not numbers.isna().any() else values
         if values.dtype == object or pd.api.types.is_string_dtype(values.dtype):
-            return _text_axis(text, where)
+            return _text_axis(text, where, order)
     numeric = pd.to_numeric(values, errors="coerce").to_numpy(dtype=float)
     _first_bad(numeric, values, where)
     if unit == CLOCK:
@@ -139,7 +153,58 @@ def _mostly_numbers(text: pd.Series, where: str) -> None:
         raise InputError(f"{where} is not a number at sample {k} ({text.iloc[k]!r}){hint}")
 
 
-def _text_axis(text: pd.Series, where: str) -> TimeAxis:
+#: ``a/b/y`` or ``a.b.y`` (and ``-``) dates at the start of a text
+_DMY = re.compile(r"^\s*(\d{1,2})([./-])(\d{1,2})\2(\d{2,4})(?!\d)")
+
+
+def _day_month(text: pd.Series, where: str, order: str | None) -> TimeAxis | None:
+    """Dates with the day and month in front (``dd.mm.yyyy``, ``a/b/yyyy``), read in the
+    right order (module notes); None for other texts."""
+    parts = text.str.extract(_DMY)
+    if parts[0].isna().any():
+        return None
+    first, second = parts[0].astype(int), parts[2].astype(int)
+    if order is None:
+        if (parts[1] == ".").all() or (first > 12).any():
+            order = "d/m/y"
+        elif (second > 12).any():
+            order = "m/d/y"
+    if order is not None:
+        return _dates(text, where, order)
+    day_first, month_first = _dates(text, where, "d/m/y"), _dates(text, where, "m/d/y")
+    # (both orders are valid: no field above 12)
+    jumps = [float(np.max(np.diff(a.seconds), initial=0.0)) for a in (day_first,
+                                                                       month_first)]
+    if np.array_equal(day_first.seconds, month_first.seconds):
+        notice(f"{where}: the dates ({text.iloc[0]!r}) do not tell the day from the month; "
+               "read month first (the elapsed times do not depend on it; the start date "
+               "may be wrong): export ISO 8601 dates to be sure")
+        return month_first
+    increasing = [bool(np.all(np.diff(a.seconds) > 0)) for a in (day_first, month_first)]
+    if increasing[0] != increasing[1]:
+        return day_first if increasing[0] else month_first
+    return day_first if jumps[0] < jumps[1] else month_first
+
+
+def _dates(text: pd.Series, where: str, order: str) -> TimeAxis:
+    """``a/b/y`` dates in the given order, rewritten as ISO 8601 and read strictly."""
+    parts = text.str.extract(_DMY)
+    day, month = (parts[0], parts[2]) if order == "d/m/y" else (parts[2], parts[0])
+    year = parts[3].where(parts[3].str.len() == 4, "20" + parts[3].str[-2:])
+    rest = text.str.replace(_DMY, "", regex=True).str.strip()
+    iso = (year + "-" + month.str.zfill(2) + "-" + day.str.zfill(2)
+           + rest.where(rest == "", " " + rest))
+    valid = (month.astype(int) <= 12) & (day.astype(int) <= 31)
+    moments = pd.to_datetime(iso.where(valid), format="mixed", utc=True, errors="coerce")
+    if moments.isna().any():
+        bad = int(np.flatnonzero(moments.isna())[0])
+        raise InputError(f"{where} is not a date-time ({order}) at sample {bad} "
+                         f"({text.iloc[bad]!r})")
+    elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
+    return TimeAxis(elapsed, float(moments.iloc[0].timestamp()), f"date-time {order}")
+
+
+def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxis:
     if text.str.fullmatch(_HMS).all():  # the common h:mm:ss[.f]: split, not a regex per row
         fields = [row.replace(",", ".").split(":") for row in text.to_numpy(dtype=object)]
         clock = np.asarray(fields, dtype=float) @ np.array([3600.0, 60.0, 1.0])
@@ -151,6 +216,9 @@ def _text_axis(text: pd.Series, where: str) -> TimeAxis:
                    + durations["m"].astype(float) * 60.0
                    + durations["s"].str.replace(",", ".", regex=False).astype(float))
         return TimeAxis(seconds.to_numpy(dtype=float), None, "h:mm:ss")
+    dated = _day_month(text, where, order)
+    if dated is not None:
+        return dated
     try:
         moments = pd.to_datetime(text, format="ISO8601", utc=True)
     except (ValueError, TypeError):
