@@ -140,6 +140,12 @@ def test_an_unsigned_current_is_refused(tmp_path) -> None:
     pd.DataFrame({"Time [s]": sim.time, "Current [A]": sim.current,
                   "Voltage [V]": sim.voltage}).to_csv(ok, index=False)
     assert len(sb.Measurement.from_file(ok)) == len(sim)
+    # the same record from a logger that reads the voltage a sample late passes too
+    late = tmp_path / "late.csv"
+    pd.DataFrame({"Time [s]": sim.time, "Current [A]": sim.current,
+                  "Voltage [V]": np.r_[sim.voltage[0], sim.voltage[:-1]]}).to_csv(late,
+                                                                                  index=False)
+    assert len(sb.Measurement.from_file(late)) == len(sim)
 
 
 @pytest.mark.parametrize(("values", "kind", "start"), [
@@ -200,3 +206,43 @@ def test_api_types_at_the_edge() -> None:
     assert a.time == 1.5 and b.time == 3.0
     with pytest.raises(sb.ParameterError, match="current must be a number"):
         obs.update(np.timedelta64(1, "s"), 3.6, dt=1.0)
+
+
+def test_zoned_and_python_date_times_as_measurement_times() -> None:
+    import datetime
+
+    import socbounds as sb
+
+    i, v = np.ones(4), np.full(4, 3.6)
+    for t in (pd.Series(pd.date_range("2024-01-01", periods=4, freq="2s", tz="UTC")),
+              pd.date_range("2024-01-01 01:00", periods=4, freq="2s", tz="Europe/Berlin"),
+              [datetime.datetime(2024, 1, 1) + datetime.timedelta(seconds=2 * k)
+               for k in range(4)]):
+        m = sb.Measurement(t, i, v)
+        np.testing.assert_array_equal(m.time, [0.0, 2.0, 4.0, 6.0])
+        assert m.start_time == pd.Timestamp("2024-01-01", tz="UTC").timestamp()
+    for current in (np.array([True] * 4, dtype=object), np.array(["1.5"] * 4, dtype=object)):
+        with pytest.raises(sb.InputError, match="text or booleans"):
+            sb.Measurement(np.arange(4.0), current, v)
+    obs = sb.IntervalObserver(sb.CellParameters.perez2015())
+    obs.update(0.0, 3.6)
+    assert obs.update(0.0, 3.6, dt=np.array(2.0)).time == 2.0
+
+
+def test_chunks_settle_a_date_order_the_first_rows_cannot_tell(tmp_path, monkeypatch) -> None:
+    """The first rows lie within one day (either order reads them alike); the order is
+    settled at the first midnight further down, as the whole file reads it."""
+    import socbounds as sb
+    from socbounds.signals import chunks
+
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 40)
+    stamps = pd.Timestamp("2024-03-05 23:59:00") + pd.to_timedelta(np.arange(120.0), "s")
+    current = np.where(np.arange(120) % 20 < 10, 1.0, 0.0)
+    frame = pd.DataFrame({"Date Time": stamps.strftime("%d/%m/%Y %H:%M:%S"),
+                          "Current [A]": current, "Voltage [V]": 3.7 - 0.02 * current})
+    path = tmp_path / "dmy.csv"
+    frame.to_csv(path, index=False)
+    whole = sb.Measurement.from_file(path)
+    parts = list(chunks.read_chunks(path, chunk=25))
+    np.testing.assert_array_equal(np.concatenate([c.time for c in parts]), whole.time)
+    np.testing.assert_array_equal(whole.time, np.arange(120.0))

@@ -220,6 +220,8 @@ class IntervalObserver:
 
 def _seconds(dt: object) -> float:
     """An interval in seconds: a number, or a ``timedelta`` (NumPy's or Python's)."""
+    if getattr(dt, "shape", None) == () and hasattr(dt, "item"):
+        dt = np.asarray(dt)[()]  # a 0-d array: its one value
     if type(dt).__name__ == "timedelta64":
         return float(dt / np.timedelta64(1, "s"))  # type: ignore[operator]
     if isinstance(dt, datetime.timedelta):

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import islice
 from pathlib import Path
 
@@ -33,7 +33,7 @@ from socbounds.signals.reader import (
     plan_record,
     read_planned,
 )
-from socbounds.signals.timestamps import TimeAxis
+from socbounds.signals.timestamps import TimeAxis, settle_order
 
 #: suffixes read in chunks
 CHUNKED_SUFFIXES = (".csv", ".txt", ".tsv", ".dat", ".mpt", ".parquet", ".pq")
@@ -156,17 +156,43 @@ class ChunkReader:
         self.names = [str(c) for c in frame.columns]
         wanted = {s: (columns or {}).get(s) for s in ("time", "current", "voltage")}
         self.plan = plan_record(self.names, wanted, units, sign, path)
-        with warnings.catch_warnings():
-            if resumed:
-                warnings.simplefilter("ignore", TelemetryWarning)
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
             signals, first, used = read_planned(self.plan, frame, sign, path)
             assert first is not None
+            if not first.settled:  # dates whose order the first rows do not tell
+                like = self._settle_order(path, rows, first)
+                if like.settled:
+                    said.clear()  # the first rows' notice about the order is void
+                    signals, first, used = read_planned(self.plan, frame, sign, path,
+                                                        like=like)
+                    assert first is not None
+        if not resumed:
+            for warning in said:
+                warnings.warn(warning.message, warning.category, stacklevel=2)
             absolute_notice(first, self.plan.columns["time"], path)
         if not resumed:
             check_planned(self.plan, signals, self.names, path)
         #: the time axis of the file's first rows: every chunk's times count from it
         self.origin: TimeAxis = first
         self.head = Chunk(signals["time"], signals["current"], signals["voltage"], rows, used)
+
+    def _settle_order(self, path: Path, rows: int, first: TimeAxis) -> TimeAxis:
+        """The day and month order of the dates from the rows after the first ones (the
+        time column only): the first rows lay within one day."""
+        column = self.plan.columns["time"]
+        last = None
+        for frame, _ in _frames(path, CHECK_ROWS, rows):
+            if frame.empty:
+                continue
+            text = frame[column].astype(str).str.strip()
+            if last is not None:
+                text = pd.concat([last, text], ignore_index=True)
+            order = settle_order(text, f"{path}: column {column!r}")
+            if order is not None:
+                return replace(first, kind=f"date-time {order}", settled=True)
+            last = text.iloc[-1:]
+        return first
 
     def chunks(self, chunk: int, skip: int = 0) -> Iterator[Chunk]:
         """Chunks of at most ``chunk`` rows, from row ``skip`` on."""

@@ -11,6 +11,7 @@ reader checks that the voltage answers the current with the sign it was told
 
 from __future__ import annotations
 
+import datetime
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,14 +27,22 @@ if TYPE_CHECKING:
 
 
 def _time_seconds(time: object, what: str) -> tuple[np.ndarray, float | None]:
-    """Sample times as seconds; date-times (NumPy's or pandas') count from the first one,
-    which is returned as the wall-clock start, and durations are converted."""
+    """Sample times as seconds; date-times (NumPy's, pandas' with or without a zone, or
+    Python's) count from the first one, which is returned as the wall-clock start, and
+    durations are converted."""
     arr = np.asarray(time)
-    if arr.dtype.kind == "M":
-        if arr.size == 0 or np.isnat(arr).any():
+    kind = getattr(getattr(time, "dtype", None), "kind", arr.dtype.kind)
+    dated = arr.dtype == object and arr.size > 0 and all(
+        isinstance(x, datetime.datetime | np.datetime64) for x in arr.ravel())
+    if kind == "M" or arr.dtype.kind == "M" or dated:
+        import pandas as pd
+
+        moments = pd.Series(pd.to_datetime(pd.Series(arr.ravel() if dated else time),
+                                           utc=True))
+        if moments.empty or moments.isna().any():
             raise InputError(f"{what}: time has a missing date-time (NaT)")
-        stamps = arr.astype("datetime64[ns]").astype(np.int64)
-        return (stamps - stamps[0]) / 1e9, float(stamps[0]) / 1e9
+        elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
+        return elapsed, float(moments.iloc[0].timestamp())
     if arr.dtype.kind == "m":
         if np.isnat(arr).any():
             raise InputError(f"{what}: time has a missing duration (NaT)")

@@ -32,6 +32,8 @@ def as_float_array(values: object, name: str, what: str) -> np.ndarray:
         raise InputError(f"{what}: {name} is masked at sample {k}: drop or fill the masked "
                          "samples first")
     raw = np.asarray(values)
+    if raw.dtype == object and any(isinstance(x, str | bool | np.bool_) for x in raw.ravel()):
+        raise InputError(f"{what}: {name} must be numbers, got text or booleans")
     if raw.dtype.kind not in "iuf":
         kinds = {"b": "booleans", "U": "text", "S": "text", "M": "date-times",
                  "m": "durations"}

@@ -52,6 +52,9 @@ class SignCheck:
     steps: int
     wrong: int
     one_signed: bool = False
+    #: of the wrong steps, those where the voltage a sample later moved with the
+    #: current too (a late voltage reading shows its answer there)
+    wrong_late: int = 0
 
     @property
     def inverted(self) -> bool:
@@ -63,7 +66,7 @@ class SignCheck:
         """Whether the current looks like a magnitude: one sign only, while the voltage
         answers its steps both ways (a charge step read as a discharge one)."""
         return (self.one_signed and self.steps >= MIN_STEPS and not self.inverted
-                and self.wrong > UNSIGNED_FRACTION * self.steps)
+                and self.wrong_late > UNSIGNED_FRACTION * self.steps)
 
 
 def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck:
@@ -81,9 +84,15 @@ def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck
         return SignCheck(0, 0)
     steps = (np.abs(di) >= STEP_FRACTION * largest) & (dv != 0)
     product = di[steps] * dv[steps]
-    low, high = float(np.min(i)), float(np.max(i))
+    # a logger that reads the voltage a sample late shows the answer one sample on:
+    # with the current only where neither the same sample nor the next shows it against
+    later = np.r_[v[2:] - v[:-2], v[-1] - v[-2]]
+    with_both = (product > 0) & (di[steps] * later[steps] > 0)
+    # one sign only, but for a few noise samples (a tenth of a percent of the record)
+    low, high = np.quantile(i, [0.001, 0.999])
     one_signed = min(abs(low), abs(high)) <= ONE_SIGNED * max(abs(low), abs(high))
-    return SignCheck(int(steps.sum()), int((product > 0).sum()), one_signed)
+    return SignCheck(int(steps.sum()), int((product > 0).sum()), bool(one_signed),
+                     int(with_both.sum()))
 
 
 def check_current_sign(current: np.ndarray, voltage: np.ndarray, sign: str, where: str) -> None:
@@ -102,7 +111,7 @@ def check_current_sign(current: np.ndarray, voltage: np.ndarray, sign: str, wher
     if found.unsigned:
         raise InputError(
             f"{where}: the current looks unsigned: it never changes sign, yet the voltage "
-            f"moves with it (as under charge) at {found.wrong} of {found.steps} current "
+            f"moves with it (as under charge) at {found.wrong_late} of {found.steps} current "
             f"steps and against it at the others; the record probably holds the current's "
             f"magnitude only: export the signed current, or the step state column that "
             f"gives its direction (e.g. Maccor's 'MD' / 'State')"

@@ -27,7 +27,7 @@
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +67,9 @@ class TimeAxis:
     seconds: np.ndarray
     start_time: float | None
     kind: str
+    #: False where the day and month order was a default the rows could not decide
+    #: (a record within one day): chunked reading settles it further down
+    settled: bool = True
 
 
 def _in_span(value: float, scale: float) -> bool:
@@ -179,11 +182,35 @@ def _day_month(text: pd.Series, where: str, order: str | None) -> TimeAxis | Non
         notice(f"{where}: the dates ({text.iloc[0]!r}) do not tell the day from the month; "
                "read month first (the elapsed times do not depend on it; the start date "
                "may be wrong): export ISO 8601 dates to be sure")
-        return month_first
+        return replace(month_first, settled=False)
     increasing = [bool(np.all(np.diff(a.seconds) > 0)) for a in (day_first, month_first)]
     if increasing[0] != increasing[1]:
         return day_first if increasing[0] else month_first
     return day_first if jumps[0] < jumps[1] else month_first
+
+
+def settle_order(text: pd.Series, where: str) -> str | None:
+    """The day and month order of ``a/b/y`` dates from further rows: a field above 12,
+    or the first change of date, read in the order that makes it one day (a log's
+    midnight); None if these rows do not tell."""
+    parts = text.str.extract(_DMY)
+    if parts[0].isna().any():
+        return None
+    first, second = parts[0].astype(int), parts[2].astype(int)
+    if (first > 12).any():
+        return "d/m/y"
+    if (second > 12).any():
+        return "m/d/y"
+    date = parts[0] + "/" + parts[2] + "/" + parts[3]
+    changes = np.flatnonzero(date.to_numpy()[1:] != date.to_numpy()[:-1])
+    if changes.size == 0:
+        return None
+    pair = text.iloc[changes[0]:changes[0] + 2]
+    jumps = {order: abs(float(_dates(pair, where, order).seconds[1]))
+             for order in ("d/m/y", "m/d/y")}
+    if jumps["d/m/y"] == jumps["m/d/y"]:
+        return None
+    return min(jumps, key=jumps.__getitem__)
 
 
 def _dates(text: pd.Series, where: str, order: str) -> TimeAxis:
