@@ -21,7 +21,7 @@
   are regular (a log does not jump by a month at midnight); where both orders give the
   same intervals (a record within one day) month first, as US cyclers write, with a
   notice that the start date is uncertain. In chunks, the order of the first rows is
-  kept.
+  kept, or settled further down where they lie within one day (:func:`settle_order`).
 """
 
 from __future__ import annotations
