@@ -11,6 +11,7 @@ reader checks that the voltage answers the current with the sign it was told
 
 from __future__ import annotations
 
+import datetime
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,6 +24,30 @@ from socbounds.signals.profile import as_float_array, check_time_and_values
 
 if TYPE_CHECKING:
     import pandas as pd
+
+
+def _time_seconds(time: object, what: str) -> tuple[np.ndarray, float | None]:
+    """Sample times as seconds; date-times (NumPy's, pandas' with or without a zone, or
+    Python's) count from the first one, which is returned as the wall-clock start, and
+    durations are converted."""
+    arr = np.asarray(time)
+    kind = getattr(getattr(time, "dtype", None), "kind", arr.dtype.kind)
+    dated = arr.dtype == object and arr.size > 0 and all(
+        isinstance(x, datetime.datetime | np.datetime64) for x in arr.ravel())
+    if kind == "M" or arr.dtype.kind == "M" or dated:
+        import pandas as pd
+
+        moments = pd.Series(pd.to_datetime(pd.Series(arr.ravel() if dated else time),
+                                           utc=True))
+        if moments.empty or moments.isna().any():
+            raise InputError(f"{what}: time has a missing date-time (NaT)")
+        elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
+        return elapsed, float(moments.iloc[0].timestamp())
+    if arr.dtype.kind == "m":
+        if np.isnat(arr).any():
+            raise InputError(f"{what}: time has a missing duration (NaT)")
+        return arr.astype("timedelta64[ns]").astype(np.int64) / 1e9, None
+    return as_float_array(time, "time", what), None
 
 
 @dataclass(frozen=True)
@@ -65,7 +90,9 @@ class Measurement:
         for extra in ("temperature", "discharge_capacity"):
             if getattr(self, extra) is not None:
                 values[extra] = as_float_array(getattr(self, extra), extra, what)
-        time = as_float_array(self.time, "time", what)
+        time, start = _time_seconds(self.time, what)
+        if start is not None and self.start_time is None:
+            object.__setattr__(self, "start_time", start)
         check_time_and_values(time, values, what)
         object.__setattr__(self, "time", time)
         for key, arr in values.items():
@@ -262,6 +289,6 @@ def as_measurement(data: Any, name: str = "measurement") -> Measurement:
     if type(data).__module__.split(".")[0] == "pybamm" and hasattr(data, "t"):
         return Measurement.from_pybamm(data)
     raise InputError(f"{name} must be a Measurement or a pybamm.Solution, got "
-                     f"{type(data).__name__} (read a file with sb.read_measurement or "
-                     "sb.Measurement.from_csv)")
+                     f"{type(data).__name__} (read a file with sb.Measurement.from_file, or give "
+                     "the arrays to sb.Measurement)")
 
