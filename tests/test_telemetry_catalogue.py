@@ -465,8 +465,7 @@ def test_the_catalogue_is_large_and_named_uniquely() -> None:
 FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "neware-hms",
         "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
         "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
-        "iso-timestamps", "parquet-time-index", "parquet-datetime-index",
-        "utf16-excel-unicode-text", "thousands-dot-decimal-comma", "thousands-comma-quoted",
+        "iso-timestamps", "thousands-dot-decimal-comma", "thousands-comma-quoted",
         "trailing-separator-data-only", "value-past-last-column"}
 
 
