@@ -215,8 +215,8 @@ CASES: list[Case] = [
          "same"),
     Case("quoted-decimal-comma", lambda p: _text(p, _table().map(
         lambda x: repr(float(x)).replace(".", ",")).to_csv(index=False, quoting=1)), "same"),
-    Case("thousands-ambiguous", lambda p: _text(p, "Time [ms];Current [A];Voltage [V]\n"
-                                                + "".join(f"{k},000;2;3\n" for k in range(1, 9))),
+    Case("thousands-ambiguous", lambda p: _text(p, "Time [ms],Current [A],Voltage [V]\n"
+                                                + "".join(f'"{k},000",2,3\n' for k in range(1, 9))),
          "error", "Time \\[ms\\].*sample 0.*'1,000'.*decimal mark or a thousands"),
     Case("decimal-mark-per-column", lambda p: _table(t=[repr(float(x)).replace(".", ",")
                                                         for x in R["t"]]).to_csv(p, sep=";",

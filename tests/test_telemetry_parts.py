@@ -308,3 +308,27 @@ def test_chunks_settle_a_date_order_the_first_rows_cannot_tell(tmp_path, monkeyp
     parts = list(chunks.read_chunks(path, chunk=25))
     np.testing.assert_array_equal(np.concatenate([c.time for c in parts]), whole.time)
     np.testing.assert_array_equal(whole.time, np.arange(120.0))
+
+
+def test_semicolon_tables_with_three_decimals_and_parquet_row_counters(tmp_path) -> None:
+    """Review cases: in a semicolon table a lone `1,000` is a decimal comma (the
+    semicolon is there because the comma is the decimal mark); a Parquet index that
+    counts rows (`Rec#`) is not data (it would make the file a Maccor export and flip the
+    current); an unnamed duration index beside a time column is left out."""
+    import socbounds as sb
+
+    path = tmp_path / "three.csv"
+    rows = "".join(f"{k + 1},000;2,500;3,{950 - 3 * k:03d}\n" for k in range(20))
+    path.write_text("Time [s];Current [A];Voltage [V]\n" + rows)
+    m = sb.Measurement.from_file(path)
+    np.testing.assert_array_equal(m.time, np.arange(1.0, 21.0))
+    assert m.current[0] == 2.5 and m.voltage[1] == 3.947
+    t = np.arange(20.0)
+    counted = pd.DataFrame({"Time [s]": t, "Current [A]": 2.5, "Voltage [V]": 3.9 - 1e-3 * t},
+                           index=pd.Index(np.arange(20) * 7, name="Rec#"))
+    counted.to_parquet(tmp_path / "rec.parquet")
+    assert sb.Measurement.from_file(tmp_path / "rec.parquet").current[0] == 2.5
+    timed = pd.DataFrame({"Time [s]": t, "Current [A]": 1.0, "Voltage [V]": 3.9},
+                         index=pd.to_timedelta(t, unit="s"))
+    timed.to_parquet(tmp_path / "td.parquet")
+    np.testing.assert_array_equal(sb.Measurement.from_file(tmp_path / "td.parquet").time, t)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socbounds.errors import InputError
+from socbounds.errors import InputError, first_line
 from socbounds.signals.io import TextLayout, decode, index_as_columns, text_layout
 from socbounds.signals.notices import TelemetryWarning
 from socbounds.signals.reader import (
@@ -88,12 +88,12 @@ def _layout(path: Path) -> TextLayout:
     lines = text.splitlines()
     try:
         return text_layout(lines, path, encoding)
-    except InputError:
+    except InputError as exc:
         if len(lines) < _HEAD_LINES:
             raise
-        raise InputError(f"{path}: no header row within its first {_HEAD_LINES} lines for "
-                         "chunked reading: read it whole (without --checkpoint), or cut the "
-                         "preamble") from None
+        raise InputError(f"{first_line(exc)} (chunked reading looks at the first "
+                         f"{_HEAD_LINES} lines for the layout: read it whole, without "
+                         "--checkpoint, if it is settled further down)") from None
 
 
 def _text_frames(path: Path, layout: TextLayout, chunk: int,

@@ -69,15 +69,17 @@ def evidence(token: str) -> str | None:
 
 
 def sniff_decimal(names: list[str], rows: list[list[str]], path: str | Path,
-                  last: bool = True) -> tuple[str, dict[int, str]] | None:
+                  last: bool = True, separator: str = ",") -> tuple[str, dict[int, str]] | None:
     """The decimal mark of a text table from the fields of its first rows: the file's, and
     the columns' (by position) that differ from it.
 
     A field that can only be read with one mark decides its column's; both marks in one
     column is an error. A column with only a ``1,000`` follows the others; when they do
     not tell (none decided, or they disagree) it is an error naming its column, sample and
-    value (``last``: no more rows to look at; else None, to look further). Without any
-    mark the decimal mark is the point.
+    value (``last``: no more rows to look at; else None, to look further), except in a
+    table not separated by commas (``separator``), where a lone ``1,000`` is a decimal
+    comma unless other columns have points: a semicolon or a tab separates the fields
+    where the comma is the decimal mark. Without any mark the decimal mark is the point.
     """
     seen: dict[int, dict[str, tuple[int, str]]] = {}
     for k, row in enumerate(rows):
@@ -105,6 +107,8 @@ def sniff_decimal(names: list[str], rows: list[list[str]], path: str | Path,
             continue
         if "?." in kinds and "?" not in kinds and found != {",", "."}:
             marks[j] = "," if found == {","} else "."  # a dot groups only in a comma file
+        elif "?" in kinds and separator != "," and found <= {","}:
+            marks[j] = ","  # a semicolon or tab table: the comma is the decimal mark
         elif "?" in kinds or "?." in kinds:
             if len(found) != 1:
                 if not last:

@@ -86,13 +86,18 @@ def index_as_columns(frame: pd.DataFrame) -> pd.DataFrame:
 
     index = frame.index
     levels = list(index.names)
+    timed = any("time" in str(c).lower() for c in frame.columns)
     if isinstance(index, pd.MultiIndex):
         names = [str(n) if n is not None else None for n in levels]
     elif index.name is not None:
-        names = [str(index.name)]
-    elif isinstance(index, pd.DatetimeIndex):
+        # a row counter (Rec#, Data_Point) is not data: only a named time, or values
+        # that are not whole row numbers, come back
+        counter = pd.api.types.is_integer_dtype(index.dtype) \
+            and "time" not in str(index.name).lower()
+        names = [None if counter else str(index.name)]
+    elif isinstance(index, pd.DatetimeIndex) and not timed:
         names = ["Timestamp"]
-    elif isinstance(index, pd.TimedeltaIndex):
+    elif isinstance(index, pd.TimedeltaIndex) and not timed:
         names = ["Time"]
     else:
         names = [None]
@@ -287,7 +292,7 @@ def decimal_mark(lines: list[str], header: int, sep: str,
     for stop in (_SNIFF_LINES, _DECIMAL_LINES):
         rows = [fields(line, sep) for line in lines[header + 1: header + stop] if line.strip()]
         mark = sniff_decimal(names, rows, path, last=stop >= _DECIMAL_LINES
-                             or header + stop >= len(lines))
+                             or header + stop >= len(lines), separator=sep)
         if mark is not None:
             return mark
     return ".", {}
