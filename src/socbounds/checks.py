@@ -12,21 +12,29 @@ from numbers import Integral, Real
 from socbounds.errors import ParameterError
 
 
-def _dated(value: object) -> bool:
+def dated(value: object) -> bool:
     """NumPy's datetime64 and timedelta64 pass as integers, but are not numbers."""
     return type(value).__name__ in ("datetime64", "timedelta64")
+
+
+def scalar(value: object) -> object:
+    """A 0-d array's one value (a NumPy scalar: a datetime64 stays one); any other value
+    as it is."""
+    if getattr(value, "shape", None) == () and hasattr(value, "item") \
+            and not isinstance(value, Real):
+        return value[()]  # type: ignore[index]
+    return value
 
 
 def plain(value: object) -> str:
     """A value for a message: numbers as plain numbers (never ``np.float64(...)``), one
     line whatever the value (arrays and series by their type and shape)."""
-    if _dated(value):
+    if dated(value):
         return str(value)
     shape = getattr(value, "shape", None)
     if shape is not None and shape != ():
         return f"a {type(value).__name__} of shape {tuple(shape)}"
-    if shape == () and hasattr(value, "item") and not isinstance(value, Real):
-        value = value.item()  # a 0-d array
+    value = scalar(value)
     if isinstance(value, Real) and not isinstance(value, bool):
         number = float(value)
         return str(int(number)) if isinstance(value, Integral) else repr(number)
@@ -35,10 +43,8 @@ def plain(value: object) -> str:
 
 def real_number(value: object, what: str) -> float:
     """``value`` (or a 0-d array of it) as a finite float."""
-    if getattr(value, "shape", None) == () and hasattr(value, "item") \
-            and not isinstance(value, Real):
-        value = value.item()  # a 0-d array
-    if isinstance(value, bool) or not isinstance(value, Real) or _dated(value):
+    value = scalar(value)
+    if isinstance(value, bool) or not isinstance(value, Real) or dated(value):
         raise ParameterError(f"{what} must be a number, got {plain(value)}")
     if not math.isfinite(value):
         raise ParameterError(f"{what} must be finite, got {float(value)}")

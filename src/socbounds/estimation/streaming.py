@@ -20,7 +20,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.checks import plain, real_number
+from socbounds.checks import dated, plain, real_number, scalar
 from socbounds.errors import ParameterError
 from socbounds.estimation import checkpoint
 from socbounds.estimation.bounds import Bounds
@@ -220,14 +220,12 @@ class IntervalObserver:
 
 def _seconds(dt: object) -> float:
     """An interval in seconds: a number, or a ``timedelta`` (NumPy's or Python's)."""
-    if getattr(dt, "shape", None) == () and hasattr(dt, "item"):
-        dt = np.asarray(dt)[()]  # a 0-d array: its one value
+    dt = scalar(dt)
     if type(dt).__name__ == "timedelta64":
         return float(dt / np.timedelta64(1, "s"))  # type: ignore[operator]
     if isinstance(dt, datetime.timedelta):
         return dt.total_seconds()
-    if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real) \
-            or type(dt).__name__ == "datetime64":
+    if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real) or dated(dt):
         raise ParameterError(f"dt must be a number of seconds, got {plain(dt)}")
     return float(dt)
 

@@ -178,7 +178,6 @@ class ChunkReader:
             for warning in said:
                 warnings.warn(warning.message, warning.category, stacklevel=2)
             absolute_notice(first, self.plan.columns["time"], path)
-        if not resumed:
             check_planned(self.plan, signals, self.names, path)
         #: the time axis of the file's first rows: every chunk's times count from it
         self.origin: TimeAxis = first

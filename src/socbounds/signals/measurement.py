@@ -28,25 +28,20 @@ if TYPE_CHECKING:
 
 def _time_seconds(time: object, what: str) -> tuple[np.ndarray, float | None]:
     """Sample times as seconds; date-times (NumPy's, pandas' with or without a zone, or
-    Python's) count from the first one, which is returned as the wall-clock start, and
-    durations are converted."""
+    Python's) and durations read as a typed time column is
+    (:func:`socbounds.signals.timestamps.time_axis`): date-times count from the first one,
+    which is returned as the wall-clock start."""
     arr = np.asarray(time)
     kind = getattr(getattr(time, "dtype", None), "kind", arr.dtype.kind)
     dated = arr.dtype == object and arr.size > 0 and all(
         isinstance(x, datetime.datetime | np.datetime64) for x in arr.ravel())
-    if kind == "M" or arr.dtype.kind == "M" or dated:
+    if arr.size and (kind in ("M", "m") or arr.dtype.kind in "Mm" or dated):
         import pandas as pd
 
-        moments = pd.Series(pd.to_datetime(pd.Series(arr.ravel() if dated else time),
-                                           utc=True))
-        if moments.empty or moments.isna().any():
-            raise InputError(f"{what}: time has a missing date-time (NaT)")
-        elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
-        return elapsed, float(moments.iloc[0].timestamp())
-    if arr.dtype.kind == "m":
-        if np.isnat(arr).any():
-            raise InputError(f"{what}: time has a missing duration (NaT)")
-        return arr.astype("timedelta64[ns]").astype(np.int64) / 1e9, None
+        from socbounds.signals.timestamps import time_axis
+
+        axis = time_axis(pd.Series(arr.ravel() if dated else time), "time", None, what)
+        return axis.seconds, axis.start_time
     return as_float_array(time, "time", what), None
 
 

@@ -124,9 +124,8 @@ def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
     for signal, column in plan.columns.items():
         unit = plan.units[signal]
         if signal == "time":
-            order = like.kind[len("date-time "):] if like is not None \
-                and like.kind.startswith("date-time ") else None
-            axis = time_axis(frame[column], column, unit, path, order=order)
+            axis = time_axis(frame[column], column, unit, path,
+                             order=None if like is None else like.order)
             signals["time"] = axis.seconds
             continue
         values = numeric_column(frame, column, path)

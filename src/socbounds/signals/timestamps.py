@@ -71,6 +71,18 @@ class TimeAxis:
     #: (a record within one day): chunked reading settles it further down
     settled: bool = True
 
+    @property
+    def order(self) -> str | None:
+        """The day and month order its dates were read in (``"d/m/y"``, ``"m/d/y"``)."""
+        return self.kind.removeprefix("date-time ") if self.kind.startswith("date-time ") \
+            else None
+
+
+def _since_first(moments: pd.Series, kind: str) -> TimeAxis:
+    """Date-times as seconds since the first, which is the wall-clock start."""
+    elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
+    return TimeAxis(elapsed, float(moments.iloc[0].timestamp()), kind)
+
 
 def _in_span(value: float, scale: float) -> bool:
     return UNIX_SPAN[0] <= value * scale <= UNIX_SPAN[1]
@@ -100,8 +112,7 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
         if moments.isna().any():
             k = int(np.flatnonzero(moments.isna())[0])
             raise InputError(f"{where} is not a date-time at sample {k}")
-        elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
-        return TimeAxis(elapsed, float(moments.iloc[0].timestamp()), "date-time")
+        return _since_first(moments, "date-time")
     if pd.api.types.is_timedelta64_dtype(values.dtype):
         seconds = values.dt.total_seconds().to_numpy(dtype=float)
         _first_bad(seconds, values, where)
@@ -227,8 +238,7 @@ def _dates(text: pd.Series, where: str, order: str) -> TimeAxis:
         bad = int(np.flatnonzero(moments.isna())[0])
         raise InputError(f"{where} is not a date-time ({order}) at sample {bad} "
                          f"({text.iloc[bad]!r})")
-    elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
-    return TimeAxis(elapsed, float(moments.iloc[0].timestamp()), f"date-time {order}")
+    return _since_first(moments, f"date-time {order}")
 
 
 def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxis:
@@ -262,5 +272,4 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
     if moments.isna().any():
         k = int(np.flatnonzero(moments.isna())[0])
         raise InputError(f"{where} is not a date-time at sample {k} ({text.iloc[k]!r})")
-    elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
-    return TimeAxis(elapsed, float(moments.iloc[0].timestamp()), "date-time")
+    return _since_first(moments, "date-time")
