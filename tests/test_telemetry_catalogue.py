@@ -91,6 +91,12 @@ def _hms(seconds: np.ndarray) -> list[str]:
     return [f"{k // 3600}:{k // 60 % 60:02d}:{k % 60:02d}" for k in s]
 
 
+def _dotnet(seconds: np.ndarray) -> list[str]:
+    """Maccor's (.NET's) ``d.hh:mm:ss.fff``, the day left out below one."""
+    return [(f"{int(x // 86400)}." if x >= 86400 else "")
+            + f"{int(x // 3600 % 24):02d}:{int(x // 60 % 60):02d}:{x % 60:06.3f}" for x in seconds]
+
+
 def _states() -> np.ndarray:
     return np.where(R["i"] > 0, "D", np.where(R["i"] < 0, "C", "R"))
 
@@ -390,6 +396,10 @@ CASES: list[Case] = [
     Case("maccor-day-clock", lambda p: _csv(_table(
         t=[f"0d {h}.00" for h in _hms(R["t"])], names=("Test Time", "Current [A]",
                                                       "Voltage [V]")), p), "same"),
+    Case("maccor-dotnet-clock-past-a-day", lambda p: _csv(pd.DataFrame({
+        "Rec#": np.arange(1, N + 1), "Test Time": _dotnet(86300.0 + R["t"]),
+        "Step Time": _dotnet(R["t"] % 60), "Amps": np.abs(R["i"]), "Volts": R["v"],
+        "State": _states(), "ES": 0}), p), "note", "state column"),
     Case("clock-text-under-s", lambda p: _csv(_table(t=_hms(R["t"])), p), "same"),
     Case("step-time-beside-realtime", lambda p: _csv(pd.DataFrame({
         "Record ID": np.arange(N), "Realtime": pd.to_datetime(EPOCH + R["t"], unit="s")

@@ -74,6 +74,9 @@ def test_column_choice_refused(columns: list[str], signal: str, fragment: str) -
     ([1.7e15, 1.7e15 + 1e6], None, [0, 1], 1.7e9, "unix us"),
     (["0:00:00", "25:00:01"], None, [0, 90001], None, "h:mm:ss"),
     (["1-02:03:04", "1 day, 02:03:05.5"], None, [93784, 93785.5], None, "h:mm:ss"),
+    # Maccor's (.NET's) d.hh:mm:ss, the day left out below one: never a date
+    (["23:59:59.500", "1.00:00:00.500", "1.23:59:59"], None, [86399.5, 86400.5, 172799],
+     None, "h:mm:ss"),
     (["2024-05-01T10:00:00Z", "2024-05-01T10:00:01.5Z"], None, [0, 1.5], 1714557600.0,
      "date-time"),
     (["2024-05-01 12:00:00+02:00", "2024-05-01 12:00:02+02:00"], None, [0, 2], 1714557600.0,

@@ -12,7 +12,8 @@
   (``--time-unit ms``), not a guess.
 - Date-time and duration columns (Parquet keeps them typed) are read as such.
 - Text: ``h:mm:ss[.fff]`` durations (Neware's ``Total Time``; hours may exceed 24,
-  a day prefix ``1-02:03:04`` or ``1 day, 02:03:04`` is read), else date-times
+  a day prefix ``1-02:03:04``, ``1 day, 02:03:04`` or Maccor's (.NET's)
+  ``1.02:03:04.5`` is read), else date-times
   (ISO 8601, ``2024-01-02 03:04:05``, with or without a zone; read as UTC when
   they carry none), converted to seconds since the first sample. Dates written with
   the day and month in front: ``dd.mm.yyyy`` is day first (the dotted form is
@@ -40,7 +41,7 @@ from socbounds.signals.units import CLOCK, unit_factor
 #: Unix seconds of 2000-01-01 and 2100-01-01: the span read as absolute times
 UNIX_SPAN = (946684800.0, 4102444800.0)
 _DURATION = re.compile(
-    r"^\s*(?:(?P<days>\d+)\s*(?:-|\s+days?,?\s*|d\s*))?(?P<h>\d+):(?P<m>\d{1,2}):(?P<s>\d{1,2}"
+    r"^\s*(?:(?P<days>\d+)\s*(?:-|\.|\s+days?,?\s*|d\s*))?(?P<h>\d+):(?P<m>\d{1,2}):(?P<s>\d{1,2}"
     r"(?:[.,]\d*)?)\s*$")
 
 _NUMBER = re.compile(r"[-+]?(\d+([.,]\d*)?|[.,]\d+)([eE][-+]?\d+)?")
