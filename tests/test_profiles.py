@@ -212,7 +212,7 @@ def test_csv_empty_cell_names_sample(tmp_path):
 
 def test_csv_time_not_increasing_names_sample(tmp_path):
     path = write(tmp_path / "p.csv", "t_s,I_A\n0,1\n1,1\n2,1\n2,1\n3,1\n")
-    with pytest.raises(InputError, match=r"'p'.*not increasing at sample 3"):
+    with pytest.raises(InputError, match=r"p\.csv.*'t_s' is not increasing at sample 3"):
         Profile.from_csv(path)
 
 

@@ -316,6 +316,13 @@ CASES: list[Case] = [
         "Step Time [s]": R["t"] % 60, "Test Time [s]": R["t"], "Current [A]": R["i"],
         "Voltage [V]": R["v"]}), p), "same"),
     Case("step-time-only", _steps_only, "error", "per-step"),
+    Case("time-restarting-per-step", lambda p: _csv(_table(
+        t=R["t"] % 60, Step=R["t"] // 60), p), "error", "starts again.*--time-column"),
+    Case("local-clock-set-back-an-hour", lambda p: _csv(_table(
+        t=(pd.Timestamp("2024-10-27 00:57:00", tz="UTC") + pd.to_timedelta(R["t"], unit="s"))
+        .tz_convert("Europe/Berlin").strftime("%Y-%m-%d %H:%M:%S"),
+        names=("Timestamp", "Current [A]", "Voltage [V]")), p), "error",
+         "sample 180 .*daylight saving"),
     Case("time-h-suffix", lambda p: _csv(_table(t=R["t"] / 3600, names=(
         "time_h", "current_A", "voltage_V")), p), "same"),
     Case("time-min", lambda p: _csv(_table(t=R["t"] / 60, names=(

@@ -335,3 +335,32 @@ def test_semicolon_tables_with_three_decimals_and_parquet_row_counters(tmp_path)
                          index=pd.to_timedelta(t, unit="s"))
     timed.to_parquet(tmp_path / "td.parquet")
     np.testing.assert_array_equal(sb.Measurement.from_file(tmp_path / "td.parquet").time, t)
+
+
+@pytest.mark.parametrize(("seconds", "names", "fragment"), [
+    ([0.0, 1.0, 2.0, 0.0, 1.0], ["t"], r"sample 3 \(t = 0.0 s after 2.0 s\); it starts again"),
+    ([0.0, 3000.0, 3600.0, 1.0], ["t"], "sample 3 .*daylight saving"),
+    ([0.0, 1.0, 1.0], ["t"], "sample 2 .*after the one before"),
+    ([0.0, 1.0, 0.0], ["t", "Test Time"], "sample 2 .*'Test Time'.*--time-column"),
+])
+def test_a_time_axis_not_increasing_names_the_likely_cause(seconds: list, names: list,
+                                                           fragment: str) -> None:
+    from socbounds.signals.reader import check_increasing
+
+    with pytest.raises(InputError, match=fragment):
+        check_increasing(np.array(seconds), "t", names, "f", 0)
+
+
+def test_chunks_count_a_backwards_time_from_the_files_first_sample(tmp_path,
+                                                                   monkeypatch) -> None:
+    """Past the first rows (the whole-file checks), a chunk's time that restarts is named
+    by its sample in the file, not in the chunk."""
+    from socbounds.signals import chunks
+
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 40)
+    path = tmp_path / "steps.csv"
+    t = np.arange(200.0)
+    pd.DataFrame({"Time [s]": t % 90, "Current [A]": 1.0, "Voltage [V]": 3.5}).to_csv(
+        path, index=False)
+    with pytest.raises(InputError, match="sample 90 .*starts again"):
+        list(chunks.read_chunks(path, chunk=37))

@@ -209,20 +209,35 @@ def _check_sampling(seconds: np.ndarray, column: str, path: str | Path) -> None:
 
 def check_increasing(seconds: np.ndarray, column: str, names: list[str],
                      path: str | Path, first: int = 0) -> None:
-    """A time axis that is not increasing while another time column exists: name it
-    (``first``: the sample number of ``seconds[0]``)."""
+    """A time axis that is not increasing: an error naming the sample (``first``: the
+    sample number of ``seconds[0]``, so that chunks count from the file's first) and the
+    likely cause: another time column to pick, a per-step time restarting, a local clock
+    set back an hour (daylight saving)."""
     from socbounds.signals.columns import base_name, is_clock
 
     back = np.flatnonzero(np.diff(seconds) <= 0)
+    if not back.size:
+        return
+    j = int(back[0]) + 1
+    k = first + j
+    now, before = float(seconds[j]), float(seconds[j - 1])
     others = [c for c in names if c != column
               and ("time" in base_name(c, "time").split() or is_clock(c))]
-    if back.size and others:
-        k = first + int(back[0]) + 1
-        raise InputError(
-            f"{path}: the time column {column!r} is not increasing at sample {k}; if "
-            f"another column is the test's total time ({', '.join(map(repr, others))}), "
-            "pick it with --time-column / time_column="
-        )
+    if others:
+        hint = (f"if another column is the test's total time ({', '.join(map(repr, others))}), "
+                "pick it with --time-column / time_column=")
+    elif abs(before - now - 3600.0) <= 120.0:
+        hint = ("a local clock set back an hour (daylight saving)? export the times in UTC "
+                "or with their UTC offset")
+    elif now < before and now <= float(np.min(seconds[:j])):
+        hint = ("it starts again: a per-step time, or logs joined? the time axis must be the "
+                "test's total time: name that column with --time-column / time_column=")
+    else:
+        hint = "each sample must come after the one before"
+    raise InputError(
+        f"{path}: the time column {column!r} is not increasing at sample {k} "
+        f"(t = {now!r} s after {before!r} s); {hint}"
+    )
 
 
 def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: Format, sign: str | None,
