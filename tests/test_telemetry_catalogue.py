@@ -224,6 +224,9 @@ CASES: list[Case] = [
     Case("thousands-ambiguous", lambda p: _text(p, "Time [ms],Current [A],Voltage [V]\n"
                                                 + "".join(f'"{k},000",2,3\n' for k in range(1, 9))),
          "error", "Time \\[ms\\].*sample 0.*'1,000'.*decimal mark or a thousands"),
+    Case("units-row-thousands-ambiguous", lambda p: _text(
+        p, "Time,Current,Voltage\nms,A,V\n" + "".join(f'"{k},000",2,3\n' for k in range(1, 9))),
+         "error", "'Time', sample 0 \\('1,000'\\).*decimal mark or a thousands"),
     Case("decimal-mark-per-column", lambda p: _table(t=[repr(float(x)).replace(".", ",")
                                                         for x in R["t"]]).to_csv(p, sep=";",
                                                                                 index=False) or p,

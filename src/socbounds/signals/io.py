@@ -291,6 +291,8 @@ def decimal_mark(lines: list[str], header: int, sep: str,
     names = [f.strip() for f in fields(lines[header], sep)]
     for stop in (_SNIFF_LINES, _DECIMAL_LINES):
         rows = [fields(line, sep) for line in lines[header + 1: header + stop] if line.strip()]
+        if rows and _are_units([f for f in rows[0] if f.strip()]):
+            rows = rows[1:]  # a units row: sample 0 is the row under it
         mark = sniff_decimal(names, rows, path, last=stop >= _DECIMAL_LINES
                              or header + stop >= len(lines), separator=sep)
         if mark is not None:
@@ -331,16 +333,22 @@ def _units_row(frame: pd.DataFrame) -> dict[str, str] | None:
 
     if len(frame) < 2:
         return None
+    first = {str(c).strip(): str(v).strip().strip("[]()").strip()
+             for c, v in frame.iloc[0].items() if not pd.isna(v)}
+    if not _are_units(list(first.values())):
+        return None
+    return {c: u for c, u in first.items() if u}
+
+
+def _are_units(values: list[str]) -> bool:
+    """Whether a row's fields are units (``s``, ``mA``, ``V``): none a number, most known."""
     from socbounds.signals.units import UNITS
 
     known = set().union(*UNITS.values())
-    first = {str(c).strip(): str(v).strip().strip("[]()").strip()
-             for c, v in frame.iloc[0].items() if not pd.isna(v)}
-    if not first or any(_is_number(u) for u in first.values()):
-        return None
-    if 2 * sum(u.lower() in known for u in first.values()) < len(first):
-        return None
-    return {c: u for c, u in first.items() if u}
+    units = [str(v).strip().strip("[]()").strip() for v in values]
+    if not units or any(_is_number(u) for u in units):
+        return False
+    return 2 * sum(u.lower() in known for u in units) >= len(units)
 
 
 def _is_number(text: str) -> bool:
