@@ -342,6 +342,11 @@ CASES: list[Case] = [
         "time", "current", "voltage")), p), "same", options={"units": {"time": "h"}}),
     Case("mat-with-column-option", _mat, "error", "apply to tables",
          options={"sign": "charge", "time_column": "Time"}, suffix=".mat"),
+    Case("excel-serial-dates", lambda p: _csv(_table(t=45413.5 + R["t"] / 86400, names=(
+        "Date", "Current [A]", "Voltage [V]")), p), "error", "Excel.*--time-unit d"),
+    Case("excel-serial-dates-stated", lambda p: _csv(_table(t=45413.5 + R["t"] / 86400, names=(
+        "Date", "Current [A]", "Voltage [V]")), p), "note", "excel date",
+        options={"units": {"time": "d"}}),
     Case("time-unit-option", lambda p: _csv(_table(t=R["t"] / 60, names=(
         "Time", "Current", "Voltage")), p), "same", options={"units": {"time": "min"}}),
     Case("another-cells-charge", lambda p: _csv(_table(t=np.arange(N) * 120.0, names=(

@@ -27,7 +27,7 @@ from socbounds.signals.columns import choose_column
 from socbounds.signals.cyclers import Format, detect_format, state_direction
 from socbounds.signals.io import numeric_column, read_csv, sign_factor
 from socbounds.signals.notices import notice
-from socbounds.signals.timestamps import TimeAxis, time_axis
+from socbounds.signals.timestamps import EXCEL_SPAN, TimeAxis, time_axis
 from socbounds.signals.units import CLOCK, stated_unit, unit_factor
 
 #: signals a reader may be asked for
@@ -152,7 +152,7 @@ def check_planned(plan: ReadPlan, signals: dict[str, np.ndarray], names: list[st
 
 def absolute_notice(axis: TimeAxis, column: str, path: str | Path) -> None:
     """Say that a time column of absolute times is read relative to the first sample."""
-    if axis.kind.startswith(("unix", "date-time")):
+    if axis.kind.startswith(("unix", "date-time", "excel")):
         notice(f"{path}: column {column!r} holds absolute times ({axis.kind}); "
                "read as seconds since the first sample")
 
@@ -199,6 +199,12 @@ def _check_sampling(seconds: np.ndarray, column: str, path: str | Path) -> None:
     """A time column without a unit whose samples come faster than 1 kHz: refuse."""
     if seconds.size > 2:
         step = float(np.median(np.diff(seconds)))
+        if 0 < step < FAST_SAMPLING and EXCEL_SPAN[0] <= seconds[0] <= EXCEL_SPAN[1]:
+            raise InputError(
+                f"{path}: the time column {column!r} states no unit, starts at "
+                f"{float(seconds[0]):.10g} and its median sample interval is {step:.3g}: "
+                "Excel's serial dates (days since 1899-12-30)? state the unit: --time-unit d"
+            )
         if 0 < step < FAST_SAMPLING:
             raise InputError(
                 f"{path}: the time column {column!r} states no unit and its median sample "

@@ -7,6 +7,8 @@
   milliseconds, microseconds or nanoseconds in the same span. They become seconds
   since the first sample, and the first sample's time is the record's wall-clock
   start.
+  Excel's serial dates (days since 1899-12-30) in a column of days (``--time-unit d``)
+  are absolute times too.
   A finer Unix time under a column that states a coarser unit (``Time [s]``
   holding ``1.7e12``: milliseconds) is an error that names the fix
   (``--time-unit ms``), not a guess.
@@ -40,6 +42,9 @@ from socbounds.signals.units import CLOCK, unit_factor
 
 #: Unix seconds of 2000-01-01 and 2100-01-01: the span read as absolute times
 UNIX_SPAN = (946684800.0, 4102444800.0)
+#: Excel's serial dates (days since 1899-12-30) of 1970-01-01 and 2100-01-01: read as
+#: absolute times in a column of days (``--time-unit d``)
+EXCEL_SPAN = (25569.0, 73051.0)
 _DURATION = re.compile(
     r"^\s*(?:(?P<days>\d+)\s*(?:-|\.|\s+days?,?\s*|d\s*))?(?P<h>\d+):(?P<m>\d{1,2}):(?P<s>\d{1,2}"
     r"(?:[.,]\d*)?)\s*$")
@@ -132,7 +137,10 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
                          "--time-unit")
     first = float(numeric[0])
     scale = 1.0 if unit is None else unit_factor(unit, "time", where)
-    if _in_span(first, scale):
+    if scale == 86400.0 and EXCEL_SPAN[0] <= first <= EXCEL_SPAN[1]:  # Excel's serial dates
+        micro = np.round((numeric - EXCEL_SPAN[0]) * 86400e6).astype(np.int64)
+        return _since_first(pd.Series(pd.to_datetime(micro, unit="us", utc=True)), "excel date")
+    if scale <= 1.0 and _in_span(first, scale):
         kind = _EPOCH_KINDS.get(scale, "unix")
         return TimeAxis((numeric - first) * scale, first * scale, kind)
     for finer, name in _EPOCH_KINDS.items():
