@@ -117,7 +117,7 @@ def _maccor(path: Path, signed: bool = False, bad_state: bool = False) -> Path:
     return _csv(frame, path)
 
 
-def _mpt(path: Path, both: bool = False) -> Path:
+def _mpt(path: Path, both: bool = False, count: int = 6) -> Path:
     frame = pd.DataFrame({"mode": 1, "ox/red": (R["i"] < 0).astype(int), "time/s": R["t"],
                           "control/V/mA": -1e3 * R["i"], "Ewe/V": R["v"],
                           "<I>/mA": -1e3 * R["i"], "(Q-Qo)/mA.h": 0.0})
@@ -125,7 +125,7 @@ def _mpt(path: Path, both: bool = False) -> Path:
         frame.insert(5, "Ecell/V", R["v"])
         frame["Ewe/V"] = R["v"] - 3.2  # a reference-electrode potential, not the cell's
     body = frame.to_csv(sep="\t", index=False).replace(".", ",")
-    header = ["EC-Lab ASCII FILE", "Nb header lines : 6", "", "Chronopotentiometry",
+    header = ["EC-Lab ASCII FILE", f"Nb header lines : {count}", "", "Chronopotentiometry",
               "Run on channel : 1"]
     return _text(path, "\n".join(header) + "\n" + body, "latin-1")
 
@@ -254,6 +254,10 @@ CASES: list[Case] = [
     Case("biologic-mpt", _mpt, "note", "BioLogic", suffix=".mpt"),
     Case("biologic-mpt-ecell", lambda p: _mpt(p, both=True), "note", "BioLogic",
          suffix=".mpt"),
+    Case("biologic-mpt-header-count-high", lambda p: _mpt(p, count=7), "note",
+         "'Nb header lines' says 7, but the column names are on line 6", suffix=".mpt"),
+    Case("biologic-mpt-header-count-low", lambda p: _mpt(p, count=5), "note",
+         "'Nb header lines' says 5", suffix=".mpt"),
     Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8),
          "error", "galvani|mpr", suffix=".mpr"),
     Case("excel-garbage", lambda p: _bytes(p, b"PK\x03\x04 not really"), "error",

@@ -362,10 +362,7 @@ def _is_number(text: str) -> bool:
 def _header_line(lines: list[str], path: Path) -> int:
     """Index of the header row: after ``#`` comments, a BioLogic header block, a preamble."""
     if lines and lines[0].strip().upper().startswith("EC-LAB ASCII FILE"):
-        match = re.search(r"header lines\s*:\s*(\d+)", "\n".join(lines[:3]), re.IGNORECASE)
-        if match is None:
-            raise InputError(f"{path}: a BioLogic text export without its 'Nb header lines'")
-        return int(match.group(1)) - 1
+        return _biologic_header(lines, path)
     k = 0
     while k < len(lines) and (not lines[k].strip() or lines[k].lstrip().startswith("#")):
         k += 1
@@ -379,6 +376,43 @@ def _header_line(lines: list[str], path: Path) -> int:
     while k < len(lines) and (not lines[k].strip() or _width(lines[k], sep) < typical):
         k += 1
     return k
+
+
+def _biologic_header(lines: list[str], path: Path) -> int:
+    """The line of a BioLogic export's column names: the one its ``Nb header lines`` points
+    at, else (the count is off: an edited file) the first that is names over a row of
+    numbers, with a notice."""
+    match = re.search(r"header lines\s*:\s*(\d+)", "\n".join(lines[:3]), re.IGNORECASE)
+    if match is None:
+        raise InputError(f"{path}: a BioLogic text export without its 'Nb header lines'")
+    stated = int(match.group(1)) - 1
+    found = stated if _names_over_numbers(lines, stated, strict=False) else next(
+        (k for k in range(1, min(len(lines) - 1, stated + _SNIFF_LINES))
+         if _names_over_numbers(lines, k)), None)
+    if found is None:
+        raise InputError(f"{path}: a BioLogic text export whose 'Nb header lines' "
+                         f"({stated + 1}) does not lead to a row of column names over numbers; "
+                         "export it again from EC-Lab")
+    if found != stated:
+        from socbounds.signals.notices import notice
+
+        notice(f"{path}: its 'Nb header lines' says {stated + 1}, but the column names are "
+               f"on line {found + 1}: read from there")
+    return found
+
+
+def _names_over_numbers(lines: list[str], k: int, strict: bool = True) -> bool:
+    """Whether line ``k`` holds tab-separated names and the line after it numbers (all of
+    them, as many as the names; ``strict=False``: its first field)."""
+    if not 0 <= k < len(lines) - 1:
+        return False
+    names = [f for f in lines[k].split("\t") if f.strip()]
+    row = [f for f in lines[k + 1].split("\t") if f.strip()]
+    if len(names) < 2 or not row or any(_is_number(f) for f in names):
+        return False
+    if not strict:
+        return _is_number(row[0])
+    return len(row) == len(names) and all(_is_number(f) for f in row)
 
 
 def _width(line: str, sep: str) -> int:
