@@ -163,7 +163,9 @@ def _first_bad(numeric: np.ndarray, values: pd.Series, where: str) -> None:
     bad = np.flatnonzero(~np.isfinite(numeric))
     if bad.size:
         k = int(bad[0])
-        raise InputError(f"{where} is not a number at sample {k} ({values.iloc[k]!r})")
+        value = values.iloc[k]
+        shown = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
+        raise InputError(f"{where} is not a number at sample {k} ({shown})")
 
 
 def _mostly_numbers(text: pd.Series, where: str) -> None:
