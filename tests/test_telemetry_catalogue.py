@@ -429,6 +429,11 @@ CASES: list[Case] = [
         .astype(str), "Time": _hms(R["t"] % 60), "Current(mA)": 1e3 * R["i"],
         "Voltage(V)": R["v"]}), p), "note", "date-time",
         options={"time_column": "Realtime", "sign": "discharge"}),
+    Case("header-repeated-mid-file", lambda p: _text(p, "\n".join(
+        line if k not in (150, 300) else _table().to_csv(sep=";", index=False).splitlines()[0]
+        + "\n" + line for k, line in enumerate(_table().to_csv(
+            sep=";", decimal=",", index=False).splitlines())) + "\n"), "note",
+         "line 151 repeats the header"),
     Case("trailing-empty-rows", lambda p: _text(p, _table().to_csv(index=False) + ",,\n,,\n"),
          "same"),
     Case("negative-voltage", lambda p: _csv(_table(v=-R["v"]), p), "error", "negative"),

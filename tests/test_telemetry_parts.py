@@ -132,7 +132,7 @@ def _pulses(n: int = 60) -> pd.DataFrame:
                          - 1e-4 * t})
 
 
-@pytest.mark.parametrize("layout", ["units-row", "header-less"])
+@pytest.mark.parametrize("layout", ["units-row", "header-less", "repeated-header"])
 def test_chunked_reading_states_each_notice_once(layout: str, tmp_path: Path) -> None:
     """The layout's notice (units row, header-less file) is said once, not once per pass."""
     import warnings
@@ -144,8 +144,11 @@ def test_chunked_reading_states_each_notice_once(layout: str, tmp_path: Path) ->
     path = tmp_path / "a.csv"
     if layout == "units-row":
         path.write_text("Time,Current,Voltage\ns,A,V\n" + frame.to_csv(index=False, header=False))
-    else:
+    elif layout == "header-less":
         path.write_text(frame.to_csv(index=False, header=False))
+    else:  # a header again on line 31 (logs joined), past the first chunks
+        lines = frame.to_csv(index=False).splitlines()
+        path.write_text("\n".join([*lines[:30], lines[0], *lines[30:]]) + "\n")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         parts = list(read_chunks(path, chunk=5))

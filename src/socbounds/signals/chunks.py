@@ -42,6 +42,8 @@ _HEAD_LINES = 20_000
 #: the whole-file checks (units, time span against the charge moved, current sign) look
 #: at this many first rows, whatever the chunk size
 CHECK_ROWS = 100_000
+#: ``said`` of rows whose notices are never given again (a resumed run, a look ahead)
+_EVERY_ROW = 2**62
 
 
 @dataclass(frozen=True)
@@ -115,10 +117,10 @@ def _text_frames(path: Path, layout: TextLayout, chunk: int,
         raise layout.parser_error(exc, path) from None
 
 
-def _frames(path: Path, layout: TextLayout | None, chunk: int,
-            skip: int) -> Iterator[tuple[pd.DataFrame, int]]:
+def _frames(path: Path, layout: TextLayout | None, chunk: int, skip: int,
+            said: int | None = None) -> Iterator[tuple[pd.DataFrame, int]]:
     """Tidy frames and the table rows each consumed (``layout``: a text table's, found
-    once; None for Parquet)."""
+    once; None for Parquet; ``said``: the rows whose notices were given)."""
     if layout is None:
         for frame in _parquet_frames(path, chunk, skip):
             frame.columns = [str(c).strip() for c in frame.columns]
@@ -126,7 +128,7 @@ def _frames(path: Path, layout: TextLayout | None, chunk: int,
         return
     for frame in _text_frames(path, layout, chunk, skip):
         rows = len(frame)
-        yield layout.tidy(frame, path, skip), rows
+        yield layout.tidy(frame, path, skip, said), rows
 
 
 class ChunkReader:
@@ -156,7 +158,8 @@ class ChunkReader:
             # the layout (and its notices: units row, header-less file) once, for every chunk
             self.layout: TextLayout | None = (
                 None if path.suffix.lower() in (".parquet", ".pq") else _layout(path))
-        frame, rows = next(_frames(path, self.layout, CHECK_ROWS, 0), (pd.DataFrame(), 0))
+        frame, rows = next(_frames(path, self.layout, CHECK_ROWS, 0,
+                                   said=_EVERY_ROW if resumed else None), (pd.DataFrame(), 0))
         if frame.empty:
             raise InputError(f"{path} has no data rows")
         self.path, self.sign = path, sign
@@ -188,7 +191,7 @@ class ChunkReader:
         time column only): the first rows lay within one day."""
         column = self.plan.columns["time"]
         last = None
-        for frame, _ in _frames(path, self.layout, CHECK_ROWS, rows):
+        for frame, _ in _frames(path, self.layout, CHECK_ROWS, rows, said=_EVERY_ROW):
             if frame.empty:
                 continue
             text = frame[column].astype(str).str.strip()
@@ -204,7 +207,7 @@ class ChunkReader:
         """Chunks of at most ``chunk`` rows, from row ``skip`` on."""
         path, plan = self.path, self.plan
         sample, last = skip, None
-        for frame, rows in _frames(path, self.layout, chunk, skip):
+        for frame, rows in _frames(path, self.layout, chunk, skip, said=self.head.rows):
             if frame.empty:
                 continue
             with warnings.catch_warnings():

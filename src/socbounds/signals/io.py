@@ -175,11 +175,14 @@ class TextLayout:
         return InputError(f"{path}: line {line} has {saw} fields, the header "
                           f"{len(self.columns)}: a value past the last column")
 
-    def tidy(self, frame: pd.DataFrame, path: Path, skipped: int = 0) -> pd.DataFrame:
+    def tidy(self, frame: pd.DataFrame, path: Path, skipped: int = 0,
+             said: int | None = None) -> pd.DataFrame:
         """Names stripped (units read into them); empty columns and rows dropped; numbers
         with grouped thousands read (:mod:`socbounds.signals.decimals`). An empty field past
         the last column (a separator ending the data rows) is dropped; a value there is an
-        error naming its line (``skipped``: data rows skipped before ``frame``)."""
+        error naming its line (``skipped``: data rows skipped before ``frame``). A row that
+        repeats the header (logs joined) is dropped with a notice (not for the rows before
+        ``said``: their notices were given)."""
         import pandas as pd
 
         first = self.header + self.first_data + skipped + 1  # the line of row 0, from 1
@@ -193,6 +196,18 @@ class TextLayout:
             raise InputError(f"{path}: line {first + int(frame.index[k])} has a value past "
                              f"the last column ({str(extra[k])!r}; the header names "
                              f"{len(self.columns)})")
+        if self.names is None and len(frame) and not any(  # a header row: text everywhere
+                pd.api.types.is_numeric_dtype(frame[c]) for c in frame.columns):
+            names = pd.Series([c.strip() for c in self.columns], index=frame.columns)
+            repeats = frame.astype("string").apply(lambda col: col.str.strip()).eq(
+                names).all(axis=1).to_numpy()
+            for k in np.flatnonzero(repeats):
+                if said is None or skipped + int(frame.index[k]) >= said:
+                    from socbounds.signals.notices import notice
+
+                    notice(f"{path}: line {first + int(frame.index[k])} repeats the header "
+                           "(logs joined?): dropped")
+            frame = frame.loc[~repeats]
         frame = _tidy(frame)
         from socbounds.signals.decimals import grouped_numbers
 
