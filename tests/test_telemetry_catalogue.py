@@ -404,6 +404,13 @@ CASES: list[Case] = [
     # -- more layouts ----------------------------------------------------------------
     Case("units-row", lambda p: _text(p, "Time,Current,Voltage\ns,mA,V\n" + _table(
         i=1e3 * R["i"]).to_csv(index=False, header=False)), "note", "units"),
+    Case("units-in-cells", lambda p: _csv(_table(
+        t=[f"{float(x)!r}s" for x in R["t"]], i=[f"{float(1e3 * x)!r} mA" for x in R["i"]],
+        v=[f"{float(x)!r}V" for x in R["v"]], names=("Time", "Current", "Voltage")), p), "note",
+         "carry their unit"),
+    Case("units-in-cells-and-another-in-the-name", lambda p: _csv(_table(
+        v=[f"{float(1e3 * x)!r} mV" for x in R["v"]]), p), "error",
+         "'Voltage \\[V\\]' states a unit in its name and its cells another"),
     Case("whitespace-aligned", lambda p: _text(p, _table(names=("t", "I", "V")).to_csv(
         sep=" ", index=False)), "same"),
     Case("parquet-datetime", lambda p: _table(

@@ -13,7 +13,7 @@ import codecs
 import csv
 import io
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -137,6 +137,9 @@ class TextLayout:
     decimals : dict
         Column position -> its decimal mark, where it is not ``decimal`` (a column of decimal
         commas in a file of decimal points).
+    suffixes : dict
+        Column -> the unit its numbers carry in each cell (``3.7V``, ``60 s``): stripped
+        from the numbers and read into the name (``"Voltage [V]"``).
     """
 
     encoding: str
@@ -147,6 +150,7 @@ class TextLayout:
     names: list[str] | None
     columns: list[str]
     decimals: dict[int, str]
+    suffixes: dict[str, str] = field(default_factory=dict)
 
     @property
     def first_data(self) -> int:
@@ -209,6 +213,10 @@ class TextLayout:
                            "(logs joined?): dropped")
             frame = frame.loc[~repeats]
         frame = _tidy(frame)
+        for column, unit in self.suffixes.items():  # 3.7V: the unit off, into the name
+            if column.strip() in frame.columns:
+                values = frame[column.strip()].astype("string").str.strip()
+                frame[column.strip()] = values.str.replace(_suffix(unit), "", regex=True)
         from socbounds.signals.decimals import grouped_numbers
 
         marks = {self.columns[j].strip(): m for j, m in self.decimals.items()
@@ -220,7 +228,50 @@ class TextLayout:
                     frame[column] = numbers
         if self.units is not None:
             frame = frame.rename(columns={c: f"{c} [{u}]" for c, u in self.units.items()})
+        if self.suffixes:
+            from socbounds.signals.units import UNITS, stated_unit
+
+            frame = frame.rename(columns={  # (a name stating the cells' unit is kept)
+                c.strip(): f"{c.strip()} [{u}]" for c, u in self.suffixes.items()
+                if all(stated_unit(c, s)[1] is None for s in UNITS)})
         return frame
+
+
+#: a number with a unit after it in a cell (``3.7V``, ``60 s``, ``-2,3 mA``)
+_SUFFIXED = re.compile(r"^\s*[-+]?[\d.,]*\d(?:[eE][-+]?\d+)?\s*([A-Za-zµμ]+)\s*$")
+
+
+def _suffix(unit: str) -> str:
+    return rf"\s*{re.escape(unit)}$"
+
+
+def _cell_units(head: pd.DataFrame, path: Path) -> dict[str, str]:
+    """Columns whose cells are numbers with one known unit after them (``3.7V``): column ->
+    unit (with a notice); a name that states another unit is an error."""
+    import pandas as pd
+
+    from socbounds.signals.units import UNITS, stated_unit
+
+    known = set().union(*UNITS.values())
+    found: dict[str, str] = {}
+    for column in head.columns:
+        values = head[column].dropna()
+        if column == EXTRA or values.empty or pd.api.types.is_numeric_dtype(values):
+            continue
+        units = values.astype(str).str.extract(_SUFFIXED)[0]
+        if units.isna().any() or units.nunique() != 1 or units.iloc[0].lower() not in known:
+            continue
+        stated = {stated_unit(str(column), s)[1] for s in UNITS} - {None}
+        if stated and str(units.iloc[0]).lower() not in stated:
+            raise InputError(f"{path}: column {str(column).strip()!r} states a unit in its "
+                             f"name and its cells another ({values.iloc[0]!r}): write one")
+        found[str(column)] = str(units.iloc[0])
+    if found:
+        from socbounds.signals.notices import notice
+
+        notice(f"{path}: the cells of {', '.join(map(repr, (c.strip() for c in found)))} "
+               "carry their unit: read as numbers, the unit into the column name")
+    return found
 
 
 #: byte-order marks of the wide Unicode encodings (UTF-32 first: its LE mark starts as UTF-16's)
@@ -288,7 +339,9 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
         from socbounds.signals.cyclers import headerless_names
 
         names = headerless_names(lines[skip], sep, decimal, path)
-    return TextLayout(encoding, skip, sep, decimal, units, names, names or columns, decimals)
+    suffixes = {} if names is not None else _cell_units(head.iloc[1:] if units else head, path)
+    return TextLayout(encoding, skip, sep, decimal, units, names, names or columns, decimals,
+                      suffixes)
 
 
 #: lines after the header looked at for the decimal mark when the first ones do not tell it
