@@ -367,5 +367,5 @@ def test_chunks_count_a_backwards_time_from_the_files_first_sample(tmp_path,
     t = np.arange(200.0)
     pd.DataFrame({"Time [s]": t % 90, "Current [A]": 1.0, "Voltage [V]": 3.5}).to_csv(
         path, index=False)
-    with pytest.raises(InputError, match="sample 90 .*starts again"):
+    with pytest.raises(InputError, match=r"sample 90 .*starts again"):
         list(chunks.read_chunks(path, chunk=37))

@@ -205,11 +205,11 @@ class TextLayout:
             names = pd.Series([c.strip() for c in self.columns], index=frame.columns)
             repeats = frame.astype("string").apply(lambda col: col.str.strip()).eq(
                 names).all(axis=1).to_numpy()
-            for k in np.flatnonzero(repeats):
-                if said is None or skipped + int(frame.index[k]) >= said:
+            for row in frame.index[repeats]:
+                if said is None or skipped + int(row) >= said:
                     from socbounds.signals.notices import notice
 
-                    notice(f"{path}: line {first + int(frame.index[k])} repeats the header "
+                    notice(f"{path}: line {first + int(row)} repeats the header "
                            "(logs joined?): dropped")
             frame = frame.loc[~repeats]
         frame = _tidy(frame)
