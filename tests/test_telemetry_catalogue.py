@@ -235,6 +235,13 @@ CASES: list[Case] = [
                                                 .replace("3.", "3,")), "error", "mix"),
     # -- cyclers --------------------------------------------------------------------
     Case("maccor-rec#-state", _maccor, "note", "state column"),
+    Case("maccor-test-sec-beside-a-coarse-clock", lambda p: _text(p, "Today's Date\t05/01/2024\n"
+         "Filename:\tC:\\Data\\cell1.001\n\n" + pd.DataFrame({
+             "Rec#": np.arange(1, N + 1), "Test (Sec)": R["t"], "Step (Sec)": R["t"] % 60,
+             "Amps": np.abs(R["i"]), "Volts": R["v"], "State": _states(),
+             "DPt Time": pd.to_datetime(EPOCH + 2 * (R["t"] // 2), unit="s").strftime(
+                 "%m/%d/%Y %I:%M:%S %p")}).to_csv(sep="\t", index=False)), "note",
+         "state column", suffix=".txt"),
     Case("maccor-signed", lambda p: _maccor(p, signed=True), "note", "positive on charge"),
     Case("maccor-unknown-state", lambda p: _maccor(p, bad_state=True), "error",
          "neither charge"),

@@ -43,6 +43,9 @@ def test_units_stated_in_names(column: str, signal: str, base: str, unit: str | 
     (["Time", "Total Time"], "time", "Total Time"),
     (["Date_Time", "Step_Time(s)"], "time", "Date_Time"),
     (["Timestamp", "Current"], "time", "Timestamp"),
+    # Maccor's "Test (Sec)" beside its clock: the test time, not the clock
+    (["Rec#", "Test (Sec)", "Step (Sec)", "DPt Time"], "time", "Test (Sec)"),
+    (["Test", "Time [s]"], "time", "Time [s]"),  # a "Test" without a unit is not a time
     (["Voltage [V]", "Measured voltage [V]"], "voltage", "Voltage [V]"),
     (["Ewe/V", "Ecell/V"], "voltage", "Ecell/V"),
     (["Amp-hr", "Amps", "Volts"], "current", "Amps"),

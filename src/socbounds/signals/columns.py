@@ -9,7 +9,8 @@ matches in that group are an error naming both and the option that picks one
 names a limit or a setting (``Charge voltage limit [V]``, ``Current setpoint``) is
 not taken either: an error asks for the option.
 
-Time: the total test time (``Test Time``, ``Total Time``, ``Elapsed time``), then a
+Time: the total test time (``Test Time``, ``Total Time``, ``Elapsed time``, Maccor's
+``Test (Sec)``), then a
 plain ``Time``/``t``, then any other name with ``time`` in it; per-step or per-cycle
 times (``Step Time``, ``Cycle time``) are never taken when another exists;
 absolute clocks (``Unix Time``, ``Date Time``, ``Timestamp``, ``Realtime``,
@@ -69,6 +70,9 @@ def _groups(columns: list[str], signal: str) -> list[list[str]]:
     bases = {c: base_name(c, signal) for c in columns}
     groups: list[list[str]] = [[c for c in columns if bases[c] in names]
                                for names in EXACT[signal]]
+    if signal == "time":  # Maccor's ``Test (Sec)``: "test" with a time unit is the test time
+        groups[0] += [c for c in columns if bases[c] == "test"
+                      and stated_unit(c, "time")[1] is not None]
     named = {c for g in groups for c in g}
     # the exact name with qualifiers after it: ``I_A_positive_discharge``
     first = set().union(*EXACT[signal])
