@@ -448,6 +448,16 @@ CASES: list[Case] = [
         + "\n" + line for k, line in enumerate(_table().to_csv(
             sep=";", decimal=",", index=False).splitlines())) + "\n"), "note",
          "line 151 repeats the header"),
+    Case("units-row-repeated-with-the-header", lambda p: _text(p, "\n".join(
+        (lambda rows: [*rows[:150], *rows[:2], *rows[150:]])(
+            ["Time,Current,Voltage", "s,mA,V", *_table(i=1e3 * R["i"]).to_csv(
+                index=False, header=False).splitlines()])) + "\n"), "note",
+         "line 151 repeats the header"),
+    Case("time-zone-names", lambda p: _csv(_table(
+        t=(pd.Timestamp("2024-10-27 00:57:00", tz="UTC") + pd.to_timedelta(R["t"], unit="s"))
+        .tz_convert("Europe/Berlin").strftime("%Y-%m-%d %H:%M:%S %Z"),
+        names=("Timestamp", "Current [A]", "Voltage [V]")), p), "error",
+         "time-zone name \\('CEST'\\).*UTC offset"),
     Case("trailing-empty-rows", lambda p: _text(p, _table().to_csv(index=False) + ",,\n,,\n"),
          "same"),
     Case("negative-voltage", lambda p: _csv(_table(v=-R["v"]), p), "error", "negative"),

@@ -203,8 +203,15 @@ class TextLayout:
         if self.names is None and len(frame) and not any(  # a header row: text everywhere
                 pd.api.types.is_numeric_dtype(frame[c]) for c in frame.columns):
             names = pd.Series([c.strip() for c in self.columns], index=frame.columns)
-            repeats = frame.astype("string").apply(lambda col: col.str.strip()).eq(
-                names).all(axis=1).to_numpy()
+            text = frame.astype("string").apply(lambda col: col.str.strip()).fillna("")
+            repeats = text.eq(names).all(axis=1).to_numpy()
+            if self.units is not None:  # and the units row under it
+                units = pd.Series([self.units.get(c.strip(), "") for c in self.columns],
+                                  index=frame.columns)
+                unit_rows = text.apply(
+                    lambda col: col.str.strip("[]()").str.strip()).eq(units).all(axis=1)
+                frame = frame.loc[~unit_rows.to_numpy()]
+                repeats = repeats[~unit_rows.to_numpy()]
             for row in frame.index[repeats]:
                 if said is None or skipped + int(row) >= said:
                     from socbounds.signals.notices import notice

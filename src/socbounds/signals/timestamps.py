@@ -252,6 +252,10 @@ def _dates(text: pd.Series, where: str, order: str) -> TimeAxis:
     return _since_first(moments, f"date-time {order}")
 
 
+#: a time-zone abbreviation after a time (``10:00:00 CEST``), which pandas does not read
+_ZONE_NAME = re.compile(r"\d\s*([A-Z]{3,5})\s*$")
+
+
 def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxis:
     if text.str.fullmatch(_HMS).all():  # the common h:mm:ss[.f]: split, not a regex per row
         fields = [row.replace(",", ".").split(":") for row in text.to_numpy(dtype=object)]
@@ -276,9 +280,13 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
             _mostly_numbers(text, where)
             bad = int(np.flatnonzero(pd.to_datetime(text, errors="coerce", format="mixed",
                                                     utc=True).isna())[0]) if len(text) else 0
+            zone = _ZONE_NAME.search(str(text.iloc[bad]))
+            hint = "" if zone is None else (
+                f": a time-zone name ({zone.group(1)!r}) is ambiguous; write the times in UTC "
+                "or with their UTC offset (+02:00)")
             raise InputError(
                 f"{where} is neither a number, an h:mm:ss duration nor a date-time at "
-                f"sample {bad} ({text.iloc[bad]!r})"
+                f"sample {bad} ({text.iloc[bad]!r}){hint}"
             ) from None
     if moments.isna().any():
         k = int(np.flatnonzero(moments.isna())[0])
