@@ -349,6 +349,7 @@ def test_semicolon_tables_with_three_decimals_and_parquet_row_counters(tmp_path)
     ([0.0, 1.0, 2.0, 0.0, 1.0], ["t"], r"sample 3 \(t = 0.0 s after 2.0 s\); it starts again"),
     ([0.0, 3000.0, 3600.0, 1.0], ["t"], "sample 3 .*daylight saving"),
     ([0.0, 1.0, 1.0], ["t"], "sample 2 .*after the one before"),
+    ([86398.0, 86399.0, 0.0], ["t"], "sample 2 .*a time of day without its date"),
     ([0.0, 1.0, 0.0], ["t", "Test Time"], "sample 2 .*'Test Time'.*--time-column"),
 ])
 def test_a_time_axis_not_increasing_names_the_likely_cause(seconds: list, names: list,

@@ -218,7 +218,7 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     """A time axis that is not increasing: an error naming the sample (``first``: the
     sample number of ``seconds[0]``, so that chunks count from the file's first) and the
     likely cause: another time column to pick, a per-step time restarting, a local clock
-    set back an hour (daylight saving)."""
+    set back an hour (daylight saving), a time of day past midnight."""
     from socbounds.signals.columns import base_name, is_clock
 
     back = np.flatnonzero(np.diff(seconds) <= 0)
@@ -235,6 +235,9 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     elif abs(before - now - 3600.0) <= 120.0:
         hint = ("a local clock set back an hour (daylight saving)? export the times in UTC "
                 "or with their UTC offset")
+    elif 82800.0 <= before - now <= 86400.0:
+        hint = ("a time of day without its date, past midnight? export the date with it (or "
+                "the test's total time, --time-column / time_column=)")
     elif now < before and now <= float(np.min(seconds[:j])):
         hint = ("it starts again: a per-step time, or logs joined? the time axis must be the "
                 "test's total time: name that column with --time-column / time_column=")
