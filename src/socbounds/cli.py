@@ -104,9 +104,12 @@ def _cell_uncertainty(name: str) -> object | None:
     return None if section is None else UncertaintyModel.from_dict(section)
 
 
-def _check_output(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
-    """Refuse, before any work, an output path that cannot be written as asked."""
-    if path.suffix.lower() not in suffixes:
+def _check_output(path: Path, option: str, suffixes: tuple[str, ...] | None) -> None:
+    """Refuse, before any work, an output path that cannot be written as asked
+    (``suffixes`` None: any name)."""
+    if path.is_dir():
+        raise SocboundsError(f"{option} {path} is a folder, not a file")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
         raise SocboundsError(
             f"{option} {path}: the suffix must be one of {', '.join(suffixes)}"
         )
@@ -300,6 +303,7 @@ def estimate(
                                  "in memory: not with --checkpoint")
         if chunk < 2:
             raise SocboundsError(f"--chunk must be a whole number >= 2, got {chunk}")
+        _check_output(checkpoint, "--checkpoint", None)
         if telemetry.suffix.lower() == ".mat":
             raise SocboundsError("--checkpoint reads text tables and Parquet in chunks, not "
                                  ".mat: run without --checkpoint (a .mat file is read whole)")

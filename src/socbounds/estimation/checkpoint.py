@@ -43,19 +43,41 @@ def _array(a: np.ndarray) -> dict[str, Any]:
             "data": base64.b64encode(a.tobytes()).decode("ascii")}
 
 
-def _unarray(d: Any, shape: tuple[int, ...] | None, what: str) -> np.ndarray:
+#: arrays of the state stored as integers (every other one is float64)
+_INTEGER_ARRAYS = ("run_length", "count")
+
+
+def _unarray(d: Any, shape: tuple[int, ...] | None, what: str, *,
+             finite: bool = True) -> np.ndarray:
+    """The array stored in ``d``: its dtype the one written (an edited dtype would
+    reinterpret the bytes), its ``shape`` if given, finite unless ``finite`` is False
+    (the screening's memory holds NaN and inf as markers)."""
+    expected = "int64" if what.split()[-1] in _INTEGER_ARRAYS else "float64"
     try:
-        dtype = np.dtype(d["dtype"])
-        if dtype.kind not in "fi":
-            raise ValueError(dtype)
-        a = np.frombuffer(base64.b64decode(d["data"]), dtype=dtype).reshape(d["shape"]).copy()
+        if d["dtype"] != expected:
+            raise ValueError(f"dtype {d['dtype']!r}, written as {expected}")
+        a = np.frombuffer(base64.b64decode(d["data"], validate=True),
+                          dtype=expected).reshape(d["shape"]).copy()
     except (KeyError, TypeError, ValueError) as exc:
         raise ParameterError(f"checkpoint: {what} is not a stored array ({exc})") from None
     if shape is not None and a.shape != shape:
         raise ParameterError(
             f"checkpoint: {what} has shape {a.shape}, this observer needs {shape}"
         )
+    if finite and not np.isfinite(a).all():
+        raise ParameterError(f"checkpoint: {what} holds NaN or inf")
     return a
+
+
+def _number(value: Any, what: str, *, whole: bool = False) -> Any:
+    """A stored finite number (a whole one >= 0 if ``whole``); never a string or bool."""
+    kinds = (int,) if whole else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds) or not np.isfinite(value) \
+            or (whole and value < 0):
+        raise ParameterError(f"checkpoint: {what} must be a "
+                             f"{'whole number >= 0' if whole else 'finite number'}, "
+                             f"got {value!r}")
+    return value
 
 
 def cell_fingerprint(cell: CellParameters) -> dict[str, Any]:
@@ -145,8 +167,9 @@ def settings_from_state(state: Mapping[str, Any], cell: CellParameters) -> dict[
         pairs = np.array([s["bounds"][name] for name in THETA_NAMES], dtype=float)
         bounds = Bounds(pairs[:, 0], pairs[:, 1])
         options: dict[str, Any] = {
-            "soc0": float(s["soc0"]), "lam": float(s["lam"]), "mode": s["mode"],
-            "n_radial": int(s["n_radial"]), "theta": dict(s["theta"]),
+            "soc0": float(_number(s["soc0"], "soc0")), "lam": float(_number(s["lam"], "lam")),
+            "mode": s["mode"], "n_radial": _number(s["n_radial"], "n_radial", whole=True),
+            "theta": dict(s["theta"]),
             "screening": Screening(**s["screening"]),
         }
         if s["uncertainty"] is None:
@@ -155,6 +178,8 @@ def settings_from_state(state: Mapping[str, Any], cell: CellParameters) -> dict[
             fields = dict(s["uncertainty"])
             fields["bounds"] = bounds
             options["uncertainty"] = UncertaintyModel(**fields)
+    except ParameterError:
+        raise
     except (KeyError, TypeError, ValueError) as exc:
         raise ParameterError(f"checkpoint: its settings are incomplete ({exc})") from None
     return options
@@ -175,11 +200,14 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 )
             cells = x.shape[1]
         sc = s["screen"]
+        if not isinstance(sc["started"], bool):
+            raise ParameterError(f"checkpoint: screening started must be true or false, "
+                                 f"got {sc['started']!r}")
         width = (cells or 0,) if sc["started"] else None
-        arrays = {name: _unarray(sc[name], width, f"screening {name}") for name in (
-            "last_voltage", "last_current", "last_good_current", "run_length", "run_low",
-            "run_high", "last_dt", "since_gap")}
-        screen = ScreenState(started=bool(sc["started"]), **arrays)
+        arrays = {name: _unarray(sc[name], width, f"screening {name}", finite=False)
+                  for name in ("last_voltage", "last_current", "last_good_current",
+                               "run_length", "run_low", "run_high", "last_dt", "since_gap")}
+        screen = ScreenState(started=sc["started"], **arrays)
         certified = None
         if core.engine is not None:
             c = s["certified"]
@@ -187,10 +215,14 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 raise ParameterError("checkpoint: certified mode without a certified state")
             ref = core.engine.initial_state()
             n = core.model.n_radial
+            band = c["band"]
             certified = CertifiedState(
-                samples=int(c["samples"]), last_current=float(c["last_current"]),
-                peak=(float(c["peak"][0]), float(c["peak"][1])),
-                band=None if c["band"] is None else (float(c["band"][0]), float(c["band"][1])),
+                samples=_number(c["samples"], "certified samples", whole=True),
+                last_current=float(_number(c["last_current"], "certified last current")),
+                peak=(float(_number(c["peak"][0], "certified peak")),
+                      float(_number(c["peak"][1], "certified peak"))),
+                band=None if band is None else (float(_number(band[0], "certified band")),
+                                                float(_number(band[1], "certified band"))),
                 gap=_unarray(c["gap"], ref.gap.shape, "certified gap"),
                 z=_unarray(c["z"], ref.z.shape, "certified modal states"),
                 z_bias=_unarray(c["z_bias"], ref.z_bias.shape, "certified bias states"),
@@ -201,9 +233,12 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),
                                                f"re-anchoring {name}")
                                 for name in AnchorState.names()})
-        return RunState(x=x, time=float(s["time"]), samples=int(s["samples"]),
+        return RunState(x=x, time=float(_number(s["time"], "time")),
+                        samples=_number(s["samples"], "samples", whole=True),
                         screen=screen, certified=certified, anchor=anchor)
-    except (KeyError, TypeError, IndexError) as exc:
+    except ParameterError:
+        raise
+    except (KeyError, TypeError, IndexError, ValueError) as exc:
         raise ParameterError(f"checkpoint: its state is incomplete ({exc})") from None
 
 

@@ -10,12 +10,17 @@ consumed, and the output's length in bytes and rows. Restarted with the same com
 after a kill, the run truncates the output to the length the checkpoint records (rows
 written after it are dropped), skips the input rows already consumed and continues:
 no sample is lost or repeated, and the result equals the uninterrupted run bit for bit
-(the chunk boundaries are the same).
+(the chunk boundaries are the same). A checkpoint is refused when it belongs to
+another run (input, output, chunk, how the file is read: sign, columns, units, or the
+observer's settings), when a field is damaged, and when the input shrank or its first
+bytes changed since (it may grow: appended rows are estimated on resume).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -33,7 +38,7 @@ from socbounds.signals.plausibility import check_against_cell
 from socbounds.signals.sign import check_current_sign
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: how the file is read, a mark of the input
 
 
 @dataclass(frozen=True)
@@ -69,8 +74,10 @@ def run_chunked(
         raise ParameterError(f"--checkpoint writes the output incrementally as CSV, not {out}")
     if checkpoint.resolve() in (out.resolve(), telemetry.resolve()):
         raise ParameterError(f"the checkpoint {checkpoint} must be a file of its own")
+    # how the file is read belongs to the run too: a resume must read it as the start did
     run = {"input": str(telemetry.resolve()), "out": str(out.resolve()), "chunk": int(chunk),
-           "options": json.loads(json.dumps(dict(options), default=_plain))}
+           "options": json.loads(json.dumps(dict(options), default=_plain)),
+           "read": {"sign": sign, "columns": dict(columns or {}), "units": dict(units or {})}}
     rows_in = rows_out = out_bytes = 0
     last_time = None
     warned = 0
@@ -78,21 +85,25 @@ def run_chunked(
         saved = read_json(checkpoint)
         if saved.get("format") != CHECKPOINT_FORMAT or saved.get("version") != CHECKPOINT_VERSION:
             raise ParameterError(f"{checkpoint}: not a checkpoint of `socbounds estimate`")
-        if saved.get("run") != run:
+        if saved.get("run") != json.loads(json.dumps(run)):
             raise ParameterError(
-                f"{checkpoint} belongs to another run (input, output, chunk or settings "
-                "differ); remove it to start afresh"
+                f"{checkpoint} belongs to another run (input, output, chunk, reading or "
+                "settings differ); remove it to start afresh"
             )
+        progress = _progress(saved, checkpoint)
+        _check_same_input(telemetry, saved["input"], checkpoint)
         observer = IntervalObserver.from_state_dict(saved["observer"], cell)
-        rows_in, rows_out, out_bytes = saved["rows_in"], saved["rows_out"], saved["out_bytes"]
-        last_time, warned = saved["last_time"], saved["warned"]
+        rows_in, rows_out, out_bytes = (progress["rows_in"], progress["rows_out"],
+                                        progress["out_bytes"])
+        last_time, warned = progress["last_time"], progress["warned"]
         if not out.exists() or out.stat().st_size < out_bytes:
             raise InputError(f"{out} is shorter than {checkpoint} records: cannot resume")
         with open(out, "r+b") as fh:
             fh.truncate(out_bytes)
     else:
         observer = IntervalObserver(cell, **options)
-        out.parent.mkdir(parents=True, exist_ok=True)
+        for path in (out, checkpoint):
+            path.parent.mkdir(parents=True, exist_ok=True)
         out.write_bytes(b"")
     resumed_at = rows_in
     reader = ChunkReader(telemetry, sign=sign, columns=columns, units=units,
@@ -129,17 +140,85 @@ def run_chunked(
             "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "run": run,
             "rows_in": rows_in, "rows_out": rows_out, "out_bytes": out_bytes,
             "last_time": last_time, "warned": warned, "final": final,
-            "observer": observer.state_dict(),
+            "input": _input_mark(telemetry), "observer": observer.state_dict(),
         }, checkpoint)
         if after_chunk is not None:
             after_chunk(rows_in)
     if not final and checkpoint.exists():
-        final = read_json(checkpoint).get("final", {})
+        final = _progress(read_json(checkpoint), checkpoint)["final"]
     if rows_out == 0:
         raise InputError(f"{telemetry} has no data rows")
     return ChunkedResult(rows=rows_out, warned=warned, final=final, resumed_at=resumed_at)
 
 
+#: bytes of the input's start whose digest a resume compares (a replaced file)
+_HEAD_BYTES = 1 << 20
+_FINAL_KEYS = ("soc", "soc_lower", "soc_upper", "cell_soc", "cell_soc_lower", "cell_soc_upper")
+
+
+def _count(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _finite(value: object) -> bool:
+    return (isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _progress(saved: Mapping[str, Any], checkpoint: Path) -> dict[str, Any]:
+    """The progress a checkpoint records, every field checked (a hand-edited file)."""
+    progress: dict[str, Any] = {key: saved.get(key) for key in (
+        "rows_in", "rows_out", "out_bytes", "last_time", "warned", "final")}
+    final = progress["final"]
+    bad = [key for key in ("rows_in", "rows_out", "out_bytes", "warned")
+           if not _count(progress[key])]
+    if not _finite(progress["last_time"]):  # written after a chunk: it has a last time
+        bad.append("last_time")
+    if not isinstance(final, Mapping) or not all(_finite(final.get(k)) for k in _FINAL_KEYS):
+        bad.append("final")
+    if not isinstance(saved.get("observer"), Mapping):
+        bad.append("observer")
+    mark = saved.get("input")
+    if not (isinstance(mark, Mapping) and _count(mark.get("size"))
+            and _count(mark.get("head")) and isinstance(mark.get("sha256"), str)):
+        bad.append("input")
+    if not bad and not 0 < progress["rows_out"] <= progress["rows_in"]:
+        bad.append("rows_out")
+    if bad:
+        raise ParameterError(
+            f"{checkpoint}: a damaged checkpoint ({', '.join(dict.fromkeys(bad))} missing "
+            "or invalid); remove it to start afresh"
+        )
+    return progress
+
+
+def _input_mark(path: Path) -> dict[str, Any]:
+    """The input's size and a digest of its first bytes (to recognise it on resume)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(_HEAD_BYTES)
+            size = os.fstat(fh.fileno()).st_size
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc}") from None
+    return {"size": size, "head": len(head), "sha256": hashlib.sha256(head).hexdigest()}
+
+
+def _check_same_input(path: Path, mark: Mapping[str, Any], checkpoint: Path) -> None:
+    """Refuse a resume on a file that shrank or whose start changed (it may grow)."""
+    now = _input_mark(path)
+    if now["size"] < mark["size"]:
+        raise InputError(
+            f"{path} is shorter ({now['size']} bytes) than when {checkpoint} was written "
+            f"({mark['size']} bytes): not the same record; remove the checkpoint to start "
+            "afresh"
+        )
+    with open(path, "rb") as fh:
+        head = fh.read(mark["head"])
+    if hashlib.sha256(head).hexdigest() != mark["sha256"]:
+        raise InputError(
+            f"{path} has changed since {checkpoint} was written (its first bytes differ): "
+            "not the same record; remove the checkpoint to start afresh"
+        )
 
 
 def _plain(value: object) -> object:

@@ -94,21 +94,29 @@ def check_lambda(model: ObserverModel) -> None:
     may correct at a given sample interval is the screening's coarse-sampling rule
     (:mod:`socbounds.estimation.screening`).
     """
-    A, _ = model.observer_system(1.0)
-    eig = np.linalg.eigvals(A) / model.time_scale
     k = target_wavenumbers()
-    order = np.argsort(-eig.real)[: k.size]
-    slow = eig[order]
     target = model.lam - k**2
-    error = np.abs(slow - target) / np.abs(target)
-    if np.abs(eig.imag).max() > 1e-9 * np.abs(eig).max() or error.max() > defaults.LAMBDA_TOLERANCE:
-        raise ParameterError(
-            f"lam = {model.lam:g} is beyond what the observer's grid of "
-            f"{model.n_radial} intervals realises (its slowest error modes miss the target "
-            f"system's by {100 * float(error.max()):.1f} %, allowed "
-            f"{100 * defaults.LAMBDA_TOLERANCE:g} %); use a smaller |lam| (the paper's -5) "
-            "or a larger n_radial"
-        )
+    try:  # a huge |lambda| overflows the gain kernel (lambda^2, its Bessel functions)
+        with np.errstate(over="ignore", invalid="ignore"):
+            A, _ = model.observer_system(1.0)
+    except OverflowError:
+        A = np.full((1, 1), np.inf)
+    if not np.isfinite(A).all():
+        miss = "cannot be computed: its gains overflow"
+    else:
+        eig = np.linalg.eigvals(A) / model.time_scale
+        slow = eig[np.argsort(-eig.real)[: k.size]]
+        error = float((np.abs(slow - target) / np.abs(target)).max())
+        if np.abs(eig.imag).max() <= 1e-9 * np.abs(eig).max() \
+                and error <= defaults.LAMBDA_TOLERANCE:
+            return
+        miss = (f"miss the target system's by {100 * error:.1f} %, allowed "
+                f"{100 * defaults.LAMBDA_TOLERANCE:g} %")
+    raise ParameterError(
+        f"lam = {model.lam:g} is beyond what the observer's grid of {model.n_radial} "
+        f"intervals realises (its slowest error modes {miss}); use a smaller |lam| (the "
+        "paper's -5) or a larger n_radial"
+    )
 
 
 def screening_settings(screening: Screening | None) -> Screening:

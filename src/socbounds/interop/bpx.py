@@ -40,9 +40,11 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
         raise InputError(f"no such file: {path}")
     try:
         with path.open(encoding="utf-8") as handle:
-            header = json.load(handle).get("Header", {})
+            data = json.load(handle)
+        header = data.get("Header", {})
     except (OSError, ValueError, AttributeError):
-        header = {}
+        data, header = {}, {}
+    _check_windows(data, path)
     if isinstance(header, dict) and str(header.get("Model", "")).upper() == "SPM":
         raise ParameterError(
             f"{path} is an SPM-form BPX file (no electrolyte section), which PyBaMM's "
@@ -63,6 +65,26 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
         if key not in values.keys():
             values.update({key: BPX_ALPHA}, check_already_exists=False)
     return values
+
+
+def _check_windows(data: Any, path: Path) -> None:
+    """Refuse an electrode's stoichiometry window outside ``0 <= min < max <= 1``: the
+    initial concentrations (and so the cell's lithium inventory) are read from it, and
+    neither bpx nor PyBaMM checks it."""
+    sections = data.get("Parameterisation") if isinstance(data, dict) else None
+    for electrode in ("Negative electrode", "Positive electrode"):
+        section = sections.get(electrode) if isinstance(sections, dict) else None
+        if not isinstance(section, dict):
+            continue
+        low: Any = section.get("Minimum stoichiometry")
+        high: Any = section.get("Maximum stoichiometry")
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in (low, high)):
+            continue  # missing or not a number: bpx's validation names it
+        if not 0.0 <= low < high <= 1.0:
+            raise ParameterError(
+                f"{path}: the {electrode.lower()}'s stoichiometry window [{low:g}, {high:g}] "
+                "must satisfy 0 <= minimum < maximum <= 1"
+            )
 
 
 def cell_from_bpx(path: str | Path, *, name: str | None = None) -> Any:

@@ -4,8 +4,9 @@ Each step becomes samples every ``period`` (the step's, else the experiment's, e
 ``dt``) over its duration, at its current (PyBaMM's sign: positive on discharge);
 a C-rate step needs the cell's capacity. What a profile cannot represent is an
 error naming the step: a voltage (CV), power or resistance control, a termination
-(``until 3 V``: when it ends depends on the cell), a step without a duration, a
-drive-cycle step, a step that sets a temperature. This module does not import
+(``until 3 V``, or the experiment's ``termination``: when it ends depends on the
+cell), a step without a positive duration, a drive-cycle step, a step that sets a
+temperature. This module does not import
 PyBaMM: the experiment is read by its attributes.
 """
 
@@ -18,6 +19,16 @@ import numpy as np
 from socbounds.errors import InputError
 
 
+def _name(step: Any) -> str:
+    """The step as its user wrote it: its text, else its kind and value (short)."""
+    if getattr(step, "description", None):
+        return repr(step.description)
+    if getattr(step, "is_drive_cycle", False):
+        return f"{type(step).__name__}(<drive cycle>)"
+    text = str(step)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def _step_current(step: Any, capacity: float | None) -> float:
     kind = type(step).__name__
     if kind in ("Current", "Rest"):
@@ -25,12 +36,12 @@ def _step_current(step: Any, capacity: float | None) -> float:
     if kind == "CRate":
         if capacity is None:
             raise InputError(
-                f"experiment step {step.description!r} is a C-rate: pass the cell's "
+                f"experiment step {_name(step)} is a C-rate: pass the cell's "
                 "capacity (capacity=cell.Q_nom) to turn it into amperes"
             )
         return float(step.value) * float(capacity)
     raise InputError(
-        f"experiment step {step.description!r} ({kind.lower()} control) cannot be a "
+        f"experiment step {_name(step)} ({kind.lower()} control) cannot be a "
         "current profile: only constant-current, C-rate and rest steps can"
     )
 
@@ -45,28 +56,38 @@ def experiment_arrays(experiment: Any, *, dt: float = 1.0,
         raise InputError("the experiment has no steps")
     if not (isinstance(dt, int | float) and not isinstance(dt, bool) and dt > 0):
         raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
+    termination = getattr(experiment, "termination", None)
+    if termination:
+        said = ", ".join(
+            f"{key} {value[0]:g} {value[1]}" if isinstance(value, tuple) and len(value) == 2
+            else str(key) for key, value in dict(termination).items())
+        raise InputError(f"the experiment ends on a condition ({said}), which depends on "
+                         "the cell: drop its termination")
     times, currents = [np.zeros(1)], [np.zeros(1)]
     start = 0.0
     for step in steps:
         if getattr(step, "is_drive_cycle", False):
-            raise InputError(f"experiment step {step.description!r} is a drive cycle: read "
+            raise InputError(f"experiment step {_name(step)} is a drive cycle: read "
                              "its current with Profile(...) instead")
         current = _step_current(step, capacity)
         if getattr(step, "temperature", None) is not None:
             raise InputError(
-                f"experiment step {step.description!r} sets a temperature "
+                f"experiment step {_name(step)} sets a temperature "
                 f"({float(step.temperature):g} K), which a current profile cannot carry: "
                 "drop it and estimate with cell.at_temperature(...)"
             )
         if step.termination:
             raise InputError(
-                f"experiment step {step.description!r} ends on a condition "
+                f"experiment step {_name(step)} ends on a condition "
                 f"({step.termination[0]}), which depends on the cell: give it a duration "
                 "without 'until'"
             )
         if getattr(step, "uses_default_duration", False) or step.duration is None:
-            raise InputError(f"experiment step {step.description!r} has no duration")
+            raise InputError(f"experiment step {_name(step)} has no duration")
         duration = float(step.duration)
+        if not (np.isfinite(duration) and duration > 0):
+            raise InputError(f"experiment step {_name(step)} lasts {duration:g} s: a step "
+                             "needs a positive duration")
         period = float(step.period or getattr(experiment, "period", None) or dt)
         n = max(1, int(np.ceil(duration / period - 1e-9)))
         local = np.minimum(np.arange(1, n + 1) * period, duration)

@@ -1,0 +1,197 @@
+"""Held-out edge cases: huge lambda, hand-edited checkpoints, resumes on other settings or
+another file, output paths that are folders, BPX windows, experiments with terminations."""
+
+from __future__ import annotations
+
+import base64
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+import socbounds as sb
+from socbounds.cli import app
+from socbounds.estimation.chunked import run_chunked
+
+CELL = sb.CellParameters.perez2015()
+
+
+@pytest.mark.parametrize("lam", [-1e10, -1e154, -1e300])
+def test_a_huge_lambda_is_refused_not_a_traceback(lam: float) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning either
+        with pytest.raises(sb.ParameterError, match="beyond what the observer"):
+            sb.IntervalObserver(CELL, lam=lam)
+
+
+def _state() -> dict:
+    obs = sb.IntervalObserver(CELL)
+    obs.update(0.0, 3.3)
+    obs.update(2.3, 3.25, 1.0)
+    return json.loads(json.dumps(obs.state_dict()))
+
+
+def _nan_x(s: dict) -> None:
+    x = s["state"]["x"]
+    x["data"] = base64.b64encode(np.full(x["shape"], np.nan).tobytes()).decode()
+
+
+@pytest.mark.parametrize("corrupt, message", [
+    (_nan_x, "NaN"),
+    (lambda s: s["state"]["x"].update(dtype="int64"), "dtype 'int64'"),
+    (lambda s: s["state"].update(samples="12"), "samples"),
+    (lambda s: s["state"].update(samples=-1), "samples"),
+    (lambda s: s["state"].update(time=float("nan")), "time"),
+    (lambda s: s["state"]["screen"].update(started="no"), "started"),
+    (lambda s: s["settings"].update(soc0="0.5"), "soc0"),
+])
+def test_an_edited_state_is_a_one_line_error(corrupt, message: str) -> None:
+    state = _state()
+    corrupt(state)
+    with pytest.raises(sb.ParameterError, match=message) as info:
+        sb.IntervalObserver.from_state_dict(state, CELL)
+    assert "\n" not in str(info.value) and str(info.value).count("checkpoint:") == 1
+
+
+def _log(path: Path, rows: int) -> Path:
+    meas = sb.simulate(CELL, sb.Profile.pulse(duration=300.0), 0.6).measure(noise_std=2e-3,
+                                                                          seed=0)
+    pd.DataFrame({"Time [s]": meas.time[:rows], "Current [A]": meas.current[:rows],
+                  "Voltage [V]": meas.voltage[:rows]}).to_csv(path, index=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def done_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path, str]:
+    """A finished chunked run: its input, output, checkpoint and the checkpoint's text."""
+    root = tmp_path_factory.mktemp("chunked")
+    data, out, ckpt = _log(root / "log.csv", 200), root / "out.csv", root / "ck.json"
+    run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    return data, out, ckpt, ckpt.read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("edit, field", [
+    (lambda d: d.update(rows_in="128"), "rows_in"),
+    (lambda d: d.update(out_bytes=-1), "out_bytes"),
+    (lambda d: d.pop("rows_out"), "rows_out"),
+    (lambda d: d.update(last_time=float("nan")), "last_time"),
+    (lambda d: d.update(final={}), "final"),
+    (lambda d: d.pop("observer"), "observer"),
+])
+def test_an_edited_chunked_checkpoint_is_a_one_line_error(done_run, tmp_path, edit,
+                                                          field: str) -> None:
+    data, out, _, text = done_run
+    saved = json.loads(text)
+    edit(saved)
+    ckpt = tmp_path / "ck.json"
+    ckpt.write_text(json.dumps(saved))
+    with pytest.raises(sb.ParameterError, match=f"damaged checkpoint.*{field}"):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+
+
+@pytest.mark.slow
+def test_a_resume_on_a_shrunk_or_changed_file_is_refused(tmp_path: Path) -> None:
+    data, out, ckpt = _log(tmp_path / "log.csv", 200), tmp_path / "o.csv", tmp_path / "c.json"
+    run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    before = out.read_bytes()
+    text = data.read_text()
+    data.write_text(text[: len(text) // 2])
+    with pytest.raises(sb.InputError, match="shorter"):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    data.write_text(text.replace("Current [A]", "Current [A] ", 1))  # same length or longer
+    with pytest.raises(sb.InputError, match="has changed"):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    assert out.read_bytes() == before  # the output is left as it was
+
+
+@pytest.mark.slow
+def test_a_resume_on_an_appended_file_continues(tmp_path: Path) -> None:
+    data, out, ckpt = _log(tmp_path / "log.csv", 192), tmp_path / "o.csv", tmp_path / "c.json"
+    ref_data = _log(tmp_path / "ref.csv", 280)
+    ref = tmp_path / "ref_out.csv"
+    run_chunked(CELL, ref_data, ref, tmp_path / "ref.json", chunk=64, options={"soc0": 0.5})
+    run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    _log(data, 280)  # the log grew: rows appended
+    done = run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    assert done.resumed_at == 192 and done.rows == 280
+    assert out.read_bytes() == ref.read_bytes()  # chunk boundaries kept: bit for bit
+
+
+@pytest.mark.slow
+def test_a_resume_read_otherwise_is_refused(tmp_path: Path) -> None:
+    data, out, ckpt = _log(tmp_path / "log.csv", 200), tmp_path / "o.csv", tmp_path / "c.json"
+    run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    for kw in ({"sign": "charge"}, {"units": {"voltage": "mV"}},
+               {"columns": {"time": "Time [s]", "current": None, "voltage": None}}):
+        with pytest.raises(sb.ParameterError, match="another run"):
+            run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5}, **kw)
+
+
+def test_a_folder_as_an_output_is_refused_before_any_work(tmp_path: Path) -> None:
+    data = tmp_path / "log.csv"
+    data.write_text("Time [s],Current [A],Voltage [V]\n0,1.0,3.3\n1,1.0,3.3\n")
+    folder = tmp_path / "d.csv"
+    folder.mkdir()
+    for args in (["--out", str(folder)],
+                 ["--out", str(tmp_path / "o.csv"), "--checkpoint", str(folder)]):
+        result = CliRunner().invoke(app, ["estimate", str(data), *args])
+        assert isinstance(result.exception, sb.SocboundsError), result.exception
+        assert "is a folder" in str(result.exception)
+    assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.slow
+def test_a_checkpoint_in_a_new_folder_is_written(tmp_path: Path) -> None:
+    data = _log(tmp_path / "log.csv", 50)
+    ckpt = tmp_path / "new" / "deeper" / "ck.json"
+    result = CliRunner().invoke(app, ["estimate", str(data), "--out", str(tmp_path / "o.csv"),
+                                      "--checkpoint", str(ckpt), "--chunk", "20"])
+    assert result.exit_code == 0, result.exception
+    assert json.loads(ckpt.read_text())["rows_in"] == 50
+
+
+# -- PyBaMM objects ------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.pybamm
+@pytest.mark.parametrize("electrode, window", [
+    ("Negative electrode", (0.8, 0.01)),
+    ("Negative electrode", (0.5, 0.5)),
+    ("Positive electrode", (-0.2, 0.9)),
+    ("Positive electrode", (0.1, 1.5)),
+])
+def test_a_bpx_window_out_of_order_or_range_is_named(tmp_path: Path, electrode: str,
+                                                     window: tuple[float, float]) -> None:
+    pytest.importorskip("pybamm")
+    from test_ecosystem_objects import _bpx_file
+
+    data = json.loads(_bpx_file(tmp_path / "good.json").read_text())
+    data["Parameterisation"][electrode].update({"Minimum stoichiometry": window[0],
+                                                "Maximum stoichiometry": window[1]})
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(sb.ParameterError, match="stoichiometry window"):
+        sb.CellParameters.from_bpx(path)
+
+
+@pytest.mark.slow
+@pytest.mark.pybamm
+def test_experiments_a_profile_cannot_follow_are_named() -> None:
+    pybamm = pytest.importorskip("pybamm")
+    with pytest.raises(sb.InputError, match=r"experiment ends on a condition \(capacity 80 %\)"):
+        sb.Profile.from_experiment(pybamm.Experiment(["Discharge at 1 A for 2 minutes"],
+                                                     termination="80% capacity"))
+    with pytest.raises(sb.InputError, match="positive duration"):
+        sb.Profile.from_experiment(pybamm.Experiment(["Discharge at 1 A for 0 minutes"]))
+    cycle = pybamm.step.current(np.column_stack([np.arange(60.0), np.ones(60)]))
+    with pytest.raises(sb.InputError, match=r"step Current\(<drive cycle>\) is a drive") as info:
+        sb.Profile.from_experiment(pybamm.Experiment([cycle]))
+    assert "None" not in str(info.value)
+    with pytest.raises(sb.InputError, match=r"step Voltage\(4.1, duration=60\)"):
+        sb.Profile.from_experiment(pybamm.Experiment([pybamm.step.voltage(4.1, duration=60)]))
