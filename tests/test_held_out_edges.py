@@ -195,3 +195,43 @@ def test_experiments_a_profile_cannot_follow_are_named() -> None:
     assert "None" not in str(info.value)
     with pytest.raises(sb.InputError, match=r"step Voltage\(4.1, duration=60\)"):
         sb.Profile.from_experiment(pybamm.Experiment([pybamm.step.voltage(4.1, duration=60)]))
+
+
+# -- fleet datasets and report pages ---------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_fleet_results_never_overwrite_the_telemetry(tmp_path: Path) -> None:
+    pytest.importorskip("pyarrow")
+    from socbounds.studies.fleet import run_fleet, write_demo_fleet
+
+    fleet = tmp_path / "fleet"
+    write_demo_fleet(fleet, 1, duration=60.0)
+    before = {p: p.read_bytes() for p in fleet.rglob("*.parquet")}
+    for out in (fleet, fleet / "results"):
+        with pytest.raises(sb.ParameterError, match="separate folders"):
+            run_fleet(fleet, out, CELL, workers=0, progress=False)
+    assert {p: p.read_bytes() for p in fleet.rglob("*.parquet")} == before
+    with pytest.raises(sb.ParameterError, match="connect_timeout"):
+        run_fleet(fleet, tmp_path / "r", CELL, scheduler="tcp://127.0.0.1:1",
+                  connect_timeout=-1.0, progress=False)
+    a_file = tmp_path / "taken.csv"
+    a_file.write_text("x\n")
+    with pytest.raises(sb.ParameterError, match="is a file"):
+        run_fleet(fleet, a_file, CELL, workers=0, progress=False)
+
+
+def test_a_demo_fleet_onto_a_file_is_one_line_error(tmp_path: Path) -> None:
+    from socbounds.studies.fleet import write_demo_fleet
+
+    a_file = tmp_path / "taken.csv"
+    a_file.write_text("x\n")
+    with pytest.raises(sb.ParameterError, match="is a file"):
+        write_demo_fleet(a_file, 1, duration=60.0)
+
+
+def test_report_refuses_a_page_name_before_reading(tmp_path: Path) -> None:
+    result = CliRunner().invoke(app, ["report", str(tmp_path / "missing.csv"), "--out",
+                                      str(tmp_path / "page.txt")])
+    assert isinstance(result.exception, sb.SocboundsError)
+    assert "suffix" in str(result.exception) and not (tmp_path / "page.txt").exists()

@@ -420,6 +420,7 @@ def report_command(
     """
     from socbounds.studies.report import estimate_report, read_estimate, reference_kind
 
+    _check_output(out, "--out", (".html", ".htm"))
     frame = read_estimate(result)
     kind = soc.value if soc is not None else ("paper" if truth else reference_kind(frame))
     page = estimate_report(frame, truth, soc=kind, source=str(result),

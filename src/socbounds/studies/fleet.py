@@ -267,9 +267,18 @@ def run_fleet(
     """
     if not (isinstance(workers, int) and workers >= 0):
         raise ParameterError(f"workers must be a whole number >= 0, got {workers!r}")
+    if scheduler is not None and not (
+            isinstance(connect_timeout, int | float) and not isinstance(connect_timeout, bool)
+            and 0 < connect_timeout < np.inf):
+        raise ParameterError(f"connect_timeout must be a positive number of seconds, got "
+                             f"{connect_timeout!r}")
     parts = find_partitions(telemetry)
     out = Path(out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    source = Path(telemetry).resolve()
+    if out == source or source in out.parents or out in source.parents:
+        raise ParameterError(f"the results {out} and the telemetry {source} must be separate "
+                             "folders (the results would overwrite the telemetry)")
+    _output_folder(out)
     start = time.perf_counter()
     startup = 0.0
     if scheduler is None and workers == 0:
@@ -391,6 +400,17 @@ def demo_cell(
                   "final_true_soc": float(truth.soc[-1])}
 
 
+def _output_folder(path: Path) -> None:
+    """Create the dataset folder ``path``; a file there or an unwritable place, one line."""
+    if path.exists() and not path.is_dir():
+        raise ParameterError(f"{path} is a file, not a dataset folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the dataset folder {path}: "
+                         f"{exc.strerror or exc}") from None
+
+
 def write_demo_fleet(
     out: str | Path,
     cells: int,
@@ -412,7 +432,7 @@ def write_demo_fleet(
         raise ParameterError(f"duration must be in [60, 36000] s, got {duration!r}")
     cell = cell or CellParameters.perez2015()
     root = Path(out)
-    root.mkdir(parents=True, exist_ok=True)
+    _output_folder(root)
     meta: dict[str, Any] = {"cells": cells, "seed": seed, "cell": cell.name,
                             "duration_s": duration, "per_cell": {}}
     for k in _progress(range(cells), cells, progress):
