@@ -235,3 +235,32 @@ def test_report_refuses_a_page_name_before_reading(tmp_path: Path) -> None:
                                       str(tmp_path / "page.txt")])
     assert isinstance(result.exception, sb.SocboundsError)
     assert "suffix" in str(result.exception) and not (tmp_path / "page.txt").exists()
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["validate", "--ci", "--trials", "0"], "--trials"),
+    (["validate", "--ci", "--burn-in", "nan"], "--burn-in"),
+    (["validate", "--ci", "--burn-in", "-1"], "--burn-in"),
+    (["validate", "--ci", "--report", "{d}/page.txt"], "suffix"),
+    (["validate", "--ci", "--out", "{d}/taken.csv"], "is a file"),
+    (["reproduce", "pulse", "--out", "{d}/taken.csv"], "is a file"),
+    (["reproduce", "pulse", "--report", "{d}/page.txt"], "suffix"),
+    (["bench", "--quick", "--json", "{d}/folder"], "is a folder"),
+    (["bench", "--quick", "--table", "{d}/folder"], "is a folder"),
+    pytest.param(["fit", "--ocv", "{d}/log.csv", "--pulses", "{d}/log.csv",
+                  "--pulses-start-soc", "2", "--out", "{d}/cell.json"], "pulses_start_soc",
+                 marks=pytest.mark.slow),  # imports the fitting stack (~2 s)
+    (["fit", "--ocv", "{d}/log.csv", "--pulses", "{d}/log.csv", "--plot", "{d}/taken.csv",
+      "--out", "{d}/cell.json"], "is a file"),
+])
+def test_study_commands_refuse_bad_options_before_any_work(tmp_path: Path, args: list[str],
+                                                           fragment: str) -> None:
+    (tmp_path / "taken.csv").write_text("x\n")
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "log.csv").write_text("Time [s],Current [A],Voltage [V]\n0,1.0,3.3\n"
+                                      "1,1.0,3.3\n2,1.0,3.3\n")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    result = CliRunner().invoke(app, [a.format(d=tmp_path) for a in args])
+    assert isinstance(result.exception, sb.SocboundsError), repr(result.exception)
+    assert fragment in str(result.exception) and "\n" not in str(result.exception)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written

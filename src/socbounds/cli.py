@@ -119,7 +119,19 @@ def _check_output(path: Path, option: str, suffixes: tuple[str, ...] | None) -> 
         if importlib.util.find_spec("openpyxl") is None:
             raise SocboundsError(f"{option} {path}: writing .xlsx needs openpyxl "
                                  "(pip install openpyxl); or use .csv or .parquet")
-    parent = path.parent if str(path.parent) else Path(".")
+    _check_writable(path.parent if str(path.parent) else Path("."), path, option)
+
+
+def _check_folder(path: Path, option: str) -> None:
+    """Refuse, before any work, an output folder that is a file or cannot be made."""
+    if path.exists() and not path.is_dir():
+        raise SocboundsError(f"{option} {path} is a file, not a folder")
+    _check_writable(path, path, option)
+
+
+def _check_writable(parent: Path, path: Path, option: str) -> None:
+    """Refuse ``path`` when its nearest existing ancestor from ``parent`` up is not a
+    writable folder."""
     existing = parent
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
@@ -465,6 +477,8 @@ def fit(
     _check_output(out, "--out", (".json",))
     if report is not None:
         _check_output(report, "--report", (".html", ".htm"))
+    if plot is not None:
+        _check_folder(plot, "--plot")
     with console.status("fitting ..."):
         template = default_template(name=name).replace(V_min=v_min, V_max=v_max)
         result = fit_cell(read(ocv), join_records([read(p) for p in pulses]),
@@ -507,6 +521,9 @@ def reproduce(
     """
     from socbounds.studies.reproduce import reproduce_all, reproduce_one
 
+    _check_folder(out, "--out")
+    if report is not None:
+        _check_output(report, "--report", (".html", ".htm"))
     if experiment is Experiment.all:
         def report_done(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
             if paths is None:
@@ -564,6 +581,14 @@ def validate(
         for c in va.MATRIX:
             typer.echo(f"{c.name} [{c.group}, {c.trials} trials]: {c.describe()}")
         return
+    if trials is not None and trials < 1:
+        raise SocboundsError(f"--trials must be a whole number >= 1, got {trials}")
+    if not 0.0 <= burn_in < float("inf"):
+        raise SocboundsError(f"--burn-in must be a finite number of seconds >= 0, got "
+                             f"{burn_in:g}")
+    _check_folder(out, "--out")
+    if report is not None:
+        _check_output(report, "--report", (".html", ".htm"))
     names = list(va.CI_SUBSET) if ci else (condition or None)
     chosen = va.select(names, 1 if ci else trials)
     with console.status("validating ...") as status:
@@ -605,6 +630,9 @@ def bench(
     """Speed, as ratios against PyBaMM's SPM run as its users run a drive cycle."""
     from socbounds.studies.bench import bench_table, run_bench
 
+    for path, option in ((json_out, "--json"), (table, "--table")):
+        if path is not None:
+            _check_output(path, option, None)
     with console.status("benchmarking ..."):
         report = run_bench(quick=quick)
     text = bench_table(report)

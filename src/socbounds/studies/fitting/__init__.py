@@ -27,6 +27,7 @@ from scipy.stats import norm
 from socbounds.cell.ocp import OCP, graphite_chen2020, nca_kim2011
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
+from socbounds.checks import plain
 from socbounds.errors import InputError
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
@@ -246,6 +247,10 @@ def fit_cell(
     template = template or default_template(name=name)
     if not isinstance(ocv, Measurement) or not isinstance(pulses, Measurement):
         raise InputError("fit_cell needs the OCV and pulse tests as Measurements")
+    if not (isinstance(pulses_start_soc, int | float) and not isinstance(pulses_start_soc, bool)
+            and 0.0 < pulses_start_soc <= 1.0):
+        raise InputError(f"pulses_start_soc is the cell SOC at the pulse test's start, in "
+                         f"(0, 1], got {plain(pulses_start_soc)}")
     v_min, v_max = template.V_min, template.V_max
     test = split_ocv_test(ocv)
     cap = test.capacity
