@@ -264,3 +264,16 @@ def test_study_commands_refuse_bad_options_before_any_work(tmp_path: Path, args:
     assert isinstance(result.exception, sb.SocboundsError), repr(result.exception)
     assert fragment in str(result.exception) and "\n" not in str(result.exception)
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--rest", "inf"], "--rest must be a finite"),
+    (["--rest", "nan"], "--rest must be a finite"),
+    (["--n-radial", "100000"], "--n-radial 100000"),
+])
+def test_simulate_names_the_option_that_is_too_much(tmp_path: Path, args: list[str],
+                                                    fragment: str) -> None:
+    result = CliRunner().invoke(app, ["simulate", *args, "--out", str(tmp_path / "t.csv")])
+    assert isinstance(result.exception, sb.SocboundsError), repr(result.exception)
+    assert fragment in str(result.exception) and "inf samples" not in str(result.exception)
+    assert not (tmp_path / "t.csv").exists()

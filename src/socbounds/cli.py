@@ -204,6 +204,8 @@ def simulate(
         raise SocboundsError(f"--noise must be a non-negative number of volts, got {noise}")
     if repeats < 1:
         raise SocboundsError(f"--repeats must be a whole number >= 1, got {repeats}")
+    if not 0.0 <= rest < float("inf"):
+        raise SocboundsError(f"--rest must be a finite number of seconds >= 0, got {rest:g}")
     _check_output(out, "--out", TABLE_SUFFIXES)
     if plot is not None:
         _check_output(plot, "--plot", PLOT_SUFFIXES)
@@ -216,8 +218,10 @@ def simulate(
     need = samples * 8 * (4 * n_radial + 40)
     if need > SIMULATE_MEMORY_LIMIT:
         raise SocboundsError(
-            f"--repeats {repeats}: about {samples:.3g} samples, {need / 2**30:.1f} GiB of "
-            f"results (limit {SIMULATE_MEMORY_LIMIT / 2**30:.0f} GiB); use fewer repeats"
+            f"--repeats {repeats}, --rest {rest:g}, --n-radial {n_radial}: about "
+            f"{samples:.3g} samples, {need / 2**30:.1f} GiB of results (limit "
+            f"{SIMULATE_MEMORY_LIMIT / 2**30:.0f} GiB); use fewer repeats, a shorter rest or "
+            "fewer shells"
         )
     with _notes():
         prof = profile_from_spec(profile, params, repeats=repeats, rest=rest,
