@@ -104,9 +104,12 @@ def _cell_uncertainty(name: str) -> object | None:
     return None if section is None else UncertaintyModel.from_dict(section)
 
 
-def _check_output(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
-    """Refuse, before any work, an output path that cannot be written as asked."""
-    if path.suffix.lower() not in suffixes:
+def _check_output(path: Path, option: str, suffixes: tuple[str, ...] | None) -> None:
+    """Refuse, before any work, an output path that cannot be written as asked
+    (``suffixes`` None: any name)."""
+    if path.is_dir():
+        raise SocboundsError(f"{option} {path} is a folder, not a file")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
         raise SocboundsError(
             f"{option} {path}: the suffix must be one of {', '.join(suffixes)}"
         )
@@ -116,7 +119,19 @@ def _check_output(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
         if importlib.util.find_spec("openpyxl") is None:
             raise SocboundsError(f"{option} {path}: writing .xlsx needs openpyxl "
                                  "(pip install openpyxl); or use .csv or .parquet")
-    parent = path.parent if str(path.parent) else Path(".")
+    _check_writable(path.parent if str(path.parent) else Path("."), path, option)
+
+
+def _check_folder(path: Path, option: str) -> None:
+    """Refuse, before any work, an output folder that is a file or cannot be made."""
+    if path.exists() and not path.is_dir():
+        raise SocboundsError(f"{option} {path} is a file, not a folder")
+    _check_writable(path, path, option)
+
+
+def _check_writable(parent: Path, path: Path, option: str) -> None:
+    """Refuse ``path`` when its nearest existing ancestor from ``parent`` up is not a
+    writable folder."""
     existing = parent
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
@@ -189,6 +204,8 @@ def simulate(
         raise SocboundsError(f"--noise must be a non-negative number of volts, got {noise}")
     if repeats < 1:
         raise SocboundsError(f"--repeats must be a whole number >= 1, got {repeats}")
+    if not 0.0 <= rest < float("inf"):
+        raise SocboundsError(f"--rest must be a finite number of seconds >= 0, got {rest:g}")
     _check_output(out, "--out", TABLE_SUFFIXES)
     if plot is not None:
         _check_output(plot, "--plot", PLOT_SUFFIXES)
@@ -201,8 +218,10 @@ def simulate(
     need = samples * 8 * (4 * n_radial + 40)
     if need > SIMULATE_MEMORY_LIMIT:
         raise SocboundsError(
-            f"--repeats {repeats}: about {samples:.3g} samples, {need / 2**30:.1f} GiB of "
-            f"results (limit {SIMULATE_MEMORY_LIMIT / 2**30:.0f} GiB); use fewer repeats"
+            f"--repeats {repeats}, --rest {rest:g}, --n-radial {n_radial}: about "
+            f"{samples:.3g} samples, {need / 2**30:.1f} GiB of results (limit "
+            f"{SIMULATE_MEMORY_LIMIT / 2**30:.0f} GiB); use fewer repeats, a shorter rest or "
+            "fewer shells"
         )
     with _notes():
         prof = profile_from_spec(profile, params, repeats=repeats, rest=rest,
@@ -300,6 +319,7 @@ def estimate(
                                  "in memory: not with --checkpoint")
         if chunk < 2:
             raise SocboundsError(f"--chunk must be a whole number >= 2, got {chunk}")
+        _check_output(checkpoint, "--checkpoint", None)
         if telemetry.suffix.lower() == ".mat":
             raise SocboundsError("--checkpoint reads text tables and Parquet in chunks, not "
                                  ".mat: run without --checkpoint (a .mat file is read whole)")
@@ -416,6 +436,7 @@ def report_command(
     """
     from socbounds.studies.report import estimate_report, read_estimate, reference_kind
 
+    _check_output(out, "--out", (".html", ".htm"))
     frame = read_estimate(result)
     kind = soc.value if soc is not None else ("paper" if truth else reference_kind(frame))
     page = estimate_report(frame, truth, soc=kind, source=str(result),
@@ -460,6 +481,8 @@ def fit(
     _check_output(out, "--out", (".json",))
     if report is not None:
         _check_output(report, "--report", (".html", ".htm"))
+    if plot is not None:
+        _check_folder(plot, "--plot")
     with console.status("fitting ..."):
         template = default_template(name=name).replace(V_min=v_min, V_max=v_max)
         result = fit_cell(read(ocv), join_records([read(p) for p in pulses]),
@@ -502,6 +525,9 @@ def reproduce(
     """
     from socbounds.studies.reproduce import reproduce_all, reproduce_one
 
+    _check_folder(out, "--out")
+    if report is not None:
+        _check_output(report, "--report", (".html", ".htm"))
     if experiment is Experiment.all:
         def report_done(name: str, paths: dict[str, Path] | None, reason: str | None) -> None:
             if paths is None:
@@ -559,6 +585,14 @@ def validate(
         for c in va.MATRIX:
             typer.echo(f"{c.name} [{c.group}, {c.trials} trials]: {c.describe()}")
         return
+    if trials is not None and trials < 1:
+        raise SocboundsError(f"--trials must be a whole number >= 1, got {trials}")
+    if not 0.0 <= burn_in < float("inf"):
+        raise SocboundsError(f"--burn-in must be a finite number of seconds >= 0, got "
+                             f"{burn_in:g}")
+    _check_folder(out, "--out")
+    if report is not None:
+        _check_output(report, "--report", (".html", ".htm"))
     names = list(va.CI_SUBSET) if ci else (condition or None)
     chosen = va.select(names, 1 if ci else trials)
     with console.status("validating ...") as status:
@@ -600,6 +634,9 @@ def bench(
     """Speed, as ratios against PyBaMM's SPM run as its users run a drive cycle."""
     from socbounds.studies.bench import bench_table, run_bench
 
+    for path, option in ((json_out, "--json"), (table, "--table")):
+        if path is not None:
+            _check_output(path, option, None)
     with console.status("benchmarking ..."):
         report = run_bench(quick=quick)
     text = bench_table(report)
