@@ -320,6 +320,18 @@ MISUSES = [
     ("numpy lam above zero", lambda: sb.estimate(CELL, ONE, lam=np.float64(1.0)), "got 1.0"),
     ("screening negative", lambda: sb.Screening(max_c_rate=-1.0), "max_c_rate"),
     ("screening limits crossed", lambda: sb.Screening(coarse_limit=2.0), "coarse_limit"),
+    ("lam -1e300 (its gains overflow)", lambda: sb.estimate(CELL, ONE, lam=-1e300),
+     "lam = -1e[+]300"),
+    ("lam -1e10", lambda: sb.estimate(CELL, ONE, lam=-1e10), "lam = -1e[+]10"),
+    ("n_radial huge (terabytes)", lambda: sb.estimate(CELL, ONE, n_radial=10**6), "n_radial"),
+    ("n_radial boolean", lambda: sb.IntervalObserver(CELL, n_radial=True), "n_radial"),
+    ("theta boolean", lambda: sb.estimate(CELL, ONE, theta={"q": True}), "theta"),
+    ("theta numpy boolean", lambda: sb.estimate(CELL, ONE, theta={"q": np.bool_(True)}),
+     "theta"),
+    ("theta a list", lambda: sb.estimate(CELL, ONE, theta=["q"]), "mapping"),
+    ("theta a string", lambda: sb.IntervalObserver(CELL, theta="q"), "mapping"),
+    ("confidence a float's step below 1 (infinite quantile)",
+     lambda: sb.estimate(CELL, ONE, mode="certified", confidence=1 - 1e-16), "confidence"),
 ]
 
 

@@ -14,6 +14,10 @@ OBSERVER_SOC0 = 0.3
 LAMBDA = -5.0
 #: radial grid intervals of the observer
 OBSERVER_N_RADIAL = 30
+#: the most radial grid intervals of the observer: its dense (4 N, 4 N) matrices are
+#: discretised per sample interval (500: about a minute for a few distinct intervals;
+#: 10^6 would ask for terabytes)
+OBSERVER_MAX_N_RADIAL = 500
 #: interval form of :func:`socbounds.estimate`
 MODE = "paper"
 

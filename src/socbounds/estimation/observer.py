@@ -98,6 +98,9 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
     values = NOMINAL_THETA.copy()
     if theta is None:
         return values
+    if not isinstance(theta, Mapping):
+        raise ParameterError(
+            f"theta must be a mapping of parameter names to numbers, got {type(theta).__name__}")
     unknown = set(theta) - set(THETA_NAMES)
     if unknown:
         raise ParameterError(
@@ -106,7 +109,8 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
     for i, name in enumerate(THETA_NAMES):
         if name in theta:
             value = theta[name]
-            if not isinstance(value, Real) or not np.isfinite(value):
+            if (isinstance(value, bool | np.bool_) or not isinstance(value, Real)
+                    or not np.isfinite(value)):
                 raise ParameterError(f"theta[{name!r}] must be a finite number, got {plain(value)}")
             values[i] = float(value)
     if values[0] <= 0:
@@ -167,8 +171,12 @@ class ObserverModel:
     def __post_init__(self) -> None:
         if not isinstance(self.lam, Real) or not np.isfinite(self.lam) or self.lam >= 0:
             raise ParameterError(f"lam must be a finite number < 0, got {plain(self.lam)}")
-        if not isinstance(self.n_radial, int | np.integer) or self.n_radial < 4:
-            raise ParameterError(f"n_radial must be an integer >= 4, got {plain(self.n_radial)}")
+        if (isinstance(self.n_radial, bool | np.bool_)
+                or not isinstance(self.n_radial, int | np.integer)
+                or not 4 <= self.n_radial <= defaults.OBSERVER_MAX_N_RADIAL):
+            raise ParameterError(
+                f"n_radial must be an integer from 4 to {defaults.OBSERVER_MAX_N_RADIAL}, "
+                f"got {plain(self.n_radial)}")
 
     # -- grid -----------------------------------------------------------------------
 

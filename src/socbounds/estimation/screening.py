@@ -257,7 +257,7 @@ class Screener:
         hi = np.full(current.shape, np.nan)
         lo = np.where(current_bad, -self.i_max, lo)
         hi = np.where(current_bad, self.i_max, hi)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             reach = np.minimum(self.i_max, self.window_charge / dts)
         lo = np.where(gap[:, None], -reach[:, None], lo)
         hi = np.where(gap[:, None], reach[:, None], hi)

@@ -120,8 +120,10 @@ class UncertaintyModel:
             raise ParameterError(
                 f"voltage_gain is relative (5e-4 = 0.05 %), got {plain(self.voltage_gain)}"
             )
-        if not 0.0 < self.confidence < 1.0:
-            raise ParameterError(f"confidence must lie in (0, 1), got {plain(self.confidence)}")
+        if not 0.0 < self.confidence < 1.0 or not 0.5 + self.confidence / 2.0 < 1.0:
+            # (the two-sided quantile of 0.5 + confidence / 2 must stay below 1 in floats)
+            raise ParameterError(f"confidence must lie in (0, 1) (at most 1 - 2.2e-16), "
+                                 f"got {plain(self.confidence)}")
         if self.model_error_time <= 0:
             raise ParameterError(
                 f"model_error_time must be > 0 s, got {plain(self.model_error_time)}")
