@@ -76,6 +76,9 @@ def test_column_choice_refused(columns: list[str], signal: str, fragment: str) -
     ([1.7e12, 1.7e12 + 1000], "ms", [0, 1], 1.7e9, "unix ms"),
     ([1.7e15, 1.7e15 + 1e6], None, [0, 1], 1.7e9, "unix us"),
     ([45413.5, 45413.5 + 2 / 86400], "d", [0, 2], 1714564800.0, "excel date"),
+    # a Unix time in hours or days under its (coarse) unit: still absolute, not elapsed
+    ([476266.0, 476266.0 + 1 / 3600], "h", [0, 1], 1714557600.0, "unix"),
+    ([19844.5, 19844.5 + 2 / 86400], "d", [0, 2], 1714564800.0, "unix"),
     (["0:00:00", "25:00:01"], None, [0, 90001], None, "h:mm:ss"),
     (["1-02:03:04", "1 day, 02:03:05.5"], None, [93784, 93785.5], None, "h:mm:ss"),
     # Maccor's (.NET's) d.hh:mm:ss, the day left out below one: never a date

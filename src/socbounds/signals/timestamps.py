@@ -140,7 +140,7 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
     if scale == 86400.0 and EXCEL_SPAN[0] <= first <= EXCEL_SPAN[1]:  # Excel's serial dates
         micro = np.round((numeric - EXCEL_SPAN[0]) * 86400e6).astype(np.int64)
         return _since_first(pd.Series(pd.to_datetime(micro, unit="us", utc=True)), "excel date")
-    if scale <= 1.0 and _in_span(first, scale):
+    if _in_span(first, scale):  # (Unix hours or days under [h], [d] too)
         kind = _EPOCH_KINDS.get(scale, "unix")
         return TimeAxis((numeric - first) * scale, first * scale, kind)
     for finer, name in _EPOCH_KINDS.items():
