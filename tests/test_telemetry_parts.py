@@ -351,6 +351,8 @@ def test_semicolon_tables_with_three_decimals_and_parquet_row_counters(tmp_path)
 @pytest.mark.parametrize(("seconds", "names", "fragment"), [
     ([0.0, 1.0, 2.0, 0.0, 1.0], ["t"], r"sample 3 \(t = 0.0 s after 2.0 s\); it starts again"),
     ([0.0, 3000.0, 3600.0, 1.0], ["t"], "sample 3 .*daylight saving"),
+    # a per-step time after a one-hour step: it starts again, not a clock set back
+    ([0.0, 1800.0, 3580.0, 0.0, 20.0], ["t"], "sample 3 .*it starts again"),
     ([0.0, 1.0, 1.0], ["t"], "sample 2 .*after the one before"),
     ([86398.0, 86399.0, 0.0], ["t"], "sample 2 .*a time of day without its date"),
     ([0.0, 1.0, 0.0], ["t", "Test Time"], "sample 2 .*'Test Time'.*--time-column"),

@@ -232,7 +232,10 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     if others:
         hint = (f"if another column is the test's total time ({', '.join(map(repr, others))}), "
                 "pick it with --time-column / time_column=")
-    elif abs(before - now - 3600.0) <= 120.0:
+    elif abs(before - now - 3600.0) <= 120.0 and (
+            is_clock(column) or now > float(np.min(seconds[:j]))):
+        # (an hour back on a clock, or not back to the start: a per-step time after a
+        # one-hour step starts again instead)
         hint = ("a local clock set back an hour (daylight saving)? export the times in UTC "
                 "or with their UTC offset")
     elif 82800.0 <= before - now <= 86400.0:
