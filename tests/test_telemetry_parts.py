@@ -378,3 +378,21 @@ def test_chunks_count_a_backwards_time_from_the_files_first_sample(tmp_path,
         path, index=False)
     with pytest.raises(InputError, match=r"sample 90 .*starts again"):
         list(chunks.read_chunks(path, chunk=37))
+
+
+def test_chunks_count_the_rows_of_a_chunk_that_was_all_dropped(tmp_path) -> None:
+    """A chunk wholly of dropped rows (a header and its units row repeated) is counted
+    with the next one: the rows a resume skips are the rows read, none read twice."""
+    from socbounds.signals.chunks import read_chunks
+
+    t = np.arange(40.0)
+    body = pd.DataFrame({"Time": t, "Current": 1.0, "Voltage": 3.5}).to_csv(
+        index=False, header=False).splitlines()
+    head = ["Time,Current,Voltage", "s,A,V"]
+    path = tmp_path / "joined.csv"
+    path.write_text("\n".join([*head, *body[:20], *head, *body[20:]]) + "\n")
+    parts = list(read_chunks(path, chunk=2))
+    assert sum(p.rows for p in parts) == 42  # 40 samples and the repeated two rows
+    done = sum(p.rows for p in parts[:10])  # stopped past the repeated header
+    rest = np.concatenate([p.time for p in read_chunks(path, chunk=2, skip=done)])
+    np.testing.assert_array_equal(rest, t[20:])

@@ -206,9 +206,10 @@ class ChunkReader:
     def chunks(self, chunk: int, skip: int = 0) -> Iterator[Chunk]:
         """Chunks of at most ``chunk`` rows, from row ``skip`` on."""
         path, plan = self.path, self.plan
-        sample, last = skip, None
+        sample, last, pending = skip, None, 0
         for frame, rows in _frames(path, self.layout, chunk, skip, said=self.head.rows):
-            if frame.empty:
+            if frame.empty:  # blank lines, a repeated header: consumed all the same, and
+                sample, pending = sample + rows, pending + rows  # counted with the next chunk
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
@@ -219,7 +220,8 @@ class ChunkReader:
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
                              self.names, path, sample - (last is not None))
             sample, last = sample + rows, float(time[-1])
-            yield Chunk(time, signals["current"], signals["voltage"], rows, used)
+            yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used)
+            pending = 0
 
 
 def read_chunks(
