@@ -370,12 +370,20 @@ def test_chunks_count_a_backwards_time_from_the_files_first_sample(tmp_path,
     """Past the first rows (the whole-file checks), a chunk's time that restarts is named
     by its sample in the file, not in the chunk."""
     from socbounds.signals import chunks
+    from socbounds.signals.reader import read_record
 
     monkeypatch.setattr(chunks, "CHECK_ROWS", 40)
     path = tmp_path / "steps.csv"
     t = np.arange(200.0)
     pd.DataFrame({"Time [s]": t % 90, "Current [A]": 1.0, "Voltage [V]": 3.5}).to_csv(
         path, index=False)
+    with pytest.raises(InputError, match=r"sample 90 .*starts again"):
+        list(chunks.read_chunks(path, chunk=37))
+    # a header repeated before it (dropped): the same sample as the whole file names
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([*lines[:61], lines[0], *lines[61:]]) + "\n")
+    with pytest.raises(InputError, match=r"sample 90 .*starts again"):
+        read_record(path, {"time": None, "current": None, "voltage": None})
     with pytest.raises(InputError, match=r"sample 90 .*starts again"):
         list(chunks.read_chunks(path, chunk=37))
 

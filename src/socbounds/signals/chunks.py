@@ -209,7 +209,7 @@ class ChunkReader:
         sample, last, pending = skip, None, 0
         for frame, rows in _frames(path, self.layout, chunk, skip, said=self.head.rows):
             if frame.empty:  # blank lines, a repeated header: consumed all the same, and
-                sample, pending = sample + rows, pending + rows  # counted with the next chunk
+                pending += rows  # counted with the next chunk
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
@@ -219,7 +219,8 @@ class ChunkReader:
             time = signals["time"] + _offset(self.origin, axis, plan, path)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
                              self.names, path, sample - (last is not None))
-            sample, last = sample + rows, float(time[-1])
+            # (samples, not table rows: a dropped header or blank line is no sample)
+            sample, last = sample + time.size, float(time[-1])
             yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used)
             pending = 0
 
