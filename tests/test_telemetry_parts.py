@@ -76,6 +76,9 @@ def test_column_choice_refused(columns: list[str], signal: str, fragment: str) -
     ([1.7e12, 1.7e12 + 1000], "ms", [0, 1], 1.7e9, "unix ms"),
     ([1.7e15, 1.7e15 + 1e6], None, [0, 1], 1.7e9, "unix us"),
     ([45413.5, 45413.5 + 2 / 86400], "d", [0, 2], 1714564800.0, "excel date"),
+    # a Unix time in hours or days under its (coarse) unit: still absolute, not elapsed
+    ([476266.0, 476266.0 + 1 / 3600], "h", [0, 1], 1714557600.0, "unix"),
+    ([19844.5, 19844.5 + 2 / 86400], "d", [0, 2], 1714564800.0, "unix"),
     (["0:00:00", "25:00:01"], None, [0, 90001], None, "h:mm:ss"),
     (["1-02:03:04", "1 day, 02:03:05.5"], None, [93784, 93785.5], None, "h:mm:ss"),
     # Maccor's (.NET's) d.hh:mm:ss, the day left out below one: never a date
@@ -348,6 +351,8 @@ def test_semicolon_tables_with_three_decimals_and_parquet_row_counters(tmp_path)
 @pytest.mark.parametrize(("seconds", "names", "fragment"), [
     ([0.0, 1.0, 2.0, 0.0, 1.0], ["t"], r"sample 3 \(t = 0.0 s after 2.0 s\); it starts again"),
     ([0.0, 3000.0, 3600.0, 1.0], ["t"], "sample 3 .*daylight saving"),
+    # a per-step time after a one-hour step: it starts again, not a clock set back
+    ([0.0, 1800.0, 3580.0, 0.0, 20.0], ["t"], "sample 3 .*it starts again"),
     ([0.0, 1.0, 1.0], ["t"], "sample 2 .*after the one before"),
     ([86398.0, 86399.0, 0.0], ["t"], "sample 2 .*a time of day without its date"),
     ([0.0, 1.0, 0.0], ["t", "Test Time"], "sample 2 .*'Test Time'.*--time-column"),
@@ -365,6 +370,7 @@ def test_chunks_count_a_backwards_time_from_the_files_first_sample(tmp_path,
     """Past the first rows (the whole-file checks), a chunk's time that restarts is named
     by its sample in the file, not in the chunk."""
     from socbounds.signals import chunks
+    from socbounds.signals.reader import read_record
 
     monkeypatch.setattr(chunks, "CHECK_ROWS", 40)
     path = tmp_path / "steps.csv"
@@ -373,3 +379,28 @@ def test_chunks_count_a_backwards_time_from_the_files_first_sample(tmp_path,
         path, index=False)
     with pytest.raises(InputError, match=r"sample 90 .*starts again"):
         list(chunks.read_chunks(path, chunk=37))
+    # a header repeated before it (dropped): the same sample as the whole file names
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([*lines[:61], lines[0], *lines[61:]]) + "\n")
+    with pytest.raises(InputError, match=r"sample 90 .*starts again"):
+        read_record(path, {"time": None, "current": None, "voltage": None})
+    with pytest.raises(InputError, match=r"sample 90 .*starts again"):
+        list(chunks.read_chunks(path, chunk=37))
+
+
+def test_chunks_count_the_rows_of_a_chunk_that_was_all_dropped(tmp_path) -> None:
+    """A chunk wholly of dropped rows (a header and its units row repeated) is counted
+    with the next one: the rows a resume skips are the rows read, none read twice."""
+    from socbounds.signals.chunks import read_chunks
+
+    t = np.arange(40.0)
+    body = pd.DataFrame({"Time": t, "Current": 1.0, "Voltage": 3.5}).to_csv(
+        index=False, header=False).splitlines()
+    head = ["Time,Current,Voltage", "s,A,V"]
+    path = tmp_path / "joined.csv"
+    path.write_text("\n".join([*head, *body[:20], *head, *body[20:]]) + "\n")
+    parts = list(read_chunks(path, chunk=2))
+    assert sum(p.rows for p in parts) == 42  # 40 samples and the repeated two rows
+    done = sum(p.rows for p in parts[:10])  # stopped past the repeated header
+    rest = np.concatenate([p.time for p in read_chunks(path, chunk=2, skip=done)])
+    np.testing.assert_array_equal(rest, t[20:])

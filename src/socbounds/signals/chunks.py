@@ -206,9 +206,10 @@ class ChunkReader:
     def chunks(self, chunk: int, skip: int = 0) -> Iterator[Chunk]:
         """Chunks of at most ``chunk`` rows, from row ``skip`` on."""
         path, plan = self.path, self.plan
-        sample, last = skip, None
+        sample, last, pending = skip, None, 0
         for frame, rows in _frames(path, self.layout, chunk, skip, said=self.head.rows):
-            if frame.empty:
+            if frame.empty:  # blank lines, a repeated header: consumed all the same, and
+                pending += rows  # counted with the next chunk
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
@@ -218,8 +219,10 @@ class ChunkReader:
             time = signals["time"] + _offset(self.origin, axis, plan, path)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
                              self.names, path, sample - (last is not None))
-            sample, last = sample + rows, float(time[-1])
-            yield Chunk(time, signals["current"], signals["voltage"], rows, used)
+            # (samples, not table rows: a dropped header or blank line is no sample)
+            sample, last = sample + time.size, float(time[-1])
+            yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used)
+            pending = 0
 
 
 def read_chunks(
