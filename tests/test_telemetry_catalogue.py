@@ -355,6 +355,11 @@ CASES: list[Case] = [
          options={"sign": "charge", "time_column": "Time"}, suffix=".mat"),
     Case("excel-serial-dates", lambda p: _csv(_table(t=45413.5 + R["t"] / 86400, names=(
         "Date", "Current [A]", "Voltage [V]")), p), "error", "Excel.*--time-unit d"),
+    # 2-minute samples step by 1.4e-3 d, more than a millisecond: read as seconds they
+    # gave a wrong SOC without a word
+    Case("excel-serial-dates-2-min", lambda p: _csv(_table(
+        t=45413.5 + np.arange(N) * 120.0 / 86400, names=("Date", "Current [A]", "Voltage [V]")),
+        p), "error", "Excel.*--time-unit d"),
     Case("excel-serial-dates-stated", lambda p: _csv(_table(t=45413.5 + R["t"] / 86400, names=(
         "Date", "Current [A]", "Voltage [V]")), p), "note", "excel date",
         options={"units": {"time": "d"}}),

@@ -193,13 +193,17 @@ def read_record(
 
 #: a median sample interval below this [s] suggests hours or minutes read as seconds
 FAST_SAMPLING = 1e-3
+#: a unitless time from Excel's span of serial dates stepping by less than this is taken
+#: for days (0.05 d = 72 min; as seconds it would be a logger above 20 Hz, 7-20 h into a
+#: test): refused, asking for the unit
+EXCEL_STEP = 0.05
 
 
 def _check_sampling(seconds: np.ndarray, column: str, path: str | Path) -> None:
     """A time column without a unit whose samples come faster than 1 kHz: refuse."""
     if seconds.size > 2:
         step = float(np.median(np.diff(seconds)))
-        if 0 < step < FAST_SAMPLING and EXCEL_SPAN[0] <= seconds[0] <= EXCEL_SPAN[1]:
+        if 0 < step < EXCEL_STEP and EXCEL_SPAN[0] <= seconds[0] <= EXCEL_SPAN[1]:
             raise InputError(
                 f"{path}: the time column {column!r} states no unit, starts at "
                 f"{float(seconds[0]):.10g} and its median sample interval is {step:.3g}: "
