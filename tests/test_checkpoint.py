@@ -208,6 +208,44 @@ def test_chunked_run_killed_and_resumed_through_blank_lines(tmp_path: Path, mode
         assert out.read_bytes() == ref.read_bytes()
 
 
+@pytest.mark.slow
+def test_a_row_being_written_is_read_again_when_the_log_grows(tmp_path: Path) -> None:
+    """A logger's last line cut mid-value ("3." of 3.24 V) is estimated but not
+    checkpointed: the resumed run reads it again, complete, and ends as the run on the
+    complete log; a finished log without a final line end keeps its last row."""
+    from socbounds.estimation.chunked import run_chunked
+
+    meas = _pulse()
+    lines = ["Time [s],Current [A],Voltage [V]"] + [
+        f"{t:.17g},{i:.17g},{v:.17g}" for t, i, v in zip(meas.time[:300], meas.current[:300],
+                                                 meas.voltage[:300], strict=True)]
+    text = "\n".join(lines) + "\n"
+    data = tmp_path / "log.csv"
+    data.write_text(text)
+    options = {"mode": "paper", "soc0": 0.5}
+    ref = tmp_path / "ref.csv"
+    run_chunked(CELL, data, ref, tmp_path / "ref.json", chunk=64, options=options)
+    cut = text.index("\n", len("\n".join(lines[:201]))) - 10  # inside row 200's voltage
+    grown, out, ckpt = tmp_path / "grown.csv", tmp_path / "out.csv", tmp_path / "ck.json"
+    grown.write_text(text[:cut])
+    first = run_chunked(CELL, grown, out, ckpt, chunk=64, options=options)
+    assert first.rows == 200
+    with grown.open("a") as fh:
+        fh.write(text[cut:])
+    done = run_chunked(CELL, grown, out, ckpt, chunk=64, options=options)
+    assert done.resumed_at == 199 and done.rows == 300
+    a, b = pd.read_csv(ref), pd.read_csv(out)
+    np.testing.assert_array_equal(b["Voltage [V]"].to_numpy(), a["Voltage [V]"].to_numpy())
+    np.testing.assert_allclose(b.to_numpy(), a.to_numpy(), rtol=0, atol=1e-12)
+    whole, out2 = tmp_path / "whole.csv", tmp_path / "out2.csv"
+    whole.write_text(text.rstrip("\n"))
+    for _ in range(2):  # a re-run over its own output: the same rows
+        assert run_chunked(CELL, whole, out2, tmp_path / "ck2.json", chunk=64,
+                           options=options).rows == 300
+        np.testing.assert_allclose(pd.read_csv(out2).to_numpy(), a.to_numpy(), rtol=0,
+                                   atol=1e-12)
+
+
 def _peak_rss_of(args: list[str]) -> tuple[int, float]:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     # the peak RSS of the child's own memory: VmHWM of its address space (ru_maxrss would

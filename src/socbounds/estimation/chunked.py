@@ -13,7 +13,9 @@ no sample is lost or repeated, and the result equals the uninterrupted run bit f
 (the chunk boundaries are the same). A checkpoint is refused when it belongs to
 another run (input, output, chunk, how the file is read: sign, columns, units, or the
 observer's settings), when a field is damaged, and when the input shrank or its first
-bytes changed since (it may grow: appended rows are estimated on resume).
+bytes changed since (it may grow: appended rows are estimated on resume). A last line
+without a line end (a row a logger is still writing, perhaps cut) is estimated but not
+checkpointed: a resume reads it again, complete, in place of its estimate.
 """
 
 from __future__ import annotations
@@ -136,6 +138,8 @@ def run_chunked(
         warned += int(((est.flags & int(WARNINGS)) != 0).sum())
         final = {key: float(getattr(est, key)[-1]) for key in (
             "soc", "soc_lower", "soc_upper", "cell_soc", "cell_soc_lower", "cell_soc_upper")}
+        if not part.complete:  # a last line without a line end may be a row still being
+            continue  # written: estimated, but a resume reads it again (the output is cut)
         write_json({
             "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "run": run,
             "rows_in": rows_in, "rows_out": rows_out, "out_bytes": out_bytes,

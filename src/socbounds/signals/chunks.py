@@ -18,6 +18,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from itertools import islice
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 import pandas as pd
@@ -52,7 +53,8 @@ class Chunk:
 
     ``rows`` counts the table rows the chunk consumed (what a resume skips); ``sign``
     is what a positive current in the file was taken to mean (``"state column"``: Maccor's
-    state column gave each sample's direction).
+    state column gave each sample's direction); ``complete`` False: the chunk is the
+    file's last line, which had no line end (a row a logger may still be writing).
     """
 
     time: np.ndarray
@@ -60,6 +62,7 @@ class Chunk:
     voltage: np.ndarray
     rows: int
     sign: str
+    complete: bool = True
 
 
 def _parquet_frames(path: Path, chunk: int, skip: int) -> Iterator[pd.DataFrame]:
@@ -98,8 +101,29 @@ def _layout(path: Path) -> TextLayout:
                          "--checkpoint, if it is settled further down)") from None
 
 
+class _Source:
+    """A text file handed to pandas, noting whether it ended within a line: a row a
+    logger is still writing (``open_end``)."""
+
+    mode = "r"
+
+    def __init__(self, handle: TextIO) -> None:
+        self.handle, self.last, self.open_end = handle, "\n", False
+
+    def read(self, size: int = -1) -> str:
+        data = self.handle.read(size)
+        if data:
+            self.last = data[-1]
+        else:
+            self.open_end = self.last not in "\r\n"
+        return data
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(lambda: self.read(1 << 16), "")
+
+
 def _text_frames(path: Path, layout: TextLayout, chunk: int,
-                 skip: int) -> Iterator[pd.DataFrame]:
+                 skip: int) -> Iterator[tuple[pd.DataFrame, bool]]:
     # row 0 of what pandas reads is the header (no header: the first data row)
     first_data = layout.first_data
     skipped: Callable[[int], bool] | None = (
@@ -108,27 +132,43 @@ def _text_frames(path: Path, layout: TextLayout, chunk: int,
         with open(path, encoding=layout.encoding, newline="") as fh:
             for _ in range(layout.header):
                 fh.readline()
+            source = _Source(fh)
             # blank lines as (empty) rows: the rows consumed then count every line after
             # the header, as the resumed run's skip does
-            yield from layout.read(fh, chunksize=chunk, skiprows=skipped,
-                                   skip_blank_lines=False)
+            held = None
+            for frame in layout.read(source, chunksize=chunk, skiprows=skipped,
+                                     skip_blank_lines=False):
+                if held is not None:
+                    yield held, True
+                held = frame
+            if held is None:
+                return
+            if not source.open_end:
+                yield held, True
+                return
+            # the last line has no line end: a row being written, perhaps cut; its own
+            # chunk, marked incomplete (a checkpoint is not written past it)
+            if len(held) > 1:
+                yield held.iloc[:-1], True
+            yield held.iloc[-1:], False
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             ValueError) as exc:
         raise layout.parser_error(exc, path) from None
 
 
 def _frames(path: Path, layout: TextLayout | None, chunk: int, skip: int,
-            said: int | None = None) -> Iterator[tuple[pd.DataFrame, int]]:
-    """Tidy frames and the table rows each consumed (``layout``: a text table's, found
+            said: int | None = None) -> Iterator[tuple[pd.DataFrame, int, bool]]:
+    """Tidy frames, the table rows each consumed and whether its last row is complete
+    (False: the file's last line had no line end; ``layout``: a text table's, found
     once; None for Parquet; ``said``: the rows whose notices were given)."""
     if layout is None:
         for frame in _parquet_frames(path, chunk, skip):
             frame.columns = [str(c).strip() for c in frame.columns]
-            yield frame, len(frame)
+            yield frame, len(frame), True
         return
-    for frame in _text_frames(path, layout, chunk, skip):
+    for frame, complete in _text_frames(path, layout, chunk, skip):
         rows = len(frame)
-        yield layout.tidy(frame, path, skip, said), rows
+        yield layout.tidy(frame, path, skip, said), rows, complete
 
 
 class ChunkReader:
@@ -158,8 +198,9 @@ class ChunkReader:
             # the layout (and its notices: units row, header-less file) once, for every chunk
             self.layout: TextLayout | None = (
                 None if path.suffix.lower() in (".parquet", ".pq") else _layout(path))
-        frame, rows = next(_frames(path, self.layout, CHECK_ROWS, 0,
-                                   said=_EVERY_ROW if resumed else None), (pd.DataFrame(), 0))
+        frame, rows, _ = next(_frames(path, self.layout, CHECK_ROWS, 0,
+                                      said=_EVERY_ROW if resumed else None),
+                              (pd.DataFrame(), 0, True))
         if frame.empty:
             raise InputError(f"{path} has no data rows")
         self.path, self.sign = path, sign
@@ -191,7 +232,7 @@ class ChunkReader:
         time column only): the first rows lay within one day."""
         column = self.plan.columns["time"]
         last = None
-        for frame, _ in _frames(path, self.layout, CHECK_ROWS, rows, said=_EVERY_ROW):
+        for frame, _, _ in _frames(path, self.layout, CHECK_ROWS, rows, said=_EVERY_ROW):
             if frame.empty:
                 continue
             text = frame[column].astype(str).str.strip()
@@ -207,7 +248,8 @@ class ChunkReader:
         """Chunks of at most ``chunk`` rows, from row ``skip`` on."""
         path, plan = self.path, self.plan
         sample, last, pending = skip, None, 0
-        for frame, rows in _frames(path, self.layout, chunk, skip, said=self.head.rows):
+        for frame, rows, complete in _frames(path, self.layout, chunk, skip,
+                                             said=self.head.rows):
             if frame.empty:  # blank lines, a repeated header: consumed all the same, and
                 pending += rows  # counted with the next chunk
                 continue
@@ -221,7 +263,8 @@ class ChunkReader:
                              self.names, path, sample - (last is not None))
             # (samples, not table rows: a dropped header or blank line is no sample)
             sample, last = sample + time.size, float(time[-1])
-            yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used)
+            yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used,
+                        complete)
             pending = 0
 
 
