@@ -197,6 +197,21 @@ def test_experiments_a_profile_cannot_follow_are_named() -> None:
         sb.Profile.from_experiment(pybamm.Experiment([pybamm.step.voltage(4.1, duration=60)]))
 
 
+
+@pytest.mark.slow
+@pytest.mark.pybamm
+def test_an_experiment_with_a_time_limit_ends_there() -> None:
+    """A termination on time alone does not depend on the cell: the profile is cut."""
+    pybamm = pytest.importorskip("pybamm")
+    steps = ["Discharge at 1 A for 10 minutes", "Rest for 10 minutes"]
+    whole = sb.Profile.from_experiment(pybamm.Experiment(steps))
+    cut = sb.Profile.from_experiment(pybamm.Experiment(steps, termination="15 minutes"))
+    assert cut.time[-1] == 900.0 and whole.time[-1] == 1200.0
+    np.testing.assert_array_equal(cut.time, whole.time[whole.time <= 900.0])
+    np.testing.assert_array_equal(cut.current, whole.current[: cut.time.size])
+    late = sb.Profile.from_experiment(pybamm.Experiment(steps, termination="1 hour"))
+    np.testing.assert_array_equal(late.time, whole.time)
+
 # -- fleet datasets and report pages ---------------------------------------------------------
 
 

@@ -5,8 +5,8 @@ Each step becomes samples every ``period`` (the step's, else the experiment's, e
 a C-rate step needs the cell's capacity. What a profile cannot represent is an
 error naming the step: a voltage (CV), power or resistance control, a termination
 (``until 3 V``, or the experiment's ``termination``: when it ends depends on the
-cell), a step without a positive duration, a drive-cycle step, a step that sets a
-temperature. This module does not import
+cell; a termination on time alone ends the profile there), a step without a positive
+duration, a drive-cycle step, a step that sets a temperature. This module does not import
 PyBaMM: the experiment is read by its attributes.
 """
 
@@ -56,13 +56,18 @@ def experiment_arrays(experiment: Any, *, dt: float = 1.0,
         raise InputError("the experiment has no steps")
     if not (isinstance(dt, int | float) and not isinstance(dt, bool) and dt > 0):
         raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
-    termination = getattr(experiment, "termination", None)
+    termination = dict(getattr(experiment, "termination", None) or {})
+    # a time limit ("10 minutes") does not depend on the cell: the profile ends there
+    limit = termination.pop("time", None)
     if termination:
         said = ", ".join(
             f"{key} {value[0]:g} {value[1]}" if isinstance(value, tuple) and len(value) == 2
-            else str(key) for key, value in dict(termination).items())
+            else str(key) for key, value in termination.items())
         raise InputError(f"the experiment ends on a condition ({said}), which depends on "
                          "the cell: drop its termination")
+    if limit is not None and not (isinstance(limit, int | float) and 0 < limit < np.inf):
+        raise InputError(f"the experiment's time limit must be a positive number of "
+                         f"seconds, got {limit!r}")
     times, currents = [np.zeros(1)], [np.zeros(1)]
     start = 0.0
     for step in steps:
@@ -95,4 +100,8 @@ def experiment_arrays(experiment: Any, *, dt: float = 1.0,
         currents.append(np.full(n, current))
         start += duration
     currents[0][:] = currents[1][0]
-    return np.concatenate(times), np.concatenate(currents)
+    time, current = np.concatenate(times), np.concatenate(currents)
+    if limit is not None and limit < time[-1]:  # a sample's current holds up to it
+        end = int(np.searchsorted(time, limit))
+        time, current = np.r_[time[:end], float(limit)], current[: end + 1]
+    return time, current
