@@ -100,8 +100,8 @@ def experiment_arrays(experiment: Any, *, dt: float = 1.0,
         currents.append(np.full(n, current))
         start += duration
     currents[0][:] = currents[1][0]
-    time, current = np.concatenate(times), np.concatenate(currents)
-    if limit is not None and limit < time[-1]:  # a sample's current holds up to it
-        end = int(np.searchsorted(time, limit))
-        time, current = np.r_[time[:end], float(limit)], current[: end + 1]
-    return time, current
+    at, amps = np.concatenate(times), np.concatenate(currents)
+    if limit is not None and limit < at[-1]:  # a sample's current holds up to it
+        end = int(np.searchsorted(at, limit))
+        at, amps = np.r_[at[:end], float(limit)], amps[: end + 1]
+    return at, amps
