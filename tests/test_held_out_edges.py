@@ -122,6 +122,18 @@ def test_a_resume_on_an_appended_file_continues(tmp_path: Path) -> None:
     assert out.read_bytes() == ref.read_bytes()  # chunk boundaries kept: bit for bit
 
 
+
+@pytest.mark.slow
+def test_a_checkpoint_of_an_older_version_is_named_as_such(tmp_path: Path) -> None:
+    data, out, ckpt = _log(tmp_path / "log.csv", 100), tmp_path / "o.csv", tmp_path / "c.json"
+    run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    saved = json.loads(ckpt.read_text())
+    saved["version"] = 1
+    ckpt.write_text(json.dumps(saved))
+    with pytest.raises(sb.ParameterError, match="checkpoint of version 1, this socbounds "
+                                                "resumes version 2; remove it"):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+
 @pytest.mark.slow
 def test_a_resume_read_otherwise_is_refused(tmp_path: Path) -> None:
     data, out, ckpt = _log(tmp_path / "log.csv", 200), tmp_path / "o.csv", tmp_path / "c.json"

@@ -85,8 +85,13 @@ def run_chunked(
     warned = 0
     if checkpoint.exists():
         saved = read_json(checkpoint)
-        if saved.get("format") != CHECKPOINT_FORMAT or saved.get("version") != CHECKPOINT_VERSION:
+        if saved.get("format") != CHECKPOINT_FORMAT:
             raise ParameterError(f"{checkpoint}: not a checkpoint of `socbounds estimate`")
+        if saved.get("version") != CHECKPOINT_VERSION:
+            raise ParameterError(
+                f"{checkpoint}: a checkpoint of version {saved.get('version')!r}, this "
+                f"socbounds resumes version {CHECKPOINT_VERSION}; remove it to start afresh"
+            )
         if saved.get("run") != json.loads(json.dumps(run)):
             raise ParameterError(
                 f"{checkpoint} belongs to another run (input, output, chunk, reading or "
