@@ -110,16 +110,21 @@ class _Source:
     def __init__(self, handle: TextIO) -> None:
         self.handle, self.last, self.open_end = handle, "\n", False
 
-    def read(self, size: int = -1) -> str:
-        data = self.handle.read(size)
+    def _seen(self, data: str) -> str:
         if data:
             self.last = data[-1]
         else:
             self.open_end = self.last not in "\r\n"
         return data
 
+    def read(self, size: int = -1) -> str:
+        return self._seen(self.handle.read(size))
+
+    def readline(self, size: int = -1) -> str:
+        return self._seen(self.handle.readline(size))
+
     def __iter__(self) -> Iterator[str]:
-        return iter(lambda: self.read(1 << 16), "")
+        return iter(self.readline, "")
 
 
 def _text_frames(path: Path, layout: TextLayout, chunk: int,
