@@ -122,6 +122,18 @@ def test_a_resume_on_an_appended_file_continues(tmp_path: Path) -> None:
     assert out.read_bytes() == ref.read_bytes()  # chunk boundaries kept: bit for bit
 
 
+
+@pytest.mark.slow
+def test_a_checkpoint_of_an_older_version_is_named_as_such(tmp_path: Path) -> None:
+    data, out, ckpt = _log(tmp_path / "log.csv", 100), tmp_path / "o.csv", tmp_path / "c.json"
+    run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    saved = json.loads(ckpt.read_text())
+    saved["version"] = 1
+    ckpt.write_text(json.dumps(saved))
+    with pytest.raises(sb.ParameterError, match="checkpoint of version 1, this socbounds "
+                                                "resumes version 2; remove it"):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+
 @pytest.mark.slow
 def test_a_resume_read_otherwise_is_refused(tmp_path: Path) -> None:
     data, out, ckpt = _log(tmp_path / "log.csv", 200), tmp_path / "o.csv", tmp_path / "c.json"
@@ -196,6 +208,21 @@ def test_experiments_a_profile_cannot_follow_are_named() -> None:
     with pytest.raises(sb.InputError, match=r"step Voltage\(4.1, duration=60\)"):
         sb.Profile.from_experiment(pybamm.Experiment([pybamm.step.voltage(4.1, duration=60)]))
 
+
+
+@pytest.mark.slow
+@pytest.mark.pybamm
+def test_an_experiment_with_a_time_limit_ends_there() -> None:
+    """A termination on time alone does not depend on the cell: the profile is cut."""
+    pybamm = pytest.importorskip("pybamm")
+    steps = ["Discharge at 1 A for 10 minutes", "Rest for 10 minutes"]
+    whole = sb.Profile.from_experiment(pybamm.Experiment(steps))
+    cut = sb.Profile.from_experiment(pybamm.Experiment(steps, termination="15 minutes"))
+    assert cut.time[-1] == 900.0 and whole.time[-1] == 1200.0
+    np.testing.assert_array_equal(cut.time, whole.time[whole.time <= 900.0])
+    np.testing.assert_array_equal(cut.current, whole.current[: cut.time.size])
+    late = sb.Profile.from_experiment(pybamm.Experiment(steps, termination="1 hour"))
+    np.testing.assert_array_equal(late.time, whole.time)
 
 # -- fleet datasets and report pages ---------------------------------------------------------
 
