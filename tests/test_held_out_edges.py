@@ -236,8 +236,10 @@ def test_fleet_results_never_overwrite_the_telemetry(tmp_path: Path) -> None:
     write_demo_fleet(fleet, 1, duration=60.0)
     before = {p: p.read_bytes() for p in fleet.rglob("*.parquet")}
     for out in (fleet, fleet / "results"):
-        with pytest.raises(sb.ParameterError, match="separate folders"):
+        with pytest.raises(sb.ParameterError, match=r"separate folders.*overwrite"):
             run_fleet(fleet, out, CELL, workers=0, progress=False)
+    with pytest.raises(sb.ParameterError, match=r"separate folders.*holds the telemetry"):
+        run_fleet(fleet, tmp_path, CELL, workers=0, progress=False)
     assert {p: p.read_bytes() for p in fleet.rglob("*.parquet")} == before
     with pytest.raises(sb.ParameterError, match="connect_timeout"):
         run_fleet(fleet, tmp_path / "r", CELL, scheduler="tcp://127.0.0.1:1",
