@@ -243,8 +243,8 @@ def simulate(
 def estimate(
     telemetry: Annotated[Path, typer.Argument(
         help="CSV, Parquet or MATLAB .mat file with time, current and voltage")],
-    soc0: Annotated[float, typer.Option(help="observer initial paper SOC")] =
-    defaults.OBSERVER_SOC0,
+    soc0: Annotated[float | None, typer.Option(
+        help=f"observer initial paper SOC [default: {defaults.OBSERVER_SOC0}]")] = None,
     cell_soc0: Annotated[float | None, typer.Option(
         help="observer initial cell SOC (0..1), instead of --soc0")] = None,
     out: Annotated[Path, typer.Option(help="output table (.csv, .parquet or .xlsx)")] = Path(
@@ -308,6 +308,10 @@ def estimate(
 
     if counted_from is not None and not 0.0 <= counted_from <= 1.0:
         raise SocboundsError(f"--counted-from is a cell SOC in [0, 1], got {counted_from:g}")
+    if soc0 is not None and cell_soc0 is not None:
+        raise SocboundsError("--soc0 and --cell-soc0 both set the initial state: give one")
+    if cell_soc0 is not None and not 0.0 < cell_soc0 < 1.0:
+        raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")
     _check_output(out, "--out", (".csv",) if checkpoint is not None else TABLE_SUFFIXES)
     if plot is not None:
         _check_output(plot, "--plot", PLOT_SUFFIXES)
@@ -333,9 +337,9 @@ def estimate(
                 current_column=current_column, voltage_column=voltage_column, cell=params,
                 units={k: v for k, v in units.items() if v is not None})
     if cell_soc0 is not None:
-        if not 0.0 < cell_soc0 < 1.0:
-            raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")
         soc0 = float(ReducedModel(params).paper_soc(np.array(cell_soc0)))
+    elif soc0 is None:
+        soc0 = defaults.OBSERVER_SOC0
     uncertainty = _cell_uncertainty(cell)
     options: dict[str, object] = {"soc0": soc0}
     if uncertainty is not None:
