@@ -259,6 +259,15 @@ def test_a_demo_fleet_onto_a_file_is_one_line_error(tmp_path: Path) -> None:
         write_demo_fleet(a_file, 1, duration=60.0)
 
 
+def test_a_demo_fleet_of_a_hundred_million_cells_is_refused_before_any_work(
+        tmp_path: Path) -> None:
+    from socbounds.studies.fleet import write_demo_fleet
+
+    with pytest.raises(sb.ParameterError, match="from 1 to 100000"):
+        write_demo_fleet(tmp_path / "fleet", 10**8, duration=60.0)
+    assert not (tmp_path / "fleet").exists()
+
+
 def test_report_refuses_a_page_name_before_reading(tmp_path: Path) -> None:
     result = CliRunner().invoke(app, ["report", str(tmp_path / "missing.csv"), "--out",
                                       str(tmp_path / "page.txt")])

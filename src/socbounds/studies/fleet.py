@@ -415,6 +415,10 @@ def _output_folder(path: Path) -> None:
                          f"{exc.strerror or exc}") from None
 
 
+#: the most cells a demo fleet holds (10^5 cells of 20 min: hours and about 3 GB)
+DEMO_MAX_CELLS = 100_000
+
+
 def write_demo_fleet(
     out: str | Path,
     cells: int,
@@ -430,8 +434,10 @@ def write_demo_fleet(
     ``Voltage [V]``; ``_fleet.json`` records each cell's profile, initial state and
     noise (ignored by Parquet readers: its name starts with ``_``).
     """
-    if not (isinstance(cells, int) and not isinstance(cells, bool) and cells >= 1):
-        raise ParameterError(f"cells must be a whole number >= 1, got {cells!r}")
+    if not (isinstance(cells, int) and not isinstance(cells, bool)
+            and 1 <= cells <= DEMO_MAX_CELLS):
+        raise ParameterError(f"cells must be a whole number from 1 to {DEMO_MAX_CELLS} "
+                             f"(a demo: each cell is simulated and written), got {cells!r}")
     if not 60.0 <= duration <= 36_000.0:
         raise ParameterError(f"duration must be in [60, 36000] s, got {duration!r}")
     cell = cell or CellParameters.perez2015()
