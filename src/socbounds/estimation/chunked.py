@@ -122,6 +122,7 @@ def run_chunked(
                            head.sign if head.sign in ("discharge", "charge") else "discharge",
                            str(telemetry))
     final: dict[str, float] = {}
+    mark: dict[str, Any] | None = None
     for part in reader.chunks(chunk, skip=rows_in):
         time = part.time
         meas = Measurement(time, part.current, part.voltage, name=telemetry.stem)
@@ -141,15 +142,15 @@ def run_chunked(
         rows_out += len(frame)
         last_time = float(time[-1])
         warned += int(((est.flags & int(WARNINGS)) != 0).sum())
-        final = {key: float(getattr(est, key)[-1]) for key in (
-            "soc", "soc_lower", "soc_upper", "cell_soc", "cell_soc_lower", "cell_soc_upper")}
+        final = {key: float(getattr(est, key)[-1]) for key in _FINAL_KEYS}
         if not part.complete:  # a last line without a line end may be a row still being
             continue  # written: estimated, but a resume reads it again (the output is cut)
+        mark = _input_mark(telemetry, mark)
         write_json({
             "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "run": run,
             "rows_in": rows_in, "rows_out": rows_out, "out_bytes": out_bytes,
             "last_time": last_time, "warned": warned, "final": final,
-            "input": _input_mark(telemetry), "observer": observer.state_dict(),
+            "input": mark, "observer": observer.state_dict(),
         }, checkpoint)
         if after_chunk is not None:
             after_chunk(rows_in)
@@ -201,9 +202,14 @@ def _progress(saved: Mapping[str, Any], checkpoint: Path) -> dict[str, Any]:
     return progress
 
 
-def _input_mark(path: Path) -> dict[str, Any]:
-    """The input's size and a digest of its first bytes (to recognise it on resume)."""
+def _input_mark(path: Path, known: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The input's size and a digest of its first bytes (to recognise it on resume);
+    ``known``, an earlier mark of the same run whose digest covers all of those bytes,
+    is kept and only the size taken again (the digest is not made anew after every
+    chunk)."""
     try:
+        if known is not None and known["head"] == _HEAD_BYTES:
+            return {**known, "size": path.stat().st_size}
         with open(path, "rb") as fh:
             head = fh.read(_HEAD_BYTES)
             size = os.fstat(fh.fileno()).st_size
