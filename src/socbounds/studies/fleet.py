@@ -275,13 +275,12 @@ def run_fleet(
     parts = find_partitions(telemetry)
     out = Path(out).resolve()
     source = Path(telemetry).resolve()
-    if out == source or source in out.parents:
+    if out == source or source in out.parents or out in source.parents:
+        why = ("the results folder holds the telemetry: a dataset read from it would mix "
+               "the two" if out in source.parents else
+               "the results would overwrite the telemetry")
         raise ParameterError(f"the results {out} and the telemetry {source} must be separate "
-                             "folders (the results would overwrite the telemetry)")
-    if out in source.parents:
-        raise ParameterError(f"the results {out} and the telemetry {source} must be separate "
-                             "folders (the results folder holds the telemetry: a dataset read "
-                             "from it would mix the two)")
+                             f"folders ({why})")
     _output_folder(out)
     start = time.perf_counter()
     startup = 0.0
