@@ -188,12 +188,8 @@ def _day_month(text: pd.Series, where: str, order: str | None) -> TimeAxis | Non
     parts = text.str.extract(_DMY)
     if parts[0].isna().any():
         return None
-    first, second = parts[0].astype(int), parts[2].astype(int)
     if order is None:
-        if (parts[1] == ".").all() or (first > 12).any():
-            order = "d/m/y"
-        elif (second > 12).any():
-            order = "m/d/y"
+        order = "d/m/y" if (parts[1] == ".").all() else _field_order(parts)
     if order is not None:
         return _dates(text, where, order)
     day_first, month_first = _dates(text, where, "d/m/y"), _dates(text, where, "m/d/y")
@@ -211,6 +207,15 @@ def _day_month(text: pd.Series, where: str, order: str | None) -> TimeAxis | Non
     return day_first if jumps[0] < jumps[1] else month_first
 
 
+def _field_order(parts: pd.DataFrame) -> str | None:
+    """The order a field above 12 forces on ``a/b/y`` dates (``parts``: their fields)."""
+    if (parts[0].astype(int) > 12).any():
+        return "d/m/y"
+    if (parts[2].astype(int) > 12).any():
+        return "m/d/y"
+    return None
+
+
 def settle_order(text: pd.Series, where: str) -> str | None:
     """The day and month order of ``a/b/y`` dates from further rows: a field above 12,
     or the first change of date, read in the order that makes it one day (a log's
@@ -218,11 +223,9 @@ def settle_order(text: pd.Series, where: str) -> str | None:
     parts = text.str.extract(_DMY)
     if parts[0].isna().any():
         return None
-    first, second = parts[0].astype(int), parts[2].astype(int)
-    if (first > 12).any():
-        return "d/m/y"
-    if (second > 12).any():
-        return "m/d/y"
+    forced = _field_order(parts)
+    if forced is not None:
+        return forced
     date = parts[0] + "/" + parts[2] + "/" + parts[3]
     changes = np.flatnonzero(date.to_numpy()[1:] != date.to_numpy()[:-1])
     if changes.size == 0:
