@@ -294,3 +294,54 @@ def test_an_interval_outside_the_calibrated_range_is_widened_and_flagged() -> No
     np.testing.assert_allclose(stream.soc_lower, cut.soc_lower, rtol=0, atol=1e-9)
     np.testing.assert_allclose(stream.soc_upper, cut.soc_upper, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(stream.flags, cut.flags)
+
+
+# -- a sample that contradicts the set: neither it nor the set is assumed right ----------
+
+def _constant_discharge(samples: int):
+    t = np.arange(0.0, float(samples))
+    i = np.where(t < 600, 0.0, CELL.Q_nom)
+    return sb.simulate(CELL, sb.Profile(t, i), soc0=0.9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("offset", "length"), [(0.1, 14), (-1.3, 14), (0.1, 100), (-0.1, 100)])
+def test_wrong_but_plausible_voltage_keeps_the_truth_inside(offset: float, length: int) -> None:
+    """A voltage sensor reading 0.1 V high (or 1.3 V low: a nearly empty cell's voltage)
+    for 14 or 100 samples under 1 C, each reading within the cell's range: the set
+    followed it and then the readings after it (all plausible on this flat curve) kept
+    it on the wrong branch, the interval above the truth for 1500 samples, unflagged."""
+    truth = _constant_discharge(2400)
+    meas = truth.measure(noise_std=2e-3, seed=1)
+    voltage = meas.voltage.copy()
+    voltage[900:900 + length] += offset
+    est = sb.estimate(CELL, sb.Measurement(meas.time, meas.current, voltage),
+                      mode="certified", soc0=0.9)
+    inside = (truth.cell_soc >= est.cell_soc_lower - 1e-12) \
+        & (truth.cell_soc <= est.cell_soc_upper + 1e-12)
+    assert inside.all(), np.nonzero(~inside)[0][:5]
+    assert np.all(est.flags[900:900 + length] & sb.Flag.INCONSISTENT)
+    clean = sb.estimate(CELL, meas, mode="certified", soc0=0.9)
+    assert not np.any(clean.flags & sb.Flag.INCONSISTENT)
+
+
+@pytest.mark.slow
+def test_a_doubt_is_carried_by_streaming_and_checkpoints() -> None:
+    truth = _constant_discharge(760)
+    meas = truth.measure(noise_std=2e-3, seed=1)
+    voltage = meas.voltage.copy()
+    voltage[700:720] += 0.1
+    est = sb.estimate(CELL, sb.Measurement(meas.time, meas.current, voltage),
+                      mode="certified", soc0=0.9)
+    assert np.all(est.flags[700:720] & sb.Flag.INCONSISTENT)
+    obs = IntervalObserver(CELL, mode="certified", soc0=0.9)
+    got = []
+    for k in range(len(meas)):
+        if k == 710:  # in the middle of the doubt
+            assert obs.state_dict()["state"]["certified"]["doubt"] is not None
+            obs = IntervalObserver.from_state_dict(obs.state_dict(), CELL)
+        dt = None if k == 0 else meas.time[k] - meas.time[k - 1]
+        got.append(obs.update(meas.current[k], voltage[k], dt))
+    np.testing.assert_array_equal([int(s.flags) for s in got], est.flags)
+    np.testing.assert_allclose([s.cell_soc_lower for s in got], est.cell_soc_lower,
+                               rtol=0, atol=1e-9)

@@ -25,6 +25,8 @@ from socbounds.cell.reduced import ReducedModel
 from socbounds.cli import app
 from socbounds.estimation.estimate import ARRAY_FIELDS
 from socbounds.estimation.flags import SCREENING
+from socbounds.estimation.observer import ObserverModel
+from socbounds.estimation.screening import observer_rate
 
 CELL = sb.CellParameters.perez2015()
 F = sb.Flag
@@ -544,3 +546,30 @@ def test_re_anchoring_batch_equals_streaming_and_resumes_bit_for_bit(mode: str) 
     again += feed(sb.IntervalObserver.from_state_dict(state, CELL), range(25, len(m)))
     assert [g.soc for g in again] == [g.soc for g in got]
     assert [int(g.flags) for g in again] == [int(g.flags) for g in got]
+
+
+@pytest.mark.slow
+def test_a_fast_cell_sampled_at_1_hz_is_coarse_not_a_record_of_gaps() -> None:
+    """A cell whose observer forgets within a second (PyBaMM's NCA_Kim2011: anode
+    diffusion time 2.9 s) logged at 1 Hz: every sample was a gap by the observer's
+    memory, so the certified interval was the whole range and the paper estimate was
+    re-anchored at every sample. A regular log is coarse; an outage in it is a gap."""
+    fast = CELL.replace(D_n=CELL.D_n * CELL.tau_n / 3.0)
+    assert observer_rate(ObserverModel(fast), 1.0) > 1.0  # memory under a second
+    t = np.arange(0.0, 900.0)
+    run = sb.simulate(fast, sb.Profile(t, np.where((t // 150) % 2 == 0, fast.Q_nom, 0.0)),
+                      soc0=0.6)
+    meas = run.measure(noise_std=2e-3, seed=0)
+    for mode in ("paper", "certified"):
+        est = sb.estimate(fast, meas, mode=mode, soc0=0.6)
+        assert not np.any(est.flags & F.TIME_GAP), mode
+        assert np.all(est.flags[1:] & F.COARSE_SAMPLING), mode
+        inside = (run.cell_soc >= est.cell_soc_lower) & (run.cell_soc <= est.cell_soc_upper)
+        assert inside[300:].all(), mode
+        assert np.abs(est.cell_soc - run.cell_soc)[300:].max() < 0.03, mode
+    assert np.mean((est.cell_soc_upper - est.cell_soc_lower)[300:]) < 0.6  # was the range
+    keep = np.ones(len(meas), dtype=bool)
+    keep[400:700] = False  # five minutes missing
+    cut = sb.Measurement(meas.time[keep], meas.current[keep], meas.voltage[keep])
+    flags = sb.estimate(fast, cut, soc0=0.6).flags
+    assert flags[400] & F.TIME_GAP and np.count_nonzero(flags & F.TIME_GAP) == 1

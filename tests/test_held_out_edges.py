@@ -52,6 +52,21 @@ def _nan_x(s: dict) -> None:
 def test_an_edited_state_is_a_one_line_error(corrupt, message: str) -> None:
     state = _state()
     corrupt(state)
+    _one_line_error(state, message)
+
+
+@pytest.mark.parametrize("doubt, message", [
+    ([0.1, "0.2"], "doubted band"), ([0.1], "doubted band"), ([0.1, float("nan")], "doubted"),
+])
+def test_an_edited_certified_doubt_is_a_one_line_error(doubt, message: str) -> None:
+    obs = sb.IntervalObserver(CELL, mode="certified")
+    obs.update(0.0, 3.3)
+    state = json.loads(json.dumps(obs.state_dict()))
+    state["state"]["certified"]["doubt"] = doubt
+    _one_line_error(state, message)
+
+
+def _one_line_error(state: dict, message: str) -> None:
     with pytest.raises(sb.ParameterError, match=message) as info:
         sb.IntervalObserver.from_state_dict(state, CELL)
     assert "\n" not in str(info.value) and str(info.value).count("checkpoint:") == 1

@@ -36,6 +36,12 @@ STUCK_C_RATE = 0.25
 COARSE_LIMIT = 0.02
 #: ... and by more than this a gap (one time constant; at lambda = -5: dt > 89 s)
 GAP_LIMIT = 1.0
+#: ... but an interval shorter than this [s] is never a gap by the observer's memory
+#: alone (only as an outage, below): a cell whose observer forgets within a second (a
+#: small particle's short diffusion time) sampled at 1 Hz is coarse sampling, not a
+#: record of gaps (the current over a minute of a regular log is taken as held, the
+#: same as for the paper's cell at 60 s sampling)
+MIN_GAP = 60.0
 #: an interval more than this many times the one before it (and the finest coarse one)
 #: is a gap too, however slow the observer (an outage in a regular log; an LFP cell's
 #: observer remembers for ~17 min)

@@ -280,6 +280,8 @@ class CertifiedState:
     peak: tuple[float, float] = (0.0, 0.0)
     gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
     band: tuple[float, float] | None = None
+    #: the band from before a sample contradicted it, while in doubt (see ``_select``)
+    doubt: tuple[float, float] | None = None
     z: np.ndarray = field(default_factory=lambda: np.zeros(0))
     z_bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
     cov: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -526,25 +528,33 @@ class CertifiedEngine:
         # voltages per row: measured, then v_hat and the quadrature nodes around it
         volts = np.column_stack([voltage, v_hat, v_hat[:, None] + sigma * self.nodes[None, :]])
         v_lo, v_hi = band(volts)
-        if reject is not None and reject.any():
+        rejected = np.zeros(T, dtype=bool) if reject is None else reject
+        if rejected.any():
             # no voltage information: every concentration is admissible (finite, so that
             # the preimage's edges stay those of the kept window)
-            v_lo[reject], v_hi[reject] = -UNINFORMED, UNINFORMED
+            v_lo[rejected], v_hi[rejected] = -UNINFORMED, UNINFORMED
         lo = np.empty(volts.shape)
         hi = np.empty(volts.shape)
         flags = np.zeros(T, dtype=np.int64)
         holes = np.zeros(T)
+        doubt = np.empty((T, 2))
         for start in range(0, T, CHUNK):
             sl = slice(start, min(start + CHUNK, T))
             vmin, vmax = self.preimage.curves(inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl])
             ok = self.preimage.admissible(vmin, vmax, v_lo[sl, 0] - wide, v_hi[sl, 0] + wide)
-            window, flags[sl], state.band = self._select(
-                ok, vmax.max(1), v_lo[sl, 0] - wide, state.band, reach[sl], np.isnan(dts[sl]))
+            window, flags[sl], doubt[sl] = self._select(
+                ok, (vmin, vmax), (v_lo[sl, 0] - wide, v_hi[sl, 0] + wide), state, reach[sl],
+                np.isnan(dts[sl]), rejected[sl])
             lo[sl], hi[sl] = self.preimage.edges(vmin, vmax, v_lo[sl], v_hi[sl], window)
             bands = (inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl])
             lo[sl, 0], hi[sl, 0] = self.preimage.refine(bands, v_lo[sl, 0], v_hi[sl, 0],
                                                         lo[sl, 0], hi[sl, 0])
             holes[sl] = self._holes(vmin, vmax, v_lo[sl, 0], v_hi[sl, 0], window)
+        # in a doubt the band before the contradiction is admissible too (every column:
+        # the doubted band carries no noise of this sample's voltage)
+        doubted = ~np.isnan(doubt[:, 0])
+        lo[doubted] = np.minimum(lo[doubted], doubt[doubted, :1])
+        hi[doubted] = np.maximum(hi[doubted], doubt[doubted, 1:])
         lo *= c_max
         hi *= c_max
         # 3. the noise: bias and spread of the band's edges
@@ -650,18 +660,34 @@ class CertifiedEngine:
         gaps = np.where(count > 0, (last - first + 1 - count) * step, 0.0)
         return gaps * self.cell.c_max_n
 
-    def _select(self, ok, top, v_lo, band, reach, first):
+    def _select(self, ok, curves, volts, state, reach, first, rejected):
         """Which branches of each row's preimage are kept: those the surface can reach.
 
         ``ok`` holds the admissible cells of the noise-inclusive band per row. A branch
-        (run of cells) is kept if it meets the previous row's kept band widened by the
-        surface's reach, and the band carried to the next row is their hull within that
-        reach (the surface cannot have moved further); if none does, all are kept
-        (:data:`F_INCONSISTENT`) and the band starts afresh. Returns the cell window per row, the
-        flags and the last row's band.
+        (run of cells) is kept if it meets the band carried from the previous row
+        (``state.band``) widened by the surface's reach, and the band carried on is their
+        hull within that reach (the surface cannot have moved further).
+
+        If no branch meets it, the sample contradicts the set: either the sample is bad
+        (a sensor fault the uncertainty model does not describe) or the set has lost the
+        cell. Neither is assumed (:data:`F_INCONSISTENT`): the band restarts from all the
+        branches (the voltage is right) while the band before the contradiction is kept
+        as ``state.doubt``, widened by the reach every row as for a rejected voltage (the
+        voltage is wrong); each row's admissible set is the hull of both. Both stay
+        possible while samples meet both (a sample the doubt could explain is no evidence
+        that the ones before it were right). The doubt ends when a sample meets it and
+        not the band (the band is dropped: the samples it followed were wrong), or when
+        it has grown over the whole range (it says nothing any more; the band restarts
+        from the sample). A ``rejected`` sample, which admits everything, ends nothing.
+
+        Returns the cell window per row, the flags and, per row, the doubted band's edges
+        (``nan`` outside a doubt) that the row's admissible set must include.
         """
         x = self.preimage.x
         rows = ok.shape[0]
+        v_lo, v_hi = volts
+        vmin, vmax = curves
+        top = vmax.max(1)
         pad = np.zeros((rows, 1), dtype=np.int8)
         d = np.diff(np.concatenate([pad, ok.view(np.int8), pad], axis=1), axis=1)
         r_s, c_s = np.nonzero(d == 1)
@@ -670,40 +696,66 @@ class CertifiedEngine:
         offsets = np.concatenate([[0], np.cumsum(np.bincount(r_s, minlength=rows))])
         window = np.empty((rows, 2), dtype=np.int64)
         flags = np.zeros(rows, dtype=np.int64)
+        held = np.full((rows, 2), np.nan)
+
+        def far(r: int, lo_x: float, hi_x: float) -> bool:
+            """Whether row ``r``'s band lies farther from every voltage the surface can
+            show inside ``[lo_x, hi_x]`` than the band is wide (a reading off by more
+            than the errors it states, not a set a little off the cell)."""
+            c0 = int(np.clip(np.searchsorted(x, lo_x, "right") - 1, 0, x.size - 1))
+            c1 = int(np.clip(np.searchsorted(x, hi_x, "left"), c0 + 1, x.size))
+            distance = max(v_lo[r] - vmax[r, c0:c1].max(), vmin[r, c0:c1].min() - v_hi[r])
+            return bool(distance > v_hi[r] - v_lo[r])
+
         last = x.size - 2
+        band, doubt = state.band, state.doubt
         for r in range(rows):
+            if first[r]:
+                doubt = None
+            if doubt is not None:
+                doubt = (doubt[0] - reach[r], doubt[1] + reach[r])
             a, b = offsets[r], offsets[r + 1]
             if a == b:  # nothing admissible: the band is above or below the whole range
                 cell = last if v_lo[r] > top[r] else 0
                 window[r] = cell
                 flags[r] = F_CLAMPED
                 band = (x[cell], x[cell + 1])
+                if doubt is not None:
+                    held[r] = doubt
                 continue
-            check = band is not None and not first[r]
-            if b - a == 1:
-                s0, e0 = c_s[a], c_e[a]
-                if check and (x[e0 + 1] < band[0] - reach[r] or x[s0] > band[1] + reach[r]):
-                    flags[r] = F_INCONSISTENT
-            else:
-                starts, ends = c_s[a:b], c_e[a:b]
-                keep = np.ones(b - a, dtype=bool)
-                if check:
-                    keep = (x[ends + 1] >= band[0] - reach[r]) & (x[starts] <= band[1] + reach[r])
-                    if not keep.any():
-                        keep[:] = True
-                        flags[r] = F_INCONSISTENT
+            starts, ends = c_s[a:b], c_e[a:b]
+            if band is None or first[r]:
+                s0, e0 = starts.min(), ends.max()
+                band = (x[s0], x[e0 + 1])
+                window[r] = (s0, e0)
+                continue
+            lo_x, hi_x = band[0] - reach[r], band[1] + reach[r]
+            keep = (x[ends + 1] >= lo_x) & (x[starts] <= hi_x)
+            if doubt is not None and not rejected[r]:
+                again = (x[ends + 1] >= doubt[0]) & (x[starts] <= doubt[1])
+                if again.any() and not keep.any():  # the sample speaks for the doubt
+                    keep, (lo_x, hi_x), doubt = again, doubt, None
+                elif doubt[0] <= x[0] and doubt[1] >= x[-1]:
+                    # the doubted band holds every stoichiometry: it says nothing any
+                    # more, and the band restarts from the sample
+                    keep[:], lo_x, hi_x, doubt = True, x[0], x[-1], None
+            if keep.any():
                 s0, e0 = starts[keep].min(), ends[keep].max()
-            if check and not flags[r] & F_INCONSISTENT:
-                # the surface moved by at most the reach: what it can be is the kept
-                # branches within the previous band widened by the reach
-                lo_x, hi_x = band[0] - reach[r], band[1] + reach[r]
                 s0 = max(s0, min(int(np.searchsorted(x, lo_x, "right")) - 1, e0))
                 e0 = min(e0, max(int(np.searchsorted(x, hi_x, "left")) - 1, s0))
                 band = (max(x[s0], lo_x), min(x[e0 + 1], hi_x))
             else:
+                flags[r] = F_INCONSISTENT
+                if doubt is None and far(r, lo_x, hi_x):
+                    doubt = (lo_x, hi_x)
+                s0, e0 = starts.min(), ends.max()
                 band = (x[s0], x[e0 + 1])
+            if doubt is not None:
+                flags[r] = F_INCONSISTENT
+                held[r] = doubt
             window[r] = (s0, e0)
-        return window, flags, band
+        state.band, state.doubt = band, doubt
+        return window, flags, held
 
     def _histories(self, state, dts, inputs, s_lo, s_hi):
         """Modal states after every sample: one step at a time (any intervals)."""

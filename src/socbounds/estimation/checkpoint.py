@@ -32,7 +32,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 3
+VERSION = 4
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -78,6 +78,15 @@ def _number(value: Any, what: str, *, whole: bool = False) -> Any:
                              f"{'whole number >= 0' if whole else 'finite number'}, "
                              f"got {value!r}")
     return value
+
+
+def _pair(value: Any, what: str) -> tuple[float, float] | None:
+    """A stored ``[low, high]`` pair of finite numbers, or None."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) != 2:
+        raise ParameterError(f"checkpoint: {what} must be two numbers or null, got {value!r}")
+    return float(_number(value[0], what)), float(_number(value[1], what))
 
 
 def cell_fingerprint(cell: CellParameters) -> dict[str, Any]:
@@ -128,6 +137,7 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
             "samples": int(c.samples), "last_current": float(c.last_current),
             "peak": [float(p) for p in c.peak],
             "band": None if c.band is None else [float(b) for b in c.band],
+            "doubt": None if c.doubt is None else [float(b) for b in c.doubt],
             "gap": _array(c.gap), "z": _array(c.z), "z_bias": _array(c.z_bias),
             "cov": _array(_triangle(c.cov)), "free": _array(c.free),
         }
@@ -215,14 +225,14 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 raise ParameterError("checkpoint: certified mode without a certified state")
             ref = core.engine.initial_state()
             n = core.model.n_radial
-            band = c["band"]
+            band, doubt = c["band"], c["doubt"]
             certified = CertifiedState(
                 samples=_number(c["samples"], "certified samples", whole=True),
                 last_current=float(_number(c["last_current"], "certified last current")),
                 peak=(float(_number(c["peak"][0], "certified peak")),
                       float(_number(c["peak"][1], "certified peak"))),
-                band=None if band is None else (float(_number(band[0], "certified band")),
-                                                float(_number(band[1], "certified band"))),
+                band=_pair(band, "certified band"),
+                doubt=_pair(doubt, "certified doubted band"),
                 gap=_unarray(c["gap"], ref.gap.shape, "certified gap"),
                 z=_unarray(c["z"], ref.z.shape, "certified modal states"),
                 z_bias=_unarray(c["z_bias"], ref.z_bias.shape, "certified bias states"),

@@ -40,11 +40,14 @@ class Flag(enum.IntFlag):
     #: determines the SOC and the certified interval is wide for that reason. Tighter
     #: voltage-sensor bounds, or data from a steeper part of the curve, narrow it.
     WEAKLY_OBSERVABLE = 8
-    #: warning (certified mode). The voltage is not consistent with the model and the
-    #: stated uncertainty: no admissible surface concentration lies within reach of the
-    #: previous sample's. The interval then falls back to every branch and may not be
-    #: certified. Check that the uncertainty model (offsets, noise, model error) is not
-    #: too optimistic for this cell.
+    #: warning (certified mode). A voltage contradicted the set: no admissible surface
+    #: concentration lay within reach of the previous sample's. Either the voltage is
+    #: wrong (a sensor fault the uncertainty model does not describe) or the set lost
+    #: the cell (the uncertainty model is too optimistic for it); neither is assumed:
+    #: while the flag lasts the interval holds both (the set restarted from the voltage,
+    #: and the set before the contradiction grown as if the voltages were rejected).
+    #: Check the voltage channel and that the uncertainty model (offsets, noise, model
+    #: error) is not too optimistic for this cell.
     INCONSISTENT = 16
     #: warning (screening). The voltage is outside anything the cell can show (the
     #: open-circuit range over the cell-SOC window, widened by the overpotential at the

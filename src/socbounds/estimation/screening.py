@@ -19,9 +19,9 @@ current beyond limit   ``|I| > max_c_rate * Q_nom``                          las
                                                                             held, voltage
                                                                             rejected
 gap in time            ``dt`` longer than the observer's memory             rest, open loop;
-                       (``rate * dt > gap_limit``), or ``gap_ratio``        the voltage after
-                       times the interval before it and the finest coarse   it weighs as one
-                       interval (an outage)                                 fine sample; under
+                       (``rate * dt > gap_limit``) and ``min_gap``, or      the voltage after
+                       ``gap_ratio`` times the interval before it and the   it weighs as one
+                       finest coarse interval (an outage)                   fine sample; under
                                                                             load: re-anchored
 coarse sampling        ``rate * dt > coarse_limit``                         the voltage weighs
                                                                             as one fine sample
@@ -83,6 +83,10 @@ class Screening:
         than this fraction (``rate * dt``) is coarse.
     gap_limit : float
         ... and by more than this (``rate * dt``; 1 = one time constant) a gap.
+    min_gap : float
+        An interval shorter than this [s] is never a gap by ``gap_limit`` alone (only as
+        an outage, by ``gap_ratio``): on a cell whose observer forgets within a second, a
+        1 Hz log is coarse sampling, not a record of gaps.
     gap_ratio : float
         An interval more than this many times the interval before it, and more than this
         many times the finest coarse interval (``coarse_limit / rate``), is a gap too (an
@@ -105,6 +109,7 @@ class Screening:
     stuck_c_rate: float = defaults.STUCK_C_RATE
     coarse_limit: float = defaults.COARSE_LIMIT
     gap_limit: float = defaults.GAP_LIMIT
+    min_gap: float = defaults.MIN_GAP
     gap_ratio: float = defaults.GAP_RATIO
     recovery_time_constants: float = defaults.RECOVERY_TIME_CONSTANTS
     reanchor: bool = True
@@ -235,7 +240,7 @@ class Screener:
             # an outage: many times the interval before it, and many times the finest
             # coarse interval (a logger's hiccup of a second or two stays coarse sampling)
             outage = (dts > s.gap_ratio * previous_dt) & (dts > s.gap_ratio * self.hold)
-            gap = ~invalid & ((scaled > s.gap_limit) | outage)
+            gap = ~invalid & (((scaled > s.gap_limit) & (dts > s.min_gap)) | outage)
             coarse = ~invalid & ~gap & (scaled > s.coarse_limit)
         current_bad = np.abs(current) > self.i_max
         voltage_bad = (voltage < self.v_low) | (voltage > self.v_high)
