@@ -57,6 +57,7 @@ def test_an_edited_state_is_a_one_line_error(corrupt, message: str) -> None:
 
 @pytest.mark.parametrize("doubt, message", [
     ([0.1, "0.2"], "doubted band"), ([0.1], "doubted band"), ([0.1, float("nan")], "doubted"),
+    ([0.9, 0.2], "low then high"),
 ])
 def test_an_edited_certified_doubt_is_a_one_line_error(doubt, message: str) -> None:
     obs = sb.IntervalObserver(CELL, mode="certified")

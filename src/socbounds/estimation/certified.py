@@ -703,7 +703,7 @@ class CertifiedEngine:
             show inside ``[lo_x, hi_x]`` than the band is wide (a reading off by more
             than the errors it states, not a set a little off the cell)."""
             c0 = int(np.clip(np.searchsorted(x, lo_x, "right") - 1, 0, x.size - 1))
-            c1 = int(np.clip(np.searchsorted(x, hi_x, "left"), c0 + 1, x.size))
+            c1 = int(np.clip(np.searchsorted(x, hi_x, "right") + 1, c0 + 1, x.size))
             distance = max(v_lo[r] - vmax[r, c0:c1].max(), vmin[r, c0:c1].min() - v_hi[r])
             return bool(distance > v_hi[r] - v_lo[r])
 
@@ -721,6 +721,7 @@ class CertifiedEngine:
                 flags[r] = F_CLAMPED
                 band = (x[cell], x[cell + 1])
                 if doubt is not None:
+                    flags[r] |= F_INCONSISTENT
                     held[r] = doubt
                 continue
             starts, ends = c_s[a:b], c_e[a:b]

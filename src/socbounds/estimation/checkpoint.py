@@ -86,7 +86,10 @@ def _pair(value: Any, what: str) -> tuple[float, float] | None:
         return None
     if not isinstance(value, list) or len(value) != 2:
         raise ParameterError(f"checkpoint: {what} must be two numbers or null, got {value!r}")
-    return float(_number(value[0], what)), float(_number(value[1], what))
+    low, high = float(_number(value[0], what)), float(_number(value[1], what))
+    if low > high:
+        raise ParameterError(f"checkpoint: {what} must be low then high, got {value!r}")
+    return low, high
 
 
 def cell_fingerprint(cell: CellParameters) -> dict[str, Any]:
