@@ -48,6 +48,12 @@ MIN_GAP = 60.0
 GAP_RATIO = 10.0
 #: after a gap the estimate is flagged RECOVERING for this many observer time constants
 RECOVERY_TIME_CONSTANTS = 3.0
+#: a voltage farther than this [V] from the last accepted one, beyond what the cell's
+#: model allows for the current step, the charge moved and the relaxation since, is a
+#: jump (docs/faults.md: the reduced model's share of what the true cell does in one
+#: sample is bounded; this covers the rest, e.g. an instantaneous resistance 10 mOhm
+#: above the model's at the 10 C limit, 0.23 V)
+JUMP_MARGIN = 0.3
 #: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp
 MAX_INTERVAL = 1e7
 #: the backstepping damping lambda is accepted where the discretised observer's three
