@@ -50,9 +50,9 @@ GAP_RATIO = 10.0
 RECOVERY_TIME_CONSTANTS = 3.0
 #: a voltage farther than this [V] from the last accepted one, beyond what the cell's
 #: model allows for the current step, the charge moved and the relaxation since, is a
-#: jump (docs/faults.md: the reduced model's share of what the true cell does in one
-#: sample is bounded; this covers the rest, e.g. an instantaneous resistance 10 mOhm
-#: above the model's at the 10 C limit, 0.23 V)
+#: jump: what the reduced model does not describe (docs/faults.md: the simulated studies
+#: need no margin at all; a real cell's fitted model first rejects legitimate samples
+#: with a margin of 0.1 V and none at 0.2 V; 0.3 V keeps 1.5 times that)
 JUMP_MARGIN = 0.3
 #: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp
 MAX_INTERVAL = 1e7

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -193,9 +194,10 @@ class Reference:
     charge: np.ndarray
     time: np.ndarray
 
-    def take(self, rows: np.ndarray) -> Reference:
-        return Reference(self.voltage[rows], self.current[rows], self.charge[rows],
-                         self.time[rows])
+    def take(self, index: Any) -> Reference:
+        """The references at ``index`` (anything that indexes the arrays)."""
+        return Reference(self.voltage[index], self.current[index], self.charge[index],
+                         self.time[index])
 
 
 class JumpScan:
@@ -281,10 +283,10 @@ class JumpScan:
         jump = np.zeros((T, cells), dtype=bool)
         r, c = np.nonzero(self.ok & has)
         if r.size:
-            jump[r, c] = self._allowed(r, c, ref.take((r, c)))  # type: ignore[arg-type]
+            jump[r, c] = self._allowed(r, c, ref.take((r, c)))
         for col in np.flatnonzero(jump.any(axis=0)):
             first = int(np.flatnonzero(jump[:, col])[0])
-            self._rescan(int(col), first, ref.take((first, col)), jump)  # type: ignore[arg-type]
+            self._rescan(int(col), first, ref.take((first, col)), jump)
         return jump, self._after(0, T, cols, self.ok & ~jump, carried)
 
     def _rescan(self, col: int, first: int, ref: Reference, jump: np.ndarray) -> None:

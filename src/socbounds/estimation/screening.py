@@ -15,6 +15,11 @@ voltage implausible    ``V`` outside ``[v_low, v_high]``: the open-circuit  volt
                        overpotential at the current limit and a margin
 voltage stuck          the same value ``stuck_samples`` times in a row      voltage rejected
                        while the current moved by ``stuck_c_rate`` C
+voltage jump           ``|V - V_ref|`` (the last accepted sample's) above   voltage rejected
+                       ``jump_margin`` + the instantaneous response to the  until the charge
+                       current step + what the charge moved and the         moved could
+                       relaxation since can do (:mod:`.jump`); the start,   explain the level
+                       a gap and an absurd interval reset ``V_ref``
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
