@@ -279,6 +279,8 @@ class JumpScan:
         """Jumps of the block and the reference after it."""
         T, cells = self.ok.shape
         cols = np.arange(cells)
+        if T == 1:  # one sample (streaming): its reference is the carried one
+            return self._one(carried)
         ref, has = self._references(0, T, cols, carried)
         jump = np.zeros((T, cells), dtype=bool)
         r, c = np.nonzero(self.ok & has)
@@ -288,6 +290,22 @@ class JumpScan:
             first = int(np.flatnonzero(jump[:, col])[0])
             self._rescan(int(col), first, ref.take((first, col)), jump)
         return jump, self._after(0, T, cols, self.ok & ~jump, carried)
+
+    def _one(self, carried: Reference) -> tuple[np.ndarray, Reference]:
+        """:meth:`decide` for a block of one sample (the same decisions, fewer steps)."""
+        ok, reset = self.ok[0], bool(self.reset[0])
+        jump = np.zeros((1, ok.size), dtype=bool)
+        if not reset:
+            cols = np.flatnonzero(ok & ~np.isnan(carried.voltage))
+            if cols.size:
+                jump[0, cols] = self._allowed(np.zeros(cols.size, dtype=int), cols,
+                                              carried.take(cols))
+        own = ok & ~jump[0]
+        return jump, Reference(
+            np.where(own, self.voltage[0], np.nan if reset else carried.voltage),
+            np.where(own, self.current[0], carried.current),
+            np.where(own, self.charge[0], carried.charge),
+            np.where(own, self.time[0], carried.time))
 
     def _rescan(self, col: int, first: int, ref: Reference, jump: np.ndarray) -> None:
         """Rows of column ``col`` after its first jump at ``first``: the jump's reference

@@ -330,13 +330,12 @@ class Screener:
         """Where the voltage jumps from the last accepted one (:mod:`.jump`); ``state``
         advances."""
         reset = gap | invalid | np.isnan(dts)
+        steps = np.where(reset, 0.0, dts)  # the intervals the reference spans
         magnitude = np.where(current_bad, self.i_max, np.abs(current))
         previous = np.concatenate([state.last_magnitude[None, :], magnitude[:-1]])
-        interval = np.where(reset[:, None], 0.0, np.maximum(previous, magnitude)
-                            * np.nan_to_num(dts, nan=0.0)[:, None])
+        interval = np.maximum(previous, magnitude) * steps[:, None]
         charge = np.cumsum(np.concatenate([state.total_charge[None, :], interval]),
                            axis=0)[1:]
-        steps = np.where(reset, 0.0, np.nan_to_num(dts, nan=0.0))
         time = np.cumsum(np.concatenate([state.total_time[:1], steps]))[1:]
         # what the particle may be relaxing from: the current seen, and what a gap
         # (or an interval of unknown length) may have carried
