@@ -155,12 +155,21 @@ def timed(fn: Callable[[], Any], repeats: int) -> dict[str, Any]:
 
 
 def import_time(module: str, runs: int) -> float:
-    """Best wall time [s] of ``import module`` in a fresh interpreter (this one's paths)."""
+    """Best wall time [s] of ``import module`` in a fresh interpreter (this one's paths).
+
+    As a user's installed package imports: from its compiled bytecode. An environment
+    that forbids writing bytecode (``PYTHONDONTWRITEBYTECODE``, common in containers and
+    CI) would recompile every module at every import, a quarter of a second here that
+    no installed package pays; a first, unmeasured import writes it.
+    """
     code = ("import time; t = time.perf_counter(); import " + module +
             "; print(time.perf_counter() - t)")
     env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     here = str(Path(__file__).resolve().parents[2])  # the folder holding socbounds/
     env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH")) if p)
+    subprocess.run([sys.executable, "-c", "import " + module], capture_output=True,
+                   env=env, check=False)
     best = np.inf
     for _ in range(max(1, runs)):
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
