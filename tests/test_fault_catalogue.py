@@ -456,8 +456,8 @@ def _study_cases():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("index", "mode"), [(i, "paper") for i in range(10)]
-                         + [(i, "certified") for i in (5, 6, 9)])
+@pytest.mark.parametrize(("index", "mode"), [(i, "paper") for i in range(9)]
+                         + [(i, "certified") for i in (5, 6)])
 def test_each_fault_is_flagged_held_and_recovers(index: int, mode: str) -> None:
     from socbounds.studies.faults import RECOVERY, measure
 

@@ -48,12 +48,6 @@ MIN_GAP = 60.0
 GAP_RATIO = 10.0
 #: after a gap the estimate is flagged RECOVERING for this many observer time constants
 RECOVERY_TIME_CONSTANTS = 3.0
-#: a voltage farther than this [V] from the last accepted one, beyond what the cell's
-#: model allows for the current step, the charge moved and the relaxation since, is a
-#: jump: what the reduced model does not describe (docs/faults.md: the simulated studies
-#: need no margin at all; a real cell's fitted model first rejects legitimate samples
-#: with a margin of 0.1 V and none at 0.2 V; 0.3 V keeps 1.5 times that)
-JUMP_MARGIN = 0.3
 #: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp
 MAX_INTERVAL = 1e7
 #: the backstepping damping lambda is accepted where the discretised observer's three

@@ -106,24 +106,16 @@ class Flag(enum.IntFlag):
     #: by a few percent SOC here (more than the paper and hull intervals allow for; the
     #: certified interval widened over the gap and holds).
     RECOVERING = 4096
-    #: warning (screening). The voltage moved from the last accepted sample's by more
-    #: than the cell can: ``Screening.jump_margin`` plus the instantaneous response to
-    #: the current step, plus what the charge moved and the relaxation of the diffusion
-    #: overpotential since then can do (a plausible but wrong reading: 1.9 V while the
-    #: cell is at mid SOC). Policy as for :attr:`VOLTAGE_REJECTED`; a shifted level is
-    #: accepted once the charge moved since could have brought the cell there. A gap
-    #: resets the reference.
-    VOLTAGE_JUMP = 8192
 
 
 #: flags that call for the user's attention
 WARNINGS = Flag.VOLTAGE_CLAMPED | Flag.INVERSION_AMBIGUOUS | Flag.WEAKLY_OBSERVABLE \
     | Flag.INCONSISTENT | Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
     | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID | Flag.UNCALIBRATED \
-    | Flag.RECOVERING | Flag.VOLTAGE_JUMP
+    | Flag.RECOVERING
 #: the screening's flags (:mod:`socbounds.estimation.screening`): a sample known to be bad
 SCREENING = Flag.VOLTAGE_REJECTED | Flag.VOLTAGE_STUCK | Flag.CURRENT_REJECTED \
-    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID | Flag.VOLTAGE_JUMP
+    | Flag.TIME_GAP | Flag.COARSE_SAMPLING | Flag.TIME_INVALID
 #: flags that only say what the estimator did
 INFORMATIONAL = Flag.BOUNDS_CLIPPED
 

@@ -15,11 +15,6 @@ voltage implausible    ``V`` outside ``[v_low, v_high]``: the open-circuit  volt
                        overpotential at the current limit and a margin
 voltage stuck          the same value ``stuck_samples`` times in a row      voltage rejected
                        while the current moved by ``stuck_c_rate`` C
-voltage jump           ``|V - V_ref|`` (the last accepted sample's) above   voltage rejected
-                       ``jump_margin`` + the instantaneous response to the  until the charge
-                       current step + what the charge moved and the         moved could
-                       relaxation since can do (:mod:`.jump`); the start,   explain the level
-                       a gap and an absurd interval reset ``V_ref``
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
@@ -66,7 +61,6 @@ from socbounds.cell.reduced import ReducedModel
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.flags import Flag
-from socbounds.estimation.jump import JumpScan, JumpTables, Reference
 from socbounds.estimation.observer import ObserverModel
 
 
@@ -107,10 +101,6 @@ class Screening:
         held estimate.
     max_interval : float
         Longer intervals [s] are absurd (a corrupted timestamp).
-    jump_margin : float
-        A voltage farther than this [V] from the last accepted sample's, beyond what the
-        cell's model allows for the current step, the charge moved and the relaxation
-        since (:mod:`socbounds.estimation.jump`), is a jump.
     """
 
     max_c_rate: float = defaults.MAX_C_RATE
@@ -124,7 +114,6 @@ class Screening:
     recovery_time_constants: float = defaults.RECOVERY_TIME_CONSTANTS
     reanchor: bool = True
     max_interval: float = defaults.MAX_INTERVAL
-    jump_margin: float = defaults.JUMP_MARGIN
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -172,33 +161,12 @@ class ScreenState:
     last_dt: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: time from the last gap to the last sample [s] (inf: no gap yet)
     since_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: the voltage-jump rule (:mod:`socbounds.estimation.jump`): the last accepted
-    #: sample's voltage (nan: none since the record's start or the last reset), current,
-    #: and running totals of charge [C] and time [s] at it
-    jump_voltage: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    jump_current: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    jump_charge: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    jump_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: running totals of the charge bound [C] and of time [s] at the last sample, the
-    #: record's peak current so far [A] and the last sample's current bound [A]
-    total_charge: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    total_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    peak_current: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    last_magnitude: np.ndarray = field(default_factory=lambda: np.zeros(0))
-
-    #: the arrays a checkpoint stores, in order
-    ARRAYS = ("last_voltage", "last_current", "last_good_current", "run_length",
-              "run_low", "run_high", "last_dt", "since_gap", "jump_voltage",
-              "jump_current", "jump_charge", "jump_time", "total_charge", "total_time",
-              "peak_current", "last_magnitude")
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
         z = np.zeros(cells)
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
-                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
-                   np.full(cells, np.nan), z.copy(), z.copy(), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy())
+                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf))
 
 
 @dataclass(frozen=True)
@@ -253,9 +221,6 @@ class Screener:
         #: charge [C] that moves the cell across its whole SOC window
         self.window_charge = reduced.capacity_window() * 3600.0
         self.stuck_current = settings.stuck_c_rate * cell.Q_nom
-        self.reduced = reduced
-        self.jumps = JumpTables(reduced, self.i_max, self.v_low, self.v_high,
-                                settings.voltage_margin, settings.jump_margin)
 
     def screen(
         self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray, state: ScreenState
@@ -290,9 +255,6 @@ class Screener:
         used = np.where(current_bad, held, current)
         used = np.where((gap | invalid)[:, None], 0.0, used)
         use_voltage = ~(voltage_bad | stuck | current_bad | invalid[:, None])
-        jump = self._jump(current, voltage, dts, use_voltage, current_bad, gap, invalid,
-                          state)
-        use_voltage &= ~jump
         dt_used = np.where(invalid, 0.0, dts)
         hold = np.where(gap | coarse, self.hold, dt_used)
         # certified mode: bounds on the current where the sample does not give it
@@ -313,8 +275,7 @@ class Screener:
                  | np.where(gap, Flag.TIME_GAP, 0)[:, None]
                  | np.where(coarse, Flag.COARSE_SAMPLING, 0)[:, None]
                  | np.where(invalid, Flag.TIME_INVALID, 0)[:, None]
-                 | np.where(recovering, Flag.RECOVERING, 0)[:, None]
-                 | np.where(jump, Flag.VOLTAGE_JUMP, 0)).astype(np.int64)
+                 | np.where(recovering, Flag.RECOVERING, 0)[:, None]).astype(np.int64)
         state.last_current = current[-1].copy()
         state.last_dt = np.full(current.shape[1], dts[-1])
         state.last_good_current = np.where(last[-1] >= 0,
@@ -323,39 +284,6 @@ class Screener:
                                            state.last_good_current)
         state.started = True
         return Screened(flags, used, use_voltage, dt_used, lo, hi, hold)
-
-    def _jump(self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray,
-              ok: np.ndarray, current_bad: np.ndarray, gap: np.ndarray,
-              invalid: np.ndarray, state: ScreenState) -> np.ndarray:
-        """Where the voltage jumps from the last accepted one (:mod:`.jump`); ``state``
-        advances."""
-        reset = gap | invalid | np.isnan(dts)
-        steps = np.where(reset, 0.0, dts)  # the intervals the reference spans
-        magnitude = np.where(current_bad, self.i_max, np.abs(current))
-        previous = np.concatenate([state.last_magnitude[None, :], magnitude[:-1]])
-        interval = np.maximum(previous, magnitude) * steps[:, None]
-        charge = np.cumsum(np.concatenate([state.total_charge[None, :], interval]),
-                           axis=0)[1:]
-        time = np.cumsum(np.concatenate([state.total_time[:1], steps]))[1:]
-        # what the particle may be relaxing from: the current seen, and what a gap
-        # (or an interval of unknown length) may have carried
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            unseen = np.where(invalid, self.i_max,
-                              np.where(gap, np.minimum(self.i_max, self.window_charge / dts),
-                                       0.0))
-        peak = np.maximum.accumulate(np.concatenate([
-            state.peak_current[None, :], np.maximum(magnitude, unseen[:, None])]), axis=0)[1:]
-        carried = Reference(state.jump_voltage, state.jump_current, state.jump_charge,
-                            state.jump_time)
-        scan = JumpScan(self.jumps, self.reduced, voltage, current, ok, reset, charge, time,
-                        peak)
-        jump, after = scan.decide(carried)
-        state.jump_voltage, state.jump_current = after.voltage, after.current
-        state.jump_charge, state.jump_time = after.charge, after.time
-        state.total_charge = charge[-1].copy()
-        state.total_time = np.full(current.shape[1], time[-1])
-        state.peak_current, state.last_magnitude = peak[-1].copy(), magnitude[-1].copy()
-        return jump
 
     def _recovering(self, gap: np.ndarray, dts: np.ndarray, state: ScreenState) -> np.ndarray:
         """Samples within the recovery window after a gap (not the gap's own); ``state``

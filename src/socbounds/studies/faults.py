@@ -41,8 +41,6 @@ START = 3600
 CYCLES = 3
 NOISE = 2e-3
 MODES = ("paper", "certified")
-#: samples of the wrong-voltage fault (1.9 V while the cell is at mid SOC under 1 C)
-JUMP_SAMPLES = 14
 
 
 @dataclass(frozen=True)
@@ -129,21 +127,7 @@ def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
     for label, seconds in (("5 min", 300), ("3 h", 10800), ("3 days", 259200)):
         cases.append(_gap_case(f"gap of {label} at rest", *_record(cell, rest=seconds + 60),
                                START + 1, seconds))
-    # a wrong but plausible voltage: 1.9 V (a nearly empty cell's) for 14 s at mid SOC
-    # under 1 C, from the first 1 C run after START that lasts that long
-    k = _steady_run(base, START, cell.Q_nom, JUMP_SAMPLES)
-    add(f"wrong voltage 1.9 V under 1 C ({JUMP_SAMPLES} s)", "voltage jump",
-        slice(k, k + JUMP_SAMPLES), voltage=1.9)
     return cases
-
-
-def _steady_run(meas: Measurement, start: int, current: float, samples: int) -> int:
-    """The first row from ``start`` on where ``current`` holds for ``samples`` samples."""
-    same = np.isclose(meas.current, current, rtol=0.0, atol=1e-9)
-    for k in range(start, len(meas) - samples):
-        if same[k:k + samples].all():
-            return k
-    raise ValueError(f"no run of {samples} samples at {current:g} A")  # pragma: no cover
 
 
 def _gap_case(label: str, clean: Measurement, truth: np.ndarray, first: int,
