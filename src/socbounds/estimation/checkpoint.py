@@ -228,14 +228,13 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 raise ParameterError("checkpoint: certified mode without a certified state")
             ref = core.engine.initial_state()
             n = core.model.n_radial
-            band, doubt = c["band"], c["doubt"]
             certified = CertifiedState(
                 samples=_number(c["samples"], "certified samples", whole=True),
                 last_current=float(_number(c["last_current"], "certified last current")),
                 peak=(float(_number(c["peak"][0], "certified peak")),
                       float(_number(c["peak"][1], "certified peak"))),
-                band=_pair(band, "certified band"),
-                doubt=_pair(doubt, "certified doubted band"),
+                band=_pair(c["band"], "certified band"),
+                doubt=_pair(c["doubt"], "certified doubted band"),
                 gap=_unarray(c["gap"], ref.gap.shape, "certified gap"),
                 z=_unarray(c["z"], ref.z.shape, "certified modal states"),
                 z_bias=_unarray(c["z_bias"], ref.z_bias.shape, "certified bias states"),
