@@ -68,8 +68,9 @@ def test_state_is_small_and_plain() -> None:
     obs.update(2.3, 3.25, 1.0)
     text = json.dumps(obs.state_dict())
     assert len(text) < 8000  # no discretisation caches
-    # 3: the re-anchoring counts, coarse runs; 4: the certified set's doubted band
-    assert json.loads(text)["version"] == 4
+    # 3: the re-anchoring counts, coarse runs; 4: the certified set's doubted band;
+    # 5: the screening's repeats under load
+    assert json.loads(text)["version"] == 5
     old = {**json.loads(text), "version": 3}
     with pytest.raises(sb.ParameterError, match="version 3 is not supported"):
         sb.IntervalObserver.from_state_dict(old, CELL)

@@ -573,3 +573,56 @@ def test_a_fast_cell_sampled_at_1_hz_is_coarse_not_a_record_of_gaps() -> None:
     cut = sb.Measurement(meas.time[keep], meas.current[keep], meas.voltage[keep])
     flags = sb.estimate(fast, cut, soc0=0.6).flags
     assert flags[400] & F.TIME_GAP and np.count_nonzero(flags & F.TIME_GAP) == 1
+
+
+# -- a voltage frozen under a constant current (the current does not move; the cell does) ----
+
+
+def _constant_current(noise_std: float, step: float | None = None) -> sb.Measurement:
+    """15 minutes at 0.5 C on the flat part of the paper cell's curve, 1 Hz; voltages
+    written in ``step`` volts if given."""
+    run = sb.simulate(CELL, sb.Profile.constant(0.5 * CELL.Q_nom, 900.0), 0.7)
+    m = run.measure(noise_std=noise_std, seed=5)
+    volts = m.voltage if step is None else np.round(m.voltage / step) * step
+    return sb.Measurement(m.time, m.current, volts)
+
+
+def _frozen(m: sb.Measurement, rows: slice) -> sb.Measurement:
+    v = m.voltage.copy()
+    v[rows] = v[rows.start]
+    return sb.Measurement(m.time, m.current, v)
+
+
+def test_a_voltage_frozen_under_constant_current_is_stuck() -> None:
+    m = _frozen(_constant_current(2e-3), slice(400, 600))
+    est = sb.estimate(CELL, m, soc0=0.6)
+    stuck = (est.flags & F.VOLTAGE_STUCK) != 0
+    # a noisy reading never repeats: caught within ten repeats (once the charge moved
+    # should have shown), and nothing else is
+    assert stuck[410:600].all()
+    assert not stuck[:400].any() and not stuck[600:].any()
+
+
+@pytest.mark.parametrize("step", [1e-3, 1e-2])
+def test_a_coarsely_written_log_under_constant_current_is_not_stuck(step: float) -> None:
+    # noise-free and written in mV or 10 mV steps: on the flat curve the value repeats for
+    # minutes while the charge moved changes the open-circuit voltage by less than the steps
+    est = sb.estimate(CELL, _constant_current(0.0, step), soc0=0.6)
+    assert not np.any(est.flags & F.VOLTAGE_STUCK)
+
+
+def test_a_frozen_voltage_batch_equals_streaming_and_chunks() -> None:
+    m = _frozen(_constant_current(2e-3), slice(400, 600))
+    est = sb.estimate(CELL, m, soc0=0.6)
+    obs = sb.IntervalObserver(CELL, soc0=0.6)
+    got = [obs.update(m.current[k], m.voltage[k], None if k == 0 else 1.0)
+           for k in range(len(m))]
+    np.testing.assert_array_equal([int(g.flags) for g in got], est.flags)
+    np.testing.assert_allclose([g.soc for g in got], est.soc, rtol=1e-12, atol=1e-14)
+    # resumed from a checkpoint inside the frozen run
+    first = sb.IntervalObserver(CELL, soc0=0.6)
+    for k in range(450):
+        first.update(m.current[k], m.voltage[k], None if k == 0 else 1.0)
+    resumed = sb.IntervalObserver.from_state_dict(first.state_dict(), CELL)
+    rest = [resumed.update(m.current[k], m.voltage[k], 1.0) for k in range(450, len(m))]
+    np.testing.assert_array_equal([int(g.flags) for g in rest], est.flags[450:])

@@ -31,6 +31,14 @@ VOLTAGE_MARGIN = 0.1
 #: than STUCK_C_RATE (in C) is stuck
 STUCK_SAMPLES = 2
 STUCK_C_RATE = 0.25
+#: ... or repeated under load (above STUCK_LOAD_C_RATE) more often in a row than the log's
+#: own rate of repeats under load makes likelier than STUCK_IMPROBABLE (a constant
+#: current: it does not move, but a reading with noise or fine resolution does)
+STUCK_LOAD_C_RATE = 0.05
+STUCK_IMPROBABLE = 1e-6
+#: ... and while the charge the run moved should have changed the open-circuit voltage
+#: by more than STUCK_STEPS of the log's smallest voltage step (its resolution)
+STUCK_STEPS = 5.0
 #: an interval over which the observer's slowest error mode decays by more than this
 #: (rate * dt) is coarse sampling (at lambda = -5: dt > 1.8 s) ...
 COARSE_LIMIT = 0.02

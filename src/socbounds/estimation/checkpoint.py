@@ -32,7 +32,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 4
+VERSION = 5
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -44,7 +44,7 @@ def _array(a: np.ndarray) -> dict[str, Any]:
 
 
 #: arrays of the state stored as integers (every other one is float64)
-_INTEGER_ARRAYS = ("run_length", "count")
+_INTEGER_ARRAYS = ("run_length", "run_loaded", "count")
 
 
 def _unarray(d: Any, shape: tuple[int, ...] | None, what: str, *,
@@ -126,9 +126,7 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
         "anchor": {name: _array(getattr(run.anchor, name)) for name in AnchorState.names()},
         "screen": {
             "started": bool(screen.started),
-            **{name: _array(getattr(screen, name)) for name in (
-                "last_voltage", "last_current", "last_good_current", "run_length",
-                "run_low", "run_high", "last_dt", "since_gap")},
+            **{name: _array(getattr(screen, name)) for name in ScreenState.arrays()},
         },
         "certified": None,
     }
@@ -218,8 +216,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                                  f"got {sc['started']!r}")
         width = (cells or 0,) if sc["started"] else None
         arrays = {name: _unarray(sc[name], width, f"screening {name}", finite=False)
-                  for name in ("last_voltage", "last_current", "last_good_current",
-                               "run_length", "run_low", "run_high", "last_dt", "since_gap")}
+                  for name in ScreenState.arrays()}
         screen = ScreenState(started=sc["started"], **arrays)
         certified = None
         if core.engine is not None:

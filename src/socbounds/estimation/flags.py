@@ -58,8 +58,10 @@ class Flag(enum.IntFlag):
     VOLTAGE_REJECTED = 32
     #: warning (screening). The voltage has kept exactly the same value for
     #: ``Screening.stuck_samples`` samples or more while the current moved by more than
-    #: ``Screening.stuck_c_rate`` C: a frozen sensor or a repeated last value. Policy as
-    #: for :attr:`VOLTAGE_REJECTED` while it stays stuck.
+    #: ``Screening.stuck_c_rate`` C, or under a steady load more often in a row than the
+    #: log's own repeats make likely while the charge moved should have changed it by
+    #: more than the log's resolution: a frozen sensor or a repeated last value. Policy
+    #: as for :attr:`VOLTAGE_REJECTED` while it stays stuck.
     VOLTAGE_STUCK = 64
     #: warning (screening). The current is beyond the cell's limit (``Screening.max_c_rate``
     #: times the nominal capacity): a spike or a wrong unit. The last good current is held

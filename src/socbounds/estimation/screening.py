@@ -14,7 +14,12 @@ voltage implausible    ``V`` outside ``[v_low, v_high]``: the open-circuit  volt
                        range over the cell-SOC window widened by the
                        overpotential at the current limit and a margin
 voltage stuck          the same value ``stuck_samples`` times in a row      voltage rejected
-                       while the current moved by ``stuck_c_rate`` C
+                       while the current moved by ``stuck_c_rate`` C, or
+                       under load more often in a row than the log's own
+                       repeats under load make likelier than
+                       ``stuck_improbable`` while the charge moved should
+                       have changed the open-circuit voltage by
+                       ``stuck_steps`` of the log's resolution
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
@@ -57,6 +62,7 @@ from typing import Any
 import numpy as np
 
 from socbounds import defaults
+from socbounds.cell.parameters import FARADAY
 from socbounds.cell.reduced import ReducedModel
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import ParameterError
@@ -78,6 +84,17 @@ class Screening:
         A voltage repeated exactly this many times in a row ...
     stuck_c_rate : float
         ... while the current moved by more than this (in C) is stuck.
+    stuck_load_c_rate : float
+        A voltage repeated while the current is above this (in C) ...
+    stuck_improbable : float
+        ... more times in a row than is this likely at the log's own rate of repeats
+        under load so far is stuck (a constant current does not move, but a reading
+        with noise or a fine resolution does; a log written in coarse steps repeats
+        values often and is given as long) ...
+    stuck_steps : float
+        ... while the charge it moved should have changed the open-circuit voltage by
+        more than this many of the log's smallest voltage step so far (its resolution;
+        the reduced model's OCV curve, from where the repeated voltage puts the cell).
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
         than this fraction (``rate * dt``) is coarse.
@@ -107,6 +124,9 @@ class Screening:
     voltage_margin: float = defaults.VOLTAGE_MARGIN
     stuck_samples: int = defaults.STUCK_SAMPLES
     stuck_c_rate: float = defaults.STUCK_C_RATE
+    stuck_load_c_rate: float = defaults.STUCK_LOAD_C_RATE
+    stuck_improbable: float = defaults.STUCK_IMPROBABLE
+    stuck_steps: float = defaults.STUCK_STEPS
     coarse_limit: float = defaults.COARSE_LIMIT
     gap_limit: float = defaults.GAP_LIMIT
     min_gap: float = defaults.MIN_GAP
@@ -161,12 +181,30 @@ class ScreenState:
     last_dt: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: time from the last gap to the last sample [s] (inf: no gap yet)
     since_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: repeats under load in the run of repeated voltages the last sample ends
+    run_loaded: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: the log's rate of repeats under load when that run started
+    run_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: samples under load so far, and how many of them repeated the voltage before
+    loaded: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    repeats: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: charge moved over the run of repeated voltages the last sample ends [C]
+    run_charge: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the smallest change between consecutive voltages so far [V] (inf: none yet)
+    voltage_step: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
         z = np.zeros(cells)
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
-                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf))
+                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
+                   np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
+                   z.copy(), np.full(cells, np.inf))
+
+    @classmethod
+    def arrays(cls) -> tuple[str, ...]:
+        """Names of the per-cell arrays (every field but ``started``)."""
+        return tuple(f.name for f in fields(cls) if f.name != "started")
 
 
 @dataclass(frozen=True)
@@ -221,6 +259,10 @@ class Screener:
         #: charge [C] that moves the cell across its whole SOC window
         self.window_charge = reduced.capacity_window() * 3600.0
         self.stuck_current = settings.stuck_c_rate * cell.Q_nom
+        self.load_current = settings.stuck_load_c_rate * cell.Q_nom
+        self.reduced = reduced
+        #: anode stoichiometry moved per coulomb of discharge [1/C]
+        self.per_coulomb = 1.0 / (cell.anode_capacity * FARADAY)
 
     def screen(
         self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray, state: ScreenState
@@ -244,7 +286,7 @@ class Screener:
             coarse = ~invalid & ~gap & (scaled > s.coarse_limit)
         current_bad = np.abs(current) > self.i_max
         voltage_bad = (voltage < self.v_low) | (voltage > self.v_high)
-        stuck = self._stuck(current, voltage, state)
+        stuck = self._stuck(current, voltage, np.nan_to_num(dts, nan=0.0), state)
         # the last good current before each sample (held over a rejected current)
         good = ~current_bad
         rows = np.arange(T)[:, None]
@@ -295,8 +337,11 @@ class Screener:
         state.since_gap = np.full(state.since_gap.shape, since[-1])
         return ~gap & (since <= self.settings.recovery_time_constants / self.rate)
 
-    def _stuck(self, current: np.ndarray, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
-        """Where the voltage has repeated while the current moved; ``state`` advances."""
+    def _stuck(self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray,
+               state: ScreenState) -> np.ndarray:
+        """Where the voltage has repeated while the current moved, or under load more
+        often in a row than the log's own repeats make likely while the charge moved
+        should have changed it (:meth:`_should_have_moved`); ``state`` advances."""
         T, cells = current.shape
         first = voltage[:1] == state.last_voltage[None, :] if state.started \
             else np.zeros((1, cells), dtype=bool)
@@ -306,20 +351,96 @@ class Screener:
         carried = reset < 0  # still in the run the state ended in
         length = np.where(carried, rows + 1 + state.run_length[None, :], rows - reset + 1)
         segment = np.cumsum(~same, axis=0)
+        under_load = np.abs(current) > self.load_current
+        if state.started:
+            pairs = under_load
+        else:  # the record's first sample follows nothing
+            pairs = under_load & (rows > 0)
+        repeat = same & under_load
+        # the charge of each interval inside a run (the one before a run's first sample
+        # is not in it)
+        moved_charge = np.where(same, current * dts[:, None], 0.0)
         if T == 1:  # one sample (streaming): its own current
-            low, high = current.copy(), current.copy()
+            low, high, in_run = current.copy(), current.copy(), repeat.astype(np.int64)
+            charge = moved_charge
         else:
             low = np.empty(current.shape)
             high = np.empty(current.shape)
+            in_run = np.empty(current.shape, dtype=np.int64)
+            charge = np.empty(current.shape)
             import pandas as pd  # a batch's grouped running extremes (not at import)
 
             for c in range(cells):
                 series = pd.Series(current[:, c]).groupby(segment[:, c])
                 low[:, c] = series.cummin().to_numpy()
                 high[:, c] = series.cummax().to_numpy()
+                in_run[:, c] = pd.Series(repeat[:, c].astype(np.int64)).groupby(
+                    segment[:, c]).cumsum().to_numpy()
+                charge[:, c] = pd.Series(moved_charge[:, c]).groupby(
+                    segment[:, c]).cumsum().to_numpy()
         low = np.where(carried, np.minimum(low, state.run_low[None, :]), low)
         high = np.where(carried, np.maximum(high, state.run_high[None, :]), high)
+        in_run = np.where(carried, in_run + state.run_loaded[None, :], in_run)
+        charge = np.where(carried, charge + state.run_charge[None, :], charge)
+        rate = self._repeat_rate(pairs, repeat, reset, carried, state)
+        step = self._smallest_step(voltage, state)
         state.last_voltage = voltage[-1].copy()
         state.run_length = length[-1].astype(np.int64)
         state.run_low, state.run_high = low[-1].copy(), high[-1].copy()
-        return (length >= self.settings.stuck_samples) & (high - low > self.stuck_current)
+        state.run_loaded = in_run[-1].astype(np.int64)
+        state.run_rate = rate[-1].copy()
+        state.run_charge = charge[-1].copy()
+        long = length >= self.settings.stuck_samples
+        stuck = long & (high - low > self.stuck_current)
+        # the chance of so many repeats in a row at the log's rate of repeats under load
+        with np.errstate(divide="ignore"):
+            improbable = in_run * np.log(rate) < np.log(self.settings.stuck_improbable)
+        check = long & ~stuck & improbable
+        if check.any():
+            at = np.nonzero(check)
+            stuck[at] = self._should_have_moved(voltage[at], current[at], charge[at], step[at])
+        return stuck
+
+    def _smallest_step(self, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
+        """The smallest non-zero change between consecutive voltages up to each sample
+        (shape (T, cells)); ``state`` advances."""
+        previous = np.concatenate([state.last_voltage[None, :] if state.started
+                                   else voltage[:1], voltage[:-1]])
+        change = np.abs(voltage - previous)
+        change = np.where(change > 0, change, np.inf)
+        step = np.minimum.accumulate(np.minimum(change, state.voltage_step[None, :]), axis=0)
+        state.voltage_step = step[-1].copy()
+        return step
+
+    def _should_have_moved(self, voltage: np.ndarray, current: np.ndarray,
+                           charge: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """Whether the charge moved over a run of one repeated voltage should have
+        changed the cell's open-circuit voltage by more than the log can hide.
+
+        Where the reduced model puts the cell at that voltage and current, the charge
+        moves the anode stoichiometry by ``-charge / (n_n F)``; the open-circuit voltage
+        there changes by ``|OCV(x + dx) - OCV(x)|``. A steady current keeps the
+        overpotentials, so a real reading follows that change; one that stays exactly
+        the same while it exceeds ``stuck_steps`` of the log's smallest voltage step
+        (its resolution) is a frozen sensor.
+        """
+        lo, hi = self.reduced.x_n_range
+        c, _ = self.reduced.phi(voltage, current)
+        x = c / self.reduced.cell.c_max_n
+        moved = np.clip(x - charge * self.per_coulomb, lo, hi)
+        change = np.abs(self.reduced.ocv(moved) - self.reduced.ocv(x))
+        return change > self.settings.stuck_steps * step
+
+    @staticmethod
+    def _repeat_rate(pairs: np.ndarray, repeat: np.ndarray, reset: np.ndarray,
+                     carried: np.ndarray, state: ScreenState) -> np.ndarray:
+        """The log's rate of repeats under load when each sample's run started (shape
+        (T, cells)): ``(repeats + 1) / (samples + 2)`` over the samples under load up
+        to the run's first one (a run does not vouch for itself); ``state`` advances."""
+        loaded = state.loaded[None, :] + np.cumsum(pairs, axis=0)
+        repeats = state.repeats[None, :] + np.cumsum(repeat, axis=0)
+        at = np.maximum(reset, 0)
+        cols = np.arange(pairs.shape[1])[None, :]
+        rate = (repeats[at, cols] + 1.0) / (loaded[at, cols] + 2.0)
+        state.loaded, state.repeats = loaded[-1].astype(float), repeats[-1].astype(float)
+        return np.where(carried, state.run_rate[None, :], rate)

@@ -59,8 +59,10 @@ class FaultCase:
 
 
 def _record(cell: CellParameters, rest: float = 0.0,
-            soc0: float = defaults.PLANT_SOC0) -> tuple[Measurement, np.ndarray]:
-    """The pulse cycle :data:`CYCLES` times (a rest at START if given), measured at 1 Hz."""
+            soc0: float = defaults.PLANT_SOC0,
+            rest_current: float = 0.0) -> tuple[Measurement, np.ndarray]:
+    """The pulse cycle :data:`CYCLES` times, measured at 1 Hz; with ``rest`` that many
+    seconds at ``rest_current`` [A] (0: a rest) inserted at START."""
     pulse = Profile.pulse()
     t1, i1 = pulse.time, pulse.current
     for _ in range(CYCLES - 1):
@@ -70,7 +72,7 @@ def _record(cell: CellParameters, rest: float = 0.0,
         k = int(np.searchsorted(t1, START))
         time = np.concatenate([t1[: k + 1], t1[k] + np.arange(1, int(rest) + 1),
                                t1[k] + rest + (t1[k + 1:] - t1[k])])
-        current = np.concatenate([i1[: k + 1], np.zeros(int(rest)), i1[k + 1:]])
+        current = np.concatenate([i1[: k + 1], np.full(int(rest), rest_current), i1[k + 1:]])
     else:
         time, current = t1, i1
     profile = Profile(time, current)
@@ -159,6 +161,13 @@ def other_cases(cell: CellParameters | None = None) -> list[FaultCase]:
     cases.append(FaultCase("stuck voltage at rest (100 s)", "voltage stuck", rest,
                            _edit(rest, stuck, voltage=lambda v: np.full(v.shape, v[0])),
                            rest.time[stuck], rest.time[stuck], rest_truth))
+    # a voltage stuck while a constant current flows: the current does not move, the
+    # cell's voltage does (0.5 C for 15 minutes, frozen for 200 s in it)
+    steady, steady_truth = _record(cell, rest=900, rest_current=0.5 * cell.Q_nom)
+    frozen = slice(START + 300, START + 500)
+    cases.append(FaultCase("stuck voltage under constant current (200 s)", "voltage stuck",
+                           steady, _edit(steady, frozen, voltage=lambda v: np.full(v.shape, v[0])),
+                           steady.time[frozen], steady.time[frozen][1:], steady_truth))
     keep = np.ones(len(base), dtype=bool)
     coarse = np.arange(START + 15, START + 615)
     keep[coarse[(coarse - START - 15) % 89 != 0]] = False
