@@ -611,6 +611,32 @@ def test_a_coarsely_written_log_under_constant_current_is_not_stuck(step: float)
     assert not np.any(est.flags & F.VOLTAGE_STUCK)
 
 
+def test_a_noisy_log_in_10_mv_steps_under_constant_current_is_not_stuck() -> None:
+    # 2 mV of noise flickers across the 10 mV steps: repeats are the rule, and on the flat
+    # curve a coarse reading leaves the cell anywhere along it
+    run = sb.simulate(CELL, sb.Profile.constant(1.0 * CELL.Q_nom, 1800.0), 0.95)
+    m = run.measure(noise_std=5e-4, seed=5)
+    m = sb.Measurement(m.time, m.current, np.round(m.voltage / 1e-2) * 1e-2)
+    est = sb.estimate(CELL, m, soc0=0.6)
+    assert not np.any(est.flags & F.VOLTAGE_STUCK)
+
+
+def test_a_constant_voltage_charge_is_not_stuck() -> None:
+    # CC at 0.25 C read in 1 mV steps, then the charger holds 3.45 V while the current
+    # falls: a constant reading under load, but not under a steady current
+    q = CELL.Q_nom
+    run = sb.simulate(CELL, sb.Profile.constant(-0.25 * q, 3 * 3600.0), 0.5,
+                      stop_at_cutoff=True)
+    k = int(np.argmax(run.voltage >= 3.45))
+    rng = np.random.default_rng(3)
+    cc = np.round((run.voltage[:k] + rng.normal(0.0, 3e-4, k)) / 1e-3) * 1e-3
+    taper = -0.25 * q * np.exp(-np.arange(1, 3601) / 900.0)
+    m = sb.Measurement(np.arange(k + 3600, dtype=float), np.concatenate([run.current[:k], taper]),
+                       np.concatenate([cc, np.full(3600, 3.45)]))
+    est = sb.estimate(CELL, m, soc0=0.5)
+    assert not np.any(est.flags & F.VOLTAGE_STUCK)
+
+
 def test_a_frozen_voltage_batch_equals_streaming_and_chunks() -> None:
     m = _frozen(_constant_current(2e-3), slice(400, 600))
     est = sb.estimate(CELL, m, soc0=0.6)

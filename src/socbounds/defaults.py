@@ -36,9 +36,16 @@ STUCK_C_RATE = 0.25
 #: current: it does not move, but a reading with noise or fine resolution does)
 STUCK_LOAD_C_RATE = 0.05
 STUCK_IMPROBABLE = 1e-6
-#: ... and while the charge the run moved should have changed the open-circuit voltage
-#: by more than STUCK_STEPS of the log's smallest voltage step (its resolution)
+#: ... under a steady current (within STUCK_STEADY of its size: a charger's
+#: constant-voltage phase holds the voltage while the current falls), and while the
+#: charge the run moved should have changed the open-circuit voltage by more than
+#: STUCK_STEPS of the log's typical voltage step (its resolution; known after
+#: STUCK_STEP_COUNT changes), unless the log repeats under load less often than
+#: STUCK_RARE (a noisy or finely resolved one: a repeat alone says it)
+STUCK_STEADY = 0.02
 STUCK_STEPS = 5.0
+STUCK_STEP_COUNT = 10
+STUCK_RARE = 0.01
 #: an interval over which the observer's slowest error mode decays by more than this
 #: (rate * dt) is coarse sampling (at lambda = -5: dt > 1.8 s) ...
 COARSE_LIMIT = 0.02

@@ -15,11 +15,12 @@ voltage implausible    ``V`` outside ``[v_low, v_high]``: the open-circuit  volt
                        overpotential at the current limit and a margin
 voltage stuck          the same value ``stuck_samples`` times in a row      voltage rejected
                        while the current moved by ``stuck_c_rate`` C, or
-                       under load more often in a row than the log's own
-                       repeats under load make likelier than
+                       under a steady current more often in a row than the
+                       log's own repeats make likelier than
                        ``stuck_improbable`` while the charge moved should
-                       have changed the open-circuit voltage by
-                       ``stuck_steps`` of the log's resolution
+                       have changed the open-circuit voltage (by
+                       ``stuck_steps`` of the log's typical step unless
+                       repeats are rarer than ``stuck_rare``)
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
@@ -69,6 +70,12 @@ from socbounds.errors import ParameterError
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import ObserverModel
 
+#: changes between consecutive voltages below this [V] are a float's round-off, not a
+#: step of the log's resolution
+MIN_STEP = 1e-6
+#: the log's typical step is known after this many of its changes
+STUCK_STEP_COUNT_MIN = defaults.STUCK_STEP_COUNT
+
 
 @dataclass(frozen=True)
 class Screening:
@@ -86,6 +93,9 @@ class Screening:
         ... while the current moved by more than this (in C) is stuck.
     stuck_load_c_rate : float
         A voltage repeated while the current is above this (in C) ...
+    stuck_steady : float
+        ... and steady, within this fraction of its size over the run (a charger's
+        constant-voltage phase holds the voltage while the current falls) ...
     stuck_improbable : float
         ... more times in a row than is this likely at the log's own rate of repeats
         under load so far is stuck (a constant current does not move, but a reading
@@ -93,8 +103,11 @@ class Screening:
         values often and is given as long) ...
     stuck_steps : float
         ... while the charge it moved should have changed the open-circuit voltage by
-        more than this many of the log's smallest voltage step so far (its resolution;
-        the reduced model's OCV curve, from where the repeated voltage puts the cell).
+        more than this many of the log's typical voltage step so far (its resolution;
+        the reduced model's OCV curve, from where the repeated voltage puts the cell) ...
+    stuck_rare : float
+        ... or at all, where the log repeats under load less often than this (noisy or
+        finely resolved: a repeat alone says it).
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
         than this fraction (``rate * dt``) is coarse.
@@ -126,7 +139,9 @@ class Screening:
     stuck_c_rate: float = defaults.STUCK_C_RATE
     stuck_load_c_rate: float = defaults.STUCK_LOAD_C_RATE
     stuck_improbable: float = defaults.STUCK_IMPROBABLE
+    stuck_steady: float = defaults.STUCK_STEADY
     stuck_steps: float = defaults.STUCK_STEPS
+    stuck_rare: float = defaults.STUCK_RARE
     coarse_limit: float = defaults.COARSE_LIMIT
     gap_limit: float = defaults.GAP_LIMIT
     min_gap: float = defaults.MIN_GAP
@@ -190,8 +205,10 @@ class ScreenState:
     repeats: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: charge moved over the run of repeated voltages the last sample ends [C]
     run_charge: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: the smallest change between consecutive voltages so far [V] (inf: none yet)
-    voltage_step: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the changes between consecutive voltages so far (those of 1 uV or more): how many,
+    #: and the sum of their logarithms (their geometric mean is the log's typical step)
+    step_count: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    step_log_sum: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
@@ -199,7 +216,7 @@ class ScreenState:
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
                    z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
                    np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
-                   z.copy(), np.full(cells, np.inf))
+                   z.copy(), z.copy(), z.copy())
 
     @classmethod
     def arrays(cls) -> tuple[str, ...]:
@@ -383,7 +400,7 @@ class Screener:
         in_run = np.where(carried, in_run + state.run_loaded[None, :], in_run)
         charge = np.where(carried, charge + state.run_charge[None, :], charge)
         rate = self._repeat_rate(pairs, repeat, reset, carried, state)
-        step = self._smallest_step(voltage, state)
+        step = self._typical_step(voltage, state)
         state.last_voltage = voltage[-1].copy()
         state.run_length = length[-1].astype(np.int64)
         state.run_low, state.run_high = low[-1].copy(), high[-1].copy()
@@ -395,41 +412,55 @@ class Screener:
         # the chance of so many repeats in a row at the log's rate of repeats under load
         with np.errstate(divide="ignore"):
             improbable = in_run * np.log(rate) < np.log(self.settings.stuck_improbable)
-        check = long & ~stuck & improbable
+        steady = high - low <= self.settings.stuck_steady * np.maximum(np.abs(low),
+                                                                         np.abs(high))
+        check = long & ~stuck & improbable & steady
         if check.any():
             at = np.nonzero(check)
-            stuck[at] = self._should_have_moved(voltage[at], current[at], charge[at], step[at])
+            stuck[at] = self._should_have_moved(voltage[at], current[at], charge[at],
+                                                step[at], rate[at])
         return stuck
 
-    def _smallest_step(self, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
-        """The smallest non-zero change between consecutive voltages up to each sample
-        (shape (T, cells)); ``state`` advances."""
+    def _typical_step(self, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
+        """The log's typical voltage step up to each sample (shape (T, cells); inf before
+        any): the geometric mean of the changes between consecutive voltages of 1 uV or
+        more, so that one odd change (a float's round-off, a glitch) does not set the
+        resolution; ``state`` advances."""
         previous = np.concatenate([state.last_voltage[None, :] if state.started
                                    else voltage[:1], voltage[:-1]])
         change = np.abs(voltage - previous)
-        change = np.where(change > 0, change, np.inf)
-        step = np.minimum.accumulate(np.minimum(change, state.voltage_step[None, :]), axis=0)
-        state.voltage_step = step[-1].copy()
-        return step
+        counted = change >= MIN_STEP
+        count = state.step_count[None, :] + np.cumsum(counted, axis=0)
+        logs = state.step_log_sum[None, :] + np.cumsum(
+            np.log(np.where(counted, change, 1.0)), axis=0)
+        state.step_count, state.step_log_sum = count[-1].astype(float), logs[-1].copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(count >= STUCK_STEP_COUNT_MIN, np.exp(logs / count), np.inf)
 
     def _should_have_moved(self, voltage: np.ndarray, current: np.ndarray,
-                           charge: np.ndarray, step: np.ndarray) -> np.ndarray:
-        """Whether the charge moved over a run of one repeated voltage should have
-        changed the cell's open-circuit voltage by more than the log can hide.
+                           charge: np.ndarray, step: np.ndarray,
+                           rate: np.ndarray) -> np.ndarray:
+        """Whether the charge moved over a run of one repeated voltage under a steady
+        current should have changed the cell's voltage by more than the log can hide.
 
-        Where the reduced model puts the cell at that voltage and current, the charge
-        moves the anode stoichiometry by ``-charge / (n_n F)``; the open-circuit voltage
-        there changes by ``|OCV(x + dx) - OCV(x)|``. A steady current keeps the
-        overpotentials, so a real reading follows that change; one that stays exactly
-        the same while it exceeds ``stuck_steps`` of the log's smallest voltage step
-        (its resolution) is a frozen sensor.
+        The reduced model places the cell at the repeated voltage and current, anywhere
+        the reading allows (within one typical step of it: on a flat curve a coarse
+        reading leaves the stoichiometry open). The run's charge moves the anode
+        stoichiometry by ``-charge / (n_n F)``; a steady current keeps the
+        overpotentials, so a real reading follows the open-circuit voltage's change,
+        at least ``d`` over those places. It is stuck where ``d`` exceeds
+        ``stuck_steps`` of the log's typical step, or any change at all where the log
+        repeats under load less often than ``stuck_rare`` (noisy or finely resolved: a
+        repeat alone says it).
         """
-        lo, hi = self.reduced.x_n_range
-        c, _ = self.reduced.phi(voltage, current)
-        x = c / self.reduced.cell.c_max_n
-        moved = np.clip(x - charge * self.per_coulomb, lo, hi)
-        change = np.abs(self.reduced.ocv(moved) - self.reduced.ocv(x))
-        return change > self.settings.stuck_steps * step
+        s, reduced = self.settings, self.reduced
+        lo, hi = reduced.x_n_range
+        margin = np.where(np.isfinite(step), step, 0.0)
+        places = np.stack([reduced.phi(voltage + f * margin, current)[0] / reduced.cell.c_max_n
+                           for f in np.linspace(-1.0, 1.0, 5)])
+        moved = np.clip(places - charge * self.per_coulomb, lo, hi)
+        change = np.abs(reduced.ocv(moved) - reduced.ocv(places)).min(axis=0)
+        return change > np.where(rate < s.stuck_rare, 0.0, s.stuck_steps * step)
 
     @staticmethod
     def _repeat_rate(pairs: np.ndarray, repeat: np.ndarray, reset: np.ndarray,
