@@ -43,6 +43,9 @@ STUCK_IMPROBABLE = 1e-6
 #: STUCK_STEP_COUNT changes), unless the log repeats under load less often than
 #: STUCK_RARE (a noisy or finely resolved one: a repeat alone says it)
 STUCK_STEADY = 0.02
+#: ... and only once the run has lasted this long [s] (a cell's voltage can pause for a
+#: moment under a steady current, where its polarisation's growth meets the OCV's fall)
+STUCK_MIN_TIME = 10.0
 STUCK_STEPS = 5.0
 STUCK_STEP_COUNT = 10
 STUCK_RARE = 0.01

@@ -96,6 +96,9 @@ class Screening:
     stuck_steady : float
         ... and steady, within this fraction of its size over the run (a charger's
         constant-voltage phase holds the voltage while the current falls) ...
+    stuck_min_time : float
+        ... for at least this long [s] (a cell's voltage can pause for a moment under a
+        steady current, where its polarisation's growth meets the OCV's fall) ...
     stuck_improbable : float
         ... more times in a row than is this likely at the log's own rate of repeats
         under load so far is stuck (a constant current does not move, but a reading
@@ -106,7 +109,7 @@ class Screening:
         more than this many of the log's typical voltage step so far (its resolution;
         the reduced model's OCV curve, from where the repeated voltage puts the cell) ...
     stuck_rare : float
-        ... or at all, where the log repeats under load less often than this (noisy or
+        ... or of 1 uV, where the log repeats under load less often than this (noisy or
         finely resolved: a repeat alone says it).
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
@@ -140,6 +143,7 @@ class Screening:
     stuck_load_c_rate: float = defaults.STUCK_LOAD_C_RATE
     stuck_improbable: float = defaults.STUCK_IMPROBABLE
     stuck_steady: float = defaults.STUCK_STEADY
+    stuck_min_time: float = defaults.STUCK_MIN_TIME
     stuck_steps: float = defaults.STUCK_STEPS
     stuck_rare: float = defaults.STUCK_RARE
     coarse_limit: float = defaults.COARSE_LIMIT
@@ -205,6 +209,8 @@ class ScreenState:
     repeats: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: charge moved over the run of repeated voltages the last sample ends [C]
     run_charge: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the current at that run's first sample [A]
+    run_first: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the changes between consecutive voltages so far (those of 1 uV or more): how many,
     #: and the sum of their logarithms (their geometric mean is the log's typical step)
     step_count: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -216,7 +222,7 @@ class ScreenState:
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
                    z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
                    np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy())
+                   z.copy(), z.copy(), z.copy(), z.copy())
 
     @classmethod
     def arrays(cls) -> tuple[str, ...]:
@@ -368,12 +374,19 @@ class Screener:
         carried = reset < 0  # still in the run the state ended in
         length = np.where(carried, rows + 1 + state.run_length[None, :], rows - reset + 1)
         segment = np.cumsum(~same, axis=0)
-        under_load = np.abs(current) > self.load_current
-        if state.started:
-            pairs = under_load
-        else:  # the record's first sample follows nothing
-            pairs = under_load & (rows > 0)
-        repeat = same & under_load
+        # the log's repeats are counted where the current is steady from one sample to
+        # the next (a drive's changing current moves the voltage every sample; a steady
+        # one may leave it inside one step)
+        previous = np.concatenate([state.last_current[None, :] if state.started
+                                   else current[:1], current[:-1]])
+        tolerance = self.settings.stuck_steady * np.abs(current)
+        pairs = (np.abs(current) > self.load_current) & (np.abs(current - previous) <= tolerance)
+        if not state.started:  # the record's first sample follows nothing
+            pairs &= rows > 0
+        repeat = same & pairs
+        # the current at each run's first sample: a steady run stays near it
+        start = np.where(carried, state.run_first[None, :],
+                         np.take_along_axis(current, np.maximum(reset, 0), 0))
         # the charge of each interval inside a run (the one before a run's first sample
         # is not in it)
         moved_charge = np.where(same, current * dts[:, None], 0.0)
@@ -407,14 +420,18 @@ class Screener:
         state.run_loaded = in_run[-1].astype(np.int64)
         state.run_rate = rate[-1].copy()
         state.run_charge = charge[-1].copy()
+        state.run_first = start[-1].copy()
         long = length >= self.settings.stuck_samples
         stuck = long & (high - low > self.stuck_current)
         # the chance of so many repeats in a row at the log's rate of repeats under load
         with np.errstate(divide="ignore"):
             improbable = in_run * np.log(rate) < np.log(self.settings.stuck_improbable)
-        steady = high - low <= self.settings.stuck_steady * np.maximum(np.abs(low),
-                                                                         np.abs(high))
-        check = long & ~stuck & improbable & steady
+        # steady: no drift from the run's first current (a charger's constant-voltage
+        # phase holds the voltage while the current falls)
+        steady = np.abs(current - start) <= tolerance
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lasted = np.abs(charge / start) >= self.settings.stuck_min_time
+        check = long & ~stuck & improbable & steady & lasted
         if check.any():
             at = np.nonzero(check)
             stuck[at] = self._should_have_moved(voltage[at], current[at], charge[at],
@@ -449,18 +466,27 @@ class Screener:
         stoichiometry by ``-charge / (n_n F)``; a steady current keeps the
         overpotentials, so a real reading follows the open-circuit voltage's change,
         at least ``d`` over those places. It is stuck where ``d`` exceeds
-        ``stuck_steps`` of the log's typical step, or any change at all where the log
+        ``stuck_steps`` of the log's typical step, or of 1 uV where the log
         repeats under load less often than ``stuck_rare`` (noisy or finely resolved: a
-        repeat alone says it).
+        repeat alone says it; ``stuck_steps`` of 1 uV then, what storing the value as a
+        float may hide). Where the reduced model's curve turns back under load and another
+        place gives the reading too, a log's step is not judged.
         """
         s, reduced = self.settings, self.reduced
         lo, hi = reduced.x_n_range
         margin = np.where(np.isfinite(step), step, 0.0)
-        places = np.stack([reduced.phi(voltage + f * margin, current)[0] / reduced.cell.c_max_n
-                           for f in np.linspace(-1.0, 1.0, 5)])
+        surface = [reduced.phi(voltage + f * margin, current)[0]
+                   for f in np.linspace(-1.0, 1.0, 5)]
+        places = np.stack(surface) / reduced.cell.c_max_n
         moved = np.clip(places - charge * self.per_coulomb, lo, hi)
         change = np.abs(reduced.ocv(moved) - reduced.ocv(places)).min(axis=0)
-        return change > np.where(rate < s.stuck_rare, 0.0, s.stuck_steps * step)
+        rare = rate < s.stuck_rare
+        # under load the curve may turn back: where another place also gives the reading,
+        # the reading does not place the cell, and a log's step is not judged (a repeat
+        # in a log that rarely repeats is judged anywhere: any place moves by more than
+        # the float's 1 uV)
+        placed = rare | ~reduced.ambiguous(surface[2], voltage, current)
+        return placed & (change > s.stuck_steps * np.where(rare, MIN_STEP, step))
 
     @staticmethod
     def _repeat_rate(pairs: np.ndarray, repeat: np.ndarray, reset: np.ndarray,
