@@ -637,6 +637,17 @@ def test_a_constant_voltage_charge_is_not_stuck() -> None:
     assert not np.any(est.flags & F.VOLTAGE_STUCK)
 
 
+def test_a_steady_current_after_a_drive_is_not_stuck() -> None:
+    # a drive's changing current moves a 1 mV reading every sample (repeats look rare);
+    # the steady 0.2 C after it legitimately leaves the reading inside one step for a while
+    rng = np.random.default_rng(0)
+    current = np.concatenate([rng.uniform(-1.5, 2.0, 600), np.full(1200, 0.2)]) * CELL.Q_nom
+    time = np.arange(current.size, dtype=float)
+    run = sb.simulate(CELL, sb.Profile(time, current), 0.7)
+    m = sb.Measurement(time, current, np.round(run.voltage / 1e-3) * 1e-3)
+    assert not np.any(sb.estimate(CELL, m, soc0=0.7).flags & F.VOLTAGE_STUCK)
+
+
 def test_a_frozen_voltage_batch_equals_streaming_and_chunks() -> None:
     m = _frozen(_constant_current(2e-3), slice(400, 600))
     est = sb.estimate(CELL, m, soc0=0.6)
