@@ -73,6 +73,8 @@ from socbounds.estimation.observer import ObserverModel
 #: changes between consecutive voltages below this [V] are a float's round-off, not a
 #: step of the log's resolution
 MIN_STEP = 1e-6
+#: stoichiometries at which a repeated reading is placed on the reduced model's curve
+PLACES = 401
 #: the log's typical step is known after this many of its changes
 STUCK_STEP_COUNT_MIN = defaults.STUCK_STEP_COUNT
 
@@ -109,8 +111,8 @@ class Screening:
         more than this many of the log's typical voltage step so far (its resolution;
         the reduced model's OCV curve, from where the repeated voltage puts the cell) ...
     stuck_rare : float
-        ... or of 1 uV, where the log repeats under load less often than this (noisy or
-        finely resolved: a repeat alone says it).
+        ... or by this many uV, where the log repeats under load less often than this
+        (noisy or finely resolved: a repeat alone says it).
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
         than this fraction (``rate * dt``) is coarse.
@@ -461,32 +463,35 @@ class Screener:
         current should have changed the cell's voltage by more than the log can hide.
 
         The reduced model places the cell at the repeated voltage and current, anywhere
-        the reading allows (within one typical step of it: on a flat curve a coarse
-        reading leaves the stoichiometry open). The run's charge moves the anode
+        the reading allows (within one typical step of it, on every branch of the curve:
+        on a flat curve a coarse reading leaves the stoichiometry open, and under load
+        the curve may turn back). The run's charge moves the anode
         stoichiometry by ``-charge / (n_n F)``; a steady current keeps the
         overpotentials, so a real reading follows the open-circuit voltage's change,
         at least ``d`` over those places. It is stuck where ``d`` exceeds
         ``stuck_steps`` of the log's typical step, or of 1 uV where the log
         repeats under load less often than ``stuck_rare`` (noisy or finely resolved: a
-        repeat alone says it; ``stuck_steps`` of 1 uV then, what storing the value as a
-        float may hide). Where the reduced model's curve turns back under load and another
-        place gives the reading too, a log's step is not judged.
+        repeat alone says it; ``stuck_steps`` of 1 uV then, more than storing the value
+        as a float may hide).
         """
         s, reduced = self.settings, self.reduced
         lo, hi = reduced.x_n_range
+        c_max = reduced.cell.c_max_n
         margin = np.where(np.isfinite(step), step, 0.0)
-        surface = [reduced.phi(voltage + f * margin, current)[0]
-                   for f in np.linspace(-1.0, 1.0, 5)]
-        places = np.stack(surface) / reduced.cell.c_max_n
-        moved = np.clip(places - charge * self.per_coulomb, lo, hi)
-        change = np.abs(reduced.ocv(moved) - reduced.ocv(places)).min(axis=0)
-        rare = rate < s.stuck_rare
-        # under load the curve may turn back: where another place also gives the reading,
-        # the reading does not place the cell, and a log's step is not judged (a repeat
-        # in a log that rarely repeats is judged anywhere: any place moves by more than
-        # the float's 1 uV)
-        placed = rare | ~reduced.ambiguous(surface[2], voltage, current)
-        return placed & (change > s.stuck_steps * np.where(rare, MIN_STEP, step))
+        # every place on a grid where the curve passes within the margin of the reading
+        # (under load it may turn back: all its branches count), and the ends of each
+        # grid interval it crosses the reading in
+        x = np.linspace(lo, hi, PLACES)
+        off = reduced.h(x[None, :] * c_max, current[:, None]) - voltage[:, None]
+        near = np.abs(off) <= margin[:, None]
+        crossed = np.signbit(off[:, 1:]) != np.signbit(off[:, :-1])
+        near[:, 1:] |= crossed
+        near[:, :-1] |= crossed
+        moved = np.clip(x[None, :] - charge[:, None] * self.per_coulomb, lo, hi)
+        change = np.abs(reduced.ocv(moved) - reduced.ocv(np.broadcast_to(x, moved.shape)))
+        least = np.where(near, change, np.inf).min(axis=1)
+        floor = np.where(rate < s.stuck_rare, MIN_STEP, step)  # float storage hides less
+        return np.isfinite(least) & (least > s.stuck_steps * floor)
 
     @staticmethod
     def _repeat_rate(pairs: np.ndarray, repeat: np.ndarray, reset: np.ndarray,
