@@ -96,8 +96,9 @@ class Screening:
     stuck_load_c_rate : float
         A voltage repeated while the current is above this (in C) ...
     stuck_steady : float
-        ... and steady, within this fraction of its size over the run (a charger's
-        constant-voltage phase holds the voltage while the current falls) ...
+        ... and steady, within this fraction of it from the run's first sample and from
+        sample to sample (a charger's constant-voltage phase holds the voltage while the
+        current falls) ...
     stuck_min_time : float
         ... for at least this long [s] (a cell's voltage can pause for a moment under a
         steady current, where its polarisation's growth meets the OCV's fall) ...
@@ -109,10 +110,12 @@ class Screening:
     stuck_steps : float
         ... while the charge it moved should have changed the open-circuit voltage by
         more than this many of the log's typical voltage step so far (its resolution;
-        the reduced model's OCV curve, from where the repeated voltage puts the cell) ...
+        the reduced model's OCV curve, wherever on it the repeated voltage puts the
+        cell) ...
     stuck_rare : float
-        ... or by this many uV, where the log repeats under load less often than this
-        (noisy or finely resolved: a repeat alone says it).
+        ... or by this many of 1 uV, where the log repeats under a steady load less
+        often than this fraction of its samples (noisy or finely resolved: a repeat
+        alone says it).
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
         than this fraction (``rate * dt``) is coarse.
