@@ -578,12 +578,17 @@ def test_a_fast_cell_sampled_at_1_hz_is_coarse_not_a_record_of_gaps() -> None:
 # -- a voltage frozen under a constant current (the current does not move; the cell does) ----
 
 
+def _in_steps(volts: np.ndarray, step: float) -> np.ndarray:
+    """Voltages as a logger writes them, in ``step`` volts."""
+    return np.round(volts / step) * step
+
+
 def _constant_current(noise_std: float, step: float | None = None) -> sb.Measurement:
     """15 minutes at 0.5 C on the flat part of the paper cell's curve, 1 Hz; voltages
     written in ``step`` volts if given."""
     run = sb.simulate(CELL, sb.Profile.constant(0.5 * CELL.Q_nom, 900.0), 0.7)
     m = run.measure(noise_std=noise_std, seed=5)
-    volts = m.voltage if step is None else np.round(m.voltage / step) * step
+    volts = m.voltage if step is None else _in_steps(m.voltage, step)
     return sb.Measurement(m.time, m.current, volts)
 
 
@@ -612,11 +617,11 @@ def test_a_coarsely_written_log_under_constant_current_is_not_stuck(step: float)
 
 
 def test_a_noisy_log_in_10_mv_steps_under_constant_current_is_not_stuck() -> None:
-    # 2 mV of noise flickers across the 10 mV steps: repeats are the rule, and on the flat
-    # curve a coarse reading leaves the cell anywhere along it
+    # 0.5 mV of noise flickers across the 10 mV steps: repeats are the rule, and on the
+    # flat curve a coarse reading leaves the cell anywhere along it
     run = sb.simulate(CELL, sb.Profile.constant(1.0 * CELL.Q_nom, 1800.0), 0.95)
     m = run.measure(noise_std=5e-4, seed=5)
-    m = sb.Measurement(m.time, m.current, np.round(m.voltage / 1e-2) * 1e-2)
+    m = sb.Measurement(m.time, m.current, _in_steps(m.voltage, 1e-2))
     est = sb.estimate(CELL, m, soc0=0.6)
     assert not np.any(est.flags & F.VOLTAGE_STUCK)
 
@@ -629,7 +634,7 @@ def test_a_constant_voltage_charge_is_not_stuck() -> None:
                       stop_at_cutoff=True)
     k = int(np.argmax(run.voltage >= 3.45))
     rng = np.random.default_rng(3)
-    cc = np.round((run.voltage[:k] + rng.normal(0.0, 3e-4, k)) / 1e-3) * 1e-3
+    cc = _in_steps(run.voltage[:k] + rng.normal(0.0, 3e-4, k), 1e-3)
     taper = -0.25 * q * np.exp(-np.arange(1, 3601) / 900.0)
     m = sb.Measurement(np.arange(k + 3600, dtype=float), np.concatenate([run.current[:k], taper]),
                        np.concatenate([cc, np.full(3600, 3.45)]))
@@ -644,11 +649,11 @@ def test_a_steady_current_after_a_drive_is_not_stuck() -> None:
     current = np.concatenate([rng.uniform(-1.5, 2.0, 600), np.full(1200, 0.2)]) * CELL.Q_nom
     time = np.arange(current.size, dtype=float)
     run = sb.simulate(CELL, sb.Profile(time, current), 0.7)
-    m = sb.Measurement(time, current, np.round(run.voltage / 1e-3) * 1e-3)
+    m = sb.Measurement(time, current, _in_steps(run.voltage, 1e-3))
     assert not np.any(sb.estimate(CELL, m, soc0=0.7).flags & F.VOLTAGE_STUCK)
 
 
-def test_a_frozen_voltage_batch_equals_streaming_and_chunks() -> None:
+def test_a_frozen_voltage_batch_equals_streaming_and_a_resume() -> None:
     m = _frozen(_constant_current(2e-3), slice(400, 600))
     est = sb.estimate(CELL, m, soc0=0.6)
     obs = sb.IntervalObserver(CELL, soc0=0.6)

@@ -37,15 +37,15 @@ STUCK_C_RATE = 0.25
 STUCK_LOAD_C_RATE = 0.05
 STUCK_IMPROBABLE = 1e-6
 #: ... under a steady current (within STUCK_STEADY of its size: a charger's
-#: constant-voltage phase holds the voltage while the current falls), and while the
-#: charge the run moved should have changed the open-circuit voltage by more than
-#: STUCK_STEPS of the log's typical voltage step (its resolution; known after
-#: STUCK_STEP_COUNT changes), unless the log repeats under load less often than
-#: STUCK_RARE (a noisy or finely resolved one: a repeat alone says it)
+#: constant-voltage phase holds the voltage while the current falls) ...
 STUCK_STEADY = 0.02
-#: ... and only once the run has lasted this long [s] (a cell's voltage can pause for a
-#: moment under a steady current, where its polarisation's growth meets the OCV's fall)
+#: ... once the run has lasted this long [s] (a cell's voltage can pause for a moment
+#: under a steady current, where its polarisation's growth meets the OCV's fall) ...
 STUCK_MIN_TIME = 10.0
+#: ... while the charge the run moved should have changed the open-circuit voltage by
+#: more than STUCK_STEPS of the log's typical voltage step (its resolution; known after
+#: STUCK_STEP_COUNT changes), or of 1 uV where the log repeats under load less often
+#: than STUCK_RARE (a noisy or finely resolved one: a repeat alone says it)
 STUCK_STEPS = 5.0
 STUCK_STEP_COUNT = 10
 STUCK_RARE = 0.01

@@ -75,8 +75,6 @@ from socbounds.estimation.observer import ObserverModel
 MIN_STEP = 1e-6
 #: stoichiometries at which a repeated reading is placed on the reduced model's curve
 PLACES = 401
-#: the log's typical step is known after this many of its changes
-STUCK_STEP_COUNT_MIN = defaults.STUCK_STEP_COUNT
 
 
 @dataclass(frozen=True)
@@ -291,6 +289,9 @@ class Screener:
         self.reduced = reduced
         #: anode stoichiometry moved per coulomb of discharge [1/C]
         self.per_coulomb = 1.0 / (cell.anode_capacity * FARADAY)
+        #: the places a repeated reading may put the cell at, and their OCV
+        self.places = np.linspace(*reduced.x_n_range, PLACES)
+        self.places_ocv = reduced.ocv(self.places)
 
     def screen(
         self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray, state: ScreenState
@@ -457,7 +458,7 @@ class Screener:
             np.log(np.where(counted, change, 1.0)), axis=0)
         state.step_count, state.step_log_sum = count[-1].astype(float), logs[-1].copy()
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(count >= STUCK_STEP_COUNT_MIN, np.exp(logs / count), np.inf)
+            return np.where(count >= defaults.STUCK_STEP_COUNT, np.exp(logs / count), np.inf)
 
     def _should_have_moved(self, voltage: np.ndarray, current: np.ndarray,
                            charge: np.ndarray, step: np.ndarray,
@@ -484,14 +485,14 @@ class Screener:
         # every place on a grid where the curve passes within the margin of the reading
         # (under load it may turn back: all its branches count), and the ends of each
         # grid interval it crosses the reading in
-        x = np.linspace(lo, hi, PLACES)
+        x = self.places
         off = reduced.h(x[None, :] * c_max, current[:, None]) - voltage[:, None]
         near = np.abs(off) <= margin[:, None]
         crossed = np.signbit(off[:, 1:]) != np.signbit(off[:, :-1])
         near[:, 1:] |= crossed
         near[:, :-1] |= crossed
         moved = np.clip(x[None, :] - charge[:, None] * self.per_coulomb, lo, hi)
-        change = np.abs(reduced.ocv(moved) - reduced.ocv(np.broadcast_to(x, moved.shape)))
+        change = np.abs(reduced.ocv(moved) - self.places_ocv[None, :])
         least = np.where(near, change, np.inf).min(axis=1)
         floor = np.where(rate < s.stuck_rare, MIN_STEP, step)  # float storage hides less
         return np.isfinite(least) & (least > s.stuck_steps * floor)
