@@ -18,17 +18,26 @@ def _core():
 
 
 def test_a_uniform_shift_is_the_open_loop_conserved_mode() -> None:
-    """The shift commutes with the open-loop diffusion: it stays as it is, and it moves
-    the surface and the paper SOC by the same amount."""
+    """A uniform shift of the concentration (``r`` in the observer's ``r c``) commutes
+    with the open-loop diffusion in every sensitivity, and a reading's whole residual
+    moves the surface onto the reading and the paper SOC by the same amount."""
     core = _core()
-    for dt in (0.1, 1.0, 60.0, 3600.0):
-        ad, _ = core.open_loop(dt)
-        np.testing.assert_allclose(ad @ core.shift, core.shift, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(core.evaluator.predicted_surface(core.shift[None, :]), 1.0,
-                               rtol=1e-12)
     n = core.model.n_radial
-    chat = core.theta[2] * core.shift[2 * n:3 * n]
-    np.testing.assert_allclose(chat @ core.model.soc_weights * CELL.c_max_n, 1.0, rtol=1e-12)
+    for block in range(4):
+        shift = np.zeros(4 * n)
+        shift[block * n:(block + 1) * n] = core.model.r
+        for dt in (0.1, 1.0, 60.0, 3600.0):
+            ad, _ = core.open_loop(dt)
+            np.testing.assert_allclose(ad @ shift, shift, rtol=0, atol=1e-9)
+    x = core.model.initial_sensitivities(0.5)[:, None]
+    held = float(core.evaluator.predicted_surface(x.T)[0])
+    moved = core._shifted(x, np.array([held + 700.0]), np.ones(1))
+    np.testing.assert_allclose(core.evaluator.predicted_surface(moved.T), held + 700.0,
+                               rtol=1e-12)
+    _, q, gamma, delta = core.theta
+    chat = (moved - x).reshape(4, n)[1:].T @ np.array([q, gamma, delta])
+    np.testing.assert_allclose(chat @ core.model.soc_weights * CELL.c_max_n, 700.0,
+                               rtol=1e-12)
 
 
 def test_the_readings_running_mean_with_the_held_estimate_as_prior() -> None:

@@ -254,8 +254,8 @@ def test_sensitivities_match_central_differences(
     step: float,
     tol: float,
 ) -> None:
-    plus = sb.estimate(cell, measurement, theta={name: 1.0 + step}, bounds=WIDE)
-    minus = sb.estimate(cell, measurement, theta={name: 1.0 - step}, bounds=WIDE)
+    plus = sb.estimate(cell, measurement, soc0=0.3, theta={name: 1.0 + step}, bounds=WIDE)
+    minus = sb.estimate(cell, measurement, soc0=0.3, theta={name: 1.0 - step}, bounds=WIDE)
     i = THETA_NAMES.index(name)
     # paper SOC (public output) and the whole concentration profile
     fd_soc = (plus.soc - minus.soc) / (2 * step)
@@ -277,7 +277,7 @@ def test_observer_is_affine_in_q_gamma_delta(
     cases = [{"q": 1.6}, {"gamma": 0.4}, {"delta": 3.3}, {"delta": 0.0},
              {"q": 0.7, "gamma": 1.3, "delta": 2.5}]
     for theta in cases:
-        est = sb.estimate(cell, measurement, theta=theta, bounds=WIDE)
+        est = sb.estimate(cell, measurement, soc0=0.3, theta=theta, bounds=WIDE)
         expansion = chat0.copy()
         soc = nominal.soc.copy()
         for name, value in theta.items():
@@ -296,7 +296,7 @@ def test_eps_is_not_affine(
     cell: sb.CellParameters, measurement: sb.Measurement, nominal: sb.Estimate
 ) -> None:
     """The first-order expansion in eps has a genuine second-order remainder."""
-    est = sb.estimate(cell, measurement, theta={"eps": 1.1})
+    est = sb.estimate(cell, measurement, soc0=0.3, theta={"eps": 1.1})
     linear = nominal.soc + 0.1 * nominal.sensitivity["eps"]
     assert np.abs(est.soc - linear).max() > 1e-8
 

@@ -244,7 +244,7 @@ def estimate(
     telemetry: Annotated[Path, typer.Argument(
         help="CSV, Parquet or MATLAB .mat file with time, current and voltage")],
     soc0: Annotated[float | None, typer.Option(
-        help=f"observer initial paper SOC [default: {defaults.OBSERVER_SOC0}]")] = None,
+        help="observer initial paper SOC [default: from the first readings]")] = None,
     cell_soc0: Annotated[float | None, typer.Option(
         help="observer initial cell SOC (0..1), instead of --soc0")] = None,
     out: Annotated[Path, typer.Option(help="output table (.csv, .parquet or .xlsx)")] = Path(
@@ -336,9 +336,10 @@ def estimate(
                 telemetry, sign=None if sign is None else sign.value, time_column=time_column,
                 current_column=current_column, voltage_column=voltage_column, cell=params,
                 units={k: v for k, v in units.items() if v is not None})
+    from_readings = soc0 is None and cell_soc0 is None
     if cell_soc0 is not None:
         soc0 = float(ReducedModel(params).paper_soc(np.array(cell_soc0)))
-    elif soc0 is None:
+    elif soc0 is None:  # the particle's nominal start, then placed by the readings
         soc0 = defaults.OBSERVER_SOC0
     uncertainty = _cell_uncertainty(cell)
     options: dict[str, object] = {"soc0": soc0}
@@ -351,6 +352,8 @@ def estimate(
         options["lam"] = fitted.pop("lam")
         if mode is Mode.certified:
             options.update(fitted)
+    if from_readings:
+        options["soc0"] = None
     if lam is not None:
         options["lam"] = lam
     options.setdefault("lam", defaults.LAMBDA)
@@ -379,7 +382,8 @@ def estimate(
         return
     est = run(params, meas, mode=mode.value, **options)  # type: ignore[call-overload]
     frame = est.to_frame()
-    settings = estimate_settings(est, cell, soc0=soc0, telemetry=str(telemetry))
+    settings = estimate_settings(est, cell, soc0="from the readings" if from_readings else soc0,
+                                 telemetry=str(telemetry))
     temperature = None
     if meas.temperature is not None:  # kept beside the estimate, drawn on its page
         frame["Temperature [K]"] = meas.temperature
@@ -662,8 +666,8 @@ def fleet(
         help="Dask scheduler address (tcp://host:8786); default a LocalCluster")] = None,
     workers: Annotated[int, typer.Option(
         help="LocalCluster workers (1 thread each); 0: in this process, no Dask")] = 2,
-    soc0: Annotated[float, typer.Option(help="observer initial paper SOC")] =
-    defaults.OBSERVER_SOC0,
+    soc0: Annotated[float | None, typer.Option(
+        help="observer initial paper SOC [default: from each cell's first readings]")] = None,
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
     cell: Annotated[str, typer.Option(help="parameter set or cell file")] = "Perez2015",
     timeout: Annotated[float, typer.Option(help="seconds to wait for --scheduler")] = 10.0,

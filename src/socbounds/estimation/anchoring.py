@@ -129,7 +129,8 @@ class Anchoring:
         counts advance and close where the observer takes over."""
         taken = used & state.open
         count = state.count + taken
-        gain = np.where(taken, 1.0 / (count + state.prior), 0.0)
+        gain = np.divide(1.0, count + state.prior, out=np.zeros(count.shape),
+                         where=taken)
         done = taken & (1.0 / (count + 1 + state.prior) <= self.correction(dt))
         state.count = np.where(done, -1, count).astype(np.int64)
         return gain

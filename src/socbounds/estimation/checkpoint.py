@@ -32,7 +32,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 6
+VERSION = 7
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -147,7 +147,8 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
         "version": VERSION,
         "cell": cell_fingerprint(core.cell),
         "settings": {
-            "soc0": core.soc0, "lam": core.lam, "mode": core.mode,
+            "soc0": None if core.from_readings else core.soc0, "lam": core.lam,
+            "mode": core.mode,
             "n_radial": int(core.model.n_radial),
             "theta": dict(zip(THETA_NAMES, map(float, core.theta), strict=True)),
             "bounds": core.bounds.to_dict(),
@@ -178,7 +179,8 @@ def settings_from_state(state: Mapping[str, Any], cell: CellParameters) -> dict[
         pairs = np.array([s["bounds"][name] for name in THETA_NAMES], dtype=float)
         bounds = Bounds(pairs[:, 0], pairs[:, 1])
         options: dict[str, Any] = {
-            "soc0": float(_number(s["soc0"], "soc0")), "lam": float(_number(s["lam"], "lam")),
+            "soc0": None if s["soc0"] is None else float(_number(s["soc0"], "soc0")),
+            "lam": float(_number(s["lam"], "lam")),
             "mode": s["mode"], "n_radial": _number(s["n_radial"], "n_radial", whole=True),
             "theta": dict(s["theta"]),
             "screening": Screening(**s["screening"]),

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.estimation.anchoring import Anchoring, AnchorState
 from socbounds.estimation.blas import one_thread
@@ -71,7 +72,7 @@ class ObserverCore:
         self,
         cell: CellParameters,
         *,
-        soc0: float,
+        soc0: float | None,
         bounds: Bounds | None,
         lam: float,
         mode: str,
@@ -81,6 +82,10 @@ class ObserverCore:
         certified: Mapping[str, object],
         screening: Screening | None,
     ) -> None:
+        #: None: the observer starts from the readings (a re-anchoring with no prior)
+        self.from_readings = soc0 is None
+        if soc0 is None:
+            soc0 = defaults.OBSERVER_SOC0
         self.model, self.theta, self.bounds = observer_settings(
             cell, soc0, bounds, lam, mode, theta, n_radial
         )
@@ -98,12 +103,8 @@ class ObserverCore:
         self.system = self.model.sensitivity_system(self.theta)
         #: the observer open loop: the same grid without output injection
         self.open_loop = replace(self.model, injection=False).sensitivity_system(self.theta)
-        #: a uniform shift of the particle's concentration by 1 mol/m^3, in the stacked
-        #: states (through S3, the voltage's share: chat = ... + gamma S3 + ...)
-        n, gamma = self.model.n_radial, float(self.theta[2])
-        self.shift = np.zeros(4 * n)
-        if gamma != 0.0:  # gamma = 0: the voltage is not used, nor re-anchored on
-            self.shift[2 * n:3 * n] = self.model.r / gamma
+        #: gamma = 0: the voltage is not used, nor re-anchored on
+        self.reanchors = float(self.theta[2]) != 0.0
 
     def initial_state(self, cells: int | None = None) -> RunState:
         """The state before the first sample (``cells`` is set by the first sample if None)."""
@@ -156,7 +157,10 @@ class ObserverCore:
         coarse = (scr.flags[:, 0] & int(Flag.COARSE_SAMPLING)) != 0
         k = 0
         if state.x is None:
-            states[0] = before[0] = x = self.model.initial_sensitivities(self.soc0)
+            before[0] = x = self.model.initial_sensitivities(self.soc0)
+            if self.from_readings:
+                x = self._start_from_reading(x[:, None], y[:1], an, use_v[:1])[:, 0]
+            states[0] = x
             an.last_current = i_now[:1].copy()
             k = 1
         else:
@@ -233,6 +237,14 @@ class ObserverCore:
         ad, bd = self.open_loop(dt)
         return np.where(use_v[None, :], closed, ad @ x + bd[:, :1] * current[None, :])
 
+    def _start_from_reading(self, x, y, an: AnchorState, use_v):
+        """The first sample of cells (columns) started from the readings: a re-anchoring
+        opens with no prior weight, and a usable first reading places the particle."""
+        an.count = np.zeros(x.shape[1], dtype=np.int64)
+        an.prior = np.zeros(x.shape[1])
+        gain = self.anchoring.gains(an, use_v, np.nan)
+        return self._shifted(x, y, gain)
+
     def _residual(self, y: np.ndarray, states: np.ndarray) -> np.ndarray:
         """Inverted minus estimated surface concentration, per row of ``states``."""
         return y - self.evaluator.predicted_surface(states)
@@ -242,9 +254,24 @@ class ObserverCore:
         particle shifted uniformly by ``gain`` of the reading's residual
         (:mod:`socbounds.estimation.anchoring`)."""
         ad, bd = self.open_loop(dt)
-        x = ad @ x + bd[:, :1] * current[None, :]
-        residual = self._residual(y, x.T)
-        return x + self.shift[:, None] * (gain * residual)[None, :]
+        return self._shifted(ad @ x + bd[:, :1] * current[None, :], y, gain)
+
+    def _shifted(self, x, y, gain):
+        """Stacked states (cells in columns) with the particle shifted uniformly by
+        ``gain`` of the reading's residual ``gamma phi - chat(1)``.
+
+        With ``chat = q S2 + gamma S3 + delta S4`` the shift ``gain r (gamma phi -
+        chat(1))`` is, sensitivity by sensitivity, ``S_i -= gain r S_i(1)`` and ``S3 +=
+        gain r phi`` (``S1 = dchat/deps`` likewise): the shifted states are the exact
+        sensitivities of the shifted estimate (the gain does not depend on theta).
+        """
+        if not self.reanchors:
+            return x
+        n = self.model.n_radial
+        blocks = x.reshape(4, n, -1)
+        drive = -blocks[:, -1, :]  # each sensitivity's own surface value
+        drive[2] += y
+        return (blocks + self.model.r[None, :, None] * (gain * drive)[:, None, :]).reshape(x.shape)
 
     @staticmethod
     def _instantaneous(current, used, flags):
@@ -290,6 +317,8 @@ class ObserverCore:
         if before is None:
             start = self.model.initial_sensitivities(self.soc0)
             x = np.repeat(start[:, None], current.size, axis=1)
+            if self.from_readings:
+                x = self._start_from_reading(x, y, an, use_v)
         else:
             step = float(scr.dt[0])
             gap = (scr.flags[0] & int(Flag.TIME_GAP)) != 0

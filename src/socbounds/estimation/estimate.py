@@ -191,7 +191,7 @@ def estimate(
     cell: CellParameters,
     measurement: FleetMeasurement,
     *,
-    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray = ...,
+    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray | None = ...,
     bounds: Bounds | None = ...,
     lam: float = ...,
     mode: str = ...,
@@ -214,7 +214,7 @@ def estimate(
     cell: CellParameters,
     measurement: Measurement | Any,
     *,
-    soc0: float = ...,
+    soc0: float | None = ...,
     bounds: Bounds | None = ...,
     lam: float = ...,
     mode: str = ...,
@@ -236,7 +236,7 @@ def estimate(
     cell: CellParameters,
     measurement: Measurement | FleetMeasurement | Any,
     *,
-    soc0: Any = defaults.OBSERVER_SOC0,
+    soc0: Any = None,
     bounds: Bounds | None = None,
     lam: float = defaults.LAMBDA,
     mode: str = defaults.MODE,
@@ -263,9 +263,14 @@ def estimate(
         is read with :meth:`Measurement.from_pybamm`; a fleet is estimated cell by cell
         (:func:`~socbounds.estimation.fleet.estimate_fleet`, a :class:`FleetEstimate`
         back, each cell's estimate exactly its single-cell one).
-    soc0 : float
-        The observer's initial paper SOC (uniform particle); ``delta`` scales it. For a
-        fleet also one per cell (a sequence in fleet order, or a mapping by cell id).
+    soc0 : float or None
+        The observer's initial paper SOC (uniform particle); ``delta`` scales it. None
+        (default): the observer starts from the readings: the first usable reading
+        places the particle and the following ones refine it (a re-anchoring with no
+        prior, :mod:`socbounds.estimation.anchoring`), the particle's nominal start
+        :data:`socbounds.defaults.OBSERVER_SOC0` (the paper's experiments start from it).
+        For a fleet also one per cell (a sequence in fleet order, or a mapping by cell
+        id).
     bounds : Bounds, optional
         Parameter box; default :meth:`Bounds.paper`.
     lam : float

@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.estimation.estimate import Estimate, estimate
@@ -32,7 +31,7 @@ class FleetEstimate:
 
     cell_ids: tuple[str, ...]
     estimates: tuple[Estimate, ...]
-    soc0: tuple[float, ...]
+    soc0: tuple[float | None, ...]
 
     def __len__(self) -> int:
         return len(self.estimates)
@@ -59,9 +58,13 @@ class FleetEstimate:
 
 
 def fleet_soc0(
-    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray, cell_ids: Sequence[str]
-) -> tuple[float, ...]:
-    """Per-cell initial paper SOC from one number, a sequence in fleet order or a mapping."""
+    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray | None,
+    cell_ids: Sequence[str],
+) -> tuple[float | None, ...]:
+    """Per-cell initial paper SOC from one number, a sequence in fleet order or a mapping
+    (None, for all cells: each starts from its readings)."""
+    if soc0 is None:
+        return (None,) * len(cell_ids)
     if isinstance(soc0, Mapping):
         missing = [c for c in cell_ids if c not in soc0]
         if missing:
@@ -83,7 +86,7 @@ def estimate_fleet(
     cell: CellParameters,
     fleet: FleetMeasurement,
     *,
-    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray = defaults.OBSERVER_SOC0,
+    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray | None = None,
     **settings: Any,
 ) -> FleetEstimate:
     """Interval SOC estimates of every cell of a fleet (batch).
@@ -94,9 +97,10 @@ def estimate_fleet(
         The observer's (nominal) cell model, shared by the fleet.
     fleet : FleetMeasurement
         The cells' telemetry (shared or per-cell sample times).
-    soc0 : float, sequence or mapping
+    soc0 : float, None, sequence or mapping
         The observers' initial paper SOC: one for all, one per cell in fleet order, or
-        by cell id.
+        by cell id; None (default): every cell starts from its readings
+        (:func:`~socbounds.estimation.estimate.estimate`).
     **settings
         Any keyword of :func:`~socbounds.estimation.estimate.estimate` (``mode``,
         ``bounds``, ``lam``, ``theta``, ``n_radial``, the certified keywords...).

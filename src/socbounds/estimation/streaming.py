@@ -62,7 +62,7 @@ class IntervalObserver:
         self,
         cell: CellParameters,
         *,
-        soc0: float = defaults.OBSERVER_SOC0,
+        soc0: float | None = None,
         bounds: Bounds | None = None,
         lam: float = defaults.LAMBDA,
         mode: str = defaults.MODE,
@@ -89,7 +89,7 @@ class IntervalObserver:
         self.model, self.theta, self.bounds = self._core.model, self._core.theta, \
             self._core.bounds
         self.uncertainty = self._core.unc
-        self.soc0 = self._core.soc0
+        self.soc0 = None if self._core.from_readings else self._core.soc0
         self.reset()
 
     def reset(self) -> None:
