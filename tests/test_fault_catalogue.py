@@ -243,6 +243,42 @@ def test_an_outage_shorter_than_the_observers_memory_is_a_gap() -> None:
     assert np.all(flags & F.COARSE_SAMPLING) and not np.any(flags & F.TIME_GAP)
 
 
+def test_readings_after_a_long_voltage_fault_are_flagged_recovering() -> None:
+    """After rejected readings the estimate lags a run that saw them by the correction it
+    missed: flagged while the missed share exp-averaged at the observer's rate exceeds
+    exp(-3), i.e. for about (3 + ln(1 - exp(-rate D))) time constants after D seconds."""
+    rate = observer_rate(ObserverModel(CELL), 1.0)
+    for length in (30, 60):
+        est = sb.estimate(CELL, edited(slice(S, S + length), 0.0), soc0=0.6)
+        recovering = (est.flags & F.RECOVERING) != 0
+        assert not recovering[:S + length].any()
+        window = (3.0 + np.log(-np.expm1(-rate * length))) / rate
+        assert recovering[S + length: S + length + int(window) - 1].all()
+        assert not recovering[S + length + int(window) + 2:].any()
+    # one or two rejected readings leave the observer nearly all its correction
+    for length in (1, 2):
+        est = sb.estimate(CELL, edited(slice(S, S + length), 0.0), soc0=0.6)
+        assert not (est.flags & F.RECOVERING).any()
+
+
+def test_recovering_after_a_fault_is_per_cell_and_resumes() -> None:
+    m = clean()
+    faulty = edited(slice(S, S + 60), 0.0)
+    batch = sb.estimate(CELL, faulty, soc0=0.6)
+    obs = sb.IntervalObserver(CELL, soc0=0.6)
+    flags = []
+    for k in range(len(m)):
+        if k == S + 61:  # resume just after the fault, inside the recovery
+            obs = sb.IntervalObserver.from_state_dict(obs.state_dict(), CELL)
+        out = obs.update(np.array([m.current[k]] * 2),
+                         np.array([faulty.voltage[k], m.voltage[k]]),
+                         dt=None if k == 0 else 1.0)
+        flags.append(out.flags)
+    flags = np.array(flags)
+    np.testing.assert_array_equal(flags[:, 0], batch.flags)
+    assert (flags[:, 0] & F.RECOVERING).any() and not (flags[:, 1] & F.RECOVERING).any()
+
+
 # -- hypothesis: random faults of every kind -------------------------------------------------
 
 KINDS = ("zero", "high", "stuck", "current", "gap", "jump")

@@ -106,7 +106,9 @@ class Flag(enum.IntFlag):
     #: observer's rate from where a rest left it. What the current did and what the
     #: voltage said meanwhile are not in the record, so a run that saw them may differ
     #: by a few percent SOC here (more than the paper and hull intervals allow for; the
-    #: certified interval widened over the gap and holds).
+    #: certified interval widened over the gap and holds). Likewise after rejected
+    #: readings, while the share of the observer's correction they made it miss is
+    #: more than ``exp(-3)`` (``docs/faults.md``).
     RECOVERING = 4096
 
 

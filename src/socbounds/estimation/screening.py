@@ -129,7 +129,12 @@ class Screening:
         outage in a regular log), whatever the observer's memory.
     recovery_time_constants : float
         After a gap the samples are flagged :attr:`Flag.RECOVERING` for this many of
-        the observer's time constants (``1/rate``).
+        the observer's time constants (``1/rate``); after rejected readings while the
+        share of the observer's correction they made it miss, ``m`` (an exponential
+        average at the observer's rate of 1 where a reading was rejected, 0 where one
+        was used), is more than ``exp(-recovery_time_constants)``: a gap misses all of
+        it, 3 time constants, a 60 s drop-out about 2.3 of them, a reading or two
+        nothing.
     reanchor : bool
         After a gap under load (one that may have moved charge the record does not
         show) re-anchor the estimate on the voltages that follow
@@ -218,6 +223,8 @@ class ScreenState:
     #: and the sum of their logarithms (their geometric mean is the log's typical step)
     step_count: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step_log_sum: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the share of the observer's correction missed over its memory (rejected readings)
+    missed: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
@@ -225,7 +232,7 @@ class ScreenState:
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
                    z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
                    np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy(), z.copy())
+                   z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
 
     @classmethod
     def arrays(cls) -> tuple[str, ...]:
@@ -339,14 +346,16 @@ class Screener:
         hi = np.where(gap[:, None], reach[:, None], hi)
         lo = np.where(invalid[:, None], 0.0, lo)
         hi = np.where(invalid[:, None], 0.0, hi)
-        recovering = self._recovering(gap, dt_used, state)
+        recovering = self._recovering(gap, dt_used, state)[:, None] \
+            | (use_voltage & (self._missed(~use_voltage & ~gap[:, None], dt_used, state)
+                              > np.exp(-s.recovery_time_constants)))
         flags = (np.where(voltage_bad, Flag.VOLTAGE_REJECTED, 0)
                  | np.where(stuck & ~voltage_bad, Flag.VOLTAGE_STUCK, 0)
                  | np.where(current_bad, Flag.CURRENT_REJECTED, 0)
                  | np.where(gap, Flag.TIME_GAP, 0)[:, None]
                  | np.where(coarse, Flag.COARSE_SAMPLING, 0)[:, None]
                  | np.where(invalid, Flag.TIME_INVALID, 0)[:, None]
-                 | np.where(recovering, Flag.RECOVERING, 0)[:, None]).astype(np.int64)
+                 | np.where(recovering, Flag.RECOVERING, 0)).astype(np.int64)
         state.last_current = current[-1].copy()
         state.last_dt = np.full(current.shape[1], dts[-1])
         state.last_good_current = np.where(last[-1] >= 0,
@@ -365,6 +374,25 @@ class Screener:
         since = np.where(np.isfinite(last), elapsed - last, carried + elapsed)
         state.since_gap = np.full(state.since_gap.shape, since[-1])
         return ~gap & (since <= self.settings.recovery_time_constants / self.rate)
+
+    def _missed(self, rejected: np.ndarray, dts: np.ndarray, state: ScreenState) -> np.ndarray:
+        """The share of the observer's correction missed over its memory after each
+        sample, of shape (T, cells): ``m_k = b_k m_(k-1) + (1 - b_k) rejected_k`` with
+        ``b_k = exp(-rate dt_k)``; ``state`` advances."""
+        beta = np.exp(-self.rate * np.nan_to_num(dts, nan=0.0))
+        x = rejected.astype(float)
+        if beta.size > 1 and np.all(beta == beta[0]):
+            from scipy.signal import lfilter  # scipy: not at import
+
+            b = float(beta[0])
+            m, _ = lfilter([1.0 - b], [1.0, -b], x, axis=0, zi=b * state.missed[None, :])
+        else:
+            m = np.empty_like(x)
+            last = state.missed
+            for k in range(beta.size):  # the same recursion, one interval at a time
+                last = m[k] = (1.0 - beta[k]) * x[k] + beta[k] * last
+        state.missed = m[-1].copy()
+        return m
 
     def _stuck(self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray,
                state: ScreenState) -> np.ndarray:
