@@ -188,6 +188,31 @@ def test_certified_options_in_another_mode_are_an_error(telemetry, tmp_path, mon
     assert not (tmp_path / "o.csv").exists()
 
 
+@pytest.mark.parametrize("chunked", [False, True])
+def test_an_output_that_is_the_input_is_refused(telemetry, tmp_path, monkeypatch, capsys,
+                                               chunked) -> None:
+    source = tmp_path / "log.csv"
+    source.write_bytes(Path(telemetry).read_bytes())
+    before = source.read_bytes()
+    extra = ["--checkpoint", str(tmp_path / "c.json")] if chunked else []
+    code, _, err = run_main(monkeypatch, capsys, "estimate", str(source),
+                            "--out", str(tmp_path / "." / "log.csv"), *extra)
+    assert_one_line_error(code, err, "is an input file")
+    assert source.read_bytes() == before
+
+
+def test_a_chunked_run_that_fails_leaves_an_old_output_alone(tmp_path, monkeypatch,
+                                                              capsys) -> None:
+    empty = tmp_path / "header.csv"
+    empty.write_text("Time [s],Current [A],Voltage [V]\n")
+    old = tmp_path / "old.csv"
+    old.write_text("an earlier result\n")
+    code, _, err = run_main(monkeypatch, capsys, "estimate", str(empty), "--out", str(old),
+                            "--checkpoint", str(tmp_path / "c.json"))
+    assert_one_line_error(code, err, "no data rows")
+    assert old.read_text() == "an earlier result\n"
+
+
 def test_validate_lists_the_conditions() -> None:
     result = invoke("validate", "--list")
     assert "rest2h plateau +-2.5 mV" in result.output and "DFN US06x3 from 0.8" in result.output

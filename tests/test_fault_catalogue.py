@@ -342,6 +342,9 @@ MISUSES = [
      "must be a number"),
     ("update boolean array", lambda: sb.IntervalObserver(CELL).update(
         np.array([True]), np.array([3.3])), "must be numbers"),
+    ("update masked voltage", lambda: sb.IntervalObserver(CELL).update(
+        np.array([2.3, 2.3]), np.ma.masked_array([3.3, 3.35], mask=[False, True])),
+     "voltage is masked at entry 1"),
     ("update dt string", lambda: sb.IntervalObserver(CELL).update(1.0, 3.3, dt="1"), "dt"),
     ("update nan current", lambda: sb.IntervalObserver(CELL).update(np.float64("nan"), 3.3),
      "finite"),
@@ -662,16 +665,20 @@ def test_a_noisy_log_in_10_mv_steps_under_constant_current_is_not_stuck() -> Non
     assert not np.any(est.flags & F.VOLTAGE_STUCK)
 
 
-def test_a_constant_voltage_charge_is_not_stuck() -> None:
-    # CC at 0.25 C read in 1 mV steps, then the charger holds 3.45 V while the current
-    # falls: a constant reading under load, but not under a steady current
+@pytest.mark.parametrize("c_rate", [0.25, 1.0])
+def test_a_constant_voltage_charge_is_not_stuck(c_rate: float) -> None:
+    # CC read in 1 mV steps, then the charger holds 3.45 V while the current falls: a
+    # constant reading under load, but not under a steady current; at 1 C the current
+    # falls by more than the 0.25 C that marks a voltage stuck while the current moved
+    # (a regulated voltage: the current's magnitude only falls, with one sign)
     q = CELL.Q_nom
-    run = sb.simulate(CELL, sb.Profile.constant(-0.25 * q, 3 * 3600.0), 0.5,
+    run = sb.simulate(CELL, sb.Profile.constant(-c_rate * q, 3 * 3600.0), 0.5,
                       stop_at_cutoff=True)
     k = int(np.argmax(run.voltage >= 3.45))
+    assert k > 0
     rng = np.random.default_rng(3)
     cc = _in_steps(run.voltage[:k] + rng.normal(0.0, 3e-4, k), 1e-3)
-    taper = -0.25 * q * np.exp(-np.arange(1, 3601) / 900.0)
+    taper = -c_rate * q * np.exp(-np.arange(1, 3601) / 900.0)
     m = sb.Measurement(np.arange(k + 3600, dtype=float), np.concatenate([run.current[:k], taper]),
                        np.concatenate([cc, np.full(3600, 3.45)]))
     est = sb.estimate(CELL, m, soc0=0.5)

@@ -77,6 +77,12 @@ def _frame(n=6, **changes):
      r"cell 'a' appears in two partitions"),
     ({"cell_id=a/p.parquet": _frame().iloc[0:0]}, "has no data rows"),
     ({}, "empty telemetry dataset"),
+    ({"cell_id=a/p.parquet": _frame(**{"Voltage [V]": 3700.0})},
+     r"cell 'a' .*millivolts read as volts.*s, A and V"),
+    ({"cell_id=a/p.parquet": _frame(24, **{
+        "Current [A]": np.tile([0.0, 0.0, 0.0, -2.0], 6),
+        "Voltage [V]": np.tile([3.3, 3.3, 3.3, 3.25], 6)})},
+     r"cell 'a' .*current looks inverted.*positive on discharge"),
 ])
 def test_telemetry_errors(tmp_path, cell, files, message):
     root = tmp_path / "telemetry"

@@ -487,6 +487,16 @@ CASES: list[Case] = [
     Case("repeated-time", lambda p: _csv(_table(t=np.where(np.arange(N) == 5, 4.0, R["t"])),
                                          p), "error", "not increasing"),
     Case("missing-file", lambda p: p.parent / "nothere.csv", "error", "no such file"),
+    Case("repeated-voltage-header", lambda p: _text(p, "Time [s],Current [A],Voltage [V],"
+                                                 "Voltage [V]\n" + "\n".join(
+        f"{t!r},{i!r},{v!r},{v + 0.5!r}" for t, i, v in zip(R["t"], R["i"], R["v"],
+                                                           strict=True))),
+         "error", "2 columns are named 'Voltage \\[V\\]'"),
+    Case("boolean-current-parquet", lambda p: _table(i=R["i"] > 0).to_parquet(p) or p,
+         "error", "booleans", suffix=".parquet"),
+    Case("positive-on-charge-with-a-glitch", lambda p: _csv(_table(
+        i=np.where(np.arange(N) == N // 2, 8.0 * CELL.Q_nom, -R["i"])), p), "error",
+         "--sign charge"),
 ]
 
 

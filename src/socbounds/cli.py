@@ -122,6 +122,15 @@ def _check_output(path: Path, option: str, suffixes: tuple[str, ...] | None) -> 
     _check_writable(path.parent if str(path.parent) else Path("."), path, option)
 
 
+def _check_not_inputs(inputs: list[Path], outputs: dict[str, Path | None]) -> None:
+    """Refuse, before any work, an output that is one of the input files (it would be
+    overwritten before or while it is read)."""
+    given = {p.resolve() for p in inputs}
+    for option, path in outputs.items():
+        if path is not None and path.resolve() in given:
+            raise SocboundsError(f"{option} {path} is an input file: write it elsewhere")
+
+
 def _check_folder(path: Path, option: str) -> None:
     """Refuse, before any work, an output folder that is a file or cannot be made."""
     if path.exists() and not path.is_dir():
@@ -317,6 +326,8 @@ def estimate(
         _check_output(plot, "--plot", PLOT_SUFFIXES)
     if report is not None:
         _check_output(report, "--report", (".html", ".htm"))
+    _check_not_inputs([telemetry], {"--out": out, "--plot": plot, "--report": report,
+                                    "--checkpoint": checkpoint})
     if checkpoint is not None:
         if plot is not None or report is not None or counted_from is not None:
             raise SocboundsError("--plot, --report and --counted-from need the whole record "
@@ -445,6 +456,7 @@ def report_command(
     from socbounds.studies.report import estimate_report, read_estimate, reference_kind
 
     _check_output(out, "--out", (".html", ".htm"))
+    _check_not_inputs([result, *([truth] if truth is not None else [])], {"--out": out})
     frame = read_estimate(result)
     kind = soc.value if soc is not None else ("paper" if truth else reference_kind(frame))
     page = estimate_report(frame, truth, soc=kind, source=str(result),
@@ -491,6 +503,8 @@ def fit(
         _check_output(report, "--report", (".html", ".htm"))
     if plot is not None:
         _check_folder(plot, "--plot")
+    _check_not_inputs([ocv, *pulses, *([check] if check is not None else [])],
+                      {"--out": out, "--report": report})
     with console.status("fitting ..."):
         template = default_template(name=name).replace(V_min=v_min, V_max=v_max)
         result = fit_cell(read(ocv), join_records([read(p) for p in pulses]),

@@ -76,6 +76,8 @@ def run_chunked(
         raise ParameterError(f"--checkpoint writes the output incrementally as CSV, not {out}")
     if checkpoint.resolve() in (out.resolve(), telemetry.resolve()):
         raise ParameterError(f"the checkpoint {checkpoint} must be a file of its own")
+    if out.resolve() == telemetry.resolve():
+        raise ParameterError(f"the output {out} is the input: write it elsewhere")
     # how the file is read belongs to the run too: a resume must read it as the start did
     run = {"input": str(telemetry.resolve()), "out": str(out.resolve()), "chunk": int(chunk),
            "options": json.loads(json.dumps(dict(options), default=_plain)),
@@ -111,7 +113,6 @@ def run_chunked(
         observer = IntervalObserver(cell, **options)
         for path in (out, checkpoint):
             path.parent.mkdir(parents=True, exist_ok=True)
-        out.write_bytes(b"")
     resumed_at = rows_in
     reader = ChunkReader(telemetry, sign=sign, columns=columns, units=units,
                          resumed=rows_in > 0)
@@ -133,7 +134,8 @@ def run_chunked(
             )
         est = observer.run(meas, None if last_time is None else float(time[0] - last_time))
         frame = est.to_frame()
-        with open(out, "a", newline="") as fh:
+        # a fresh run replaces an old output only once its first chunk is estimated
+        with open(out, "a" if rows_out else "w", newline="") as fh:
             frame.to_csv(fh, index=False, header=rows_out == 0)
             fh.flush()
             os.fsync(fh.fileno())

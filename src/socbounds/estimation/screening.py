@@ -225,6 +225,9 @@ class ScreenState:
     step_log_sum: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the share of the observer's correction missed over its memory (rejected readings)
     missed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: 1 where the current's magnitude rose (or its sign changed) inside the run of
+    #: repeated voltages the last sample ends, else 0
+    run_rose: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
@@ -232,7 +235,7 @@ class ScreenState:
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
                    z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
                    np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
+                   z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
 
     @classmethod
     def arrays(cls) -> tuple[str, ...]:
@@ -424,14 +427,20 @@ class Screener:
         # the charge of each interval inside a run (the one before a run's first sample
         # is not in it)
         moved_charge = np.where(same, current * dts[:, None], 0.0)
+        # inside a run, the current's magnitude rising or its sign changing: a regulated
+        # voltage (a charger's constant-voltage phase) holds while the current only falls
+        rise = same & ((np.abs(current) - np.abs(previous)
+                        > self.settings.stuck_steady * np.abs(start))
+                       | (current * previous < 0.0))
         if T == 1:  # one sample (streaming): its own current
             low, high, in_run = current.copy(), current.copy(), repeat.astype(np.int64)
-            charge = moved_charge
+            charge, rose = moved_charge, rise.astype(float)
         else:
             low = np.empty(current.shape)
             high = np.empty(current.shape)
             in_run = np.empty(current.shape, dtype=np.int64)
             charge = np.empty(current.shape)
+            rose = np.empty(current.shape)
             import pandas as pd  # a batch's grouped running extremes (not at import)
 
             for c in range(cells):
@@ -442,10 +451,13 @@ class Screener:
                     segment[:, c]).cumsum().to_numpy()
                 charge[:, c] = pd.Series(moved_charge[:, c]).groupby(
                     segment[:, c]).cumsum().to_numpy()
+                rose[:, c] = pd.Series(rise[:, c].astype(float)).groupby(
+                    segment[:, c]).cummax().to_numpy()
         low = np.where(carried, np.minimum(low, state.run_low[None, :]), low)
         high = np.where(carried, np.maximum(high, state.run_high[None, :]), high)
         in_run = np.where(carried, in_run + state.run_loaded[None, :], in_run)
         charge = np.where(carried, charge + state.run_charge[None, :], charge)
+        rose = np.where(carried, np.maximum(rose, state.run_rose[None, :]), rose)
         rate = self._repeat_rate(pairs, repeat, reset, carried, state)
         step = self._typical_step(voltage, state)
         state.last_voltage = voltage[-1].copy()
@@ -455,8 +467,10 @@ class Screener:
         state.run_rate = rate[-1].copy()
         state.run_charge = charge[-1].copy()
         state.run_first = start[-1].copy()
+        state.run_rose = rose[-1].copy()
         long = length >= self.settings.stuck_samples
-        stuck = long & (high - low > self.stuck_current)
+        regulated = (rose == 0.0) & (low * high > 0.0)
+        stuck = long & (high - low > self.stuck_current) & ~regulated
         # the chance of so many repeats in a row at the log's rate of repeats under load
         with np.errstate(divide="ignore"):
             improbable = in_run * np.log(rate) < np.log(self.settings.stuck_improbable)

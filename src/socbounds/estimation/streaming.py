@@ -234,6 +234,10 @@ def _numbers(value: object, what: str) -> np.ndarray:
     """A number or a 1-D array of numbers as floats; strings and booleans are not numbers."""
     if hasattr(value, "to_numpy") and not isinstance(value, np.ndarray):
         value = value.to_numpy()  # a pandas Series
+    if np.ma.isMaskedArray(value) and np.ma.getmaskarray(value).any():
+        k = int(np.flatnonzero(np.ma.getmaskarray(value).ravel())[0])
+        raise ParameterError(f"{what} is masked at entry {k}: a masked value is not a "
+                             "reading (pass the cells' readings, or leave the cell out)")
     if isinstance(value, np.ndarray | list | tuple):
         arr = np.asarray(value)
         if arr.dtype.kind not in "iuf":

@@ -562,6 +562,9 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
         raise InputError(f"{path}: has no column {column!r} (columns: {list(frame.columns)})")
     import pandas as pd
 
+    if pd.api.types.is_bool_dtype(frame[column]):
+        raise InputError(f"{path}: column {column!r} holds booleans (true/false), not "
+                         "numbers")
     values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
     bad = np.flatnonzero(np.isnan(values))
     if bad.size:

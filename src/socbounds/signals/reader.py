@@ -107,6 +107,14 @@ def plan_record(names: list[str], columns: dict[str, str | None],
         if column is not None and column not in names:
             raise InputError(f"{path}: has no column {column!r} (columns: {names})")
         chosen[signal] = column or choose_column(names, signal, path)
+        twins = [n for n in names if n.startswith(f"{chosen[signal]}.")
+                 and n[len(chosen[signal]) + 1:].isdigit()]
+        if twins:  # the table reader numbers a repeated header's later columns
+            raise InputError(
+                f"{path}: {len(twins) + 1} columns are named {chosen[signal]!r} (read as "
+                f"{', '.join(map(repr, [chosen[signal], *twins]))}): which is the "
+                f"{signal} is not known; give the columns distinct names"
+            )
     stated = {signal: _unit(column, signal, units.get(signal))
               for signal, column in chosen.items()}
     return ReadPlan(fmt, chosen, stated)

@@ -6,7 +6,8 @@ current steps up: the instantaneous (ohmic and charge-transfer) response to a st
 convention shows the opposite: the voltage rises at the current's upward steps.
 
 :func:`check_current_sign` looks at the samples where the current changes by a
-large step (at least :data:`STEP_FRACTION` of the record's largest step) and counts
+large step (at least :data:`STEP_FRACTION` of the record's largest step; where those
+do not decide, again without the current's one-sample excursions, a glitch's) and counts
 how often the voltage moves against the current (``dV dI < 0``, as it should) and
 with it. When at least :data:`MIN_STEPS` such
 steps moved the voltage and most (more than :data:`WRONG_FRACTION`) moved it the
@@ -25,6 +26,10 @@ from socbounds.errors import InputError
 
 #: a step counts when |dI| is at least this fraction of the record's largest |dI|
 STEP_FRACTION = 0.2
+#: where the largest steps do not decide (a logging glitch's two steps may dwarf the
+#: record's own), they are counted again without one-sample excursions: a step and the
+#: next one back, the samples either side within this fraction of the smaller step
+EXCURSION = 0.5
 #: steps needed before the check decides
 MIN_STEPS = 3
 #: refuse when more than this fraction of the steps moved the voltage with the current
@@ -78,11 +83,27 @@ def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck
     v = np.asarray(voltage, dtype=float)
     if i.size < 2:
         return SignCheck(0, 0)
+    di = np.diff(i)
+    found = _evidence(i, v, np.ones(di.size, dtype=bool))
+    if found.inverted or found.unsigned:
+        return found
+    back = (di[:-1] * di[1:] < 0) \
+        & (np.abs(di[:-1] + di[1:]) <= EXCURSION * np.minimum(np.abs(di[:-1]), np.abs(di[1:])))
+    excursion = np.r_[back, False] | np.r_[False, back]
+    if not excursion.any() or excursion.all():
+        return found
+    again = _evidence(i, v, ~excursion)
+    return again if again.inverted or again.unsigned else found
+
+
+def _evidence(i: np.ndarray, v: np.ndarray, counted: np.ndarray) -> SignCheck:
+    """The evidence of the ``counted`` steps of at least ``STEP_FRACTION`` of the
+    largest of them."""
     di, dv = np.diff(i), np.diff(v)
-    largest = float(np.max(np.abs(di)))
+    largest = float(np.max(np.abs(di[counted]))) if counted.any() else 0.0
     if largest == 0.0:
         return SignCheck(0, 0)
-    steps = (np.abs(di) >= STEP_FRACTION * largest) & (dv != 0)
+    steps = counted & (np.abs(di) >= STEP_FRACTION * largest) & (dv != 0)
     product = di[steps] * dv[steps]
     # a logger that reads the voltage a sample late shows the answer one sample on:
     # with the current only where neither the same sample nor the next shows it against

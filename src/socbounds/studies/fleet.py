@@ -39,6 +39,8 @@ from socbounds.signals.fleet import CELL_COLUMN, SIGNAL_COLUMNS, FleetMeasuremen
 if TYPE_CHECKING:
     import pandas as pd
 
+    from socbounds.signals.measurement import Measurement
+
 #: seconds to wait for a scheduler given by its address
 CONNECT_TIMEOUT = 10.0
 #: the results' file in each cell's folder
@@ -188,6 +190,21 @@ def one_blas_thread() -> Iterator[None]:
         yield
 
 
+def _check_plausible(meas: Measurement, cell: CellParameters, where: str) -> None:
+    """The checks a file gets from ``socbounds estimate`` (a voltage in mV, a current in
+    mA, a time span that does not fit the charge moved, an inverted current), for one
+    cell of a fleet."""
+    from socbounds.signals.plausibility import check_against_cell
+    from socbounds.signals.sign import check_current_sign
+
+    try:
+        check_against_cell(meas.time, meas.current, meas.voltage, cell, where)
+        check_current_sign(meas.current, meas.voltage, "discharge", where)
+    except InputError as exc:
+        raise InputError(f"{exc} (a fleet's telemetry is written in s, A and V, the "
+                         "current positive on discharge: convert it before)") from None
+
+
 def estimate_partition(
     part: Partition, cell: CellParameters, out: str | Path, settings: Mapping[str, Any]
 ) -> dict[str, Any]:
@@ -198,6 +215,7 @@ def estimate_partition(
     with one_blas_thread():
         fleet = read_partition(part)
         cid, meas = next(iter(fleet))
+        _check_plausible(meas, cell, f"cell {cid!r} ({part.label})")
         est = estimate(cell, meas, **settings)
         frame = est.to_frame()
     folder = Path(out) / f"{CELL_COLUMN}={cid}"
