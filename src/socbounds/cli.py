@@ -253,9 +253,12 @@ def estimate(
     telemetry: Annotated[Path, typer.Argument(
         help="CSV, Parquet or MATLAB .mat file with time, current and voltage")],
     soc0: Annotated[float | None, typer.Option(
-        help="observer initial paper SOC [default: from the first readings]")] = None,
+        help="observer initial paper SOC (default 0.3, the paper's)")] = None,
     cell_soc0: Annotated[float | None, typer.Option(
         help="observer initial cell SOC (0..1), instead of --soc0")] = None,
+    from_readings: Annotated[bool, typer.Option(
+        help="start the observer from the first readings, instead of --soc0 (the start "
+             "is flagged RECOVERING; docs/faults.md)")] = False,
     out: Annotated[Path, typer.Option(help="output table (.csv, .parquet or .xlsx)")] = Path(
         "estimate.csv"
     ),
@@ -317,8 +320,9 @@ def estimate(
 
     if counted_from is not None and not 0.0 <= counted_from <= 1.0:
         raise SocboundsError(f"--counted-from is a cell SOC in [0, 1], got {counted_from:g}")
-    if soc0 is not None and cell_soc0 is not None:
-        raise SocboundsError("--soc0 and --cell-soc0 both set the initial state: give one")
+    if sum((soc0 is not None, cell_soc0 is not None, from_readings)) > 1:
+        raise SocboundsError("--soc0, --cell-soc0 and --from-readings all set the initial "
+                             "state: give one")
     if cell_soc0 is not None and not 0.0 < cell_soc0 < 1.0:
         raise SocboundsError(f"--cell-soc0 must lie in (0, 1), got {cell_soc0:g}")
     _check_output(out, "--out", (".csv",) if checkpoint is not None else TABLE_SUFFIXES)
@@ -347,7 +351,6 @@ def estimate(
                 telemetry, sign=None if sign is None else sign.value, time_column=time_column,
                 current_column=current_column, voltage_column=voltage_column, cell=params,
                 units={k: v for k, v in units.items() if v is not None})
-    from_readings = soc0 is None and cell_soc0 is None
     if cell_soc0 is not None:
         soc0 = float(ReducedModel(params).paper_soc(np.array(cell_soc0)))
     elif soc0 is None:  # the particle's nominal start, then placed by the readings
@@ -680,8 +683,10 @@ def fleet(
         help="Dask scheduler address (tcp://host:8786); default a LocalCluster")] = None,
     workers: Annotated[int, typer.Option(
         help="LocalCluster workers (1 thread each); 0: in this process, no Dask")] = 2,
-    soc0: Annotated[float | None, typer.Option(
-        help="observer initial paper SOC [default: from each cell's first readings]")] = None,
+    soc0: Annotated[float, typer.Option(help="observer initial paper SOC")] =
+    defaults.OBSERVER_SOC0,
+    from_readings: Annotated[bool, typer.Option(
+        help="start every cell's observer from its first readings, instead of --soc0")] = False,
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
     cell: Annotated[str, typer.Option(help="parameter set or cell file")] = "Perez2015",
     timeout: Annotated[float, typer.Option(help="seconds to wait for --scheduler")] = 10.0,
@@ -690,7 +695,8 @@ def fleet(
     from socbounds.studies.fleet import run_fleet
 
     run = run_fleet(telemetry, out, _cell(cell), scheduler=scheduler, workers=workers,
-                    connect_timeout=timeout, soc0=soc0, mode=mode.value)
+                    connect_timeout=timeout, soc0=None if from_readings else soc0,
+                    mode=mode.value)
     console.print(f"wrote {out} ({len(run.cells)} cells, {run.samples} samples in "
                   f"{run.seconds:.1f} s, {run.startup:.1f} s of it starting up: "
                   f"{run.throughput:.3g} cell-samples/s, {run.where})")

@@ -131,6 +131,8 @@ class Anchoring:
         count = state.count + taken
         gain = np.divide(1.0, count + state.prior, out=np.zeros(count.shape),
                          where=taken)
-        done = taken & (1.0 / (count + 1 + state.prior) <= self.correction(dt))
+        # 1/(k + 1 + w0) <= g, multiplied out (a closed cell's count -1 with no prior
+        # would divide by zero)
+        done = taken & ((count + 1 + state.prior) * self.correction(dt) >= 1.0)
         state.count = np.where(done, -1, count).astype(np.int64)
         return gain

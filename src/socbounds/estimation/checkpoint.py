@@ -166,7 +166,7 @@ def settings_from_state(state: Mapping[str, Any], cell: CellParameters) -> dict[
     if state.get("version") != VERSION:
         raise ParameterError(
             f"checkpoint: version {state.get('version')!r} is not supported (this is "
-            f"version {VERSION})"
+            f"version {VERSION}); remove it to start afresh"
         )
     if state.get("cell") != json.loads(json.dumps(cell_fingerprint(cell))):
         stored = state.get("cell", {})

@@ -210,7 +210,8 @@ class ObserverCore:
                 engine_dts[0] = np.nan
             out = self._certify(states, i_now, voltage, engine_dts, scr, 0, flags, out,
                                 state.certified, keep)
-        out["flags"] = out["flags"] | scr.flags[:, 0]
+        elapsed = state.time + np.cumsum(np.nan_to_num(dts, nan=0.0))
+        out["flags"] = out["flags"] | scr.flags[:, 0] | self._starting(elapsed)
         state.x = x[:, None].copy()
         state.time += float(np.nansum(dts))
         state.samples += T
@@ -342,7 +343,17 @@ class ObserverCore:
         if self.engine is not None and state.certified is not None:
             out = self._certify(x.T, i_now, voltage, dts, scr, 0, flags, out,
                                 state.certified, True)
-        out["flags"] = out["flags"] | scr.flags[0]
+        out["flags"] = out["flags"] | scr.flags[0] | self._starting(np.array(state.time))
         state.x = x
         return out
+
+    def _starting(self, elapsed: np.ndarray) -> np.ndarray:
+        """:attr:`Flag.RECOVERING` within ``recovery_time_constants`` of the observer's
+        time constants of a start from the readings (``elapsed``: time since the first
+        sample): readings under load may misplace the cell there, and the paper and
+        hull intervals do not describe it."""
+        if not self.from_readings:
+            return np.zeros(np.shape(elapsed), dtype=np.int64)
+        window = self.settings.recovery_time_constants / self.screener.rate
+        return np.where(elapsed <= window, int(Flag.RECOVERING), 0)
 

@@ -236,7 +236,7 @@ def estimate(
     cell: CellParameters,
     measurement: Measurement | FleetMeasurement | Any,
     *,
-    soc0: Any = None,
+    soc0: Any = defaults.OBSERVER_SOC0,
     bounds: Bounds | None = None,
     lam: float = defaults.LAMBDA,
     mode: str = defaults.MODE,
@@ -264,13 +264,15 @@ def estimate(
         (:func:`~socbounds.estimation.fleet.estimate_fleet`, a :class:`FleetEstimate`
         back, each cell's estimate exactly its single-cell one).
     soc0 : float or None
-        The observer's initial paper SOC (uniform particle); ``delta`` scales it. None
-        (default): the observer starts from the readings: the first usable reading
-        places the particle and the following ones refine it (a re-anchoring with no
-        prior, :mod:`socbounds.estimation.anchoring`), the particle's nominal start
-        :data:`socbounds.defaults.OBSERVER_SOC0` (the paper's experiments start from it).
-        For a fleet also one per cell (a sequence in fleet order, or a mapping by cell
-        id).
+        The observer's initial paper SOC (uniform particle); ``delta`` scales it
+        (default :data:`socbounds.defaults.OBSERVER_SOC0`, the paper's). None: the
+        observer starts from the readings: the first usable reading places the particle
+        and the following ones refine it (a re-anchoring with no prior,
+        :mod:`socbounds.estimation.anchoring`), the samples of its first
+        ``recovery_time_constants`` flagged :attr:`Flag.RECOVERING` (under load, on a
+        flat OCV, readings misplace the cell and the paper and hull intervals do not
+        describe it; ``docs/faults.md``). For a fleet also one per cell (a sequence in
+        fleet order, or a mapping by cell id).
     bounds : Bounds, optional
         Parameter box; default :meth:`Bounds.paper`.
     lam : float

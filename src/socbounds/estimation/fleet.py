@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.errors import ParameterError
 from socbounds.estimation.estimate import Estimate, estimate
@@ -73,10 +74,15 @@ def fleet_soc0(
     elif np.ndim(soc0) == 0:
         values = [soc0] * len(cell_ids)  # type: ignore[list-item]
     else:
-        values = list(np.asarray(soc0, dtype=float).ravel())
+        values = list(np.asarray(soc0, dtype=object).ravel())
         if len(values) != len(cell_ids):
             raise ParameterError(f"soc0 has {len(values)} values for {len(cell_ids)} cells")
+    if any(v is None for v in values):
+        raise ParameterError("soc0: None (start from the readings) is for all cells or none; "
+                             "give every cell a number, or soc0=None")
     try:
+        if any(isinstance(v, str | bool | np.bool_) for v in values):
+            raise TypeError
         return tuple(float(v) for v in values)
     except (TypeError, ValueError):
         raise ParameterError(f"soc0 must be numbers, got {soc0!r:.60}") from None
@@ -86,7 +92,8 @@ def estimate_fleet(
     cell: CellParameters,
     fleet: FleetMeasurement,
     *,
-    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray | None = None,
+    soc0: float | Sequence[float] | Mapping[str, float] | np.ndarray | None = (
+        defaults.OBSERVER_SOC0),
     **settings: Any,
 ) -> FleetEstimate:
     """Interval SOC estimates of every cell of a fleet (batch).
@@ -99,7 +106,7 @@ def estimate_fleet(
         The cells' telemetry (shared or per-cell sample times).
     soc0 : float, None, sequence or mapping
         The observers' initial paper SOC: one for all, one per cell in fleet order, or
-        by cell id; None (default): every cell starts from its readings
+        by cell id; None: every cell starts from its readings
         (:func:`~socbounds.estimation.estimate.estimate`).
     **settings
         Any keyword of :func:`~socbounds.estimation.estimate.estimate` (``mode``,

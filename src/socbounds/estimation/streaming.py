@@ -62,7 +62,7 @@ class IntervalObserver:
         self,
         cell: CellParameters,
         *,
-        soc0: float | None = None,
+        soc0: float | None = defaults.OBSERVER_SOC0,
         bounds: Bounds | None = None,
         lam: float = defaults.LAMBDA,
         mode: str = defaults.MODE,
