@@ -342,6 +342,10 @@ MISUSES = [
      "must be a number"),
     ("update boolean array", lambda: sb.IntervalObserver(CELL).update(
         np.array([True]), np.array([3.3])), "must be numbers"),
+    ("update no cells", lambda: sb.IntervalObserver(CELL).update(np.array([]), np.array([])),
+     "no cells"),
+    ("lam an array of two", lambda: sb.estimate(CELL, ONE, lam=np.array([-5.0, -4.0])),
+     "lam must be a number"),
     ("update masked voltage", lambda: sb.IntervalObserver(CELL).update(
         np.array([2.3, 2.3]), np.ma.masked_array([3.3, 3.35], mask=[False, True])),
      "voltage is masked at entry 1"),

@@ -149,3 +149,11 @@ def test_soc0_none_is_for_every_cell_of_a_fleet_or_none(
         sb.estimate(cell, fleet, soc0=["0.3", 0.3])
     both = sb.estimate(cell, fleet, soc0=None)
     np.testing.assert_array_equal(both.estimates[1].soc, sb.estimate(cell, meas, soc0=None).soc)
+
+
+def test_a_zero_dimensional_lambda_is_a_number(
+    cell: sb.CellParameters, high: tuple[sb.Measurement, np.ndarray]
+) -> None:
+    meas, _ = high
+    np.testing.assert_array_equal(sb.estimate(cell, meas, lam=np.array(-5.0)).soc,
+                                  sb.estimate(cell, meas, lam=-5.0).soc)

@@ -65,7 +65,7 @@ def observer_settings(
             f"theta[{THETA_NAMES[k]!r}] = {float(theta_arr[k]):.6g} is outside the bounds "
             f"[{float(bounds.lower[k]):.6g}, {float(bounds.upper[k]):.6g}]"
         )
-    model = ObserverModel(cell, lam, n_radial)
+    model = ObserverModel(cell, real_number(lam, "lam"), n_radial)
     check_lambda(model)
     return model, theta_arr, bounds
 

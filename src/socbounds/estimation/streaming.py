@@ -188,6 +188,8 @@ class IntervalObserver:
         v = _numbers(voltage, "voltage")
         if dt is not None:
             dt = _seconds(dt)
+        if i.size == 0:
+            raise ParameterError("current and voltage hold no cells (empty arrays)")
         if i.ndim != 1 or i.shape != v.shape:
             raise ParameterError(
                 f"current and voltage must be scalars or equally long 1-D arrays, got "

@@ -190,6 +190,8 @@ def _numeric(frame: pd.DataFrame, column: str, what: str) -> np.ndarray:
     bad = np.flatnonzero(np.isnan(values))
     if bad.size:
         k = int(bad[0])
+        value = frame[column].iloc[k]
+        shown = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
         raise InputError(f"{what}: column {column!r} is not a number at row {k} (cell "
-                         f"{frame[CELL_COLUMN].iloc[k]!r}: {frame[column].iloc[k]!r})")
+                         f"{frame[CELL_COLUMN].iloc[k]!r}: {shown})")
     return values
