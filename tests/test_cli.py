@@ -201,6 +201,18 @@ def test_an_output_that_is_the_input_is_refused(telemetry, tmp_path, monkeypatch
     assert source.read_bytes() == before
 
 
+def test_a_hard_link_to_the_input_is_the_input(telemetry, tmp_path, monkeypatch,
+                                                capsys) -> None:
+    import os
+
+    source = tmp_path / "log.csv"
+    source.write_bytes(Path(telemetry).read_bytes())
+    os.link(source, tmp_path / "linked.csv")
+    code, _, err = run_main(monkeypatch, capsys, "estimate", str(source),
+                            "--out", str(tmp_path / "linked.csv"))
+    assert_one_line_error(code, err, "is an input file")
+
+
 def test_a_chunked_run_that_fails_leaves_an_old_output_alone(tmp_path, monkeypatch,
                                                               capsys) -> None:
     empty = tmp_path / "header.csv"

@@ -671,22 +671,46 @@ def test_a_noisy_log_in_10_mv_steps_under_constant_current_is_not_stuck() -> Non
 
 @pytest.mark.parametrize("c_rate", [0.25, 1.0])
 def test_a_constant_voltage_charge_is_not_stuck(c_rate: float) -> None:
-    # CC read in 1 mV steps, then the charger holds 3.45 V while the current falls: a
+    # CC read in 1 mV steps, then the charger holds 3.5 V while the current falls: a
     # constant reading under load, but not under a steady current; at 1 C the current
     # falls by more than the 0.25 C that marks a voltage stuck while the current moved
     # (a regulated voltage: the current's magnitude only falls, with one sign)
     q = CELL.Q_nom
     run = sb.simulate(CELL, sb.Profile.constant(-c_rate * q, 3 * 3600.0), 0.5,
                       stop_at_cutoff=True)
-    k = int(np.argmax(run.voltage >= 3.45))
+    k = int(np.argmax(run.voltage >= 3.5))
     assert k > 0
     rng = np.random.default_rng(3)
     cc = _in_steps(run.voltage[:k] + rng.normal(0.0, 3e-4, k), 1e-3)
     taper = -c_rate * q * np.exp(-np.arange(1, 3601) / 900.0)
     m = sb.Measurement(np.arange(k + 3600, dtype=float), np.concatenate([run.current[:k], taper]),
-                       np.concatenate([cc, np.full(3600, 3.45)]))
+                       np.concatenate([cc, np.full(3600, 3.5)]))
     est = sb.estimate(CELL, m, soc0=0.5)
     assert not np.any(est.flags & F.VOLTAGE_STUCK)
+
+
+@pytest.mark.parametrize(("first", "last"), [(1.0, 3.0), (4.6, 1.15), (-2.3, -0.5)],
+                         ids=["ramp up", "step down", "charge step down"])
+def test_a_voltage_frozen_while_the_current_ramps_or_steps_is_stuck(first: float,
+                                                                     last: float) -> None:
+    # a slow ramp takes no step of 2 % of its first current, and a step down leaves a
+    # current that only fell: neither is a charger's regulated voltage (that holds near
+    # the charge limit while a charge current falls)
+    current = np.r_[np.full(300, first), np.linspace(first, last, 600), np.full(300, last)]
+    time = np.arange(current.size, dtype=float)
+    run = sb.simulate(CELL, sb.Profile(time, current), 0.5)
+    v = run.measure(noise_std=2e-3, seed=4).voltage
+    v[299:] = v[299]
+    est = sb.estimate(CELL, sb.Measurement(time, current, v), soc0=0.5)
+    assert np.mean((est.flags[300:] & F.VOLTAGE_STUCK) != 0) > 0.6
+
+
+def test_one_rejected_coarse_reading_leaves_nothing_to_recover() -> None:
+    m = clean()
+    coarse = sb.Measurement(m.time[::10], m.current[::10], m.voltage[::10].copy())
+    coarse.voltage[20] = 0.0
+    flags = sb.estimate(CELL, coarse, soc0=0.6).flags
+    assert flags[20] & F.VOLTAGE_REJECTED and not np.any(flags & F.RECOVERING)
 
 
 def test_a_steady_current_after_a_drive_is_not_stuck() -> None:

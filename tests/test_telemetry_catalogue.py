@@ -491,7 +491,7 @@ CASES: list[Case] = [
                                                  "Voltage [V]\n" + "\n".join(
         f"{t!r},{i!r},{v!r},{v + 0.5!r}" for t, i, v in zip(R["t"], R["i"], R["v"],
                                                            strict=True))),
-         "error", "2 columns are named 'Voltage \\[V\\]'"),
+         "error", "look like one header repeated"),
     Case("boolean-current-parquet", lambda p: _table(i=R["i"] > 0).to_parquet(p) or p,
          "error", "booleans", suffix=".parquet"),
     Case("positive-on-charge-with-a-glitch", lambda p: _csv(_table(

@@ -404,3 +404,21 @@ def test_chunks_count_the_rows_of_a_chunk_that_was_all_dropped(tmp_path) -> None
     done = sum(p.rows for p in parts[:10])  # stopped past the repeated header
     rest = np.concatenate([p.time for p in read_chunks(path, chunk=2, skip=done)])
     np.testing.assert_array_equal(rest, t[20:])
+
+
+def test_one_sample_pulses_on_a_noisy_rest_are_not_refused() -> None:
+    """A rest with real one-sample pulses (a radio burst logged at 1 Hz) and a few mA of
+    sensor noise: the pulses decide the sign; a count without them (as for a glitch)
+    would leave noise, whose steps the unsigned rule must not judge."""
+    import socbounds as sb
+    from socbounds.signals.sign import check_current_sign
+
+    rng = np.random.default_rng(2)
+    current = rng.normal(0.0, 5e-3, 1200)
+    current[100::100] += 3.0
+    time = np.arange(current.size, dtype=float)
+    run = sb.simulate(sb.CellParameters.perez2015(), sb.Profile(time, current), 0.6)
+    voltage = run.measure(noise_std=2e-3, seed=2).voltage
+    check_current_sign(current, voltage, "discharge", "pulses")  # no error
+    with pytest.raises(InputError, match="looks inverted"):
+        check_current_sign(-current, voltage, "discharge", "pulses")

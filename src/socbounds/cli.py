@@ -125,10 +125,16 @@ def _check_output(path: Path, option: str, suffixes: tuple[str, ...] | None) -> 
 def _check_not_inputs(inputs: list[Path], outputs: dict[str, Path | None]) -> None:
     """Refuse, before any work, an output that is one of the input files (it would be
     overwritten before or while it is read)."""
-    given = {p.resolve() for p in inputs}
+    import os
+
     for option, path in outputs.items():
-        if path is not None and path.resolve() in given:
-            raise SocboundsError(f"{option} {path} is an input file: write it elsewhere")
+        if path is None:
+            continue
+        for source in inputs:
+            same = (os.path.samefile(path, source) if path.exists() and source.exists()
+                    else path.resolve() == source.resolve())  # samefile: hard links too
+            if same:
+                raise SocboundsError(f"{option} {path} is an input file: write it elsewhere")
 
 
 def _check_folder(path: Path, option: str) -> None:

@@ -49,6 +49,10 @@ STUCK_MIN_TIME = 10.0
 STUCK_STEPS = 5.0
 STUCK_STEP_COUNT = 10
 STUCK_RARE = 0.01
+#: a charger's constant-voltage phase holds the voltage within this of the cell's charge
+#: limit (V_max) [V]: an exactly repeated reading there, while the charge current only
+#: falls, is regulated, not stuck
+STUCK_CV_MARGIN = 0.15
 #: an interval over which the observer's slowest error mode decays by more than this
 #: (rate * dt) is coarse sampling (at lambda = -5: dt > 1.8 s) ...
 COARSE_LIMIT = 0.02

@@ -296,6 +296,9 @@ class Screener:
         self.window_charge = reduced.capacity_window() * 3600.0
         self.stuck_current = settings.stuck_c_rate * cell.Q_nom
         self.load_current = settings.stuck_load_c_rate * cell.Q_nom
+        #: a repeated reading this close to the cell's charge limit may be a charger's
+        #: constant-voltage phase [V]
+        self.v_regulated = float(cell.V_max) - defaults.STUCK_CV_MARGIN
         self.reduced = reduced
         #: anode stoichiometry moved per coulomb of discharge [1/C]
         self.per_coulomb = 1.0 / (cell.anode_capacity * FARADAY)
@@ -350,7 +353,7 @@ class Screener:
         lo = np.where(invalid[:, None], 0.0, lo)
         hi = np.where(invalid[:, None], 0.0, hi)
         recovering = self._recovering(gap, dt_used, state)[:, None] \
-            | (use_voltage & (self._missed(~use_voltage & ~gap[:, None], dt_used, state)
+            | (use_voltage & (self._missed(~use_voltage & ~gap[:, None], hold, state)
                               > np.exp(-s.recovery_time_constants)))
         flags = (np.where(voltage_bad, Flag.VOLTAGE_REJECTED, 0)
                  | np.where(stuck & ~voltage_bad, Flag.VOLTAGE_STUCK, 0)
@@ -381,7 +384,8 @@ class Screener:
     def _missed(self, rejected: np.ndarray, dts: np.ndarray, state: ScreenState) -> np.ndarray:
         """The share of the observer's correction missed over its memory after each
         sample, of shape (T, cells): ``m_k = b_k m_(k-1) + (1 - b_k) rejected_k`` with
-        ``b_k = exp(-rate dt_k)``; ``state`` advances."""
+        ``b_k = exp(-rate dt_k)``, ``dts`` the intervals over which a reading corrects
+        (a coarse one only over the hold ``h``); ``state`` advances."""
         beta = np.exp(-self.rate * np.nan_to_num(dts, nan=0.0))
         x = rejected.astype(float)
         if beta.size > 1 and np.all(beta == beta[0]):
@@ -427,20 +431,14 @@ class Screener:
         # the charge of each interval inside a run (the one before a run's first sample
         # is not in it)
         moved_charge = np.where(same, current * dts[:, None], 0.0)
-        # inside a run, the current's magnitude rising or its sign changing: a regulated
-        # voltage (a charger's constant-voltage phase) holds while the current only falls
-        rise = same & ((np.abs(current) - np.abs(previous)
-                        > self.settings.stuck_steady * np.abs(start))
-                       | (current * previous < 0.0))
         if T == 1:  # one sample (streaming): its own current
             low, high, in_run = current.copy(), current.copy(), repeat.astype(np.int64)
-            charge, rose = moved_charge, rise.astype(float)
+            charge = moved_charge
         else:
             low = np.empty(current.shape)
             high = np.empty(current.shape)
             in_run = np.empty(current.shape, dtype=np.int64)
             charge = np.empty(current.shape)
-            rose = np.empty(current.shape)
             import pandas as pd  # a batch's grouped running extremes (not at import)
 
             for c in range(cells):
@@ -451,13 +449,15 @@ class Screener:
                     segment[:, c]).cumsum().to_numpy()
                 charge[:, c] = pd.Series(moved_charge[:, c]).groupby(
                     segment[:, c]).cumsum().to_numpy()
-                rose[:, c] = pd.Series(rise[:, c].astype(float)).groupby(
-                    segment[:, c]).cummax().to_numpy()
         low = np.where(carried, np.minimum(low, state.run_low[None, :]), low)
         high = np.where(carried, np.maximum(high, state.run_high[None, :]), high)
         in_run = np.where(carried, in_run + state.run_loaded[None, :], in_run)
         charge = np.where(carried, charge + state.run_charge[None, :], charge)
-        rose = np.where(carried, np.maximum(rose, state.run_rose[None, :]), rose)
+        # a regulated voltage (a charger's constant-voltage phase, logged as one value)
+        # holds while the charge current only falls towards zero: inside a run, a charge
+        # current below its running maximum (a magnitude that rose back) is no regulator
+        rise = same & (current < high - self.settings.stuck_steady * np.abs(start))
+        rose = self._in_run_any(rise, reset, carried, state.run_rose)
         rate = self._repeat_rate(pairs, repeat, reset, carried, state)
         step = self._typical_step(voltage, state)
         state.last_voltage = voltage[-1].copy()
@@ -469,7 +469,7 @@ class Screener:
         state.run_first = start[-1].copy()
         state.run_rose = rose[-1].copy()
         long = length >= self.settings.stuck_samples
-        regulated = (rose == 0.0) & (low * high > 0.0)
+        regulated = (rose == 0.0) & (high < 0.0) & (voltage >= self.v_regulated)
         stuck = long & (high - low > self.stuck_current) & ~regulated
         # the chance of so many repeats in a row at the log's rate of repeats under load
         with np.errstate(divide="ignore"):
@@ -485,6 +485,18 @@ class Screener:
             stuck[at] = self._should_have_moved(voltage[at], current[at], charge[at],
                                                 step[at], rate[at])
         return stuck
+
+    @staticmethod
+    def _in_run_any(event: np.ndarray, reset: np.ndarray, carried: np.ndarray,
+                    before: np.ndarray) -> np.ndarray:
+        """1.0 from the first ``event`` of each run of repeated voltages on, else 0.0;
+        ``reset`` the row each run starts at (negative: the run the state ended in, whose
+        value so far is ``before``)."""
+        counted = np.cumsum(event, axis=0)
+        padded = np.vstack([np.zeros((1, event.shape[1])), counted])
+        since = counted - np.take_along_axis(padded, np.maximum(reset, 0), 0)
+        seen = (since > 0).astype(float)
+        return np.where(carried, np.maximum(seen, before[None, :]), seen)
 
     def _typical_step(self, voltage: np.ndarray, state: ScreenState) -> np.ndarray:
         """The log's typical voltage step up to each sample (shape (T, cells); inf before

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError
-from socbounds.signals.columns import choose_column
+from socbounds.signals.columns import OPTION, choose_column
 from socbounds.signals.cyclers import Format, detect_format, state_direction
 from socbounds.signals.io import numeric_column, read_csv, sign_factor
 from socbounds.signals.notices import notice
@@ -109,11 +109,12 @@ def plan_record(names: list[str], columns: dict[str, str | None],
         chosen[signal] = column or choose_column(names, signal, path)
         twins = [n for n in names if n.startswith(f"{chosen[signal]}.")
                  and n[len(chosen[signal]) + 1:].isdigit()]
-        if twins:  # the table reader numbers a repeated header's later columns
+        if twins and column is None:  # a table reader numbers a repeated header's columns
             raise InputError(
-                f"{path}: {len(twins) + 1} columns are named {chosen[signal]!r} (read as "
-                f"{', '.join(map(repr, [chosen[signal], *twins]))}): which is the "
-                f"{signal} is not known; give the columns distinct names"
+                f"{path}: the columns {', '.join(map(repr, [chosen[signal], *twins]))} look "
+                f"like one header repeated: which is the {signal} is not known; pick one "
+                f"with {OPTION[signal]} (its name as read), or give the columns distinct "
+                "names"
             )
     stated = {signal: _unit(column, signal, units.get(signal))
               for signal, column in chosen.items()}

@@ -26,8 +26,8 @@ from socbounds.errors import InputError
 
 #: a step counts when |dI| is at least this fraction of the record's largest |dI|
 STEP_FRACTION = 0.2
-#: where the largest steps do not decide (a logging glitch's two steps may dwarf the
-#: record's own), they are counted again without one-sample excursions: a step and the
+#: where the largest steps are too few to decide (a logging glitch's two steps may dwarf
+#: the record's own), they are counted again without one-sample excursions: a step and the
 #: next one back, the samples either side within this fraction of the smaller step
 EXCURSION = 0.5
 #: steps needed before the check decides
@@ -85,7 +85,7 @@ def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck
         return SignCheck(0, 0)
     di = np.diff(i)
     found = _evidence(i, v, np.ones(di.size, dtype=bool))
-    if found.inverted or found.unsigned:
+    if found.steps >= MIN_STEPS:
         return found
     back = (di[:-1] * di[1:] < 0) \
         & (np.abs(di[:-1] + di[1:]) <= EXCURSION * np.minimum(np.abs(di[:-1]), np.abs(di[1:])))
@@ -93,7 +93,8 @@ def current_sign_evidence(current: np.ndarray, voltage: np.ndarray) -> SignCheck
     if not excursion.any() or excursion.all():
         return found
     again = _evidence(i, v, ~excursion)
-    return again if again.inverted or again.unsigned else found
+    # only the inverted rule: the unsigned one's quarter is met by noise-sized steps
+    return again if again.inverted else found
 
 
 def _evidence(i: np.ndarray, v: np.ndarray, counted: np.ndarray) -> SignCheck:
