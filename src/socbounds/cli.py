@@ -359,7 +359,7 @@ def estimate(
                 units={k: v for k, v in units.items() if v is not None})
     if cell_soc0 is not None:
         soc0 = float(ReducedModel(params).paper_soc(np.array(cell_soc0)))
-    elif soc0 is None:  # the particle's nominal start, then placed by the readings
+    elif soc0 is None:
         soc0 = defaults.OBSERVER_SOC0
     uncertainty = _cell_uncertainty(cell)
     options: dict[str, object] = {"soc0": soc0}

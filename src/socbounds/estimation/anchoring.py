@@ -34,6 +34,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from socbounds.cell.reduced import ReducedModel
+from socbounds.estimation.averaging import exponential_average
 
 
 @dataclass
@@ -95,20 +96,9 @@ class Anchoring:
         """Take residuals of shape (T, cells) into the scatter (``used`` where a voltage
         corrected the observer as usual); ``dts`` (T,) the intervals before them."""
         beta = np.exp(-self.rate * np.nan_to_num(dts, nan=0.0))
-        x = np.where(used, residual**2, 0.0)
-        u = used.astype(float)
-        if beta.size > 1 and np.all(beta == beta[0]):
-            from scipy.signal import lfilter  # scipy: not at import
-
-            b = float(beta[0])
-            e, _ = lfilter([1.0 - b], [1.0, -b], x, axis=0, zi=b * state.scatter[None, :])
-            w, _ = lfilter([1.0 - b], [1.0, -b], u, axis=0, zi=b * state.weight[None, :])
-            state.scatter, state.weight = e[-1], w[-1]
-            return
-        for k in range(beta.size):  # the same recursion, one interval at a time
-            b = float(beta[k])
-            state.scatter = (1.0 - b) * x[k] + b * state.scatter
-            state.weight = (1.0 - b) * u[k] + b * state.weight
+        state.scatter = exponential_average(np.where(used, residual**2, 0.0), beta,
+                                            state.scatter)[-1]
+        state.weight = exponential_average(used.astype(float), beta, state.weight)[-1]
 
     def start(self, state: AnchorState, current: np.ndarray, dt: float,
               at: np.ndarray) -> None:

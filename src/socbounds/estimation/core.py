@@ -117,6 +117,8 @@ class ObserverCore:
     def _screen(self, current, voltage, dts, state: RunState) -> Screened:
         if not state.screen.started:
             state.screen = ScreenState.initial(current.shape[1])
+            if self.from_readings:  # the start from the readings: recovering, as after a
+                state.screen.since_gap[:] = 0.0  # gap (readings may misplace the cell)
         if state.anchor.count.size != current.shape[1]:
             state.anchor = AnchorState.initial(current.shape[1])
         return self.screener.screen(current, voltage, dts, state.screen)
@@ -210,8 +212,7 @@ class ObserverCore:
                 engine_dts[0] = np.nan
             out = self._certify(states, i_now, voltage, engine_dts, scr, 0, flags, out,
                                 state.certified, keep)
-        elapsed = state.time + np.cumsum(np.nan_to_num(dts, nan=0.0))
-        out["flags"] = out["flags"] | scr.flags[:, 0] | self._starting(elapsed)
+        out["flags"] = out["flags"] | scr.flags[:, 0]
         state.x = x[:, None].copy()
         state.time += float(np.nansum(dts))
         state.samples += T
@@ -343,17 +344,7 @@ class ObserverCore:
         if self.engine is not None and state.certified is not None:
             out = self._certify(x.T, i_now, voltage, dts, scr, 0, flags, out,
                                 state.certified, True)
-        out["flags"] = out["flags"] | scr.flags[0] | self._starting(np.array(state.time))
+        out["flags"] = out["flags"] | scr.flags[0]
         state.x = x
         return out
-
-    def _starting(self, elapsed: np.ndarray) -> np.ndarray:
-        """:attr:`Flag.RECOVERING` within ``recovery_time_constants`` of the observer's
-        time constants of a start from the readings (``elapsed``: time since the first
-        sample): readings under load may misplace the cell there, and the paper and
-        hull intervals do not describe it."""
-        if not self.from_readings:
-            return np.zeros(np.shape(elapsed), dtype=np.int64)
-        window = self.settings.recovery_time_constants / self.screener.rate
-        return np.where(elapsed <= window, int(Flag.RECOVERING), 0)
 

@@ -81,11 +81,12 @@ def fleet_soc0(
         raise ParameterError("soc0: None (start from the readings) is for all cells or none; "
                              "give every cell a number, or soc0=None")
     try:
-        if any(isinstance(v, str | bool | np.bool_) for v in values):
-            raise TypeError
-        return tuple(float(v) for v in values)
+        numbers = tuple(float(v) for v in values)
     except (TypeError, ValueError):
-        raise ParameterError(f"soc0 must be numbers, got {soc0!r:.60}") from None
+        numbers = None
+    if numbers is None or any(isinstance(v, str | bool | np.bool_) for v in values):
+        raise ParameterError(f"soc0 must be numbers, got {soc0!r:.60}")
+    return numbers
 
 
 def estimate_fleet(

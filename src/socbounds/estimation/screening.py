@@ -67,6 +67,7 @@ from socbounds.cell.parameters import FARADAY
 from socbounds.cell.reduced import ReducedModel
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import ParameterError
+from socbounds.estimation.averaging import exponential_average
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import ObserverModel
 
@@ -225,8 +226,8 @@ class ScreenState:
     step_log_sum: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the share of the observer's correction missed over its memory (rejected readings)
     missed: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: 1 where the current's magnitude rose (or its sign changed) inside the run of
-    #: repeated voltages the last sample ends, else 0
+    #: 1 where the run of repeated voltages the last sample ends has seen its current
+    #: below its running maximum (a charge current's magnitude rising back), else 0
     run_rose: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
@@ -387,17 +388,7 @@ class Screener:
         ``b_k = exp(-rate dt_k)``, ``dts`` the intervals over which a reading corrects
         (a coarse one only over the hold ``h``); ``state`` advances."""
         beta = np.exp(-self.rate * np.nan_to_num(dts, nan=0.0))
-        x = rejected.astype(float)
-        if beta.size > 1 and np.all(beta == beta[0]):
-            from scipy.signal import lfilter  # scipy: not at import
-
-            b = float(beta[0])
-            m, _ = lfilter([1.0 - b], [1.0, -b], x, axis=0, zi=b * state.missed[None, :])
-        else:
-            m = np.empty_like(x)
-            last = state.missed
-            for k in range(beta.size):  # the same recursion, one interval at a time
-                last = m[k] = (1.0 - beta[k]) * x[k] + beta[k] * last
+        m = exponential_average(rejected.astype(float), beta, state.missed)
         state.missed = m[-1].copy()
         return m
 
