@@ -3,6 +3,7 @@ records of one test joined on their timestamps."""
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from scipy.io import savemat
 import socbounds as sb
 from socbounds.signals.join import join_records
 from socbounds.signals.matlab import read_mat
+from socbounds.signals.notices import TelemetryWarning
 from socbounds.signals.sign import check_current_sign, current_sign_evidence
 
 
@@ -186,3 +188,17 @@ def test_sign_check_on_a_measured_1hz_drive_log(tmp_path: Path) -> None:
     assert found.steps > 100 and found.wrong < 0.05 * found.steps
     with pytest.raises(sb.InputError, match="current looks inverted"):
         sb.Measurement.from_file(flipped)
+
+
+def test_an_unlabelled_temperature_in_degc_is_read_as_degc(tmp_path: Path) -> None:
+    """A field named only ``Temperature`` holding 25: no cell works at 25 K."""
+    record = _cycler_record()
+    record["Temperature"] = record.pop("Battery_Temp_degC")
+    with pytest.warns(TelemetryWarning, match="read as degC"):
+        frame, _ = read_mat(_savemat(tmp_path / "c.mat", record), sign="charge")
+    np.testing.assert_allclose(frame["Temperature [K]"], record["Temperature"] + 273.15)
+    record["Temperature"] = record["Temperature"] + 273.15  # in K: kept, no notice
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TelemetryWarning)
+        frame, _ = read_mat(_savemat(tmp_path / "k.mat", record), sign="charge")
+    np.testing.assert_allclose(frame["Temperature [K]"], record["Temperature"])

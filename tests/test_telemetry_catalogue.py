@@ -43,6 +43,14 @@ def _clean() -> dict[str, np.ndarray]:
 
 R = _clean()
 N = R["t"].size
+#: an hour of pulses, for the cases that need the voltage's answers to many steps
+LONG = sb.simulate(CELL, sb.Profile.pulse(duration=3600.0), 0.6).measure(noise_std=2e-3,
+                                                                         seed=5)
+
+
+def _long(path: Path, scale: float, unit: str = "A") -> Path:
+    return _csv(pd.DataFrame({"Time [s]": LONG.time, f"Current [{unit}]": scale * LONG.current,
+                              "Voltage [V]": LONG.voltage}), path)
 
 
 def _csv(frame: pd.DataFrame, path: Path, **kw: object) -> Path:
@@ -372,6 +380,8 @@ CASES: list[Case] = [
     Case("bad-unit-option", lambda p: _csv(_table(), p), "error", "furlong",
          options={"units": {"current": "furlong"}}),
     # -- current and voltage units ---------------------------------------------------
+    Case("current-dead-channel", lambda p: _long(p, 0.0), "error", "current channel dead"),
+    Case("amperes-under-ma", lambda p: _long(p, 1.0, "mA"), "error", "1000x too small"),
     Case("current-ua", lambda p: _csv(_table(i=1e6 * R["i"], names=(
         "Time [s]", "Current [uA]", "Voltage [V]")), p), "same"),
     Case("current-ma-slash", lambda p: _csv(_table(i=1e3 * R["i"], names=(
@@ -539,7 +549,7 @@ FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "
         "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
         "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
         "iso-timestamps", "thousands-dot-decimal-comma", "thousands-comma-quoted",
-        "trailing-separator-data-only", "value-past-last-column"}
+        "trailing-separator-data-only", "value-past-last-column", "current-dead-channel"}
 
 
 @pytest.mark.parametrize("case", [

@@ -36,8 +36,8 @@ from socbounds.estimation.flags import WARNINGS
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.signals.chunks import ChunkReader
 from socbounds.signals.measurement import Measurement
-from socbounds.signals.plausibility import check_against_cell
-from socbounds.signals.sign import check_current_sign
+from socbounds.signals.plausibility import check_against_cell, check_current_answers
+from socbounds.signals.sign import MIN_STEPS, check_current_sign, current_sign_evidence
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
 CHECKPOINT_VERSION = 2  # 2: how the file is read, a mark of the input
@@ -116,12 +116,15 @@ def run_chunked(
     resumed_at = rows_in
     reader = ChunkReader(telemetry, sign=sign, columns=columns, units=units,
                          resumed=rows_in > 0)
+    head = reader.head
+    told = head.sign if head.sign in ("discharge", "charge") else "discharge"
+    # the sign is checked on the first rows, and on the chunks after them until one tells
+    # (a record that starts with a long rest)
+    sign_told = current_sign_evidence(head.current, head.voltage).steps >= MIN_STEPS
+    turns = 0  # the voltage's turns at rest so far (a dead current channel)
     if rows_in == 0:  # the record against the cell and the current's sign, on its first rows
-        head = reader.head
         check_against_cell(head.time, head.current, head.voltage, cell, str(telemetry))
-        check_current_sign(head.current, head.voltage,
-                           head.sign if head.sign in ("discharge", "charge") else "discharge",
-                           str(telemetry))
+        check_current_sign(head.current, head.voltage, told, str(telemetry))
     final: dict[str, float] = {}
     mark: dict[str, Any] | None = None
     for part in reader.chunks(chunk, skip=rows_in):
@@ -132,6 +135,11 @@ def run_chunked(
                 f"{telemetry}: time is not strictly increasing at row {rows_in} "
                 f"({time[0]:g} s after {last_time:g} s)"
             )
+        where = f"{telemetry} (rows {rows_in} to {rows_in + part.rows - 1})"
+        turns = check_current_answers(time, part.current, part.voltage, cell, where, turns)
+        if not sign_told:
+            check_current_sign(part.current, part.voltage, told, where)
+            sign_told = current_sign_evidence(part.current, part.voltage).steps >= MIN_STEPS
         est = observer.run(meas, None if last_time is None else float(time[0] - last_time))
         frame = est.to_frame()
         # a fresh run replaces an old output only once its first chunk is estimated

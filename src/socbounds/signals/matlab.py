@@ -9,7 +9,8 @@ top-level variables. Signals are found by name (case-insensitive):
 - current: ``Current``, ``I`` ... [A] (the ``sign`` option says what positive means)
 - voltage: ``Voltage``, ``V`` ... [V]
 - temperature (optional): a field naming a battery or cell temperature, in degC when
-  the name says ``degC``/``C``, else K -> "Temperature [K]"
+  the name says ``degC``/``C`` or its values are below :data:`CELSIUS_BELOW` (with a
+  notice), else K -> "Temperature [K]"
 - charge counter (optional): ``Ah`` -> "Discharge capacity [A.h]" (signed like the
   current: positive when discharging)
 - timestamps (optional): ``TimeStamp`` strings such as ``1/2/2020 3:04:05 PM``: the
@@ -31,6 +32,9 @@ import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError, first_line
+
+#: an unlabelled temperature field below this is in degC (no cell works near 0 K)
+CELSIUS_BELOW = 150.0
 
 #: field names per signal, lower case, in order of preference
 FIELD_KEYS: dict[str, tuple[str, ...]] = {
@@ -169,6 +173,12 @@ def read_mat(
         name = names["temperature"]
         temp = _column(fields[name], name, path, time.size)
         celsius = "degc" in name.lower() or name.lower().endswith("_c")
+        if not celsius and float(np.nanmedian(temp)) < CELSIUS_BELOW:
+            from socbounds.signals.notices import notice
+
+            celsius = True  # no cell works near 0 K: the field is in degC
+            notice(f"{path}: the field {name!r} is around {float(np.nanmedian(temp)):.4g}, "
+                   "read as degC (a temperature in K would be above 150)")
         data["Temperature [K]"] = temp + 273.15 if celsius else temp
     if names["capacity"] is not None:
         name = names["capacity"]

@@ -23,7 +23,11 @@ With a cell (:func:`check_against_cell`):
   the integrated current) above :data:`UNIT_SWING` times the cell's nominal
   capacity: the time span does not fit the charge moved (mA as A, ms as s): an
   error; above :data:`MAX_SWING` times: a warning (another cell, a current offset
-  integrated over a long record, or a unit).
+  integrated over a long record, or a unit);
+- the voltage swinging up and down (:data:`MIN_TURNS` turns of at least
+  :data:`SWING_VOLTAGE`) while the current stays below :data:`REST_C_RATE` C
+  (:func:`unanswered_swings`): at rest a cell's voltage only relaxes, so the current is
+  dead, 1000x too small (amperes under ``[mA]``), or the record is another cell's.
 """
 
 from __future__ import annotations
@@ -48,6 +52,15 @@ MAX_C_RATE = 100.0
 MAX_SWING = 1.5
 #: refuse it beyond this many (a unit mistake: mA as A, ms as s are 1000x)
 UNIT_SWING = 20.0
+#: a current below this C-rate is at rest for the swing check
+REST_C_RATE = 0.01
+#: the swing check's voltage: medians of this many samples, turns of at least this [V]
+BLOCK = 5
+SWING_VOLTAGE = 0.02
+#: refuse when the voltage turns this often at rest
+MIN_TURNS = 10
+#: an interval this many times the record's median one breaks a stretch at rest
+GAP_FACTOR = 5.0
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
@@ -126,6 +139,7 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
                 f"cell's {capacity:g} Ah, beyond any cell: milliamperes read as amperes? "
                 "state the unit: --current-unit mA; or the cell (--cell)"
             )
+    check_current_answers(time, current, voltage, cell, where)
     swing = charge_swing(time, current)
     if swing > UNIT_SWING * capacity:
         raise InputError(
@@ -142,3 +156,72 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
             f"emptiest point, {swing / capacity:.3g}x the cell's {capacity:g} Ah: another "
             "cell (--cell), a current offset over a long record, or a unit?"
         )
+
+
+def check_current_answers(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
+                          cell: Any, where: str, earlier: int = 0) -> int:
+    """Raise :class:`InputError` when the voltage swings while the current rests
+    (:func:`unanswered_swings`: a dead current channel, a current 1000x too small).
+
+    ``earlier``: such turns in the record's earlier chunks. Returns the turns so far.
+    """
+    turns = earlier + unanswered_swings(time, current, voltage, cell)
+    if turns >= MIN_TURNS:
+        raise InputError(
+            f"{where}: the voltage swings up and down ({turns} turns of {SWING_VOLTAGE * 1e3:g} "
+            f"mV or more) while the current stays below {REST_C_RATE:g}C of the cell's "
+            f"{float(cell.Q_nom):g} Ah; at rest a cell's voltage only relaxes: is the current "
+            "channel dead, or its unit 1000x too small (amperes read as milliamperes: "
+            "--current-unit A)? or is the record another cell's (--cell)?"
+        )
+    return turns
+
+
+def unanswered_swings(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
+                      cell: Any) -> int:
+    """How often the voltage turns back by a swing while the current rests.
+
+    At rest a cell's voltage relaxes one way, towards its open-circuit value; it swings
+    up and down only when a current drives it. Over each stretch where the current stays
+    below :data:`REST_C_RATE` times ``Q_nom`` (from two samples before a sample to two
+    after it), the readings stay within the cell's window (``V_min`` to ``V_max``
+    widened by half a volt: drop-outs and spikes are the estimator's faults) and no
+    interval is longer than :data:`GAP_FACTOR` times the record's median one (over a gap
+    the current is not in the record), the
+    voltage is taken as medians of :data:`BLOCK` samples (noise and one-sample spikes
+    drop out), and the turns are counted: a change of at least :data:`SWING_VOLTAGE`
+    (and 8 noise deviations of a median) against the direction of the last such change.
+    """
+    i = np.abs(np.asarray(current, dtype=float))
+    v = np.asarray(voltage, dtype=float)
+    if v.size < 4 * BLOCK:
+        return 0
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    near = np.max(sliding_window_view(np.r_[np.zeros(2), i, np.zeros(2)], 5), axis=1)
+    dt = np.diff(np.asarray(time, dtype=float))
+    after_gap = np.r_[False, dt > GAP_FACTOR * float(np.median(dt))]
+    quiet = (near < REST_C_RATE * float(cell.Q_nom)) & ~after_gap \
+        & (v >= float(cell.V_min) - 0.5) & (v <= float(cell.V_max) + 0.5)
+    blocks = v.size // BLOCK
+    whole = quiet[:blocks * BLOCK].reshape(blocks, BLOCK).all(axis=1)
+    level = np.median(v[:blocks * BLOCK].reshape(blocks, BLOCK), axis=1)
+    dv = np.diff(v)
+    noise = 1.4826 * float(np.median(np.abs(dv - np.median(dv)))) / np.sqrt(BLOCK)
+    threshold = max(SWING_VOLTAGE, 8.0 * noise)
+    turns, direction = 0, 0
+    high = low = extreme = float("nan")
+    for value, ok in zip(level.tolist(), whole.tolist(), strict=True):
+        if not ok:  # a stretch ends: the next one starts afresh
+            direction, high, low = 0, float("nan"), float("nan")
+        elif direction == 0:  # no swing yet in this stretch: its first one sets the way
+            high, low = max(high, value) if high == high else value, \
+                min(low, value) if low == low else value
+            if value - low >= threshold or high - value >= threshold:
+                direction, extreme = (1 if value - low >= threshold else -1), value
+        elif direction * (value - extreme) > 0:
+            extreme = value  # further the same way
+        elif abs(value - extreme) >= threshold:  # back by a swing: a turn
+            turns += 1
+            direction, extreme = -direction, value
+    return turns
