@@ -202,3 +202,30 @@ def test_an_unlabelled_temperature_in_degc_is_read_as_degc(tmp_path: Path) -> No
         warnings.simplefilter("error", TelemetryWarning)
         frame, _ = read_mat(_savemat(tmp_path / "k.mat", record), sign="charge")
     np.testing.assert_allclose(frame["Temperature [K]"], record["Temperature"])
+
+
+def test_a_mat_file_in_millivolts_takes_the_unit_its_message_names(tmp_path: Path) -> None:
+    """The check says ``--voltage-unit mV``; a .mat file accepts it (SI otherwise)."""
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    record = _cycler_record()
+    clean = sb.Measurement.from_file(_savemat(tmp_path / "v.mat", record), sign="charge")
+    record["Voltage"] = 1e3 * record["Voltage"]
+    record["Current"] = 1e3 * record["Current"]
+    path = _savemat(tmp_path / "mv.mat", record)
+    cell = sb.CellParameters.perez2015()
+    with pytest.raises(sb.InputError, match="--voltage-unit mV"):
+        sb.Measurement.from_file(path, sign="charge", cell=cell)
+    meas = sb.Measurement.from_file(path, sign="charge", cell=cell,
+                                    units={"voltage": "mV", "current": "mA"})
+    np.testing.assert_allclose(meas.voltage, clean.voltage, rtol=1e-12)
+    np.testing.assert_allclose(meas.current, clean.current, rtol=1e-12)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--sign", "charge",
+                                      "--voltage-unit", "mV", "--current-unit", "mA",
+                                      "--out", str(tmp_path / "o.csv")])
+    assert result.exit_code == 0, result.output
+    for units, fragment in (({"voltage": "parsec"}, "parsec"), ({"charge": "mAh"}, "unknown")):
+        with pytest.raises(sb.InputError, match=fragment):
+            sb.Measurement.from_file(path, sign="charge", units=units)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -422,3 +423,39 @@ def test_one_sample_pulses_on_a_noisy_rest_are_not_refused() -> None:
     check_current_sign(current, voltage, "discharge", "pulses")  # no error
     with pytest.raises(InputError, match="looks inverted"):
         check_current_sign(-current, voltage, "discharge", "pulses")
+
+
+@pytest.mark.parametrize(("names", "scale", "fragment"), [
+    (("Time [s]", "Current [A]", "Voltage [V]"), (1.0, 4.0), "a module or pack"),
+    (("Time [s]", "Current [A]", "Voltage [V]"), (1.0, 1e3), "--voltage-unit mV"),
+    (("Time [s]", "Current [kA]", "Voltage [V]"), (3e3, 1.0), "--current-unit A"),
+    (("Time [s]", "Current", "Voltage"), (3e3, 1.0), "--current-unit mA"),
+])
+def test_units_messages_name_the_likely_cause(tmp_path, names, scale, fragment) -> None:
+    """A 4-cell pack is not sent to millivolts (and back); a column that names kA is
+    not told to say mA."""
+    import socbounds as sb
+
+    t = np.arange(200.0)
+    i = np.where(t % 40 < 20, 1.0, 0.0)
+    path = tmp_path / "log.csv"
+    pd.DataFrame({names[0]: t, names[1]: scale[0] * i,
+                  names[2]: scale[1] * (3.7 - 0.05 * i)}).to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match=re.escape(fragment)) as info:
+        sb.Measurement.from_file(path)
+    assert "\n" not in str(info.value)
+
+
+def test_fortran_exponents_are_named(tmp_path) -> None:
+    import socbounds as sb
+
+    path = tmp_path / "f.csv"
+    t = np.arange(20.0)
+    pd.DataFrame({"Time [s]": t, "Current [A]": [f"{x:.3E}".replace("E", "D") for x in t],
+                  "Voltage [V]": 3.7}).to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match="Fortran exponent"):
+        sb.Measurement.from_file(path)
+    pd.DataFrame({"Time [s]": [f"{x:.3E}".replace("E", "D") for x in t], "Current [A]": 0.0,
+                  "Voltage [V]": 3.7}).to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match="Fortran exponent"):
+        sb.Measurement.from_file(path)

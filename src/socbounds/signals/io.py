@@ -571,8 +571,16 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
         k = int(bad[0])
         value = frame[column].iloc[k]
         shown = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
-        raise InputError(f"{path}: column {column!r} is not a number at sample {k} ({shown})")
+        raise InputError(f"{path}: column {column!r} is not a number at sample {k} "
+                         f"({shown}){number_hint(value)}")
     return values
+
+
+def number_hint(value: object) -> str:
+    """What a text that is not a number may be (for the message), or ''."""
+    if re.fullmatch(r"\s*[+-]?(\d+\.?\d*|\.\d+)[dD][+-]?\d+\s*", str(value)):
+        return " (a Fortran exponent, D for E: write the file with E, 1.5E-03)"
+    return ""
 
 
 def write_frame(frame: pd.DataFrame, path: str | Path) -> Path:

@@ -199,13 +199,13 @@ class Measurement:
 
             named = [k for k, v in (("time_column", time_column),
                                     ("current_column", current_column),
-                                    ("voltage_column", voltage_column), ("units", units)) if v]
+                                    ("voltage_column", voltage_column)) if v]
             if named:
                 raise InputError(f"{path}: {', '.join(named)} apply to tables; a .mat file's "
-                                 "fields are found by name (SI units)")
-
+                                 "fields are found by name (units: SI unless stated)")
+            factors = _mat_unit_factors(units, path)  # before any work
             frame, start = read_mat(path, sign=used)
-            signals = {key: frame[col].to_numpy() for key, col in (
+            signals = {key: factors[key] * frame[col].to_numpy() for key, col in (
                 ("time", "Time [s]"), ("current", "Current [A]"), ("voltage", "Voltage [V]"))}
             extras = {key: frame[col].to_numpy() if col in frame else None for key, col in (
                 ("temperature", "Temperature [K]"),
@@ -287,3 +287,15 @@ def as_measurement(data: Any, name: str = "measurement") -> Measurement:
                      f"{type(data).__name__} (read a file with sb.Measurement.from_file, or give "
                      "the arrays to sb.Measurement)")
 
+
+def _mat_unit_factors(units: dict[str, str | None] | None, path: Path) -> dict[str, float]:
+    """Factors to SI of the units stated for a .mat file's signals (SI where none is)."""
+    from socbounds.signals.units import unit_factor
+
+    factors = {"time": 1.0, "current": 1.0, "voltage": 1.0}
+    for key, unit in (units or {}).items():
+        if key not in factors:
+            raise InputError(f"units: unknown signal {key!r} (one of time, current, voltage)")
+        if unit is not None:
+            factors[key] = unit_factor(unit, key, f"{path}: units[{key!r}]")
+    return factors

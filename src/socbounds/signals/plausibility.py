@@ -40,6 +40,8 @@ from socbounds.errors import InputError
 
 #: a single cell's voltage stays below this [V]
 MAX_CELL_VOLTAGE = 10.0
+#: above this a voltage is more likely a cell in millivolts than a pack in volts [V]
+PACK_VOLTAGE = 1000.0
 #: ... and, when it is not empty, above this [V] (read in a column that says mV)
 MIN_CELL_VOLTAGE = 0.05
 #: a single cell's current stays below this [A]
@@ -76,11 +78,8 @@ def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | No
                 "(--voltage-column)?"
             )
         if median > MAX_CELL_VOLTAGE:
-            raise InputError(
-                f"{where}: the voltage ({col!r}) is around {median:.4g} V, not a cell's "
-                f"voltage: millivolts read as volts? state the unit: --voltage-unit mV "
-                f"(or name the column 'Voltage [mV]')"
-            )
+            raise InputError(f"{where}: the voltage ({col!r}) is around {median:.4g} V, not a "
+                             f"cell's voltage: {_too_high(median)}")
         if units.get("voltage") in ("mv", "uv", "µv", "μv") and 0 < median < MIN_CELL_VOLTAGE:
             raise InputError(
                 f"{where}: the voltage ({col!r}) says {units['voltage']} but is then around "
@@ -90,11 +89,23 @@ def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | No
         peak = typical_peak(current)
         if peak > MAX_CELL_CURRENT:
             col = columns.get("current", "current")
-            raise InputError(
-                f"{where}: the current ({col!r}) is often above {peak:.4g} A, beyond any single "
-                "cell: milliamperes read as amperes? state the unit: --current-unit mA "
-                "(or name the column 'Current [mA]')"
-            )
+            stated = units.get("current")
+            fix = ("milliamperes read as amperes? state the unit: --current-unit mA (or name "
+                   "the column 'Current [mA]')") if stated in (None, "a") else (
+                "the column names its unit: state the unit it really holds: --current-unit A (or "
+                "mA)")
+            raise InputError(f"{where}: the current ({col!r}) is often above {peak:.4g} A, "
+                             f"beyond any single cell: {fix}")
+
+
+def _too_high(median: float) -> str:
+    """The likely causes of a voltage far above a cell's, and their fixes."""
+    if median >= PACK_VOLTAGE:  # thousands: a cell in millivolts
+        return ("millivolts read as volts? state the unit: --voltage-unit mV (or name the "
+                "column 'Voltage [mV]')")
+    return ("a module or pack? socbounds estimates one cell: give a cell's voltage (the pack's "
+            "divided by its cells in series, with the current of one string); or millivolts "
+            "read as volts: --voltage-unit mV")
 
 
 def typical_peak(current: np.ndarray) -> float:
@@ -127,8 +138,7 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
         if median > 10.0 * float(cell.V_max):
             raise InputError(
                 f"{where}: the voltage is around {median:.4g} V, {median / cell.V_max:.0f}x "
-                f"the cell's {cell.V_max:g} V: millivolts read as volts? state the unit: "
-                "--voltage-unit mV"
+                f"the cell's {cell.V_max:g} V: {_too_high(median)}"
             )
     capacity = float(cell.Q_nom)
     if current.size:

@@ -173,8 +173,10 @@ def _mostly_numbers(text: pd.Series, where: str) -> None:
     numeric = pd.to_numeric(text, errors="coerce")
     if numeric.notna().mean() > 0.5:
         k = int(np.flatnonzero(numeric.isna())[0])
+        from socbounds.signals.io import number_hint
+
         hint = " (a comment line inside the data?)" if str(text.iloc[k]).lstrip().startswith(
-            "#") else ""
+            "#") else number_hint(text.iloc[k])
         raise InputError(f"{where} is not a number at sample {k} ({text.iloc[k]!r}){hint}")
 
 
@@ -284,7 +286,9 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
             bad = int(np.flatnonzero(pd.to_datetime(text, errors="coerce", format="mixed",
                                                     utc=True).isna())[0]) if len(text) else 0
             zone = _ZONE_NAME.search(str(text.iloc[bad]))
-            hint = "" if zone is None else (
+            from socbounds.signals.io import number_hint
+
+            hint = number_hint(text.iloc[bad]) if zone is None else (
                 f": a time-zone name ({zone.group(1)!r}) is ambiguous; write the times in UTC "
                 "or with their UTC offset (+02:00)")
             raise InputError(
