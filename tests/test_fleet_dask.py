@@ -166,3 +166,14 @@ def test_cli_fleet_error_is_one_line(tmp_path):
                           capture_output=True, text=True, check=False, env=env)
     assert done.returncode == 2
     assert done.stderr.strip() == f"error: no such telemetry dataset: {tmp_path / 'none'}"
+
+
+def test_a_cells_parts_are_read_in_natural_order(tmp_path):
+    """Dask writes part.0 ... part.10: part.10 follows part.9, not part.1."""
+    folder = tmp_path / "telemetry" / "cell_id=a"
+    folder.mkdir(parents=True)
+    for k in range(12):
+        _frame(5, **{"Time [s]": 5.0 * k + np.arange(5.0)}).to_parquet(
+            folder / f"part.{k}.parquet", index=False)
+    (part,) = find_partitions(tmp_path / "telemetry")
+    assert [f.name for f in part.files] == [f"part.{k}.parquet" for k in range(12)]

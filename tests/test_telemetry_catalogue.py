@@ -463,6 +463,9 @@ CASES: list[Case] = [
         + "\n" + line for k, line in enumerate(_table().to_csv(
             sep=";", decimal=",", index=False).splitlines())) + "\n"), "note",
          "line 151 repeats the header"),
+    Case("logs-joined-each-with-a-bom", lambda p: _text(p, "\ufeff" + _table().iloc[:150]
+         .to_csv(index=False) + "\ufeff" + _table().iloc[150:].to_csv(index=False)), "note",
+         "line 152 repeats the header"),
     Case("units-row-repeated-with-the-header", lambda p: _text(p, "\n".join(
         (lambda rows: [*rows[:150], *rows[:2], *rows[150:]])(
             ["Time,Current,Voltage", "s,mA,V", *_table(i=1e3 * R["i"]).to_csv(

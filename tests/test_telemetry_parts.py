@@ -459,3 +459,30 @@ def test_fortran_exponents_are_named(tmp_path) -> None:
                   "Voltage [V]": 3.7}).to_csv(path, index=False)
     with pytest.raises(sb.InputError, match="Fortran exponent"):
         sb.Measurement.from_file(path)
+
+
+def test_float32_unix_times_are_named(tmp_path) -> None:
+    """A Parquet file with Unix seconds in float32 repeats times in 128 s steps."""
+    import socbounds as sb
+
+    t = (1_714_557_600.0 + np.arange(600.0)).astype(np.float32)
+    path = tmp_path / "f32.parquet"
+    pd.DataFrame({"Unix Time [s]": t, "Current [A]": 1.0, "Voltage [V]": 3.6}).to_parquet(path)
+    with pytest.raises(sb.InputError, match="float32"):
+        sb.Measurement.from_file(path)
+
+
+def test_a_parquet_index_named_t_is_the_time_when_no_column_is(tmp_path) -> None:
+    """Before, an integer index was dropped as a row counter, and the message then asked
+    for a time column the file did not show."""
+    import socbounds as sb
+
+    frame = pd.DataFrame({"Current [A]": 1.0, "Voltage [V]": 3.7},
+                         index=pd.Index(np.arange(0, 100, 2), name="t"))
+    frame.to_parquet(tmp_path / "t.parquet")
+    np.testing.assert_array_equal(sb.Measurement.from_file(tmp_path / "t.parquet").time,
+                                  np.arange(0.0, 100.0, 2.0))
+    frame.rename_axis("Rec#").assign(**{"Test Time [s]": np.arange(50.0)}).to_parquet(
+        tmp_path / "rec.parquet")  # a row counter beside a time column is not data
+    np.testing.assert_array_equal(sb.Measurement.from_file(tmp_path / "rec.parquet").time,
+                                  np.arange(50.0))

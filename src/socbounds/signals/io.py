@@ -81,7 +81,8 @@ def read_csv(path: str | Path) -> pd.DataFrame:
 def index_as_columns(frame: pd.DataFrame) -> pd.DataFrame:
     """A Parquet table's index brought back as columns when it holds data: a named index
     (``df.set_index("Time [s]").to_parquet(p)``) keeps its name, an unnamed date-time index
-    is ``Timestamp`` (an unnamed duration index ``Time``); a plain row number is dropped."""
+    is ``Timestamp`` (an unnamed duration index ``Time``); a plain row number, and a named
+    integer one beside a time column (a row counter), are dropped."""
     import pandas as pd
 
     index = frame.index
@@ -90,10 +91,10 @@ def index_as_columns(frame: pd.DataFrame) -> pd.DataFrame:
     if isinstance(index, pd.MultiIndex):
         names = [str(n) if n is not None else None for n in levels]
     elif index.name is not None:
-        # a row counter (Rec#, Data_Point) is not data: only a named time, or values
-        # that are not whole row numbers, come back
+        # a row counter (Rec#, Data_Point) beside a time column is not data: a named
+        # time, or any named index of a table without a time column (``t``), comes back
         counter = pd.api.types.is_integer_dtype(index.dtype) \
-            and "time" not in str(index.name).lower()
+            and "time" not in str(index.name).lower() and timed
         names = [None if counter else str(index.name)]
     elif isinstance(index, pd.DatetimeIndex) and not timed:
         names = ["Timestamp"]
@@ -203,7 +204,9 @@ class TextLayout:
         if self.names is None and len(frame) and not any(  # a header row: text everywhere
                 pd.api.types.is_numeric_dtype(frame[c]) for c in frame.columns):
             names = pd.Series([c.strip() for c in self.columns], index=frame.columns)
-            text = frame.astype("string").apply(lambda col: col.str.strip()).fillna("")
+            # a joined log's own byte-order mark leads its header line
+            text = frame.astype("string").apply(
+                lambda col: col.str.lstrip("\ufeff").str.strip()).fillna("")
             repeats = text.eq(names).all(axis=1).to_numpy()
             if self.units is not None:  # and the units row under it
                 units = pd.Series([self.units.get(c.strip(), "") for c in self.columns],

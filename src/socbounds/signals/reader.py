@@ -242,7 +242,13 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     now, before = float(seconds[j]), float(seconds[j - 1])
     others = [c for c in names if c != column
               and ("time" in base_name(c, "time").split() or is_clock(c))]
-    if others:
+    steps = np.diff(seconds)
+    grid = float(np.min(steps[steps > 0])) if (steps > 0).any() else 0.0
+    if now == before and grid >= 16.0 and np.all(np.mod(steps, grid) == 0):
+        # float32 holds about 7 digits: a Unix time in it moves in steps of 128 s
+        hint = (f"the times move in whole steps of {grid:g} s and repeat: Unix times stored "
+                "as float32 (7 digits)? store them as float64 or int64")
+    elif others:
         hint = (f"if another column is the test's total time ({', '.join(map(repr, others))}), "
                 "pick it with --time-column / time_column=")
     elif abs(before - now - 3600.0) <= 120.0 and (

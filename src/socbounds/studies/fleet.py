@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import re
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -102,7 +103,8 @@ def find_partitions(root: str | Path) -> list[Partition]:
     for folder in sorted(p for p in root.iterdir() if p.is_dir()):
         if not folder.name.startswith(CELL_COLUMN + "="):
             continue
-        files = tuple(sorted(f for f in folder.glob("*.parquet") if not _hidden(f)))
+        files = tuple(sorted((f for f in folder.glob("*.parquet") if not _hidden(f)),
+                             key=_natural))
         if files:
             parts.append(Partition(files, folder.name.split("=", 1)[1]))
     parts += [Partition((f,)) for f in sorted(root.glob("*.parquet")) if not _hidden(f)]
@@ -110,6 +112,13 @@ def find_partitions(root: str | Path) -> list[Partition]:
         raise InputError(f"{root}: empty telemetry dataset (no cell_id=... folders with "
                          f".parquet files, no .parquet files)")
     return parts
+
+
+def _natural(path: Path) -> tuple[tuple[int, int | str], ...]:
+    """A file's name in natural order: ``part.2`` before ``part.10`` (as Dask numbers its
+    parts), numbers before text in the same place."""
+    return tuple((0, int(piece)) if piece.isdigit() else (1, piece)
+                 for piece in re.split(r"(\d+)", path.name) if piece)
 
 
 def _hidden(path: Path) -> bool:
