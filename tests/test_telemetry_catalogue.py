@@ -371,6 +371,9 @@ CASES: list[Case] = [
     Case("excel-serial-dates-stated", lambda p: _csv(_table(t=45413.5 + R["t"] / 86400, names=(
         "Date", "Current [A]", "Voltage [V]")), p), "note", "excel date",
         options={"units": {"time": "d"}}),
+    Case("excel-mm-ss-elapsed", lambda p: _csv(_table(
+        t=[f"{int(x // 60):02d}:{x % 60:04.1f}" for x in R["t"]], names=(
+            "Elapsed", "Current [A]", "Voltage [V]")), p), "note", "minutes:seconds"),
     Case("time-unit-option", lambda p: _csv(_table(t=R["t"] / 60, names=(
         "Time", "Current", "Voltage")), p), "same", options={"units": {"time": "min"}}),
     Case("another-cells-charge", lambda p: _csv(_table(t=np.arange(N) * 120.0, names=(

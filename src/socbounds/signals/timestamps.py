@@ -51,6 +51,9 @@ _DURATION = re.compile(
 
 _NUMBER = re.compile(r"[-+]?(\d+([.,]\d*)?|[.,]\d+)([eE][-+]?\d+)?")
 _HMS = r"\d+:\d{1,2}:\d{1,2}(?:[.,]\d*)?"
+#: minutes and seconds with a fraction (Excel's ``mm:ss.0`` of an elapsed time): no
+#: clock shows a fraction of a minute
+_MMSS = r"\s*\d+:[0-5]\d[.,]\d+\s*"
 
 
 @dataclass(frozen=True)
@@ -266,6 +269,13 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
         fields = [row.replace(",", ".").split(":") for row in text.to_numpy(dtype=object)]
         clock = np.asarray(fields, dtype=float) @ np.array([3600.0, 60.0, 1.0])
         return TimeAxis(clock, None, "h:mm:ss")
+    if text.str.fullmatch(_MMSS).all():
+        fields = [row.strip().replace(",", ".").split(":")
+                  for row in text.to_numpy(dtype=object)]
+        notice(f"{where}: read as minutes:seconds ({text.iloc[0].strip()!r}: Excel's mm:ss.0 "
+               "of an elapsed time)")
+        return TimeAxis(np.asarray(fields, dtype=float) @ np.array([60.0, 1.0]), None,
+                        "mm:ss")
     durations = text.str.extract(_DURATION)
     if not durations["h"].isna().any():
         days = pd.to_numeric(durations["days"], errors="coerce").fillna(0.0)
