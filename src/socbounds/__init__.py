@@ -6,7 +6,13 @@ Data flows one way: profile -> plant -> measurement -> estimator -> estimate.
 from socbounds.cell.ocp import OCP, AnalyticOCP, TabulatedOCP
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
-from socbounds.errors import InputError, OutOfRangeError, ParameterError, SocboundsError
+from socbounds.errors import (
+    InputError,
+    ModelWarning,
+    OutOfRangeError,
+    ParameterError,
+    SocboundsError,
+)
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.estimate import Estimate, EstimateSample, estimate
 from socbounds.estimation.flags import Flag
@@ -46,6 +52,7 @@ __all__ = [
     "InputError",
     "IntervalObserver",
     "Measurement",
+    "ModelWarning",
     "ObserverModel",
     "OutOfRangeError",
     "ParameterError",

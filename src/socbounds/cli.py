@@ -72,17 +72,23 @@ def _cell(name: str) -> CellParameters:
 
 @contextmanager
 def _notes() -> Iterator[None]:
-    """Print the readers' stated conversions (``TelemetryWarning``) as ``note: ...`` lines."""
+    """Print the readers' stated conversions (``TelemetryWarning``) as ``note: ...`` lines,
+    and a cell the model does not represent well (``ModelWarning``) as ``warning: ...``."""
     import warnings
 
+    from socbounds.errors import ModelWarning
     from socbounds.signals.notices import TelemetryWarning
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TelemetryWarning)
+        warnings.simplefilter("once", ModelWarning)
         yield
     for warning in caught:
         if issubclass(warning.category, TelemetryWarning):
             console.print(f"note: {escape(str(warning.message))}", highlight=False,
+                          soft_wrap=True)
+        elif issubclass(warning.category, ModelWarning):
+            console.print(f"warning: {escape(str(warning.message))}", highlight=False,
                           soft_wrap=True)
         else:
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
@@ -400,7 +406,8 @@ def estimate(
                              f"[{f['cell_soc_lower']:.4f}, {f['cell_soc_upper']:.4f}]"),
                       highlight=False)
         return
-    est = run(params, meas, mode=mode.value, **options)  # type: ignore[call-overload]
+    with _notes():
+        est = run(params, meas, mode=mode.value, **options)  # type: ignore[call-overload]
     frame = est.to_frame()
     settings = estimate_settings(est, cell, soc0="from the readings" if from_readings else soc0,
                                  telemetry=str(telemetry))
@@ -698,9 +705,13 @@ def fleet(
     timeout: Annotated[float, typer.Option(help="seconds to wait for --scheduler")] = 10.0,
 ) -> None:
     """Estimate every cell of a fleet's telemetry, on Dask (dask.distributed)."""
+    from socbounds.estimation.settings import check_model_applies
     from socbounds.studies.fleet import run_fleet
 
-    run = run_fleet(telemetry, out, _cell(cell), scheduler=scheduler, workers=workers,
+    params = _cell(cell)
+    with _notes():  # here: the workers' warnings do not reach this console
+        check_model_applies(params, None)
+    run = run_fleet(telemetry, out, params, scheduler=scheduler, workers=workers,
                     connect_timeout=timeout, soc0=None if from_readings else soc0,
                     mode=mode.value)
     console.print(f"wrote {out} ({len(run.cells)} cells, {run.samples} samples in "

@@ -28,3 +28,7 @@ def first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
 
+
+class ModelWarning(UserWarning):
+    """The cell lies outside what the estimator's model represents well; the message says
+    by how much and what to do (calibrate the model-error band, or fit the cell)."""

@@ -32,6 +32,7 @@ from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import held_inputs
 from socbounds.estimation.screening import Screened, Screener, Screening, ScreenState
 from socbounds.estimation.settings import (
+    check_model_applies,
     observer_settings,
     screening_settings,
     uncertainty_settings,
@@ -90,6 +91,7 @@ class ObserverCore:
             cell, soc0, bounds, lam, mode, theta, n_radial
         )
         self.unc = uncertainty_settings(mode, bounds, uncertainty, certified)
+        check_model_applies(cell, self.unc)
         self.engine = None
         if self.unc is not None:
             self.bounds = self.unc.bounds

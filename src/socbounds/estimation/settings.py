@@ -136,6 +136,30 @@ CERTIFIED_KEYWORDS = (
 )
 
 
+def check_model_applies(cell: CellParameters, unc: UncertaintyModel | None) -> None:
+    """Warn (:class:`~socbounds.errors.ModelWarning`) when the reduced model's error from
+    the cathode's own diffusion (:meth:`ReducedModel.cathode_mismatch`) exceeds, at 1C,
+    the model-error band in use (the defaults' outside the certified mode)."""
+    capacity = float(cell.Q_nom)
+    mismatch = ReducedModel(cell).cathode_mismatch(capacity)
+    m0, resistance = (defaults.MODEL_ERROR_VOLTAGE, defaults.MODEL_ERROR_RESISTANCE) \
+        if unc is None else (unc.model_error_voltage, unc.model_error_resistance)
+    band = m0 + resistance * capacity
+    if mismatch > band:
+        import warnings
+
+        from socbounds.errors import ModelWarning
+
+        warnings.warn(
+            f"cell {cell.name!r}: its cathode diffuses on another time scale than its anode "
+            f"(R^2/D {float(cell.tau_p):.3g} s against {float(cell.tau_n):.3g} s), which the "
+            f"reduced model leaves out: about {mismatch * 1e3:.3g} mV per C of steady "
+            f"current, beyond the model-error band ({band * 1e3:.3g} mV at 1C); under load "
+            "the estimate is biased and a certified interval may miss: calibrate the band "
+            "for this cell (socbounds validate --calibrate) or fit the cell (socbounds fit)",
+            ModelWarning, stacklevel=4)
+
+
 def uncertainty_settings(
     mode: str,
     bounds: Bounds | None,
