@@ -109,3 +109,34 @@ def test_chunks_check_the_sign_after_a_long_rest(tmp_path, monkeypatch) -> None:
     with pytest.raises(sb.InputError, match="current channel dead"):
         run_chunked(CELL, tmp_path / "dead.csv", tmp_path / "d.csv", tmp_path / "d.ckpt",
                     chunk=500, options=options)
+
+
+def test_a_resumed_chunked_run_keeps_the_checks_state(tmp_path, monkeypatch) -> None:
+    """The turns counted before a kill count after it: re-running a refused (or killed)
+    run does not let a dead current channel through."""
+    from socbounds.signals import chunks
+
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 400)
+    meas = _record(sb.Profile.pulse(duration=4000.0))
+    current = np.where(meas.time > 300, 0.0, meas.current)  # dead after 5 minutes
+    path = tmp_path / "dead.csv"
+    pd.DataFrame({"Time [s]": meas.time, "Current [A]": current,
+                  "Voltage [V]": meas.voltage}).to_csv(path, index=False)
+    out, ckpt = tmp_path / "o.csv", tmp_path / "o.ckpt"
+
+    class Killed(Exception):
+        pass
+
+    def kill(rows: int) -> None:
+        if rows >= 1000:
+            raise Killed
+
+    with pytest.raises(Killed):
+        run_chunked(CELL, path, out, ckpt, chunk=500, options={"mode": "paper"},
+                    after_chunk=kill)
+    import json
+
+    assert 0 < json.loads(ckpt.read_text())["checks"]["turns"] < MIN_TURNS
+    for _ in range(2):  # resumed, and once more: refused both times
+        with pytest.raises(sb.InputError, match="current channel dead"):
+            run_chunked(CELL, path, out, ckpt, chunk=500, options={"mode": "paper"})

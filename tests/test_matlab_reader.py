@@ -229,3 +229,10 @@ def test_a_mat_file_in_millivolts_takes_the_unit_its_message_names(tmp_path: Pat
     for units, fragment in (({"voltage": "parsec"}, "parsec"), ({"charge": "mAh"}, "unknown")):
         with pytest.raises(sb.InputError, match=fragment):
             sb.Measurement.from_file(path, sign="charge", units=units)
+
+
+def test_a_mat_unit_option_that_cannot_be_right_is_refused(tmp_path: Path) -> None:
+    """Volts stated as mV in a .mat file get the same check as a table."""
+    path = _savemat(tmp_path / "v.mat", _cycler_record())
+    with pytest.raises(sb.InputError, match="volts read as millivolts"):
+        sb.Measurement.from_file(path, sign="charge", units={"voltage": "mV"})

@@ -486,3 +486,28 @@ def test_a_parquet_index_named_t_is_the_time_when_no_column_is(tmp_path) -> None
         tmp_path / "rec.parquet")  # a row counter beside a time column is not data
     np.testing.assert_array_equal(sb.Measurement.from_file(tmp_path / "rec.parquet").time,
                                   np.arange(50.0))
+
+
+def test_minutes_seconds_that_wrap_at_an_hour_are_refused(tmp_path) -> None:
+    import socbounds as sb
+
+    t = np.arange(0.0, 4000.0, 10.0)
+    path = tmp_path / "wrap.csv"
+    pd.DataFrame({"Time": [f"{int(x // 60) % 60:02d}:{x % 60:04.1f}" for x in t],
+                  "Current [A]": 1.0, "Voltage [V]": 3.6}).to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match="wrap at 60 minutes"):
+        sb.Measurement.from_file(path)
+
+
+def test_joined_logs_with_a_byte_order_mark_and_quoted_names(tmp_path) -> None:
+    import socbounds as sb
+
+    frame = pd.DataFrame({"Time [s]": np.arange(40.0), "Current [A]": 0.0,
+                          "Voltage [V]": 3.6})
+    text = "".join("\ufeff" + part.to_csv(index=False, quoting=1)
+                   for part in (frame.iloc[:20], frame.iloc[20:]))
+    path = tmp_path / "joined.csv"
+    path.write_bytes(text.encode())
+    with pytest.warns(Warning, match="repeats the header"):
+        meas = sb.Measurement.from_file(path)
+    np.testing.assert_array_equal(meas.time, np.arange(40.0))

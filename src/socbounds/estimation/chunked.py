@@ -40,7 +40,7 @@ from socbounds.signals.plausibility import check_against_cell, check_current_ans
 from socbounds.signals.sign import MIN_STEPS, check_current_sign, current_sign_evidence
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
-CHECKPOINT_VERSION = 2  # 2: how the file is read, a mark of the input
+CHECKPOINT_VERSION = 3  # 2: how the file is read, a mark of the input; 3: the checks' state
 
 
 @dataclass(frozen=True)
@@ -105,11 +105,13 @@ def run_chunked(
         rows_in, rows_out, out_bytes = (progress["rows_in"], progress["rows_out"],
                                         progress["out_bytes"])
         last_time, warned = progress["last_time"], progress["warned"]
+        checks = progress["checks"]
         if not out.exists() or out.stat().st_size < out_bytes:
             raise InputError(f"{out} is shorter than {checkpoint} records: cannot resume")
         with open(out, "r+b") as fh:
             fh.truncate(out_bytes)
     else:
+        checks = {"turns": 0, "sign_told": False}
         observer = IntervalObserver(cell, **options)
         for path in (out, checkpoint):
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -120,8 +122,9 @@ def run_chunked(
     told = head.sign if head.sign in ("discharge", "charge") else "discharge"
     # the sign is checked on the first rows, and on the chunks after them until one tells
     # (a record that starts with a long rest)
-    sign_told = current_sign_evidence(head.current, head.voltage).steps >= MIN_STEPS
-    turns = 0  # the voltage's turns at rest so far (a dead current channel)
+    sign_told = checks["sign_told"] or \
+        current_sign_evidence(head.current, head.voltage).steps >= MIN_STEPS
+    turns = checks["turns"]  # the voltage's turns at rest so far (a dead current channel)
     if rows_in == 0:  # the record against the cell and the current's sign, on its first rows
         check_against_cell(head.time, head.current, head.voltage, cell, str(telemetry))
         check_current_sign(head.current, head.voltage, told, str(telemetry))
@@ -161,6 +164,7 @@ def run_chunked(
             "rows_in": rows_in, "rows_out": rows_out, "out_bytes": out_bytes,
             "last_time": last_time, "warned": warned, "final": final,
             "input": mark, "observer": observer.state_dict(),
+            "checks": {"turns": turns, "sign_told": sign_told},
         }, checkpoint)
         if after_chunk is not None:
             after_chunk(rows_in)
@@ -198,6 +202,11 @@ def _progress(saved: Mapping[str, Any], checkpoint: Path) -> dict[str, Any]:
         bad.append("final")
     if not isinstance(saved.get("observer"), Mapping):
         bad.append("observer")
+    checks = saved.get("checks")
+    if not (isinstance(checks, Mapping) and _count(checks.get("turns"))
+            and isinstance(checks.get("sign_told"), bool)):
+        bad.append("checks")
+    progress["checks"] = checks
     mark = saved.get("input")
     if not (isinstance(mark, Mapping) and _count(mark.get("size"))
             and _count(mark.get("head")) and isinstance(mark.get("sha256"), str)):

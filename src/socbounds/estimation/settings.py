@@ -136,12 +136,13 @@ CERTIFIED_KEYWORDS = (
 )
 
 
-def check_model_applies(cell: CellParameters, unc: UncertaintyModel | None) -> None:
+def check_model_applies(reduced: ReducedModel, unc: UncertaintyModel | None) -> None:
     """Warn (:class:`~socbounds.errors.ModelWarning`) when the reduced model's error from
     the cathode's own diffusion (:meth:`ReducedModel.cathode_mismatch`) exceeds, at 1C,
     the model-error band in use (the defaults' outside the certified mode)."""
+    cell = reduced.cell
     capacity = float(cell.Q_nom)
-    mismatch = ReducedModel(cell).cathode_mismatch(capacity)
+    mismatch = reduced.cathode_mismatch(capacity)
     m0, resistance = (defaults.MODEL_ERROR_VOLTAGE, defaults.MODEL_ERROR_RESISTANCE) \
         if unc is None else (unc.model_error_voltage, unc.model_error_resistance)
     band = m0 + resistance * capacity

@@ -206,7 +206,7 @@ class TextLayout:
             names = pd.Series([c.strip() for c in self.columns], index=frame.columns)
             # a joined log's own byte-order mark leads its header line
             text = frame.astype("string").apply(
-                lambda col: col.str.lstrip("\ufeff").str.strip()).fillna("")
+                lambda col: col.str.lstrip("\ufeff").str.strip().str.strip('"')).fillna("")
             repeats = text.eq(names).all(axis=1).to_numpy()
             if self.units is not None:  # and the units row under it
                 units = pd.Series([self.units.get(c.strip(), "") for c in self.columns],

@@ -207,6 +207,10 @@ class Measurement:
             frame, start = read_mat(path, sign=used)
             signals = {key: factors[key] * frame[col].to_numpy() for key, col in (
                 ("time", "Time [s]"), ("current", "Current [A]"), ("voltage", "Voltage [V]"))}
+            from socbounds.signals.plausibility import check_record
+
+            check_record(signals["time"], signals["current"], signals["voltage"], {},
+                         {k: v.lower() for k, v in (units or {}).items() if v}, str(path))
             extras = {key: frame[col].to_numpy() if col in frame else None for key, col in (
                 ("temperature", "Temperature [K]"),
                 ("discharge_capacity", "Discharge capacity [A.h]"))}

@@ -61,6 +61,8 @@ BLOCK = 5
 SWING_VOLTAGE = 0.02
 #: refuse when the voltage turns this often at rest
 MIN_TURNS = 10
+#: the swing check measures the voltage's own wander over windows of this many medians
+CALM_BLOCKS = 12
 #: an interval this many times the record's median one breaks a stretch at rest
 GAP_FACTOR = 5.0
 
@@ -168,6 +170,38 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
         )
 
 
+def _wander(v: np.ndarray, level: np.ndarray, resting: np.ndarray) -> float:
+    """How far the medians of a quiet voltage may move without a current [V].
+
+    Measured where the record is calmest, so that a voltage that moves with a current
+    the record does not show (which a dead channel's record is throughout) does not
+    count as its noise: over windows of :data:`CALM_BLOCKS` medians at rest, the
+    spread of the medians about a straight line (a relaxation's slope is not noise)
+    and the noise of one-sample changes; of each, the tenth percentile over the
+    windows. The wander is the larger of 6 such spreads and 8 noise deviations of a
+    median, and at least 3 steps of the sensor's resolution.
+    """
+    dv = np.diff(v)
+    steps = np.abs(dv[np.abs(dv) > 1e-9])
+    resolution = float(np.percentile(steps, 5)) if steps.size else 0.0
+    windows = level.size // CALM_BLOCKS
+    if windows == 0:
+        return 3.0 * resolution
+    calm = resting[:windows * CALM_BLOCKS].reshape(windows, CALM_BLOCKS).all(axis=1)
+    if calm.sum() < 3:
+        return 3.0 * resolution
+    levels = level[:windows * CALM_BLOCKS].reshape(windows, CALM_BLOCKS)[calm]
+    x = np.arange(CALM_BLOCKS) - (CALM_BLOCKS - 1) / 2.0
+    slope = levels @ x / float(x @ x)
+    spread = np.std(levels - levels.mean(axis=1, keepdims=True) - slope[:, None] * x, axis=1)
+    n = CALM_BLOCKS * BLOCK
+    samples = np.diff(v[:windows * n].reshape(windows, n)[calm], axis=1)
+    noise = 1.4826 * np.median(np.abs(samples - np.median(samples, axis=1, keepdims=True)),
+                               axis=1) / np.sqrt(BLOCK)
+    return max(6.0 * float(np.percentile(spread, 10)), 8.0 * float(np.percentile(noise, 10)),
+               3.0 * resolution)
+
+
 def check_current_answers(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
                           cell: Any, where: str, earlier: int = 0) -> int:
     """Raise :class:`InputError` when the voltage swings while the current rests
@@ -182,7 +216,8 @@ def check_current_answers(time: np.ndarray, current: np.ndarray, voltage: np.nda
             f"mV or more) while the current stays below {REST_C_RATE:g}C of the cell's "
             f"{float(cell.Q_nom):g} Ah; at rest a cell's voltage only relaxes: is the current "
             "channel dead, or its unit 1000x too small (amperes read as milliamperes: "
-            "--current-unit A)? or is the record another cell's (--cell)?"
+            "--current-unit A)? or is the record another cell's (--cell), or is the "
+            "voltage reading wandering by itself (a faulty or noisy channel)?"
         )
     return turns
 
@@ -202,23 +237,28 @@ def unanswered_swings(time: np.ndarray, current: np.ndarray, voltage: np.ndarray
     drop out), and the turns are counted: a change of at least :data:`SWING_VOLTAGE`
     (and 8 noise deviations of a median) against the direction of the last such change.
     """
-    i = np.abs(np.asarray(current, dtype=float))
+    i = np.asarray(current, dtype=float)
     v = np.asarray(voltage, dtype=float)
     if v.size < 4 * BLOCK:
         return 0
     from numpy.lib.stride_tricks import sliding_window_view
 
-    near = np.max(sliding_window_view(np.r_[np.zeros(2), i, np.zeros(2)], 5), axis=1)
+    limit = REST_C_RATE * float(cell.Q_nom)
+    small = np.abs(i) < 5.0 * limit
+    rest = float(np.median(i[small])) if small.any() else 0.0  # a sensor's offset at rest
     dt = np.diff(np.asarray(time, dtype=float))
     after_gap = np.r_[False, dt > GAP_FACTOR * float(np.median(dt))]
-    quiet = (near < REST_C_RATE * float(cell.Q_nom)) & ~after_gap \
-        & (v >= float(cell.V_min) - 0.5) & (v <= float(cell.V_max) + 0.5)
+    inside = (v >= float(cell.V_min) - 0.5) & (v <= float(cell.V_max) + 0.5) & ~after_gap
     blocks = v.size // BLOCK
-    whole = quiet[:blocks * BLOCK].reshape(blocks, BLOCK).all(axis=1)
-    level = np.median(v[:blocks * BLOCK].reshape(blocks, BLOCK), axis=1)
-    dv = np.diff(v)
-    noise = 1.4826 * float(np.median(np.abs(dv - np.median(dv)))) / np.sqrt(BLOCK)
-    threshold = max(SWING_VOLTAGE, 8.0 * noise)
+    n = blocks * BLOCK
+    # a block is at rest where its samples, and two either side (a lagging logger's
+    # step), are, but for one (a noisy or quantised current sensor's odd sample)
+    off = np.abs(np.r_[i[:1], i[:1], i[:n], i[n - 1:n], i[n - 1:n]] - rest)
+    around = np.sort(sliding_window_view(off, BLOCK + 4)[::BLOCK][:blocks], axis=1)
+    whole = (around[:, -2] < limit) \
+        & inside[:n].reshape(blocks, BLOCK).all(axis=1)
+    level = np.median(v[:n].reshape(blocks, BLOCK), axis=1)
+    threshold = max(SWING_VOLTAGE, _wander(v, level, whole))
     turns, direction = 0, 0
     high = low = extreme = float("nan")
     for value, ok in zip(level.tolist(), whole.tolist(), strict=True):

@@ -272,10 +272,18 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
     if text.str.fullmatch(_MMSS).all():
         fields = [row.strip().replace(",", ".").split(":")
                   for row in text.to_numpy(dtype=object)]
+        seconds = np.asarray(fields, dtype=float) @ np.array([60.0, 1.0])
+        wraps = np.flatnonzero(np.diff(seconds) < -3000.0)
+        if wraps.size:  # 59:59.9 then 00:00.0: Excel's mm:ss.0 drops the hours
+            k = int(wraps[0]) + 1
+            raise InputError(
+                f"{where}: minutes:seconds go from {text.iloc[k - 1].strip()!r} back to "
+                f"{text.iloc[k].strip()!r} at sample {k}: they wrap at 60 minutes and the "
+                "hours are lost; export the elapsed time with its hours ([h]:mm:ss) or in "
+                "seconds")
         notice(f"{where}: read as minutes:seconds ({text.iloc[0].strip()!r}: Excel's mm:ss.0 "
                "of an elapsed time)")
-        return TimeAxis(np.asarray(fields, dtype=float) @ np.array([60.0, 1.0]), None,
-                        "mm:ss")
+        return TimeAxis(seconds, None, "mm:ss")
     durations = text.str.extract(_DURATION)
     if not durations["h"].isna().any():
         days = pd.to_numeric(durations["days"], errors="coerce").fillna(0.0)
