@@ -24,11 +24,11 @@ def _steady_run(cell: sb.CellParameters) -> sb.SimulationResult:
     return sb.simulate(cell, sb.Profile.constant(cell.Q_nom, 1200.0), 0.7)
 
 
-def _misplaced(cell: sb.CellParameters) -> float:
+def _misplaced(cell: sb.CellParameters, from_bulk: bool = False) -> float:
     """The predicted misplacement of the cathode surface at 1C (stoichiometry)."""
     model = ReducedModel(cell)
     x_p = model.cathode_stoichiometry(np.linspace(*model.soc_window, 101))
-    return model.cathode_mismatch(cell.Q_nom) / float(np.median(np.abs(
+    return model.cathode_mismatch(cell.Q_nom, from_bulk=from_bulk) / float(np.median(np.abs(
         cell.ocp_p.derivative(x_p))))
 
 
@@ -43,6 +43,9 @@ def test_the_cathode_misplacement_is_the_plants(factor: float) -> None:
     model = ReducedModel(cell)
     placed = model.cathode_stoichiometry(run.x_surf_n[-1])
     assert abs(run.x_surf_p[-1] - placed) == pytest.approx(_misplaced(cell), rel=0.01)
+    # from the anode's bulk (the certified mode's voltage model) the whole cathode gap
+    assert abs(run.x_surf_p[-1] - run.x_bulk_p[-1]) == pytest.approx(
+        _misplaced(cell, from_bulk=True), rel=0.01)
     if factor > 1:
         error = abs(run.voltage[-1] - model.h(run.x_surf_n[-1] * cell.c_max_n, cell.Q_nom))
         local = abs(cell.ocp_p.derivative(run.x_surf_p[-1])) * _misplaced(cell)
@@ -67,15 +70,42 @@ def test_a_cell_beyond_the_band_is_warned_about_and_the_papers_is_not() -> None:
     slow = _slow_cathode(745.0 * 40)
     assert ReducedModel(slow).cathode_mismatch(slow.Q_nom) > 5e-3
     for mode in ("paper", "certified"):
-        with pytest.warns(sb.ModelWarning, match=r"cathode diffuses.*socbounds validate"):
+        with pytest.warns(sb.ModelWarning, match=r"leaves out its cathode's diffusion.*"
+                                                 r"socbounds fit"):
             sb.estimate(slow, meas, mode=mode)
     with pytest.warns(sb.ModelWarning):
         sb.IntervalObserver(slow)
-    # a band wide enough for the cell: no warning
-    wide = sb.UncertaintyModel(model_error_voltage=0.05)
+    # a band that grows with the current as fast as the error: no warning
+    need = ReducedModel(slow).cathode_mismatch(1.0, from_bulk=True)
+    wide = sb.UncertaintyModel(model_error_resistance=1.01 * need)
     with warnings.catch_warnings():
         warnings.simplefilter("error", sb.ModelWarning)
         sb.estimate(slow, meas, mode="certified", uncertainty=wide)
+
+
+def test_a_slow_anode_biases_the_paper_mode_only() -> None:
+    """The anode 30x slower: ``h`` mirrors its large gap onto the fast cathode (paper and
+    hull modes are warned about); the certified mode places the cathode from the
+    anode's bulk and misses only the fast cathode's own, small gap (not warned)."""
+    cell = PEREZ.replace(D_n=PEREZ.D_n / 30.0, name="slow anode")
+    meas = sb.simulate(PEREZ, sb.Profile.pulse(duration=120.0), 0.6).measure(
+        noise_std=1e-3, seed=1)
+    with pytest.warns(sb.ModelWarning, match="biased under load"):
+        sb.estimate(cell, meas, mode="paper")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sb.ModelWarning)
+        sb.estimate(cell, meas, mode="certified")
+
+
+def test_a_fleet_warns_once(tmp_path) -> None:
+    from socbounds.studies.fleet import run_fleet, write_demo_fleet
+
+    write_demo_fleet(tmp_path / "fleet", 3, seed=2, duration=60.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run_fleet(tmp_path / "fleet", tmp_path / "out", _slow_cathode(745.0 * 40),
+                  workers=0, progress=False)
+    assert sum(issubclass(w.category, sb.ModelWarning) for w in caught) == 1
 
 
 def test_the_command_line_prints_the_warning_once(tmp_path) -> None:

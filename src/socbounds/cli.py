@@ -705,16 +705,12 @@ def fleet(
     timeout: Annotated[float, typer.Option(help="seconds to wait for --scheduler")] = 10.0,
 ) -> None:
     """Estimate every cell of a fleet's telemetry, on Dask (dask.distributed)."""
-    from socbounds.cell.reduced import ReducedModel
-    from socbounds.estimation.settings import check_model_applies
     from socbounds.studies.fleet import run_fleet
 
-    params = _cell(cell)
-    with _notes():  # here: the workers' warnings do not reach this console
-        check_model_applies(ReducedModel(params), None)
-    run = run_fleet(telemetry, out, params, scheduler=scheduler, workers=workers,
-                    connect_timeout=timeout, soc0=None if from_readings else soc0,
-                    mode=mode.value)
+    with _notes():  # run_fleet says what it warns of once, before the cells run
+        run = run_fleet(telemetry, out, _cell(cell), scheduler=scheduler, workers=workers,
+                        connect_timeout=timeout, soc0=None if from_readings else soc0,
+                        mode=mode.value)
     console.print(f"wrote {out} ({len(run.cells)} cells, {run.samples} samples in "
                   f"{run.seconds:.1f} s, {run.startup:.1f} s of it starting up: "
                   f"{run.throughput:.3g} cell-samples/s, {run.where})")

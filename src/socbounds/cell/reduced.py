@@ -90,20 +90,23 @@ class ReducedModel:
         x0, x100 = self.soc_window
         return (x100 - x0) * self.cell.anode_capacity * FARADAY / 3600.0
 
-    def cathode_mismatch(self, current: float) -> float:
-        """The voltage error of ``h`` from the cathode's own diffusion at a steady
-        ``current`` [V] (typical over the cell-SOC window).
+    def cathode_mismatch(self, current: float, *, from_bulk: bool = False) -> float:
+        """The voltage error from the cathode's own diffusion at a steady ``current`` [V]
+        (typical over the cell-SOC window).
 
-        ``h`` places the cathode surface by conservation from the anode's surface, so it
-        carries the anode's surface-minus-bulk gap mirrored. Under a steady current a
-        sphere's gap is ``I tau / (15 Q_e)`` of stoichiometry (``Q_e = F eps L A c_max``
-        the electrode's capacity [C]); the mirrored anode gap is ``I tau_n / (15 Q_p)``,
-        so the cathode is misplaced by ``|I| |tau_p - tau_n| / (15 Q_p)``: nothing with
-        equal diffusion times, little where the cathode is fast (the paper's cell). The
-        error is that times the median ``|dU_p/dx_p|`` over the window.
+        Under a steady current a sphere's surface-minus-bulk gap is ``I tau / (15 Q_e)``
+        of stoichiometry (``tau = R^2/D``, ``Q_e = F eps L A c_max`` the electrode's
+        capacity [C]). ``h`` places the cathode surface by conservation from the anode's
+        surface, so it carries the anode's gap mirrored, ``I tau_n / (15 Q_p)``: it
+        misplaces the cathode by ``|I| |tau_p - tau_n| / (15 Q_p)`` (nothing with equal
+        diffusion times, little where the cathode is fast, as in the paper's cell). The
+        certified mode places it from the anode's bulk (``from_bulk``), so it misses the
+        cathode's whole gap, ``|I| tau_p / (15 Q_p)``. The error is that times the
+        median ``|dU_p/dx_p|`` over the window.
         """
         cell = self.cell
-        misplaced = abs(current) * abs(cell.tau_p - cell.tau_n) / (
+        mirrored = 0.0 if from_bulk else cell.tau_n
+        misplaced = abs(current) * abs(cell.tau_p - mirrored) / (
             15.0 * FARADAY * cell.eps_s_p * cell.L_p * cell.A * cell.c_max_p)
         x0, x100 = self.soc_window
         x_p = self.cathode_stoichiometry(np.linspace(x0, x100, 101))

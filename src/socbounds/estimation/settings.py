@@ -137,28 +137,35 @@ CERTIFIED_KEYWORDS = (
 
 
 def check_model_applies(reduced: ReducedModel, unc: UncertaintyModel | None) -> None:
-    """Warn (:class:`~socbounds.errors.ModelWarning`) when the reduced model's error from
-    the cathode's own diffusion (:meth:`ReducedModel.cathode_mismatch`) exceeds, at 1C,
-    the model-error band in use (the defaults' outside the certified mode)."""
+    """Warn (:class:`~socbounds.errors.ModelWarning`) when the voltage error from the
+    cathode's own diffusion that the estimator's voltage model leaves out
+    (:meth:`ReducedModel.cathode_mismatch`; the certified mode's from the anode's bulk)
+    grows with the current faster than the model-error band in use (its resistance
+    ``R``; the defaults' outside the certified mode): beyond some current the band is
+    exceeded."""
     cell = reduced.cell
-    capacity = float(cell.Q_nom)
-    mismatch = reduced.cathode_mismatch(capacity)
-    m0, resistance = (defaults.MODEL_ERROR_VOLTAGE, defaults.MODEL_ERROR_RESISTANCE) \
-        if unc is None else (unc.model_error_voltage, unc.model_error_resistance)
-    band = m0 + resistance * capacity
-    if mismatch > band:
-        import warnings
+    certified = unc is not None
+    per_ampere = reduced.cathode_mismatch(1.0, from_bulk=certified)
+    resistance = defaults.MODEL_ERROR_RESISTANCE if unc is None else unc.model_error_resistance
+    if per_ampere <= resistance:
+        return
+    import warnings
 
-        from socbounds.errors import ModelWarning
+    from socbounds.errors import ModelWarning
 
-        warnings.warn(
-            f"cell {cell.name!r}: its cathode diffuses on another time scale than its anode "
-            f"(R^2/D {float(cell.tau_p):.3g} s against {float(cell.tau_n):.3g} s), which the "
-            f"reduced model leaves out: about {mismatch * 1e3:.3g} mV per C of steady "
-            f"current, beyond the model-error band ({band * 1e3:.3g} mV at 1C); under load "
-            "the estimate is biased and a certified interval may miss: calibrate the band "
-            "for this cell (socbounds validate --calibrate) or fit the cell (socbounds fit)",
-            ModelWarning, stacklevel=4)
+    tau = (f"R^2/D {float(cell.tau_p):.3g} s" if certified else
+           f"R^2/D {float(cell.tau_p):.3g} s against the anode's {float(cell.tau_n):.3g} s")
+    # the gap relaxes with the sphere's slowest mode, tau_p / 4.4934^2
+    fix = (f"an interval may miss: a band that covers it needs model_error_resistance >= "
+           f"{per_ampere:.3g} Ohm and model_error_time >= "
+           f"{max(defaults.MODEL_ERROR_TIME, float(cell.tau_p) / 20.19):.3g} s "
+           "(UncertaintyModel)" if certified else "the estimate is biased under load")
+    warnings.warn(
+        f"cell {cell.name!r}: the model leaves out its cathode's diffusion ({tau}): "
+        f"{per_ampere * float(cell.Q_nom) * 1e3:.3g} mV per C of steady current, against a "
+        f"model-error band of {resistance * float(cell.Q_nom) * 1e3:.3g} mV per C; {fix}, "
+        "or fit the cell (socbounds fit ties its diffusion times)",
+        ModelWarning, stacklevel=4)
 
 
 def uncertainty_settings(

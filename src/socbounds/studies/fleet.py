@@ -25,6 +25,7 @@ import json
 import logging
 import re
 import time
+import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +35,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.errors import InputError, ParameterError, first_line
+from socbounds.errors import InputError, ModelWarning, ParameterError, first_line
 from socbounds.signals.fleet import CELL_COLUMN, SIGNAL_COLUMNS, FleetMeasurement
 
 if TYPE_CHECKING:
@@ -123,6 +124,20 @@ def _natural(path: Path) -> tuple[tuple[int, int | str], ...]:
 
 def _hidden(path: Path) -> bool:
     return path.name.startswith(("_", "."))
+
+
+def _check_model(cell: CellParameters, settings: Mapping[str, Any]) -> None:
+    """Warn here, once, where the cell lies outside what the model represents
+    (:func:`~socbounds.estimation.settings.check_model_applies`; the tasks do not)."""
+    from socbounds.cell.reduced import ReducedModel
+    from socbounds.estimation.settings import check_model_applies
+    from socbounds.estimation.uncertainty import UncertaintyModel
+
+    unc = None
+    if settings.get("mode") == "certified":
+        given = settings.get("uncertainty")
+        unc = given if isinstance(given, UncertaintyModel) else UncertaintyModel()
+    check_model_applies(ReducedModel(cell), unc)
 
 
 def read_partition(part: Partition) -> FleetMeasurement:
@@ -225,7 +240,9 @@ def estimate_partition(
         fleet = read_partition(part)
         cid, meas = next(iter(fleet))
         _check_plausible(meas, cell, f"cell {cid!r} ({part.label})")
-        est = estimate(cell, meas, **settings)
+        with warnings.catch_warnings():  # said once, by run_fleet, not per cell
+            warnings.simplefilter("ignore", ModelWarning)
+            est = estimate(cell, meas, **settings)
         frame = est.to_frame()
     folder = Path(out) / f"{CELL_COLUMN}={cid}"
     folder.mkdir(parents=True, exist_ok=True)
@@ -300,6 +317,7 @@ def run_fleet(
         raise ParameterError(f"connect_timeout must be a positive number of seconds, got "
                              f"{connect_timeout!r}")
     parts = find_partitions(telemetry)
+    _check_model(cell, settings)
     out = Path(out).resolve()
     source = Path(telemetry).resolve()
     if out == source or source in out.parents or out in source.parents:
