@@ -511,3 +511,16 @@ def test_joined_logs_with_a_byte_order_mark_and_quoted_names(tmp_path) -> None:
     with pytest.warns(Warning, match="repeats the header"):
         meas = sb.Measurement.from_file(path)
     np.testing.assert_array_equal(meas.time, np.arange(40.0))
+
+
+def test_the_cell_check_tells_a_column_that_names_its_unit_so(tmp_path) -> None:
+    """`Current [kA]` holding amperes (under 2000 A, past 100C of the cell): not told to
+    say mA."""
+    import socbounds as sb
+
+    t = np.arange(200.0)
+    path = tmp_path / "ka.csv"
+    pd.DataFrame({"Time [s]": t, "Current [kA]": np.where(t % 40 < 20, 0.5, 0.0),
+                  "Voltage [V]": 3.6}).to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match=r"names its unit.*--current-unit A"):
+        sb.Measurement.from_file(path, cell=sb.CellParameters.perez2015())

@@ -204,13 +204,15 @@ class Measurement:
                 raise InputError(f"{path}: {', '.join(named)} apply to tables; a .mat file's "
                                  "fields are found by name (units: SI unless stated)")
             factors = _mat_unit_factors(units, path)  # before any work
+            read_in: dict[str, str | None] = {k: v.lower() for k, v in (units or {}).items()
+                                              if v}
             frame, start = read_mat(path, sign=used)
             signals = {key: factors[key] * frame[col].to_numpy() for key, col in (
                 ("time", "Time [s]"), ("current", "Current [A]"), ("voltage", "Voltage [V]"))}
             from socbounds.signals.plausibility import check_record
 
             check_record(signals["time"], signals["current"], signals["voltage"], {},
-                         {k: v.lower() for k, v in (units or {}).items() if v}, str(path))
+                         read_in, str(path))
             extras = {key: frame[col].to_numpy() if col in frame else None for key, col in (
                 ("temperature", "Temperature [K]"),
                 ("discharge_capacity", "Discharge capacity [A.h]"))}
@@ -218,6 +220,7 @@ class Measurement:
             columns = {"time": time_column, "current": current_column, "voltage": voltage_column}
             record = read_record(path, columns, sign=sign, units=units)
             signals, start, used = record.signals, record.start_time, record.sign
+            read_in = record.units
             extras = read_extras(record.frame, path, {
                 "temperature": "Temperature [K]",
                 "discharge_capacity": "Discharge capacity [A.h]"})
@@ -230,7 +233,8 @@ class Measurement:
                                used if used in ("discharge", "charge") else "discharge",
                                str(path))
         if cell is not None:
-            check_against_cell(meas.time, meas.current, meas.voltage, cell, str(path))
+            check_against_cell(meas.time, meas.current, meas.voltage, cell, str(path),
+                               read_in)
         return meas
 
     @classmethod

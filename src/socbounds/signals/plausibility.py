@@ -32,6 +32,7 @@ With a cell (:func:`check_against_cell`):
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -129,11 +130,13 @@ def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
 
 
 def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
-                       cell: Any, where: str) -> None:
+                       cell: Any, where: str, units: Mapping[str, str | None] | None = None,
+                       ) -> None:
     """Raise :class:`InputError` when the record cannot come from ``cell`` as read.
 
-    ``cell`` needs ``Q_nom`` [Ah] and ``V_max`` [V] (a
-    :class:`~socbounds.cell.parameters.CellParameters`).
+    ``cell`` needs ``Q_nom`` [Ah], ``V_min`` and ``V_max`` [V] (a
+    :class:`~socbounds.cell.parameters.CellParameters`); ``units`` the units the signals
+    were read in (for the messages: a column that named its unit is told so).
     """
     if voltage.size:
         median = float(np.median(np.abs(voltage)))
@@ -146,10 +149,14 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
     if current.size:
         peak = typical_peak(current)
         if peak > MAX_C_RATE * capacity:
+            stated = (units or {}).get("current")
+            fix = ("milliamperes read as amperes? state the unit: --current-unit mA"
+                   if stated in (None, "a") else
+                   "the column names its unit: state the unit it really holds: "
+                   "--current-unit A (or mA)")
             raise InputError(
                 f"{where}: the current is often above {peak:.4g} A, {peak / capacity:.0f}C for the "
-                f"cell's {capacity:g} Ah, beyond any cell: milliamperes read as amperes? "
-                "state the unit: --current-unit mA; or the cell (--cell)"
+                f"cell's {capacity:g} Ah, beyond any cell: {fix}; or the cell (--cell)"
             )
     check_current_answers(time, current, voltage, cell, where)
     swing = charge_swing(time, current)

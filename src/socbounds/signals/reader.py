@@ -52,6 +52,8 @@ class Record:
         What a positive current in the file was taken to mean (``"state column"`` for Maccor).
     frame : pandas.DataFrame
         The table as read (for optional columns).
+    units : dict
+        Signal -> the unit it was read in (lower case; None: SI).
     """
 
     signals: dict[str, np.ndarray]
@@ -60,6 +62,8 @@ class Record:
     format: str
     sign: str
     frame: pd.DataFrame = field(repr=False)
+    #: signal -> the unit it was read in (lower case; None: SI)
+    units: dict[str, str | None] = field(default_factory=dict)
 
 
 def _unit(column: str, signal: str, given: str | None) -> str | None:
@@ -197,7 +201,7 @@ def read_record(
         start = axis.start_time
         absolute_notice(axis, plan.columns["time"], path)
     check_planned(plan, signals, names, path)
-    return Record(signals, plan.columns, start, plan.format.name, used, frame)
+    return Record(signals, plan.columns, start, plan.format.name, used, frame, plan.units)
 
 
 #: a median sample interval below this [s] suggests hours or minutes read as seconds
