@@ -25,9 +25,10 @@ With a cell (:func:`check_against_cell`):
   error; above :data:`MAX_SWING` times: a warning (another cell, a current offset
   integrated over a long record, or a unit);
 - the voltage swinging up and down (:data:`MIN_TURNS` turns of at least
-  :data:`SWING_VOLTAGE`) while the current stays below :data:`REST_C_RATE` C
-  (:func:`unanswered_swings`): at rest a cell's voltage only relaxes, so the current is
-  dead, 1000x too small (amperes under ``[mA]``), or the record is another cell's.
+  :data:`SWING_VOLTAGE` and of its own wander) while the current stays within
+  :data:`REST_C_RATE` C of its rest level (:func:`unanswered_swings`): at rest a cell's
+  voltage only relaxes, so the current is dead, 1000x too small (amperes under
+  ``[mA]``), or the record is another cell's.
 """
 
 from __future__ import annotations
@@ -92,13 +93,8 @@ def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | No
         peak = typical_peak(current)
         if peak > MAX_CELL_CURRENT:
             col = columns.get("current", "current")
-            stated = units.get("current")
-            fix = ("milliamperes read as amperes? state the unit: --current-unit mA (or name "
-                   "the column 'Current [mA]')") if stated in (None, "a") else (
-                "the column names its unit: state the unit it really holds: --current-unit A (or "
-                "mA)")
             raise InputError(f"{where}: the current ({col!r}) is often above {peak:.4g} A, "
-                             f"beyond any single cell: {fix}")
+                             f"beyond any single cell: {_current_too_high(units)}")
 
 
 def _too_high(median: float) -> str:
@@ -109,6 +105,15 @@ def _too_high(median: float) -> str:
     return ("a module or pack? socbounds estimates one cell: give a cell's voltage (the pack's "
             "divided by its cells in series, with the current of one string); or millivolts "
             "read as volts: --voltage-unit mV")
+
+
+def _current_too_high(units: Mapping[str, str | None]) -> str:
+    """The fix for a current far above a cell's: a unit to state (mA, unless the column
+    named one: then the one it really holds)."""
+    if units.get("current") in (None, "a"):
+        return ("milliamperes read as amperes? state the unit: --current-unit mA (or name "
+                "the column 'Current [mA]')")
+    return "the column names its unit: state the unit it really holds: --current-unit A (or mA)"
 
 
 def typical_peak(current: np.ndarray) -> float:
@@ -149,14 +154,10 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
     if current.size:
         peak = typical_peak(current)
         if peak > MAX_C_RATE * capacity:
-            stated = (units or {}).get("current")
-            fix = ("milliamperes read as amperes? state the unit: --current-unit mA"
-                   if stated in (None, "a") else
-                   "the column names its unit: state the unit it really holds: "
-                   "--current-unit A (or mA)")
             raise InputError(
                 f"{where}: the current is often above {peak:.4g} A, {peak / capacity:.0f}C for the "
-                f"cell's {capacity:g} Ah, beyond any cell: {fix}; or the cell (--cell)"
+                f"cell's {capacity:g} Ah, beyond any cell: {_current_too_high(units or {})}; or "
+                "the cell (--cell)"
             )
     check_current_answers(time, current, voltage, cell, where)
     swing = charge_swing(time, current)
@@ -234,15 +235,17 @@ def unanswered_swings(time: np.ndarray, current: np.ndarray, voltage: np.ndarray
     """How often the voltage turns back by a swing while the current rests.
 
     At rest a cell's voltage relaxes one way, towards its open-circuit value; it swings
-    up and down only when a current drives it. Over each stretch where the current stays
-    below :data:`REST_C_RATE` times ``Q_nom`` (from two samples before a sample to two
-    after it), the readings stay within the cell's window (``V_min`` to ``V_max``
-    widened by half a volt: drop-outs and spikes are the estimator's faults) and no
-    interval is longer than :data:`GAP_FACTOR` times the record's median one (over a gap
-    the current is not in the record), the
-    voltage is taken as medians of :data:`BLOCK` samples (noise and one-sample spikes
-    drop out), and the turns are counted: a change of at least :data:`SWING_VOLTAGE`
-    (and 8 noise deviations of a median) against the direction of the last such change.
+    up and down only when a current drives it. The voltage is taken as medians of
+    :data:`BLOCK` samples (noise and one-sample spikes drop out). A median is at rest
+    where the current, over its samples and two either side (a lagging logger), stays
+    within :data:`REST_C_RATE` times ``Q_nom`` of its rest level (the median of the small
+    currents: a sensor's offset) but for one sample (a noisy sensor's), its readings lie
+    within the cell's window (``V_min`` to ``V_max`` widened by half a volt: drop-outs
+    and spikes are the estimator's faults) and no interval in it is longer than
+    :data:`GAP_FACTOR` times the record's median one (over a gap the current is not in
+    the record). Over each stretch at rest the turns are counted (:func:`_turns`): moves
+    of at least :data:`SWING_VOLTAGE` and of the voltage's own wander (:func:`_wander`)
+    against the way of the last such move.
     """
     i = np.asarray(current, dtype=float)
     v = np.asarray(voltage, dtype=float)
@@ -265,10 +268,16 @@ def unanswered_swings(time: np.ndarray, current: np.ndarray, voltage: np.ndarray
     whole = (around[:, -2] < limit) \
         & inside[:n].reshape(blocks, BLOCK).all(axis=1)
     level = np.median(v[:n].reshape(blocks, BLOCK), axis=1)
-    threshold = max(SWING_VOLTAGE, _wander(v, level, whole))
+    return _turns(level, whole, max(SWING_VOLTAGE, _wander(v, level, whole)))
+
+
+def _turns(level: np.ndarray, resting: np.ndarray, threshold: float) -> int:
+    """Turns of a hysteresis zigzag over ``level`` within its ``resting`` stretches: a
+    move of ``threshold`` sets the way, a move back by as much from the extreme since is
+    a turn."""
     turns, direction = 0, 0
     high = low = extreme = float("nan")
-    for value, ok in zip(level.tolist(), whole.tolist(), strict=True):
+    for value, ok in zip(level.tolist(), resting.tolist(), strict=True):
         if not ok:  # a stretch ends: the next one starts afresh
             direction, high, low = 0, float("nan"), float("nan")
         elif direction == 0:  # no swing yet in this stretch: its first one sets the way
