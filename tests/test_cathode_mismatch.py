@@ -75,9 +75,9 @@ def test_a_cell_beyond_the_band_is_warned_about_and_the_papers_is_not() -> None:
             sb.estimate(slow, meas, mode=mode)
     with pytest.warns(sb.ModelWarning):
         sb.IntervalObserver(slow)
-    # a band that grows with the current as fast as the error: no warning
-    need = ReducedModel(slow).cathode_mismatch(1.0, from_bulk=True)
-    wide = sb.UncertaintyModel(model_error_resistance=1.01 * need)
+    # a band that covers the error at 2C: no warning
+    need = ReducedModel(slow).cathode_mismatch(2.0 * slow.Q_nom, from_bulk=True)
+    wide = sb.UncertaintyModel(model_error_resistance=1.01 * need / (2.0 * slow.Q_nom))
     with warnings.catch_warnings():
         warnings.simplefilter("error", sb.ModelWarning)
         sb.estimate(slow, meas, mode="certified", uncertainty=wide)
@@ -122,3 +122,18 @@ def test_the_command_line_prints_the_warning_once(tmp_path) -> None:
                                       str(cell_file), "--out", str(tmp_path / "o.csv")])
     assert result.exit_code == 0, result.output
     assert result.output.count("warning: cell") == 1
+
+
+def test_tied_diffusion_times_are_not_warned_about_in_any_mode() -> None:
+    """A fitted cell ties tau_n = tau_p; the certified mode then places the cathode by
+    the anode's surface, exactly (a fit's band has R = 0: any mismatch would warn)."""
+    cell = PEREZ.replace(D_p=PEREZ.R_p**2 / PEREZ.tau_n * (1 + 1e-12), name="tied")
+    fitted_band = sb.UncertaintyModel(model_error_voltage=0.02, model_error_resistance=0.0,
+                                      model_error_reverse=0.0)
+    meas = sb.simulate(PEREZ, sb.Profile.pulse(duration=120.0), 0.6).measure(
+        noise_std=1e-3, seed=1)
+    assert ReducedModel(cell).cathode_mismatch(cell.Q_nom, from_bulk=True) < 1e-9
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sb.ModelWarning)
+        sb.estimate(cell, meas, mode="certified", uncertainty=fitted_band)
+        sb.estimate(cell, meas, mode="paper")

@@ -16,6 +16,7 @@ voltages fixes the stoichiometry window behind the user-facing *cell SOC*.
 
 from __future__ import annotations
 
+import math
 from functools import cached_property
 
 import numpy as np
@@ -30,6 +31,13 @@ from socbounds.cell.parameters import FARADAY, CellParameters
 #: stoichiometry kept from the ends of each electrode's range, where i0 vanishes
 _EDGE = 1e-4
 _MAX_ITERATIONS = 100
+
+
+def diffusion_tied(cell: CellParameters) -> bool:
+    """Whether both particles have one normalised diffusion time (``tau_n = tau_p``, as a
+    fit that ties them makes them): then the cathode's surface follows the anode's
+    exactly (lithium conservation shell by shell)."""
+    return math.isclose(cell.tau_n, cell.tau_p, rel_tol=1e-9)
 
 
 class ReducedModel:
@@ -101,11 +109,12 @@ class ReducedModel:
         misplaces the cathode by ``|I| |tau_p - tau_n| / (15 Q_p)`` (nothing with equal
         diffusion times, little where the cathode is fast, as in the paper's cell). The
         certified mode places it from the anode's bulk (``from_bulk``), so it misses the
-        cathode's whole gap, ``|I| tau_p / (15 Q_p)``. The error is that times the
-        median ``|dU_p/dx_p|`` over the window.
+        cathode's whole gap, ``|I| tau_p / (15 Q_p)``, unless the diffusion times are
+        tied (:func:`diffusion_tied`: then by the surface, exactly). The error is that
+        times the median ``|dU_p/dx_p|`` over the window.
         """
         cell = self.cell
-        mirrored = 0.0 if from_bulk else cell.tau_n
+        mirrored = 0.0 if from_bulk and not diffusion_tied(cell) else cell.tau_n
         misplaced = abs(current) * abs(cell.tau_p - mirrored) / (
             15.0 * FARADAY * cell.eps_s_p * cell.L_p * cell.A * cell.c_max_p)
         x0, x100 = self.soc_window

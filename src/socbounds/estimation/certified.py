@@ -43,7 +43,7 @@ import numpy as np
 
 from socbounds.cell.electrochemistry import kinetic_scales
 from socbounds.cell.parameters import FARADAY
-from socbounds.cell.reduced import ReducedModel
+from socbounds.cell.reduced import ReducedModel, diffusion_tied
 from socbounds.errors import ParameterError
 from socbounds.estimation.observer import ObserverModel, second_difference
 from socbounds.estimation.uncertainty import UncertaintyModel
@@ -133,7 +133,7 @@ class SurfacePreimage:
         # both particles with one normalised dynamics (tau_n = tau_p): the cathode's
         # surface follows the anode's surface exactly (lithium conservation shell by
         # shell), so it is placed by x_s, not by the bulk
-        self.tied = math.isclose(cell.tau_n, cell.tau_p, rel_tol=1e-9)
+        self.tied = diffusion_tied(cell)
 
     def curves(
         self,

@@ -136,18 +136,25 @@ CERTIFIED_KEYWORDS = (
 )
 
 
+#: the C-rate at which the cathode's left-out error is compared with the model-error band
+#: (both grow with the current: a drive cycle's peaks reach it)
+MISMATCH_C_RATE = 2.0
+
+
 def check_model_applies(reduced: ReducedModel, unc: UncertaintyModel | None) -> None:
     """Warn (:class:`~socbounds.errors.ModelWarning`) when the voltage error from the
     cathode's own diffusion that the estimator's voltage model leaves out
     (:meth:`ReducedModel.cathode_mismatch`; the certified mode's from the anode's bulk)
-    grows with the current faster than the model-error band in use (its resistance
-    ``R``; the defaults' outside the certified mode): beyond some current the band is
-    exceeded."""
+    exceeds, at :data:`MISMATCH_C_RATE`, the model-error band in use (the defaults'
+    outside the certified mode)."""
     cell = reduced.cell
     certified = unc is not None
-    per_ampere = reduced.cathode_mismatch(1.0, from_bulk=certified)
-    resistance = defaults.MODEL_ERROR_RESISTANCE if unc is None else unc.model_error_resistance
-    if per_ampere <= resistance:
+    current = MISMATCH_C_RATE * float(cell.Q_nom)
+    error = reduced.cathode_mismatch(current, from_bulk=certified)
+    m0, resistance = (defaults.MODEL_ERROR_VOLTAGE, defaults.MODEL_ERROR_RESISTANCE) \
+        if unc is None else (unc.model_error_voltage, unc.model_error_resistance)
+    band = m0 + resistance * current
+    if error <= band:
         return
     import warnings
 
@@ -157,14 +164,14 @@ def check_model_applies(reduced: ReducedModel, unc: UncertaintyModel | None) -> 
            f"R^2/D {float(cell.tau_p):.3g} s against the anode's {float(cell.tau_n):.3g} s")
     # the gap relaxes with the sphere's slowest mode, tau_p / 4.4934^2
     fix = (f"an interval may miss: a band that covers it needs model_error_resistance >= "
-           f"{per_ampere:.3g} Ohm and model_error_time >= "
+           f"{max(0.0, (error - m0) / current):.3g} Ohm and model_error_time >= "
            f"{max(defaults.MODEL_ERROR_TIME, float(cell.tau_p) / 20.19):.3g} s "
            "(UncertaintyModel)" if certified else "the estimate is biased under load")
     warnings.warn(
         f"cell {cell.name!r}: the model leaves out its cathode's diffusion ({tau}): "
-        f"{per_ampere * float(cell.Q_nom) * 1e3:.3g} mV per C of steady current, against a "
-        f"model-error band of {resistance * float(cell.Q_nom) * 1e3:.3g} mV per C; {fix}, "
-        "or fit the cell (socbounds fit ties its diffusion times)",
+        f"{error * 1e3:.3g} mV at {MISMATCH_C_RATE:g}C of steady current, beyond its "
+        f"model-error band ({band * 1e3:.3g} mV there); {fix}, or fit the cell "
+        "(socbounds fit ties its diffusion times)",
         ModelWarning, stacklevel=4)
 
 
