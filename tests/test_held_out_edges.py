@@ -146,8 +146,11 @@ def test_a_checkpoint_of_an_older_version_is_named_as_such(tmp_path: Path) -> No
     saved = json.loads(ckpt.read_text())
     saved["version"] = 1
     ckpt.write_text(json.dumps(saved))
+    from socbounds.estimation.chunked import CHECKPOINT_VERSION
+
     with pytest.raises(sb.ParameterError, match="checkpoint of version 1, this socbounds "
-                                                "resumes version 2; remove it"):
+                                                f"resumes version {CHECKPOINT_VERSION}; "
+                                                "remove it"):
         run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
 
 @pytest.mark.slow
