@@ -12,6 +12,7 @@ reader checks that the voltage answers the current with the sign it was told
 from __future__ import annotations
 
 import datetime
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -187,8 +188,9 @@ class Measurement:
         [A.h]`` columns, which are kept too.
         """
         from socbounds.signals.plausibility import check_against_cell
-        from socbounds.signals.reader import read_extras, read_record
+        from socbounds.signals.reader import read_extras, read_record, unit_options
         from socbounds.signals.sign import check_current_sign
+        from socbounds.signals.units import unit_factor
 
         path = Path(path)
         label = name or path.stem
@@ -203,12 +205,13 @@ class Measurement:
             if named:
                 raise InputError(f"{path}: {', '.join(named)} apply to tables; a .mat file's "
                                  "fields are found by name (units: SI unless stated)")
-            factors = _mat_unit_factors(units, path)  # before any work
-            read_in: dict[str, str | None] = {k: v.lower() for k, v in (units or {}).items()
-                                              if v}
+            stated = unit_options(units)  # before any work
             frame, start = read_mat(path, sign=used)
-            signals = {key: factors[key] * frame[col].to_numpy() for key, col in (
+            signals = {key: frame[col].to_numpy() for key, col in (
                 ("time", "Time [s]"), ("current", "Current [A]"), ("voltage", "Voltage [V]"))}
+            for key, unit in stated.items():  # a .mat file is in SI unless stated
+                signals[key] = unit_factor(unit, key, f"{path}: units[{key!r}]") * signals[key]
+            read_in: Mapping[str, str | None] = stated
             from socbounds.signals.plausibility import check_record
 
             check_record(signals["time"], signals["current"], signals["voltage"], {},
@@ -295,15 +298,3 @@ def as_measurement(data: Any, name: str = "measurement") -> Measurement:
                      f"{type(data).__name__} (read a file with sb.Measurement.from_file, or give "
                      "the arrays to sb.Measurement)")
 
-
-def _mat_unit_factors(units: dict[str, str | None] | None, path: Path) -> dict[str, float]:
-    """Factors to SI of the units stated for a .mat file's signals (SI where none is)."""
-    from socbounds.signals.units import unit_factor
-
-    factors = {"time": 1.0, "current": 1.0, "voltage": 1.0}
-    for key, unit in (units or {}).items():
-        if key not in factors:
-            raise InputError(f"units: unknown signal {key!r} (one of time, current, voltage)")
-        if unit is not None:
-            factors[key] = unit_factor(unit, key, f"{path}: units[{key!r}]")
-    return factors

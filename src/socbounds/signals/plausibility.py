@@ -70,7 +70,7 @@ GAP_FACTOR = 5.0
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
-                 columns: dict[str, str], units: dict[str, str | None], where: str) -> None:
+                 columns: dict[str, str], units: Mapping[str, str | None], where: str) -> None:
     """Raise :class:`InputError` naming the fix when the units cannot be right."""
     if voltage is not None and voltage.size:
         median = float(np.median(np.abs(voltage)))

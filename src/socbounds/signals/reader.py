@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -66,14 +67,23 @@ class Record:
     units: dict[str, str | None] = field(default_factory=dict)
 
 
-def _unit(column: str, signal: str, given: str | None) -> str | None:
-    if given is not None:
-        key = given.strip().lower()
-        if signal == "time" and key in (CLOCK, "hh:mm:ss", "h:min:s"):
-            return CLOCK
-        unit_factor(key, signal, f"the {signal} unit option")
-        return key
-    return stated_unit(column, signal)[1]
+def _unit_option(signal: str, given: str) -> str:
+    """A unit option, checked, in lower case (``h:mm:ss`` for a clock)."""
+    key = given.strip().lower()
+    if signal == "time" and key in (CLOCK, "hh:mm:ss", "h:min:s"):
+        return CLOCK
+    unit_factor(key, signal, f"the {signal} unit option")
+    return key
+
+
+def unit_options(units: Mapping[str, str | None] | None) -> dict[str, str]:
+    """The caller's unit options, checked and normalised (lower case; ``h:mm:ss`` for a
+    clock), for the signals that have one."""
+    for key in units or {}:
+        if key not in SIGNALS:
+            raise InputError(f"units: unknown signal {key!r} (one of {', '.join(SIGNALS)})")
+    return {signal: _unit_option(signal, given) for signal, given in (units or {}).items()
+            if given is not None}
 
 
 @dataclass(frozen=True)
@@ -101,10 +111,7 @@ def plan_record(names: list[str], columns: dict[str, str | None],
     """The columns and units of the signals named in ``columns`` (steps 2-4 of the rules)."""
     if sign is not None:
         sign_factor(sign)
-    units = dict(units or {})
-    for key in units:
-        if key not in SIGNALS:
-            raise InputError(f"units: unknown signal {key!r} (one of {', '.join(SIGNALS)})")
+    options = unit_options(units)
     fmt = detect_format(names, path)
     chosen: dict[str, str] = {}
     for signal, column in columns.items():
@@ -120,7 +127,7 @@ def plan_record(names: list[str], columns: dict[str, str | None],
                 f"with {OPTION[signal]} (its name as read), or give the columns distinct "
                 "names"
             )
-    stated = {signal: _unit(column, signal, units.get(signal))
+    stated = {signal: options.get(signal) or stated_unit(column, signal)[1]
               for signal, column in chosen.items()}
     return ReadPlan(fmt, chosen, stated)
 
