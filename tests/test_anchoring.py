@@ -28,7 +28,9 @@ def test_a_uniform_shift_is_the_open_loop_conserved_mode() -> None:
         shift[block * n:(block + 1) * n] = core.model.r
         for dt in (0.1, 1.0, 60.0, 3600.0):
             ad, _ = core.open_loop(dt)
-            np.testing.assert_allclose(ad @ shift, shift, rtol=0, atol=1e-9)
+            # to rounding (the matrix exponential of an hour: 2e-9 with numpy 2.4 and
+            # scipy 1.17); a mode that is not conserved would decay by order one
+            np.testing.assert_allclose(ad @ shift, shift, rtol=0, atol=1e-8)
     x = core.model.initial_sensitivities(0.5)[:, None]
     held = float(core.evaluator.predicted_surface(x.T)[0])
     moved = core._shifted(x, np.array([held + 700.0]), np.ones(1))

@@ -29,7 +29,7 @@ from socbounds.cell.electrochemistry import (
 from socbounds.cell.parameters import FARADAY, CellParameters
 
 #: stoichiometry kept from the ends of each electrode's range, where i0 vanishes
-_EDGE = 1e-4
+STOICHIOMETRY_EDGE = 1e-4
 _MAX_ITERATIONS = 100
 
 
@@ -59,9 +59,9 @@ class ReducedModel:
         self.beta_r = cell.n_Li / (cell.eps_s_p * cell.L_p * cell.A)
         # anode stoichiometries keeping both electrodes inside [EDGE, 1 - EDGE]
         cap_n, cap_p = cell.anode_capacity, cell.cathode_capacity
-        lo = (cell.n_Li - cap_p * (1.0 - _EDGE)) / cap_n
-        hi = (cell.n_Li - cap_p * _EDGE) / cap_n
-        self.x_n_range = (max(lo, _EDGE), min(hi, 1.0 - _EDGE))
+        lo = (cell.n_Li - cap_p * (1.0 - STOICHIOMETRY_EDGE)) / cap_n
+        hi = (cell.n_Li - cap_p * STOICHIOMETRY_EDGE) / cap_n
+        self.x_n_range = (max(lo, STOICHIOMETRY_EDGE), min(hi, 1.0 - STOICHIOMETRY_EDGE))
         # d x_p / d x_n along the equilibrium line of the lithium inventory
         self._dxp_dxn = -cap_n / cap_p
 
@@ -98,9 +98,9 @@ class ReducedModel:
         x0, x100 = self.soc_window
         return (x100 - x0) * self.cell.anode_capacity * FARADAY / 3600.0
 
-    def cathode_mismatch(self, current: float, *, from_bulk: bool = False) -> float:
-        """The voltage error from the cathode's own diffusion at a steady ``current`` [V]
-        (typical over the cell-SOC window).
+    def cathode_mismatch(self, current: float) -> float:
+        """The voltage error of ``h`` from the cathode's own diffusion at a steady
+        ``current`` [V] (typical over the cell-SOC window).
 
         Under a steady current a sphere's surface-minus-bulk gap is ``I tau / (15 Q_e)``
         of stoichiometry (``tau = R^2/D``, ``Q_e = F eps L A c_max`` the electrode's
@@ -108,14 +108,11 @@ class ReducedModel:
         surface, so it carries the anode's gap mirrored, ``I tau_n / (15 Q_p)``: it
         misplaces the cathode by ``|I| |tau_p - tau_n| / (15 Q_p)`` (nothing with equal
         diffusion times, little where the cathode is fast, as in the paper's cell). The
-        certified mode places it from the anode's bulk (``from_bulk``), so it misses the
-        cathode's whole gap, ``|I| tau_p / (15 Q_p)``, unless the diffusion times are
-        tied (:func:`diffusion_tied`: then by the surface, exactly). The error is that
-        times the median ``|dU_p/dx_p|`` over the window.
+        error is that times the median ``|dU_p/dx_p|`` over the window. (The certified
+        mode's voltage model carries the cathode's own gap: it has no such error.)
         """
         cell = self.cell
-        mirrored = 0.0 if from_bulk and not diffusion_tied(cell) else cell.tau_n
-        misplaced = abs(current) * abs(cell.tau_p - mirrored) / (
+        misplaced = abs(current) * abs(cell.tau_p - cell.tau_n) / (
             15.0 * FARADAY * cell.eps_s_p * cell.L_p * cell.A * cell.c_max_p)
         x0, x100 = self.soc_window
         x_p = self.cathode_stoichiometry(np.linspace(x0, x100, 101))

@@ -11,7 +11,8 @@ The derivation, the assumptions and what is guaranteed are in
 2. **Voltage side: a band of admissible surface concentrations per sample.** The
    sensors' errors, the noise bound and the model-error band make a band on the
    cell's voltage; its preimage under the SPM output map (over the current band and
-   the band of the anode's surface-minus-bulk gap, which places the cathode) is the
+   the bands of the anode's and the cathode's surface-minus-bulk gaps, which place the
+   cathode) is the
    set of surface concentrations consistent with the sample. Where the voltage
    curve is flat the preimage is wide; where it is not monotone it may have several
    branches, of which those the surface can reach from the previous sample's are
@@ -43,7 +44,7 @@ import numpy as np
 
 from socbounds.cell.electrochemistry import kinetic_scales
 from socbounds.cell.parameters import FARADAY
-from socbounds.cell.reduced import ReducedModel, diffusion_tied
+from socbounds.cell.reduced import STOICHIOMETRY_EDGE, ReducedModel, diffusion_tied
 from socbounds.errors import ParameterError
 from socbounds.estimation.observer import ObserverModel, second_difference
 from socbounds.estimation.uncertainty import UncertaintyModel
@@ -67,6 +68,9 @@ UNIFORM_MIN = 64
 CHANNELS = 6
 #: the voltage band [V] of a sample whose voltage is rejected: admits everything
 UNINFORMED = 1e3
+#: the cathode gap's exact sphere modes kept (the rest bounded by their weight: 1.7 %
+#: of the steady gap)
+CATHODE_MODES = 60
 #: flag bits (see socbounds.estimation.flags.Flag)
 F_CLAMPED, F_AMBIGUOUS, F_WEAK, F_INCONSISTENT, F_UNCALIBRATED = 1, 2, 8, 16, 2048
 
@@ -99,6 +103,30 @@ def _uniform_interval(dts: np.ndarray, fresh: bool) -> float | None:
     return float(keys[0] * 1e-6) if np.all(keys == keys[0]) else None
 
 
+def sphere_roots(count: int) -> np.ndarray:
+    """The first ``count`` positive roots of ``tan(b) = b`` (a sphere's diffusion modes
+    under a flux boundary: 4.4934, 7.7253, ...), by Newton's method from
+    ``(k + 1/2) pi`` below."""
+    k = np.arange(1, count + 1)
+    b = (k + 0.5) * np.pi - 1.0 / ((k + 0.5) * np.pi)
+    for _ in range(50):  # f = b cos b - sin b, f' = -b sin b
+        step = (b * np.cos(b) - np.sin(b)) / (-b * np.sin(b))
+        b = b - step
+        if np.max(np.abs(step)) < 1e-14 * b.max():
+            break
+    return b
+
+
+def _readout_bounds(kappa: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds (T, eps extremes) on ``sum_n kappa z`` from modal states ``z`` of shape
+    (T, eps extremes, current edge, mode) driven by the current band's edges (every
+    mode's filter weights the past positively, so its state lies between the edges')."""
+    kp, kn = _pos(kappa), _neg(kappa)
+    lows = np.einsum("en,ten->te", kp, z[:, :, 0]) + np.einsum("en,ten->te", kn, z[:, :, 1])
+    highs = np.einsum("en,ten->te", kp, z[:, :, 1]) + np.einsum("en,ten->te", kn, z[:, :, 0])
+    return lows, highs
+
+
 def _pos(a: np.ndarray) -> np.ndarray:
     return np.where(a > 0.0, a, 0.0)
 
@@ -110,15 +138,20 @@ def _neg(a: np.ndarray) -> np.ndarray:
 class SurfacePreimage:
     """Anode surface stoichiometries consistent with a voltage band.
 
-    The voltage model is the SPM's with the cathode in equilibrium with the anode's
-    *bulk*, ``x_b = x_s - gap``::
+    The voltage model is the SPM's with the cathode's bulk in equilibrium with the
+    anode's *bulk*, ``x_b = x_s - gap``, and the cathode's surface its bulk plus its own
+    surface-minus-bulk gap ``gap_p``::
 
-        V = U_p(x_p(x_b)) - U_n(x_s) + eta_p(x_p, I) - eta_n(x_s, I) - R_f I
+        x_p = x_p(x_b) + gap_p
+        V = U_p(x_p) - U_n(x_s) + eta_p(x_p, I) - eta_n(x_s, I) - R_f I
 
     (a cell with one normalised diffusion time, ``tau_n = tau_p``: by the surface,
-    ``x_b = x_s``). On a grid of ``x_s`` it is evaluated at the four corners of the
-    current band and the gap band; ``vmin, vmax`` bound it there (it is monotone in ``I`` and in the
-    cathode's OCP, and the overpotentials' magnitude peaks at the corners).
+    ``x_p = x_p(x_s)``, exactly). On a grid of ``x_s`` it is evaluated at the corners of
+    the current band and of the cathode's stoichiometry over the two gap bands (``x_p``
+    grows with either gap: both low, both high); ``vmin, vmax`` bound it there (it is
+    monotone in ``I`` and in the cathode's OCP, and the overpotentials' magnitude peaks
+    at the corners). Without a cathode gap band the cathode's surface is taken as its
+    bulk.
     """
 
     def __init__(self, cell, grid: int = GRID) -> None:
@@ -141,9 +174,15 @@ class SurfacePreimage:
         i_hi: np.ndarray,
         gap_lo: np.ndarray,
         gap_hi: np.ndarray,
+        cathode_lo: np.ndarray | None = None,
+        cathode_hi: np.ndarray | None = None,
         x: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``vmin, vmax`` of shape (rows, points) on the grid, or at ``x`` (rows, points)."""
+        """``vmin, vmax`` of shape (rows, points) on the grid, or at ``x`` (rows, points).
+
+        ``gap_lo, gap_hi`` bound the anode's surface-minus-bulk stoichiometry,
+        ``cathode_lo, cathode_hi`` the cathode's (none: zero).
+        """
         cell = self.cell
         if x is None:
             x, u_n, g_n = self.x[None, :], self.u_n[None, :], self.g_n[None, :]
@@ -154,12 +193,19 @@ class SurfacePreimage:
         anode = [self.vt * np.arcsinh(cur[:, None] / g_n) + cell.R_f * cur[:, None]
                  for cur in (i_lo, i_hi)]
         x_lo, x_hi = self.reduced.x_n_range
-        for gap in ((np.zeros_like(gap_lo),) if self.tied else (gap_lo, gap_hi)):
+        zero = np.zeros_like(gap_lo)
+        if cathode_lo is None or cathode_hi is None:
+            cathode_lo = cathode_hi = zero
+        # the cathode's stoichiometry grows with either gap: its range over both bands
+        # is spanned by the two where they are low together and high together
+        corners = ((zero, zero),) if self.tied else ((gap_lo, cathode_lo), (gap_hi, cathode_hi))
+        for gap, gap_p in corners:
             xb = x - gap[:, None]
             # a bulk outside the range puts the cathode outside its own: impossible
             valid = (xb >= x_lo) & (xb <= x_hi)
             xp = (cell.n_Li - cell.anode_capacity * np.clip(xb, x_lo, x_hi)) \
-                / cell.cathode_capacity
+                / cell.cathode_capacity + gap_p[:, None]
+            xp = np.clip(xp, STOICHIOMETRY_EDGE, 1.0 - STOICHIOMETRY_EDGE)
             base = cell.ocp_p(xp) - u_n
             g_p = self.s_p * np.sqrt(xp * (1.0 - xp))
             for cur, neg in zip((i_lo, i_hi), anode, strict=True):
@@ -233,7 +279,7 @@ class SurfacePreimage:
 
     def refine(
         self,
-        bands: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        bands: tuple[np.ndarray, ...],
         v_lo: np.ndarray,
         v_hi: np.ndarray,
         lo: np.ndarray,
@@ -244,7 +290,11 @@ class SurfacePreimage:
         The cell holding each edge is resampled at :data:`REFINE` points on the exact
         curves; the edge moves out to the last sub-point before the crossing (lower)
         or the first after it (upper): at most a cell's ``1/REFINE`` beyond the crossing.
+        ``bands`` are :meth:`curves`' bands: current and anode gap, then optionally the
+        cathode gap.
         """
+        i_lo, i_hi, gap_lo, gap_hi, *cathode = bands
+        cathode_lo, cathode_hi = cathode if cathode else (None, None)
         x = self.x
         step = x[1] - x[0]
         t = np.linspace(0.0, 1.0, REFINE + 1)[None, :]
@@ -254,7 +304,7 @@ class SurfacePreimage:
             if not lower:
                 j = np.clip(np.searchsorted(x, edge, "left") - 1, 0, x.size - 2)
             sub = x[j][:, None] + t * step
-            vmin, vmax = self.curves(*bands, x=sub)
+            vmin, vmax = self.curves(i_lo, i_hi, gap_lo, gap_hi, cathode_lo, cathode_hi, x=sub)
             if lower:
                 ok = vmax >= v[:, None]
                 first = np.where(ok.any(1), ok.argmax(1), REFINE)
@@ -388,19 +438,33 @@ class CertifiedEngine:
         diffusion = second_difference(n)
         _, _, _, B1 = m.operators()
         gap = np.eye(n)[-1] - self.cell.c_max_n * m.soc_weights  # surface - bulk
-        lam, kappa = [], []
+        cell = self.cell
+        # the cathode's surface-minus-bulk gap from the sphere's exact modes (continuum,
+        # not the grid: a slow cathode's gap builds in a boundary layer thinner than a
+        # grid cell): rates e beta_k^2 / tau_p with tan(beta_k) = beta_k, each mode fed
+        # by (2/3) I / Q_p [stoichiometry/s]; the modes beyond the kept ones are bounded
+        # by their total weight (:meth:`_gap_band`)
+        beta = sphere_roots(CATHODE_MODES)
+        charge = FARADAY * cell.cathode_capacity  # Q_p [C]
+        lam, kappa, kappa_p = [], [], []
         for e in (self.eps[0], self.eps[-1]):
             le, V, Vi = _modes(e * k * diffusion / h**2, "anode's diffusion matrix")
             ke = (gap @ V) * (Vi @ (e * B1[:, 0]))
             ke[np.abs(le) < 1e-9 * np.abs(le).max()] = 0.0  # the conserved (bulk) mode
-            lam.append(le)
-            kappa.append(ke)
-        self.gap_lam, self.gap_kappa = np.array(lam), np.array(kappa)  # (2, N)
+            lam.append(np.concatenate([le, -e * beta**2 / cell.tau_p]))
+            kappa.append(np.concatenate([ke, np.zeros(beta.size)]))
+            kappa_p.append(np.concatenate([np.zeros(n), np.full(beta.size, 2.0 / (3.0 * charge))]))
+        # (2, N + CATHODE_MODES): the anode's grid modes, then the cathode's
+        self.gap_lam, self.gap_kappa = np.array(lam), np.array(kappa)
+        self.gap_kappa_p = np.array(kappa_p)
+        # steady weight of the modes left out, at the slowest diffusion [1/A]
+        self.cathode_tail = (2.0 / 3.0) * cell.tau_p / (self.eps[0] * charge) \
+            * max(0.1 - float(np.sum(1.0 / beta**2)), 0.0)
 
     def initial_state(self) -> CertifiedState:
         levels, n = self.lam.shape
         return CertifiedState(
-            gap=np.zeros((2, 2, n)),
+            gap=np.zeros((2, 2, n + CATHODE_MODES)),
             z=np.zeros((CHANNELS, levels, n)),
             z_bias=np.zeros(n),
             cov=np.zeros((2, levels, n, n)),
@@ -508,7 +572,8 @@ class CertifiedEngine:
                 state.peak = (max(size[0], decay * state.peak[0]),
                               max(size[1], decay * state.peak[1]))
             peak[k] = state.peak
-        gap_lo, gap_hi, step = self._gap_band(state, dts, i_lo, i_hi, fresh)
+        gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi,
+                                                                       fresh, peak)
         reach = self._reach(dts, i_lo, i_hi, step)
         state.last_current = float(current[-1])
         # 2. the voltage band: V_m = (1 + g) V + a + n with V = h + e. The model's voltage
@@ -540,13 +605,14 @@ class CertifiedEngine:
         doubt = np.empty((T, 2))
         for start in range(0, T, CHUNK):
             sl = slice(start, min(start + CHUNK, T))
-            vmin, vmax = self.preimage.curves(inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl])
+            bands = (inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl], cathode_lo[sl],
+                     cathode_hi[sl])
+            vmin, vmax = self.preimage.curves(*bands)
             ok = self.preimage.admissible(vmin, vmax, v_lo[sl, 0] - wide, v_hi[sl, 0] + wide)
             window, flags[sl], doubt[sl] = self._select(
                 ok, (vmin, vmax), (v_lo[sl, 0] - wide, v_hi[sl, 0] + wide), state, reach[sl],
                 np.isnan(dts[sl]), rejected[sl])
             lo[sl], hi[sl] = self.preimage.edges(vmin, vmax, v_lo[sl], v_hi[sl], window)
-            bands = (inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl])
             lo[sl, 0], hi[sl, 0] = self.preimage.refine(bands, v_lo[sl, 0], v_hi[sl, 0],
                                                         lo[sl, 0], hi[sl, 0])
             holes[sl] = self._holes(vmin, vmax, v_lo[sl, 0], v_hi[sl, 0], window)
@@ -585,11 +651,13 @@ class CertifiedEngine:
         return self._propagate(state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi,
                                hi[:, 0] - lo[:, 0], holes, phi_bias, flags, fresh)
 
-    def _gap_band(self, state, dts, i_lo, i_hi, fresh):
-        """Bounds on the plant's surface-minus-bulk stoichiometry after every sample.
+    def _gap_band(self, state, dts, i_lo, i_hi, fresh, peak):
+        """Bounds on the plant's surface-minus-bulk stoichiometries after every sample:
+        the anode's, then the cathode's (in its own stoichiometry, the same sphere on
+        its own diffusion time ``tau_p``, at the same relative ``eps`` extremes).
 
-        Also returns, per interval, a bound on how much the true gap can change over
-        it: with the modal states ``z`` (filters of the current band's edges, ordered
+        Also returns, per interval, a bound on how much the anode's true gap can change
+        over it: with the modal states ``z`` (filters of the current band's edges, ordered
         since every mode weights the past positively), ``dz = (a - 1) z + b I`` is
         bounded mode by mode.
         """
@@ -616,17 +684,24 @@ class CertifiedEngine:
                     state.gap[:, 0] = ga[k] * state.gap[:, 0] + gb[k] * i_lo[k]
                     state.gap[:, 1] = ga[k] * state.gap[:, 1] + gb[k] * i_hi[k]
                 z[k] = state.gap
-        kp, kn = _pos(self.gap_kappa), _neg(self.gap_kappa)  # (2, N)
-        lows = np.einsum("en,ten->te", kp, z[:, :, 0]) + np.einsum("en,ten->te", kn, z[:, :, 1])
-        highs = np.einsum("en,ten->te", kp, z[:, :, 1]) + np.einsum("en,ten->te", kn, z[:, :, 0])
+        c_max = self.cell.c_max_n
+        lows, highs = _readout_bounds(self.gap_kappa, z)
+        lows_p, highs_p = _readout_bounds(self.gap_kappa_p, z)
+        # the modes left out: a filter of the current with a positive kernel of weight
+        # cathode_tail and a memory far shorter than the recent peaks'
+        discharge = np.maximum(peak[:, :1], np.maximum(i_hi, 0.0)[:, None])
+        charge = np.maximum(peak[:, 1:], np.maximum(-i_lo, 0.0)[:, None])
+        lows_p = lows_p - self.cathode_tail * charge
+        highs_p = highs_p + self.cathode_tail * discharge
+        kp, kn = _pos(self.gap_kappa), _neg(self.gap_kappa)  # (2, 2 N)
         previous = np.concatenate([before[None], z[:-1]])
         d_lo = (ga - 1.0) * previous[:, :, 1] + gb * i_lo[:, None, None]
         d_hi = (ga - 1.0) * previous[:, :, 0] + gb * i_hi[:, None, None]
         step_lo = np.einsum("en,ten->te", kp, d_lo) + np.einsum("en,ten->te", kn, d_hi)
         step_hi = np.einsum("en,ten->te", kp, d_hi) + np.einsum("en,ten->te", kn, d_lo)
         step = np.maximum(np.abs(step_lo), np.abs(step_hi)).max(1)
-        c_max = self.cell.c_max_n
-        return lows.min(1) / c_max, highs.max(1) / c_max, step / c_max
+        return (lows.min(1) / c_max, highs.max(1) / c_max, lows_p.min(1), highs_p.max(1),
+                step / c_max)
 
     def _reach(self, dts, i_lo, i_hi, step) -> np.ndarray:
         """Largest change of the true surface stoichiometry over each interval.

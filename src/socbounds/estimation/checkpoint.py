@@ -32,7 +32,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 8
+VERSION = 9
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 

@@ -143,34 +143,27 @@ MISMATCH_C_RATE = 2.0
 
 def check_model_applies(reduced: ReducedModel, unc: UncertaintyModel | None) -> None:
     """Warn (:class:`~socbounds.errors.ModelWarning`) when the voltage error from the
-    cathode's own diffusion that the estimator's voltage model leaves out
-    (:meth:`ReducedModel.cathode_mismatch`; the certified mode's from the anode's bulk)
-    exceeds, at :data:`MISMATCH_C_RATE`, the model-error band in use (the defaults'
-    outside the certified mode)."""
+    cathode's own diffusion that ``h`` leaves out (:meth:`ReducedModel.cathode_mismatch`)
+    exceeds, at :data:`MISMATCH_C_RATE`, the default model-error band. The certified
+    mode's voltage model carries the cathode's gap (``unc`` given): nothing to warn of."""
+    if unc is not None:
+        return
     cell = reduced.cell
-    certified = unc is not None
     current = MISMATCH_C_RATE * float(cell.Q_nom)
-    error = reduced.cathode_mismatch(current, from_bulk=certified)
-    m0, resistance = (defaults.MODEL_ERROR_VOLTAGE, defaults.MODEL_ERROR_RESISTANCE) \
-        if unc is None else (unc.model_error_voltage, unc.model_error_resistance)
-    band = m0 + resistance * current
+    error = reduced.cathode_mismatch(current)
+    band = defaults.MODEL_ERROR_VOLTAGE + defaults.MODEL_ERROR_RESISTANCE * current
     if error <= band:
         return
     import warnings
 
     from socbounds.errors import ModelWarning
 
-    tau = (f"R^2/D {float(cell.tau_p):.3g} s" if certified else
-           f"R^2/D {float(cell.tau_p):.3g} s against the anode's {float(cell.tau_n):.3g} s")
-    # the gap relaxes with the sphere's slowest mode, tau_p / 4.4934^2
-    fix = (f"an interval may miss: a band that covers it needs model_error_resistance >= "
-           f"{max(0.0, (error - m0) / current):.3g} Ohm and model_error_time >= "
-           f"{max(defaults.MODEL_ERROR_TIME, float(cell.tau_p) / 20.19):.3g} s "
-           "(UncertaintyModel)" if certified else "the estimate is biased under load")
     warnings.warn(
-        f"cell {cell.name!r}: the model leaves out its cathode's diffusion ({tau}): "
+        f"cell {cell.name!r}: the model leaves out its cathode's diffusion (R^2/D "
+        f"{float(cell.tau_p):.3g} s against the anode's {float(cell.tau_n):.3g} s): "
         f"{error * 1e3:.3g} mV at {MISMATCH_C_RATE:g}C of steady current, beyond its "
-        f"model-error band ({band * 1e3:.3g} mV there); {fix}, or fit the cell "
+        f"model-error band ({band * 1e3:.3g} mV there); the estimate is biased under load "
+        "(the certified mode carries the cathode's diffusion), or fit the cell "
         "(socbounds fit ties its diffusion times)",
         ModelWarning, stacklevel=4)
 
