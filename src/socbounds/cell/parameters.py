@@ -32,6 +32,8 @@ from numbers import Real
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from socbounds import defaults
 from socbounds.cell.ocp import OCP, graphite_chen2020, lfp_afshar2017
 from socbounds.errors import ParameterError
@@ -355,6 +357,14 @@ class CellParameters:
     def cathode_capacity(self) -> float:
         """Lithium the positive electrode holds per unit stoichiometry [mol]."""
         return self.eps_s_p * self.L_p * self.A * self.c_max_p
+
+    def open_circuit_curve(self, points: int = 501) -> tuple[np.ndarray, np.ndarray]:
+        """Cell SOC (0 to 1, evenly spaced) and the open-circuit voltage there [V]."""
+        from socbounds.cell.reduced import ReducedModel  # it builds on this module
+
+        reduced = ReducedModel(self)
+        soc = np.linspace(0.0, 1.0, points)
+        return soc, np.asarray(reduced.ocv(reduced.paper_soc(soc)), dtype=float)
 
     # -- interoperability ----------------------------------------------------------
 

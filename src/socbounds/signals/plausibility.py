@@ -28,7 +28,13 @@ With a cell (:func:`check_against_cell`):
   :data:`SWING_VOLTAGE` and of its own wander) while the current stays within
   :data:`REST_C_RATE` C of its rest level (:func:`unanswered_swings`): at rest a cell's
   voltage only relaxes, so the current is dead, 1000x too small (amperes under
-  ``[mA]``), or the record is another cell's.
+  ``[mA]``), or the record is another cell's;
+- the voltage at two rests (:data:`REST_BLOCKS` medians at rest in a row, with no gap
+  between them) apart by more than the cell's open-circuit voltage can change over
+  :data:`CHARGE_SLACK` times the charge counted between them, plus
+  :data:`RELAX_MARGIN` for polarisation not yet relaxed (:func:`unexplained_rest_change`):
+  the time axis is too short for the charge moved (minutes or hours read as seconds),
+  or the current too small.
 """
 
 from __future__ import annotations
@@ -67,6 +73,16 @@ MIN_TURNS = 10
 CALM_BLOCKS = 12
 #: an interval this many times the record's median one breaks a stretch at rest
 GAP_FACTOR = 5.0
+#: a rest for the time-span check: this many medians at rest in a row (its last one is
+#: taken as the relaxed voltage)
+REST_BLOCKS = 12
+#: the charge counted between two rests may be this many times too small (another
+#: capacity, a faded cell) before the time-span check speaks
+CHARGE_SLACK = 3.0
+#: polarisation left at two rests, and the OCV's error, allowed for [V]
+RELAX_MARGIN = 0.1
+#: rests compared pairwise, at most (the first ones)
+MAX_RESTS = 400
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
@@ -139,7 +155,8 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
                        ) -> None:
     """Raise :class:`InputError` when the record cannot come from ``cell`` as read.
 
-    ``cell`` needs ``Q_nom`` [Ah], ``V_min`` and ``V_max`` [V] (a
+    ``cell`` needs ``Q_nom`` [Ah], ``V_min`` and ``V_max`` [V] and, for the time span
+    against the rests, ``open_circuit_curve()`` (a
     :class:`~socbounds.cell.parameters.CellParameters`); ``units`` the units the signals
     were read in (for the messages: a column that named its unit is told so).
     """
@@ -167,6 +184,17 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
             f"emptiest point, {swing / capacity:.3g}x the cell's {capacity:g} Ah: the time "
             "span does not fit the charge moved; check the units (--current-unit mA? "
             "--time-unit ms?) or the cell (--cell)"
+        )
+    change = unexplained_rest_change(time, current, voltage, cell)
+    if change is not None:
+        (t1, v1), (t2, v2), moved, needed = change
+        raise InputError(
+            f"{where}: between the rests at {t1:.6g} s ({v1:.4g} V) and {t2:.6g} s "
+            f"({v2:.4g} V) the current moves {moved:.3g} Ah, too little for the cell's "
+            f"open-circuit voltage to change by {abs(v2 - v1) * 1e3:.0f} mV (that needs "
+            f"{needed:.3g} Ah or more of its {capacity:g} Ah): the time span is too short for "
+            "the charge moved; minutes or hours read as seconds (--time-unit min, or h)? or "
+            "the current too small (--current-unit), or the cell (--cell)?"
         )
     if swing > MAX_SWING * capacity:
         from socbounds.signals.notices import notice
@@ -247,12 +275,20 @@ def unanswered_swings(time: np.ndarray, current: np.ndarray, voltage: np.ndarray
     of at least :data:`SWING_VOLTAGE` and of the voltage's own wander (:func:`_wander`)
     against the way of the last such move.
     """
-    i = np.asarray(current, dtype=float)
     v = np.asarray(voltage, dtype=float)
     if v.size < 4 * BLOCK:
         return 0
+    level, whole, _ = _rest_blocks(time, current, v, cell)
+    return _turns(level, whole, max(SWING_VOLTAGE, _wander(v, level, whole)))
+
+
+def _rest_blocks(time: np.ndarray, current: np.ndarray, v: np.ndarray,
+                 cell: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Medians of :data:`BLOCK` samples of the voltage, whether each is at rest (see
+    :func:`unanswered_swings`), and the gaps before the samples (bool per sample)."""
     from numpy.lib.stride_tricks import sliding_window_view
 
+    i = np.asarray(current, dtype=float)
     limit = REST_C_RATE * float(cell.Q_nom)
     small = np.abs(i) < 5.0 * limit
     rest = float(np.median(i[small])) if small.any() else 0.0  # a sensor's offset at rest
@@ -268,7 +304,73 @@ def unanswered_swings(time: np.ndarray, current: np.ndarray, voltage: np.ndarray
     whole = (around[:, -2] < limit) \
         & inside[:n].reshape(blocks, BLOCK).all(axis=1)
     level = np.median(v[:n].reshape(blocks, BLOCK), axis=1)
-    return _turns(level, whole, max(SWING_VOLTAGE, _wander(v, level, whole)))
+    return level, whole, after_gap
+
+
+def unexplained_rest_change(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
+                            cell: Any) -> tuple | None:
+    """Two rests whose voltages differ by more than the charge between them explains.
+
+    A rest is :data:`REST_BLOCKS` medians at rest in a row (:func:`unanswered_swings`'
+    rule); its last median is taken as its relaxed voltage. Between two rests of one
+    stretch without a gap, the open-circuit voltage can change at most by its largest
+    change over :data:`CHARGE_SLACK` times the counted charge (anywhere in the cell's
+    window: ``cell.open_circuit_curve()``); with :data:`RELAX_MARGIN` for the polarisation the
+    rests still hold, a larger change says the counted charge is too small. Returns
+    ``((t1, v1), (t2, v2), counted [Ah], needed [Ah])`` for the pair that exceeds the
+    bound by the most, or None.
+    """
+    v = np.asarray(voltage, dtype=float)
+    t = np.asarray(time, dtype=float)
+    if v.size < REST_BLOCKS * BLOCK or not hasattr(cell, "open_circuit_curve"):
+        return None
+    level, whole, after_gap = _rest_blocks(t, current, v, cell)
+    # the last median of each run of REST_BLOCKS or more at rest
+    padded = np.r_[False, whole, False].astype(np.int8)
+    starts, ends = np.flatnonzero(np.diff(padded) == 1), np.flatnonzero(np.diff(padded) == -1)
+    ends = ends[ends - starts >= REST_BLOCKS][:MAX_RESTS] - 1
+    if ends.size < 2:
+        return None
+    rows = (ends + 1) * BLOCK - 1
+    i = np.asarray(current, dtype=float)
+    counted = np.r_[0.0, np.cumsum(i[1:] * np.diff(t))][rows] / 3600.0
+    stretch = np.cumsum(after_gap)[rows]
+    a, b = np.triu_indices(rows.size, k=1)
+    same = stretch[a] == stretch[b]
+    a, b = a[same], b[same]
+    if a.size == 0:
+        return None
+    capacity = float(cell.Q_nom)
+    moved = np.abs(counted[b] - counted[a])
+    excess = np.abs(level[ends[b]] - level[ends[a]]) - RELAX_MARGIN \
+        - _largest_ocv_change(cell, CHARGE_SLACK * moved / capacity)
+    worst = int(np.argmax(excess))
+    if excess[worst] <= 0:
+        return None
+    p, q = ends[a[worst]], ends[b[worst]]
+    needed = _charge_for_change(cell, abs(level[q] - level[p]) - RELAX_MARGIN) * capacity
+    return ((float(t[rows[a[worst]]]), float(level[p])), (float(t[rows[b[worst]]]),
+            float(level[q])), float(moved[worst]), needed)
+
+
+def _largest_ocv_change(cell: Any, width: np.ndarray) -> np.ndarray:
+    """The largest change of the open-circuit voltage over any cell-SOC interval of
+    each ``width`` (1 or more: the whole window's) [V]."""
+    soc, ocv = cell.open_circuit_curve()
+    step = soc[1] - soc[0]
+    lags = np.arange(soc.size)
+    largest = np.array([np.max(np.abs(ocv[k:] - ocv[:soc.size - k])) for k in lags])
+    largest = np.maximum.accumulate(largest)
+    return np.interp(np.minimum(width, 1.0) / step, lags, largest)
+
+
+def _charge_for_change(cell: Any, change: float) -> float:
+    """The least cell-SOC interval over which the open-circuit voltage can change by
+    ``change`` [V] (1: not even over the whole window)."""
+    widths, _ = cell.open_circuit_curve()
+    reach = _largest_ocv_change(cell, widths)
+    k = int(np.searchsorted(reach, change))
+    return float(widths[min(k, widths.size - 1)])
 
 
 def _turns(level: np.ndarray, resting: np.ndarray, threshold: float) -> int:

@@ -1,0 +1,102 @@
+"""A time axis too short for the charge moved (minutes or hours read as seconds): two
+rests whose voltages differ by more than the counted charge can explain are refused,
+naming the fix; true records, and rests with a gap between them, are not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import socbounds as sb
+from socbounds.signals.plausibility import RELAX_MARGIN, unexplained_rest_change
+
+PEREZ = sb.CellParameters.perez2015()
+
+
+def _hppc_like(cell: sb.CellParameters, soc: float) -> sb.Measurement:
+    """Six hours: every 1000 s a 6-minute 1C discharge and a 10 s 3C pulse, rests between."""
+    t = np.arange(0.0, 6000.0)
+    current = np.zeros_like(t)
+    for start in range(0, 6000, 1000):
+        current[(t > start + 100) & (t <= start + 460)] = cell.Q_nom
+        current[(t > start + 600) & (t <= start + 610)] = 3.0 * cell.Q_nom
+    run = sb.simulate(cell, sb.Profile(t, current), float(sb.ReducedModel(cell).paper_soc(soc)),
+                      stop_at_cutoff=True)
+    return run.measure(noise_std=2e-3, seed=0)
+
+
+def _csv(meas: sb.Measurement, path, factor: float = 1.0):
+    pd.DataFrame({"Time [s]": meas.time / factor, "Current [A]": meas.current,
+                  "Voltage [V]": meas.voltage}).to_csv(path, index=False)
+    return path
+
+
+@pytest.mark.parametrize(("factor", "unit"), [(60.0, "min"), (3600.0, "h")])
+def test_minutes_or_hours_read_as_seconds_are_refused(tmp_path, factor: float,
+                                                      unit: str) -> None:
+    meas = _hppc_like(PEREZ, 0.6)
+    path = _csv(meas, tmp_path / "log.csv", factor)
+    with pytest.raises(sb.InputError, match=r"time span is too short.*--time-unit min") as info:
+        sb.Measurement.from_file(path, cell=PEREZ)
+    assert "\n" not in str(info.value)
+    # the fix it names reads the record as it was
+    fixed = sb.Measurement.from_file(path, cell=PEREZ, units={"time": unit})
+    np.testing.assert_allclose(fixed.time, meas.time, rtol=1e-12)
+
+
+@pytest.mark.parametrize("soc", [0.3, 0.6, 0.95])
+def test_true_records_pass(soc: float) -> None:
+    meas = _hppc_like(PEREZ, soc)
+    assert unexplained_rest_change(meas.time, meas.current, meas.voltage, PEREZ) is None
+    pulse = sb.simulate(PEREZ, sb.Profile.pulse(duration=3600.0), soc).measure(
+        noise_std=2e-3, seed=1)
+    assert unexplained_rest_change(pulse.time, pulse.current, pulse.voltage, PEREZ) is None
+
+
+def test_rests_apart_by_a_gap_are_not_compared() -> None:
+    """The logger off while the cell was discharged: the charge over the gap is not in
+    the record, so the rests on either side say nothing about the time axis."""
+    meas = _hppc_like(PEREZ, 0.6)
+    keep = (meas.time < 1090) | (meas.time > 3000)  # a discharge and more left out
+    t, i, v = meas.time[keep], meas.current[keep], meas.voltage[keep]
+    assert unexplained_rest_change(t, i, v, PEREZ) is None
+    squeezed = unexplained_rest_change(meas.time / 60.0, meas.current, meas.voltage, PEREZ)
+    assert squeezed is not None
+    (_, v1), (_, v2), moved, needed = squeezed
+    assert abs(v2 - v1) > RELAX_MARGIN and moved < needed
+
+
+@pytest.mark.pybamm
+def test_a_slow_cathode_cell_passes_and_is_caught_when_squeezed() -> None:
+    pytest.importorskip("pybamm")
+    cell = sb.CellParameters.from_pybamm("NCA_Kim2011")
+    meas = _hppc_like(cell, 0.6)
+    assert unexplained_rest_change(meas.time, meas.current, meas.voltage, cell) is None
+    assert unexplained_rest_change(meas.time / 60.0, meas.current, meas.voltage,
+                                   cell) is not None
+
+
+def test_real_drive_cycles_pass(shared_data) -> None:
+    """The Panasonic 18650PF's records (positive on charge), read against cells not
+    fitted to them (the paper's LFP cell; PyBaMM's NCA_Kim2011 where PyBaMM is
+    installed): none refused."""
+    folder = shared_data / "panasonic-18650pf" / "25degC"
+    cells = [sb.CellParameters.perez2015()]
+    try:
+        cells.append(sb.CellParameters.from_pybamm("NCA_Kim2011"))
+    except ImportError:
+        pass
+    for name in ("US06.mat", "HWFTa.mat", "Cycle_4.mat", "C20_OCV.mat", "Dis1C_1.mat"):
+        meas = sb.Measurement.from_file(folder / name, sign="charge")
+        for cell in cells:
+            assert unexplained_rest_change(meas.time, meas.current, meas.voltage,
+                                           cell) is None, (name, cell.name)
+
+
+def test_open_circuit_curve_runs_between_the_cut_offs() -> None:
+    soc, ocv = PEREZ.open_circuit_curve(101)
+    np.testing.assert_allclose(soc, np.linspace(0.0, 1.0, 101))
+    assert ocv[0] == pytest.approx(PEREZ.V_min, abs=1e-6)
+    assert ocv[-1] == pytest.approx(PEREZ.V_max, abs=1e-6)
+    assert np.all(np.diff(ocv) > 0)
