@@ -99,7 +99,7 @@ class ObserverCore:
         self.screener = Screener(self.model, float(self.theta[0]), self.settings)
         self.cell, self.mode, self.soc0, self.lam = cell, mode, float(soc0), float(lam)
         self.evaluator = Evaluator(self.model, self.theta, self.bounds, mode)
-        check_model_applies(self.evaluator.reduced, self.unc)
+        check_model_applies(self.evaluator.reduced, certified=self.unc is not None)
         self.anchoring = Anchoring(self.evaluator.reduced, self.screener.rate,
                                    self.screener.hold, enabled=self.settings.reanchor)
         self.system = self.model.sensitivity_system(self.theta)

@@ -141,12 +141,12 @@ CERTIFIED_KEYWORDS = (
 MISMATCH_C_RATE = 2.0
 
 
-def check_model_applies(reduced: ReducedModel, unc: UncertaintyModel | None) -> None:
+def check_model_applies(reduced: ReducedModel, *, certified: bool) -> None:
     """Warn (:class:`~socbounds.errors.ModelWarning`) when the voltage error from the
     cathode's own diffusion that ``h`` leaves out (:meth:`ReducedModel.cathode_mismatch`)
     exceeds, at :data:`MISMATCH_C_RATE`, the default model-error band. The certified
-    mode's voltage model carries the cathode's gap (``unc`` given): nothing to warn of."""
-    if unc is not None:
+    mode's voltage model carries the cathode's gap: nothing to warn of."""
+    if certified:
         return
     cell = reduced.cell
     current = MISMATCH_C_RATE * float(cell.Q_nom)

@@ -131,13 +131,8 @@ def _check_model(cell: CellParameters, settings: Mapping[str, Any]) -> None:
     (:func:`~socbounds.estimation.settings.check_model_applies`; the tasks do not)."""
     from socbounds.cell.reduced import ReducedModel
     from socbounds.estimation.settings import check_model_applies
-    from socbounds.estimation.uncertainty import UncertaintyModel
 
-    unc = None
-    if settings.get("mode") == "certified":
-        given = settings.get("uncertainty")
-        unc = given if isinstance(given, UncertaintyModel) else UncertaintyModel()
-    check_model_applies(ReducedModel(cell), unc)
+    check_model_applies(ReducedModel(cell), certified=settings.get("mode") == "certified")
 
 
 def read_partition(part: Partition) -> FleetMeasurement:
