@@ -46,7 +46,7 @@ from socbounds.cell.electrochemistry import kinetic_scales
 from socbounds.cell.parameters import FARADAY
 from socbounds.cell.reduced import STOICHIOMETRY_EDGE, ReducedModel, diffusion_tied
 from socbounds.errors import ParameterError
-from socbounds.estimation.observer import ObserverModel, second_difference
+from socbounds.estimation.observer import ObserverModel
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 #: stoichiometry grid of the preimage search, and the sub-points of a cell where an
@@ -68,9 +68,9 @@ UNIFORM_MIN = 64
 CHANNELS = 6
 #: the voltage band [V] of a sample whose voltage is rejected: admits everything
 UNINFORMED = 1e3
-#: the cathode gap's exact sphere modes kept (the rest bounded by their weight: 1.7 %
-#: of the steady gap)
-CATHODE_MODES = 60
+#: each particle's exact sphere modes kept for its surface-minus-bulk gap (the rest
+#: bounded by their weight: 1.7 % of the steady gap)
+GAP_MODES = 60
 #: flag bits (see socbounds.estimation.flags.Flag)
 F_CLAMPED, F_AMBIGUOUS, F_WEAK, F_INCONSISTENT, F_UNCALIBRATED = 1, 2, 8, 16, 2048
 
@@ -199,10 +199,13 @@ class SurfacePreimage:
         # the cathode's stoichiometry grows with either gap: its range over both bands
         # is spanned by the two where they are low together and high together
         corners = ((zero, zero),) if self.tied else ((gap_lo, cathode_lo), (gap_hi, cathode_hi))
+        # a surface no anode gap of the band puts inside the range (its bulk would put
+        # the cathode outside its own) is impossible; where one does, a corner beyond the
+        # range stands at the range's end, inside the band (its cathode gap is free)
+        low, high = corners[0][0][:, None], corners[-1][0][:, None]
+        valid = (x - high <= x_hi) & (x - low >= x_lo)
         for gap, gap_p in corners:
             xb = x - gap[:, None]
-            # a bulk outside the range puts the cathode outside its own: impossible
-            valid = (xb >= x_lo) & (xb <= x_hi)
             xp = (cell.n_Li - cell.anode_capacity * np.clip(xb, x_lo, x_hi)) \
                 / cell.cathode_capacity + gap_p[:, None]
             xp = np.clip(xp, STOICHIOMETRY_EDGE, 1.0 - STOICHIOMETRY_EDGE)
@@ -432,39 +435,36 @@ class CertifiedEngine:
         self._zoh_cache: dict[int, tuple] = {}
 
     def _gap_modes(self) -> None:
-        """The plant's anode (no injection) at the ``eps`` extremes: modes of its gap."""
-        m = self.model
-        n, h, k = m.n_radial, 1.0 / m.n_radial, m.time_scale
-        diffusion = second_difference(n)
-        _, _, _, B1 = m.operators()
-        gap = np.eye(n)[-1] - self.cell.c_max_n * m.soc_weights  # surface - bulk
+        """The plant's surface-minus-bulk gaps at the ``eps`` extremes, both particles.
+
+        A sphere under a flux boundary: its gap is a sum of modes at rates
+        ``e beta_k^2 / tau`` (``tan(beta_k) = beta_k``), each fed by ``(2/3) I / Q`` of
+        stoichiometry per second (``Q = F x capacity``; the anode empties on discharge,
+        the cathode fills), the same relative ``e`` on both. The exact modes, not the
+        observer's grid: a gap builds in a boundary layer thinner than a grid cell after a
+        current step (on the grid the anode's band missed a finely resolved plant by up
+        to 5 % of the gap at 10 Hz, the slow cathode's by a third). The first
+        :data:`GAP_MODES` of each particle are kept; the rest are bounded by their total
+        steady weight (:meth:`_gap_band`).
+        """
         cell = self.cell
-        # the cathode's surface-minus-bulk gap from the sphere's exact modes (continuum,
-        # not the grid: a slow cathode's gap builds in a boundary layer thinner than a
-        # grid cell): rates e beta_k^2 / tau_p with tan(beta_k) = beta_k, each mode fed
-        # by (2/3) I / Q_p [stoichiometry/s]; the modes beyond the kept ones are bounded
-        # by their total weight (:meth:`_gap_band`)
-        beta = sphere_roots(CATHODE_MODES)
-        charge = FARADAY * cell.cathode_capacity  # Q_p [C]
-        lam, kappa, kappa_p = [], [], []
-        for e in (self.eps[0], self.eps[-1]):
-            le, V, Vi = _modes(e * k * diffusion / h**2, "anode's diffusion matrix")
-            ke = (gap @ V) * (Vi @ (e * B1[:, 0]))
-            ke[np.abs(le) < 1e-9 * np.abs(le).max()] = 0.0  # the conserved (bulk) mode
-            lam.append(np.concatenate([le, -e * beta**2 / cell.tau_p]))
-            kappa.append(np.concatenate([ke, np.zeros(beta.size)]))
-            kappa_p.append(np.concatenate([np.zeros(n), np.full(beta.size, 2.0 / (3.0 * charge))]))
-        # (2, N + CATHODE_MODES): the anode's grid modes, then the cathode's
-        self.gap_lam, self.gap_kappa = np.array(lam), np.array(kappa)
-        self.gap_kappa_p = np.array(kappa_p)
+        beta = sphere_roots(GAP_MODES)
+        m = beta.size
+        q_n, q_p = FARADAY * cell.anode_capacity, FARADAY * cell.cathode_capacity
+        self.gap_lam = np.array([np.concatenate([-e * beta**2 / cell.tau_n,
+                                                 -e * beta**2 / cell.tau_p])
+                                 for e in (self.eps[0], self.eps[-1])])  # (2, 2 M)
+        zero = np.zeros(m)
+        self.gap_kappa = np.tile(np.concatenate([np.full(m, -2.0 / (3.0 * q_n)), zero]), (2, 1))
+        self.gap_kappa_p = np.tile(np.concatenate([zero, np.full(m, 2.0 / (3.0 * q_p))]), (2, 1))
         # steady weight of the modes left out, at the slowest diffusion [1/A]
-        self.cathode_tail = (2.0 / 3.0) * cell.tau_p / (self.eps[0] * charge) \
-            * max(0.1 - float(np.sum(1.0 / beta**2)), 0.0)
+        left = (2.0 / 3.0) * max(0.1 - float(np.sum(1.0 / beta**2)), 0.0) / self.eps[0]
+        self.gap_tail = (left * cell.tau_n / q_n, left * cell.tau_p / q_p)
 
     def initial_state(self) -> CertifiedState:
         levels, n = self.lam.shape
         return CertifiedState(
-            gap=np.zeros((2, 2, n + CATHODE_MODES)),
+            gap=np.zeros((2, 2, 2 * GAP_MODES)),
             z=np.zeros((CHANNELS, levels, n)),
             z_bias=np.zeros(n),
             cov=np.zeros((2, levels, n, n)),
@@ -653,8 +653,7 @@ class CertifiedEngine:
 
     def _gap_band(self, state, dts, i_lo, i_hi, fresh, peak):
         """Bounds on the plant's surface-minus-bulk stoichiometries after every sample:
-        the anode's, then the cathode's (in its own stoichiometry, the same sphere on
-        its own diffusion time ``tau_p``, at the same relative ``eps`` extremes).
+        the anode's, then the cathode's (each in its own stoichiometry; :meth:`_gap_modes`).
 
         Also returns, per interval, a bound on how much the anode's true gap can change
         over it: with the modal states ``z`` (filters of the current band's edges, ordered
@@ -684,24 +683,24 @@ class CertifiedEngine:
                     state.gap[:, 0] = ga[k] * state.gap[:, 0] + gb[k] * i_lo[k]
                     state.gap[:, 1] = ga[k] * state.gap[:, 1] + gb[k] * i_hi[k]
                 z[k] = state.gap
-        c_max = self.cell.c_max_n
         lows, highs = _readout_bounds(self.gap_kappa, z)
         lows_p, highs_p = _readout_bounds(self.gap_kappa_p, z)
-        # the modes left out: a filter of the current with a positive kernel of weight
-        # cathode_tail and a memory far shorter than the recent peaks'
+        # the modes left out: filters of the current with positive kernels of weight
+        # gap_tail and a memory far shorter than the recent peaks'
         discharge = np.maximum(peak[:, :1], np.maximum(i_hi, 0.0)[:, None])
         charge = np.maximum(peak[:, 1:], np.maximum(-i_lo, 0.0)[:, None])
-        lows_p = lows_p - self.cathode_tail * charge
-        highs_p = highs_p + self.cathode_tail * discharge
-        kp, kn = _pos(self.gap_kappa), _neg(self.gap_kappa)  # (2, 2 N)
+        tail_n, tail_p = self.gap_tail
+        lows, highs = lows - tail_n * discharge, highs + tail_n * charge
+        lows_p, highs_p = lows_p - tail_p * charge, highs_p + tail_p * discharge
+        kp, kn = _pos(self.gap_kappa), _neg(self.gap_kappa)  # (2, 2 M)
         previous = np.concatenate([before[None], z[:-1]])
         d_lo = (ga - 1.0) * previous[:, :, 1] + gb * i_lo[:, None, None]
         d_hi = (ga - 1.0) * previous[:, :, 0] + gb * i_hi[:, None, None]
         step_lo = np.einsum("en,ten->te", kp, d_lo) + np.einsum("en,ten->te", kn, d_hi)
         step_hi = np.einsum("en,ten->te", kp, d_hi) + np.einsum("en,ten->te", kn, d_lo)
-        step = np.maximum(np.abs(step_lo), np.abs(step_hi)).max(1)
-        return (lows.min(1) / c_max, highs.max(1) / c_max, lows_p.min(1), highs_p.max(1),
-                step / c_max)
+        step = np.maximum(np.abs(step_lo), np.abs(step_hi)).max(1) \
+            + tail_n * (discharge + charge)[:, 0]
+        return lows.min(1), highs.max(1), lows_p.min(1), highs_p.max(1), step
 
     def _reach(self, dts, i_lo, i_hi, step) -> np.ndarray:
         """Largest change of the true surface stoichiometry over each interval.

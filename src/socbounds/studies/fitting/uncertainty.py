@@ -41,9 +41,9 @@ the tester's accuracy enter, never a drive cycle:
 
 The certified mode's voltage map places the cathode by the anode's *surface* for a
 cell with one normalised diffusion time (``tie_diffusion``, the default fit):
-exact for such a cell (``socbounds.estimation.certified.SurfacePreimage``); placing
-it by the bulk, as for a cell with a fast cathode, would offset the interval by the
-cathode's own diffusion polarisation.
+exact for such a cell (``socbounds.estimation.certified.SurfacePreimage``); another
+cell's cathode is placed by the bulk plus its own diffusion gap, bounded from the
+current.
 """
 
 from __future__ import annotations
