@@ -29,9 +29,7 @@ def _bands(cell: sb.CellParameters, run: sb.SimulationResult) -> tuple[np.ndarra
                              0.3)
     current = run.current
     dts = np.r_[np.nan, np.diff(run.time)]
-    peak = np.column_stack([np.maximum.accumulate(np.maximum(current, 0.0)),
-                            np.maximum.accumulate(np.maximum(-current, 0.0))])
-    return engine._gap_band(engine.initial_state(), dts, current, current, False, peak)
+    return engine._gap_band(engine.initial_state(), dts, current, current, False)
 
 
 def test_sphere_roots() -> None:
@@ -117,10 +115,8 @@ def test_the_corners_span_the_voltage_over_the_bands(c_rate: float) -> None:
                              0.3)
     i_lo, i_hi = np.minimum(0.9 * current, 1.1 * current), np.maximum(0.9 * current,
                                                                      1.1 * current)
-    peak = np.column_stack([np.maximum.accumulate(np.maximum(i_hi, 0.0)),
-                            np.maximum.accumulate(np.maximum(-i_lo, 0.0))])
     bands = engine._gap_band(engine.initial_state(), np.r_[np.nan, np.diff(t)], i_lo, i_hi,
-                             False, peak)[:4]
+                             False)[:4]
     rows = np.array([5, 30, 100, 300, 599])
     i_lo, i_hi = i_lo[rows], i_hi[rows]
     g_lo, g_hi, p_lo, p_hi = (b[rows] for b in bands)

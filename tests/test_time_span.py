@@ -63,8 +63,8 @@ def test_rests_apart_by_a_gap_are_not_compared() -> None:
     assert unexplained_rest_change(t, i, v, PEREZ) is None
     squeezed = unexplained_rest_change(meas.time / 60.0, meas.current, meas.voltage, PEREZ)
     assert squeezed is not None
-    (_, v1), (_, v2), moved, needed = squeezed
-    assert abs(v2 - v1) > RELAX_MARGIN and moved < needed
+    (_, v1), (_, v2), moved, margin, needed = squeezed
+    assert abs(v2 - v1) > margin >= RELAX_MARGIN and needed is not None and moved < needed
 
 
 @pytest.mark.pybamm
@@ -73,8 +73,33 @@ def test_a_slow_cathode_cell_passes_and_is_caught_when_squeezed() -> None:
     cell = sb.CellParameters.from_pybamm("NCA_Kim2011")
     meas = _hppc_like(cell, 0.6)
     assert unexplained_rest_change(meas.time, meas.current, meas.voltage, cell) is None
-    assert unexplained_rest_change(meas.time / 60.0, meas.current, meas.voltage,
+    assert unexplained_rest_change(meas.time / 3600.0, meas.current, meas.voltage,
                                    cell) is not None
+
+
+@pytest.mark.pybamm
+@pytest.mark.parametrize(("c_rate", "minutes", "stop", "hz"),
+                         [(1.5, 20, 8.0, 10.0), (3.0, 10, 30.0, 10.0), (4.0, 5, 80.0, 1.0)])
+def test_a_short_stop_after_a_hard_discharge_passes(c_rate: float, minutes: int, stop: float,
+                                                    hz: float) -> None:
+    """A discharge, a short stop, a blip of charge that splits the rest, a long rest: the
+    two rests differ by the relaxation (120-160 mV on Chen2020), not by charge. A fixed
+    0.1 V allowance refused these (an independent review); each rest's own move since
+    the load before it is allowed as still to come."""
+    pytest.importorskip("pybamm")
+    cell = sb.CellParameters.from_pybamm("Chen2020")
+    segments = [(120.0, 0.0), (60.0 * minutes, c_rate), (stop, 0.0), (2.0 / hz, -0.05),
+                (1800.0, 0.0)]
+    t, current, now = [0.0], [0.0], 0.0
+    for seconds, rate in segments:
+        steps = np.arange(1, round(seconds * hz) + 1) / hz
+        t.extend(now + steps)
+        current.extend([rate * cell.Q_nom] * steps.size)
+        now += steps[-1]
+    soc0 = float(sb.ReducedModel(cell).paper_soc(0.9 if c_rate > 3 else 0.6))
+    meas = sb.simulate(cell, sb.Profile(np.array(t), np.array(current)), soc0).measure(
+        noise_std=1e-3, seed=0)
+    assert unexplained_rest_change(meas.time, meas.current, meas.voltage, cell) is None
 
 
 def test_real_drive_cycles_pass(shared_data) -> None:

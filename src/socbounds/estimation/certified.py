@@ -339,6 +339,9 @@ class CertifiedState:
     z_bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
     cov: np.ndarray = field(default_factory=lambda: np.zeros(0))
     free: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the gaps' left-out modes: how far their states may be from the current (anode,
+    #: cathode) [A] and the last current band (low, high) [A]
+    tail: np.ndarray = field(default_factory=lambda: np.zeros(4))
     #: a batch run on a fresh state may filter along time and not keep the modal states
     exhausted: bool = False
 
@@ -457,9 +460,13 @@ class CertifiedEngine:
         zero = np.zeros(m)
         self.gap_kappa = np.tile(np.concatenate([np.full(m, -2.0 / (3.0 * q_n)), zero]), (2, 1))
         self.gap_kappa_p = np.tile(np.concatenate([zero, np.full(m, 2.0 / (3.0 * q_p))]), (2, 1))
-        # steady weight of the modes left out, at the slowest diffusion [1/A]
-        left = (2.0 / 3.0) * max(0.1 - float(np.sum(1.0 / beta**2)), 0.0) / self.eps[0]
-        self.gap_tail = (left * cell.tau_n / q_n, left * cell.tau_p / q_p)
+        # the modes left out: their steady weight at either eps extreme [1/A] (anode,
+        # cathode) and their slowest rate [1/s]
+        left = (2.0 / 3.0) * max(0.1 - float(np.sum(1.0 / beta**2)), 0.0)
+        taus = np.array([cell.tau_n / q_n, cell.tau_p / q_p])
+        self.tail_weight = left * taus[None, :] / np.array([self.eps[0], self.eps[-1]])[:, None]
+        first = float(sphere_roots(GAP_MODES + 1)[-1])
+        self.tail_rate = self.eps[0] * first**2 / np.array([cell.tau_n, cell.tau_p])
 
     def initial_state(self) -> CertifiedState:
         levels, n = self.lam.shape
@@ -573,7 +580,7 @@ class CertifiedEngine:
                               max(size[1], decay * state.peak[1]))
             peak[k] = state.peak
         gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi,
-                                                                       fresh, peak)
+                                                                       fresh)
         reach = self._reach(dts, i_lo, i_hi, step)
         state.last_current = float(current[-1])
         # 2. the voltage band: V_m = (1 + g) V + a + n with V = h + e. The model's voltage
@@ -651,7 +658,7 @@ class CertifiedEngine:
         return self._propagate(state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi,
                                hi[:, 0] - lo[:, 0], holes, phi_bias, flags, fresh)
 
-    def _gap_band(self, state, dts, i_lo, i_hi, fresh, peak):
+    def _gap_band(self, state, dts, i_lo, i_hi, fresh):
         """Bounds on the plant's surface-minus-bulk stoichiometries after every sample:
         the anode's, then the cathode's (each in its own stoichiometry; :meth:`_gap_modes`).
 
@@ -685,13 +692,15 @@ class CertifiedEngine:
                 z[k] = state.gap
         lows, highs = _readout_bounds(self.gap_kappa, z)
         lows_p, highs_p = _readout_bounds(self.gap_kappa_p, z)
-        # the modes left out: filters of the current with positive kernels of weight
-        # gap_tail and a memory far shorter than the recent peaks'
-        discharge = np.maximum(peak[:, :1], np.maximum(i_hi, 0.0)[:, None])
-        charge = np.maximum(peak[:, 1:], np.maximum(-i_lo, 0.0)[:, None])
-        tail_n, tail_p = self.gap_tail
-        lows, highs = lows - tail_n * discharge, highs + tail_n * charge
-        lows_p, highs_p = lows_p - tail_p * charge, highs_p + tail_p * discharge
+        spread, moved = self._tails(state, dts, i_lo, i_hi)
+        # the left-out modes' states lie within spread of the current (their weights
+        # differ with eps: the extremes of weight x (current -+ spread) over both)
+        w = self.tail_weight  # (eps extreme, particle)
+        low_i = (i_lo[:, None] - spread)[:, None, :] * w[None]
+        high_i = (i_hi[:, None] + spread)[:, None, :] * w[None]
+        low_i, high_i = np.minimum(low_i, high_i).min(1), np.maximum(low_i, high_i).max(1)
+        lows, highs = lows - high_i[:, :1], highs - low_i[:, :1]  # the anode empties
+        lows_p, highs_p = lows_p + low_i[:, 1:], highs_p + high_i[:, 1:]
         kp, kn = _pos(self.gap_kappa), _neg(self.gap_kappa)  # (2, 2 M)
         previous = np.concatenate([before[None], z[:-1]])
         d_lo = (ga - 1.0) * previous[:, :, 1] + gb * i_lo[:, None, None]
@@ -699,8 +708,47 @@ class CertifiedEngine:
         step_lo = np.einsum("en,ten->te", kp, d_lo) + np.einsum("en,ten->te", kn, d_hi)
         step_hi = np.einsum("en,ten->te", kp, d_hi) + np.einsum("en,ten->te", kn, d_lo)
         step = np.maximum(np.abs(step_lo), np.abs(step_hi)).max(1) \
-            + tail_n * (discharge + charge)[:, 0]
+            + self.tail_weight[:, 0].max() * moved[:, 0]
         return lows.min(1), highs.max(1), lows_p.min(1), highs_p.max(1), step
+
+    def _tails(self, state, dts, i_lo, i_hi) -> tuple[np.ndarray, np.ndarray]:
+        """How far the gaps' left-out modes may be from the current, per sample and
+        particle, and how far they may move over each interval [A].
+
+        Each left-out mode, as the current it would settle at, relaxes to the interval's
+        current ``I_k`` at a rate of at least ``tail_rate``: if it was within ``V`` of
+        ``I_(k-1)``, it is within ``V + |I_k - I_(k-1)|`` of ``I_k``, moves by at most
+        that over the interval, and ends within that times ``exp(-tail_rate dt)``. The
+        jump is bounded by the current bands' edges (the cell starts at rest: ``V = 0``
+        from a current of 0).
+        """
+        T = dts.size
+        known = ~np.isnan(dts)
+        rows = np.flatnonzero(known)
+        # the band of the last sample with an interval before each one (the state's
+        # before any)
+        before = np.searchsorted(rows, np.arange(T)) - 1
+        take = rows[np.maximum(before, 0)] if rows.size else np.zeros(T, dtype=int)
+        lo_before = np.where(before >= 0, i_lo[take], state.tail[2])
+        hi_before = np.where(before >= 0, i_hi[take], state.tail[3])
+        jump = np.where(known, np.maximum(np.abs(i_hi - lo_before), np.abs(i_lo - hi_before)),
+                        0.0).tolist()
+        decay = np.exp(-np.nan_to_num(dts)[:, None] * self.tail_rate[None, :]).tolist()
+        spread = np.empty((T, 2))
+        moved = np.zeros((T, 2))
+        v0, v1 = float(state.tail[0]), float(state.tail[1])
+        for k in rows.tolist():  # V_k = (V_(k-1) + jump_k) exp(-rate dt_k)
+            m0, m1 = v0 + jump[k], v1 + jump[k]
+            moved[k] = m0, m1
+            v0, v1 = m0 * decay[k][0], m1 * decay[k][1]
+            spread[k] = v0, v1
+        # a sample without an interval keeps the spread before it
+        carried = np.maximum.accumulate(np.where(known, np.arange(T), -1))
+        spread = np.where((carried >= 0)[:, None], spread[np.maximum(carried, 0)],
+                          state.tail[None, :2])
+        if rows.size:
+            state.tail = np.array([v0, v1, i_lo[rows[-1]], i_hi[rows[-1]]])
+        return spread, moved
 
     def _reach(self, dts, i_lo, i_hi, step) -> np.ndarray:
         """Largest change of the true surface stoichiometry over each interval.

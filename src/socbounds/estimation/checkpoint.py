@@ -140,7 +140,7 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
             "band": None if c.band is None else [float(b) for b in c.band],
             "doubt": None if c.doubt is None else [float(b) for b in c.doubt],
             "gap": _array(c.gap), "z": _array(c.z), "z_bias": _array(c.z_bias),
-            "cov": _array(_triangle(c.cov)), "free": _array(c.free),
+            "cov": _array(_triangle(c.cov)), "free": _array(c.free), "tail": _array(c.tail),
         }
     return {
         "format": FORMAT,
@@ -240,6 +240,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 cov=_untriangle(_unarray(c["cov"], _triangle(ref.cov).shape,
                                          "certified covariances"), n),
                 free=_unarray(c["free"], ref.free.shape, "certified free response"),
+                tail=_unarray(c["tail"], ref.tail.shape, "certified gap tails"),
             )
         anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),
                                                f"re-anchoring {name}")

@@ -31,10 +31,10 @@ With a cell (:func:`check_against_cell`):
   ``[mA]``), or the record is another cell's;
 - the voltage at two rests (:data:`REST_BLOCKS` medians at rest in a row, with no gap
   between them) apart by more than the cell's open-circuit voltage can change over
-  :data:`CHARGE_SLACK` times the charge counted between them, plus
-  :data:`RELAX_MARGIN` for polarisation not yet relaxed (:func:`unexplained_rest_change`):
-  the time axis is too short for the charge moved (minutes or hours read as seconds),
-  or the current too small.
+  :data:`CHARGE_SLACK` times the charge counted between them, plus what the rests may
+  still relax (:func:`unexplained_rest_change`): the time axis is too short for the
+  charge moved (minutes or hours read as seconds), the current too small, or tests
+  joined without a time gap.
 """
 
 from __future__ import annotations
@@ -187,14 +187,17 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
         )
     change = unexplained_rest_change(time, current, voltage, cell)
     if change is not None:
-        (t1, v1), (t2, v2), moved, needed = change
+        (t1, v1), (t2, v2), moved, margin, needed = change
+        need = ("more than the cell's whole window" if needed is None else
+                f"{needed:.3g} Ah or more of its {capacity:g} Ah")
         raise InputError(
             f"{where}: between the rests at {t1:.6g} s ({v1:.4g} V) and {t2:.6g} s "
-            f"({v2:.4g} V) the current moves {moved:.3g} Ah, too little for the cell's "
-            f"open-circuit voltage to change by {abs(v2 - v1) * 1e3:.0f} mV (that needs "
-            f"{needed:.3g} Ah or more of its {capacity:g} Ah): the time span is too short for "
-            "the charge moved; minutes or hours read as seconds (--time-unit min, or h)? or "
-            "the current too small (--current-unit), or the cell (--cell)?"
+            f"({v2:.4g} V) the current moves {moved:.3g} Ah, too little for their "
+            f"{abs(v2 - v1) * 1e3:.0f} mV: less {margin * 1e3:.0f} mV for relaxation, the "
+            f"open-circuit voltage's change needs {need}; the time span is too short for "
+            "the charge moved: minutes or hours read as seconds (--time-unit min, or h)? "
+            "the current too small (--current-unit)? tests joined without a time gap "
+            "between them, or another cell (--cell)?"
         )
     if swing > MAX_SWING * capacity:
         from socbounds.signals.notices import notice
@@ -316,9 +319,12 @@ def unexplained_rest_change(time: np.ndarray, current: np.ndarray, voltage: np.n
     stretch without a gap, the open-circuit voltage can change at most by its largest
     change over :data:`CHARGE_SLACK` times the counted charge (anywhere in the cell's
     window: ``cell.open_circuit_curve()``); with :data:`RELAX_MARGIN` for the polarisation the
-    rests still hold, a larger change says the counted charge is too small. Returns
-    ``((t1, v1), (t2, v2), counted [Ah], needed [Ah])`` for the pair that exceeds the
-    bound by the most, or None.
+    rests still hold (each rest's move since the load before it, as much again to come),
+    a larger change says the counted charge is too small. Returns ``((t1, v1), (t2,
+    v2), counted [Ah], margin [V], needed [Ah] or None)`` for the pair that exceeds the
+    bound by the most (needed: the least charge over which the open-circuit voltage
+    changes by the change less the margin; None: not even over the whole window), or
+    None.
     """
     v = np.asarray(voltage, dtype=float)
     t = np.asarray(time, dtype=float)
@@ -328,10 +334,15 @@ def unexplained_rest_change(time: np.ndarray, current: np.ndarray, voltage: np.n
     # the last median of each run of REST_BLOCKS or more at rest
     padded = np.r_[False, whole, False].astype(np.int8)
     starts, ends = np.flatnonzero(np.diff(padded) == 1), np.flatnonzero(np.diff(padded) == -1)
-    ends = ends[ends - starts >= REST_BLOCKS][:MAX_RESTS] - 1
+    long = ends - starts >= REST_BLOCKS
+    starts, ends = starts[long][:MAX_RESTS], ends[long][:MAX_RESTS] - 1
     if ends.size < 2:
         return None
     rows = (ends + 1) * BLOCK - 1
+    # what a rest's voltage may still relax: as much as it has moved since the load
+    # before it (a record that starts at rest: twice its move within the rest)
+    settled = np.where(starts > 0, np.abs(level[ends] - level[np.maximum(starts - 1, 0)]),
+                       2.0 * np.abs(level[ends] - level[starts]))
     i = np.asarray(current, dtype=float)
     counted = np.r_[0.0, np.cumsum(i[1:] * np.diff(t))][rows] / 3600.0
     stretch = np.cumsum(after_gap)[rows]
@@ -342,15 +353,17 @@ def unexplained_rest_change(time: np.ndarray, current: np.ndarray, voltage: np.n
         return None
     capacity = float(cell.Q_nom)
     moved = np.abs(counted[b] - counted[a])
-    excess = np.abs(level[ends[b]] - level[ends[a]]) - RELAX_MARGIN \
+    margin = RELAX_MARGIN + settled[a] + settled[b]
+    excess = np.abs(level[ends[b]] - level[ends[a]]) - margin \
         - _largest_ocv_change(cell, CHARGE_SLACK * moved / capacity)
     worst = int(np.argmax(excess))
     if excess[worst] <= 0:
         return None
     p, q = ends[a[worst]], ends[b[worst]]
-    needed = _charge_for_change(cell, abs(level[q] - level[p]) - RELAX_MARGIN) * capacity
+    needed = _charge_for_change(cell, abs(level[q] - level[p]) - margin[worst])
     return ((float(t[rows[a[worst]]]), float(level[p])), (float(t[rows[b[worst]]]),
-            float(level[q])), float(moved[worst]), needed)
+            float(level[q])), float(moved[worst]), float(margin[worst]),
+            None if needed is None else needed * capacity)
 
 
 def _largest_ocv_change(cell: Any, width: np.ndarray) -> np.ndarray:
@@ -364,13 +377,13 @@ def _largest_ocv_change(cell: Any, width: np.ndarray) -> np.ndarray:
     return np.interp(np.minimum(width, 1.0) / step, lags, largest)
 
 
-def _charge_for_change(cell: Any, change: float) -> float:
+def _charge_for_change(cell: Any, change: float) -> float | None:
     """The least cell-SOC interval over which the open-circuit voltage can change by
-    ``change`` [V] (1: not even over the whole window)."""
+    ``change`` [V] (None: not even over the whole window)."""
     widths, _ = cell.open_circuit_curve()
     reach = _largest_ocv_change(cell, widths)
     k = int(np.searchsorted(reach, change))
-    return float(widths[min(k, widths.size - 1)])
+    return None if k >= widths.size else float(widths[k])
 
 
 def _turns(level: np.ndarray, resting: np.ndarray, threshold: float) -> int:
