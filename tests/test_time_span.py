@@ -125,3 +125,18 @@ def test_open_circuit_curve_runs_between_the_cut_offs() -> None:
     assert ocv[0] == pytest.approx(PEREZ.V_min, abs=1e-6)
     assert ocv[-1] == pytest.approx(PEREZ.V_max, abs=1e-6)
     assert np.all(np.diff(ocv) > 0)
+
+
+@pytest.mark.parametrize("series", [2, 3])
+def test_a_module_is_refused_against_the_cell(tmp_path, series: int) -> None:
+    """A module of cells in series read against one cell's file (8.2 V for a 2S module
+    of 4.1 V cells passes the unit checks: it is below any unit's scale; above 10 V the
+    reader's own check names a module or pack): a clear error naming the module and its
+    cells in series; the single cell passes."""
+    meas = _hppc_like(PEREZ, 0.6)
+    path = tmp_path / "module.csv"
+    pd.DataFrame({"Time [s]": meas.time, "Current [A]": meas.current,
+                  "Voltage [V]": series * meas.voltage}).to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match=rf"module of about {series} cells in series"):
+        sb.Measurement.from_file(path, cell=PEREZ)
+    sb.Measurement.from_file(_csv(meas, tmp_path / "cell.csv"), cell=PEREZ)

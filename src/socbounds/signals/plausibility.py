@@ -18,7 +18,8 @@ With a cell (:func:`check_against_cell`):
 
 - the current above :data:`MAX_C_RATE` times the capacity in more than
   :data:`PEAK_SHARE` % of the samples: milliamperes read as amperes (or another cell);
-- the voltage's median beyond 10x the cell's ``V_max`` (1000x: millivolts);
+- the voltage's median beyond 10x the cell's ``V_max`` (1000x: millivolts), or beyond
+  :data:`MODULE_FACTOR` times it: a module of cells in series;
 - the charge moved between the record's fullest and emptiest point (the swing of
   the integrated current) above :data:`UNIT_SWING` times the cell's nominal
   capacity: the time span does not fit the charge moved (mA as A, ms as s): an
@@ -73,6 +74,8 @@ MIN_TURNS = 10
 CALM_BLOCKS = 12
 #: an interval this many times the record's median one breaks a stretch at rest
 GAP_FACTOR = 5.0
+#: a median voltage this many times the cell's V_max is a module (2 in series, or more)
+MODULE_FACTOR = 1.3
 #: a rest for the time-span check: this many medians at rest in a row (its last one is
 #: taken as the relaxed voltage)
 REST_BLOCKS = 12
@@ -166,6 +169,14 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
             raise InputError(
                 f"{where}: the voltage is around {median:.4g} V, {median / cell.V_max:.0f}x "
                 f"the cell's {cell.V_max:g} V: {_too_high(median)}"
+            )
+        if median > MODULE_FACTOR * float(cell.V_max):
+            series = max(2, round(median / (0.5 * (float(cell.V_min) + float(cell.V_max)))))
+            raise InputError(
+                f"{where}: the voltage is around {median:.4g} V, {median / cell.V_max:.2g}x "
+                f"the cell's {cell.V_max:g} V: a module of about {series} cells in series? "
+                f"socbounds estimates one cell: give a cell's voltage (the module's divided "
+                f"by its cells in series, with the current of one string); or the cell (--cell)"
             )
     capacity = float(cell.Q_nom)
     if current.size:
