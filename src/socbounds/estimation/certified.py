@@ -118,9 +118,10 @@ def sphere_roots(count: int) -> np.ndarray:
 
 
 def _readout_bounds(kappa: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds (T, eps extremes) on ``sum_n kappa z`` from modal states ``z`` of shape
-    (T, eps extremes, current edge, mode) driven by the current band's edges (every
-    mode's filter weights the past positively, so its state lies between the edges')."""
+    """Bounds (T, eps extremes) on ``sum_n kappa z`` from the low and high edge of each
+    mode's state, ``z`` of shape (T, eps extremes, edge, mode): the states driven by the
+    current band's edges (every mode's filter weights the past positively, so its state
+    lies between the edges'), or bounds on their change over an interval."""
     kp, kn = _pos(kappa), _neg(kappa)
     lows = np.einsum("en,ten->te", kp, z[:, :, 0]) + np.einsum("en,ten->te", kn, z[:, :, 1])
     highs = np.einsum("en,ten->te", kp, z[:, :, 1]) + np.einsum("en,ten->te", kn, z[:, :, 0])
@@ -701,12 +702,10 @@ class CertifiedEngine:
         low_i, high_i = np.minimum(low_i, high_i).min(1), np.maximum(low_i, high_i).max(1)
         lows, highs = lows - high_i[:, :1], highs - low_i[:, :1]  # the anode empties
         lows_p, highs_p = lows_p + low_i[:, 1:], highs_p + high_i[:, 1:]
-        kp, kn = _pos(self.gap_kappa), _neg(self.gap_kappa)  # (2, 2 M)
         previous = np.concatenate([before[None], z[:-1]])
         d_lo = (ga - 1.0) * previous[:, :, 1] + gb * i_lo[:, None, None]
         d_hi = (ga - 1.0) * previous[:, :, 0] + gb * i_hi[:, None, None]
-        step_lo = np.einsum("en,ten->te", kp, d_lo) + np.einsum("en,ten->te", kn, d_hi)
-        step_hi = np.einsum("en,ten->te", kp, d_hi) + np.einsum("en,ten->te", kn, d_lo)
+        step_lo, step_hi = _readout_bounds(self.gap_kappa, np.stack([d_lo, d_hi], axis=2))
         step = np.maximum(np.abs(step_lo), np.abs(step_hi)).max(1) \
             + self.tail_weight[:, 0].max() * moved[:, 0]
         return lows.min(1), highs.max(1), lows_p.min(1), highs_p.max(1), step

@@ -365,36 +365,26 @@ def unexplained_rest_change(time: np.ndarray, current: np.ndarray, voltage: np.n
     capacity = float(cell.Q_nom)
     moved = np.abs(counted[b] - counted[a])
     margin = RELAX_MARGIN + settled[a] + settled[b]
+    widths, reach = _ocv_reach(cell)
     excess = np.abs(level[ends[b]] - level[ends[a]]) - margin \
-        - _largest_ocv_change(cell, CHARGE_SLACK * moved / capacity)
+        - np.interp(np.minimum(CHARGE_SLACK * moved / capacity, 1.0), widths, reach)
     worst = int(np.argmax(excess))
     if excess[worst] <= 0:
         return None
     p, q = ends[a[worst]], ends[b[worst]]
-    needed = _charge_for_change(cell, abs(level[q] - level[p]) - margin[worst])
+    # the least cell-SOC interval over which the OCV changes by the rest of the change
+    k = int(np.searchsorted(reach, abs(level[q] - level[p]) - margin[worst]))
     return ((float(t[rows[a[worst]]]), float(level[p])), (float(t[rows[b[worst]]]),
             float(level[q])), float(moved[worst]), float(margin[worst]),
-            None if needed is None else needed * capacity)
+            None if k >= widths.size else float(widths[k]) * capacity)
 
 
-def _largest_ocv_change(cell: Any, width: np.ndarray) -> np.ndarray:
-    """The largest change of the open-circuit voltage over any cell-SOC interval of
-    each ``width`` (1 or more: the whole window's) [V]."""
+def _ocv_reach(cell: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Cell-SOC widths (0 to 1) and, for each, the largest change of the open-circuit
+    voltage over any interval of that width in the window [V] (nondecreasing)."""
     soc, ocv = cell.open_circuit_curve()
-    step = soc[1] - soc[0]
-    lags = np.arange(soc.size)
-    largest = np.array([np.max(np.abs(ocv[k:] - ocv[:soc.size - k])) for k in lags])
-    largest = np.maximum.accumulate(largest)
-    return np.interp(np.minimum(width, 1.0) / step, lags, largest)
-
-
-def _charge_for_change(cell: Any, change: float) -> float | None:
-    """The least cell-SOC interval over which the open-circuit voltage can change by
-    ``change`` [V] (None: not even over the whole window)."""
-    widths, _ = cell.open_circuit_curve()
-    reach = _largest_ocv_change(cell, widths)
-    k = int(np.searchsorted(reach, change))
-    return None if k >= widths.size else float(widths[k])
+    largest = np.array([np.max(np.abs(ocv[k:] - ocv[:soc.size - k])) for k in range(soc.size)])
+    return soc, np.maximum.accumulate(largest)
 
 
 def _turns(level: np.ndarray, resting: np.ndarray, threshold: float) -> int:
