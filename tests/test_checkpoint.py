@@ -248,6 +248,30 @@ def test_a_row_being_written_is_read_again_when_the_log_grows(tmp_path: Path) ->
                                    atol=1e-12)
 
 
+@pytest.mark.parametrize("mode", ["paper", "certified"])
+def test_a_chunk_longer_than_a_block_is_estimated_like_one_batch(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, mode: str) -> None:
+    """A chunk is estimated in blocks of BLOCK_ROWS (bounded working arrays): the blocks
+    continue one another like one batch, every sample written once."""
+    from socbounds.estimation import chunked
+
+    monkeypatch.setattr(chunked, "BLOCK_ROWS", 37)
+    m = _record(300)
+    data = tmp_path / "log.csv"
+    pd.DataFrame({"Time [s]": m.time, "Current [A]": m.current,
+                  "Voltage [V]": m.voltage}).to_csv(data, index=False)
+    out = tmp_path / "out.csv"
+    done = chunked.run_chunked(CELL, data, out, tmp_path / "ck.json", chunk=128,
+                               options={"mode": mode, "soc0": 0.5})
+    batch = sb.IntervalObserver(CELL, mode=mode, soc0=0.5).run(m).to_frame()
+    got = pd.read_csv(out)
+    assert done.rows == len(got) == 300
+    assert list(got.columns) == list(batch.columns)
+    tol = 1e-9 if mode == "certified" else 1e-12
+    np.testing.assert_allclose(got.to_numpy(float), batch.to_numpy(float), rtol=0, atol=tol)
+    assert done.final["soc"] == pytest.approx(float(batch["Paper SOC"].iloc[-1]), abs=tol)
+
+
 def _peak_rss_of(args: list[str]) -> tuple[int, float]:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     # the peak RSS of the child's own memory: VmHWM of its address space (ru_maxrss would

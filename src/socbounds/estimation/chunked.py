@@ -41,6 +41,10 @@ from socbounds.signals.sign import MIN_STEPS, check_current_sign, current_sign_e
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
 CHECKPOINT_VERSION = 3  # 2: how the file is read, a mark of the input; 3: the checks' state
+#: rows the observer takes at once: a chunk is estimated in blocks of at most this many,
+#: so that the working arrays (the certified engine's: about 26 KB a row) stay bounded
+#: whatever ``chunk`` is
+BLOCK_ROWS = 2000
 
 
 @dataclass(frozen=True)
@@ -133,7 +137,6 @@ def run_chunked(
     mark: dict[str, Any] | None = None
     for part in reader.chunks(chunk, skip=rows_in):
         time = part.time
-        meas = Measurement(time, part.current, part.voltage, name=telemetry.stem)
         if last_time is not None and not time[0] > last_time:
             raise InputError(
                 f"{telemetry}: time is not strictly increasing at row {rows_in} "
@@ -144,18 +147,22 @@ def run_chunked(
         if not sign_told:
             check_current_sign(part.current, part.voltage, told, where)
             sign_told = current_sign_evidence(part.current, part.voltage).steps >= MIN_STEPS
-        est = observer.run(meas, None if last_time is None else float(time[0] - last_time))
-        frame = est.to_frame()
         # a fresh run replaces an old output only once its first chunk is estimated
         with open(out, "a" if rows_out else "w", newline="") as fh:
-            frame.to_csv(fh, index=False, header=rows_out == 0)
+            for start in range(0, time.size, BLOCK_ROWS):
+                block = slice(start, start + BLOCK_ROWS)
+                meas = Measurement(time[block], part.current[block], part.voltage[block],
+                                   name=telemetry.stem)
+                est = observer.run(meas, None if last_time is None
+                                   else float(time[block][0] - last_time))
+                est.to_frame().to_csv(fh, index=False, header=rows_out == 0)
+                rows_out += len(est.time)
+                last_time = float(time[block][-1])
+                warned += int(((est.flags & int(WARNINGS)) != 0).sum())
             fh.flush()
             os.fsync(fh.fileno())
             out_bytes = fh.tell()
         rows_in += part.rows
-        rows_out += len(frame)
-        last_time = float(time[-1])
-        warned += int(((est.flags & int(WARNINGS)) != 0).sum())
         final = {key: float(getattr(est, key)[-1]) for key in _FINAL_KEYS}
         if not part.complete:  # a last line without a line end may be a row still being
             continue  # written: estimated, but a resume reads it again (the output is cut)
