@@ -65,6 +65,30 @@ def test_the_gap_bands_hold_a_finely_resolved_plant(factor: float, dt: float) ->
         assert np.median(high - low) < scale / 3
 
 
+@pytest.mark.parametrize("factor", [5.0, 40.0])
+@pytest.mark.parametrize("end", [0, 1])
+def test_the_gap_bands_hold_a_plant_at_either_end_of_the_eps_range(factor: float,
+                                                                    end: int) -> None:
+    """A plant whose particles diffuse eps times as fast as the cell says (eps at the
+    ends of the declared range, both particles), currents held 5-60 s with reversals:
+    the bands hold both of its gaps."""
+    cell = _cathode(factor)
+    eps = (UncertaintyModel().bounds.lower[0], UncertaintyModel().bounds.upper[0])[end]
+    plant = cell.replace(D_n=cell.D_n * eps, D_p=cell.D_p * eps)
+    rng = np.random.default_rng(7 + end)
+    holds = np.round(rng.uniform(5.0, 60.0, 200)).astype(int)
+    current = np.repeat(rng.uniform(-2.0, 3.0, holds.size), holds)[:1801] * cell.Q_nom
+    current[0] = 0.0
+    t = np.arange(current.size, dtype=float)
+    run = sb.simulate(plant, sb.Profile(t, current), soc0=0.5, n_radial=400,
+                      stop_at_cutoff=True)
+    anode_lo, anode_hi, lo, hi, _ = _bands(cell, run)
+    for low, high, gap in ((lo, hi, run.x_surf_p - run.x_bulk_p),
+                           (anode_lo, anode_hi, run.x_surf_n - run.x_bulk_n)):
+        scale = np.abs(gap).max()
+        assert np.all(low <= gap + 2e-3 * scale) and np.all(gap <= high + 2e-3 * scale)
+
+
 def test_the_steady_gaps_are_the_spheres() -> None:
     """At a steady 1C the bands hold ``I tau / (15 Q)`` of each particle, no wider than
     the diffusion time's uncertainty (+-10 % by default) makes them."""
