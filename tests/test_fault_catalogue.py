@@ -319,6 +319,13 @@ def test_random_fault_injections_are_flagged_and_finite(kind: str, start: int,
 ONE = sb.Measurement([0.0, 1.0], [1.0, 1.0], [3.3, 3.3])
 RICH_CELL = CELL.replace(n_Li=CELL.n_Li * 3)
 
+
+def _started() -> sb.IntervalObserver:
+    obs = sb.IntervalObserver(CELL)
+    obs.update(0.0, 3.3)
+    return obs
+
+
 MISUSES = [
     ("lam -200", lambda: sb.estimate(CELL, ONE, lam=-200.0), "lam = -200"),
     ("lam -1e4", lambda: sb.estimate(CELL, ONE, lam=-1e4), "lam = -10000"),
@@ -369,6 +376,16 @@ MISUSES = [
      "lam = -1e[+]300"),
     ("lam -1e10", lambda: sb.estimate(CELL, ONE, lam=-1e10), "lam = -1e[+]10"),
     ("n_radial huge (terabytes)", lambda: sb.estimate(CELL, ONE, n_radial=10**6), "n_radial"),
+    ("current an int beyond any float", lambda: sb.IntervalObserver(CELL).update(10**400, 3.3),
+     "integer of 401 digits"),
+    ("dt an int beyond any float", lambda: _started().update(0.0, 3.3, dt=10**400),
+     "integer of 401 digits"),
+    ("soc0 an int beyond any float", lambda: sb.estimate(CELL, ONE, soc0=10**400),
+     "integer of 401 digits"),
+    ("time an int beyond any float", lambda: sb.Measurement([0, 1, 10**400], [0.0] * 3,
+                                                            [3.3] * 3), "too large"),
+    ("voltage complex", lambda: sb.IntervalObserver(CELL).update(0.0, np.complex128(3.3)),
+     "got \\(3.3\\+0j\\)"),
     ("n_radial boolean", lambda: sb.IntervalObserver(CELL, n_radial=True), "n_radial"),
     ("theta boolean", lambda: sb.estimate(CELL, ONE, theta={"q": True}), "theta"),
     ("theta numpy boolean", lambda: sb.estimate(CELL, ONE, theta={"q": np.bool_(True)}),

@@ -275,6 +275,10 @@ CASES: list[Case] = [
          "'Nb header lines' says 5", suffix=".mpt"),
     Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8),
          "error", "galvani|mpr", suffix=".mpr"),
+    Case("full-width-digits", lambda p: _text(p, _table().to_csv(index=False).replace(
+        "\n3.", "\n\uff13.", 1)), "error", "not a number at sample"),
+    Case("arabic-indic-digits", lambda p: _text(p, _table().to_csv(index=False).replace(
+        "\n1.0,", "\n\u0661.0,", 1)), "error", "not a number at sample"),
     Case("excel-garbage", lambda p: _bytes(p, b"PK\x03\x04 not really"), "error",
          "Excel|openpyxl", suffix=".xlsx"),
     Case("excel-arbin", _xlsx, "note", "Arbin", suffix=".xlsx"),

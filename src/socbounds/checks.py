@@ -7,7 +7,7 @@ failure is a :class:`~socbounds.errors.ParameterError` with a one-line message.
 from __future__ import annotations
 
 import math
-from numbers import Integral, Real
+from numbers import Complex, Integral, Real
 
 from socbounds.errors import ParameterError
 
@@ -35,9 +35,13 @@ def plain(value: object) -> str:
     if shape is not None and shape != ():
         return f"a {type(value).__name__} of shape {tuple(shape)}"
     value = scalar(value)
+    if isinstance(value, Integral) and not isinstance(value, bool):
+        text = str(int(value))
+        return text if len(text) <= 20 else f"an integer of {len(text)} digits"
     if isinstance(value, Real) and not isinstance(value, bool):
-        number = float(value)
-        return str(int(number)) if isinstance(value, Integral) else repr(number)
+        return repr(float(value))
+    if isinstance(value, Complex):
+        return repr(complex(value))
     return repr(value)
 
 
@@ -46,9 +50,14 @@ def real_number(value: object, what: str) -> float:
     value = scalar(value)
     if isinstance(value, bool) or not isinstance(value, Real) or dated(value):
         raise ParameterError(f"{what} must be a number, got {plain(value)}")
-    if not math.isfinite(value):
-        raise ParameterError(f"{what} must be finite, got {float(value)}")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # a Python int beyond any float
+        raise ParameterError(f"{what} must be a finite number, got an integer of "
+                             f"{len(str(abs(int(value))))} digits") from None
+    if not math.isfinite(number):
+        raise ParameterError(f"{what} must be finite, got {number}")
+    return number
 
 
 def whole_number(value: object, what: str, minimum: int = 1) -> int:

@@ -229,7 +229,11 @@ def _seconds(dt: object) -> float:
         return dt.total_seconds()
     if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real) or dated(dt):
         raise ParameterError(f"dt must be a number of seconds, got {plain(dt)}")
-    return float(dt)
+    try:
+        return float(dt)
+    except OverflowError:  # a Python int beyond any float: an absurd interval
+        raise ParameterError(f"dt must be a positive number of seconds, got {plain(dt)}"
+                             ) from None
 
 
 def _numbers(value: object, what: str) -> np.ndarray:

@@ -128,8 +128,9 @@ def _pattern(decimal: str) -> re.Pattern[str]:
     group = "." if decimal == "," else ","
     g = f"[{re.escape(group)}{SPACES}]"
     d = re.escape(decimal)
+    # ASCII digits only (re.ASCII): a full-width or Arabic-Indic digit is no number here
     return re.compile(rf"[+-]?(?:\d{{1,3}}(?P<g>{g})\d{{3}}(?:(?P=g)\d{{3}})*|\d+)"
-                      rf"(?:{d}\d*)?(?:[eE][+-]?\d+)?")
+                      rf"(?:{d}\d*)?(?:[eE][+-]?\d+)?", re.ASCII)
 
 
 _PATTERNS = {mark: _pattern(mark) for mark in ".,"}
