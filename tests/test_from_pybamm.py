@@ -106,7 +106,6 @@ def _variant(change: dict) -> pybamm.ParameterValues:
     ("change", "fragment"),
     [
         ({"Positive electrode charge transfer coefficient": 0.6}, "different charge-transfer"),
-        ({"Negative electrode OCP entropic change [V.K-1]": 1e-4}, "entropic"),
         ({"Primary: Negative electrode OCP [V]": 0.1}, "composite electrodes"),
         ({"Negative electrode lithiation OCP [V]": 0.1}, "hysteresis"),
         ({"Negative electrode exchange-current density [A.m-2]":
@@ -121,6 +120,35 @@ def test_what_cannot_be_represented_is_named(change: dict, fragment: str) -> Non
         sb.CellParameters.from_pybamm(_variant(change))
     assert fragment in str(info.value)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("ambient", [298.15, 318.15])
+def test_an_entropic_term_is_folded_in_at_the_ambient_temperature(ambient: float) -> None:
+    """The cell is isothermal: its OCPs are PyBaMM's ``U_ref + (T - T_ref) dU/dT`` at the
+    set's ambient temperature (exactly ``U_ref`` at the reference one)."""
+    slope = lambda sto: -1e-4 * sto  # noqa: E731 [V/K]
+    values = _variant({"Negative electrode OCP entropic change [V.K-1]": slope,
+                       "Positive electrode OCP entropic change [V.K-1]": 2e-4,
+                       "Reference temperature [K]": 298.15,
+                       "Ambient temperature [K]": ambient})
+    cell = sb.CellParameters.from_pybamm(values)
+    plain = sb.CellParameters.from_pybamm(_variant({"Ambient temperature [K]": ambient}))
+    x = np.linspace(0.05, 0.95, 19)
+    shift = ambient - 298.15
+    np.testing.assert_allclose(cell.ocp_n(x), plain.ocp_n(x) + shift * slope(x), atol=1e-9)
+    np.testing.assert_allclose(cell.ocp_p(x), plain.ocp_p(x) + shift * 2e-4, atol=1e-9)
+
+
+def test_an_ocp_wiggle_below_a_tenth_of_a_millivolt_is_levelled() -> None:
+    base = pybamm.ParameterValues("Chen2020")["Positive electrode OCP [V]"]
+    bump = lambda sto: base(sto) + 5e-5 * pybamm.exp(-(((sto - 0.5) / 0.002) ** 2))  # noqa: E731
+    cell = sb.CellParameters.from_pybamm(_variant({"Positive electrode OCP [V]": bump}))
+    x = np.linspace(0.0, 1.0, 4001)
+    assert np.all(np.diff(cell.ocp_p(x)) <= 0.0)
+    with pytest.raises(sb.ParameterError, match="increases with"):
+        sb.CellParameters.from_pybamm(_variant({"Positive electrode OCP [V]": lambda sto:
+                                                base(sto) + 5e-3 * pybamm.exp(
+                                                    -(((sto - 0.5) / 0.002) ** 2))}))
 
 
 def test_from_pybamm_needs_parameter_values() -> None:

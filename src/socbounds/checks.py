@@ -54,7 +54,7 @@ def real_number(value: object, what: str) -> float:
         number = float(value)
     except OverflowError:  # a Python int beyond any float
         raise ParameterError(f"{what} must be a finite number, got an integer of "
-                             f"{len(str(abs(int(value))))} digits") from None
+                             f"{len(str(abs(int(value))))} digits") from None  # type: ignore[call-overload]
     if not math.isfinite(number):
         raise ParameterError(f"{what} must be finite, got {number}")
     return number

@@ -568,6 +568,9 @@ _PROBE = np.array([0.1, 0.3, 0.5, 0.7, 0.9])
 _DT_ARRHENIUS = 1.0
 #: an OCP equal to a built-in curve within this [V] on the table grid is that curve
 _BUILTIN_MATCH = 1e-9
+#: an OCP that rises with stoichiometry by no more than this [V] (a fitted curve's wiggle)
+#: is levelled to its non-increasing envelope; a larger rise is refused
+_RISE_TOLERANCE = 1e-4
 #: relative spread of k = i0 / sqrt(c_e c_s (c_max - c_s)) over stoichiometry tolerated
 _FORM_TOLERANCE = 1e-6
 
@@ -634,17 +637,30 @@ def _arrhenius_energy(low: float, high: float, temperature: float) -> float:
     return float(GAS_CONSTANT * np.log(high / low) / inverse)
 
 
-def _read_ocp(reader: _Reader, electrode: str) -> OCP:
+def _read_ocp(reader: _Reader, electrode: str, temperature: float) -> OCP:
+    """The electrode's OCP at the cell's (isothermal) ``temperature``: PyBaMM's
+    ``U_ref(x) + (T - T_ref) dU/dT(x)``, the entropic term folded in (nothing at the
+    reference temperature)."""
     key = f"{electrode} electrode OCP [V]"
     tagged = reader.source(key)
-    if isinstance(tagged, OCP):
-        return tagged
     x = np.linspace(0.0, 1.0, OCP_TABLE_POINTS)
-    u = reader.function(key, {f"{electrode} particle stoichiometry": x})
+    stoichiometry = {f"{electrode} particle stoichiometry": x}
+    entropic = f"{electrode} electrode OCP entropic change [V.K-1]"
+    shift = np.zeros_like(x)
+    if reader.has(entropic) and reader.has("Reference temperature [K]"):
+        offset = temperature - reader.number("Reference temperature [K]")
+        if offset != 0.0:
+            shift = offset * reader.function(entropic, stoichiometry)
+    if isinstance(tagged, OCP) and not shift.any():
+        return tagged
+    u = reader.function(key, stoichiometry) + shift
     inner = slice(1, -1)  # PyBaMM clips the stoichiometry at the ends
     for curve in BUILTIN_OCPS.values():
         if np.max(np.abs(curve(x[inner]) - u[inner])) < _BUILTIN_MATCH:
             return curve
+    if 0.0 < np.max(np.diff(u)) <= _RISE_TOLERANCE:
+        # a fitted curve's wiggle far below any voltage sensor's accuracy: levelled
+        u = np.minimum.accumulate(u)
     rises = np.flatnonzero(np.diff(u) > 0)
     if rises.size:
         k = int(rises[0])
@@ -671,15 +687,6 @@ def _unsupported(reader: _Reader) -> None:
             f"OCP hysteresis ({hysteresis[0]!r}) cannot be represented: socbounds has one "
             "OCP per electrode"
         )
-    for electrode in ("Negative", "Positive"):
-        key = f"{electrode} electrode OCP entropic change [V.K-1]"
-        if reader.has(key):
-            value = reader.values[key]
-            if callable(value) or float(value) != 0.0:
-                raise ParameterError(
-                    f"a non-zero {key!r} cannot be represented: socbounds' OCPs carry no "
-                    "entropic term"
-                )
     for key in ("Number of cells connected in series to make a battery",):
         if reader.has(key) and reader.number(key) != 1.0:
             raise ParameterError(f"{key!r} must be 1 (socbounds models one cell)")
@@ -720,14 +727,18 @@ def cell_from_pybamm(parameter_values: Any, *, name: str | None = None) -> CellP
     - ``i0`` must be of socbounds' form ``k sqrt(c_e c_s (c_max - c_s))`` in the
       surface concentration (any dependence on ``c_e`` is fine: the SPM's ``c_e``
       is constant); ``k`` is its ratio at the reference state;
+    - the OCPs are taken at the set's ambient temperature (socbounds' cell is
+      isothermal): ``U_ref(x) + (T - T_ref) dU/dT(x)``, the entropic term folded in
+      (nothing where the ambient temperature is the reference one);
     - OCPs equal (to 1 nV) to a built-in curve become that curve; others are
       tabulated on :data:`OCP_TABLE_POINTS` points over [0, 1] (linear
-      interpolation) and must not increase with stoichiometry;
+      interpolation) and must not increase with stoichiometry (a rise of at most
+      0.1 mV, a fitted curve's wiggle, is levelled);
     - a cell written by :func:`parameter_values` comes back exactly (its OCP
       objects and rate constants travel with the functions).
 
-    Errors name what cannot be represented: composite electrodes, OCP hysteresis, a
-    non-zero entropic change, different charge-transfer coefficients, an exchange
+    Errors name what cannot be represented: composite electrodes, OCP hysteresis,
+    different charge-transfer coefficients, an exchange
     current of another form, an increasing OCP, a missing or non-numeric parameter,
     a battery of several cells.
     """
@@ -826,7 +837,7 @@ def cell_from_pybamm(parameter_values: Any, *, name: str | None = None) -> CellP
         values[attr] = num(key)
     return CellParameters(
         **values,
-        ocp_n=_read_ocp(reader, "Negative"),
-        ocp_p=_read_ocp(reader, "Positive"),
+        ocp_n=_read_ocp(reader, "Negative", temperature),
+        ocp_p=_read_ocp(reader, "Positive", temperature),
         name=name or "pybamm",
     )
