@@ -90,7 +90,8 @@ def test_discharge_below_charge_above_ocv():
 def test_phi_round_trip_over_attainable_range(current, u):
     """Every V between h(x_lo, I) and h(x_hi, I) is inverted to < 1e-6 V."""
     v_lo, v_hi = MODEL.voltage_range(current)
-    v = float(v_lo + u * (v_hi - v_lo))
+    # inside the range: v_lo + 1.0 (v_hi - v_lo) may round one ulp above v_hi
+    v = float(np.clip(v_lo + u * (v_hi - v_lo), v_lo, v_hi))
     c, clamped = MODEL.phi(np.array([v]), np.array([current]))
     assert not clamped[0]
     assert X_LO * C_MAX <= c[0] <= X_HI * C_MAX
