@@ -275,6 +275,9 @@ CASES: list[Case] = [
          "'Nb header lines' says 5", suffix=".mpt"),
     Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8),
          "error", "galvani|mpr", suffix=".mpr"),
+    Case("pipe-separated", lambda p: _csv(_table(), p, sep="|"), "same"),
+    Case("nul-padding", lambda p: _text(p, _table().to_csv(index=False) + "\x00" * 4096),
+         "error", "(not|neither) a number.* at sample .*4096 characters"),
     Case("full-width-digits", lambda p: _text(p, _table().to_csv(index=False).replace(
         "\n3.", "\n\uff13.", 1)), "error", "not a number at sample"),
     Case("arabic-indic-digits", lambda p: _text(p, _table().to_csv(index=False).replace(

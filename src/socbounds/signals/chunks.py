@@ -13,6 +13,7 @@ chunk. Binary cycler files (``.mpr``, ``.xlsx``) are read whole (or converted fi
 
 from __future__ import annotations
 
+import re
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
@@ -260,8 +261,11 @@ class ChunkReader:
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
-                signals, axis, used = read_planned(plan, frame, self.sign, path,
-                                                   like=self.origin)
+                try:
+                    signals, axis, used = read_planned(plan, frame, self.sign, path,
+                                                       like=self.origin)
+                except InputError as exc:  # its sample counts from the chunk's first
+                    raise InputError(_from_file_start(str(exc), sample)) from None
             assert axis is not None
             time = signals["time"] + _offset(self.origin, axis, plan, path)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
@@ -271,6 +275,12 @@ class ChunkReader:
             yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used,
                         complete)
             pending = 0
+
+
+def _from_file_start(message: str, first: int) -> str:
+    """A chunk's error with its samples counted from the file's first one."""
+    return re.sub(r"at sample (\d+)", lambda m: f"at sample {int(m.group(1)) + first}",
+                  message)
 
 
 def read_chunks(

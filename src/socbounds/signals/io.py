@@ -503,9 +503,9 @@ def _width(line: str, sep: str) -> int:
 
 def _consistent_separator(lines: list[str]) -> tuple[str, int]:
     """The separator that splits (almost) every line into the same number of fields:
-    tab, then semicolon, then comma (a decimal comma does not make a comma file; a
-    separator inside a quoted field does not count)."""
-    for sep in ("\t", ";", ","):
+    tab, then semicolon, then comma, then a pipe (a decimal comma does not make a comma
+    file; a separator inside a quoted field does not count)."""
+    for sep in SEPARATORS:
         counts = [_count(line, sep) for line in lines]
         typical = max(set(counts), key=counts.count)
         if typical > 0 and counts.count(typical) >= 0.8 * len(counts):
@@ -519,6 +519,8 @@ def _consistent_separator(lines: list[str]) -> tuple[str, int]:
 
 #: the separator of a whitespace-aligned table
 WHITESPACE = r"\s+"
+#: the separators a text table may use, in the order they are tried
+SEPARATORS = ("\t", ";", ",", "|")
 
 
 def fields(line: str, sep: str) -> list[str]:
@@ -535,7 +537,7 @@ def _count(line: str, sep: str) -> int:
 
 
 def _separator(header: str) -> str:
-    counts = {sep: _count(header, sep) for sep in ("\t", ";", ",")}
+    counts = {sep: _count(header, sep) for sep in SEPARATORS}
     best = max(counts, key=lambda s: counts[s])
     return best if counts[best] else ","
 
@@ -573,10 +575,16 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
     if bad.size:
         k = int(bad[0])
         value = frame[column].iloc[k]
-        shown = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
         raise InputError(f"{path}: column {column!r} is not a number at sample {k} "
-                         f"({shown}){number_hint(value)}")
+                         f"({shown(value)}){number_hint(value)}")
     return values
+
+
+def shown(value: object, limit: int = 60) -> str:
+    """A cell's value for a message: plain floats, and at most ``limit`` characters (a
+    line of NUL padding is not printed whole)."""
+    text = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(str(value))} characters)"
 
 
 def number_hint(value: object) -> str:

@@ -166,9 +166,9 @@ def _first_bad(numeric: np.ndarray, values: pd.Series, where: str) -> None:
     bad = np.flatnonzero(~np.isfinite(numeric))
     if bad.size:
         k = int(bad[0])
-        value = values.iloc[k]
-        shown = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
-        raise InputError(f"{where} is not a number at sample {k} ({shown})")
+        from socbounds.signals.io import shown
+
+        raise InputError(f"{where} is not a number at sample {k} ({shown(values.iloc[k])})")
 
 
 def _mostly_numbers(text: pd.Series, where: str) -> None:
@@ -176,11 +176,11 @@ def _mostly_numbers(text: pd.Series, where: str) -> None:
     numeric = pd.to_numeric(text, errors="coerce")
     if numeric.notna().mean() > 0.5:
         k = int(np.flatnonzero(numeric.isna())[0])
-        from socbounds.signals.io import number_hint
+        from socbounds.signals.io import number_hint, shown
 
         hint = " (a comment line inside the data?)" if str(text.iloc[k]).lstrip().startswith(
             "#") else number_hint(text.iloc[k])
-        raise InputError(f"{where} is not a number at sample {k} ({text.iloc[k]!r}){hint}")
+        raise InputError(f"{where} is not a number at sample {k} ({shown(text.iloc[k])}){hint}")
 
 
 #: ``a/b/y`` or ``a.b.y`` (and ``-``) dates at the start of a text
@@ -304,16 +304,18 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
             bad = int(np.flatnonzero(pd.to_datetime(text, errors="coerce", format="mixed",
                                                     utc=True).isna())[0]) if len(text) else 0
             zone = _ZONE_NAME.search(str(text.iloc[bad]))
-            from socbounds.signals.io import number_hint
+            from socbounds.signals.io import number_hint, shown
 
             hint = number_hint(text.iloc[bad]) if zone is None else (
                 f": a time-zone name ({zone.group(1)!r}) is ambiguous; write the times in UTC "
                 "or with their UTC offset (+02:00)")
             raise InputError(
                 f"{where} is neither a number, an h:mm:ss duration nor a date-time at "
-                f"sample {bad} ({text.iloc[bad]!r}){hint}"
+                f"sample {bad} ({shown(text.iloc[bad])}){hint}"
             ) from None
     if moments.isna().any():
+        from socbounds.signals.io import shown
+
         k = int(np.flatnonzero(moments.isna())[0])
-        raise InputError(f"{where} is not a date-time at sample {k} ({text.iloc[k]!r})")
+        raise InputError(f"{where} is not a date-time at sample {k} ({shown(text.iloc[k])})")
     return _since_first(moments, "date-time")
