@@ -151,6 +151,15 @@ def test_an_ocp_wiggle_below_a_tenth_of_a_millivolt_is_levelled() -> None:
                                                     -(((sto - 0.5) / 0.002) ** 2))}))
 
 
+@pytest.mark.parametrize("name, fragment", [("ECM_Example", "equivalent-circuit"),
+                                            ("Sulzer2019", "equivalent-circuit or lead-acid"),
+                                            ("Xu2019", "half-cell"), ("MSMR_Example", "MSMR")])
+def test_sets_of_other_models_are_named(name: str, fragment: str) -> None:
+    with pytest.raises(sb.ParameterError, match=fragment) as info:
+        sb.CellParameters.from_pybamm(name)
+    assert "\n" not in str(info.value)
+
+
 def test_from_pybamm_needs_parameter_values() -> None:
     with pytest.raises(sb.ParameterError, match="no parameter set"):
         sb.CellParameters.from_pybamm("NoSuchSet2099")

@@ -675,6 +675,24 @@ def _read_ocp(reader: _Reader, electrode: str, temperature: float) -> OCP:
 def _unsupported(reader: _Reader) -> None:
     """Refuse what socbounds' SPM cannot represent, naming it."""
     keys = list(reader.values.keys())
+    radii = [reader.has(f"{e} particle radius [m]") for e in ("Negative", "Positive")]
+    if not any(radii):
+        raise ParameterError(
+            "not a set of two particle electrodes (no particle radius at either electrode): "
+            "an equivalent-circuit or lead-acid set? socbounds needs a lithium-ion set for "
+            "a single particle model (e.g. 'Chen2020')"
+        )
+    if not all(radii):
+        raise ParameterError(
+            "a half-cell set (one electrode a lithium metal counter electrode, no particle "
+            "radius there) cannot be represented: socbounds models a full cell"
+        )
+    msmr = [k for k in keys if "host site occupancy" in k]
+    if msmr:
+        raise ParameterError(
+            f"MSMR open-circuit potentials ({msmr[0]!r}) cannot be represented: socbounds "
+            "takes an OCP as a function of stoichiometry"
+        )
     composite = [k for k in keys if k.startswith(("Primary: ", "Secondary: "))]
     if composite:
         raise ParameterError(
