@@ -345,3 +345,29 @@ def test_a_doubt_is_carried_by_streaming_and_checkpoints() -> None:
     np.testing.assert_array_equal([int(s.flags) for s in got], est.flags)
     np.testing.assert_allclose([s.cell_soc_lower for s in got], est.cell_soc_lower,
                                rtol=0, atol=1e-9)
+
+
+def test_the_noise_spread_is_taken_at_the_reading_where_v_hat_is_far() -> None:
+    """At start-up the nominal observer's voltage v_hat may lie many noise deviations from
+    the reading; where every quadrature node around v_hat then gives the kept window's
+    edge (no spread at all), the nodes around the reading measure the noise instead. A
+    cell with a fast anode (NCA_Kim2011) at rest from cell SOC 0.65, the plant at the
+    parameter box's edge (gamma 0.9): the spread over the first two minutes' far samples
+    is that of the steady state (it was 1e-10 of it, and 3-6 % of the samples missed)."""
+    pytest.importorskip("pybamm")
+    cell = sb.CellParameters.from_pybamm("NCA_Kim2011")
+    from socbounds.cell.reduced import ReducedModel
+
+    reduced = ReducedModel(cell)
+    truth = sb.simulate(cell, sb.Profile.constant(0.0, 600.0), cell_soc0=0.65)
+    c = truth.x_surf_n * cell.c_max_n
+    edge = [x * cell.c_max_n for x in reduced.x_n_range]
+    voltage = truth.voltage + reduced.h(np.clip(c / 0.9, *edge), truth.current) \
+        - reduced.h(c, truth.current)
+    voltage = voltage + np.random.default_rng(0).normal(0.0, 2e-3, voltage.shape)
+    est = sb.estimate(cell, sb.Measurement(truth.time, truth.current, voltage),
+                      mode="certified")
+    far = (np.abs(est.measured_voltage - est.voltage) > 5 * 2e-3) & (truth.time < 120)
+    width = est.certified.noise_width
+    assert far.sum() > 30
+    assert np.median(width[far]) > 0.5 * np.median(width[truth.time >= 120])

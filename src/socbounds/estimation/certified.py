@@ -128,6 +128,14 @@ def _readout_bounds(kappa: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.nd
     return lows, highs
 
 
+def _spread(edges: np.ndarray, centre: np.ndarray, w: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """The noise's bias (the nodes' mean less the edge at their centre) and spread of an
+    edge, from its values at the quadrature nodes (rows) and their weights."""
+    mean = edges @ w
+    return mean - centre, np.sqrt(np.maximum(((edges - mean[:, None]) ** 2) @ w, 0.0))
+
+
 def _pos(a: np.ndarray) -> np.ndarray:
     return np.where(a > 0.0, a, 0.0)
 
@@ -599,7 +607,11 @@ class CertifiedEngine:
         sigma = unc.noise_std
         wide = SELECT_Z * sigma
         # voltages per row: measured, then v_hat and the quadrature nodes around it
-        volts = np.column_stack([voltage, v_hat, v_hat[:, None] + sigma * self.nodes[None, :]])
+        # (and the nodes around the measured voltage: where v_hat is so far from it that
+        # every node around v_hat falls outside the kept window, a start-up, their edges
+        # are all clamped to the window's and their spread is no measure of the noise's)
+        volts = np.column_stack([voltage, v_hat, v_hat[:, None] + sigma * self.nodes[None, :],
+                                 voltage[:, None] + sigma * self.nodes[None, :]])
         v_lo, v_hi = band(volts)
         rejected = np.zeros(T, dtype=bool) if reject is None else reject
         if rejected.any():
@@ -633,11 +645,20 @@ class CertifiedEngine:
         hi *= c_max
         # 3. the noise: bias and spread of the band's edges
         if sigma > 0:
-            w = self.weights
-            mean_lo, mean_hi = lo[:, 2:] @ w, hi[:, 2:] @ w
-            bias_lo, bias_hi = mean_lo - lo[:, 1], mean_hi - hi[:, 1]
-            sd_lo = np.sqrt(np.maximum(((lo[:, 2:] - mean_lo[:, None]) ** 2) @ w, 0.0))
-            sd_hi = np.sqrt(np.maximum(((hi[:, 2:] - mean_hi[:, None]) ** 2) @ w, 0.0))
+            w, n = self.weights, self.nodes.size
+            bias_lo, sd_lo = _spread(lo[:, 2:2 + n], lo[:, 1], w)
+            bias_hi, sd_hi = _spread(hi[:, 2:2 + n], hi[:, 1], w)
+            # where the nodes around v_hat all gave one edge, those around the reading
+            flat_lo, flat_hi = np.ptp(lo[:, 2:2 + n], axis=1) == 0, np.ptp(hi[:, 2:2 + n],
+                                                                           axis=1) == 0
+            if flat_lo.any():
+                near_bias, near_sd = _spread(lo[:, 2 + n:], lo[:, 0], w)
+                bias_lo = np.where(flat_lo, near_bias, bias_lo)
+                sd_lo = np.where(flat_lo, near_sd, sd_lo)
+            if flat_hi.any():
+                near_bias, near_sd = _spread(hi[:, 2 + n:], hi[:, 0], w)
+                bias_hi = np.where(flat_hi, near_bias, bias_hi)
+                sd_hi = np.where(flat_hi, near_sd, sd_hi)
         else:
             bias_lo = bias_hi = sd_lo = sd_hi = np.zeros(T)
         box = unc.bounds
