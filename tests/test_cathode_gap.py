@@ -32,6 +32,22 @@ def _bands(cell: sb.CellParameters, run: sb.SimulationResult) -> tuple[np.ndarra
     return engine._gap_band(engine.initial_state(), dts, current, current, False)
 
 
+def _bands_and_gaps(cell: sb.CellParameters, plant: sb.CellParameters, profile: sb.Profile
+                    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
+    """``cell``'s bands against ``plant``'s gaps (400 radial volumes) under ``profile``,
+    asserted to hold each within 0.2 % of its scale: (low, high, gap, scale) of the
+    cathode, then the anode."""
+    run = sb.simulate(plant, profile, soc0=0.5, n_radial=400, stop_at_cutoff=True)
+    anode_lo, anode_hi, lo, hi, _ = _bands(cell, run)
+    out = []
+    for low, high, gap in ((lo, hi, run.x_surf_p - run.x_bulk_p),
+                           (anode_lo, anode_hi, run.x_surf_n - run.x_bulk_n)):
+        scale = float(np.abs(gap).max())
+        assert np.all(low <= gap + 2e-3 * scale) and np.all(gap <= high + 2e-3 * scale)
+        out.append((low, high, gap, scale))
+    return out
+
+
 def test_sphere_roots() -> None:
     beta = sphere_roots(2000)
     assert beta[:3] == pytest.approx([4.493409457909064, 7.725251836937707,
@@ -54,13 +70,7 @@ def test_the_gap_bands_hold_a_finely_resolved_plant(factor: float, dt: float) ->
     per = round(30.0 / dt)
     current = np.repeat(rng.uniform(-2.0, 3.0, t.size // per + 1), per)[: t.size] * cell.Q_nom
     current[0] = 0.0
-    run = sb.simulate(cell, sb.Profile(t, current), soc0=0.5, n_radial=400,
-                      stop_at_cutoff=True)
-    anode_lo, anode_hi, lo, hi, _ = _bands(cell, run)
-    for low, high, gap in ((lo, hi, run.x_surf_p - run.x_bulk_p),
-                           (anode_lo, anode_hi, run.x_surf_n - run.x_bulk_n)):
-        scale = np.abs(gap).max()
-        assert np.all(low <= gap + 2e-3 * scale) and np.all(gap <= high + 2e-3 * scale)
+    for low, high, _, scale in _bands_and_gaps(cell, cell, sb.Profile(t, current)):
         # and it is not vacuous: no wider than a third of the gap's range
         assert np.median(high - low) < scale / 3
 
@@ -79,14 +89,7 @@ def test_the_gap_bands_hold_a_plant_at_either_end_of_the_eps_range(factor: float
     holds = np.round(rng.uniform(5.0, 60.0, 200)).astype(int)
     current = np.repeat(rng.uniform(-2.0, 3.0, holds.size), holds)[:1801] * cell.Q_nom
     current[0] = 0.0
-    t = np.arange(current.size, dtype=float)
-    run = sb.simulate(plant, sb.Profile(t, current), soc0=0.5, n_radial=400,
-                      stop_at_cutoff=True)
-    anode_lo, anode_hi, lo, hi, _ = _bands(cell, run)
-    for low, high, gap in ((lo, hi, run.x_surf_p - run.x_bulk_p),
-                           (anode_lo, anode_hi, run.x_surf_n - run.x_bulk_n)):
-        scale = np.abs(gap).max()
-        assert np.all(low <= gap + 2e-3 * scale) and np.all(gap <= high + 2e-3 * scale)
+    _bands_and_gaps(cell, plant, sb.Profile(np.arange(current.size, dtype=float), current))
 
 
 def test_the_steady_gaps_are_the_spheres() -> None:
