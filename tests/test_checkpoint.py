@@ -272,6 +272,33 @@ def test_a_chunk_longer_than_a_block_is_estimated_like_one_batch(
     assert done.final["soc"] == pytest.approx(float(batch["Paper SOC"].iloc[-1]), abs=tol)
 
 
+def test_a_failed_first_chunk_keeps_the_old_output(tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """A fresh run replaces an old output only once its first chunk is estimated: stopped
+    inside its first chunk (Ctrl-C), the old output is still there."""
+    from socbounds.estimation import chunked
+
+    m = _record(200)
+    data, out = tmp_path / "log.csv", tmp_path / "out.csv"
+    pd.DataFrame({"Time [s]": m.time, "Current [A]": m.current,
+                  "Voltage [V]": m.voltage}).to_csv(data, index=False)
+    out.write_text("an earlier run's output\n")
+    monkeypatch.setattr(chunked, "BLOCK_ROWS", 50)
+    calls = []
+
+    def run(self: sb.IntervalObserver, *args: object) -> None:
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return original(self, *args)
+
+    original = sb.IntervalObserver.run
+    monkeypatch.setattr(sb.IntervalObserver, "run", run)
+    with pytest.raises(KeyboardInterrupt):
+        chunked.run_chunked(CELL, data, out, tmp_path / "ck.json", chunk=128, options={})
+    assert out.read_text() == "an earlier run's output\n"
+
+
 def _peak_rss_of(args: list[str]) -> tuple[int, float]:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     # the peak RSS of the child's own memory: VmHWM of its address space (ru_maxrss would

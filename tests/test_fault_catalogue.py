@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import lru_cache
 from pathlib import Path
 
@@ -377,15 +378,21 @@ MISUSES = [
     ("lam -1e10", lambda: sb.estimate(CELL, ONE, lam=-1e10), "lam = -1e[+]10"),
     ("n_radial huge (terabytes)", lambda: sb.estimate(CELL, ONE, n_radial=10**6), "n_radial"),
     ("current an int beyond any float", lambda: sb.IntervalObserver(CELL).update(10**400, 3.3),
-     "integer of 401 digits"),
+     "integer of about 401 digits"),
     ("dt an int beyond any float", lambda: _started().update(0.0, 3.3, dt=10**400),
-     "integer of 401 digits"),
+     "integer of about 401 digits"),
     ("soc0 an int beyond any float", lambda: sb.estimate(CELL, ONE, soc0=10**400),
-     "integer of 401 digits"),
+     "integer of about 401 digits"),
     ("time an int beyond any float", lambda: sb.Measurement([0, 1, 10**400], [0.0] * 3,
                                                             [3.3] * 3), "too large"),
     ("voltage complex", lambda: sb.IntervalObserver(CELL).update(0.0, np.complex128(3.3)),
      "got \\(3.3\\+0j\\)"),
+    ("current an int of 5000 digits", lambda: sb.IntervalObserver(CELL).update(10**5000, 3.3),
+     "integer of about 5001 digits"),
+    ("dt a Fraction beyond any float", lambda: _started().update(0.0, 3.3,
+                                                                dt=Fraction(10**400)),
+     "beyond any float"),
+    ("soc0 a boolean", lambda: sb.estimate(CELL, ONE, soc0=True), "got True"),
     ("n_radial boolean", lambda: sb.IntervalObserver(CELL, n_radial=True), "n_radial"),
     ("theta boolean", lambda: sb.estimate(CELL, ONE, theta={"q": True}), "theta"),
     ("theta numpy boolean", lambda: sb.estimate(CELL, ONE, theta={"q": np.bool_(True)}),

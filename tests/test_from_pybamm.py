@@ -149,9 +149,15 @@ def test_an_ocp_wiggle_below_a_tenth_of_a_millivolt_is_levelled() -> None:
         sb.CellParameters.from_pybamm(_variant({"Positive electrode OCP [V]": lambda sto:
                                                 base(sto) + 5e-3 * pybamm.exp(
                                                     -(((sto - 0.5) / 0.002) ** 2))}))
+    # a rise of 60 mV in steps far below 0.1 mV is a rise of 60 mV
+    ramp = lambda sto: 4.3 - sto + 1.15 * (pybamm.maximum(pybamm.minimum(sto, 0.7), 0.3)  # noqa: E731
+                                           - 0.3)
+    with pytest.raises(sb.ParameterError, match="increases with"):
+        sb.CellParameters.from_pybamm(_variant({"Positive electrode OCP [V]": ramp}))
 
 
-@pytest.mark.parametrize("name, fragment", [("ECM_Example", "equivalent-circuit"),
+@pytest.mark.parametrize("name, fragment", [("Chen2020_composite", "composite electrodes"),
+                                            ("ECM_Example", "equivalent-circuit"),
                                             ("Sulzer2019", "equivalent-circuit or lead-acid"),
                                             ("Xu2019", "half-cell"), ("MSMR_Example", "MSMR")])
 def test_sets_of_other_models_are_named(name: str, fragment: str) -> None:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from numbers import Complex, Integral, Real
 
+import numpy as np
+
 from socbounds.errors import ParameterError
 
 
@@ -35,11 +37,19 @@ def plain(value: object) -> str:
     if shape is not None and shape != ():
         return f"a {type(value).__name__} of shape {tuple(shape)}"
     value = scalar(value)
-    if isinstance(value, Integral) and not isinstance(value, bool):
-        text = str(int(value))
-        return text if len(text) <= 20 else f"an integer of {len(text)} digits"
-    if isinstance(value, Real) and not isinstance(value, bool):
-        return repr(float(value))
+    if isinstance(value, bool | np.bool_):
+        return repr(bool(value))
+    if isinstance(value, Integral):
+        number = int(value)
+        if abs(number) < 10**20:
+            return str(number)
+        # (from its bits: str() of an int of 4300 digits or more is refused)
+        return f"an integer of about {int(abs(number).bit_length() * math.log10(2)) + 1} digits"
+    if isinstance(value, Real):
+        try:
+            return repr(float(value))
+        except OverflowError:  # a Fraction or Decimal beyond any float
+            return "a number beyond any float"
     if isinstance(value, Complex):
         return repr(complex(value))
     return repr(value)
@@ -52,9 +62,8 @@ def real_number(value: object, what: str) -> float:
         raise ParameterError(f"{what} must be a number, got {plain(value)}")
     try:
         number = float(value)
-    except OverflowError:  # a Python int beyond any float
-        raise ParameterError(f"{what} must be a finite number, got an integer of "
-                             f"{len(str(abs(int(value))))} digits") from None  # type: ignore[call-overload]
+    except OverflowError:  # an int or a Fraction beyond any float
+        raise ParameterError(f"{what} must be a finite number, got {plain(value)}") from None
     if not math.isfinite(number):
         raise ParameterError(f"{what} must be finite, got {number}")
     return number

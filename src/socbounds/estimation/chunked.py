@@ -147,18 +147,21 @@ def run_chunked(
         if not sign_told:
             check_current_sign(part.current, part.voltage, told, where)
             sign_told = current_sign_evidence(part.current, part.voltage).steps >= MIN_STEPS
+        frames = []
+        for start in range(0, time.size, BLOCK_ROWS):
+            block = slice(start, start + BLOCK_ROWS)
+            meas = Measurement(time[block], part.current[block], part.voltage[block],
+                               name=telemetry.stem)
+            est = observer.run(meas, None if last_time is None
+                               else float(time[block][0] - last_time))
+            frames.append(est.to_frame())
+            last_time = float(time[block][-1])
+            warned += int(((est.flags & int(WARNINGS)) != 0).sum())
         # a fresh run replaces an old output only once its first chunk is estimated
         with open(out, "a" if rows_out else "w", newline="") as fh:
-            for start in range(0, time.size, BLOCK_ROWS):
-                block = slice(start, start + BLOCK_ROWS)
-                meas = Measurement(time[block], part.current[block], part.voltage[block],
-                                   name=telemetry.stem)
-                est = observer.run(meas, None if last_time is None
-                                   else float(time[block][0] - last_time))
-                est.to_frame().to_csv(fh, index=False, header=rows_out == 0)
-                rows_out += len(est.time)
-                last_time = float(time[block][-1])
-                warned += int(((est.flags & int(WARNINGS)) != 0).sum())
+            for frame in frames:
+                frame.to_csv(fh, index=False, header=rows_out == 0)
+                rows_out += len(frame)
             fh.flush()
             os.fsync(fh.fileno())
             out_bytes = fh.tell()

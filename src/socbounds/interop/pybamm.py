@@ -658,9 +658,11 @@ def _read_ocp(reader: _Reader, electrode: str, temperature: float) -> OCP:
     for curve in BUILTIN_OCPS.values():
         if np.max(np.abs(curve(x[inner]) - u[inner])) < _BUILTIN_MATCH:
             return curve
-    if 0.0 < np.max(np.diff(u)) <= _RISE_TOLERANCE:
-        # a fitted curve's wiggle far below any voltage sensor's accuracy: levelled
-        u = np.minimum.accumulate(u)
+    level = np.minimum.accumulate(u)
+    if 0.0 < np.max(u - level) <= _RISE_TOLERANCE:
+        # a fitted curve's wiggle (each rise above the curve's running minimum) far
+        # below any voltage sensor's accuracy: levelled
+        u = level
     rises = np.flatnonzero(np.diff(u) > 0)
     if rises.size:
         k = int(rises[0])
@@ -675,6 +677,12 @@ def _read_ocp(reader: _Reader, electrode: str, temperature: float) -> OCP:
 def _unsupported(reader: _Reader) -> None:
     """Refuse what socbounds' SPM cannot represent, naming it."""
     keys = list(reader.values.keys())
+    composite = [k for k in keys if k.startswith(("Primary: ", "Secondary: "))]
+    if composite:
+        raise ParameterError(
+            f"composite electrodes (particle phases, e.g. {composite[0]!r}) cannot be "
+            "represented: socbounds has one active material per electrode"
+        )
     radii = [reader.has(f"{e} particle radius [m]") for e in ("Negative", "Positive")]
     if not any(radii):
         raise ParameterError(
@@ -692,12 +700,6 @@ def _unsupported(reader: _Reader) -> None:
         raise ParameterError(
             f"MSMR open-circuit potentials ({msmr[0]!r}) cannot be represented: socbounds "
             "takes an OCP as a function of stoichiometry"
-        )
-    composite = [k for k in keys if k.startswith(("Primary: ", "Secondary: "))]
-    if composite:
-        raise ParameterError(
-            f"composite electrodes (particle phases, e.g. {composite[0]!r}) cannot be "
-            "represented: socbounds has one active material per electrode"
         )
     hysteresis = [k for k in keys if "lithiation OCP" in k]
     if hysteresis:
