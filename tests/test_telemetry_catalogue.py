@@ -276,6 +276,7 @@ CASES: list[Case] = [
     Case("biologic-mpr-binary", lambda p: _bytes(p, b"BIO-LOGIC MODULAR FILE\x1a" * 8),
          "error", "galvani|mpr", suffix=".mpr"),
     Case("pipe-separated", lambda p: _csv(_table(), p, sep="|"), "same"),
+    Case("pipe-decimal-comma", lambda p: _csv(_table(), p, sep="|", decimal=","), "same"),
     Case("nul-padding", lambda p: _text(p, _table().to_csv(index=False) + "\x00" * 4096),
          "error", "(not|neither) a number.* at sample .*4096 characters"),
     Case("full-width-digits", lambda p: _text(p, _table().to_csv(index=False).replace(

@@ -524,3 +524,23 @@ def test_the_cell_check_tells_a_column_that_names_its_unit_so(tmp_path) -> None:
                   "Voltage [V]": 3.6}).to_csv(path, index=False)
     with pytest.raises(sb.InputError, match=r"names its unit.*--current-unit A"):
         sb.Measurement.from_file(path, cell=sb.CellParameters.perez2015())
+
+
+def test_a_resumed_chunk_names_a_bad_value_by_its_sample_in_the_file(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Blank lines before a bad value are rows, not samples: a resumed read names the
+    value by the same sample as a fresh one (it counts from the samples skipped)."""
+    from socbounds.signals import chunks
+
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 20)
+    lines = [f"{t},1.5,{3.7 - 0.001 * t:.3f}\n" for t in range(60)]
+    lines[45] = "45,1.5,abc\n"
+    path = tmp_path / "rep.csv"
+    path.write_text("Time [s],Current [A],Voltage [V]\n" + "".join(lines[:5]) + "\n\n\n"
+                    + "".join(lines[5:]))
+    with pytest.raises(InputError, match="at sample 45 "):
+        list(chunks.ChunkReader(path).chunks(10))
+    first = next(chunks.ChunkReader(path).chunks(10))
+    with pytest.raises(InputError, match="at sample 45 "):
+        list(chunks.ChunkReader(path, resumed=True).chunks(10, skip=first.rows,
+                                                           samples=first.time.size))

@@ -135,7 +135,7 @@ def run_chunked(
         check_current_sign(head.current, head.voltage, told, str(telemetry))
     final: dict[str, float] = {}
     mark: dict[str, Any] | None = None
-    for part in reader.chunks(chunk, skip=rows_in):
+    for part in reader.chunks(chunk, skip=rows_in, samples=rows_out):
         time = part.time
         if last_time is not None and not time[0] > last_time:
             raise InputError(

@@ -250,10 +250,13 @@ class ChunkReader:
             last = text.iloc[-1:]
         return first
 
-    def chunks(self, chunk: int, skip: int = 0) -> Iterator[Chunk]:
-        """Chunks of at most ``chunk`` rows, from row ``skip`` on."""
+    def chunks(self, chunk: int, skip: int = 0, samples: int | None = None
+               ) -> Iterator[Chunk]:
+        """Chunks of at most ``chunk`` rows, from row ``skip`` on; ``samples``: the
+        samples in the rows skipped (a resume knows them; default ``skip``), from which
+        the messages count."""
         path, plan = self.path, self.plan
-        sample, last, pending = skip, None, 0
+        sample, last, pending = skip if samples is None else samples, None, 0
         for frame, rows, complete in _frames(path, self.layout, chunk, skip,
                                              said=self.head.rows):
             if frame.empty:  # blank lines, a repeated header: consumed all the same, and

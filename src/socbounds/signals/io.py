@@ -503,7 +503,7 @@ def _width(line: str, sep: str) -> int:
 
 def _consistent_separator(lines: list[str]) -> tuple[str, int]:
     """The separator that splits (almost) every line into the same number of fields:
-    tab, then semicolon, then comma, then a pipe (a decimal comma does not make a comma
+    tab, then semicolon, then a pipe, then comma (a decimal comma does not make a comma
     file; a separator inside a quoted field does not count)."""
     for sep in SEPARATORS:
         counts = [_count(line, sep) for line in lines]
@@ -519,8 +519,9 @@ def _consistent_separator(lines: list[str]) -> tuple[str, int]:
 
 #: the separator of a whitespace-aligned table
 WHITESPACE = r"\s+"
-#: the separators a text table may use, in the order they are tried
-SEPARATORS = ("\t", ";", ",", "|")
+#: the separators a text table may use, in the order they are tried (a pipe before a
+#: comma: a pipe table may write decimal commas)
+SEPARATORS = ("\t", ";", "|", ",")
 
 
 def fields(line: str, sep: str) -> list[str]:
