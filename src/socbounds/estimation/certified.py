@@ -136,6 +136,21 @@ def _spread(edges: np.ndarray, centre: np.ndarray, w: np.ndarray
     return mean - centre, np.sqrt(np.maximum(((edges - mean[:, None]) ** 2) @ w, 0.0))
 
 
+def _noise(edge: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bias and spread of one edge of the band, ``edge`` of shape (T, 2 + 2 nodes): at the
+    measured voltage, at v_hat, at the nodes around v_hat, at the nodes around the
+    reading. Taken around v_hat, but around the reading where every node around v_hat
+    gave one edge (all clamped to the kept window: no measure of the noise)."""
+    n = w.size
+    around_v_hat = edge[:, 2:2 + n]
+    bias, sd = _spread(around_v_hat, edge[:, 1], w)
+    flat = np.ptp(around_v_hat, axis=1) == 0
+    if flat.any():
+        near_bias, near_sd = _spread(edge[:, 2 + n:], edge[:, 0], w)
+        bias, sd = np.where(flat, near_bias, bias), np.where(flat, near_sd, sd)
+    return bias, sd
+
+
 def _pos(a: np.ndarray) -> np.ndarray:
     return np.where(a > 0.0, a, 0.0)
 
@@ -460,7 +475,8 @@ class CertifiedEngine:
         steady weight (:meth:`_gap_band`).
         """
         cell = self.cell
-        beta = sphere_roots(GAP_MODES)
+        roots = sphere_roots(GAP_MODES + 1)  # the kept modes, and the first left out
+        beta, first = roots[:-1], float(roots[-1])
         m = beta.size
         q_n, q_p = FARADAY * cell.anode_capacity, FARADAY * cell.cathode_capacity
         self.gap_lam = np.array([np.concatenate([-e * beta**2 / cell.tau_n,
@@ -474,7 +490,6 @@ class CertifiedEngine:
         left = (2.0 / 3.0) * max(0.1 - float(np.sum(1.0 / beta**2)), 0.0)
         taus = np.array([cell.tau_n / q_n, cell.tau_p / q_p])
         self.tail_weight = left * taus[None, :] / np.array([self.eps[0], self.eps[-1]])[:, None]
-        first = float(sphere_roots(GAP_MODES + 1)[-1])
         self.tail_rate = self.eps[0] * first**2 / np.array([cell.tau_n, cell.tau_p])
 
     def initial_state(self) -> CertifiedState:
@@ -645,20 +660,8 @@ class CertifiedEngine:
         hi *= c_max
         # 3. the noise: bias and spread of the band's edges
         if sigma > 0:
-            w, n = self.weights, self.nodes.size
-            bias_lo, sd_lo = _spread(lo[:, 2:2 + n], lo[:, 1], w)
-            bias_hi, sd_hi = _spread(hi[:, 2:2 + n], hi[:, 1], w)
-            # where the nodes around v_hat all gave one edge, those around the reading
-            flat_lo, flat_hi = np.ptp(lo[:, 2:2 + n], axis=1) == 0, np.ptp(hi[:, 2:2 + n],
-                                                                           axis=1) == 0
-            if flat_lo.any():
-                near_bias, near_sd = _spread(lo[:, 2 + n:], lo[:, 0], w)
-                bias_lo = np.where(flat_lo, near_bias, bias_lo)
-                sd_lo = np.where(flat_lo, near_sd, sd_lo)
-            if flat_hi.any():
-                near_bias, near_sd = _spread(hi[:, 2 + n:], hi[:, 0], w)
-                bias_hi = np.where(flat_hi, near_bias, bias_hi)
-                sd_hi = np.where(flat_hi, near_sd, sd_hi)
+            bias_lo, sd_lo = _noise(lo, self.weights)
+            bias_hi, sd_hi = _noise(hi, self.weights)
         else:
             bias_lo = bias_hi = sd_lo = sd_hi = np.zeros(T)
         box = unc.bounds

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from socbounds.checks import plain
 from socbounds.errors import InputError, first_line
 
 if TYPE_CHECKING:
@@ -584,7 +585,7 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
 def shown(value: object, limit: int = 60) -> str:
     """A cell's value for a message: plain floats, and at most ``limit`` characters (a
     line of NUL padding is not printed whole)."""
-    text = repr(float(value)) if isinstance(value, float | np.floating) else repr(value)
+    text = plain(value)
     return text if len(text) <= limit else f"{text[:limit]}... ({len(str(value))} characters)"
 
 

@@ -43,8 +43,7 @@ def as_float_array(values: object, name: str, what: str) -> np.ndarray:
     try:
         return np.asarray(values, dtype=float)
     except OverflowError:  # a Python int beyond any float
-        raise InputError(f"{what}: {name} holds an integer too large for a number of "
-                         "seconds, amperes or volts") from None
+        raise InputError(f"{what}: {name} holds an integer too large for a float") from None
     except (TypeError, ValueError):
         raise InputError(f"{what}: {name} must be numbers, got {values!r:.60}") from None
 
