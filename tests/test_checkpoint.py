@@ -330,3 +330,23 @@ def test_chunked_week_at_1hz_stays_under_500_mb(tmp_path: Path, mode: str, days:
                            "--mode", mode, "--checkpoint", str(tmp_path / "ck.json")])
     assert kib * 1024 < 500e6
     assert len(pd.read_csv(tmp_path / "o.csv", usecols=["Time [s]"])) == samples
+
+
+def test_a_grown_log_whose_clock_restarts_is_named_by_its_sample(tmp_path: Path) -> None:
+    """Rows appended to a finished log with the logger's clock restarted: the resumed run
+    stops with the sample's number in the file (blank lines are rows, not samples)."""
+    from socbounds.estimation.chunked import run_chunked
+
+    meas = _pulse()
+    rows = [f"{t:.17g},{i:.17g},{v:.17g}" for t, i, v in
+            zip(meas.time[:100], meas.current[:100], meas.voltage[:100], strict=True)]
+    data = tmp_path / "log.csv"
+    data.write_text("Time [s],Current [A],Voltage [V]\n" + "\n".join(rows[:5]) + "\n\n\n\n"
+                    + "\n".join(rows[5:]) + "\n")
+    out, ckpt = tmp_path / "out.csv", tmp_path / "ck.json"
+    options = {"mode": "paper", "soc0": 0.5}
+    assert run_chunked(CELL, data, out, ckpt, chunk=64, options=options).rows == 100
+    with data.open("a") as fh:
+        fh.write("\n".join(rows[50:60]) + "\n")
+    with pytest.raises(sb.InputError, match=r"not strictly increasing at sample 100 "):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options=options)

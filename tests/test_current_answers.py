@@ -100,7 +100,7 @@ def test_chunks_check_the_sign_after_a_long_rest(tmp_path, monkeypatch) -> None:
     options = {"mode": "paper"}
     run_chunked(CELL, ok, tmp_path / "ok_out.csv", tmp_path / "ok.ckpt", chunk=500,
                 options=options)
-    with pytest.raises(sb.InputError, match=r"rows 500 to 999.*--sign charge"):
+    with pytest.raises(sb.InputError, match=r"samples 500 to 999.*--sign charge"):
         run_chunked(CELL, flipped, tmp_path / "out.csv", tmp_path / "f.ckpt", chunk=500,
                     options=options)
     # and a dead current channel after the first rows likewise

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from decimal import Decimal
 from fractions import Fraction
 from functools import lru_cache
 from pathlib import Path
@@ -399,6 +400,14 @@ MISUSES = [
      "theta"),
     ("theta a list", lambda: sb.estimate(CELL, ONE, theta=["q"]), "mapping"),
     ("theta a string", lambda: sb.IntervalObserver(CELL, theta="q"), "mapping"),
+    ("voltage a signalling-NaN Decimal", lambda: sb.IntervalObserver(CELL).update(
+        0.0, Decimal("sNaN")), "must be a finite number, got sNaN"),
+    ("voltage a NaN Decimal", lambda: sb.IntervalObserver(CELL).update(0.0, Decimal("NaN")),
+     "finite"),
+    ("dt a signalling-NaN Decimal", lambda: _started().update(0.0, 3.3, dt=Decimal("sNaN")),
+     "dt must be a positive number of seconds, got sNaN"),
+    ("a list of Decimals with text", lambda: sb.IntervalObserver(CELL).update(
+        [Decimal("1"), Decimal("2")], [Decimal("3.3"), "x"]), "must be numbers"),
     ("confidence a float's step below 1 (infinite quantile)",
      lambda: sb.estimate(CELL, ONE, mode="certified", confidence=1 - 1e-16), "confidence"),
 ]
@@ -411,6 +420,23 @@ def test_misuse_is_a_one_line_error(call, message: str) -> None:
         call()
     text = str(info.value)
     assert "\n" not in text and "np.float64" not in text and "array(" not in text
+
+
+def test_decimals_are_numbers_to_update_as_to_a_measurement() -> None:
+    """A Measurement takes Decimals (and Fractions); so does the streaming update, as
+    numbers, lists or the interval: the same estimate as from floats."""
+    times, currents, volts = [0, 1, 2], ["1.5", "1.5", "0"], ["3.31", "3.30", "3.32"]
+    batch = sb.estimate(CELL, sb.Measurement([Decimal(t) for t in times],
+                                             [Decimal(c) for c in currents],
+                                             [Decimal(v) for v in volts]))
+    scalar, listed = sb.IntervalObserver(CELL), sb.IntervalObserver(CELL)
+    for k in range(3):
+        dt = None if k == 0 else Decimal(1)
+        one = scalar.update(Decimal(currents[k]), Decimal(volts[k]), dt=dt)
+        many = listed.update([Decimal(currents[k])], [Decimal(volts[k])],
+                             dt=None if k == 0 else Fraction(1))
+        assert one.cell_soc == pytest.approx(batch.cell_soc[k], abs=1e-12)
+        assert many.cell_soc[0] == pytest.approx(batch.cell_soc[k], abs=1e-12)
 
 
 # -- the command line: one-line errors before any work ---------------------------------

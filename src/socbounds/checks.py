@@ -7,6 +7,7 @@ failure is a :class:`~socbounds.errors.ParameterError` with a one-line message.
 from __future__ import annotations
 
 import math
+from decimal import Decimal
 from numbers import Complex, Integral, Real
 
 import numpy as np
@@ -45,11 +46,13 @@ def plain(value: object) -> str:
             return str(number)
         # (from its bits: str() of an int of 4300 digits or more is refused)
         return f"an integer of about {int(abs(number).bit_length() * math.log10(2)) + 1} digits"
-    if isinstance(value, Real):
+    if isinstance(value, Real | Decimal):
         try:
             return repr(float(value))
         except OverflowError:  # a Fraction or Decimal beyond any float
             return "a number beyond any float"
+        except ValueError:  # a signalling NaN Decimal
+            return str(value)
     if isinstance(value, Complex):
         return repr(complex(value))
     return repr(value)
@@ -58,11 +61,11 @@ def plain(value: object) -> str:
 def real_number(value: object, what: str) -> float:
     """``value`` (or a 0-d array of it) as a finite float."""
     value = scalar(value)
-    if isinstance(value, bool) or not isinstance(value, Real) or dated(value):
+    if isinstance(value, bool) or not isinstance(value, Real | Decimal) or dated(value):
         raise ParameterError(f"{what} must be a number, got {plain(value)}")
     try:
         number = float(value)
-    except OverflowError:  # an int or a Fraction beyond any float
+    except (OverflowError, ValueError):  # an int or a Fraction beyond any float, sNaN
         raise ParameterError(f"{what} must be a finite number, got {plain(value)}") from None
     if not math.isfinite(number):
         raise ParameterError(f"{what} must be finite, got {number}")

@@ -104,32 +104,29 @@ def recurse(
             x = ad @ x + forcing[k]
             out[k + 1] = x
         return out
-    # vectors as rows: the (block, column) pairs form the rows of one matrix product
+    # layout (n, block, column): each step of the blocks' zero-state responses is one
+    # matrix product of ad with an (n, blocks * columns) matrix
     n, tail = x0.shape[0], x0.shape[1:]
     cols = int(np.prod(tail, dtype=int))
     blocks = -(-(intervals + 1) // BLOCK)
-    padded = np.zeros((blocks * BLOCK, cols, n))
-    padded[:intervals] = np.moveaxis(forcing.reshape(intervals, n, cols), 1, 2)
-    padded = np.moveaxis(padded.reshape(blocks, BLOCK, cols, n), 1, 0).reshape(
-        BLOCK, blocks * cols, n
-    )
-    ad_t = ad.T
-    zero_state = np.zeros((BLOCK + 1, blocks * cols, n))
+    padded = np.zeros((blocks * BLOCK, n, cols))
+    padded[:intervals] = forcing.reshape(intervals, n, cols)
+    padded = np.ascontiguousarray(padded.reshape(blocks, BLOCK, n, cols).transpose(1, 2, 0, 3))
+    zero_state = np.zeros((BLOCK + 1, n, blocks, cols))
     for m in range(BLOCK):
-        np.matmul(zero_state[m], ad_t, out=zero_state[m + 1])
+        np.matmul(ad, zero_state[m].reshape(n, blocks * cols),
+                  out=zero_state[m + 1].reshape(n, blocks * cols))
         zero_state[m + 1] += padded[m]
-    ends = zero_state[BLOCK].reshape(blocks, cols, n)
-    starts = np.empty((blocks, cols, n))
-    starts[0] = x0.reshape(n, cols).T
-    last_t = powers[BLOCK].T
+    starts = np.empty((n, blocks, cols))
+    starts[:, 0] = x0.reshape(n, cols)
+    last = powers[BLOCK]
     for b in range(blocks - 1):
-        starts[b + 1] = starts[b] @ last_t + ends[b]
-    stacked = np.moveaxis(powers[:BLOCK], 0, 1).reshape(n * BLOCK, n)  # rows (i, m)
-    free = (starts.reshape(blocks * cols, n) @ stacked.T).reshape(blocks * cols, n, BLOCK)
-    states = np.moveaxis(free, 2, 0) + zero_state[:BLOCK]  # (M, blocks * cols, n)
-    states = np.moveaxis(states.reshape(BLOCK, blocks, cols, n), 0, 1)
-    # (blocks, M, cols, n) -> (samples, n, *tail)
-    states = np.moveaxis(states.reshape(blocks * BLOCK, cols, n), 2, 1)
+        starts[:, b + 1] = last @ starts[:, b] + zero_state[BLOCK, :, b]
+    stacked = np.ascontiguousarray(powers[:BLOCK]).reshape(BLOCK * n, n)  # rows (m, i)
+    free = (stacked @ starts.reshape(n, blocks * cols)).reshape(BLOCK, n, blocks, cols)
+    free += zero_state[:BLOCK]
+    # (M, n, blocks, cols) -> (blocks, M, n, cols) -> (samples, n, *tail)
+    states = free.transpose(2, 0, 1, 3).reshape(blocks * BLOCK, n, cols)
     return states[: intervals + 1].reshape(intervals + 1, n, *tail)
 
 

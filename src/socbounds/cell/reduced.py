@@ -17,7 +17,7 @@ voltages fixes the stoichiometry window behind the user-facing *cell SOC*.
 from __future__ import annotations
 
 import math
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -38,6 +38,15 @@ def diffusion_tied(cell: CellParameters) -> bool:
     fit that ties them makes them): then the cathode's surface follows the anode's
     exactly (lithium conservation shell by shell)."""
     return math.isclose(cell.tau_n, cell.tau_p, rel_tol=1e-9)
+
+
+def reduced_model(cell: CellParameters) -> ReducedModel:
+    """The :class:`ReducedModel` of a cell, shared by everyone who asks for the same cell
+    (its OCV table and SOC window are computed once, not once per estimator part)."""
+    try:
+        return _shared_reduced(cell)
+    except TypeError:  # a cell whose parameters do not hash
+        return ReducedModel(cell)
 
 
 class ReducedModel:
@@ -224,22 +233,33 @@ class ReducedModel:
         clamped = (v < v_lo) | (v > v_hi)
         # no warm start from a previous sample: where h is not monotone the root found
         # depends on the start, and batch and streaming must agree
-        c = np.clip(self._initial_guess(v, i) * c_max, lo, hi)
+        c = np.clip(self._initial_guess(v, i) * c_max, lo, hi).ravel()
+        # each sample iterates on its own: only those not yet converged are evaluated
+        active = np.flatnonzero(~clamped.ravel())
+        lo, hi = lo.ravel()[active], hi.ravel()[active]
+        va, ia = v.ravel()[active], i.ravel()[active]
         for _ in range(_MAX_ITERATIONS):
-            x = c / c_max
+            ca = c[active]
+            x = ca / c_max
             h, slope = voltage_and_slope(
-                self.cell, x, self.cathode_stoichiometry(x), i, self._dxp_dxn
+                self.cell, x, self.cathode_stoichiometry(x), ia, self._dxp_dxn
             )
-            f = h - v
-            done = (np.abs(f) < tol) | clamped
-            if done.all():
+            f = h - va
+            going = np.abs(f) >= tol
+            if not going.any():
                 break
+            active, ca, f, slope = active[going], ca[going], f[going], slope[going]
+            lo, hi, va, ia = lo[going], hi[going], va[going], ia[going]
             below = f < 0
-            lo = np.where(below, c, lo)
-            hi = np.where(below, hi, c)
-            step = c - f * c_max / slope
+            lo = np.where(below, ca, lo)
+            hi = np.where(below, hi, ca)
+            step = ca - f * c_max / slope
             inside = (step > lo) & (step < hi)
-            c = np.where(done, c, np.where(inside, step, 0.5 * (lo + hi)))
-        c = np.where(v < v_lo, self.x_n_range[0] * c_max, c)
-        c = np.where(v > v_hi, self.x_n_range[1] * c_max, c)
-        return c, clamped
+            c[active] = np.where(inside, step, 0.5 * (lo + hi))
+        c_ss = np.where(v < v_lo, self.x_n_range[0] * c_max, c.reshape(v.shape))
+        return np.where(v > v_hi, self.x_n_range[1] * c_max, c_ss), clamped
+
+
+@lru_cache(maxsize=32)
+def _shared_reduced(cell: CellParameters) -> ReducedModel:
+    return ReducedModel(cell)

@@ -44,7 +44,7 @@ import numpy as np
 
 from socbounds.cell.electrochemistry import kinetic_scales
 from socbounds.cell.parameters import FARADAY
-from socbounds.cell.reduced import STOICHIOMETRY_EDGE, ReducedModel, diffusion_tied
+from socbounds.cell.reduced import STOICHIOMETRY_EDGE, ReducedModel, diffusion_tied, reduced_model
 from socbounds.errors import ParameterError
 from socbounds.estimation.observer import ObserverModel
 from socbounds.estimation.uncertainty import UncertaintyModel
@@ -180,7 +180,7 @@ class SurfacePreimage:
 
     def __init__(self, cell, grid: int = GRID) -> None:
         self.cell = cell
-        self.reduced = ReducedModel(cell)
+        self.reduced = reduced_model(cell)
         lo, hi = self.reduced.x_n_range
         self.x = np.linspace(lo, hi, grid)
         self.u_n = cell.ocp_n(self.x)
@@ -237,9 +237,9 @@ class SurfacePreimage:
             g_p = self.s_p * np.sqrt(xp * (1.0 - xp))
             for cur, neg in zip((i_lo, i_hi), anode, strict=True):
                 v = base - self.vt * np.arcsinh(cur[:, None] / g_p) - neg
-                np.minimum(vmin, np.where(valid, v, np.inf), out=vmin)
-                np.maximum(vmax, np.where(valid, v, -np.inf), out=vmax)
-        return vmin, vmax
+                np.minimum(vmin, v, out=vmin)
+                np.maximum(vmax, v, out=vmax)
+        return np.where(valid, vmin, np.inf), np.where(valid, vmax, -np.inf)
 
     @staticmethod
     def admissible(

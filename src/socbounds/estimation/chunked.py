@@ -139,10 +139,10 @@ def run_chunked(
         time = part.time
         if last_time is not None and not time[0] > last_time:
             raise InputError(
-                f"{telemetry}: time is not strictly increasing at row {rows_in} "
+                f"{telemetry}: time is not strictly increasing at sample {rows_out} "
                 f"({time[0]:g} s after {last_time:g} s)"
             )
-        where = f"{telemetry} (rows {rows_in} to {rows_in + part.rows - 1})"
+        where = f"{telemetry} (samples {rows_out} to {rows_out + time.size - 1})"
         turns = check_current_answers(time, part.current, part.voltage, cell, where, turns)
         if not sign_told:
             check_current_sign(part.current, part.voltage, told, where)

@@ -227,19 +227,15 @@ class ObserverCore:
         before the sample and corrected by its voltage over that last ``hold``.
         """
         if not use_v.any():
-            ad, bd = self.open_loop(dt)
-            return ad @ x + bd[:, :1] * current[None, :]
+            return self.open_loop.step(x, current, 0.0, dt)
         if hold >= dt:
-            ad, bd = self.system(dt)
-            closed = ad @ x + bd @ np.stack([current, y])
+            closed = self.system.step(x, current, y, dt)
         else:
-            ad, bd = self.open_loop(dt - hold)
-            ac, bc = self.system(hold)
-            closed = ac @ (ad @ x + bd[:, :1] * current[None, :]) + bc @ np.stack([current, y])
+            closed = self.system.step(self.open_loop.step(x, current, 0.0, dt - hold),
+                                      current, y, hold)
         if use_v.all():
             return closed
-        ad, bd = self.open_loop(dt)
-        return np.where(use_v[None, :], closed, ad @ x + bd[:, :1] * current[None, :])
+        return np.where(use_v[None, :], closed, self.open_loop.step(x, current, 0.0, dt))
 
     def _start_from_reading(self, x, y, an: AnchorState, use_v):
         """The first sample of cells (columns) started from the readings: a re-anchoring
@@ -257,8 +253,7 @@ class ObserverCore:
         """One interval on while re-anchoring (cells in columns): open loop, then the
         particle shifted uniformly by ``gain`` of the reading's residual
         (:mod:`socbounds.estimation.anchoring`)."""
-        ad, bd = self.open_loop(dt)
-        return self._shifted(ad @ x + bd[:, :1] * current[None, :], y, gain)
+        return self._shifted(self.open_loop.step(x, current, 0.0, dt), y, gain)
 
     def _shifted(self, x, y, gain):
         """Stacked states (cells in columns) with the particle shifted uniformly by

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from socbounds.cell.reduced import ReducedModel
+from socbounds.cell.reduced import reduced_model
 from socbounds.estimation.bounds import Bounds, integrated_interval, interval
 from socbounds.estimation.certified import CertifiedTerms
 from socbounds.estimation.flags import Flag
@@ -35,7 +35,7 @@ class Evaluator:
         self, model: ObserverModel, theta: np.ndarray, bounds: Bounds, mode: str
     ) -> None:
         self.model = model
-        self.reduced = ReducedModel(model.cell)
+        self.reduced = reduced_model(model.cell)
         self.theta = theta
         self.bounds = bounds
         self.mode = mode

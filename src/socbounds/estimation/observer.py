@@ -333,6 +333,22 @@ class SensitivitySystem:
             self._stacked[key] = hit
         return hit
 
+    def step(self, x: np.ndarray, current: np.ndarray, phi: np.ndarray | float,
+             dt: float) -> np.ndarray:
+        """Stacked states of many cells (columns of ``x``) one interval ``dt`` on, driven
+        by ``(I, phi)`` per cell: ``Ad x + Bd [I, phi]`` by blocks (``E`` on each
+        sensitivity, ``F`` on ``chat``), a third of the dense product's work."""
+        E, F, gc, g1 = self.blocks(dt)
+        n = self.n
+        _, q, gamma, delta = self.theta
+        s = x.reshape(4, n, -1)
+        chat = q * s[1] + gamma * s[2] + delta * s[3]
+        out = E @ s
+        out[0] += F @ chat + g1[:, :1] * (q * current) + g1[:, 1:] * (gamma * phi)
+        out[1] += gc[:, :1] * current
+        out[2] += gc[:, 1:] * phi
+        return out.reshape(x.shape)
+
     def propagate(self, x0: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
         """Stacked states at every sample (see :meth:`DiscretisedLTI.propagate`).
 

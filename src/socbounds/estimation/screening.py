@@ -64,7 +64,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import FARADAY
-from socbounds.cell.reduced import ReducedModel
+from socbounds.cell.reduced import reduced_model
 from socbounds.checks import real_number, whole_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.averaging import exponential_average
@@ -284,7 +284,7 @@ class Screener:
         cell = model.cell
         self.settings = settings
         self.i_max = settings.max_c_rate * cell.Q_nom
-        reduced = ReducedModel(cell)
+        reduced = reduced_model(cell)
         x0, x100 = reduced.soc_window
         c = np.linspace(x0, x100, 201) * cell.c_max_n
         volts = np.concatenate([reduced.h(c, i) for i in (-self.i_max, 0.0, self.i_max)])

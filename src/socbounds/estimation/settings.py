@@ -13,7 +13,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.cell.reduced import ReducedModel
+from socbounds.cell.reduced import ReducedModel, reduced_model
 from socbounds.checks import real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
@@ -46,7 +46,7 @@ def observer_settings(
     bounds = Bounds.paper() if bounds is None else bounds
     if not isinstance(bounds, Bounds):
         raise ParameterError(f"bounds must be a Bounds, got {type(bounds).__name__}")
-    lo, hi = ReducedModel(cell).x_n_range
+    lo, hi = reduced_model(cell).x_n_range
     if not lo < hi:
         raise ParameterError(
             f"cell {cell.name!r} has no stoichiometry range where both electrodes lie inside "

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import datetime
 from collections.abc import Mapping
+from decimal import Decimal
 from numbers import Real
 from pathlib import Path
 from typing import Any
@@ -227,11 +228,11 @@ def _seconds(dt: object) -> float:
         return float(dt / np.timedelta64(1, "s"))  # type: ignore[operator]
     if isinstance(dt, datetime.timedelta):
         return dt.total_seconds()
-    if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real) or dated(dt):
+    if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real | Decimal) or dated(dt):
         raise ParameterError(f"dt must be a number of seconds, got {plain(dt)}")
     try:
         return float(dt)
-    except OverflowError:  # a Python int beyond any float: an absurd interval
+    except (OverflowError, ValueError):  # beyond any float (an absurd interval), sNaN
         raise ParameterError(f"dt must be a positive number of seconds, got {plain(dt)}"
                              ) from None
 
@@ -246,6 +247,12 @@ def _numbers(value: object, what: str) -> np.ndarray:
                              "reading (pass the cells' readings, or leave the cell out)")
     if isinstance(value, np.ndarray | list | tuple):
         arr = np.asarray(value)
+        if arr.dtype == object and not any(isinstance(x, str | bool | np.bool_)
+                                           for x in arr.ravel()):
+            try:  # Decimals or Fractions, as a Measurement takes them
+                arr = np.asarray(arr, dtype=float)
+            except (TypeError, ValueError, OverflowError):
+                pass
         if arr.dtype.kind not in "iuf":
             raise ParameterError(f"{what} must be numbers, got an array of {arr.dtype}")
         return np.atleast_1d(arr.astype(float))
