@@ -405,7 +405,13 @@ MISUSES = [
     ("voltage a NaN Decimal", lambda: sb.IntervalObserver(CELL).update(0.0, Decimal("NaN")),
      "finite"),
     ("dt a signalling-NaN Decimal", lambda: _started().update(0.0, 3.3, dt=Decimal("sNaN")),
-     "dt must be a positive number of seconds, got sNaN"),
+     "dt must be a finite number, got sNaN"),
+    ("theta a Decimal (a setting, not a reading)", lambda: sb.estimate(
+        CELL, ONE, theta={"q": Decimal("1")}), "got Decimal"),
+    ("a screening threshold a Decimal", lambda: sb.Screening(max_c_rate=Decimal("10")),
+     "max_c_rate must be a number"),
+    ("run's dt_before a negative Decimal", lambda: _started().run(ONE, Decimal("-1")),
+     "dt_before must be a positive number of seconds, got -1.0"),
     ("a list of Decimals with text", lambda: sb.IntervalObserver(CELL).update(
         [Decimal("1"), Decimal("2")], [Decimal("3.3"), "x"]), "must be numbers"),
     ("confidence a float's step below 1 (infinite quantile)",

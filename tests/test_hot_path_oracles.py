@@ -128,3 +128,21 @@ def test_a_step_by_blocks_equals_the_dense_stacked_map(theta, dt):
         dense = ad @ x + bd @ np.stack([current, phi])
         np.testing.assert_allclose(system.step(x, current, phi, dt), dense, rtol=0,
                                    atol=1e-13 * np.abs(dense).max())
+
+
+def test_the_shared_reduced_model_is_one_per_cell_and_its_value_types():
+    from socbounds.cell.reduced import reduced_model
+
+    assert reduced_model(sb.CellParameters.perez2015()) is \
+        reduced_model(sb.CellParameters.perez2015())
+    # equal and of one hash, but a float32 temperature computes otherwise
+    cell = sb.CellParameters.perez2015().replace(T=298.0)
+    single = cell.replace(T=np.float32(298.0))
+    assert single == cell and hash(single) == hash(cell)
+    assert reduced_model(single) is not reduced_model(cell)
+    assert reduced_model(single).cell.T.dtype == np.float32
+
+
+def test_an_average_of_no_samples_is_empty():
+    out = exponential_average(np.zeros((0, 3)), np.zeros(0), np.ones(3))
+    assert out.shape == (0, 3)

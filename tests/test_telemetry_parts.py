@@ -298,9 +298,16 @@ def test_zoned_and_python_date_times_as_measurement_times() -> None:
         m = sb.Measurement(t, i, v)
         np.testing.assert_array_equal(m.time, [0.0, 2.0, 4.0, 6.0])
         assert m.start_time == pd.Timestamp("2024-01-01", tz="UTC").timestamp()
-    for current in (np.array([True] * 4, dtype=object), np.array(["1.5"] * 4, dtype=object)):
-        with pytest.raises(sb.InputError, match="text or booleans"):
+    for current, got in ((np.array([True] * 4, dtype=object), "booleans"),
+                         (np.array(["1.5"] * 4, dtype=object), "text"),
+                         (np.array([1.0, b"2", 1.0, 1.0], dtype=object), "text"),
+                         ([1.0, np.timedelta64(5, "s"), 1.0, 1.0], "date-times"),
+                         ([1.0, np.datetime64("2024-01-01"), 1.0, 1.0], "date-times"),
+                         ([1.0, datetime.timedelta(seconds=5), 1.0, 1.0], "date-times")):
+        with pytest.raises(sb.InputError, match=f"must be numbers, got {got}"):
             sb.Measurement(np.arange(4.0), current, v)
+        with pytest.raises(sb.ParameterError, match="must be numbers"):
+            sb.IntervalObserver(sb.CellParameters.perez2015()).update(current, v)
     obs = sb.IntervalObserver(sb.CellParameters.perez2015())
     obs.update(0.0, 3.6)
     assert obs.update(0.0, 3.6, dt=np.array(2.0)).time == 2.0

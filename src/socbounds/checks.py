@@ -6,8 +6,8 @@ failure is a :class:`~socbounds.errors.ParameterError` with a one-line message.
 
 from __future__ import annotations
 
+import datetime
 import math
-from decimal import Decimal
 from numbers import Complex, Integral, Real
 
 import numpy as np
@@ -18,6 +18,19 @@ from socbounds.errors import ParameterError
 def dated(value: object) -> bool:
     """NumPy's datetime64 and timedelta64 pass as integers, but are not numbers."""
     return type(value).__name__ in ("datetime64", "timedelta64")
+
+
+def not_numbers(values: np.ndarray) -> str | None:
+    """What in an object array is not a number: ``"text"``, ``"booleans"`` or
+    ``"date-times"`` (NumPy's pass as integers), or None."""
+    items = values.ravel()
+    if any(isinstance(x, str | bytes) for x in items):
+        return "text"
+    if any(isinstance(x, bool | np.bool_) for x in items):
+        return "booleans"
+    if any(dated(x) or isinstance(x, datetime.date | datetime.timedelta) for x in items):
+        return "date-times"
+    return None
 
 
 def scalar(value: object) -> object:
@@ -46,13 +59,11 @@ def plain(value: object) -> str:
             return str(number)
         # (from its bits: str() of an int of 4300 digits or more is refused)
         return f"an integer of about {int(abs(number).bit_length() * math.log10(2)) + 1} digits"
-    if isinstance(value, Real | Decimal):
+    if isinstance(value, Real):
         try:
             return repr(float(value))
         except OverflowError:  # a Fraction or Decimal beyond any float
             return "a number beyond any float"
-        except ValueError:  # a signalling NaN Decimal
-            return str(value)
     if isinstance(value, Complex):
         return repr(complex(value))
     return repr(value)
@@ -61,11 +72,11 @@ def plain(value: object) -> str:
 def real_number(value: object, what: str) -> float:
     """``value`` (or a 0-d array of it) as a finite float."""
     value = scalar(value)
-    if isinstance(value, bool) or not isinstance(value, Real | Decimal) or dated(value):
+    if isinstance(value, bool) or not isinstance(value, Real) or dated(value):
         raise ParameterError(f"{what} must be a number, got {plain(value)}")
     try:
         number = float(value)
-    except (OverflowError, ValueError):  # an int or a Fraction beyond any float, sNaN
+    except OverflowError:  # an int or a Fraction beyond any float
         raise ParameterError(f"{what} must be a finite number, got {plain(value)}") from None
     if not math.isfinite(number):
         raise ParameterError(f"{what} must be finite, got {number}")

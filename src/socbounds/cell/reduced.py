@@ -17,6 +17,7 @@ voltages fixes the stoichiometry window behind the user-facing *cell SOC*.
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 from functools import cached_property, lru_cache
 
 import numpy as np
@@ -43,8 +44,10 @@ def diffusion_tied(cell: CellParameters) -> bool:
 def reduced_model(cell: CellParameters) -> ReducedModel:
     """The :class:`ReducedModel` of a cell, shared by everyone who asks for the same cell
     (its OCV table and SOC window are computed once, not once per estimator part)."""
+    # the values' types in the key too: a float32 temperature equals a float's, but
+    # computes otherwise
     try:
-        return _shared_reduced(cell)
+        return _shared_reduced(cell, tuple(type(getattr(cell, f.name)) for f in fields(cell)))
     except TypeError:  # a cell whose parameters do not hash
         return ReducedModel(cell)
 
@@ -261,5 +264,5 @@ class ReducedModel:
 
 
 @lru_cache(maxsize=32)
-def _shared_reduced(cell: CellParameters) -> ReducedModel:
+def _shared_reduced(cell: CellParameters, types: tuple[type, ...]) -> ReducedModel:
     return ReducedModel(cell)

@@ -28,6 +28,8 @@ def exponential_average(x: np.ndarray, beta: np.ndarray, last: np.ndarray) -> np
         The average before the first row.
     """
     y = np.empty(x.shape)
+    if beta.size == 0:
+        return y
     edges = np.flatnonzero(beta[1:] != beta[:-1]) + 1
     for start, stop in zip(np.r_[0, edges], np.r_[edges, beta.size], strict=True):
         b = float(beta[start])

@@ -5,12 +5,16 @@ The same numbers as the batch :func:`~socbounds.estimation.estimate.estimate` (t
 same stacked sensitivity system and share the
 :class:`~socbounds.estimation.evaluator.Evaluator`; the certified mode is causal and
 both run the same :class:`~socbounds.estimation.certified.CertifiedEngine` (batch over
-the whole record at once, streaming one sample per call).
+the whole record at once, streaming one sample per call). Where a record's sample
+intervals take more than 128 distinct values (a logger's timestamps jitter), the batch
+resolves them more coarsely (:func:`~socbounds.lti.interval_keys`: a 1 ms rounding of a
+1 s interval changes the map by about 1e-5 relative) and the two agree to about 1e-5.
 """
 
 from __future__ import annotations
 
 import datetime
+import math
 from collections.abc import Mapping
 from decimal import Decimal
 from numbers import Real
@@ -21,7 +25,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.checks import dated, plain, real_number, scalar
+from socbounds.checks import dated, not_numbers, plain, real_number, scalar
 from socbounds.errors import ParameterError
 from socbounds.estimation import checkpoint
 from socbounds.estimation.bounds import Bounds
@@ -158,9 +162,13 @@ class IntervalObserver:
         if self._run.x is not None:
             if self._run.x.shape[1] != 1:
                 raise ParameterError("run() follows one cell; this observer follows many")
-            if dt_before is None or not 0 < dt_before < np.inf:
+            if dt_before is None:
+                raise ParameterError("dt_before must be a positive number of seconds, "
+                                     "got None")
+            dt_before = _seconds(dt_before)
+            if not 0 < dt_before < np.inf:
                 raise ParameterError(
-                    f"dt_before must be a positive number of seconds, got {dt_before!r}")
+                    f"dt_before must be a positive number of seconds, got {plain(dt_before)}")
         return run_block(self._core, self._run, measurement,
                          dt_before=None if self._run.x is None else dt_before)
 
@@ -228,11 +236,13 @@ def _seconds(dt: object) -> float:
         return float(dt / np.timedelta64(1, "s"))  # type: ignore[operator]
     if isinstance(dt, datetime.timedelta):
         return dt.total_seconds()
-    if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real | Decimal) or dated(dt):
+    if isinstance(dt, Decimal):
+        return _decimal(dt, "dt")
+    if isinstance(dt, bool | np.bool_) or not isinstance(dt, Real) or dated(dt):
         raise ParameterError(f"dt must be a number of seconds, got {plain(dt)}")
     try:
         return float(dt)
-    except (OverflowError, ValueError):  # beyond any float (an absurd interval), sNaN
+    except OverflowError:  # a Python int beyond any float: an absurd interval
         raise ParameterError(f"dt must be a positive number of seconds, got {plain(dt)}"
                              ) from None
 
@@ -247,8 +257,7 @@ def _numbers(value: object, what: str) -> np.ndarray:
                              "reading (pass the cells' readings, or leave the cell out)")
     if isinstance(value, np.ndarray | list | tuple):
         arr = np.asarray(value)
-        if arr.dtype == object and not any(isinstance(x, str | bool | np.bool_)
-                                           for x in arr.ravel()):
+        if arr.dtype == object and not_numbers(arr) is None:
             try:  # Decimals or Fractions, as a Measurement takes them
                 arr = np.asarray(arr, dtype=float)
             except (TypeError, ValueError, OverflowError):
@@ -258,7 +267,20 @@ def _numbers(value: object, what: str) -> np.ndarray:
         return np.atleast_1d(arr.astype(float))
     if isinstance(value, np.bool_):
         raise ParameterError(f"{what} must be a number, got {value!r}")
+    if isinstance(value, Decimal):
+        return np.atleast_1d(_decimal(value, what))
     return np.atleast_1d(real_number(value, what))
+
+
+def _decimal(value: Decimal, what: str) -> float:
+    """A reading given as a Decimal (as a Measurement takes them), as a float."""
+    try:
+        number = float(value)
+    except ValueError:  # a signalling NaN
+        number = math.nan
+    if not math.isfinite(number):
+        raise ParameterError(f"{what} must be a finite number, got {value}")
+    return number
 
 
 def _plain(value: object) -> str:

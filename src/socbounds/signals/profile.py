@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from socbounds import defaults
-from socbounds.checks import real_number, whole_number
+from socbounds.checks import not_numbers, real_number, whole_number
 from socbounds.errors import InputError, ParameterError
 
 if TYPE_CHECKING:
@@ -32,8 +32,8 @@ def as_float_array(values: object, name: str, what: str) -> np.ndarray:
         raise InputError(f"{what}: {name} is masked at sample {k}: drop or fill the masked "
                          "samples first")
     raw = np.asarray(values)
-    if raw.dtype == object and any(isinstance(x, str | bool | np.bool_) for x in raw.ravel()):
-        raise InputError(f"{what}: {name} must be numbers, got text or booleans")
+    if raw.dtype == object and (got := not_numbers(raw)) is not None:
+        raise InputError(f"{what}: {name} must be numbers, got {got}")
     if raw.dtype.kind not in "iuf":
         kinds = {"b": "booleans", "U": "text", "S": "text", "M": "date-times",
                  "m": "durations"}

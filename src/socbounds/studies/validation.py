@@ -274,8 +274,10 @@ def make_trial(
             )
         c = truth.x_surf_n * c_max
         edge = (reduced.x_n_range[0] * c_max, reduced.x_n_range[1] * c_max)
+        # (both inside the reduced model's range: at its edges h is undefined, and the
+        # gamma term is a difference of two of its values)
         v_true = truth.voltage + reduced.h(np.clip(c / gamma, *edge), truth.current) \
-            - reduced.h(c, truth.current)
+            - reduced.h(np.clip(c, *edge), truth.current)
         true_soc = truth.soc
         t, i_m = truth.time, profile.current
     noise = np.random.default_rng(seed).normal(0.0, condition.noise_std, v_true.shape)
