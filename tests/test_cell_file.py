@@ -152,3 +152,20 @@ def test_an_arbitrary_analytic_ocp_is_refused_on_writing(tmp_path: Path) -> None
         cell.save(tmp_path / "c.json")
     with pytest.raises(sb.ParameterError, match="reserved"):
         sb.CellParameters.perez2015().save(tmp_path / "c.json", cell={})
+
+
+def test_a_section_with_unbounded_intervals_is_written_with_nulls(tmp_path: Path) -> None:
+    """A fit report's interval unbounded above (a parameter at the search's bound) is
+    JSON's null, not a failed write (JSON has no infinity); numbers keep their kind."""
+    import numpy as np
+
+    from socbounds.cell.serialization import read_cell_file, write_cell
+
+    report = {"R_f": (0.01, [np.float64(0.0), float("inf")], "at a bound"),
+              "count": np.int64(3), "flag": np.bool_(True), "profile": np.array([1.0, np.nan]),
+              "nested": {"low": -np.inf, "ok": 2.5}}
+    path = write_cell(sb.CellParameters.perez2015(), tmp_path / "cell.json", fit=report)
+    back = read_cell_file(path).sections["fit"]
+    assert back == {"R_f": [0.01, [0.0, None], "at a bound"], "count": 3, "flag": True,
+                    "profile": [1.0, None], "nested": {"low": None, "ok": 2.5}}
+    assert isinstance(back["count"], int)

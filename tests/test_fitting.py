@@ -262,3 +262,112 @@ def test_fit_page_shows_the_fits_and_the_numbers_of_the_cell_file(fitted) -> Non
     assert html.count("(from cell SOC") >= 4
     for name in report["parameters"]:
         assert f"<td>{name}</td>" in html, name
+
+
+# -- the tests' own consistency: refused before a fit rests on a wrong test -----------------
+
+
+def _charge_from_empty(cell: sb.CellParameters, start: float) -> sb.Measurement:
+    """A C/20 charge from empty to V_max, 60 s samples, from ``start`` s on."""
+    t = np.arange(0.0, 1.1 * 20 * 3600, 60.0)
+    run = sb.simulate(cell, sb.Profile(t, np.r_[0.0, np.full(t.size - 1, -cell.Q_nom / 20)]),
+                      cell_soc0=0.0, stop_at_cutoff=True)
+    return sb.Measurement(run.time + start, run.current, run.voltage, "charge")
+
+
+def _joined(*parts: sb.Measurement) -> sb.Measurement:
+    return sb.Measurement(np.concatenate([p.time for p in parts]),
+                          np.concatenate([p.current for p in parts]),
+                          np.concatenate([p.voltage for p in parts]), "ocv")
+
+
+@pytest.mark.parametrize("case, message", [
+    ("stopped at 60 %", "its discharge ends at .* above the lower limit"),
+    ("--v-min above the test's", "goes down to .* below the lower limit"),
+    ("--v-min below the test's", "its discharge ends at .* above the lower limit"),
+    ("--v-max below the charge", "rests at .* above the upper limit"),
+    ("started at 80 %", "did not start from a full charge"),
+])
+def test_an_ocv_test_that_misses_the_cells_limits_is_refused(case: str, message: str) -> None:
+    """The C/20 test sets the capacity and both ends of the OCV: one that stops early, or
+    limits that are not the test's, would give a wrong cell without a word."""
+    from socbounds.studies.fitting.ocv import check_limits, split_ocv_test
+
+    cell = true_cell()
+    full = ocv_test(cell)
+    v_min, v_max = cell.V_min, cell.V_max
+    test_record = full
+    if case == "stopped at 60 %":
+        keep = full.time <= 0.6 * 20 * 3600
+        test_record = sb.Measurement(full.time[keep], full.current[keep], full.voltage[keep])
+    elif case == "--v-min above the test's":
+        v_min += 0.3
+    elif case == "--v-min below the test's":
+        v_min -= 0.3
+    elif case == "--v-max below the charge":
+        v_max -= 0.1
+    elif case == "started at 80 %":
+        late = full.time >= 0.2 * 20 * 3600
+        test_record = _joined(
+            sb.Measurement(full.time[late], full.current[late], full.voltage[late]),
+            _charge_from_empty(cell, full.time[-1] + 60.0))
+    clean = split_ocv_test(full)
+    check_limits(full, clean, cell.V_min, cell.V_max)  # the clean test passes
+    with pytest.raises(sb.InputError, match=message):
+        check_limits(test_record, split_ocv_test(test_record), v_min, v_max)
+
+
+def test_a_pulse_test_given_as_the_ocv_test_is_named() -> None:
+    from socbounds.studies.fitting.ocv import split_ocv_test
+
+    with pytest.raises(sb.InputError, match="is it the pulse test"):
+        split_ocv_test(pulse_test(true_cell()))
+
+
+def test_an_unbounded_interval_has_an_infinite_log_spread_not_a_division_by_zero() -> None:
+    from socbounds.studies.fitting import _log_sd
+    from socbounds.studies.fitting.confidence import ParameterEstimate
+
+    assert _log_sd(ParameterEstimate("tau", 3.0, 0.0, 5.0, False, "")) == np.inf
+    assert _log_sd(ParameterEstimate("tau", 3.0, 1.0, np.inf, False, "")) == np.inf
+    assert _log_sd(ParameterEstimate("tau", 3.0, 1.0, np.e**2, True, "")) == pytest.approx(
+        1.0 / 1.959963984540054)
+
+
+def test_a_diffusion_time_at_the_edge_of_its_search_is_refused() -> None:
+    from types import SimpleNamespace
+
+    from socbounds.studies.fitting import _check_diffusion_found
+    from socbounds.studies.fitting.confidence import ParameterEstimate
+
+    fit = SimpleNamespace(names=("R_f", "tau"), log_lower=np.log([1e-4, 0.36]),
+                          log_upper=np.log([1.0, 3.6e7]))
+    found = [ParameterEstimate("R_f", 0.02, 0.01, 0.03, True, "identified"),
+             ParameterEstimate("tau", 3000.0, 2500.0, 3500.0, True, "identified")]
+    _check_diffusion_found(found, 1, fit)
+    edge = [found[0], ParameterEstimate("tau", 0.36, 0.0, np.inf, False,
+                                        "at a bound of the search")]
+    with pytest.raises(sb.InputError, match="does not determine the diffusion time"):
+        _check_diffusion_found(edge, 1, fit)
+
+
+def test_the_voltage_noise_is_measured_at_rest_with_a_current_sensor_offset() -> None:
+    """A current sensor reads a few mA at rest: the rests are still rests."""
+    from socbounds.studies.fitting import _voltage_noise
+
+    rng = np.random.default_rng(4)
+    t = np.arange(0.0, 3600.0, 1.0)
+    current = np.where((t > 600) & (t < 660), 10.0, 0.0)  # 2 mA of noise: 1e-3 of it
+    voltage = 3.7 + rng.normal(0.0, 1e-3, t.size)
+    clean = _voltage_noise(sb.Measurement(t, current, voltage))
+    offset = _voltage_noise(sb.Measurement(t, current + rng.normal(0.0, 2e-3, t.size),
+                                           voltage))
+    assert clean == pytest.approx(1e-3, rel=0.1) and offset == pytest.approx(clean, rel=1e-9)
+
+
+def test_a_check_from_full_does_not_stop_at_the_upper_limit_at_rest() -> None:
+    """At rest at full the plant sits at V_max up to round-off: not a cut-off."""
+    cell = true_cell()
+    t = np.arange(0.0, 60.0, 10.0)
+    run = sb.simulate(cell, sb.Profile(t, np.zeros_like(t)), cell_soc0=1.0, stop_at_cutoff=True)
+    assert run.stop_reason is None and len(run) == t.size

@@ -35,6 +35,10 @@ from socbounds.lti import DiscretisedLTI
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
 
+#: a voltage this far beyond a limit [V] is a cut-off (a cell at rest at full sits at
+#: V_max up to round-off)
+CUTOFF_TOLERANCE = 1e-6
+
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.axes import Axes
@@ -398,7 +402,8 @@ def simulate(
         end, stop_reason = k, message
     voltage = terminal_voltage(cell, xs_n[:end], xs_p[:end], current[:end])
     if stop_at_cutoff:
-        outside = np.flatnonzero((voltage < cell.V_min) | (voltage > cell.V_max))
+        outside = np.flatnonzero((voltage < cell.V_min - CUTOFF_TOLERANCE)
+                                 | (voltage > cell.V_max + CUTOFF_TOLERANCE))
         if outside.size:
             k = int(outside[0])
             edge = "lower" if voltage[k] < cell.V_min else "upper"

@@ -21,7 +21,9 @@ an error on writing (tabulate it with :func:`socbounds.cell.ocp.tabulate`). Floa
 are written with Python's shortest round-trip representation, so a cell read back
 equals the one written, bit for bit. Other top-level keys are *sections* written
 beside the cell (a fit report, the uncertainty model of the fit): any JSON value,
-returned untouched by :func:`read_cell_file`.
+returned untouched by :func:`read_cell_file`; JSON has no infinity, so a non-finite
+number in a section is written as ``null`` (an interval unbounded above reads
+``[0.0, null]``).
 
 Reading checks the format name, the version, that every parameter is present, a
 number and nothing unknown is there, the OCP entries, and then the cell's own
@@ -33,8 +35,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from numbers import Real
+from numbers import Integral, Real
 from pathlib import Path
 from typing import Any
 
@@ -90,22 +94,43 @@ def cell_to_dict(cell: CellParameters) -> dict[str, Any]:
     }
 
 
+def _finite(value: Any) -> Any:
+    """A section's value with every non-finite number as None (JSON's null)."""
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, Integral):
+        return int(value)
+    if isinstance(value, Real):
+        number = float(value)
+        return number if math.isfinite(number) else None
+    if isinstance(value, Mapping):
+        return {key: _finite(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(item) for item in value]
+    if hasattr(value, "tolist") and hasattr(value, "dtype"):  # a NumPy array or scalar
+        return _finite(value.tolist())
+    return value
+
+
 def write_cell(cell: CellParameters, path: str | Path, /, **sections: Any) -> Path:
     """Write ``cell`` (and JSON-able ``sections``) to ``path`` as a cell file.
+
+    A non-finite number in a section is written as ``null``.
 
     Raises
     ------
     ParameterError
         If an OCP cannot be written or a section name is reserved.
     InputError
-        If a section is not JSON-able (or not finite) or the file cannot be written.
+        If a section is not JSON-able or the file cannot be written.
     """
     if not isinstance(cell, CellParameters):
         raise ParameterError(f"cell must be CellParameters, got {type(cell).__name__}")
     reserved = sorted(set(sections) & set(_RESERVED))
     if reserved:
         raise ParameterError(f"section name(s) {', '.join(reserved)} are reserved in a cell file")
-    document = {"format": FORMAT, "version": VERSION, "cell": cell_to_dict(cell), **sections}
+    document = {"format": FORMAT, "version": VERSION, "cell": cell_to_dict(cell),
+                **{name: _finite(value) for name, value in sections.items()}}
     try:
         text = json.dumps(document, indent=1, allow_nan=False)
     except (TypeError, ValueError) as exc:

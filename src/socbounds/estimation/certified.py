@@ -85,7 +85,14 @@ def _modes(A: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
         )
     order = np.argsort(lam.real)
     lam, V = lam.real[order], V.real[:, order]
-    return lam, V, np.linalg.inv(V)
+    try:
+        return lam, V, np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        raise ParameterError(
+            f"the {what} has no basis of modes (its eigenvectors are dependent): the "
+            "certified bound needs one; check the cell's diffusion time and the eps "
+            "bounds (a fitted cell's uncertainty), or try another lam or n_radial"
+        ) from None
 
 
 def _zoh(lam: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -39,6 +39,7 @@ from socbounds.studies.fitting.ocv import (
     OCVTest,
     cathode_table,
     cell_from_windows,
+    check_limits,
     fit_windows,
     split_ocv_test,
 )
@@ -171,7 +172,9 @@ def _rest_check(cell: CellParameters, meas: Measurement, record: PulseRecord,
 
 def _voltage_noise(meas: Measurement) -> float:
     """Std of successive rest-voltage differences / sqrt 2, from NOISE_AFTER s after loads."""
-    on = np.abs(meas.current) > 0
+    # (a current sensor reads a few mA at rest: a rest is below 1e-3 of the largest current,
+    # as for the rest check)
+    on = np.abs(meas.current) > 1e-3 * max(float(np.max(np.abs(meas.current))), 1e-12)
     last_on = np.maximum.accumulate(np.where(on, meas.time, -np.inf))
     rest = ~on & (meas.time - last_on >= NOISE_AFTER)
     pairs = rest[1:] & rest[:-1] & (np.diff(meas.time) <= 10.0)
@@ -253,6 +256,7 @@ def fit_cell(
                          f"(0, 1], got {plain(pulses_start_soc)}")
     v_min, v_max = template.V_min, template.V_max
     test = split_ocv_test(ocv)
+    check_limits(ocv, test, v_min, v_max)
     cap = test.capacity
     branch = test.discharge
     # stage 1 and 2 on the raw discharge branch
@@ -263,6 +267,15 @@ def fit_cell(
     # pulses
     record = prepare_pulses(pulses, cap, start_soc=pulses_start_soc)
     fit = fit_pulses(base, record, tie_diffusion=tie_diffusion, max_evaluations=max_evaluations)
+    dyn_est, dyn_corr = intervals(
+        fit.names, np.log([fit.values[n] for n in fit.names]), fit.residual, fit.jacobian,
+        fit.log_lower, fit.log_upper, log_scale=True,
+        units=tuple({"R_f": "Ohm", "k_n": "A m^-2 (m^3/mol)^1.5",
+                     "k_p": "A m^-2 (m^3/mol)^1.5"}.get(n, "s") for n in fit.names),
+    )
+    tau_name = "tau" if tie_diffusion else "tau_n"
+    tau_index = fit.names.index(tau_name)
+    _check_diffusion_found(dyn_est, tau_index, fit)
     # the OCV table again, corrected by the instantaneous overpotential at the test's rate
     pseudo = branch.voltage + _instantaneous_overpotential(fit.cell, branch.charge,
                                                             branch.current)
@@ -294,14 +307,6 @@ def fit_cell(
     win_est, win_corr = intervals(win_names, stage1.windows.as_array(), stage1.residual,
                                   stage1.jacobian, stage1.lower, stage1.upper,
                                   units=("", "Ah", "", "Ah"))
-    dyn_est, dyn_corr = intervals(
-        fit.names, np.log([fit.values[n] for n in fit.names]), fit.residual, fit.jacobian,
-        fit.log_lower, fit.log_upper, log_scale=True,
-        units=tuple({"R_f": "Ohm", "k_n": "A m^-2 (m^3/mol)^1.5",
-                     "k_p": "A m^-2 (m^3/mol)^1.5"}.get(n, "s") for n in fit.names),
-    )
-    tau_name = "tau" if tie_diffusion else "tau_n"
-    tau_index = fit.names.index(tau_name)
     sd_log = _log_sd(dyn_est[tau_index])
     observer_error = float(np.max(np.abs(errors_after_burn_in(record, gain.estimates))))
     alignment = _align_record(cell, rest_points, pulses_start_soc)
@@ -415,6 +420,26 @@ def _time_quantile(values: np.ndarray, weights: np.ndarray, level: float) -> flo
     return float(values[order][min(int(np.searchsorted(cumulative, level)), values.size - 1)])
 
 
+def _check_diffusion_found(estimates: list[ParameterEstimate], index: int, fit: Any) -> None:
+    """A diffusion time at a bound of the search is refused: the pulse test did not
+    determine it, and the observer's dynamics (and the certified mode's range of
+    ``eps`` around it) would rest on the search's edge, not on the cell."""
+    tau = estimates[index]
+    if "at a bound of the search" not in tau.note:
+        return
+    lo, hi = np.exp(fit.log_lower[index]), np.exp(fit.log_upper[index])
+    others = [e.name for e in estimates if e is not tau and "at a bound" in e.note]
+    raise InputError(
+        f"the pulse test does not determine the diffusion time: the fit put {tau.name} at "
+        f"{tau.value:.3g} s, the edge of its search [{lo:.3g}, {hi:.3g}] s"
+        + (f" (and {', '.join(others)} at the edge of theirs)" if others else "")
+        + "; the pulses' relaxations do not look like this template's single particle "
+        "(an electrolyte-limited cell?), or the pulse test is damaged: check its rests "
+        "after each pulse (minutes, logged) and the file's last rows")
+
+
 def _log_sd(estimate: ParameterEstimate) -> float:
-    """Log-scale sd behind a log-scale 95 % interval."""
-    return float(np.log(estimate.upper / estimate.lower) / (2 * _Z95))
+    """Log-scale sd behind a log-scale 95 % interval (inf where a side is unbounded)."""
+    if not 0.0 < estimate.lower <= estimate.upper < np.inf:
+        return float("inf")
+    return float((np.log(estimate.upper) - np.log(estimate.lower)) / (2 * _Z95))

@@ -105,9 +105,10 @@ def intervals(
         notes = []
         if min(v - lower[k], upper[k] - v) <= AT_BOUND * span[k]:
             notes.append("at a bound of the search")
-        if log_scale:
-            value, lo, hi = float(np.exp(v)), float(np.exp(lo)), float(np.exp(hi))
-            wide = np.exp(z * sd[k]) - 1.0 > WIDE
+        if log_scale:  # (an unidentified parameter's interval may span every float)
+            with np.errstate(over="ignore"):
+                value, lo, hi = float(np.exp(v)), float(np.exp(lo)), float(np.exp(hi))
+                wide = np.exp(z * sd[k]) - 1.0 > WIDE
         else:
             value = v
             wide = z * sd[k] > WIDE * abs(v) if v else True

@@ -56,6 +56,14 @@ FIT_RANGE = (0.1, 0.95)
 #: a branch is where |I| exceeds this fraction of the largest |I| of the record
 BRANCH_THRESHOLD = 0.5
 #: points of the cathode table inside the window, and outside it on each side
+#: the OCV test's discharge must end within this of V_min, and its first rest may not
+#: lie more than ``LIMIT_ABOVE`` above V_max [V] (a C/20 test runs to its limits; a rest
+#: after a charge to V_max relaxes below it, an LFP cell's by 0.1-0.2 V)
+LIMIT_TOLERANCE = 0.1
+LIMIT_ABOVE = 0.03
+#: a charge branch that puts back more than this times the discharge's charge says the
+#: discharge did not start full (coulombic losses are a fraction of a percent)
+CHARGE_EXCESS = 1.05
 TABLE_POINTS = 801
 EXTENSION_POINTS = 80
 #: highest anode stoichiometry allowed at full charge (a graphite anode is never full)
@@ -82,11 +90,54 @@ class OCVTest:
         discharge on both.
     capacity : float
         ``Q_C20``: the charge of the discharge branch [Ah].
+    start : int
+        The discharge's first sample in the test's record.
     """
 
     discharge: Branch
     charge: Branch | None
     capacity: float
+    start: int = 0
+
+
+def check_limits(meas: Measurement, test: OCVTest, v_min: float, v_max: float) -> None:
+    """The OCV test against the cell's voltage limits: its discharge runs from a full
+    charge to ``v_min`` (its capacity and the OCV's ends come from it).
+
+    Raises
+    ------
+    InputError
+        If the discharge ends more than :data:`LIMIT_TOLERANCE` away from ``v_min`` (the
+        test stopped early, or ``v_min`` is not the test's), or the rest before it lies
+        more than :data:`LIMIT_ABOVE` above ``v_max``.
+    """
+    end, low = float(test.discharge.voltage[-1]), float(test.discharge.voltage.min())
+    if end > v_min + LIMIT_TOLERANCE:
+        raise InputError(
+            f"OCV test {meas.name!r}: its discharge ends at {end:.3f} V, {end - v_min:.2f} V "
+            f"above the lower limit {v_min:g} V (--v-min): a C/20 test must run to the "
+            "lower limit (the capacity and the OCV's low end come from it); give the "
+            "limit it ran to as --v-min if that was it")
+    if low < v_min - LIMIT_TOLERANCE:
+        raise InputError(
+            f"OCV test {meas.name!r}: its discharge goes down to {low:.3f} V, "
+            f"{v_min - low:.2f} V below the lower limit {v_min:g} V (--v-min): give the "
+            "limit the test ran to as --v-min")
+    if test.charge is not None:
+        charged = float(test.charge.charge[0] - test.charge.charge[-1])
+        if charged > CHARGE_EXCESS * test.capacity:
+            raise InputError(
+                f"OCV test {meas.name!r}: its charge put back {charged:.4g} Ah, more than its "
+                f"discharge took ({test.capacity:.4g} Ah): the discharge did not start from "
+                f"a full charge to {v_max:g} V (--v-max); the test must start full")
+    before = slice(0, test.start)
+    at_rest = np.abs(meas.current[before]) <= 1e-3 * float(np.max(np.abs(meas.current)))
+    rest = meas.voltage[before][at_rest]
+    if rest.size and float(rest[-1]) > v_max + LIMIT_ABOVE:
+        raise InputError(
+            f"OCV test {meas.name!r}: it rests at {float(rest[-1]):.3f} V before its "
+            f"discharge, above the upper limit {v_max:g} V (--v-max): give the limit the "
+            "cell was charged to as --v-max")
 
 
 def _blocks(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -111,7 +162,8 @@ def split_ocv_test(meas: Measurement) -> OCVTest:
         raise InputError(f"OCV test {meas.name!r} has no discharge (positive current)")
     a, b = max(dis, key=lambda ab: ab[1] - ab[0])
     if b - a < 20:
-        raise InputError(f"OCV test {meas.name!r}: its discharge has only {b - a} samples")
+        raise InputError(f"OCV test {meas.name!r}: its discharge has only {b - a} samples "
+                         "(is it the pulse test? --ocv takes the low-rate, C/20, test)")
     cumulative = np.cumsum(np.r_[0.0, i[1:] * np.diff(meas.time)]) / 3600.0
     q = cumulative - (cumulative[a - 1] if a > 0 else 0.0)
     discharge = Branch(q[a:b], meas.voltage[a:b], i[a:b])
@@ -121,7 +173,7 @@ def split_ocv_test(meas: Measurement) -> OCVTest:
     if ch:
         c, d = max(ch, key=lambda ab: ab[1] - ab[0])
         charge = Branch(q[c:d], meas.voltage[c:d], i[c:d])
-    return OCVTest(discharge, charge, capacity)
+    return OCVTest(discharge, charge, capacity, int(a))
 
 
 @dataclass(frozen=True)
