@@ -371,3 +371,19 @@ def test_a_check_from_full_does_not_stop_at_the_upper_limit_at_rest() -> None:
     t = np.arange(0.0, 60.0, 10.0)
     run = sb.simulate(cell, sb.Profile(t, np.zeros_like(t)), cell_soc0=1.0, stop_at_cutoff=True)
     assert run.stop_reason is None and len(run) == t.size
+
+
+def test_a_cathode_too_large_for_the_templates_geometry_is_made_thicker() -> None:
+    """The SPM sees only eps_p L_p (its capacity; a_p L_p = 3 eps_p L_p / R_p in the
+    kinetics): a cathode whose capacity the template's thickness cannot hold gets a
+    thicker one and holds the fitted capacity per unit stoichiometry."""
+    from socbounds.studies.fitting.ocv import MAX_ACTIVE_FRACTION, Windows, cell_from_windows
+
+    template = default_template()
+    small, large = (cell_from_windows(template, Windows(0.9, 3.6, 0.3, q_p), template.ocp_p,
+                                      3.0, 2.5, 4.2, "c") for q_p in (4.6, 40.0))
+    assert small.L_p == template.L_p and small.eps_s_p < MAX_ACTIVE_FRACTION
+    assert large.L_p > template.L_p and large.eps_s_p <= MAX_ACTIVE_FRACTION
+    for cell, q_p in ((small, 4.6), (large, 40.0)):
+        held = cell.eps_s_p * cell.L_p * cell.A * cell.c_max_p * FARADAY / 3600.0
+        assert held == pytest.approx(q_p, rel=1e-12)

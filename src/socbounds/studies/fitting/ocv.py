@@ -291,6 +291,8 @@ def cathode_table(
     return TabulatedOCP(ys, monotone, name="cathode (fitted)"), levelled
 
 
+#: the largest active fraction a fitted cathode is given (a thicker cathode above it)
+MAX_ACTIVE_FRACTION = 0.9
 #: geometry of the default template: PyBaMM's NCA_Kim2011 set (Kim et al. 2011)
 TEMPLATE_GEOMETRY = {
     "L_n": 7e-5, "L_sep": 2.5e-5, "L_p": 5e-5, "R_n": 5.083e-7, "R_p": 1.633e-6,
@@ -311,18 +313,21 @@ def cell_from_windows(
 
     Only the capacities per unit stoichiometry matter to the SPM, not the geometry
     behind them: the electrode area is chosen so that the anode keeps the template's
-    active fraction, and the cathode's fraction follows from its capacity.
+    active fraction, and the cathode's fraction follows from its capacity (where it
+    would exceed :data:`MAX_ACTIVE_FRACTION`, the cathode is made thicker and takes the
+    anode's fraction).
     """
     c_n = windows.Q_n * 3600.0 / FARADAY
     c_p = windows.Q_p * 3600.0 / FARADAY
     area = c_n / (template.eps_s_n * template.L_n * template.c_max_n)
-    eps_p = c_p / (template.L_p * area * template.c_max_p)
-    if not eps_p < 1.0:
-        raise InputError(
-            f"the fitted cathode capacity needs an active fraction of {eps_p:.3f} >= 1 with "
-            "the template's geometry: use a template with a thicker or denser cathode"
-        )
+    thickness = template.L_p
+    eps_p = c_p / (thickness * area * template.c_max_p)
+    if eps_p > MAX_ACTIVE_FRACTION:
+        # a thicker cathode holds the capacity instead: the SPM sees only the product
+        # eps_p L_p (its capacity, and a_p L_p = 3 eps_p L_p / R_p in the kinetics)
+        thickness *= eps_p / template.eps_s_n
+        eps_p = c_p / (thickness * area * template.c_max_p)
     return template.replace(
-        A=area, eps_s_p=eps_p, n_Li=c_n * windows.x100 + c_p * windows.y100,
+        A=area, eps_s_p=eps_p, L_p=thickness, n_Li=c_n * windows.x100 + c_p * windows.y100,
         Q_nom=capacity, V_min=v_min, V_max=v_max, ocp_p=ocp_p, name=name,
     )
