@@ -387,3 +387,21 @@ def test_a_cathode_too_large_for_the_templates_geometry_is_made_thicker() -> Non
     for cell, q_p in ((small, 4.6), (large, 40.0)):
         held = cell.eps_s_p * cell.L_p * cell.A * cell.c_max_p * FARADAY / 3600.0
         assert held == pytest.approx(q_p, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_a_pulse_test_that_did_not_start_full_is_said(fitted) -> None:
+    """A pulse test started at cell SOC 0.8 and fitted as if from full: the fit says where
+    its rests put it and how to state it (the clean fit said nothing of the kind)."""
+    from socbounds.studies.fitting import fit_cell
+
+    assert "pulse test's rests put its start" not in fitted["output"]
+    truth = true_cell()
+    full = pulse_test(truth)
+    run = sb.simulate(truth, sb.Profile(full.time, full.current), cell_soc0=0.8,
+                      stop_at_cutoff=True)
+    late = sb.Measurement(run.time, run.current, run.voltage, "pulses")
+    with pytest.warns(sb.ModelWarning, match=r"put its start at cell SOC 0\.[78]\d\d, not at 1 "
+                      r".*--pulses-start-soc 0\.[78]"):
+        fit_cell(ocv_test(truth), late, max_evaluations=10,
+                 template=default_template().replace(V_min=truth.V_min, V_max=truth.V_max))

@@ -521,7 +521,7 @@ def fit(
         _check_folder(plot, "--plot")
     _check_not_inputs([ocv, *pulses, *([check] if check is not None else [])],
                       {"--out": out, "--report": report})
-    with console.status("fitting ..."):
+    with _notes(), console.status("fitting ..."):
         template = default_template(name=name).replace(V_min=v_min, V_max=v_max)
         result = fit_cell(read(ocv), join_records([read(p) for p in pulses]),
                           check=read(check) if check is not None else None, name=name,

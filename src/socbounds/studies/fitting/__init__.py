@@ -16,6 +16,7 @@ overpotential at its current; the checks; the gain; the uncertainty.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,7 @@ from socbounds.cell.ocp import OCP, graphite_chen2020, nca_kim2011
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
 from socbounds.checks import plain
-from socbounds.errors import InputError
+from socbounds.errors import InputError, ModelWarning
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
@@ -71,6 +72,9 @@ __all__ = [
 
 #: z of the reported intervals
 _Z95 = float(norm.ppf(0.5 + CONFIDENCE / 2))
+#: the pulse test's start SOC its rests give may differ from the one stated by this much
+#: before the fit says so
+START_MISMATCH = 0.05
 #: a rest counts for the rest check when it lasted at least this long [s]
 REST_CHECK_MIN = 600.0
 #: rest samples used for the noise estimate start this long after a load [s]
@@ -310,6 +314,12 @@ def fit_cell(
     sd_log = _log_sd(dyn_est[tau_index])
     observer_error = float(np.max(np.abs(errors_after_burn_in(record, gain.estimates))))
     alignment = _align_record(cell, rest_points, pulses_start_soc)
+    if abs(alignment[0] - pulses_start_soc) > START_MISMATCH:
+        warnings.warn(ModelWarning(
+            f"the pulse test's rests put its start at cell SOC {alignment[0]:.3f}, not at "
+            f"{pulses_start_soc:g} (--pulses-start-soc): the model-error band widens to "
+            f"cover it; if the test started there, pass --pulses-start-soc "
+            f"{alignment[0]:.3f}"), stacklevel=2)
     aligned = replace(record, current=record.current * alignment[1],
                       charge=record.charge * alignment[1], start_soc=alignment[0])
     aligned_error = np.abs(record.voltage - simulate_record(cell, aligned))
