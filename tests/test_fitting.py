@@ -405,3 +405,19 @@ def test_a_pulse_test_that_did_not_start_full_is_said(fitted) -> None:
                       r".*--pulses-start-soc 0\.[78]"):
         fit_cell(ocv_test(truth), late, max_evaluations=10,
                  template=default_template().replace(V_min=truth.V_min, V_max=truth.V_max))
+
+
+@pytest.mark.slow
+def test_the_summary_says_what_was_levelled_and_where_the_check_stopped(fitted) -> None:
+    import copy
+
+    from socbounds.studies.fitting.report import summary_text
+
+    report = copy.deepcopy(fitted["report"])
+    assert "levelled" not in summary_text(report)
+    report["ocv"]["table_levelled_V"] = 0.105
+    report["check"] = {"rms_V": 0.07, "max_V": 0.7, "stopped": "lower voltage cut-off reached"}
+    text = summary_text(report)
+    assert "levelled by up to 105.00 mV" in text
+    assert "(the model stopped: lower voltage cut-off reached)" in text
+    assert "OCV fit: " in text and "against the C/20 pseudo-OCV" in text

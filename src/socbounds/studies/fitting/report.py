@@ -19,6 +19,10 @@ DESCRIPTIONS = {
 }
 
 
+#: a levelled rise of the fitted OCP at least this large [V] is said in the summary
+LEVELLED_SHOWN = 1e-3
+
+
 def _mv(value: Any) -> str:
     return "-" if value is None or value != value else f"{1e3 * float(value):.2f} mV"
 
@@ -28,10 +32,13 @@ def summary_text(report: dict[str, Any]) -> str:
     ocv, pulses = report["ocv"], report["pulses"]
     lines = [
         f"capacity (C/20 discharge): {ocv['capacity_Ah']:.4f} Ah",
-        f"OCV fit: {_mv(ocv['rms_V'])} RMS (literature OCPs alone: "
+        f"OCV fit: {_mv(ocv['rms_V'])} RMS against the C/20 pseudo-OCV (literature OCPs alone: "
         f"{_mv(ocv['stage1_literature_rms_V'])}); windows x {ocv['windows']['x0']:.4f}.."
         f"{ocv['windows']['x100']:.4f}, y {ocv['windows']['y100']:.4f}.."
         f"{ocv['windows']['y0']:.4f}",
+        *([f"  the fitted cathode OCP was levelled by up to {_mv(ocv['table_levelled_V'])} "
+           "where the test's OCV rose with discharge (the model's OCPs fall monotonically)"]
+          if (ocv.get("table_levelled_V") or 0.0) >= LEVELLED_SHOWN else []),
         f"pulse fit: {_mv(pulses['rms_V'])} RMS over {pulses['samples']} samples",
         *([f"  the pulse log has {pulses['segments'] - 1} gaps where the charge counter moves "
            "without a logged current: each segment starts from rest, and what happened in the "
@@ -53,7 +60,9 @@ def summary_text(report: dict[str, Any]) -> str:
                      f"{_mv(ocv['hysteresis']['mean_gap_V'])}")
     if report.get("check"):
         check = report["check"]
-        lines.append(f"check (not fitted): {_mv(check['rms_V'])} RMS, {_mv(check['max_V'])} max")
+        lines.append(f"check (not fitted): {_mv(check['rms_V'])} RMS, {_mv(check['max_V'])} max"
+                     + (f" (the model stopped: {check['stopped']})" if check.get("stopped")
+                        else ""))
     lines.append(f"observer lambda: {report['observer']['lambda']:g}")
     lines.append("parameters (95 % intervals):")
     for name, p in report["parameters"].items():
