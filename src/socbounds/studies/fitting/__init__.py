@@ -33,11 +33,17 @@ from socbounds.errors import InputError, ModelWarning
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.profile import Profile
-from socbounds.studies.fitting.confidence import CONFIDENCE, ParameterEstimate, intervals
+from socbounds.studies.fitting.confidence import (
+    AT_BOUND_NOTE,
+    CONFIDENCE,
+    ParameterEstimate,
+    intervals,
+)
 from socbounds.studies.fitting.ocv import (
     FIT_RANGE,
     TEMPLATE_GEOMETRY,
     OCVTest,
+    at_rest,
     cathode_table,
     cell_from_windows,
     check_limits,
@@ -155,7 +161,7 @@ def _instantaneous_overpotential(cell: CellParameters, charge: np.ndarray,
 def _rest_check(cell: CellParameters, meas: Measurement, record: PulseRecord,
                 charge: np.ndarray, start_soc: float) -> tuple[float, np.ndarray]:
     """Voltages at the end of rests of at least REST_CHECK_MIN, against the fitted OCV."""
-    on = np.abs(meas.current) > 1e-3 * max(float(np.max(np.abs(meas.current))), 1e-12)
+    on = ~at_rest(meas.current)
     starts = np.flatnonzero(on & ~np.r_[False, on[:-1]])
     ends = np.flatnonzero(~on & np.r_[False, on[:-1]])
     rows = []
@@ -176,9 +182,7 @@ def _rest_check(cell: CellParameters, meas: Measurement, record: PulseRecord,
 
 def _voltage_noise(meas: Measurement) -> float:
     """Std of successive rest-voltage differences / sqrt 2, from NOISE_AFTER s after loads."""
-    # (a current sensor reads a few mA at rest: a rest is below 1e-3 of the largest current,
-    # as for the rest check)
-    on = np.abs(meas.current) > 1e-3 * max(float(np.max(np.abs(meas.current))), 1e-12)
+    on = ~at_rest(meas.current)  # (a current sensor reads a few mA at rest)
     last_on = np.maximum.accumulate(np.where(on, meas.time, -np.inf))
     rest = ~on & (meas.time - last_on >= NOISE_AFTER)
     pairs = rest[1:] & rest[:-1] & (np.diff(meas.time) <= 10.0)
@@ -435,10 +439,10 @@ def _check_diffusion_found(estimates: list[ParameterEstimate], index: int, fit: 
     determine it, and the observer's dynamics (and the certified mode's range of
     ``eps`` around it) would rest on the search's edge, not on the cell."""
     tau = estimates[index]
-    if "at a bound of the search" not in tau.note:
+    if AT_BOUND_NOTE not in tau.note:
         return
     lo, hi = np.exp(fit.log_lower[index]), np.exp(fit.log_upper[index])
-    others = [e.name for e in estimates if e is not tau and "at a bound" in e.note]
+    others = [e.name for e in estimates if e is not tau and AT_BOUND_NOTE in e.note]
     raise InputError(
         f"the pulse test does not determine the diffusion time: the fit put {tau.name} at "
         f"{tau.value:.3g} s, the edge of its search [{lo:.3g}, {hi:.3g}] s"

@@ -31,6 +31,8 @@ WIDE = 0.5
 CORRELATED = 0.99
 #: a parameter this close to a bound (relative to the search range) is "at the bound"
 AT_BOUND = 1e-3
+#: the note of a parameter that ended there
+AT_BOUND_NOTE = "at a bound of the search"
 
 
 @dataclass(frozen=True)
@@ -104,7 +106,7 @@ def intervals(
         lo, hi = v - z * sd[k], v + z * sd[k]
         notes = []
         if min(v - lower[k], upper[k] - v) <= AT_BOUND * span[k]:
-            notes.append("at a bound of the search")
+            notes.append(AT_BOUND_NOTE)
         if log_scale:  # (an unidentified parameter's interval may span every float)
             with np.errstate(over="ignore"):
                 value, lo, hi = float(np.exp(v)), float(np.exp(lo)), float(np.exp(hi))

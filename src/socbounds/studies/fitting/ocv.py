@@ -56,6 +56,9 @@ FIT_RANGE = (0.1, 0.95)
 #: a branch is where |I| exceeds this fraction of the largest |I| of the record
 BRANCH_THRESHOLD = 0.5
 #: points of the cathode table inside the window, and outside it on each side
+#: a current below this fraction of a record's largest is a rest (a sensor reads a few
+#: mA at rest)
+REST_FRACTION = 1e-3
 #: the OCV test's discharge must end within this of V_min, and its first rest may not
 #: lie more than ``LIMIT_ABOVE`` above V_max [V] (a C/20 test runs to its limits; a rest
 #: after a charge to V_max relaxes below it, an LFP cell's by 0.1-0.2 V)
@@ -100,6 +103,11 @@ class OCVTest:
     start: int = 0
 
 
+def at_rest(current: np.ndarray) -> np.ndarray:
+    """Where a record's current is a rest: below :data:`REST_FRACTION` of its largest."""
+    return np.abs(current) <= REST_FRACTION * max(float(np.max(np.abs(current))), 1e-12)
+
+
 def check_limits(meas: Measurement, test: OCVTest, v_min: float, v_max: float) -> None:
     """The OCV test against the cell's voltage limits: its discharge runs from a full
     charge to ``v_min`` (its capacity and the OCV's ends come from it).
@@ -130,9 +138,7 @@ def check_limits(meas: Measurement, test: OCVTest, v_min: float, v_max: float) -
                 f"OCV test {meas.name!r}: its charge put back {charged:.4g} Ah, more than its "
                 f"discharge took ({test.capacity:.4g} Ah): the discharge did not start from "
                 f"a full charge to {v_max:g} V (--v-max); the test must start full")
-    before = slice(0, test.start)
-    at_rest = np.abs(meas.current[before]) <= 1e-3 * float(np.max(np.abs(meas.current)))
-    rest = meas.voltage[before][at_rest]
+    rest = meas.voltage[:test.start][at_rest(meas.current)[:test.start]]
     if rest.size and float(rest[-1]) > v_max + LIMIT_ABOVE:
         raise InputError(
             f"OCV test {meas.name!r}: it rests at {float(rest[-1]):.3f} V before its "
