@@ -334,6 +334,24 @@ def test_an_unbounded_interval_has_an_infinite_log_spread_not_a_division_by_zero
         1.0 / 1.959963984540054)
 
 
+def test_a_linear_interval_is_cut_at_the_search_bounds_a_log_one_is_not() -> None:
+    """A capacity interval of [-24.8, 44.3] Ah (a held-out LFP fit) is not printed."""
+    from socbounds.studies.fitting.confidence import intervals
+
+    rng = np.random.default_rng(0)
+    residual = rng.normal(0.0, 1.0, 50)
+    jacobian = np.column_stack([np.full(50, 0.05), np.linspace(0.0, 0.05, 50)])
+    lower, upper = np.array([0.3, 1.0]), np.array([0.98, 5.0])
+    values = np.array([0.9, 3.0])
+    linear, _ = intervals(("x100", "Q_n"), values, residual, jacobian, lower, upper)
+    for est, lo, hi in zip(linear, lower, upper, strict=True):
+        assert lo <= est.lower <= est.value <= est.upper <= hi
+        assert not est.identified  # wide: said by the note, not by an impossible value
+    logged, _ = intervals(("tau",), np.log([3.0]), residual, jacobian[:, :1],
+                          np.log([2.9]), np.log([3.1]), log_scale=True)
+    assert logged[0].lower < 2.9 and logged[0].upper > 3.1  # the spread the model uses
+
+
 def test_a_diffusion_time_at_the_edge_of_its_search_is_refused() -> None:
     from types import SimpleNamespace
 

@@ -93,9 +93,12 @@ def test_the_inversion_iterates_only_where_needed_and_equals_the_full_iteration(
         assert 0 < clamped.sum() < clamped.size
 
 
-@pytest.mark.parametrize("tail", [(), (3,), (2, 5)])
-@pytest.mark.parametrize("intervals", [4 * BLOCK, 4 * BLOCK + 1, 10 * BLOCK - 1, 1000])
+@pytest.mark.parametrize("tail", [(), (3,), (2, 5), (12, 2)])
+@pytest.mark.parametrize("intervals", [7, 4 * BLOCK - 1, 4 * BLOCK, 4 * BLOCK + 1,
+                                       10 * BLOCK - 1, 1000])
 def test_the_blocked_recursion_equals_the_plain_one(tail, intervals):
+    """Short runs go the plain way, long ones by blocks; tails of any shape (a (12, 2)
+    tail on 12 states once contracted the wrong axis of a short run)."""
     rng = np.random.default_rng(intervals + len(tail))
     n = 12
     ad = rng.normal(size=(n, n))

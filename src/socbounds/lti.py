@@ -98,6 +98,10 @@ def recurse(
     """
     intervals = forcing.shape[0]
     if powers is None or intervals < 4 * BLOCK:
+        if x0.ndim > 2:  # ad @ x would contract the wrong axis of a (n, a, b) state
+            flat = recurse(ad, forcing.reshape(intervals, x0.shape[0], -1),
+                           x0.reshape(x0.shape[0], -1))
+            return flat.reshape(intervals + 1, *x0.shape)
         out = np.empty((intervals + 1, *x0.shape))
         out[0] = x = x0
         for k in range(intervals):

@@ -3,8 +3,9 @@ re-anchoring.
 
 ``y_k = (1 - b_k) x_k + b_k y_(k-1)`` with ``b_k = exp(-rate dt_k)``. Over each run of
 one interval length (a regular log is one run, after its first sample) it is a linear
-filter (:func:`scipy.signal.lfilter`, the same arithmetic as the recursion); short runs
-(a jittered log) go one interval at a time.
+filter (:func:`scipy.signal.lfilter`, the same arithmetic as the recursion for finite
+inputs: an infinite value, which no caller passes, gives nan after it where the recursion
+gives inf); short runs (a jittered log) go one interval at a time.
 """
 
 from __future__ import annotations

@@ -114,6 +114,7 @@ def intervals(
         else:
             value = v
             wide = z * sd[k] > WIDE * abs(v) if v else True
+            lo, hi = max(lo, float(lower[k])), min(hi, float(upper[k]))
         if shown is not None:
             value = float(shown[k])
         if wide:
