@@ -439,3 +439,10 @@ def test_the_summary_says_what_was_levelled_and_where_the_check_stopped(fitted) 
     assert "levelled by up to 105.00 mV" in text
     assert "(the model stopped: lower voltage cut-off reached)" in text
     assert "OCV fit: " in text and "against the C/20 pseudo-OCV" in text
+    params = list(report["parameters"].values())
+    assert sum(not p["identified"] for p in params) <= len(params) // 2
+    assert "parameters are not identified" not in text  # most are, in the fixture's fit
+    for p in params[:5]:
+        p["identified"] = False
+    count = sum(not p["identified"] for p in params)
+    assert f"{count} of {len(params)} parameters are not identified" in summary_text(report)

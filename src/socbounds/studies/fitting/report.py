@@ -21,6 +21,8 @@ DESCRIPTIONS = {
 
 #: a levelled rise of the fitted OCP at least this large [V] is said in the summary
 LEVELLED_SHOWN = 1e-3
+#: more than this share of the parameters not identified is said in one overall line
+MOSTLY_UNIDENTIFIED = 0.5
 
 
 def _mv(value: Any) -> str:
@@ -70,6 +72,13 @@ def summary_text(report: dict[str, Any]) -> str:
         flag = "" if p["identified"] else f"  NOT IDENTIFIED: {p['note']}"
         lines.append(f"  {name:6s} {p['value']:.5g} [{lo:.4g}, {hi:.4g}] {p['unit']}"
                      f"  ({DESCRIPTIONS.get(name, '')}){flag}")
+    unidentified = sum(not p["identified"] for p in report["parameters"].values())
+    if unidentified > MOSTLY_UNIDENTIFIED * len(report["parameters"]):
+        lines.append(
+            f"  {unidentified} of {len(report['parameters'])} parameters are not identified: "
+            "these tests do not determine this cell with the graphite/NCA starting OCPs (a "
+            "cell unlike them, or tests too short); the values are a fit of these records, "
+            "not the cell's physics, and the certified mode's bands measure how well it fits")
     return "\n".join(lines)
 
 
