@@ -287,6 +287,7 @@ def _joined(*parts: sb.Measurement) -> sb.Measurement:
     ("--v-min below the test's", "its discharge ends at .* above the lower limit"),
     ("--v-max below the charge", "rests at .* above the upper limit"),
     ("started at 80 %", "did not start from a full charge"),
+    ("--v-max above the charge", "full charge stops at .* below the upper limit"),
 ])
 def test_an_ocv_test_that_misses_the_cells_limits_is_refused(case: str, message: str) -> None:
     """The C/20 test sets the capacity and both ends of the OCV: one that stops early, or
@@ -311,6 +312,9 @@ def test_an_ocv_test_that_misses_the_cells_limits_is_refused(case: str, message:
         test_record = _joined(
             sb.Measurement(full.time[late], full.current[late], full.voltage[late]),
             _charge_from_empty(cell, full.time[-1] + 60.0))
+    elif case == "--v-max above the charge":  # 4.3 V given for a test charged to 4.2 V
+        v_max += 0.1
+        full = test_record = _joined(full, _charge_from_empty(cell, full.time[-1] + 60.0))
     clean = split_ocv_test(full)
     check_limits(full, clean, cell.V_min, cell.V_max)  # the clean test passes
     with pytest.raises(sb.InputError, match=message):

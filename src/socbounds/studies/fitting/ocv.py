@@ -64,6 +64,10 @@ REST_FRACTION = 1e-3
 #: after a charge to V_max relaxes below it, an LFP cell's by 0.1-0.2 V)
 LIMIT_TOLERANCE = 0.1
 LIMIT_ABOVE = 0.03
+#: a charge branch that puts back at least ``FULL_CHARGE`` of the discharge ran to V_max:
+#: its top may not lie more than ``CHARGE_TOP`` below it [V] (a C/20 charge stops there)
+FULL_CHARGE = 0.95
+CHARGE_TOP = 0.05
 #: a charge branch that puts back more than this times the discharge's charge says the
 #: discharge did not start full (coulombic losses are a fraction of a percent)
 CHARGE_EXCESS = 1.05
@@ -116,8 +120,9 @@ def check_limits(meas: Measurement, test: OCVTest, v_min: float, v_max: float) -
     ------
     InputError
         If the discharge ends more than :data:`LIMIT_TOLERANCE` away from ``v_min`` (the
-        test stopped early, or ``v_min`` is not the test's), or the rest before it lies
-        more than :data:`LIMIT_ABOVE` above ``v_max``.
+        test stopped early, or ``v_min`` is not the test's), the rest before it lies
+        more than :data:`LIMIT_ABOVE` above ``v_max``, or a full charge after it stops
+        more than :data:`CHARGE_TOP` below ``v_max``.
     """
     end, low = float(test.discharge.voltage[-1]), float(test.discharge.voltage.min())
     if end > v_min + LIMIT_TOLERANCE:
@@ -138,6 +143,12 @@ def check_limits(meas: Measurement, test: OCVTest, v_min: float, v_max: float) -
                 f"OCV test {meas.name!r}: its charge put back {charged:.4g} Ah, more than its "
                 f"discharge took ({test.capacity:.4g} Ah): the discharge did not start from "
                 f"a full charge to {v_max:g} V (--v-max); the test must start full")
+        top = float(test.charge.voltage.max())
+        if charged >= FULL_CHARGE * test.capacity and top < v_max - CHARGE_TOP:
+            raise InputError(
+                f"OCV test {meas.name!r}: its full charge stops at {top:.3f} V, "
+                f"{v_max - top:.2f} V below the upper limit {v_max:g} V (--v-max): give the "
+                "limit the cell was charged to as --v-max")
     rest = meas.voltage[:test.start][at_rest(meas.current)[:test.start]]
     if rest.size and float(rest[-1]) > v_max + LIMIT_ABOVE:
         raise InputError(
