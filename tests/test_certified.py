@@ -188,6 +188,42 @@ def test_observer_modes_are_real_and_the_bank_bounds_every_input_in_the_band() -
         assert np.all(np.array(soc) <= terms.soc_upper + 1e-9)
 
 
+@pytest.mark.parametrize("eps", [0.9, 1.1])
+def test_the_bank_at_an_eps_level_bounds_the_anode_that_diffuses_eps_times_as_fast(eps) -> None:
+    """At level ``eps`` the truth is an SPM anode whose diffusivity is ``eps`` times the
+    cell's, its flux set by its current: not the paper's observer at ``eps``, whose flux
+    is ``eps`` times the current's (a held-out review: a fitted cell at the box's corner,
+    eps 1.087 and q 0.973, was outside its interval on 840 of 2288 samples, unflagged)."""
+    model = ObserverModel(CELL, -5.0, 30)
+    unc = UncertaintyModel(bounds=sb.Bounds([eps, 1, 1, 1], [eps, 1, 1, 1]), noise_std=0.0)
+    engine = CertifiedEngine(model, np.ones(4), unc, 0.3)
+    anode = ObserverModel(CELL.replace(D_n=CELL.D_n * eps), -5.0, 30, injection=False)
+    A, B = anode.observer_system(1.0)
+    n, T, dt = model.n_radial, 600, 1.0
+    rng = np.random.default_rng(5)
+    current = np.repeat(rng.uniform(-2.0, 3.0, T // 60), 60) * CELL.Q_nom
+    aug = np.zeros((n + 2, n + 2))
+    aug[:n, :n], aug[:n, n:] = A * dt, B * dt
+    step = expm(aug)
+    x = model.initial_profile(0.3)
+    soc, surface = [model.soc_weights @ x], [x[-1]]
+    for k in range(1, T):
+        x = step[:n, :n] @ x + step[:n, n:] @ np.array([current[k], 0.0])
+        soc.append(model.soc_weights @ x)
+        surface.append(x[-1])
+    surface = np.array(surface)
+    before = np.r_[surface[0], surface[:-1]]  # the surface moves monotonically in a step
+    pad = 1e-6 * CELL.c_max_n
+    y_lo, y_hi = np.minimum(before, surface) - pad, np.maximum(before, surface) + pad
+    dts = np.r_[np.nan, np.full(T - 1, dt)]
+    zeros = np.zeros(T)
+    terms = engine._propagate(engine.initial_state(), dts, current, current, y_lo, y_hi,
+                              zeros, zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64),
+                              True)
+    assert np.all(np.array(soc) >= terms.soc_lower - 1e-9)
+    assert np.all(np.array(soc) <= terms.soc_upper + 1e-9)
+
+
 # -- item 3: streaming equals batch --------------------------------------------------------
 
 @pytest.mark.parametrize("jitter", [False, True])

@@ -444,8 +444,13 @@ class CertifiedEngine:
         readout = np.stack([model.soc_weights, np.eye(n)[-1]])  # SOC, surface
         lam, c, b, free = [], [], [], []
         chat0 = model.initial_profile(soc0)
-        for e in [*self.eps, float(theta[0])]:
+        for k, e in enumerate([*self.eps, float(theta[0])]):
             A, B = model.observer_system(e)
+            if k < len(self.eps):
+                # the observer's eps scales the flux with the diffusion (its current enters
+                # as eps rho I); a cell whose diffusivity is eps times the nominal takes
+                # the flux its current sets, rho I: the observer at eps driven by I / eps
+                B = B * np.array([1.0 / e, 1.0])
             lam_e, V, Vi = _modes(A, "observer's state matrix")
             lam.append(lam_e)
             c.append(readout @ V)
