@@ -432,6 +432,41 @@ def test_one_sample_pulses_on_a_noisy_rest_are_not_refused() -> None:
         check_current_sign(-current, voltage, "discharge", "pulses")
 
 
+@pytest.mark.parametrize(("c_rate", "soc0", "rest"), [
+    (1.0, 0.9, 0), (1.0, 0.9, 60), (-0.5, 0.3, 0), (2.0, 0.7, 300), (-1.0, 0.2, 120)])
+def test_a_constant_current_logged_with_the_other_sign_is_refused(c_rate, soc0, rest) -> None:
+    """One load, no steps to tell the sign by (a held-out review: a 1C discharge logged
+    positive on charge was estimated at cell SOC 0.13 for 0.53, unflagged): the charge
+    counted the other way round explains the voltage far better."""
+    import socbounds as sb
+    from socbounds.signals.plausibility import check_against_cell
+
+    cell = sb.CellParameters.perez2015()
+    time = np.arange(0.0, 1500.0 + rest)
+    current = np.where(time >= rest, c_rate * cell.Q_nom, 0.0)
+    run = sb.simulate(cell, sb.Profile(time, current), soc0, stop_at_cutoff=True)
+    meas = run.measure(noise_std=2e-3, seed=3)
+    check_against_cell(meas.time, meas.current, meas.voltage, cell, "as logged")  # no error
+    with pytest.raises(InputError, match=r"looks inverted.*counted the other way.*--sign charge"):
+        check_against_cell(meas.time, -meas.current, meas.voltage, cell, "other sign")
+
+
+def test_a_record_of_another_chemistry_is_not_called_inverted() -> None:
+    """An NCA/graphite discharge against the LiFePO4 default cell: neither sign explains
+    it, and the other one is not taken for the answer."""
+    import socbounds as sb
+    from socbounds.cell.ocp import graphite_chen2020, nca_kim2011
+    from socbounds.signals.plausibility import explained_either_way
+
+    lfp = sb.CellParameters.perez2015()
+    nca = lfp.replace(ocp_n=graphite_chen2020(), ocp_p=nca_kim2011(), V_min=2.5, V_max=4.2)
+    time = np.arange(0.0, 3000.0)
+    run = sb.simulate(nca, sb.Profile(time, np.full(time.size, nca.Q_nom)), cell_soc0=0.95,
+                      stop_at_cutoff=True)
+    read, other = explained_either_way(run.time, run.current, run.voltage, lfp)
+    assert not (other <= 0.35 * read and other <= 0.75 * float(np.std(run.voltage)))
+
+
 @pytest.mark.parametrize(("names", "scale", "fragment"), [
     (("Time [s]", "Current [A]", "Voltage [V]"), (1.0, 4.0), "a module or pack"),
     (("Time [s]", "Current [A]", "Voltage [V]"), (1.0, 1e3), "--voltage-unit mV"),

@@ -131,7 +131,7 @@ def run_chunked(
     turns = checks["turns"]  # the voltage's turns at rest so far (a dead current channel)
     if rows_in == 0:  # the record against the cell and the current's sign, on its first rows
         check_against_cell(head.time, head.current, head.voltage, cell, str(telemetry),
-                           reader.plan.units)
+                           reader.plan.units, told)
         check_current_sign(head.current, head.voltage, told, str(telemetry))
     final: dict[str, float] = {}
     mark: dict[str, Any] | None = None

@@ -237,7 +237,7 @@ class Measurement:
                                str(path))
         if cell is not None:
             check_against_cell(meas.time, meas.current, meas.voltage, cell, str(path),
-                               read_in)
+                               read_in, used if used in ("discharge", "charge") else "discharge")
         return meas
 
     @classmethod

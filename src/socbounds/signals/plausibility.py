@@ -86,6 +86,13 @@ CHARGE_SLACK = 3.0
 RELAX_MARGIN = 0.1
 #: rests compared pairwise, at most (the first ones)
 MAX_RESTS = 400
+#: a record whose steps cannot tell the current's sign is judged by the charge counted
+#: when it moves at least this share of the capacity: refused when the other sign leaves
+#: at most INVERTED_RATIO of the RMS the sign as read leaves, and at most COURSE_RATIO of
+#: the voltage's own spread (it explains the voltage's course, not only its level)
+SIGN_CHARGE = 0.05
+INVERTED_RATIO = 0.35
+COURSE_RATIO = 0.75
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
@@ -155,13 +162,14 @@ def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
 
 def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
                        cell: Any, where: str, units: Mapping[str, str | None] | None = None,
-                       ) -> None:
+                       sign: str = "discharge") -> None:
     """Raise :class:`InputError` when the record cannot come from ``cell`` as read.
 
     ``cell`` needs ``Q_nom`` [Ah], ``V_min`` and ``V_max`` [V] and, for the time span
     against the rests, ``open_circuit_curve()`` (a
     :class:`~socbounds.cell.parameters.CellParameters`); ``units`` the units the signals
-    were read in (for the messages: a column that named its unit is told so).
+    were read in (for the messages: a column that named its unit is told so), ``sign``
+    the convention the current was read in (for the messages).
     """
     if voltage.size:
         median = float(np.median(np.abs(voltage)))
@@ -210,6 +218,16 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
             "the current too small (--current-unit)? tests joined without a time gap "
             "between them, or another cell (--cell)?"
         )
+    explained = explained_either_way(time, current, voltage, cell)
+    if explained is not None and explained[1] <= INVERTED_RATIO * explained[0] \
+            and explained[1] <= COURSE_RATIO * float(np.std(voltage)):
+        other = "charge" if sign == "discharge" else "discharge"
+        raise InputError(
+            f"{where}: the current looks inverted: read as positive on {sign}, the voltage "
+            f"follows the cell's open-circuit voltage along the charge counted the other "
+            f"way round ({explained[1] * 1e3:.0f} mV RMS, against {explained[0] * 1e3:.0f} mV "
+            f"as read); this record's current is probably positive on {other}: use "
+            f"sign='{other}' (--sign {other}); or the cell (--cell)")
     if swing > MAX_SWING * capacity:
         from socbounds.signals.notices import notice
 
@@ -319,6 +337,41 @@ def _rest_blocks(time: np.ndarray, current: np.ndarray, v: np.ndarray,
         & inside[:n].reshape(blocks, BLOCK).all(axis=1)
     level = np.median(v[:n].reshape(blocks, BLOCK), axis=1)
     return level, whole, after_gap
+
+
+def explained_either_way(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
+                         cell: Any) -> tuple[float, float] | None:
+    """How well the voltage follows the cell's open-circuit voltage along the charge
+    counted as read, and counted the other way round: RMS [V] of each, or None where the
+    current's steps already tell its sign (:mod:`socbounds.signals.sign`) or the record
+    moves too little charge (less than :data:`SIGN_CHARGE` of the capacity) to tell.
+
+    Under either sign the voltage is taken as ``OCV(SOC) - R I`` along the counted charge,
+    with the start's SOC and ``R >= 0`` (the ohmic and kinetic drop) chosen for the best
+    fit: a constant-current discharge logged positive on charge climbs the curve where
+    the voltage falls (a record with a few steps only: the steps cannot tell).
+    """
+    from socbounds.signals.sign import MIN_STEPS, current_sign_evidence
+
+    if not hasattr(cell, "open_circuit_curve") or current.size < 10 \
+            or current_sign_evidence(current, voltage).steps >= MIN_STEPS:
+        return None
+    t, i, v = (np.asarray(a, dtype=float) for a in (time, current, voltage))
+    counted = np.r_[0.0, np.cumsum(i[1:] * np.diff(t))] / 3600.0 / float(cell.Q_nom)
+    if np.ptp(counted) < SIGN_CHARGE:
+        return None
+    soc, ocv = cell.open_circuit_curve()
+    starts = np.linspace(0.0, 1.0, 101)
+    rms = []
+    for s in (1.0, -1.0):
+        path = np.clip(starts[:, None] - s * counted[None, :], 0.0, 1.0)  # (starts, T)
+        rest = v[None, :] - np.interp(path, soc, ocv)
+        drop = s * i
+        power = float(drop @ drop)
+        r = np.maximum(-(rest @ drop) / power, 0.0) if power > 0 else np.zeros(starts.size)
+        fit = rest + r[:, None] * drop[None, :]
+        rms.append(float(np.sqrt(np.mean(fit**2, axis=1)).min()))
+    return rms[0], rms[1]
 
 
 def unexplained_rest_change(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
