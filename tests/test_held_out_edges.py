@@ -111,6 +111,27 @@ def test_an_edited_chunked_checkpoint_is_a_one_line_error(done_run, tmp_path, ed
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d.update(rows_in=10**9, rows_out=10**9), "counts 1000000000 estimated samples"),
+    (lambda d: d.update(rows_out=d["rows_out"] - 5), "estimated samples, .* holds 200"),
+    (lambda d: d.update(rows_in=10**9), "counts 1000000000 rows of .* the file has fewer"),
+])
+def test_a_checkpoint_whose_counts_the_files_contradict_is_refused(done_run, tmp_path, edit,
+                                                                 message: str) -> None:
+    """Valid JSON, counts beyond the files (a held-out review: rows_in and rows_out set to
+    1e9 were taken, and 18761 samples were missing from the output without a word)."""
+    data, out, _, text = done_run
+    saved = json.loads(text)
+    edit(saved)
+    ckpt = tmp_path / "ck.json"
+    ckpt.write_text(json.dumps(saved))
+    size = out.stat().st_size
+    with pytest.raises(sb.ParameterError, match=f"damaged checkpoint.*{message}"):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})
+    assert out.stat().st_size == size  # the output is left as it was
+
+
+@pytest.mark.slow
 def test_a_resume_on_a_shrunk_or_changed_file_is_refused(tmp_path: Path) -> None:
     data, out, ckpt = _log(tmp_path / "log.csv", 200), tmp_path / "o.csv", tmp_path / "c.json"
     run_chunked(CELL, data, out, ckpt, chunk=64, options={"soc0": 0.5})

@@ -112,6 +112,7 @@ def run_chunked(
         checks = progress["checks"]
         if not out.exists() or out.stat().st_size < out_bytes:
             raise InputError(f"{out} is shorter than {checkpoint} records: cannot resume")
+        _check_counts(telemetry, out, out_bytes, rows_in, rows_out, checkpoint)
         with open(out, "r+b") as fh:
             fh.truncate(out_bytes)
     else:
@@ -230,6 +231,36 @@ def _progress(saved: Mapping[str, Any], checkpoint: Path) -> dict[str, Any]:
             "or invalid); remove it to start afresh"
         )
     return progress
+
+
+def _lines(path: Path, size: int | None = None) -> int:
+    """Line ends in the first ``size`` bytes of a file (all of it: None)."""
+    count, left = 0, size
+    with open(path, "rb") as fh:
+        while left is None or left > 0:
+            block = fh.read(1 << 22 if left is None else min(1 << 22, left))
+            if not block:
+                break
+            count += max(block.count(b"\n"), block.count(b"\r"))  # CR-only files too
+            if left is not None:
+                left -= len(block)
+    return count
+
+
+def _check_counts(telemetry: Path, out: Path, out_bytes: int, rows_in: int, rows_out: int,
+                  checkpoint: Path) -> None:
+    """The checkpoint's counts against the files (a hand-edited or damaged checkpoint
+    would otherwise skip input rows, or leave output rows out, without a word)."""
+    written = _lines(out, out_bytes) - 1  # the header
+    problem = None
+    if written != rows_out:
+        problem = (f"it counts {rows_out} estimated samples, {out} holds {written} in the "
+                   f"{out_bytes} bytes it records")
+    elif rows_in > _lines(telemetry) + 1:
+        problem = f"it counts {rows_in} rows of {telemetry} read, the file has fewer"
+    if problem:
+        raise ParameterError(f"{checkpoint}: a damaged checkpoint ({problem}); remove it "
+                             "to start afresh")
 
 
 def _input_mark(path: Path, known: Mapping[str, Any] | None = None) -> dict[str, Any]:
