@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 import socbounds as sb
 from socbounds.cli import app
 from socbounds.estimation.chunked import run_chunked
+from socbounds.signals.notices import TelemetryWarning
 
 CELL = sb.CellParameters.perez2015()
 
@@ -355,3 +356,119 @@ def test_simulate_names_the_option_that_is_too_much(tmp_path: Path, args: list[s
     assert isinstance(result.exception, sb.SocboundsError), repr(result.exception)
     assert fragment in str(result.exception) and "inf samples" not in str(result.exception)
     assert not (tmp_path / "t.csv").exists()
+
+
+# -- edges a later review found --------------------------------------------------------
+
+
+@pytest.mark.parametrize("kelvin", [25.0, -10.0, 0.5, 1000.0])
+def test_a_temperature_that_is_not_a_cell_temperature_in_kelvin_is_refused(kelvin: float
+                                                                          ) -> None:
+    with pytest.raises(sb.ParameterError, match="kelvin") as info:
+        CELL.at_temperature(kelvin)
+    if 0 < kelvin < 100:
+        assert f"{kelvin:g} degC is {kelvin + 273.15:g} K" in str(info.value)
+    with pytest.raises(sb.ParameterError, match=r"T \(Ambient temperature \[K\]\) must be"):
+        CELL.replace(T=kelvin)
+    assert CELL.at_temperature(233.15).T == 233.15  # -40 degC is a cell's
+
+
+@pytest.mark.parametrize("attr", ["D_n", "Q_nom", "T"])
+def test_a_boolean_is_not_a_cell_parameter(attr: str) -> None:
+    with pytest.raises(sb.ParameterError, match="finite number, got True"):
+        CELL.replace(**{attr: True})
+
+
+def test_an_observer_state_for_no_cell_or_an_impossible_profile_is_refused() -> None:
+    from socbounds.estimation.checkpoint import _array
+
+    state = _state()
+    with pytest.raises(sb.ParameterError, match="must be a CellParameters, got NoneType"):
+        sb.IntervalObserver.from_state_dict(state, None)  # type: ignore[arg-type]
+    x = np.frombuffer(base64.b64decode(state["state"]["x"]["data"])).reshape(
+        state["state"]["x"]["shape"])
+    for factor in (5.0, -2.0):
+        bad = json.loads(json.dumps(state))
+        bad["state"]["x"] = _array(factor * x)
+        with pytest.raises(sb.ParameterError, match="anode stoichiometry spans"):
+            sb.IntervalObserver.from_state_dict(bad, CELL)
+    late = json.loads(json.dumps(state))
+    late["state"]["time"] = -5.0
+    with pytest.raises(sb.ParameterError, match="time must be >= 0"):
+        sb.IntervalObserver.from_state_dict(late, CELL)
+    resumed = sb.IntervalObserver.from_state_dict(state, CELL)  # the true one still loads
+    assert resumed.samples == 2
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("current", np.array([1.0 + 1j, 1.0, 1.0]), "current must be numbers, got complex"),
+    ("name", 7, "name must be text, got 7"),
+    ("start_time", "yesterday", "start_time .POSIX seconds. must be a number"),
+    ("start_time", float("nan"), "start_time .POSIX seconds. must be finite"),
+])
+def test_a_measurement_of_complex_current_or_a_bad_label_or_start_is_refused(
+        field: str, value: object, message: str) -> None:
+    fields = {"time": np.arange(3.0), "current": np.ones(3),
+              "voltage": np.full(3, 3.3), field: value}
+    with pytest.raises(sb.SocboundsError, match=message):
+        sb.Measurement(**fields)
+
+
+def test_one_column_read_as_two_signals_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "plain.csv"
+    path.write_text("t,i,v\n0,1,3.30\n1,1,3.29\n2,1,3.28\n")
+    with pytest.raises(sb.InputError, match="column 'v' would be read as both the current "
+                                            "and the voltage"):
+        sb.Measurement.from_file(path, current_column="v", voltage_column="v")
+    result = CliRunner().invoke(app, ["estimate", str(path), "--time-column", "i",
+                                      "--current-column", "i", "--out",
+                                      str(tmp_path / "o.csv")])
+    assert isinstance(result.exception, sb.InputError)  # main() prints it in one line
+    assert "both the time and the current" in str(result.exception)
+    assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("cut", ["3,1,3.", "3,1", "3,1,3.2e", "3,1,-"])
+def test_a_cut_last_line_is_not_read_as_a_sample(tmp_path: Path, cut: str) -> None:
+    path = tmp_path / "live.csv"
+    rows = "Time [s],Current [A],Voltage [V]\n0,1,3.30\n1,1,3.29\n2,1,3.28\n"
+    path.write_text(rows + cut)
+    with pytest.warns(TelemetryWarning, match="last line has no line end and looks cut"):
+        meas = sb.Measurement.from_file(path)
+    np.testing.assert_array_equal(meas.voltage, [3.30, 3.29, 3.28])  # not 3.0 V at 3 s
+    path.write_text(rows + "3,1,3.28")  # complete, only the line end missing: kept
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert sb.Measurement.from_file(path).voltage.tolist() == [3.30, 3.29, 3.28, 3.28]
+
+
+@pytest.mark.parametrize("capacity", [0.0, -2.3, float("inf"), "2.3", True])
+def test_an_experiment_s_capacity_must_be_a_positive_number(capacity: object) -> None:
+    from types import SimpleNamespace
+
+    experiment = SimpleNamespace(steps=[SimpleNamespace(value=1.0)], termination=None)
+    with pytest.raises(sb.SocboundsError, match="capacity"):
+        sb.Profile.from_experiment(experiment, capacity=capacity)  # type: ignore[arg-type]
+
+
+@pytest.mark.slow
+@pytest.mark.pybamm
+def test_a_bpx_boolean_or_a_celsius_temperature_is_refused(tmp_path: Path) -> None:
+    pytest.importorskip("pybamm")
+    from test_ecosystem_objects import _bpx_file
+
+    good = json.loads(_bpx_file(tmp_path / "good.json").read_text())
+    boolean = json.loads(json.dumps(good))
+    boolean["Parameterisation"]["Negative electrode"]["Diffusivity [m2.s-1]"] = True
+    path = tmp_path / "bool.json"
+    path.write_text(json.dumps(boolean))
+    with pytest.raises(sb.ParameterError, match=r"Diffusivity \[m2.s-1\] is true, not a number"):
+        sb.CellParameters.from_bpx(path)
+    celsius = json.loads(json.dumps(good))
+    celsius["Parameterisation"]["Cell"].update({"Ambient temperature [K]": 25.0,
+                                                "Initial temperature [K]": 25.0,
+                                                "Reference temperature [K]": 25.0})
+    path = tmp_path / "celsius.json"
+    path.write_text(json.dumps(celsius))
+    with pytest.raises(sb.ParameterError, match=r"25 degC is 298\.15 K"):
+        sb.CellParameters.from_bpx(path)

@@ -42,6 +42,11 @@ from socbounds.errors import ParameterError
 FARADAY = 96487.0
 #: Universal gas constant [J/(mol K)].
 GAS_CONSTANT = 8.314472
+#: 0 degC [K]
+ZERO_CELSIUS = 273.15
+#: temperatures [K] a cell is used or tested at, with a wide margin (-100 to 150 degC):
+#: outside them a temperature is a unit slip (25 for 298.15 K), not a cell
+TEMPERATURE_RANGE = (173.15, 423.15)
 
 #: attribute -> PyBaMM-style name
 _PYBAMM_NAMES: dict[str, str] = {
@@ -164,7 +169,7 @@ class CellParameters:
         for attr in _PYBAMM_NAMES:
             value = getattr(self, attr)
             label = f"{attr} ({_PYBAMM_NAMES[attr]})"
-            if not isinstance(value, Real) or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
                 raise ParameterError(f"{label} must be a finite number, got {value!r}")
             if attr in _NON_NEGATIVE:
                 if value < 0:
@@ -173,6 +178,14 @@ class CellParameters:
                 raise ParameterError(f"{label} must be positive, got {value!r}")
             if attr in _FRACTIONS and not value < 1:
                 raise ParameterError(f"{label} must lie in (0, 1), got {value!r}")
+        low, high = TEMPERATURE_RANGE
+        if not low <= self.T <= high:
+            raise ParameterError(
+                f"T ({_PYBAMM_NAMES['T']}) must be a cell's temperature in kelvin, "
+                f"{low:g}-{high:g} K ({low - ZERO_CELSIUS:g} to {high - ZERO_CELSIUS:g} "
+                f"degC), got {self.T:g}"
+                + (f": {self.T:g} degC is {self.T + ZERO_CELSIUS:g} K" if self.T < low else "")
+            )
         if not self.V_min < self.V_max:
             raise ParameterError(
                 f"voltage cut-offs out of order: V_min={self.V_min!r} must be below "

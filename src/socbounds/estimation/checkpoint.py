@@ -161,6 +161,9 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
 
 def settings_from_state(state: Mapping[str, Any], cell: CellParameters) -> dict[str, Any]:
     """The observer's keyword arguments stored in ``state``, after checking it is ours."""
+    if not isinstance(cell, CellParameters):
+        raise ParameterError(f"checkpoint: the cell must be a CellParameters, got "
+                             f"{type(cell).__name__}")
     if not isinstance(state, Mapping) or state.get("format") != FORMAT:
         raise ParameterError("checkpoint: not an IntervalObserver state")
     if state.get("version") != VERSION:
@@ -212,6 +215,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                     f"checkpoint: the observer state has shape {x.shape}, needs ({n4}, cells)"
                 )
             cells = x.shape[1]
+            _check_concentrations(core, x)
         sc = s["screen"]
         if not isinstance(sc["started"], bool):
             raise ParameterError(f"checkpoint: screening started must be true or false, "
@@ -245,6 +249,8 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),
                                                f"re-anchoring {name}")
                                 for name in AnchorState.names()})
+        if _number(s["time"], "time") < 0:
+            raise ParameterError(f"checkpoint: time must be >= 0, got {s['time']!r}")
         return RunState(x=x, time=float(_number(s["time"], "time")),
                         samples=_number(s["samples"], "samples", whole=True),
                         screen=screen, certified=certified, anchor=anchor)
@@ -252,6 +258,27 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         raise
     except (KeyError, TypeError, IndexError, ValueError) as exc:
         raise ParameterError(f"checkpoint: its state is incomplete ({exc})") from None
+
+
+#: how far outside [0, c_max] the observer's stored concentrations may lie, as a fraction
+#: of c_max: a run can overshoot a little (a current beyond the counted charge); more is
+#: a damaged or hand-made state
+_CONCENTRATION_SLACK = 0.5
+
+
+def _check_concentrations(core: ObserverCore, x: np.ndarray) -> None:
+    """Refuse an observer profile far outside the electrode's range (the profile is
+    ``q S2 + gamma S3 + delta S4`` of the stacked sensitivity states)."""
+    model, n = core.model, core.model.n_radial
+    q, gamma, delta = (float(v) for v in core.theta[1:])
+    chat = q * x[n:2 * n] + gamma * x[2 * n:3 * n] + delta * x[3 * n:]
+    stoich = chat / model.r[:, None] / core.cell.c_max_n
+    low, high = float(stoich.min()), float(stoich.max())
+    if low < -_CONCENTRATION_SLACK or high > 1.0 + _CONCENTRATION_SLACK:
+        raise ParameterError(
+            f"checkpoint: the observer's anode stoichiometry spans [{low:.3g}, {high:.3g}], "
+            f"which no run of this cell reaches; remove it to start afresh"
+        )
 
 
 def write_json(data: Mapping[str, Any], path: str | Path) -> Path:

@@ -45,6 +45,7 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
     except (OSError, ValueError, AttributeError):
         data, header = {}, {}
     _check_windows(data, path)
+    _check_no_booleans(data, path)
     if isinstance(header, dict) and str(header.get("Model", "")).upper() == "SPM":
         raise ParameterError(
             f"{path} is an SPM-form BPX file (no electrolyte section), which PyBaMM's "
@@ -53,7 +54,9 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # bpx's note on legacy v0.x files
-            values = pybamm.ParameterValues.create_from_bpx(str(path), target_soc=target_soc)
+            # PyBaMM >= 26 sets 100 % by default and deprecates the argument
+            extra = {} if target_soc == 1.0 else {"target_soc": target_soc}
+            values = pybamm.ParameterValues.create_from_bpx(str(path), **extra)
     except ImportError:
         raise ParameterError("reading BPX files needs the bpx package: pip install "
                              "'socbounds[pybamm]'") from None
@@ -85,6 +88,23 @@ def _check_windows(data: Any, path: Path) -> None:
                 f"{path}: the {electrode.lower()}'s stoichiometry window [{low:g}, {high:g}] "
                 "must satisfy 0 <= minimum < maximum <= 1"
             )
+
+
+def _check_no_booleans(data: Any, path: Path) -> None:
+    """Refuse a true or false where BPX wants a number: bpx's validation would read it
+    as 1 or 0 (a diffusivity of ``true`` is 1 m2/s) without a word."""
+    def walk(node: Any, where: str) -> None:
+        if isinstance(node, bool):
+            raise ParameterError(f"{path}: {where} is {str(node).lower()}, not a number")
+        if isinstance(node, dict):
+            for key, value in node.items():
+                walk(value, f"{where} / {key}" if where else str(key))
+        elif isinstance(node, list):
+            for index, value in enumerate(node):
+                walk(value, f"{where} [{index}]")
+
+    if isinstance(data, dict):
+        walk(data.get("Parameterisation"), "")
 
 
 def cell_from_bpx(path: str | Path, *, name: str | None = None) -> Any:

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from socbounds.checks import real_number
 from socbounds.errors import InputError
 
 
@@ -56,6 +57,11 @@ def experiment_arrays(experiment: Any, *, dt: float = 1.0,
         raise InputError("the experiment has no steps")
     if not (isinstance(dt, int | float) and not isinstance(dt, bool) and dt > 0):
         raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
+    if capacity is not None:
+        capacity = real_number(capacity, "capacity [Ah]")
+        if not capacity > 0:
+            raise InputError(f"capacity must be a positive number of ampere-hours, got "
+                             f"{capacity:g}")
     termination = dict(getattr(experiment, "termination", None) or {})
     # a time limit ("10 minutes") does not depend on the cell: the profile ends there
     limit = termination.pop("time", None)

@@ -21,6 +21,7 @@ import numpy as np
 
 from socbounds.checks import plain
 from socbounds.errors import InputError, first_line
+from socbounds.signals.notices import notice
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -389,6 +390,11 @@ def _read_text(path: Path) -> pd.DataFrame:
     text, encoding = decode(raw, path)
     lines = text.splitlines()
     layout = text_layout(lines, path, encoding)
+    if text and text[-1] not in "\r\n" and len(lines) > layout.header + 2 \
+            and _looks_cut(lines[-1], layout):
+        notice(f"{path}: its last line has no line end and looks cut (a row still being "
+               f"written): {lines[-1].strip()[:60]!r} is not read")
+        lines = lines[:-1]
     try:
         # blank lines as (empty) rows, dropped by tidy: an error's line number is the file's
         frame = layout.read(io.StringIO("\n".join(lines[layout.header:])),
@@ -396,6 +402,17 @@ def _read_text(path: Path) -> pd.DataFrame:
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
         raise layout.parser_error(exc, path) from None
     return layout.tidy(frame, path)
+
+
+def _looks_cut(line: str, layout: TextLayout) -> bool:
+    """Whether a last line without a line end was cut while written: fewer fields than
+    the header, or a field that stops inside a number (``3.``, ``1e``, ``-``). A row cut
+    after a whole digit (``3.2`` for ``3.28``) cannot be told from a complete one."""
+    fields = line.split() if layout.sep == WHITESPACE else line.split(layout.sep)
+    if len(fields) < len(layout.columns):
+        return True
+    inside = ".eE+-" + ("," if layout.decimal == "," else "")
+    return any(f.strip() and f.strip()[-1] in inside for f in fields[: len(layout.columns)])
 
 
 def _tidy(frame: pd.DataFrame) -> pd.DataFrame:

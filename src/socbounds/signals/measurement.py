@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from socbounds.checks import plain, real_number
 from socbounds.errors import InputError
 from socbounds.signals.io import sign_factor
 from socbounds.signals.profile import as_float_array, check_time_and_values
@@ -78,7 +79,12 @@ class Measurement:
     start_time: float | None = None
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise InputError(f"a measurement's name must be text, got {plain(self.name)}")
         what = f"measurement {self.name!r}"
+        if self.start_time is not None:
+            start_time = real_number(self.start_time, f"{what}: start_time (POSIX seconds)")
+            object.__setattr__(self, "start_time", start_time)
         values = {
             "current": as_float_array(self.current, "current", what),
             "voltage": as_float_array(self.voltage, "voltage", what),

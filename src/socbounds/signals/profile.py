@@ -35,8 +35,8 @@ def as_float_array(values: object, name: str, what: str) -> np.ndarray:
     if raw.dtype == object and (got := not_numbers(raw)) is not None:
         raise InputError(f"{what}: {name} must be numbers, got {got}")
     if raw.dtype.kind not in "iuf":
-        kinds = {"b": "booleans", "U": "text", "S": "text", "M": "date-times",
-                 "m": "durations"}
+        kinds = {"b": "booleans", "c": "complex numbers", "U": "text", "S": "text",
+                 "M": "date-times", "m": "durations"}
         got = kinds.get(raw.dtype.kind)
         if got is not None:
             raise InputError(f"{what}: {name} must be numbers, got {got}")

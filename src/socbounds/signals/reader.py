@@ -127,9 +127,24 @@ def plan_record(names: list[str], columns: dict[str, str | None],
                 f"with {OPTION[signal]} (its name as read), or give the columns distinct "
                 "names"
             )
+    _check_distinct(chosen, path)
     stated = {signal: options.get(signal) or stated_unit(column, signal)[1]
               for signal, column in chosen.items()}
     return ReadPlan(fmt, chosen, stated)
+
+
+def _check_distinct(chosen: dict[str, str], path: str | Path) -> None:
+    """Refuse one column read as two signals (``--current-column v --voltage-column v``)."""
+    seen: dict[str, str] = {}
+    for signal, column in chosen.items():
+        if column in seen:
+            first = seen[column]
+            raise InputError(
+                f"{path}: column {column!r} would be read as both the {first} and the "
+                f"{signal}: give each its own column ({OPTION.get(first, first)}, "
+                f"{OPTION.get(signal, signal)})"
+            )
+        seen[column] = signal
 
 
 def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
