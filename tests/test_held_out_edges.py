@@ -428,18 +428,72 @@ def test_one_column_read_as_two_signals_is_refused(tmp_path: Path) -> None:
     assert not (tmp_path / "o.csv").exists()
 
 
-@pytest.mark.parametrize("cut", ["3,1,3.", "3,1", "3,1,3.2e", "3,1,-"])
+def _rows(count: int) -> list[str]:
+    t = np.arange(float(count))
+    v = 3.30 - 1e-4 * t
+    return [f"{a:.1f},1.0,{b:.4f}" for a, b in zip(t, v, strict=True)]
+
+
+HEADER = "Time [s],Current [A],Voltage [V]"
+
+
+@pytest.mark.parametrize("cut", ["99.0,1.0,3.", "99.0,1.0", "99", "99.0,1.0,", "99.0,1.0,3.2e",
+                                 "99.0,1.0,-", '99.0,"1.0'])
 def test_a_cut_last_line_is_not_read_as_a_sample(tmp_path: Path, cut: str) -> None:
     path = tmp_path / "live.csv"
-    rows = "Time [s],Current [A],Voltage [V]\n0,1,3.30\n1,1,3.29\n2,1,3.28\n"
-    path.write_text(rows + cut)
+    rows = _rows(100)
+    path.write_text("\n".join([HEADER, *rows[:-1], cut]))
     with pytest.warns(TelemetryWarning, match="last line has no line end and looks cut"):
         meas = sb.Measurement.from_file(path)
-    np.testing.assert_array_equal(meas.voltage, [3.30, 3.29, 3.28])  # not 3.0 V at 3 s
-    path.write_text(rows + "3,1,3.28")  # complete, only the line end missing: kept
+    assert meas.time.size == 99 and meas.voltage[-1] == 3.30 - 98e-4  # not 3.0 V at 99 s
+    path.write_text("\n".join([HEADER, *rows]))  # complete, only the line end missing: kept
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert sb.Measurement.from_file(path).voltage.tolist() == [3.30, 3.29, 3.28, 3.28]
+        assert sb.Measurement.from_file(path).time.size == 100
+
+
+@pytest.mark.parametrize("state", ["Discharge", "Charge", "Pause", "True", "None"])
+def test_a_complete_last_row_ending_in_text_is_kept(tmp_path: Path, state: str) -> None:
+    path = tmp_path / "steps.csv"
+    path.write_text("\n".join([HEADER + ",Step", *(r + f",{state}" for r in _rows(50))]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert sb.Measurement.from_file(path).time.size == 50
+
+
+@pytest.mark.parametrize("cut", ["99.0,1.0,3.", "99", "99.0,1.0,"])
+def test_a_cut_last_line_in_chunks_is_left_for_the_resume(tmp_path: Path, cut: str) -> None:
+    """In chunks as whole: the cut row is not estimated (it had been read as 3.0 V, or
+    stopped the run as not a number); once the logger ends it, a resume estimates it and
+    the output equals the whole file's."""
+    path, out, ckpt = tmp_path / "live.csv", tmp_path / "o.csv", tmp_path / "c.json"
+    rows = _rows(100)
+    path.write_text("\n".join([HEADER, *rows[:-1], cut]))
+    options = {"soc0": 0.5, "lam": -5.0, "mode": "paper"}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first = run_chunked(CELL, path, out, ckpt, chunk=30, options=options)
+    assert first.rows == 99 and len(pd.read_csv(out)) == 99
+    assert sum("looks cut" in str(w.message) for w in caught) == 1  # said once
+    path.write_text("\n".join([HEADER, *rows]) + "\n")
+    again = run_chunked(CELL, path, out, ckpt, chunk=30, options=options)
+    assert again.rows == 100
+    whole = sb.estimate(CELL, sb.Measurement.from_file(path), soc0=0.5)
+    np.testing.assert_allclose(pd.read_csv(out)["Paper SOC"].to_numpy(), whole.soc, rtol=1e-12)
+
+
+def test_a_finished_parquet_run_resumes_on_the_same_command(tmp_path: Path) -> None:
+    """A Parquet file has no lines to count: the resume check reads its rows."""
+    frame = pd.DataFrame({"Time [s]": np.arange(900.0), "Current [A]": np.ones(900),
+                          "Voltage [V]": 3.3 - 1e-4 * np.arange(900.0)})
+    path = tmp_path / "log.parquet"
+    frame.to_parquet(path, compression="zstd")
+    args = ["estimate", str(path), "--out", str(tmp_path / "o.csv"), "--checkpoint",
+            str(tmp_path / "c.json"), "--chunk", "200"]
+    for _ in range(2):
+        result = CliRunner().invoke(app, args)
+        assert result.exit_code == 0, result.exception
+    assert len(pd.read_csv(tmp_path / "o.csv")) == 900
 
 
 @pytest.mark.parametrize("capacity", [0.0, -2.3, float("inf"), "2.3", True])
@@ -472,3 +526,25 @@ def test_a_bpx_boolean_or_a_celsius_temperature_is_refused(tmp_path: Path) -> No
     path.write_text(json.dumps(celsius))
     with pytest.raises(sb.ParameterError, match=r"25 degC is 298\.15 K"):
         sb.CellParameters.from_bpx(path)
+
+
+def test_a_charge_swing_beyond_the_first_rows_is_refused_in_chunks_too(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The whole-file check sees the whole record; chunks had only judged their first
+    rows (a held-out review: a tiled record refused whole was estimated in chunks)."""
+    import socbounds.signals.chunks as chunks
+
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 50)
+    rows = 400
+    time = 60.0 * np.arange(rows)
+    frame = pd.DataFrame({"Time [s]": time, "Current [A]": np.full(rows, 10.0),
+                          "Voltage [V]": 3.3 - 1e-4 * np.arange(rows)})
+    path = tmp_path / "long.csv"
+    frame.to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match="Ah between the record's fullest and emptiest"):
+        sb.Measurement.from_file(path, cell=CELL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TelemetryWarning)
+        with pytest.raises(sb.InputError, match=r"samples \d+ to \d+\): the current moves"):
+            run_chunked(CELL, path, tmp_path / "o.csv", tmp_path / "c.json", chunk=100,
+                        options={"soc0": 0.5, "lam": -5.0, "mode": "paper"})

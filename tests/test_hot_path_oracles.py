@@ -138,12 +138,12 @@ def test_the_shared_reduced_model_is_one_per_cell_and_its_value_types():
 
     assert reduced_model(sb.CellParameters.perez2015()) is \
         reduced_model(sb.CellParameters.perez2015())
-    # equal and of one hash, but a float32 temperature computes otherwise
+    # a float32 temperature is stored as a float: the same cell, the same model
     cell = sb.CellParameters.perez2015().replace(T=298.0)
     single = cell.replace(T=np.float32(298.0))
+    assert type(single.T) is float
     assert single == cell and hash(single) == hash(cell)
-    assert reduced_model(single) is not reduced_model(cell)
-    assert reduced_model(single).cell.T.dtype == np.float32
+    assert reduced_model(single) is reduced_model(cell)
 
 
 def test_an_average_of_no_samples_is_empty():

@@ -145,7 +145,7 @@ def test_soc0_none_is_for_every_cell_of_a_fleet_or_none(
     fleet = sb.FleetMeasurement((meas, meas), ("a", "b"))
     with pytest.raises(sb.ParameterError, match="all cells or none"):
         sb.estimate(cell, fleet, soc0=[0.3, None])
-    with pytest.raises(sb.ParameterError, match="must be numbers"):
+    with pytest.raises(sb.ParameterError, match="must be a number"):
         sb.estimate(cell, fleet, soc0=["0.3", 0.3])
     both = sb.estimate(cell, fleet, soc0=None)
     np.testing.assert_array_equal(both.estimates[1].soc, sb.estimate(cell, meas, soc0=None).soc)

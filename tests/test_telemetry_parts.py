@@ -361,7 +361,7 @@ def test_semicolon_tables_with_three_decimals_and_parquet_row_counters(tmp_path)
     ([0.0, 3000.0, 3600.0, 1.0], ["t"], "sample 3 .*daylight saving"),
     # a per-step time after a one-hour step: it starts again, not a clock set back
     ([0.0, 1800.0, 3580.0, 0.0, 20.0], ["t"], "sample 3 .*it starts again"),
-    ([0.0, 1.0, 1.0], ["t"], "sample 2 .*after the one before"),
+    ([0.0, 1.0, 1.0], ["t"], "sample 2 .*a time repeats: a sample logged twice"),
     ([86398.0, 86399.0, 0.0], ["t"], "sample 2 .*a time of day without its date"),
     ([0.0, 1.0, 0.0], ["t", "Test Time"], "sample 2 .*'Test Time'.*--time-column"),
 ])
@@ -465,6 +465,44 @@ def test_a_record_of_another_chemistry_is_not_called_inverted() -> None:
                       stop_at_cutoff=True)
     read, other = explained_either_way(run.time, run.current, run.voltage, lfp)
     assert not (other <= 0.35 * read and other <= 0.75 * float(np.std(run.voltage)))
+    from socbounds.signals.plausibility import check_against_cell
+
+    check_against_cell(run.time, run.current, run.voltage, lfp, "NCA as LFP")  # no error
+
+
+@pytest.mark.parametrize(("chemistry", "c_rate", "soc0", "seconds", "kind"), [
+    ("lfp", 1.0, 0.85, 600, "cc"),      # LiFePO4's plateau: the voltage spreads 4 mV
+    ("lfp", 0.5, 0.5, 1200, "cc"),
+    ("lfp", -1.0, 0.5, 2400, "cccv"),   # a constant-voltage decay: no steps, a drift
+    ("lfp", -0.3, 0.15, 2400, "cccv"),
+    ("nca", -0.3, 0.15, 2400, "cccv"),
+    ("nca", -1.0, 0.5, 600, "cccv"),
+])
+def test_a_plateau_or_a_constant_voltage_charge_logged_with_the_other_sign_is_refused(
+        chemistry, c_rate, soc0, seconds, kind) -> None:
+    """Held-out review cases that passed the sign checks: a 1C partial discharge on
+    LiFePO4's plateau (the other sign left 4.6 mV, under the voltage's 3.8 mV spread
+    times 0.75 but far below the 16 mV as read; estimated 0.16 for 0.70, the certified
+    interval missing, unflagged), and CC-CV charges, whose decaying current counted as
+    steps that the voltage's drift answered."""
+    import socbounds as sb
+    from socbounds.cell.ocp import graphite_chen2020, nca_kim2011
+    from socbounds.signals.plausibility import check_against_cell
+
+    cell = sb.CellParameters.perez2015()
+    if chemistry == "nca":
+        cell = cell.replace(ocp_n=graphite_chen2020(), ocp_p=nca_kim2011(), V_min=2.5,
+                            V_max=4.2)
+    time = np.arange(0.0, float(seconds))
+    current = np.full(time.size, c_rate * cell.Q_nom)
+    if kind == "cccv":
+        knee = seconds // 2
+        current = np.where(time >= knee, current * np.exp(-(time - knee) / 400.0), current)
+    run = sb.simulate(cell, sb.Profile(time, current), cell_soc0=soc0, stop_at_cutoff=True)
+    meas = run.measure(noise_std=2e-3, seed=1)
+    check_against_cell(meas.time, meas.current, meas.voltage, cell, "as logged")  # no error
+    with pytest.raises(InputError, match=r"looks inverted.*counted the other way"):
+        check_against_cell(meas.time, -meas.current, meas.voltage, cell, "other sign")
 
 
 @pytest.mark.parametrize(("names", "scale", "fragment"), [

@@ -88,3 +88,15 @@ def whole_number(value: object, what: str, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, Integral) or value < minimum:
         raise ParameterError(f"{what} must be a whole number >= {minimum}, got {plain(value)}")
     return int(value)
+
+
+def missing_file(path: object) -> str:
+    """Why ``path`` is not a file to read, in words: a folder, standard input, or absent."""
+    from pathlib import Path
+
+    if str(path) == "-":
+        return ("'-' (standard input) is not read: save the telemetry to a file and give "
+                "its path")
+    if Path(str(path)).is_dir():
+        return f"{path} is a folder, not a file: give the file's path"
+    return f"no such file: {path}"

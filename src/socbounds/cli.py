@@ -212,7 +212,7 @@ def simulate(
              "convention, else discharge)")] = None,
     noise: Annotated[float, typer.Option(help="std of voltage noise [V] for the "
                                               "'Measured voltage [V]' column")] = 0.0,
-    seed: Annotated[int, typer.Option(help="noise seed")] = defaults.SEED,
+    seed: Annotated[int, typer.Option(help="noise seed", min=0)] = defaults.SEED,
     stop_at_cutoff: Annotated[bool, typer.Option(help="stop at the voltage cut-offs")] = False,
     cell: Annotated[str, typer.Option(help="parameter set")] = "Perez2015",
     n_radial: Annotated[int, typer.Option(help="shells per particle")] = defaults.PLANT_N_RADIAL,
@@ -600,7 +600,7 @@ def validate(
     = 64,
     burn_in: Annotated[float, typer.Option(help="score from this time on [s]")] =
     defaults.BURN_IN,
-    seed: Annotated[int, typer.Option(help="seed")] = defaults.SEED,
+    seed: Annotated[int, typer.Option(help="seed", min=0)] = defaults.SEED,
     report: Annotated[Path | None, typer.Option(help="also write an interactive page (HTML)")]
     = None,
     list_conditions: Annotated[bool, typer.Option("--list", help="list the conditions")] = False,
@@ -720,7 +720,8 @@ def fleet(
 def fleet_demo(
     out: Annotated[Path, typer.Option(help="telemetry dataset to write")] = Path("fleet"),
     cells: Annotated[int, typer.Option(help="number of cells")] = 8,
-    seed: Annotated[int, typer.Option(help="seed of the profiles, states and noise")] =
+    seed: Annotated[int, typer.Option(help="seed of the profiles, states and noise",
+                                      min=0)] =
     defaults.SEED,
     duration: Annotated[float, typer.Option(help="record length per cell [s]")] = 1200.0,
 ) -> None:

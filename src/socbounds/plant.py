@@ -20,7 +20,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from numbers import Real
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -29,7 +28,7 @@ from socbounds import defaults
 from socbounds.cell.electrochemistry import terminal_voltage
 from socbounds.cell.parameters import FARADAY, CellParameters
 from socbounds.cell.reduced import ReducedModel
-from socbounds.checks import real_number
+from socbounds.checks import plain, real_number, whole_number
 from socbounds.errors import InputError, OutOfRangeError, ParameterError
 from socbounds.lti import DiscretisedLTI
 from socbounds.signals.measurement import Measurement
@@ -120,8 +119,10 @@ class SPM:
     """
 
     def __init__(self, cell: CellParameters, n_radial: int = defaults.PLANT_N_RADIAL) -> None:
-        if not isinstance(n_radial, int | np.integer) or n_radial < 4:
-            raise ParameterError(f"n_radial must be an integer >= 4, got {n_radial!r}")
+        if isinstance(n_radial, bool) or not isinstance(n_radial, int | np.integer) \
+                or not 4 <= n_radial <= defaults.OBSERVER_MAX_N_RADIAL:
+            raise ParameterError(f"n_radial must be an integer from 4 to "
+                                 f"{defaults.OBSERVER_MAX_N_RADIAL}, got {plain(n_radial)}")
         self.cell = cell
         self.n_radial = int(n_radial)
         self.reduced = ReducedModel(cell)
@@ -274,6 +275,8 @@ class SimulationResult:
         noise_std = real_number(noise_std, "noise_std")
         if noise_std < 0:
             raise InputError(f"noise_std must be >= 0 V, got {noise_std:g}")
+        if seed is not None:
+            seed = whole_number(seed, "seed", minimum=0)
         noise = np.random.default_rng(seed).normal(0.0, noise_std, self.voltage.shape)
         return Measurement(self.time, self.current, self.voltage + noise, self.name)
 
@@ -307,12 +310,14 @@ def _initial_anode_stoichiometry(
     if not given:
         return defaults.PLANT_SOC0
     (key, value), = given.items()
-    if not isinstance(value, Real) or not np.isfinite(value):
-        raise InputError(f"{key} must be a finite number, got {value!r}")
+    try:
+        value = real_number(value, key)
+    except ParameterError as exc:  # an initial state is the input's, as the profile is
+        raise InputError(str(exc)) from None
     if key == "rest_voltage":
         c, clamped = model.reduced.phi(np.array([value]), np.zeros(1))
         if clamped[0]:
-            lo, hi = model.reduced.voltage_range(0.0)
+            lo, hi = model.reduced.voltage_range(np.array(0.0))
             raise InputError(
                 f"rest_voltage {value} V is outside the open-circuit range "
                 f"[{float(lo):.3f}, {float(hi):.3f}] V"
@@ -377,6 +382,11 @@ def simulate(
     -------
     SimulationResult
     """
+    if not isinstance(cell, CellParameters):
+        raise ParameterError(f"cell must be CellParameters, got {type(cell).__name__}")
+    if not isinstance(profile, Profile):
+        raise InputError(f"profile must be a Profile (sb.Profile.pulse(), sb.Profile(time, "
+                         f"current)...), got {type(profile).__name__}")
     model = SPM(cell, n_radial)
     x_n0 = _initial_anode_stoichiometry(model, soc0, cell_soc0, rest_voltage)
     states = model.run(model.uniform_state(x_n0), profile)

@@ -36,6 +36,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.ocp import OCP, graphite_chen2020, lfp_afshar2017
+from socbounds.checks import plain
 from socbounds.errors import ParameterError
 
 #: Faraday constant [C/mol], as in the authors' code.
@@ -47,6 +48,28 @@ ZERO_CELSIUS = 273.15
 #: temperatures [K] a cell is used or tested at, with a wide margin (-100 to 150 degC):
 #: outside them a temperature is a unit slip (25 for 298.15 K), not a cell
 TEMPERATURE_RANGE = (173.15, 423.15)
+
+#: diffusion times R^2/D [s] a particle may have (LiFePO4's nano-particles: 0.3 s; a
+#: graphite flake's: hours); beyond them the discretised observer is no longer exact
+DIFFUSION_TIME = (1e-3, 1e9)
+#: the largest activation energy [J/mol] taken (cells' are 10-100 kJ/mol)
+MAX_ACTIVATION = 1e6
+#: the largest Arrhenius exponent a change of temperature may give (e^50: 5e21)
+ARRHENIUS_EXPONENT = 50.0
+
+
+def _finite(value: object, label: str) -> float:
+    """``value`` as a finite float, or a :class:`ParameterError` naming it."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, Real):
+        raise ParameterError(f"{label} must be a finite number, got {plain(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise ParameterError(f"{label} must be a finite number, got {plain(value)}")
+    return number
+
 
 #: attribute -> PyBaMM-style name
 _PYBAMM_NAMES: dict[str, str] = {
@@ -167,10 +190,11 @@ class CellParameters:
 
     def __post_init__(self) -> None:
         for attr in _PYBAMM_NAMES:
-            value = getattr(self, attr)
             label = f"{attr} ({_PYBAMM_NAMES[attr]})"
-            if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-                raise ParameterError(f"{label} must be a finite number, got {value!r}")
+            value = _finite(getattr(self, attr), label)
+            object.__setattr__(self, attr, value)  # a float, whatever number it was given as
+            if attr == "T":
+                continue  # its range below (a temperature in degC is the likely slip)
             if attr in _NON_NEGATIVE:
                 if value < 0:
                     raise ParameterError(f"{label} must be non-negative, got {value!r}")
@@ -195,11 +219,23 @@ class CellParameters:
             if not isinstance(getattr(self, attr), OCP):
                 raise ParameterError(f"{attr} must be an OCP, got {getattr(self, attr)!r}")
         for attr, label in _ARRHENIUS_NAMES.items():
-            value = getattr(self, attr)
-            if isinstance(value, bool) or not isinstance(value, Real) or not (
-                math.isfinite(value) and float(value) >= 0
-            ):
-                raise ParameterError(f"{attr} ({label}) must be a number >= 0, got {value!r}")
+            value = _finite(getattr(self, attr), f"{attr} ({label})")
+            if not 0.0 <= value <= MAX_ACTIVATION:
+                raise ParameterError(f"{attr} ({label}) must lie in [0, {MAX_ACTIVATION:g}] "
+                                     f"J/mol, got {value:g}")
+            object.__setattr__(self, attr, value)
+        for electrode, radius, diffusivity in (("negative", self.R_n, self.D_n),
+                                               ("positive", self.R_p, self.D_p)):
+            seconds = radius**2 / diffusivity
+            if not DIFFUSION_TIME[0] <= seconds <= DIFFUSION_TIME[1]:
+                raise ParameterError(
+                    f"the {electrode} particle's diffusion time R^2/D = {seconds:.3g} s "
+                    f"(R = {radius:.3g} m, D = {diffusivity:.3g} m2/s) lies outside "
+                    f"[{DIFFUSION_TIME[0]:g}, {DIFFUSION_TIME[1]:g}] s, where no cell's "
+                    "does: a unit slip (R in m, D in m2/s)?"
+                )
+        if not isinstance(self.name, str):
+            raise ParameterError(f"a cell's name must be text, got {plain(self.name)}")
 
     # -- construction --------------------------------------------------------------
 
@@ -289,7 +325,7 @@ class CellParameters:
         builders = {"perez2015": cls.perez2015}
         try:
             return builders[name.lower()]()
-        except KeyError:
+        except (KeyError, AttributeError):
             raise ParameterError(
                 f"unknown parameter set {name!r}; built-in sets: Perez2015"
             ) from None
@@ -306,14 +342,19 @@ class CellParameters:
 
         With all activation energies 0 only ``T`` (the thermal voltage) changes.
         """
-        if isinstance(temperature, bool) or not isinstance(temperature, Real) or not (
-            math.isfinite(temperature) and temperature > 0
-        ):
-            raise ParameterError(f"temperature must be a positive number of kelvin, "
-                                 f"got {temperature!r}")
+        temperature = _finite(temperature, "temperature [K]")
+        low, high = TEMPERATURE_RANGE
+        if not low <= temperature <= high:
+            self.replace(T=temperature)  # its message: the range, and degC taken for K
 
         def factor(energy: float) -> float:
-            return math.exp(-energy / GAS_CONSTANT * (1.0 / temperature - 1.0 / self.T))
+            exponent = -energy / GAS_CONSTANT * (1.0 / temperature - 1.0 / self.T)
+            if abs(exponent) > ARRHENIUS_EXPONENT:
+                raise ParameterError(
+                    f"an activation energy of {energy:g} J/mol changes a rate by e^{exponent:.3g} "
+                    f"from {self.T:g} K to {temperature:g} K: beyond any cell"
+                )
+            return math.exp(exponent)
 
         return self.replace(
             T=float(temperature),
@@ -390,8 +431,16 @@ class CellParameters:
     @classmethod
     def from_dict(cls, values: Mapping[str, float], **kwargs: Any) -> CellParameters:
         """Inverse of :meth:`to_dict` (derived entries are ignored)."""
+        if not isinstance(values, Mapping):
+            raise ParameterError(f"a cell's values must be a mapping of names to numbers, "
+                                 f"got {type(values).__name__}")
         by_name = {name: attr for attr, name in _PYBAMM_NAMES.items()}
-        known: dict[str, Any] = {by_name[k]: float(v) for k, v in values.items() if k in by_name}
+        known: dict[str, Any] = {by_name[k]: _finite(v, k) for k, v in values.items()
+                                 if k in by_name}
+        twice = set(known) & set(kwargs)
+        if twice:
+            raise ParameterError(f"given both in the values and as keywords: "
+                                 f"{', '.join(sorted(twice))}")
         missing = set(_PYBAMM_NAMES) - set(known) - {"V_min", "V_max"}
         if missing:
             names = ", ".join(sorted(_PYBAMM_NAMES[m] for m in missing))

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from socbounds.checks import real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.observer import THETA_NAMES
 
@@ -74,15 +75,16 @@ class Bounds:
                 raise ParameterError(
                     f"{side} bounds need exactly the keys {list(THETA_NAMES)}, got {list(values)}"
                 )
-            arr = np.array([values[name] for name in THETA_NAMES], dtype=float)
+            items = [values[name] for name in THETA_NAMES]
         else:
-            arr = np.asarray(values, dtype=float)
-        if arr.shape != (4,):
-            raise ParameterError(f"{side} bounds need 4 values (eps, q, gamma, delta)")
-        for name, v in zip(THETA_NAMES, arr, strict=True):
-            if not np.isfinite(v):
-                raise ParameterError(f"{side} bound of {name} must be finite, got {float(v)!r}")
-        return arr
+            raw = np.asarray(values, dtype=object) if not isinstance(values, np.ndarray) \
+                else values
+            if raw.shape != (4,):
+                raise ParameterError(f"{side} bounds need 4 values (eps, q, gamma, delta)")
+            items = list(raw)
+        # (a string or a boolean is not a bound, nor a complex number)
+        return np.array([real_number(v, f"{side} bound of {name}")
+                         for name, v in zip(THETA_NAMES, items, strict=True)])
 
     @classmethod
     def paper(cls) -> Bounds:

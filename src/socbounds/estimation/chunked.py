@@ -36,11 +36,17 @@ from socbounds.estimation.flags import WARNINGS
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.signals.chunks import ChunkReader
 from socbounds.signals.measurement import Measurement
-from socbounds.signals.plausibility import check_against_cell, check_current_answers
+from socbounds.signals.plausibility import (
+    check_against_cell,
+    check_current_answers,
+    check_swing,
+    counted_range,
+)
 from socbounds.signals.sign import MIN_STEPS, check_current_sign, current_sign_evidence
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
-CHECKPOINT_VERSION = 3  # 2: how the file is read, a mark of the input; 3: the checks' state
+# 2: how the file is read, a mark of the input; 3: the checks' state; 4: the charge counted
+CHECKPOINT_VERSION = 4
 #: rows the observer takes at once: a chunk is estimated in blocks of at most this many,
 #: so that the working arrays (the certified engine's: about 26 KB a row) stay bounded
 #: whatever ``chunk`` is
@@ -116,7 +122,7 @@ def run_chunked(
         with open(out, "r+b") as fh:
             fh.truncate(out_bytes)
     else:
-        checks = {"turns": 0, "sign_told": False}
+        checks = {"turns": 0, "sign_told": False, "counted": [0.0, 0.0, 0.0]}
         observer = IntervalObserver(cell, **options)
         for path in (out, checkpoint):
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -130,6 +136,9 @@ def run_chunked(
     sign_told = checks["sign_told"] or \
         current_sign_evidence(head.current, head.voltage).steps >= MIN_STEPS
     turns = checks["turns"]  # the voltage's turns at rest so far (a dead current channel)
+    # the charge counted, its least and most so far: the whole record's swing, not only
+    # its first rows', against the cell (a time span that does not fit the charge moved)
+    counted = tuple(checks["counted"])
     if rows_in == 0:  # the record against the cell and the current's sign, on its first rows
         check_against_cell(head.time, head.current, head.voltage, cell, str(telemetry),
                            reader.plan.units, told)
@@ -145,6 +154,9 @@ def run_chunked(
             )
         where = f"{telemetry} (samples {rows_out} to {rows_out + time.size - 1})"
         turns = check_current_answers(time, part.current, part.voltage, cell, where, turns)
+        counted = counted_range(time, part.current, counted,
+                                None if last_time is None else float(time[0] - last_time))
+        check_swing(counted[2] - counted[1], float(cell.Q_nom), where)
         if not sign_told:
             check_current_sign(part.current, part.voltage, told, where)
             sign_told = current_sign_evidence(part.current, part.voltage).steps >= MIN_STEPS
@@ -176,7 +188,7 @@ def run_chunked(
             "rows_in": rows_in, "rows_out": rows_out, "out_bytes": out_bytes,
             "last_time": last_time, "warned": warned, "final": final,
             "input": mark, "observer": observer.state_dict(),
-            "checks": {"turns": turns, "sign_told": sign_told},
+            "checks": {"turns": turns, "sign_told": sign_told, "counted": list(counted)},
         }, checkpoint)
         if after_chunk is not None:
             after_chunk(rows_in)
@@ -216,7 +228,10 @@ def _progress(saved: Mapping[str, Any], checkpoint: Path) -> dict[str, Any]:
         bad.append("observer")
     checks = saved.get("checks")
     if not (isinstance(checks, Mapping) and _count(checks.get("turns"))
-            and isinstance(checks.get("sign_told"), bool)):
+            and isinstance(checks.get("sign_told"), bool)
+            and isinstance(checks.get("counted"), list) and len(checks["counted"]) == 3
+            and all(_finite(c) for c in checks["counted"])
+            and checks["counted"][1] <= checks["counted"][0] <= checks["counted"][2]):
         bad.append("checks")
     progress["checks"] = checks
     mark = saved.get("input")
@@ -247,6 +262,19 @@ def _lines(path: Path, size: int | None = None) -> int:
     return count
 
 
+def _input_rows(path: Path) -> int:
+    """At least the rows a chunked run can consume from the input: a Parquet file's rows
+    (its metadata), a text file's lines (one more: a last line without its end)."""
+    if path.suffix.lower() in (".parquet", ".pq"):
+        import pyarrow.parquet as pq  # type: ignore[import-untyped]
+
+        try:
+            return int(pq.ParquetFile(path).metadata.num_rows)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"cannot read {path} as Parquet: {exc}") from None
+    return _lines(path) + 1
+
+
 def _check_counts(telemetry: Path, out: Path, out_bytes: int, rows_in: int, rows_out: int,
                   checkpoint: Path) -> None:
     """The checkpoint's counts against the files (a hand-edited or damaged checkpoint
@@ -256,7 +284,7 @@ def _check_counts(telemetry: Path, out: Path, out_bytes: int, rows_in: int, rows
     if written != rows_out:
         problem = (f"it counts {rows_out} estimated samples, {out} holds {written} in the "
                    f"{out_bytes} bytes it records")
-    elif rows_in > _lines(telemetry) + 1:
+    elif rows_in > _input_rows(telemetry):
         problem = f"it counts {rows_in} rows of {telemetry} read, the file has fewer"
     if problem:
         raise ParameterError(f"{checkpoint}: a damaged checkpoint ({problem}); remove it "

@@ -87,13 +87,14 @@ class ObserverCore:
         self.from_readings = soc0 is None
         if soc0 is None:
             soc0 = defaults.OBSERVER_SOC0
-        self.model, self.theta, self.bounds = observer_settings(
-            cell, soc0, bounds, lam, mode, theta, n_radial
-        )
         self.unc = uncertainty_settings(mode, bounds, uncertainty, certified)
+        # theta is checked against the box the run bounds over (certified: the model's)
+        self.model, self.theta, self.bounds = observer_settings(
+            cell, soc0, bounds if self.unc is None else self.unc.bounds, lam, mode, theta,
+            n_radial,
+        )
         self.engine = None
         if self.unc is not None:
-            self.bounds = self.unc.bounds
             self.engine = CertifiedEngine(self.model, self.theta, self.unc, soc0)
         self.settings = screening_settings(screening)
         self.screener = Screener(self.model, float(self.theta[0]), self.settings)

@@ -18,6 +18,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.checks import real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.estimate import Estimate, estimate
 from socbounds.signals.fleet import CELL_COLUMN, FleetMeasurement
@@ -80,13 +81,11 @@ def fleet_soc0(
     if any(v is None for v in values):
         raise ParameterError("soc0: None (start from the readings) is for all cells or none; "
                              "give every cell a number, or soc0=None")
-    try:
-        numbers = tuple(float(v) for v in values)
-    except (TypeError, ValueError):
-        numbers = None
-    if numbers is None or any(isinstance(v, str | bool | np.bool_) for v in values):
-        raise ParameterError(f"soc0 must be numbers, got {soc0!r:.60}")
-    return numbers
+    unknown = sorted(set(soc0) - set(cell_ids)) if isinstance(soc0, Mapping) else []
+    if unknown:  # a misspelt cell id would otherwise start the right cell elsewhere
+        raise ParameterError(f"soc0 names cell(s) not in the fleet: {unknown[:5]}")
+    return tuple(real_number(v, f"soc0 of cell {c!r}")
+                 for c, v in zip(cell_ids, values, strict=True))
 
 
 def estimate_fleet(

@@ -51,7 +51,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
-from socbounds.checks import plain
+from socbounds.checks import plain, real_number
 from socbounds.errors import ParameterError
 from socbounds.lti import (
     DT_RESOLUTION,
@@ -108,11 +108,7 @@ def parse_theta(theta: Mapping[str, float] | None) -> np.ndarray:
         )
     for i, name in enumerate(THETA_NAMES):
         if name in theta:
-            value = theta[name]
-            if (isinstance(value, bool | np.bool_) or not isinstance(value, Real)
-                    or not np.isfinite(value)):
-                raise ParameterError(f"theta[{name!r}] must be a finite number, got {plain(value)}")
-            values[i] = float(value)
+            values[i] = real_number(theta[name], f"theta[{name!r}]")
     if values[0] <= 0:
         raise ParameterError(f"theta['eps'] scales the diffusivity: must be > 0, got {values[0]}")
     return values

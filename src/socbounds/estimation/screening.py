@@ -65,7 +65,7 @@ import numpy as np
 from socbounds import defaults
 from socbounds.cell.parameters import FARADAY
 from socbounds.cell.reduced import reduced_model
-from socbounds.checks import real_number, whole_number
+from socbounds.checks import plain, real_number, whole_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.averaging import exponential_average
 from socbounds.estimation.flags import Flag
@@ -165,17 +165,24 @@ class Screening:
 
     def __post_init__(self) -> None:
         for f in fields(self):
+            # each stored as a plain int, bool or float (a checkpoint is JSON)
             if f.name == "stuck_samples":
-                whole_number(self.stuck_samples, "stuck_samples", 2)
+                object.__setattr__(self, f.name,
+                                   whole_number(self.stuck_samples, "stuck_samples", 2))
                 continue
             if f.name == "reanchor":
                 if not isinstance(self.reanchor, bool | np.bool_):
                     raise ParameterError(f"reanchor must be True or False, got "
-                                         f"{self.reanchor!r}")
+                                         f"{plain(self.reanchor)}")
+                object.__setattr__(self, f.name, bool(self.reanchor))
                 continue
             value = real_number(getattr(self, f.name), f.name)
             if value <= 0:
                 raise ParameterError(f"{f.name} must be > 0, got {value:g}")
+            if f.name in ("stuck_improbable", "stuck_rare") and value >= 1:
+                raise ParameterError(f"{f.name} is a probability: must lie in (0, 1), "
+                                     f"got {value:g}")
+            object.__setattr__(self, f.name, value)
         if self.gap_ratio <= 1:
             raise ParameterError(f"gap_ratio must be > 1, got {self.gap_ratio:g}")
         if self.coarse_limit >= self.gap_limit:

@@ -11,16 +11,19 @@ then guarantees, is in ``docs/certified-bounds.md``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field, fields, replace
-from numbers import Real
+from numbers import Integral, Real
 from typing import Any
 
+import numpy as np
+
 from socbounds import defaults
-from socbounds.checks import plain
+from socbounds.checks import plain, real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
 
+#: the most eps levels a certified bank takes (each is an observer run per sample)
+MAX_EPS_LEVELS = 101
 
 @dataclass(frozen=True, eq=False)
 class UncertaintyModel:
@@ -108,10 +111,12 @@ class UncertaintyModel:
             value = getattr(self, f.name)
             if f.name in ("bounds", "current_averaged", "eps_levels", "calibrated_range"):
                 continue
-            if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-                raise ParameterError(f"{f.name} must be a finite number, got {plain(value)}")
+            value = real_number(value, f.name)  # a float for the engine and for JSON
             if value < 0:
                 raise ParameterError(f"{f.name} must be >= 0, got {plain(value)}")
+            object.__setattr__(self, f.name, value)
+        if isinstance(self.current_averaged, np.bool_):
+            object.__setattr__(self, "current_averaged", bool(self.current_averaged))
         if not isinstance(self.current_averaged, bool):
             raise ParameterError(
                 f"current_averaged must be True or False, got {self.current_averaged!r}"
@@ -141,10 +146,12 @@ class UncertaintyModel:
             raise ParameterError(
                 f"calibrated_range must be a (low, high) pair of paper SOCs with "
                 f"0 <= low < high <= 1, got {cal!r}")
-        if (isinstance(self.eps_levels, bool) or not isinstance(self.eps_levels, int)
-                or self.eps_levels < 3):
+        if (isinstance(self.eps_levels, bool) or not isinstance(self.eps_levels, Integral)
+                or not 3 <= self.eps_levels <= MAX_EPS_LEVELS):
             raise ParameterError(
-                f"eps_levels must be an integer >= 3, got {plain(self.eps_levels)}")
+                f"eps_levels must be an integer from 3 to {MAX_EPS_LEVELS} (each level is a "
+                f"bank of the observer), got {plain(self.eps_levels)}")
+        object.__setattr__(self, "eps_levels", int(self.eps_levels))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, UncertaintyModel):

@@ -14,6 +14,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from socbounds.checks import missing_file
 from socbounds.errors import InputError, ParameterError
 
 #: BPX's (symmetric) charge-transfer coefficient
@@ -37,7 +38,7 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
     pybamm = _import_pybamm()
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"no such file: {path}")
+        raise InputError(missing_file(path))
     try:
         with path.open(encoding="utf-8") as handle:
             data = json.load(handle)

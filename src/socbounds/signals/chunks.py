@@ -24,8 +24,16 @@ from typing import TextIO
 import numpy as np
 import pandas as pd
 
+from socbounds.checks import missing_file
 from socbounds.errors import InputError, first_line
-from socbounds.signals.io import TextLayout, decode, index_as_columns, text_layout
+from socbounds.signals.io import (
+    TextLayout,
+    cut_notice,
+    decode,
+    index_as_columns,
+    looks_cut,
+    text_layout,
+)
 from socbounds.signals.notices import TelemetryWarning
 from socbounds.signals.reader import (
     ReadPlan,
@@ -110,10 +118,19 @@ class _Source:
 
     def __init__(self, handle: TextIO) -> None:
         self.handle, self.last, self.open_end = handle, "\n", False
+        #: the text after the last line end read, and the last whole line before it
+        self.tail, self.previous = "", ""
 
     def _seen(self, data: str) -> str:
         if data:
             self.last = data[-1]
+            end = max(data.rfind("\n"), data.rfind("\r"))
+            if end < 0:
+                self.tail += data
+            else:
+                lines = (self.tail + data[: end + 1]).splitlines()
+                self.previous = lines[-1] if lines else self.previous
+                self.tail = data[end + 1:]
         else:
             self.open_end = self.last not in "\r\n"
         return data
@@ -128,8 +145,8 @@ class _Source:
         return iter(self.readline, "")
 
 
-def _text_frames(path: Path, layout: TextLayout, chunk: int,
-                 skip: int) -> Iterator[tuple[pd.DataFrame, bool]]:
+def _text_frames(path: Path, layout: TextLayout, chunk: int, skip: int,
+                 on_cut: Callable[[str], None]) -> Iterator[tuple[pd.DataFrame, bool]]:
     # row 0 of what pandas reads is the header (no header: the first data row)
     first_data = layout.first_data
     skipped: Callable[[int], bool] | None = (
@@ -152,6 +169,13 @@ def _text_frames(path: Path, layout: TextLayout, chunk: int,
             if not source.open_end:
                 yield held, True
                 return
+            if looks_cut(source.tail, source.previous, layout):
+                # cut while written: left for a resume to read whole, as the file's reader
+                # leaves it out
+                on_cut(cut_notice(path, source.tail))
+                if len(held) > 1:
+                    yield held.iloc[:-1], True
+                return
             # the last line has no line end: a row being written, perhaps cut; its own
             # chunk, marked incomplete (a checkpoint is not written past it)
             if len(held) > 1:
@@ -163,18 +187,24 @@ def _text_frames(path: Path, layout: TextLayout, chunk: int,
 
 
 def _frames(path: Path, layout: TextLayout | None, chunk: int, skip: int,
-            said: int | None = None) -> Iterator[tuple[pd.DataFrame, int, bool]]:
+            said: int | None = None, on_cut: Callable[[str], None] | None = None,
+            ) -> Iterator[tuple[pd.DataFrame, int, bool]]:
     """Tidy frames, the table rows each consumed and whether its last row is complete
     (False: the file's last line had no line end; ``layout``: a text table's, found
-    once; None for Parquet; ``said``: the rows whose notices were given)."""
+    once; None for Parquet; ``said``: the rows whose notices were given; ``on_cut``:
+    told of a last line left out as cut, default a :class:`TelemetryWarning`)."""
     if layout is None:
         for frame in _parquet_frames(path, chunk, skip):
             frame.columns = [str(c).strip() for c in frame.columns]
             yield frame, len(frame), True
         return
-    for frame, complete in _text_frames(path, layout, chunk, skip):
+    for frame, complete in _text_frames(path, layout, chunk, skip, on_cut or _warn):
         rows = len(frame)
         yield layout.tidy(frame, path, skip, said), rows, complete
+
+
+def _warn(message: str) -> None:
+    warnings.warn(message, TelemetryWarning, stacklevel=3)
 
 
 class ChunkReader:
@@ -191,7 +221,7 @@ class ChunkReader:
                  units: dict[str, str | None] | None = None, resumed: bool = False) -> None:
         path = Path(path)
         if not path.is_file():
-            raise InputError(f"no such file: {path}")
+            raise InputError(missing_file(path))
         if path.suffix.lower() not in CHUNKED_SUFFIXES:
             raise InputError(
                 f"{path}: chunked reading takes text tables (CSV, TSV, .mpt) or Parquet, not "
@@ -204,8 +234,10 @@ class ChunkReader:
             # the layout (and its notices: units row, header-less file) once, for every chunk
             self.layout: TextLayout | None = (
                 None if path.suffix.lower() in (".parquet", ".pq") else _layout(path))
+        self._cut_told = False
         frame, rows, _ = next(_frames(path, self.layout, CHECK_ROWS, 0,
-                                      said=_EVERY_ROW if resumed else None),
+                                      said=_EVERY_ROW if resumed else None,
+                                      on_cut=self._tell_cut),
                               (pd.DataFrame(), 0, True))
         if frame.empty:
             raise InputError(f"{path} has no data rows")
@@ -233,12 +265,20 @@ class ChunkReader:
         self.origin: TimeAxis = first
         self.head = Chunk(signals["time"], signals["current"], signals["voltage"], rows, used)
 
+    def _tell_cut(self, message: str) -> None:
+        """A last line left out as cut, said once per reader (the first rows and the
+        chunks may both reach it)."""
+        if not self._cut_told:
+            self._cut_told = True
+            _warn(message)
+
     def _settle_order(self, path: Path, rows: int, first: TimeAxis) -> TimeAxis:
         """The day and month order of the dates from the rows after the first ones (the
         time column only): the first rows lay within one day."""
         column = self.plan.columns["time"]
         last = None
-        for frame, _, _ in _frames(path, self.layout, CHECK_ROWS, rows, said=_EVERY_ROW):
+        for frame, _, _ in _frames(path, self.layout, CHECK_ROWS, rows, said=_EVERY_ROW,
+                                   on_cut=self._tell_cut):
             if frame.empty:
                 continue
             text = frame[column].astype(str).str.strip()
@@ -258,7 +298,7 @@ class ChunkReader:
         path, plan = self.path, self.plan
         sample, last, pending = skip if samples is None else samples, None, 0
         for frame, rows, complete in _frames(path, self.layout, chunk, skip,
-                                             said=self.head.rows):
+                                             said=self.head.rows, on_cut=self._tell_cut):
             if frame.empty:  # blank lines, a repeated header: consumed all the same, and
                 pending += rows  # counted with the next chunk
                 continue

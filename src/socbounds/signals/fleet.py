@@ -17,6 +17,7 @@ import numpy as np
 
 from socbounds.errors import InputError
 from socbounds.signals.measurement import Measurement
+from socbounds.signals.profile import as_float_array
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -42,6 +43,10 @@ class FleetMeasurement:
     cell_ids: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if isinstance(self.measurements, Measurement | str) or not hasattr(
+                self.measurements, "__iter__"):
+            raise InputError(f"a fleet is a sequence of Measurements, got "
+                             f"{type(self.measurements).__name__}")
         meas = tuple(self.measurements)
         if not meas:
             raise InputError("a fleet needs at least one cell")
@@ -104,12 +109,9 @@ class FleetMeasurement:
         cell_ids : sequence of str, optional
             Default ``"cell-0"``, ``"cell-1"``, ...
         """
-        try:
-            t = np.asarray(time, dtype=float)
-            i = np.asarray(current, dtype=float)
-            v = np.asarray(voltage, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError("fleet time, current and voltage must be numbers") from None
+        # text, booleans and complex numbers are not numbers here (as in a Measurement)
+        t, i, v = (as_float_array(values, name, "fleet") for values, name in
+                   ((time, "time"), (current, "current"), (voltage, "voltage")))
         if i.ndim != 2 or v.shape != i.shape:
             raise InputError(f"fleet current and voltage must be equal M x T arrays, got "
                              f"shapes {i.shape} and {v.shape}")

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from socbounds.checks import plain
+from socbounds.checks import missing_file, plain
 from socbounds.errors import InputError, first_line
 from socbounds.signals.notices import notice
 
@@ -54,7 +54,7 @@ def read_csv(path: str | Path) -> pd.DataFrame:
 
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"no such file: {path}")
+        raise InputError(missing_file(path))
     suffix = path.suffix.lower()
     if suffix in (".parquet", ".pq"):
         try:
@@ -389,11 +389,15 @@ def _read_text(path: Path) -> pd.DataFrame:
         raise InputError(f"cannot read {path} as CSV: {exc}") from None
     text, encoding = decode(raw, path)
     lines = text.splitlines()
+    open_end = bool(text) and text[-1] not in "\r\n" and len(lines) > 2
+    if open_end and lines[-1].count('"') % 2 and "\x00" not in lines[-1]:
+        # a quote left open: no layout reads it
+        notice(cut_notice(path, lines[-1]))
+        lines, open_end = lines[:-1], False
     layout = text_layout(lines, path, encoding)
-    if text and text[-1] not in "\r\n" and len(lines) > layout.header + 2 \
-            and _looks_cut(lines[-1], layout):
-        notice(f"{path}: its last line has no line end and looks cut (a row still being "
-               f"written): {lines[-1].strip()[:60]!r} is not read")
+    if open_end and len(lines) > layout.header + 2 \
+            and looks_cut(lines[-1], lines[-2], layout):
+        notice(cut_notice(path, lines[-1]))
         lines = lines[:-1]
     try:
         # blank lines as (empty) rows, dropped by tidy: an error's line number is the file's
@@ -404,15 +408,45 @@ def _read_text(path: Path) -> pd.DataFrame:
     return layout.tidy(frame, path)
 
 
-def _looks_cut(line: str, layout: TextLayout) -> bool:
-    """Whether a last line without a line end was cut while written: fewer fields than
-    the header, or a field that stops inside a number (``3.``, ``1e``, ``-``). A row cut
+#: a number as a logger writes it, and what a number cut while written may look like
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_NUMBER_START = re.compile(r"[+-]?\d*\.?\d*([eE][+-]?)?")
+
+
+def looks_cut(line: str, previous: str, layout: TextLayout) -> bool:
+    """Whether a last line without a line end was cut while written, judged against the
+    line before it: fewer fields, a quote left open, or a field that stops inside a
+    number where the line before holds a number (``3.`` for ``3.28``, ``1e``, ``-``).
+    Text fields (``Discharge``) and blank or comment lines are not judged. A row cut
     after a whole digit (``3.2`` for ``3.28``) cannot be told from a complete one."""
-    fields = line.split() if layout.sep == WHITESPACE else line.split(layout.sep)
-    if len(fields) < len(layout.columns):
+    if not line.strip() or line.lstrip().startswith("#") or line.strip() == "\x1a" \
+            or "\x00" in line:  # NUL padding is no row being written: its own error
+        return False
+    if line.count('"') % 2:
         return True
-    inside = ".eE+-" + ("," if layout.decimal == "," else "")
-    return any(f.strip() and f.strip()[-1] in inside for f in fields[: len(layout.columns)])
+
+    def split(text: str) -> list[str]:
+        parts = text.split() if layout.sep == WHITESPACE else text.split(layout.sep)
+        parts = [p.strip() for p in parts]
+        while parts and not parts[-1]:  # a separator ending some rows
+            parts.pop()
+        return [p.replace(",", ".") for p in parts] if layout.decimal == "," else parts
+
+    fields, before = split(line), split(previous)
+    if len(fields) < len(before):
+        return True
+    for value, above in zip(fields, before, strict=False):
+        if not value or not _NUMBER.fullmatch(above) or not _NUMBER_START.fullmatch(value):
+            continue
+        if not _NUMBER.fullmatch(value) or (value.endswith(".") and not above.endswith(".")):
+            return True
+    return False
+
+
+def cut_notice(path: str | Path, line: str) -> str:
+    """The note on a last line left out as cut."""
+    return (f"{path}: its last line has no line end and looks cut (a row still being "
+            f"written): {line.strip()[:60]!r} is not read")
 
 
 def _tidy(frame: pd.DataFrame) -> pd.DataFrame:

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from socbounds.checks import missing_file
 from socbounds.errors import InputError, first_line
 
 #: an unlabelled temperature field below this is in degC (no cell works near 0 K)
@@ -55,7 +56,7 @@ def _load(path: Path) -> dict[str, Any]:
     from scipy.io import loadmat
 
     if not path.is_file():
-        raise InputError(f"no such file: {path}")
+        raise InputError(missing_file(path))
     try:
         return loadmat(path, squeeze_me=True, struct_as_record=False)
     except NotImplementedError:
@@ -190,5 +191,9 @@ def read_mat(
     # a tester may log one instant twice: keep the last row of each repeated time
     repeated = np.r_[np.diff(time) == 0, False]
     if repeated.any():
+        from socbounds.signals.notices import notice
+
+        notice(f"{path}: {int(repeated.sum())} rows logged at a time logged again on the next "
+               "row (a tester's step boundary): the later row of each is kept")
         frame = frame[~repeated].reset_index(drop=True)
     return frame, start

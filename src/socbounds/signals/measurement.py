@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from socbounds.checks import plain, real_number
-from socbounds.errors import InputError
+from socbounds.errors import InputError, SocboundsError
 from socbounds.signals.io import sign_factor
 from socbounds.signals.profile import as_float_array, check_time_and_values
 
@@ -83,7 +83,10 @@ class Measurement:
             raise InputError(f"a measurement's name must be text, got {plain(self.name)}")
         what = f"measurement {self.name!r}"
         if self.start_time is not None:
-            start_time = real_number(self.start_time, f"{what}: start_time (POSIX seconds)")
+            try:
+                start_time = real_number(self.start_time, f"{what}: start_time (POSIX seconds)")
+            except SocboundsError as exc:  # the record's, as its other fields' errors are
+                raise InputError(str(exc)) from None
             object.__setattr__(self, "start_time", start_time)
         values = {
             "current": as_float_array(self.current, "current", what),
@@ -122,6 +125,11 @@ class Measurement:
         capacity : float
             The capacity the SOC counts against [Ah].
         """
+        start_soc = real_number(start_soc, "start_soc")
+        capacity = real_number(capacity, "capacity [Ah]")
+        if not 0.0 <= start_soc <= 1.0 or not capacity > 0:
+            raise InputError(f"counted SOC needs a start_soc in [0, 1] and a capacity > 0 Ah, "
+                             f"got {start_soc:g} and {capacity:g}")
         if self.discharge_capacity is not None:
             charge = self.discharge_capacity - self.discharge_capacity[0]
         else:

@@ -93,6 +93,12 @@ MAX_RESTS = 400
 SIGN_CHARGE = 0.05
 INVERTED_RATIO = 0.35
 COURSE_RATIO = 0.75
+#: current steps smaller than this share of the current's range are no steps to judge
+#: its sign by: the charge counted judges it (a smooth constant-voltage decay)
+TRUE_STEP = 0.05
+#: ... or within this [V] of the curve (a flat open-circuit voltage, LiFePO4's plateau,
+#: spreads the voltage less than its noise and ohmic steps do)
+COURSE_FLOOR = 0.010
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
@@ -160,6 +166,31 @@ def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
     return float(np.max(moved) - np.min(moved))
 
 
+def check_swing(swing: float, capacity: float, where: str) -> None:
+    """Refuse a charge swing [Ah] beyond :data:`UNIT_SWING` capacities: units, not a cell."""
+    if swing > UNIT_SWING * capacity:
+        raise InputError(
+            f"{where}: the current moves {swing:.4g} Ah between the record's fullest and "
+            f"emptiest point, {swing / capacity:.3g}x the cell's {capacity:g} Ah: the time "
+            "span does not fit the charge moved; check the units (--current-unit mA? "
+            "--time-unit ms?) or the cell (--cell)"
+        )
+
+
+def counted_range(time: np.ndarray, current: np.ndarray, before: tuple[float, float, float],
+                  dt_before: float | None) -> tuple[float, float, float]:
+    """``(counted, low, high)`` [Ah] after a chunk: the charge counted to its last sample
+    and the least and most so far, from ``before`` (the same after the chunks before;
+    ``dt_before``: the interval from the last of them, None for the first chunk)."""
+    steps = np.diff(time) if dt_before is None else np.diff(time, prepend=time[0] - dt_before)
+    held = current[1:] if dt_before is None else current
+    moved = before[0] + np.cumsum(held * steps) / 3600.0
+    if moved.size == 0:
+        return before
+    return (float(moved[-1]), min(before[1], float(moved.min())),
+            max(before[2], float(moved.max())))
+
+
 def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarray,
                        cell: Any, where: str, units: Mapping[str, str | None] | None = None,
                        sign: str = "discharge") -> None:
@@ -197,13 +228,7 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
             )
     check_current_answers(time, current, voltage, cell, where)
     swing = charge_swing(time, current)
-    if swing > UNIT_SWING * capacity:
-        raise InputError(
-            f"{where}: the current moves {swing:.4g} Ah between the record's fullest and "
-            f"emptiest point, {swing / capacity:.3g}x the cell's {capacity:g} Ah: the time "
-            "span does not fit the charge moved; check the units (--current-unit mA? "
-            "--time-unit ms?) or the cell (--cell)"
-        )
+    check_swing(swing, capacity, where)
     change = unexplained_rest_change(time, current, voltage, cell)
     if change is not None:
         (t1, v1), (t2, v2), moved, margin, needed = change
@@ -220,7 +245,7 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
         )
     explained = explained_either_way(time, current, voltage, cell)
     if explained is not None and explained[1] <= INVERTED_RATIO * explained[0] \
-            and explained[1] <= COURSE_RATIO * float(np.std(voltage)):
+            and explained[1] <= max(COURSE_RATIO * float(np.std(voltage)), COURSE_FLOOR):
         other = "charge" if sign == "discharge" else "discharge"
         raise InputError(
             f"{where}: the current looks inverted: read as positive on {sign}, the voltage "
@@ -353,10 +378,15 @@ def explained_either_way(time: np.ndarray, current: np.ndarray, voltage: np.ndar
     """
     from socbounds.signals.sign import MIN_STEPS, current_sign_evidence
 
-    if not hasattr(cell, "open_circuit_curve") or current.size < 10 \
-            or current_sign_evidence(current, voltage).steps >= MIN_STEPS:
+    if not hasattr(cell, "open_circuit_curve") or current.size < 10:
         return None
     t, i, v = (np.asarray(a, dtype=float) for a in (time, current, voltage))
+    # steps tell the sign when they are steps: a smooth current (a constant-voltage
+    # charge's decay) has "steps" of a fraction of a percent of its range, which the
+    # voltage's own drift answers either way
+    steps = float(np.max(np.abs(np.diff(i)))) >= TRUE_STEP * float(np.ptp(i))
+    if steps and current_sign_evidence(i, v).steps >= MIN_STEPS:
+        return None
     counted = np.r_[0.0, np.cumsum(i[1:] * np.diff(t))] / 3600.0 / float(cell.Q_nom)
     if np.ptp(counted) < SIGN_CHARGE:
         return None

@@ -48,6 +48,26 @@ def as_float_array(values: object, name: str, what: str) -> np.ndarray:
         raise InputError(f"{what}: {name} must be numbers, got {values!r:.60}") from None
 
 
+#: the most samples a profile built here may hold (8 bytes each, per signal: 800 MB)
+MAX_PROFILE_SAMPLES = 100_000_000
+
+
+def _check_samples(count: float, what: str) -> None:
+    if count > MAX_PROFILE_SAMPLES:
+        raise InputError(f"{what} would take {count:.3g} samples, more than "
+                         f"{MAX_PROFILE_SAMPLES:.0e}: sample it less often, or shorten it")
+
+
+def _span(duration: object, dt: object) -> tuple[float, float]:
+    """A builder's duration and sample interval [s], checked (numbers, positive, a
+    number of samples that fits in memory)."""
+    duration, dt = real_number(duration, "duration [s]"), real_number(dt, "dt [s]")
+    if not duration > 0 or not dt > 0:
+        raise InputError(f"duration and dt must be positive, got {duration:g} and {dt:g}")
+    _check_samples(duration / dt, f"{duration:g} s every {dt:g} s")
+    return duration, dt
+
+
 def check_time_and_values(time: np.ndarray, values: dict[str, np.ndarray], what: str) -> None:
     """Raise :class:`InputError` naming the first bad sample of a time series."""
     if time.ndim != 1 or time.size < 1:
@@ -129,6 +149,7 @@ class Profile:
         draws exactly ``n`` times the charge.
         """
         n = whole_number(n, "repeats")
+        _check_samples(n * (self.time.size - 1) + 1, f"{n} repeats of profile {self.name!r}")
         if n == 1:
             return self
         t = self.time - self.time[0]
@@ -203,6 +224,7 @@ class Profile:
             raise ParameterError(f"rest time step must be > 0 s, got {dt!r}")
         if seconds == 0:
             return self
+        _check_samples(seconds / dt, f"a rest of {seconds:g} s every {dt:g} s")
         steps = np.arange(dt, seconds, dt)
         steps = steps[steps < seconds - 1e-9 * max(dt, seconds)]
         extra = self.time[-1] + np.append(steps, float(seconds))
@@ -219,8 +241,8 @@ class Profile:
         cls, current: float, duration: float, dt: float = 1.0, name: str | None = None
     ) -> Profile:
         """Constant current [A] for ``duration`` seconds, sampled every ``dt``."""
-        if not duration > 0 or not dt > 0:
-            raise InputError(f"duration and dt must be positive, got {duration!r} and {dt!r}")
+        current = real_number(current, "current [A]")
+        duration, dt = _span(duration, dt)
         time = np.arange(0.0, duration + 0.5 * dt, dt)
         return cls(time, np.full(time.shape, float(current)), name or f"constant {current:g} A")
 
@@ -243,8 +265,10 @@ class Profile:
         capacity : float
             Nominal capacity [Ah]; 1C is ``capacity`` amperes.
         """
-        if not duration > 0 or not dt > 0:
-            raise InputError(f"duration and dt must be positive, got {duration!r} and {dt!r}")
+        capacity = real_number(capacity, "capacity [Ah]")
+        discharge_c_rate = real_number(discharge_c_rate, "discharge_c_rate")
+        charge_c_rate = real_number(charge_c_rate, "charge_c_rate")
+        duration, dt = _span(duration, dt)
         time = np.arange(0.0, duration + 0.5 * dt, dt)
         # sample k's current flows over (t_{k-1}, t_k]: take the phase of that
         # interval's midpoint, so discharge covers (0, 60], charge (90, 150], and

@@ -274,6 +274,12 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
         # float32 holds about 7 digits: a Unix time in it moves in steps of 128 s
         hint = (f"the times move in whole steps of {grid:g} s and repeat: Unix times stored "
                 "as float32 (7 digits)? store them as float64 or int64")
+    elif now == before:
+        # a row logged twice (at a step's boundary, say), not a clock gone back
+        hint = ("a time repeats: a sample logged twice? drop the repeated rows"
+                + (f"; or, if another column is the test's total time "
+                   f"({', '.join(map(repr, others))}), pick it with --time-column / "
+                   "time_column=" if others else ""))
     elif others:
         hint = (f"if another column is the test's total time ({', '.join(map(repr, others))}), "
                 "pick it with --time-column / time_column=")

@@ -35,6 +35,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.checks import whole_number
 from socbounds.errors import InputError, ModelWarning, ParameterError, first_line
 from socbounds.signals.fleet import CELL_COLUMN, SIGNAL_COLUMNS, FleetMeasurement
 
@@ -479,6 +480,7 @@ def write_demo_fleet(
                              f"(a demo: each cell is simulated and written), got {cells!r}")
     if not 60.0 <= duration <= 36_000.0:
         raise ParameterError(f"duration must be in [60, 36000] s, got {duration!r}")
+    seed = whole_number(seed, "seed", minimum=0)
     cell = cell or CellParameters.perez2015()
     root = Path(out)
     _output_folder(root)

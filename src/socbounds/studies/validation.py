@@ -40,6 +40,7 @@ import numpy as np
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
+from socbounds.checks import whole_number
 from socbounds.errors import InputError, OutOfRangeError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.estimate import estimate
@@ -465,6 +466,7 @@ def run_validation(
     """
     if hull_samples < 1:
         raise InputError(f"hull_samples must be >= 1, got {hull_samples}")
+    seed = whole_number(seed, "seed", minimum=0)
     cell = cell or CellParameters.perez2015()
     conditions = list(MATRIX if conditions is None else conditions)
     result = ValidationResult(settings={

@@ -28,7 +28,7 @@ from scipy.stats import norm
 from socbounds.cell.ocp import OCP, graphite_chen2020, nca_kim2011
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
-from socbounds.checks import plain
+from socbounds.checks import plain, whole_number
 from socbounds.errors import InputError, ModelWarning
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
@@ -205,6 +205,27 @@ def _check_run(cell: CellParameters, meas: Measurement) -> tuple[np.ndarray, dic
     }
 
 
+def _check_options(template: object, check: object, name: object, sensor: object,
+                   max_evaluations: object, plot_dir: object, *flags: object) -> None:
+    """:func:`fit_cell`'s options, before any fitting (a bad one had surfaced after it)."""
+    kinds = {"template": (template, CellParameters), "check": (check, Measurement),
+             "sensor": (sensor, SensorAccuracy)}
+    for what, (value, kind) in kinds.items():
+        if value is not None and not isinstance(value, kind):
+            raise InputError(f"{what} must be a {kind.__name__} or None, got "
+                             f"{type(value).__name__}")
+    if not isinstance(name, str):
+        raise InputError(f"name must be text, got {plain(name)}")
+    whole_number(max_evaluations, "max_evaluations")
+    if any(not isinstance(flag, bool) for flag in flags):
+        raise InputError("tie_diffusion and choose_lambda must be True or False")
+    if plot_dir is not None:
+        if not isinstance(plot_dir, str | Path):
+            raise InputError(f"plot_dir must be a path, got {type(plot_dir).__name__}")
+        if Path(plot_dir).exists() and not Path(plot_dir).is_dir():
+            raise InputError(f"plot_dir {plot_dir} is a file, not a folder")
+
+
 def fit_cell(
     ocv: Measurement,
     pulses: Measurement,
@@ -255,6 +276,8 @@ def fit_cell(
     """
     from socbounds import defaults
 
+    _check_options(template, check, name, sensor, max_evaluations, plot_dir,
+                   tie_diffusion, choose_lambda)
     template = template or default_template(name=name)
     if not isinstance(ocv, Measurement) or not isinstance(pulses, Measurement):
         raise InputError("fit_cell needs the OCV and pulse tests as Measurements")
