@@ -96,6 +96,13 @@ MISUSES: dict[str, tuple[Callable[[], object], str]] = {
         0.5, 0), "a capacity > 0 Ah"),
     "counted from 200 %": (lambda: sb.Measurement([0, 1], [1, 1], [3.3, 3.3]).counted_soc(
         2.0, 2.3), "start_soc in .0, 1."),
+    "update NaN in a fleet": (lambda: sb.IntervalObserver(CELL).update(
+        np.r_[np.full(50, 2.3), np.nan, np.full(49, 2.3)], np.full(100, 3.25), 1.0),
+        "got nan and 3.25 at cell 50"),
+    "sample beyond the record": (lambda: sb.estimate(CELL, _meas()).sample(10**9),
+                                 "sample must be a whole number from -121 to 120"),
+    "sample as text": (lambda: sb.estimate(CELL, _meas()).sample("1"),  # type: ignore[arg-type]
+                       "sample must be a whole number"),
     # fit_cell's options, before any fitting
     "fit template a name": (lambda: sb.fit_cell(_meas(), _meas(), template="Perez2015"),
                             "template must be a CellParameters or None, got str"),
@@ -146,3 +153,11 @@ def test_numbers_of_other_kinds_are_stored_as_floats(tmp_path: Path) -> None:
     json.dumps(certified.state_dict())
     est = sb.estimate(CELL, _meas(), mode="certified", noise_std=Fraction(1, 500))
     assert np.isfinite(est.soc).all()
+
+
+def test_a_demo_fleet_onto_an_earlier_one_is_refused_not_mixed(tmp_path: Path) -> None:
+    from socbounds.studies.fleet import write_demo_fleet
+
+    write_demo_fleet(tmp_path / "fleet", 2, duration=60.0)
+    with pytest.raises(sb.ParameterError, match="already holds 2 cell folder"):
+        write_demo_fleet(tmp_path / "fleet", 1, duration=60.0)

@@ -131,7 +131,10 @@ def _cli(*args: str, **kw) -> subprocess.Popen:
 
 
 def _write_record(path: Path, samples: int) -> None:
-    meas = _pulse()
+    # a charge-balanced pulse cycle, tiled: a week of the paper's (unbalanced) one would
+    # move 28 capacities, which no cell does (refused as a unit slip, in chunks too)
+    meas = sb.simulate(CELL, sb.Profile.pulse(charge_c_rate=1.0), 0.6).measure(
+        noise_std=2e-3, seed=0)
     reps = -(-samples // len(meas))
     time = np.arange(reps * len(meas), dtype=float)[:samples]
     pd.DataFrame({"Time [s]": time,

@@ -326,6 +326,7 @@ def test_report_refuses_a_page_name_before_reading(tmp_path: Path) -> None:
     (["reproduce", "pulse", "--report", "{d}/page.txt"], "suffix"),
     (["bench", "--quick", "--json", "{d}/folder"], "is a folder"),
     (["bench", "--quick", "--table", "{d}/folder"], "is a folder"),
+    (["bench", "--quick", "--json", "{d}/taken.csv"], "suffix must be one of .json"),
     pytest.param(["fit", "--ocv", "{d}/log.csv", "--pulses", "{d}/log.csv",
                   "--pulses-start-soc", "2", "--out", "{d}/cell.json"], "pulses_start_soc",
                  marks=pytest.mark.slow),  # imports the fitting stack (~2 s)
@@ -548,3 +549,32 @@ def test_a_charge_swing_beyond_the_first_rows_is_refused_in_chunks_too(
         with pytest.raises(sb.InputError, match=r"samples \d+ to \d+\): the current moves"):
             run_chunked(CELL, path, tmp_path / "o.csv", tmp_path / "c.json", chunk=100,
                         options={"soc0": 0.5, "lam": -5.0, "mode": "paper"})
+
+
+@pytest.mark.parametrize("second", ["Current [A],Time [s],Voltage [V]",
+                                    "Time [ms],Current [mA],Voltage [V]"])
+def test_a_header_of_another_layout_mid_file_is_named(tmp_path: Path, second: str) -> None:
+    """Logs of two layouts joined: the second header had been refused as 'not a number'
+    (or read in the first layout's columns)."""
+    rows = _rows(20)
+    path = tmp_path / "joined.csv"
+    path.write_text("\n".join([HEADER, *rows[:10], second, *rows[10:]]) + "\n")
+    with pytest.raises(sb.InputError, match=r"line 12 is a header other than the file's"):
+        sb.Measurement.from_file(path)
+
+
+@pytest.mark.parametrize("header", ["Zeit [s],Strom [A],Spannung [V]",
+                                    "Gesamtzeit [s],Strom [mA],Spannung [V]",
+                                    "Temps total (s),Courant (A),Tension (V)",
+                                    "Time [s],Temps [degC],Current [A],Voltage [V]"])
+def test_german_and_french_headers_are_read(tmp_path: Path, header: str) -> None:
+    """Digatron, BaSyTec and Neware-DE exports name their columns in German; a
+    ``Temps`` beside ``Time`` in an English export is temperatures, not time."""
+    scale = 1000.0 if "[mA]" in header else 1.0
+    extra = "25," if "degC" in header else ""
+    lines = [header] + [f"{t:.1f},{extra}{scale:g},{3.3 - 1e-4 * t:.4f}" for t in range(20)]
+    path = tmp_path / "de.csv"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    meas = sb.Measurement.from_file(path)
+    np.testing.assert_array_equal(meas.current, np.ones(20))
+    np.testing.assert_array_equal(meas.time, np.arange(20.0))

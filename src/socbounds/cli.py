@@ -202,7 +202,8 @@ def simulate(
     defaults.PLANT_SOC0,
     out: Annotated[Path, typer.Option(help="output table (.csv, .parquet or .xlsx)")] = Path(
         "truth.csv"),
-    plot: Annotated[Path | None, typer.Option(help="also write a figure (PNG)")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        help="also write a figure (.png, .pdf, .svg or .jpg)")] = None,
     repeats: Annotated[int, typer.Option(help="repeat the profile")] = 1,
     rest: Annotated[float, typer.Option(help="trailing rest [s]")] = 0.0,
     net_fraction: Annotated[float | None, typer.Option(
@@ -274,10 +275,13 @@ def estimate(
     out: Annotated[Path, typer.Option(help="output table (.csv, .parquet or .xlsx)")] = Path(
         "estimate.csv"
     ),
-    plot: Annotated[Path | None, typer.Option(help="also write a figure (PNG)")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        help="also write a figure (.png, .pdf, .svg or .jpg)")] = None,
     mode: Annotated[Mode, typer.Option(help="interval form")] = Mode.paper,
     lam: Annotated[float | None, typer.Option(
-        help="backstepping damping lambda < 0 (default: the fitted cell's, else -5)")] = None,
+        help="backstepping damping lambda < 0 (default: the fitted cell's, else -5); a "
+             "larger |lambda| forgets a wrong start sooner and passes more voltage noise "
+             "into the SOC (docs/faults.md)")] = None,
     sign: Annotated[Sign | None, typer.Option(
         help="what a positive current in the file means (default: the format's convention, "
              "else discharge; docs/telemetry.md)")] = None,
@@ -672,9 +676,10 @@ def bench(
     """Speed, as ratios against PyBaMM's SPM run as its users run a drive cycle."""
     from socbounds.studies.bench import bench_table, run_bench
 
-    for path, option in ((json_out, "--json"), (table, "--table")):
+    for path, option, suffixes in ((json_out, "--json", (".json",)),
+                                   (table, "--table", (".md", ".markdown", ".txt"))):
         if path is not None:
-            _check_output(path, option, None)
+            _check_output(path, option, suffixes)
     with console.status("benchmarking ..."):
         report = run_bench(quick=quick)
     text = bench_table(report)

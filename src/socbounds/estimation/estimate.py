@@ -16,12 +16,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from numbers import Integral
 from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.checks import plain
+from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds, sensitivity_ranking
 from socbounds.estimation.certified import CertifiedTerms
 from socbounds.estimation.core import ObserverCore, RunState
@@ -148,7 +151,12 @@ class Estimate:
         return sensitivity_ranking(self.time, self.sensitivity)
 
     def sample(self, k: int) -> EstimateSample:
-        """The estimate at sample ``k``."""
+        """The estimate at sample ``k`` (negative: from the end, as in Python)."""
+        n = self.time.size
+        if isinstance(k, bool) or not isinstance(k, Integral) or not -n <= k < n:
+            raise ParameterError(f"sample must be a whole number from {-n} to {n - 1}, got "
+                                 f"{plain(k)}")
+        k = int(k)
         return EstimateSample(
             time=float(self.time[k]),
             **{name: float(getattr(self, name)[k]) for name in ARRAY_FIELDS},

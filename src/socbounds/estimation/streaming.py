@@ -205,9 +205,12 @@ class IntervalObserver:
                 f"shapes {i.shape} and {v.shape}"
             )
         if not (np.isfinite(i).all() and np.isfinite(v).all()):
-            raise ParameterError(
-                f"current and voltage must be finite, got {_plain(current)}, {_plain(voltage)}"
-            )
+            if i.size == 1:
+                raise ParameterError(f"current and voltage must be finite, got "
+                                     f"{_plain(current)}, {_plain(voltage)}")
+            k = int(np.flatnonzero(~(np.isfinite(i) & np.isfinite(v)))[0])
+            raise ParameterError(f"current and voltage must be finite, got {float(i[k]):g} and "
+                                 f"{float(v[k]):g} at cell {k}")
         if self._core.engine is not None and i.size != 1:
             raise ParameterError(
                 f"the certified mode follows one cell per observer, got {i.size} samples"

@@ -29,18 +29,25 @@ from socbounds.signals.units import stated_unit
 
 #: exact base names, best group first
 EXACT: dict[str, tuple[frozenset[str], ...]] = {
+    # German and French exports (Digatron, BaSyTec, Neware-DE): Gesamtzeit, Prüfzeit, Temps
     "time": (frozenset({"test time", "total time", "elapsed time", "time elapsed", "run time",
-                        "testtime", "totaltime", "test time s"}),
-             frozenset({"time", "t", "elapsed", "time s"})),
-    "current": (frozenset({"current", "i", "amps", "cell current", "current a"}),),
-    "voltage": (frozenset({"voltage", "v", "volts", "terminal voltage", "ecell", "u"}),
+                        "testtime", "totaltime", "test time s", "gesamtzeit", "prüfzeit",
+                        "pruefzeit", "testzeit", "programmzeit", "temps total",
+                        "temps écoulé", "temps ecoule"}),
+             # (not "temps": in English exports it is short for temperatures)
+             frozenset({"time", "t", "elapsed", "time s", "zeit"})),
+    "current": (frozenset({"current", "i", "amps", "cell current", "current a", "strom",
+                           "courant"}),),
+    "voltage": (frozenset({"voltage", "v", "volts", "terminal voltage", "ecell", "u",
+                           "spannung", "tension"}),
                 frozenset({"ewe"})),
 }
 #: a word any other candidate must contain
-WORDS = {"time": ("time",), "current": ("current", "amps"),
-         "voltage": ("voltage", "volts", "potential")}
-#: words of a time column that is per step or per cycle
-STEP_WORDS = ("step", "cycle", "segment", "loop")
+WORDS = {"time": ("time", "zeit"), "current": ("current", "amps", "strom"),
+         "voltage": ("voltage", "volts", "potential", "spannung")}
+#: words of a time column that is per step or per cycle (Schrittzeit, Zykluszeit: whole)
+STEP_WORDS = ("step", "cycle", "segment", "loop", "schritt", "schrittzeit", "zyklus",
+              "zykluszeit", "étape", "etape")
 #: words of a time column that is a wall clock
 CLOCK_WORDS = ("unix", "epoch", "date", "datetime", "timestamp", "stamp", "realtime", "real",
                "clock", "dpt", "absolute", "abs", "system", "utc", "wall")

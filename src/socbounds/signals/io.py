@@ -223,6 +223,7 @@ class TextLayout:
 
                     notice(f"{path}: line {first + int(row)} repeats the header "
                            "(logs joined?): dropped")
+            _check_other_header(text.loc[frame.index].loc[~repeats], first, path)
             frame = frame.loc[~repeats]
         frame = _tidy(frame)
         for column, unit in self.suffixes.items():  # 3.7V: the unit off, into the name
@@ -411,6 +412,26 @@ def _read_text(path: Path) -> pd.DataFrame:
 #: a number as a logger writes it, and what a number cut while written may look like
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _NUMBER_START = re.compile(r"[+-]?\d*\.?\d*([eE][+-]?)?")
+
+
+def _check_other_header(text: pd.DataFrame, first: int, path: str | Path) -> None:
+    """Refuse a row of names in the data that is not the header again: a log of another
+    layout joined on (its columns reordered, or other units), which would be read as the
+    first layout's columns."""
+    if text.empty:
+        return
+    named = text.apply(lambda col: col.str.contains(r"[A-Za-z]", regex=True)
+                       & ~col.str.fullmatch(r"[+-]?(nan|inf|infinity)", case=False))
+    rows = np.flatnonzero((named | text.eq("")).all(axis=1).to_numpy()
+                          & named.any(axis=1).to_numpy() & (named.sum(axis=1) >= 2).to_numpy())
+    if rows.size:
+        k = int(rows[0])
+        fields = ", ".join(v for v in text.iloc[k].tolist() if v)[:80]
+        raise InputError(
+            f"{path}: line {first + int(text.index[k])} is a header other than the file's "
+            f"({fields}): logs of another layout joined on? split the file there, and read "
+            "each part with its own columns and units"
+        )
 
 
 def looks_cut(line: str, previous: str, layout: TextLayout) -> bool:

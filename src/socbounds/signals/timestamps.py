@@ -136,8 +136,9 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
     numeric = pd.to_numeric(values, errors="coerce").to_numpy(dtype=float)
     _first_bad(numeric, values, where)
     if unit == CLOCK:
-        raise InputError(f"{where} states h:mm:ss but holds numbers; give its unit with "
-                         "--time-unit")
+        raise InputError(f"{where} holds numbers, not h:mm:ss times (as its name or "
+                         "--time-unit says): give the numbers' unit with --time-unit (s, "
+                         "min, h)")
     first = float(numeric[0])
     scale = 1.0 if unit is None else unit_factor(unit, "time", where)
     if scale == 86400.0 and EXCEL_SPAN[0] <= first <= EXCEL_SPAN[1]:  # Excel's serial dates

@@ -448,6 +448,12 @@ def _output_folder(path: Path) -> None:
     """Create the dataset folder ``path``; a file there or an unwritable place, one line."""
     if path.exists() and not path.is_dir():
         raise ParameterError(f"{path} is a file, not a dataset folder")
+    earlier = sorted(p.name for p in path.glob(f"{CELL_COLUMN}=*")) if path.is_dir() else []
+    if earlier:  # stale cells would be read with the new ones; never removed here
+        raise ParameterError(
+            f"{path} already holds {len(earlier)} cell folder(s) ({earlier[0]}, ...) of an "
+            "earlier dataset: give a new or empty folder, or remove them"
+        )
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
