@@ -332,6 +332,30 @@ def test_an_interval_outside_the_calibrated_range_is_widened_and_flagged() -> No
     np.testing.assert_array_equal(stream.flags, cut.flags)
 
 
+def test_a_voltage_at_a_cut_off_counts_as_leaving_the_calibrated_range() -> None:
+    """A held-out review: a fitted cell's 1C discharge reached its cut-off with the
+    interval still inside the calibrated range and the cell below it, flags 0 (the model
+    over-polarises there). At a cut-off voltage the interval now reaches the bottom and is
+    flagged, where a range was calibrated; with the default range (everywhere) nothing
+    changes."""
+    time = np.arange(0.0, 4000.0)
+    truth = sb.simulate(CELL, sb.Profile(time, np.full(time.size, CELL.Q_nom)), soc0=0.3,
+                        stop_at_cutoff=True)
+    meas = truth.measure(noise_std=2e-3, seed=1)
+    at_cutoff = meas.voltage <= CELL.V_min
+    assert at_cutoff.any()
+    unc = UncertaintyModel(calibrated_range=(0.02, 1.0))
+    cut = sb.estimate(CELL, meas, mode="certified", soc0=0.3, uncertainty=unc)
+    flagged = (cut.flags & int(sb.Flag.UNCALIBRATED)) != 0
+    assert flagged[at_cutoff].all()
+    lo_range = sb.ReducedModel(CELL).x_n_range[0]
+    assert np.all(cut.soc_lower[at_cutoff] <= max(lo_range, 0.0) + 1e-12)
+    plain = sb.estimate(CELL, meas, mode="certified", soc0=0.3)
+    assert not ((plain.flags & int(sb.Flag.UNCALIBRATED)) != 0).any()
+    stream = IntervalObserver(CELL, mode="certified", soc0=0.3, uncertainty=unc).run(meas)
+    np.testing.assert_array_equal(stream.flags, cut.flags)
+
+
 # -- a sample that contradicts the set: neither it nor the set is assumed right ----------
 
 def _constant_discharge(samples: int):

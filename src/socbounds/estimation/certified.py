@@ -692,8 +692,11 @@ class CertifiedEngine:
         spread = np.interp(v0 + rest, ocv, x) - np.interp(v0 - rest, ocv, x)
         flags |= np.where(spread > unc.weak_observability, F_WEAK, 0)
         # 5. the modal bank
+        # at a cut-off the cell is at (or past) where a pulse test ends: the band's
+        # calibration there is no better than outside its range
+        edges = (voltage <= cell.V_min, voltage >= cell.V_max)
         return self._propagate(state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi,
-                               hi[:, 0] - lo[:, 0], holes, phi_bias, flags, fresh)
+                               hi[:, 0] - lo[:, 0], holes, phi_bias, flags, fresh, edges)
 
     def _gap_band(self, state, dts, i_lo, i_hi, fresh):
         """Bounds on the plant's surface-minus-bulk stoichiometries after every sample:
@@ -977,7 +980,8 @@ class CertifiedEngine:
         readout = np.stack([np.where(ky > 0, self.c, 0.0), np.where(ky < 0, self.c, 0.0)], 2)
         return np.moveaxis(readout.reshape(levels, 4, n), 1, 2)  # (L, N, f s)
 
-    def _uncalibrated(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    def _uncalibrated(self, lower: np.ndarray, upper: np.ndarray, at_v_min: np.ndarray,
+                      at_v_max: np.ndarray) -> np.ndarray:
         """Widen the SOC interval where it leaves the calibrated range (in place); flags.
 
         The model-error band holds only where it was measured, and so does the
@@ -985,14 +989,20 @@ class CertifiedEngine:
         widened down to the bottom of the stoichiometry range and up to the calibrated
         edge at least (likewise above ``calibrated_range[1]``) and flagged: a margin
         for the part the band cannot speak for, not a guarantee (a model error beyond
-        the band there could also hold the interval wrongly inside the range).
+        the band there could also hold the interval wrongly inside the range). A
+        voltage at or past a cut-off (``at_v_min``, ``at_v_max``) counts as leaving the
+        range on that side: the cell is where a characterisation test stops, and a model
+        that over-polarises there (a fitted cell at 1C near empty) holds its interval
+        inside the range while the cell is already below it.
         """
         cal_lo, cal_hi = self.unc.calibrated_range
         x_lo, x_hi = self.preimage.reduced.x_n_range
         # the default (0, 1) is everywhere: nothing to widen (bounds beyond the physical
         # range are clipped later, as BOUNDS_CLIPPED)
-        below = (lower < cal_lo) if cal_lo > 0.0 else np.zeros(lower.shape, dtype=bool)
-        above = (upper > cal_hi) if cal_hi < 1.0 else np.zeros(upper.shape, dtype=bool)
+        below = ((lower < cal_lo) | at_v_min) if cal_lo > 0.0 \
+            else np.zeros(lower.shape, dtype=bool)
+        above = ((upper > cal_hi) | at_v_max) if cal_hi < 1.0 \
+            else np.zeros(upper.shape, dtype=bool)
         upper[below] = np.maximum(upper[below], cal_lo)
         lower[below] = x_lo
         lower[above] = np.minimum(lower[above], cal_hi)
@@ -1000,7 +1010,7 @@ class CertifiedEngine:
         return np.where(below | above, F_UNCALIBRATED, 0)
 
     def _propagate(self, state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi, width, holes,
-                   phi_bias, flags, fresh) -> CertifiedTerms:
+                   phi_bias, flags, fresh, edges=None) -> CertifiedTerms:
         T = dts.size
         levels = self.lam.shape[0]
         inputs = np.column_stack([i_lo, i_hi, y_lo, y_hi, width, holes, phi_bias])
@@ -1038,7 +1048,9 @@ class CertifiedEngine:
             margin = np.zeros((T, 2))
         lower = low.min(1) - margin
         upper = high.max(1) + margin
-        flags = flags | self._uncalibrated(lower[:, 0], upper[:, 0])
+        if edges is None:  # (no voltage at a cut-off)
+            edges = (np.zeros(T, dtype=bool), np.zeros(T, dtype=bool))
+        flags = flags | self._uncalibrated(lower[:, 0], upper[:, 0], *edges)
         mid = levels // 2
         voltage_width = (np.einsum("fn,tn->tf", np.abs(ks[mid]), zw[:, mid])[:, 0]
                          + self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0]))

@@ -29,6 +29,7 @@ at one chamber temperature.
 from __future__ import annotations
 
 import time as _time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from socbounds.errors import InputError
 from socbounds.estimation.estimate import Estimate, estimate
 from socbounds.signals.join import join_records
 from socbounds.signals.measurement import Measurement
+from socbounds.signals.notices import TelemetryWarning
 from socbounds.studies.fitting import CellFit, fit_cell
 from socbounds.studies.fitting.report import fit_table, summary_text
 from socbounds.studies.shared_data import find_shared_data
@@ -80,8 +82,13 @@ def dataset_folder(folder: str | Path | None = None) -> Path:
 
 
 def read(folder: Path, file: str) -> Measurement:
-    """One of the dataset's files (positive on charge)."""
-    return Measurement.from_file(folder / file, sign=SIGN)
+    """One of the dataset's files (positive on charge). The tester logs a few instants
+    twice (at step boundaries): the reader keeps the later row, and its note on that is
+    not repeated for every file of this known dataset."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*logged again on the next row",
+                                category=TelemetryWarning)
+        return Measurement.from_file(folder / file, sign=SIGN)
 
 
 def fit_panasonic(folder: str | Path | None = None) -> CellFit:
