@@ -155,9 +155,31 @@ def test_numbers_of_other_kinds_are_stored_as_floats(tmp_path: Path) -> None:
     assert np.isfinite(est.soc).all()
 
 
-def test_a_demo_fleet_onto_an_earlier_one_is_refused_not_mixed(tmp_path: Path) -> None:
-    from socbounds.studies.fleet import write_demo_fleet
+def test_a_dataset_written_again_replaces_its_cells_and_spares_any_other(tmp_path: Path
+                                                                        ) -> None:
+    """A held-out review: a second fleet-demo of fewer cells left the first's behind, and
+    ``fleet`` estimated them too. An earlier socbounds dataset's cells are replaced; cell
+    folders of any other origin are refused, never removed."""
+    from socbounds.studies.fleet import (
+        find_partitions,
+        read_results,
+        run_fleet,
+        write_demo_fleet,
+    )
 
-    write_demo_fleet(tmp_path / "fleet", 2, duration=60.0)
-    with pytest.raises(sb.ParameterError, match="already holds 2 cell folder"):
-        write_demo_fleet(tmp_path / "fleet", 1, duration=60.0)
+    fleet, out = tmp_path / "fleet", tmp_path / "out"
+    write_demo_fleet(fleet, 2, duration=60.0)
+    run_fleet(fleet, out, CELL, workers=0, progress=False)
+    write_demo_fleet(fleet, 1, duration=60.0)
+    assert [p.cell_id for p in find_partitions(fleet)] == ["cell-00000"]
+    run_fleet(fleet, out, CELL, workers=0, progress=False)
+    assert set(read_results(out)["cell_id"]) == {"cell-00000"}
+    write_demo_fleet(tmp_path / "other", 1, duration=60.0)
+    with pytest.raises(sb.ParameterError, match="not an earlier socbounds results dataset"):
+        run_fleet(fleet, tmp_path / "other", CELL, workers=0, progress=False)  # a demo
+    other = tmp_path / "theirs"
+    (other / "cell_id=a").mkdir(parents=True)
+    (other / "cell_id=a" / "data.parquet").write_bytes(b"x")
+    with pytest.raises(sb.ParameterError, match="not an earlier socbounds telemetry"):
+        write_demo_fleet(other, 1, duration=60.0)
+    assert (other / "cell_id=a" / "data.parquet").exists()

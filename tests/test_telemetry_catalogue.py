@@ -513,8 +513,9 @@ CASES: list[Case] = [
     Case("missing-file", lambda p: p.parent / "nothere.csv", "error", "no such file"),
     Case("repeated-voltage-header", lambda p: _text(p, "Time [s],Current [A],Voltage [V],"
                                                  "Voltage [V]\n" + "\n".join(
-        f"{t!r},{i!r},{v!r},{v + 0.5!r}" for t, i, v in zip(R["t"], R["i"], R["v"],
-                                                           strict=True))),
+        # (float(): a NumPy 2 scalar's repr is np.float64(...), not a number)
+        f"{float(t)!r},{float(i)!r},{float(v)!r},{float(v) + 0.5!r}"
+        for t, i, v in zip(R["t"], R["i"], R["v"], strict=True))),
          "error", "look like one header repeated"),
     Case("boolean-current-parquet", lambda p: _table(i=R["i"] > 0).to_parquet(p) or p,
          "error", "booleans", suffix=".parquet"),

@@ -223,7 +223,7 @@ class TextLayout:
 
                     notice(f"{path}: line {first + int(row)} repeats the header "
                            "(logs joined?): dropped")
-            _check_other_header(text.loc[frame.index].loc[~repeats], first, path)
+            _check_other_header(frame.loc[~repeats], first, path)
             frame = frame.loc[~repeats]
         frame = _tidy(frame)
         for column, unit in self.suffixes.items():  # 3.7V: the unit off, into the name
@@ -414,21 +414,33 @@ _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _NUMBER_START = re.compile(r"[+-]?\d*\.?\d*([eE][+-]?)?")
 
 
-def _check_other_header(text: pd.DataFrame, first: int, path: str | Path) -> None:
+#: a field that reads as a column's name: it starts with a letter (numbers with a unit
+#: after them, ``3.7V``, do not), and is no spelling of NaN or infinity
+_NAME = re.compile(r"\s*[\"'\ufeff]?[^\W\d_]")
+_NOT_NAME = re.compile(r"\s*[+-]?(nan|inf|infinity)\s*", re.IGNORECASE)
+
+
+def _check_other_header(rows: pd.DataFrame, first: int, path: str | Path) -> None:
     """Refuse a row of names in the data that is not the header again: a log of another
     layout joined on (its columns reordered, or other units), which would be read as the
-    first layout's columns."""
-    if text.empty:
+    first layout's columns. ``rows``: the data rows as read (before any conversion)."""
+    if rows.empty:
         return
-    named = text.apply(lambda col: col.str.contains(r"[A-Za-z]", regex=True)
-                       & ~col.str.fullmatch(r"[+-]?(nan|inf|infinity)", case=False))
-    rows = np.flatnonzero((named | text.eq("")).all(axis=1).to_numpy()
-                          & named.any(axis=1).to_numpy() & (named.sum(axis=1) >= 2).to_numpy())
-    if rows.size:
-        k = int(rows[0])
-        fields = ", ".join(v for v in text.iloc[k].tolist() if v)[:80]
+
+    def name(value: object) -> bool:
+        return isinstance(value, str) and bool(_NAME.match(value)) \
+            and not _NOT_NAME.fullmatch(value)
+
+    named = rows.map(name)
+    empty = rows.isna() | rows.map(lambda v: isinstance(v, str) and not v.strip())
+    candidates = np.flatnonzero(((named | empty).all(axis=1) & (named.sum(axis=1) >= 2))
+                                .to_numpy())
+    if candidates.size:
+        k = int(candidates[0])
+        fields = ", ".join(str(v).strip() for v in rows.iloc[k].tolist()
+                           if isinstance(v, str) and v.strip())[:80]
         raise InputError(
-            f"{path}: line {first + int(text.index[k])} is a header other than the file's "
+            f"{path}: line {first + int(rows.index[k])} is a header other than the file's "
             f"({fields}): logs of another layout joined on? split the file there, and read "
             "each part with its own columns and units"
         )

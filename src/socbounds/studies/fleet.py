@@ -322,7 +322,7 @@ def run_fleet(
                "the results would overwrite the telemetry")
         raise ParameterError(f"the results {out} and the telemetry {source} must be separate "
                              f"folders ({why})")
-    _output_folder(out)
+    _output_folder(out, "results")
     start = time.perf_counter()
     startup = 0.0
     if scheduler is None and workers == 0:
@@ -444,21 +444,44 @@ def demo_cell(
                   "final_true_soc": float(truth.soc[-1])}
 
 
-def _output_folder(path: Path) -> None:
-    """Create the dataset folder ``path``; a file there or an unwritable place, one line."""
+#: the file that marks a dataset folder as written by socbounds (a demo or results)
+MARKER = "_socbounds.json"
+
+
+def _output_folder(path: Path, kind: str) -> None:
+    """Create the dataset folder ``path`` (``kind``: "telemetry" or "results"); a file
+    there or an unwritable place, one line. The cells an earlier socbounds run wrote there
+    (the folder carries :data:`MARKER`) are removed first, so that none is read with the
+    new ones; cell folders of any other origin are refused, never removed."""
     if path.exists() and not path.is_dir():
         raise ParameterError(f"{path} is a file, not a dataset folder")
-    earlier = sorted(p.name for p in path.glob(f"{CELL_COLUMN}=*")) if path.is_dir() else []
-    if earlier:  # stale cells would be read with the new ones; never removed here
+    earlier = sorted(p for p in path.glob(f"{CELL_COLUMN}=*")) if path.is_dir() else []
+    ours = _marked(path) == kind  # (a demo's telemetry is never taken for old results)
+    foreign = [p for p in earlier if not ours
+               or any(f.name != RESULT_FILE for f in p.iterdir())]
+    if foreign:
         raise ParameterError(
-            f"{path} already holds {len(earlier)} cell folder(s) ({earlier[0]}, ...) of an "
-            "earlier dataset: give a new or empty folder, or remove them"
+            f"{path} already holds cell folders ({foreign[0].name}, ...) that are not an "
+            f"earlier socbounds {kind} dataset: give a new or empty folder, or remove them"
         )
     try:
+        for folder in earlier:
+            (folder / RESULT_FILE).unlink(missing_ok=True)
+            folder.rmdir()
         path.mkdir(parents=True, exist_ok=True)
+        (path / MARKER).write_text(json.dumps({"written_by": "socbounds", "dataset": kind})
+                                   + "\n")
     except OSError as exc:
         raise InputError(f"cannot create the dataset folder {path}: "
                          f"{exc.strerror or exc}") from None
+
+
+def _marked(path: Path) -> str | None:
+    """The kind of dataset socbounds wrote at ``path`` (its marker), or None."""
+    try:
+        return str(json.loads((path / MARKER).read_text()).get("dataset"))
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 #: the most cells a demo fleet holds (10^5 cells of 20 min: hours and about 3 GB)
@@ -489,7 +512,7 @@ def write_demo_fleet(
     seed = whole_number(seed, "seed", minimum=0)
     cell = cell or CellParameters.perez2015()
     root = Path(out)
-    _output_folder(root)
+    _output_folder(root, "telemetry")
     meta: dict[str, Any] = {"cells": cells, "seed": seed, "cell": cell.name,
                             "duration_s": duration, "per_cell": {}}
     for k in _progress(range(cells), cells, progress):
