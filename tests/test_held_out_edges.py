@@ -578,3 +578,33 @@ def test_german_and_french_headers_are_read(tmp_path: Path, header: str) -> None
     meas = sb.Measurement.from_file(path)
     np.testing.assert_array_equal(meas.current, np.ones(20))
     np.testing.assert_array_equal(meas.time, np.arange(20.0))
+
+
+def test_a_record_of_another_cell_is_refused_not_estimated(tmp_path: Path) -> None:
+    """A 4.2 V NCA record estimated with the default 3.6 V LiFePO4 cell (--cell forgotten)
+    had been given cell SOC 0.97 for 0.14 with exit 0."""
+    from socbounds.cell.ocp import graphite_chen2020, nca_kim2011
+
+    nca = CELL.replace(ocp_n=graphite_chen2020(), ocp_p=nca_kim2011(), V_min=2.5, V_max=4.2)
+    time = np.arange(0.0, 1200.0)
+    run = sb.simulate(nca, sb.Profile(time, np.full(time.size, nca.Q_nom)), cell_soc0=0.9)
+    path = tmp_path / "nca.csv"
+    run.measure(seed=0).to_frame().to_csv(path, index=False)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o.csv")])
+    assert isinstance(result.exception, sb.InputError)
+    assert "outside the cell's window" in str(result.exception) and "--cell" in str(
+        result.exception)
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_the_observer_settings_are_checked_before_the_file_is_read(tmp_path: Path) -> None:
+    """A bad setting is said before a (long) file is read: here the file is garbage, and
+    the setting's error comes first."""
+    path = tmp_path / "garbage.csv"
+    path.write_bytes(b"\x00\x01 not a table")
+    for args, fragment in ((["--soc0", "1.5"], "soc0"), (["--lam", "-1e4"], "lam"),
+                           (["--voltage-offset", "0.002"], "only apply to mode='certified'")):
+        result = CliRunner().invoke(app, ["estimate", str(path), "--out",
+                                          str(tmp_path / "o.csv"), *args])
+        assert isinstance(result.exception, sb.SocboundsError), result.exception
+        assert fragment in str(result.exception), (args, str(result.exception))

@@ -467,7 +467,13 @@ def test_a_record_of_another_chemistry_is_not_called_inverted() -> None:
     assert not (other <= 0.35 * read and other <= 0.75 * float(np.std(run.voltage)))
     from socbounds.signals.plausibility import check_against_cell
 
-    check_against_cell(run.time, run.current, run.voltage, lfp, "NCA as LFP")  # no error
+    # refused, as another cell's record (its voltage outside the cell's window), not as
+    # an inverted one (a held-out review: estimated at cell SOC 0.97 for 0.14, exit 0)
+    with pytest.raises(InputError, match=r"outside the cell's window 2-3\.6 V .* another "
+                                         r"cell's record") as info:
+        check_against_cell(run.time, run.current, run.voltage, lfp, "NCA as LFP")
+    assert "inverted" not in str(info.value)
+    check_against_cell(run.time, run.current, run.voltage, nca, "NCA as NCA")  # no error
 
 
 @pytest.mark.parametrize(("chemistry", "c_rate", "soc0", "seconds", "kind"), [

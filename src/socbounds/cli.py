@@ -360,13 +360,6 @@ def estimate(
                                  ".mat: run without --checkpoint (a .mat file is read whole)")
     params = _cell(cell)
     units = {"time": time_unit, "current": current_unit, "voltage": voltage_unit}
-    meas = None
-    if checkpoint is None:
-        with _notes():
-            meas = Measurement.from_file(
-                telemetry, sign=None if sign is None else sign.value, time_column=time_column,
-                current_column=current_column, voltage_column=voltage_column, cell=params,
-                units={k: v for k, v in units.items() if v is not None})
     if cell_soc0 is not None:
         soc0 = float(ReducedModel(params).paper_soc(np.array(cell_soc0)))
     elif soc0 is None:
@@ -390,6 +383,17 @@ def estimate(
     sensors = {"noise_std": noise, "voltage_offset": voltage_offset, "voltage_gain": voltage_gain,
                "current_offset": current_offset, "current_averaged": current_averaged}
     options.update({k: v for k, v in sensors.items() if v is not None})
+    # the observer's settings checked before the file is read (a long file is work)
+    from socbounds.estimation.streaming import IntervalObserver
+
+    IntervalObserver(params, mode=mode.value, **options)  # type: ignore[arg-type]
+    meas = None
+    if checkpoint is None:
+        with _notes():
+            meas = Measurement.from_file(
+                telemetry, sign=None if sign is None else sign.value, time_column=time_column,
+                current_column=current_column, voltage_column=voltage_column, cell=params,
+                units={k: v for k, v in units.items() if v is not None})
     if meas is None:
         from socbounds.estimation.chunked import run_chunked
 

@@ -34,7 +34,7 @@ from socbounds.signals.io import (
     looks_cut,
     text_layout,
 )
-from socbounds.signals.notices import TelemetryWarning
+from socbounds.signals.notices import TelemetryWarning, notice
 from socbounds.signals.reader import (
     ReadPlan,
     absolute_notice,
@@ -204,7 +204,7 @@ def _frames(path: Path, layout: TextLayout | None, chunk: int, skip: int,
 
 
 def _warn(message: str) -> None:
-    warnings.warn(message, TelemetryWarning, stacklevel=3)
+    notice(message)
 
 
 class ChunkReader:

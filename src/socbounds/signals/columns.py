@@ -127,6 +127,13 @@ def choose_column(columns: Iterable[object], signal: str, path: str | Path) -> s
                     f"setting, not a measurement: if it is the measured {signal}, name it "
                     f"with {OPTION[signal]}"
                 )
+            measured = [c for c in names if base_name(c, signal) == "measured voltage"]
+            if signal == "voltage" and measured and group[0] not in measured:
+                from socbounds.signals.notices import notice
+
+                notice(f"{path}: the voltage is read from {group[0]!r}; {measured[0]!r} "
+                       "beside it (socbounds simulate's noisy voltage) is not: "
+                       f"{OPTION[signal]} {measured[0]!r} to estimate on it")
             return group[0]
         if len(group) > 1:
             raise InputError(

@@ -426,6 +426,15 @@ def _check_other_header(rows: pd.DataFrame, first: int, path: str | Path) -> Non
     first layout's columns. ``rows``: the data rows as read (before any conversion)."""
     if rows.empty:
         return
+    import pandas as pd
+
+    # only rows without a single number are looked at (the rest are data: fast)
+    numbers = np.zeros(len(rows), dtype=bool)
+    for column in rows.columns:
+        numbers |= pd.to_numeric(rows[column], errors="coerce").notna().to_numpy()
+    rows = rows.loc[~numbers]
+    if rows.empty:
+        return
 
     def name(value: object) -> bool:
         return isinstance(value, str) and bool(_NAME.match(value)) \

@@ -193,7 +193,8 @@ def read_mat(
     if repeated.any():
         from socbounds.signals.notices import notice
 
-        notice(f"{path}: {int(repeated.sum())} rows logged at a time logged again on the next "
-               "row (a tester's step boundary): the later row of each is kept")
+        count = int(repeated.sum())
+        notice(f"{path}: {count} row{'s' if count > 1 else ''} logged at a time logged again "
+               "on the next row (a tester's step boundary): the later row of each is kept")
         frame = frame[~repeated].reset_index(drop=True)
     return frame, start

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
+from types import FrameType
 
 
 class TelemetryWarning(UserWarning):
@@ -11,5 +13,12 @@ class TelemetryWarning(UserWarning):
 
 
 def notice(message: str) -> None:
-    """Warn with a :class:`TelemetryWarning` (shown by the CLI as ``note: ...``)."""
-    warnings.warn(message, TelemetryWarning, stacklevel=3)
+    """Warn with a :class:`TelemetryWarning` (shown by the CLI as ``note: ...``), pointed
+    at the caller's first line outside socbounds (the user's ``from_file``, not a reader's
+    inside)."""
+    frame: FrameType | None = sys._getframe(1)
+    level = 2
+    while frame is not None and str(frame.f_globals.get("__name__", "")).startswith(
+            "socbounds"):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, TelemetryWarning, stacklevel=level)

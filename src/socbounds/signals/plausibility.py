@@ -93,6 +93,12 @@ MAX_RESTS = 400
 SIGN_CHARGE = 0.05
 INVERTED_RATIO = 0.35
 COURSE_RATIO = 0.75
+#: a record whose voltage lies outside the cell's cut-offs, by more than WINDOW_MARGIN [V]
+#: (a charge pulse's overshoot, a sensor's offset), on more than OUTSIDE_SHARE of its
+#: samples is another cell's (a 4.2 V NCA record read with the 3.6 V LiFePO4 default had
+#: been estimated at cell SOC 0.97 for 0.14)
+WINDOW_MARGIN = 0.1
+OUTSIDE_SHARE = 0.25
 #: current steps smaller than this share of the current's range are no steps to judge
 #: its sign by: the charge counted judges it (a smooth constant-voltage decay)
 TRUE_STEP = 0.05
@@ -216,6 +222,16 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
                 f"the cell's {cell.V_max:g} V: a module of about {series} cells in series? "
                 f"socbounds estimates one cell: give a cell's voltage (the module's divided "
                 f"by its cells in series, with the current of one string); or the cell (--cell)"
+            )
+        outside = (voltage < float(cell.V_min) - WINDOW_MARGIN) \
+            | (voltage > float(cell.V_max) + WINDOW_MARGIN)
+        if outside.mean() > OUTSIDE_SHARE:
+            raise InputError(
+                f"{where}: the voltage lies outside the cell's window {cell.V_min:g}-"
+                f"{cell.V_max:g} V (by more than {WINDOW_MARGIN * 1e3:.0f} mV) on "
+                f"{100 * outside.mean():.0f} % of the samples (median {median:.4g} V): "
+                "another cell's record? give its cell (--cell cell.json; socbounds fit "
+                "makes one from its tests)"
             )
     capacity = float(cell.Q_nom)
     if current.size:
