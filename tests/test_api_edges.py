@@ -108,6 +108,9 @@ MISUSES: dict[str, tuple[Callable[[], object], str]] = {
                             "template must be a CellParameters or None, got str"),
     "fit no budget": (lambda: sb.fit_cell(_meas(), _meas(), max_evaluations=0),
                       "max_evaluations must be a whole number >= 1, got 0"),
+    "fit start a float32 beyond 1": (lambda: sb.fit_cell(_meas(), _meas(),
+                                                         pulses_start_soc=np.float32(1.5)),
+                                     r"in \(0, 1\], got 1.5"),
     "fit sensor text": (lambda: sb.fit_cell(_meas(), _meas(), sensor="x"),
                         "sensor must be a SensorAccuracy"),
     # screening and uncertainty fields; the box theta must lie in

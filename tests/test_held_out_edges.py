@@ -608,3 +608,12 @@ def test_the_observer_settings_are_checked_before_the_file_is_read(tmp_path: Pat
                                           str(tmp_path / "o.csv"), *args])
         assert isinstance(result.exception, sb.SocboundsError), result.exception
         assert fragment in str(result.exception), (args, str(result.exception))
+
+
+def test_chunk_without_a_checkpoint_is_said_not_ignored(tmp_path: Path) -> None:
+    path = tmp_path / "log.csv"
+    path.write_text("\n".join([HEADER, *_rows(20)]) + "\n")
+    result = CliRunner().invoke(app, ["estimate", str(path), "--chunk", "50", "--out",
+                                      str(tmp_path / "o.csv")])
+    assert isinstance(result.exception, sb.SocboundsError)
+    assert "--chunk applies with --checkpoint" in str(result.exception)

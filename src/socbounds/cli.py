@@ -166,6 +166,8 @@ def _check_writable(parent: Path, path: Path, option: str) -> None:
 
 #: figure formats matplotlib writes
 PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+#: rows per chunk of `estimate --checkpoint` by default
+CHUNK_ROWS = 10000
 #: table formats the commands write
 TABLE_SUFFIXES = (".csv", ".parquet", ".pq", ".xlsx")
 
@@ -317,7 +319,8 @@ def estimate(
     checkpoint: Annotated[Path | None, typer.Option(
         help="process the file in chunks (constant memory) and keep the state here; "
              "run the same command again after an interruption to resume")] = None,
-    chunk: Annotated[int, typer.Option(help="rows per chunk with --checkpoint")] = 10000,
+    chunk: Annotated[int | None, typer.Option(
+        help="rows per chunk with --checkpoint (default 10000)")] = None,
 ) -> None:
     """Estimate SOC with an interval from measured current and voltage.
 
@@ -348,6 +351,10 @@ def estimate(
         _check_output(report, "--report", (".html", ".htm"))
     _check_not_inputs([telemetry], {"--out": out, "--plot": plot, "--report": report,
                                     "--checkpoint": checkpoint})
+    if chunk is not None and checkpoint is None:
+        raise SocboundsError("--chunk applies with --checkpoint (a file read whole is not "
+                             "chunked): add --checkpoint CKPT, or drop --chunk")
+    chunk = CHUNK_ROWS if chunk is None else chunk
     if checkpoint is not None:
         if plot is not None or report is not None or counted_from is not None:
             raise SocboundsError("--plot, --report and --counted-from need the whole record "

@@ -28,7 +28,7 @@ from scipy.stats import norm
 from socbounds.cell.ocp import OCP, graphite_chen2020, nca_kim2011
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel
-from socbounds.checks import plain, whole_number
+from socbounds.checks import plain, real_number, whole_number
 from socbounds.errors import InputError, ModelWarning
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
@@ -281,8 +281,8 @@ def fit_cell(
     template = template or default_template(name=name)
     if not isinstance(ocv, Measurement) or not isinstance(pulses, Measurement):
         raise InputError("fit_cell needs the OCV and pulse tests as Measurements")
-    if not (isinstance(pulses_start_soc, int | float) and not isinstance(pulses_start_soc, bool)
-            and 0.0 < pulses_start_soc <= 1.0):
+    pulses_start_soc = real_number(pulses_start_soc, "pulses_start_soc")
+    if not 0.0 < pulses_start_soc <= 1.0:
         raise InputError(f"pulses_start_soc is the cell SOC at the pulse test's start, in "
                          f"(0, 1], got {plain(pulses_start_soc)}")
     v_min, v_max = template.V_min, template.V_max
