@@ -169,8 +169,10 @@ def test_observer_modes_are_real_and_the_bank_bounds_every_input_in_the_band() -
     y_lo = rng.uniform(0.2, 0.7, T) * CELL.c_max_n
     y_hi = y_lo + rng.uniform(0, 0.1, T) * CELL.c_max_n
     zeros = np.zeros(T)
+    no = np.zeros(T, dtype=bool)  # no voltage at a cut-off
     terms = engine._propagate(engine.initial_state(), dts, i_lo, i_hi, y_lo, y_hi, zeros,
-                              zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64), True)
+                              zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64), True,
+                              (no, no))
     A, B = model.observer_system(1.0)
     n = model.n_radial
     for _ in range(20):
@@ -217,9 +219,10 @@ def test_the_bank_at_an_eps_level_bounds_the_anode_that_diffuses_eps_times_as_fa
     y_lo, y_hi = np.minimum(before, surface) - pad, np.maximum(before, surface) + pad
     dts = np.r_[np.nan, np.full(T - 1, dt)]
     zeros = np.zeros(T)
+    no = np.zeros(T, dtype=bool)  # no voltage at a cut-off
     terms = engine._propagate(engine.initial_state(), dts, current, current, y_lo, y_hi,
                               zeros, zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64),
-                              True)
+                              True, (no, no))
     assert np.all(np.array(soc) >= terms.soc_lower - 1e-9)
     assert np.all(np.array(soc) <= terms.soc_upper + 1e-9)
 

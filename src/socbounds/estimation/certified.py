@@ -1010,7 +1010,7 @@ class CertifiedEngine:
         return np.where(below | above, F_UNCALIBRATED, 0)
 
     def _propagate(self, state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi, width, holes,
-                   phi_bias, flags, fresh, edges=None) -> CertifiedTerms:
+                   phi_bias, flags, fresh, edges) -> CertifiedTerms:
         T = dts.size
         levels = self.lam.shape[0]
         inputs = np.column_stack([i_lo, i_hi, y_lo, y_hi, width, holes, phi_bias])
@@ -1048,8 +1048,6 @@ class CertifiedEngine:
             margin = np.zeros((T, 2))
         lower = low.min(1) - margin
         upper = high.max(1) + margin
-        if edges is None:  # (no voltage at a cut-off)
-            edges = (np.zeros(T, dtype=bool), np.zeros(T, dtype=bool))
         flags = flags | self._uncalibrated(lower[:, 0], upper[:, 0], *edges)
         mid = levels // 2
         voltage_width = (np.einsum("fn,tn->tf", np.abs(ks[mid]), zw[:, mid])[:, 0]

@@ -198,13 +198,9 @@ def _frames(path: Path, layout: TextLayout | None, chunk: int, skip: int,
             frame.columns = [str(c).strip() for c in frame.columns]
             yield frame, len(frame), True
         return
-    for frame, complete in _text_frames(path, layout, chunk, skip, on_cut or _warn):
+    for frame, complete in _text_frames(path, layout, chunk, skip, on_cut or notice):
         rows = len(frame)
         yield layout.tidy(frame, path, skip, said), rows, complete
-
-
-def _warn(message: str) -> None:
-    notice(message)
 
 
 class ChunkReader:
@@ -270,7 +266,7 @@ class ChunkReader:
         chunks may both reach it)."""
         if not self._cut_told:
             self._cut_told = True
-            _warn(message)
+            notice(message)
 
     def _settle_order(self, path: Path, rows: int, first: TimeAxis) -> TimeAxis:
         """The day and month order of the dates from the rows after the first ones (the

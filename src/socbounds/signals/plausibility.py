@@ -163,12 +163,17 @@ def typical_peak(current: np.ndarray) -> float:
     return float(np.percentile(np.abs(current), 100.0 - PEAK_SHARE))
 
 
+def counted_charge(time: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """Charge [Ah] counted from the first sample to each (held current: sample k's over
+    ``(t_{k-1}, t_k]``), positive on discharge."""
+    return np.r_[0.0, np.cumsum(current[1:] * np.diff(time))] / 3600.0
+
+
 def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
-    """Charge [Ah] between the fullest and emptiest point (held current, sample k over
-    ``(t_{k-1}, t_k]``)."""
+    """Charge [Ah] between the fullest and emptiest point (:func:`counted_charge`)."""
     if time.size < 2:
         return 0.0
-    moved = np.r_[0.0, np.cumsum(current[1:] * np.diff(time))] / 3600.0
+    moved = counted_charge(time, current)
     return float(np.max(moved) - np.min(moved))
 
 
@@ -403,7 +408,7 @@ def explained_either_way(time: np.ndarray, current: np.ndarray, voltage: np.ndar
     steps = float(np.max(np.abs(np.diff(i)))) >= TRUE_STEP * float(np.ptp(i))
     if steps and current_sign_evidence(i, v).steps >= MIN_STEPS:
         return None
-    counted = np.r_[0.0, np.cumsum(i[1:] * np.diff(t))] / 3600.0 / float(cell.Q_nom)
+    counted = counted_charge(t, i) / float(cell.Q_nom)
     if np.ptp(counted) < SIGN_CHARGE:
         return None
     soc, ocv = cell.open_circuit_curve()
@@ -454,7 +459,7 @@ def unexplained_rest_change(time: np.ndarray, current: np.ndarray, voltage: np.n
     settled = np.where(starts > 0, np.abs(level[ends] - level[np.maximum(starts - 1, 0)]),
                        2.0 * np.abs(level[ends] - level[starts]))
     i = np.asarray(current, dtype=float)
-    counted = np.r_[0.0, np.cumsum(i[1:] * np.diff(t))][rows] / 3600.0
+    counted = counted_charge(t, i)[rows]
     stretch = np.cumsum(after_gap)[rows]
     a, b = np.triu_indices(rows.size, k=1)
     same = stretch[a] == stretch[b]
