@@ -85,12 +85,60 @@ def test_the_inversion_iterates_only_where_needed_and_equals_the_full_iteration(
     rng = np.random.default_rng(3)
     v = rng.uniform(cell.V_min - 0.3, cell.V_max + 0.3, size=shape)
     i = rng.normal(0.0, 3.0 * cell.Q_nom, size=shape)
-    c, clamped = reduced.phi(v, i)
+    c, clamped = reduced._phi_numpy(np.asarray(v), np.asarray(i), 1e-9)
     c_ref, clamped_ref = _phi_oracle(reduced, v, i)
     assert np.shape(c) == np.shape(v)
     assert np.array_equal(c, c_ref) and np.array_equal(clamped, clamped_ref)
     if np.size(v) > 100:  # the draw reaches both sides of the range and inside it
         assert 0 < clamped.sum() < clamped.size
+
+
+def _cells_of_every_curve_kind():
+    from socbounds.cell.ocp import lfp_afshar2017, nca_kim2011, tabulate
+
+    paper = sb.CellParameters.perez2015()
+    x = np.linspace(0.0, 1.0, 301)
+    yield "graphite/LFP", paper
+    yield "tables", paper.replace(ocp_n=tabulate(paper.ocp_n, x),
+                                  ocp_p=tabulate(lfp_afshar2017(), x))
+    yield "graphite/NCA", sb.CellParameters.perez2015().replace(ocp_p=nca_kim2011())
+
+
+@pytest.mark.parametrize("shape", [(3000,), (7, 9), (), (0,)])
+def test_the_compiled_inversion_equals_the_numpy_iteration(shape):
+    """Every kind of curve the kernel compiles (built-in analytic, tables): the same roots
+    to 1e-12 relative (the libraries' exp and tanh may differ in the last bit, so the
+    Newton iteration may stop one step apart inside its 1e-9 V tolerance) and the same
+    clamping."""
+    for name, cell in _cells_of_every_curve_kind():
+        reduced = ReducedModel(cell)
+        assert reduced._compiled is not None, name
+        rng = np.random.default_rng(3)
+        v = rng.uniform(cell.V_min - 0.3, cell.V_max + 0.3, size=shape)
+        i = rng.normal(0.0, 3.0 * cell.Q_nom, size=shape)
+        c, clamped = reduced.phi(v, i)
+        c_ref, clamped_ref = _phi_oracle(reduced, v, i)
+        assert np.shape(c) == np.shape(v) and np.shape(clamped) == np.shape(v)
+        assert np.array_equal(clamped, clamped_ref), name
+        np.testing.assert_allclose(c, c_ref, rtol=1e-12, atol=0, err_msg=name)
+        h = reduced.h(c, i)
+        assert np.all(np.abs(h - v)[~clamped] < 1e-9), name
+        if np.size(v) > 100 and name == "graphite/LFP":  # both sides of the range, and in it
+            assert 0 < clamped.sum() < clamped.size
+
+
+def test_a_curve_of_the_users_own_is_inverted_with_numpy():
+    from socbounds.cell.ocp import AnalyticOCP, _lfp, _lfp_slope
+
+    paper = sb.CellParameters.perez2015()
+    own = AnalyticOCP(lambda y: _lfp(y), lambda y: _lfp_slope(y), name="mine")
+    reduced = ReducedModel(paper.replace(ocp_p=own))
+    assert reduced._compiled is None
+    v = np.linspace(paper.V_min - 0.1, paper.V_max + 0.1, 50)
+    c, clamped = reduced.phi(v, np.full(50, 1.5))
+    c_ref, clamped_ref = ReducedModel(paper).phi(v, np.full(50, 1.5))
+    assert np.array_equal(clamped, clamped_ref)
+    np.testing.assert_allclose(c, c_ref, rtol=1e-12)
 
 
 @pytest.mark.parametrize("tail", [(), (3,), (2, 5), (12, 2)])
@@ -149,3 +197,133 @@ def test_the_shared_reduced_model_is_one_per_cell_and_its_value_types():
 def test_an_average_of_no_samples_is_empty():
     out = exponential_average(np.zeros((0, 3)), np.zeros(0), np.ones(3))
     assert out.shape == (0, 3)
+
+
+def _sensitivity_oracle(system, x0, inputs, dts):
+    """The stacked recursion one interval at a time with the dense ``(Ad, Bd)`` of each
+    interval (numpy), the form the compiled kernel replaces; intervals resolved as the
+    observer resolves them (:func:`~socbounds.lti.interval_keys`)."""
+    from socbounds.lti import DT_RESOLUTION, interval_keys
+
+    unique, index = interval_keys(dts)
+    out = np.empty((inputs.shape[0] + 1, x0.size))
+    out[0] = x = x0
+    for k in range(inputs.shape[0]):
+        ad, bd = system(float(unique[index[k]]) * DT_RESOLUTION)
+        x = ad @ x + bd @ inputs[k]
+        out[k + 1] = x
+    return out
+
+
+def _random_observer(rng):
+    from socbounds.estimation.observer import ObserverModel
+
+    cell = sb.CellParameters.perez2015()
+    model = ObserverModel(cell, lam=float(rng.uniform(-30.0, -0.5)),
+                          n_radial=int(rng.integers(4, 41)),
+                          injection=bool(rng.random() < 0.8))
+    theta = np.r_[rng.uniform(0.5, 2.0), rng.uniform(0.8, 1.2, 3)]
+    return model, model.sensitivity_system(theta)
+
+
+def _intervals(kind, T, rng):
+    if kind == "uniform":
+        return np.full(T, float(rng.choice([0.1, 1.0, 10.0])))
+    if kind == "jitter":
+        return 1.0 + rng.normal(0.0, 1e-3, T)
+    return rng.choice([0.5, 1.0, 60.0, 3.7], T)
+
+
+@pytest.mark.parametrize("kind", ["uniform", "jitter", "mixed"])
+def test_the_compiled_recursion_equals_the_dense_maps(kind):
+    """The compiled batch recursion against the dense stacked maps, step by step: random
+    grids, gains, theta, open or closed loop, sample intervals."""
+    rng = np.random.default_rng({"uniform": 1, "jitter": 2, "mixed": 3}[kind])
+    for _ in range(6):
+        model, system = _random_observer(rng)
+        T = int(rng.integers(1, 400))
+        c_max = model.cell.c_max_n
+        x0 = np.r_[rng.normal(size=3 * model.n_radial) * 10.0,
+                   model.initial_profile(rng.uniform(0.1, 0.9))]
+        inputs = np.stack([rng.normal(0.0, 5.0, T), rng.uniform(0.1, 0.9, T) * c_max], 1)
+        dts = _intervals(kind, T, rng)
+        got = system.propagate(x0, inputs, dts)
+        want = _sensitivity_oracle(system, x0, inputs, dts)
+        assert got.shape == want.shape
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-11 * np.abs(want).max())
+        # S2..S4 do not see S1: the columns alone are the same numbers
+        n = model.n_radial
+        columns = system.columns(x0[n:].reshape(3, n).T, inputs, dts)
+        assert np.array_equal(columns, got[:, n:].reshape(-1, 3, n).transpose(0, 2, 1))
+
+
+def test_a_step_equals_the_dense_map_for_one_and_many_cells():
+    rng = np.random.default_rng(11)
+    for cells in (1, 3, 257):
+        model, system = _random_observer(rng)
+        x = rng.normal(size=(4 * model.n_radial, cells)) * 1e3
+        current, phi = rng.normal(size=cells), rng.normal(size=cells) * 1e4
+        for dt in (0.37, 1.0, 60.0):
+            ad, bd = system(dt)
+            dense = ad @ x + bd @ np.stack([current, phi])
+            np.testing.assert_allclose(system.step(x, current, phi, dt), dense, rtol=0,
+                                       atol=1e-13 * np.abs(dense).max())
+            # a Fortran-ordered state is read as it is
+            np.testing.assert_allclose(system.step(np.asfortranarray(x), current, phi, dt),
+                                       system.step(x, current, phi, dt), rtol=1e-15)
+
+
+def test_the_compiled_recursion_is_the_same_run_in_pieces():
+    """A run split anywhere continues bit for bit (what a checkpoint resumes from)."""
+    rng = np.random.default_rng(5)
+    model, system = _random_observer(rng)
+    T = 500
+    x0 = model.initial_sensitivities(0.6)
+    inputs = np.stack([rng.normal(0.0, 5.0, T), rng.uniform(0.2, 0.8, T) * model.cell.c_max_n],
+                      1)
+    dts = _intervals("mixed", T, rng)
+    whole = system.propagate(x0, inputs, dts)
+    for cut in (1, 17, 250, 499):
+        first = system.propagate(x0, inputs[:cut], dts[:cut])
+        second = system.propagate(first[-1], inputs[cut:], dts[cut:])
+        assert np.array_equal(np.vstack([first, second[1:]]), whole)
+
+
+@pytest.mark.parametrize("cells", [1, 4])
+def test_the_running_statistics_in_runs_equal_pandas_grouped_ones(cells):
+    """The stuck-voltage rule's running extremes, counts and charges inside runs of
+    repeated voltages (compiled) against pandas' grouped cummin, cummax and cumsum:
+    extremes and counts bitwise; sums to round-off (pandas sums with compensation)."""
+    import pandas as pd
+
+    from socbounds.estimation.kernels import running_in_runs
+
+    rng = np.random.default_rng(cells)
+    for T, share in ((1, 0.5), (2, 1.0), (700, 0.02), (3000, 0.3)):
+        current = rng.normal(size=(T, cells))
+        repeat = rng.random((T, cells)) < 0.5
+        charge = rng.normal(size=(T, cells)) * 1e3
+        segment = np.cumsum(rng.random((T, cells)) < share, axis=0)
+        low, high, count, total = running_in_runs(current, repeat, charge, segment)
+        for c in range(cells):
+            groups = pd.Series(current[:, c]).groupby(segment[:, c])
+            assert np.array_equal(low[:, c], groups.cummin().to_numpy())
+            assert np.array_equal(high[:, c], groups.cummax().to_numpy())
+            assert np.array_equal(count[:, c], pd.Series(repeat[:, c].astype(np.int64)).groupby(
+                segment[:, c]).cumsum().to_numpy())
+            np.testing.assert_allclose(total[:, c], pd.Series(charge[:, c]).groupby(
+                segment[:, c]).cumsum().to_numpy(), rtol=0, atol=1e-12 * np.abs(charge).sum())
+
+
+def test_a_cell_sent_to_another_process_is_still_inverted_compiled():
+    """A cell pickled to a Dask worker arrives with other curve objects of the same
+    functions: it must take the same (compiled) inversion, or the worker's numbers
+    differ from one machine's in the last bits."""
+    import pickle
+
+    for name, cell in _cells_of_every_curve_kind():
+        again = pickle.loads(pickle.dumps(cell))
+        assert ReducedModel(again)._compiled is not None, name
+        v = np.linspace(cell.V_min, cell.V_max, 101)
+        assert np.array_equal(ReducedModel(again).phi(v, np.ones(101))[0],
+                              ReducedModel(cell).phi(v, np.ones(101))[0]), name

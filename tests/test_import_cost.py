@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-HEAVY = ("scipy", "scipy.stats", "scipy.signal", "pandas", "matplotlib", "pybamm", "dask")
+HEAVY = ("scipy", "scipy.stats", "scipy.signal", "pandas", "matplotlib", "pybamm", "dask",
+         "numba")
 
 
 def _loaded_after_import() -> dict[str, bool]:

@@ -246,11 +246,16 @@ def _nca(y: Any, math: Any = np) -> Any:
     return u - amp * math.exp(scale * y**power)
 
 
-def _nca_slope(y: np.ndarray) -> np.ndarray:
+#: the polynomial's derivative, highest power first
+_NCA_DPOLY = tuple(float(c) for c in np.polyder(_NCA_POLY))
+
+
+def _nca_slope(y: Any) -> Any:
     amp, scale, power = _NCA_STEP
-    return np.polyval(np.polyder(_NCA_POLY), y) - (
-        amp * scale * power * y ** (power - 1.0) * np.exp(scale * y**power)
-    )
+    du = 0.0 * y
+    for c in _NCA_DPOLY:  # Horner's rule (np.polyval's), in a form numba compiles too
+        du = du * y + c
+    return du - amp * scale * power * y ** (power - 1.0) * np.exp(scale * y**power)
 
 
 _NCA = AnalyticOCP(_nca, _nca_slope, name="NCA_Kim2011", symbolic=True)

@@ -23,6 +23,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from socbounds.cell.electrochemistry import (
+    kinetic_scales,
     overpotentials,
     terminal_voltage,
     voltage_and_slope,
@@ -229,6 +230,37 @@ class ReducedModel:
         """
         v = np.asarray(voltage, dtype=float)
         i = np.broadcast_to(np.asarray(current, dtype=float), v.shape)
+        compiled = self._compiled
+        if compiled is None:  # a curve of the user's own (a Python function): numpy
+            return self._phi_numpy(v, i, tol)
+        from socbounds.cell.compiled import invert
+
+        arguments = (np.ascontiguousarray(v.ravel()), np.ascontiguousarray(i.ravel()),
+                     *compiled, tol, _MAX_ITERATIONS)
+        c, clamped = invert(*arguments)
+        return c.reshape(v.shape), clamped.reshape(v.shape)
+
+    @cached_property
+    def _compiled(self) -> tuple | None:
+        """The compiled inversion's arguments (:mod:`socbounds.cell.compiled`), or None
+        where a curve is not one it compiles."""
+        from socbounds.cell.compiled import curve_code
+
+        cell = self.cell
+        curves = curve_code(cell.ocp_n), curve_code(cell.ocp_p)
+        if curves[0] is None or curves[1] is None:
+            return None
+        s_n, s_p = kinetic_scales(cell)
+        constants = tuple(float(value) for value in (
+            cell.c_max_n, cell.n_Li, cell.anode_capacity, cell.cathode_capacity, cell.R_f,
+            s_n, s_p, cell.thermal_voltage, self._dxp_dxn))
+        ocv, x_grid = self._ocv_table
+        return (constants, np.array(self.x_n_range, dtype=float), *curves,
+                np.ascontiguousarray(ocv, dtype=float), np.ascontiguousarray(x_grid, dtype=float))
+
+    def _phi_numpy(self, v: np.ndarray, i: np.ndarray, tol: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`phi` vectorised in numpy: for curves the compiled form does not take."""
         c_max = self.cell.c_max_n
         lo = np.full(v.shape, self.x_n_range[0] * c_max)
         hi = np.full(v.shape, self.x_n_range[1] * c_max)

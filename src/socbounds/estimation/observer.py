@@ -53,13 +53,7 @@ from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.checks import plain, real_number
 from socbounds.errors import ParameterError
-from socbounds.lti import (
-    DT_RESOLUTION,
-    BoundedCache,
-    DiscretisedLTI,
-    interval_keys,
-    recurse,
-)
+from socbounds.lti import DT_RESOLUTION, BoundedCache, DiscretisedLTI, interval_keys
 
 #: the uncertain observer parameters, in the paper's order
 THETA_NAMES: tuple[str, ...] = ("eps", "q", "gamma", "delta")
@@ -290,6 +284,7 @@ class SensitivitySystem:
         pair_a[n:, :n] = A1
         self.pair = DiscretisedLTI(pair_a, np.vstack([B, B1]))
         self._stacked: BoundedCache = BoundedCache(64)
+        self._transposed: BoundedCache = BoundedCache()
 
     def _stack_inputs(self, gc: np.ndarray, g1: np.ndarray) -> np.ndarray:
         _, q, gamma, _ = self.theta
@@ -300,14 +295,6 @@ class SensitivitySystem:
         big[2 * n : 3 * n, 1] = gc[:, 1]
         return big
 
-    def _observer_powers(self, key: int) -> np.ndarray:
-        """Powers of the observer's ``E``: the top-left block of the pair's powers.
-
-        The pair matrix is block lower-triangular, so its powers' top-left blocks are
-        the powers of ``E``.
-        """
-        return self.pair.powers(key * DT_RESOLUTION)[:, : self.n, : self.n]
-
     def blocks(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``E, F, Gc, G1`` for the interval ``dt``."""
         phi, gamma = self.pair(dt)
@@ -315,7 +302,8 @@ class SensitivitySystem:
         return phi[:n, :n], phi[n:, :n], gamma[:n], gamma[n:]
 
     def __call__(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Dense ``(Ad, Bd)`` of the stack for the interval ``dt`` (streaming)."""
+        """Dense ``(Ad, Bd)`` of the stack for the interval ``dt`` (``docs/model.md`` §8.3;
+        the oracle the compiled recursion is tested against)."""
         key = round(float(dt) / DT_RESOLUTION)
         hit = self._stacked.get(key)
         if hit is None:
@@ -329,11 +317,24 @@ class SensitivitySystem:
             self._stacked[key] = hit
         return hit
 
+    def _kernel_map(self, key: int) -> tuple[np.ndarray, ...]:
+        """``E^T, F^T, Gc, G1`` of the interval ``key`` (in us), for the compiled
+        recursion (:mod:`socbounds.estimation.kernels`)."""
+        hit = self._transposed.get(key)
+        if hit is None:
+            E, F, gc, g1 = self.blocks(key * DT_RESOLUTION)
+            hit = (np.ascontiguousarray(E.T), np.ascontiguousarray(F.T),
+                   np.ascontiguousarray(gc), np.ascontiguousarray(g1))
+            self._transposed[key] = hit
+        return hit
+
     def step(self, x: np.ndarray, current: np.ndarray, phi: np.ndarray | float,
              dt: float) -> np.ndarray:
         """Stacked states of many cells (columns of ``x``) one interval ``dt`` on, driven
         by ``(I, phi)`` per cell: ``Ad x + Bd [I, phi]`` by blocks (``E`` on each
-        sensitivity, ``F`` on ``chat``), a third of the dense product's work."""
+        sensitivity, ``F`` on ``chat``), a third of the dense product's work. Across
+        cells this is a matrix product, which BLAS does best; along time (a record) the
+        recursion is compiled (:meth:`propagate`)."""
         E, F, gc, g1 = self.blocks(dt)
         n = self.n
         _, q, gamma, delta = self.theta
@@ -346,51 +347,34 @@ class SensitivitySystem:
         return out.reshape(x.shape)
 
     def propagate(self, x0: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
-        """Stacked states at every sample (see :meth:`DiscretisedLTI.propagate`).
+        """Stacked states at every sample: ``x[0] = x0`` and, per interval ``dts[k]``, the
+        recursion of the class docstring driven by ``inputs[k] = (I, phi)``, compiled
+        (:func:`~socbounds.estimation.kernels.run_sensitivities`).
 
-        With uniform intervals the block structure is used: ``S2..S4`` advance as
-        three columns of one ``N``-state recursion, then ``S1`` is driven by them.
+        Parameters
+        ----------
+        x0 : ndarray, shape (4 N,)
+        inputs : ndarray, shape (intervals, 2)
+        dts : ndarray, shape (intervals,)
+
+        Returns
+        -------
+        ndarray, shape (intervals + 1, 4 N)
+
+        Only the ``2 N`` maps are kept per distinct interval, never the dense ``4 N``
+        ones, so that long jittered logs stay small in memory.
         """
+        from socbounds.estimation.kernels import run_sensitivities
+
+        x0 = np.ascontiguousarray(x0, dtype=float)
         if dts.size == 0:
             return x0[None, :].copy()
         unique, index = interval_keys(dts)
-        if unique.size > 1:
-            return self._propagate_varying(x0, inputs, unique, index)
-        E, F, _, g1 = self.blocks(unique[0] * DT_RESOLUTION)
-        n = self.n
-        _, q, gamma, delta = self.theta
-        columns = self.columns(x0[n:].reshape(3, n).T, inputs, dts)  # (T, N, 3)
-        chat = columns @ np.array([q, gamma, delta])
-        s1_forcing = chat[:-1] @ F.T + (inputs * np.array([q, gamma])) @ g1.T
-        s1 = recurse(E, s1_forcing, x0[:n], self._observer_powers(unique[0]))
-        return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
-            s1.shape[0], 4 * n
-        )
-
-    def _propagate_varying(
-        self, x0: np.ndarray, inputs: np.ndarray, unique: np.ndarray, index: np.ndarray
-    ) -> np.ndarray:
-        """Non-uniform intervals: the same block structure, one step at a time.
-
-        Only the ``2 N`` maps are kept per distinct interval, never the dense
-        ``4 N`` ones, so that long jittered logs stay small in memory.
-        """
-        n = self.n
-        _, q, gamma, delta = self.theta
-        blocks = [self.blocks(key * DT_RESOLUTION) for key in unique]
-        columns = self.columns(x0[n:].reshape(3, n).T, inputs, np.asarray(
-            [unique[i] * DT_RESOLUTION for i in index]))
-        chat = columns @ np.array([q, gamma, delta])
-        scaled = inputs * np.array([q, gamma])
-        s1 = np.empty((inputs.shape[0] + 1, n))
-        s1[0] = x = x0[:n]
-        for k in range(inputs.shape[0]):
-            E, F, _, g1 = blocks[index[k]]
-            x = E @ x + F @ chat[k] + g1 @ scaled[k]
-            s1[k + 1] = x
-        return np.concatenate([s1[:, None, :], np.moveaxis(columns, 2, 1)], axis=1).reshape(
-            s1.shape[0], 4 * n
-        )
+        maps = [self._kernel_map(int(key)) for key in unique]
+        e_t, f_t, gc, g1 = (np.stack(part) for part in zip(*maps, strict=True))
+        return run_sensitivities(e_t, f_t, gc, g1, np.ascontiguousarray(index, dtype=np.int64),
+                                 self.theta, x0,
+                                 np.ascontiguousarray(inputs, dtype=float).reshape(-1, 2))
 
     def columns(self, start: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
         """``S2, S3, S4`` as the columns of one ``N``-state recursion.
@@ -409,22 +393,10 @@ class SensitivitySystem:
             Since the observer is affine in ``(q, gamma, delta)``, ``chat = q S2 +
             gamma S3 + delta S4`` for any of them at this ``eps``.
         """
-        unique, index = interval_keys(dts)
-        blocks = [self.blocks(key * DT_RESOLUTION) for key in unique]
-        forcing = np.zeros((inputs.shape[0], self.n, 3))
-        if unique.size == 1:
-            gc = blocks[0][2]
-            forcing[:, :, 0] = np.outer(inputs[:, 0], gc[:, 0])
-            forcing[:, :, 1] = np.outer(inputs[:, 1], gc[:, 1])
-            return recurse(blocks[0][0], forcing, start, self._observer_powers(unique[0]))
-        out = np.empty((inputs.shape[0] + 1, self.n, 3))
-        out[0] = x = start
-        for k in range(inputs.shape[0]):
-            E, _, gc, _ = blocks[index[k]]
-            x = E @ x
-            x[:, :2] += gc * inputs[k]
-            out[k + 1] = x
-        return out
+        n = self.n
+        x0 = np.concatenate([np.zeros(n), np.asarray(start, dtype=float).T.ravel()])
+        states = self.propagate(x0, inputs, np.asarray(dts, dtype=float))
+        return states[:, n:].reshape(-1, 3, n).transpose(0, 2, 1)
 
 
 @lru_cache(maxsize=16)

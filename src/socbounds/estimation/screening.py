@@ -58,6 +58,7 @@ before the sample and is corrected by its voltage over that last ``h`` only
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -195,6 +196,7 @@ class Screening:
         return asdict(self)
 
 
+@lru_cache(maxsize=64)  # once per observer, not per cell of a fleet
 def observer_rate(model: ObserverModel, eps: float) -> float:
     """The observer's slowest error decay rate [1/s]: ``-max Re eig A(eps)``."""
     A, _ = model.observer_system(eps)
@@ -429,24 +431,12 @@ class Screener:
         # the charge of each interval inside a run (the one before a run's first sample
         # is not in it)
         moved_charge = np.where(same, current * dts[:, None], 0.0)
-        if T == 1:  # one sample (streaming): its own current
-            low, high, in_run = current.copy(), current.copy(), repeat.astype(np.int64)
-            charge = moved_charge
-        else:
-            low = np.empty(current.shape)
-            high = np.empty(current.shape)
-            in_run = np.empty(current.shape, dtype=np.int64)
-            charge = np.empty(current.shape)
-            import pandas as pd  # a batch's grouped running extremes (not at import)
+        # the running extremes, counts and charges inside each run (compiled)
+        from socbounds.estimation.kernels import running_in_runs
 
-            for c in range(cells):
-                series = pd.Series(current[:, c]).groupby(segment[:, c])
-                low[:, c] = series.cummin().to_numpy()
-                high[:, c] = series.cummax().to_numpy()
-                in_run[:, c] = pd.Series(repeat[:, c].astype(np.int64)).groupby(
-                    segment[:, c]).cumsum().to_numpy()
-                charge[:, c] = pd.Series(moved_charge[:, c]).groupby(
-                    segment[:, c]).cumsum().to_numpy()
+        low, high, in_run, charge = running_in_runs(
+            np.ascontiguousarray(current, dtype=float), np.ascontiguousarray(repeat),
+            np.ascontiguousarray(moved_charge, dtype=float), np.ascontiguousarray(segment))
         low = np.where(carried, np.minimum(low, state.run_low[None, :]), low)
         high = np.where(carried, np.maximum(high, state.run_high[None, :]), high)
         in_run = np.where(carried, in_run + state.run_loaded[None, :], in_run)

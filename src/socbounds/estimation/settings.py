@@ -80,6 +80,7 @@ def target_wavenumbers(count: int = 3) -> np.ndarray:
                      for a in np.pi / 2 + np.pi * np.arange(count)])
 
 
+@lru_cache(maxsize=64)  # one check per observer, not per cell of a fleet
 def check_lambda(model: ObserverModel) -> None:
     """Refuse a ``lambda`` the discretised observer cannot realise.
 

@@ -1,0 +1,138 @@
+r"""The reduced model's output map and its inversion, compiled (numba).
+
+:meth:`~socbounds.cell.reduced.ReducedModel.phi` inverts ``V = h(c_ss_n, I)`` per
+sample by a safeguarded Newton iteration inside a shrinking bracket
+(``docs/model.md`` §6). Vectorised, each iteration is a dozen numpy calls over the
+samples not yet converged: on one sample (a streaming update) that is call overhead,
+not arithmetic. Here each sample iterates on its own in compiled code, with the same
+steps: the bracket of the stoichiometry range, the start from the open-circuit curve
+corrected once for the overpotentials, Newton steps that stay inside the bracket (a
+bisection otherwise), ``|h - V| < tol`` to stop, and the range's edge where ``V`` is
+not attainable.
+
+The curves are the cell's own: a table (linear interpolation, the slope of its
+segment) or a built-in analytic curve, whose numpy function numba compiles as it
+stands (:data:`ANALYTIC`: one source for numpy, PyBaMM and this kernel). A curve of
+another kind (a Python function of the user's) is not compiled: :func:`curve_code`
+says so and the reduced model inverts such a cell with numpy.
+
+numba is imported with this module, which the reduced model imports on first use;
+the machine code is cached on disk.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from socbounds.cell import ocp
+
+#: kinds of curve: a table, then the built-in analytic curves
+TABLE, GRAPHITE, LFP, NCA = 0, 1, 2, 3
+
+_graphite = njit(cache=True)(ocp._graphite)
+_graphite_slope = njit(cache=True)(ocp._graphite_slope)
+_lfp = njit(cache=True)(ocp._lfp)
+_lfp_slope = njit(cache=True)(ocp._lfp_slope)
+_nca = njit(cache=True)(ocp._nca)
+_nca_slope = njit(cache=True)(ocp._nca_slope)
+
+#: the built-in curves the kernel compiles, by their functions (a curve unpickled in
+#: another process, a Dask worker's, is another object with the same functions)
+ANALYTIC = {(ocp._graphite, ocp._graphite_slope): GRAPHITE, (ocp._lfp, ocp._lfp_slope): LFP,
+            (ocp._nca, ocp._nca_slope): NCA}
+
+
+def curve_code(curve: ocp.OCP) -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(kind, table x, table U, segment slopes)`` of a curve, or None if not compiled."""
+    empty = np.zeros(1)
+    if isinstance(curve, ocp.TabulatedOCP):
+        return (TABLE, np.ascontiguousarray(curve.stoichiometry),
+                np.ascontiguousarray(curve.potential), np.ascontiguousarray(curve._slopes))
+    if isinstance(curve, ocp.AnalyticOCP):
+        kind = ANALYTIC.get((curve.function, curve.derivative_function))
+        if kind is not None:
+            return kind, empty, empty, empty
+    return None
+
+
+@njit(cache=True, nogil=True)
+def _curve(kind, x, tx, tu, ts):  # pragma: no cover - compiled
+    """``U(x)`` and ``dU/dx`` of a curve."""
+    if kind == TABLE:
+        j = np.searchsorted(tx, x, side="right") - 1
+        j = min(max(j, 0), ts.size - 1)
+        return np.interp(x, tx, tu), ts[j]
+    if kind == GRAPHITE:
+        return _graphite(x), _graphite_slope(x)
+    if kind == LFP:
+        return _lfp(x), _lfp_slope(x)
+    return _nca(x), _nca_slope(x)
+
+
+@njit(cache=True, nogil=True)
+def _eta(vt, scale, sign, x, current):  # pragma: no cover - compiled
+    """A Butler-Volmer overpotential and its slope in ``x`` (as ``_overpotential_and_slope``)."""
+    g2 = x * (1.0 - x)
+    z = sign * current / (scale * np.sqrt(g2))
+    slope = vt * (-z * (1.0 - 2.0 * x) / (2.0 * g2)) / np.sqrt(1.0 + z * z)
+    return vt * np.arcsinh(z), slope
+
+
+@njit(cache=True, nogil=True)
+def _voltage(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
+    """``h(c, I)`` and ``dh/dx_n`` of the reduced model (``voltage_and_slope``)."""
+    c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt, dxp_dxn = cell
+    x = c / c_max
+    xp = (n_li - cap_n * x) / cap_p
+    eta_n, deta_n = _eta(vt, s_n, 1.0, x, current)
+    eta_p, deta_p = _eta(vt, s_p, -1.0, xp, current)
+    u_n, du_n = _curve(n_curve[0], x, n_curve[1], n_curve[2], n_curve[3])
+    u_p, du_p = _curve(p_curve[0], xp, p_curve[1], p_curve[2], p_curve[3])
+    v = u_p - u_n + eta_p - eta_n - r_f * current
+    return v, (du_p + deta_p) * dxp_dxn - du_n - deta_n
+
+
+@njit(cache=True, nogil=True)
+def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
+    voltage, current, cell, window, n_curve, p_curve, ocv, ocv_x, tol, iterations
+):
+    """``phi(V, I)`` and the clamping per sample (see the module docstring).
+
+    ``cell`` holds ``(c_max_n, n_Li, anode capacity, cathode capacity, R_f, s_n, s_p,
+    RT/F, dx_p/dx_n)``, ``window`` the anode stoichiometry range, ``ocv, ocv_x`` the
+    open-circuit curve on a grid of the range (increasing), ``*_curve`` the curves'
+    codes (:func:`curve_code`).
+    """
+    c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt = cell[:8]
+    size = voltage.size
+    out = np.empty(size)
+    clamped = np.zeros(size, dtype=np.bool_)
+    for k in range(size):
+        v, i = voltage[k], current[k]
+        lo, hi = window[0] * c_max, window[1] * c_max
+        v_lo = _voltage(lo, i, cell, n_curve, p_curve)[0]
+        v_hi = _voltage(hi, i, cell, n_curve, p_curve)[0]
+        if v < v_lo or v > v_hi:
+            clamped[k] = True
+            out[k] = lo if v < v_lo else hi
+            continue
+        # the start: the open-circuit curve, corrected once for the overpotentials
+        x = np.interp(v + r_f * i, ocv, ocv_x)
+        xp = (n_li - cap_n * x) / cap_p
+        eta_n = vt * np.arcsinh(i / (s_n * np.sqrt(x * (1.0 - x))))
+        eta_p = vt * np.arcsinh(-i / (s_p * np.sqrt(xp * (1.0 - xp))))
+        c = min(max(np.interp(v + r_f * i - eta_p + eta_n, ocv, ocv_x) * c_max, lo), hi)
+        for _ in range(iterations):
+            h, slope = _voltage(c, i, cell, n_curve, p_curve)
+            f = h - v
+            if not abs(f) >= tol:
+                break
+            if f < 0:
+                lo = c
+            else:
+                hi = c
+            step = c - f * c_max / slope
+            c = step if lo < step < hi else 0.5 * (lo + hi)
+        out[k] = c
+    return out, clamped
