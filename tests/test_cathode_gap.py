@@ -29,7 +29,7 @@ def _bands(cell: sb.CellParameters, run: sb.SimulationResult) -> tuple[np.ndarra
                              0.3)
     current = run.current
     dts = np.r_[np.nan, np.diff(run.time)]
-    return engine._gap_band(engine.initial_state(), dts, current, current, False)
+    return engine._gap_band(engine.initial_state(), dts, current, current)
 
 
 def _bands_and_gaps(cell: sb.CellParameters, plant: sb.CellParameters, profile: sb.Profile
@@ -142,8 +142,8 @@ def test_the_corners_span_the_voltage_over_the_bands(c_rate: float) -> None:
                              0.3)
     i_lo, i_hi = np.minimum(0.9 * current, 1.1 * current), np.maximum(0.9 * current,
                                                                      1.1 * current)
-    bands = engine._gap_band(engine.initial_state(), np.r_[np.nan, np.diff(t)], i_lo, i_hi,
-                             False)[:4]
+    bands = engine._gap_band(engine.initial_state(), np.r_[np.nan, np.diff(t)], i_lo,
+                             i_hi)[:4]
     rows = np.array([5, 30, 100, 300, 599])
     i_lo, i_hi = i_lo[rows], i_hi[rows]
     g_lo, g_hi, p_lo, p_hi = (b[rows] for b in bands)

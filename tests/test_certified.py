@@ -171,7 +171,7 @@ def test_observer_modes_are_real_and_the_bank_bounds_every_input_in_the_band() -
     zeros = np.zeros(T)
     no = np.zeros(T, dtype=bool)  # no voltage at a cut-off
     terms = engine._propagate(engine.initial_state(), dts, i_lo, i_hi, y_lo, y_hi, zeros,
-                              zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64), True,
+                              zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64),
                               (no, no))
     A, B = model.observer_system(1.0)
     n = model.n_radial
@@ -222,7 +222,7 @@ def test_the_bank_at_an_eps_level_bounds_the_anode_that_diffuses_eps_times_as_fa
     no = np.zeros(T, dtype=bool)  # no voltage at a cut-off
     terms = engine._propagate(engine.initial_state(), dts, current, current, y_lo, y_hi,
                               zeros, zeros, zeros, zeros, zeros, np.zeros(T, dtype=np.int64),
-                              True, (no, no))
+                              (no, no))
     assert np.all(np.array(soc) >= terms.soc_lower - 1e-9)
     assert np.all(np.array(soc) <= terms.soc_upper + 1e-9)
 

@@ -327,3 +327,114 @@ def test_a_cell_sent_to_another_process_is_still_inverted_compiled():
         v = np.linspace(cell.V_min, cell.V_max, 101)
         assert np.array_equal(ReducedModel(again).phi(v, np.ones(101))[0],
                               ReducedModel(cell).phi(v, np.ones(101))[0]), name
+
+
+def _zoh(lam, dt):
+    """Per mode, ``exp(lam dt)`` and the held-input gain ``(exp(lam dt) - 1)/lam``."""
+    x = lam * dt
+    safe = np.where(x == 0.0, 1.0, lam)
+    return np.exp(x), np.where(x == 0.0, dt, np.expm1(x) / safe)
+
+
+def _bank_oracle(engine, state, dts, inputs, s_lo, s_hi):
+    """The certified engine's modal bank one interval at a time in numpy, every
+    sample's modal states kept and then read out with einsum (the form the compiled
+    kernel replaces)."""
+    from socbounds.estimation.certified import CHANNELS, _neg, _pos, _resolved
+
+    T = dts.size
+    levels, n = engine.lam.shape
+    z = np.empty((T, CHANNELS, levels, n))
+    zb = np.empty((T, n))
+    free = np.empty((T, levels, n))
+    var = np.empty((T, 2, levels, 4))
+    flat = engine._noise_readout()
+    for k, dt in enumerate(_resolved(dts)):
+        if not np.isnan(dt):
+            a, beta = _zoh(engine.lam, dt)
+            na, nb = _zoh(engine.nominal[0], dt)
+            by = beta * engine.b[:, :, 1]
+            aa, bb = a[:, :, None] * a[:, None, :], by[:, :, None] * by[:, None, :]
+            state.z = a * state.z + beta * inputs[k, :CHANNELS, None, None]
+            state.z_bias = na * state.z_bias + nb * inputs[k, CHANNELS]
+            state.free = a * state.free
+            state.cov[0] = aa * state.cov[0] + s_lo[k] ** 2 * bb
+            state.cov[1] = aa * state.cov[1] + s_hi[k] ** 2 * bb
+        z[k], zb[k], free[k] = state.z, state.z_bias, state.free
+        var[k] = ((state.cov @ flat) * flat).sum(2)
+    ki, ks = engine.kappa[:, :, 0, :], engine.kappa[:, :, 1, :]
+
+    def mix(w, lo, hi):
+        return (np.einsum("lfn,tln->tlf", _pos(w), lo) + np.einsum("lfn,tln->tlf", _neg(w), hi))
+
+    low = mix(ki, z[:, 0], z[:, 1]) + mix(ks, z[:, 2], z[:, 3])
+    high = mix(ki, z[:, 1], z[:, 0]) + mix(ks, z[:, 3], z[:, 2])
+    unit = np.einsum("lfn,tln->tlf", engine.c, free)
+    mid = levels // 2
+    width = np.einsum("fn,tn->tf", np.abs(ks[mid]), z[:, 4, mid])[:, 0]
+    ambiguity = np.einsum("fn,tn->tf", np.abs(ks[mid]), z[:, 5, mid])[:, 0]
+    return low, high, unit, width, ambiguity, zb, var
+
+
+def _gap_oracle(engine, state, dts, i_lo, i_hi):
+    from socbounds.estimation.certified import _resolved
+
+    T = dts.size
+    n = engine.gap_lam.shape[1]
+    z = np.empty((T, 2, 2, n))
+    ga, gb = np.ones((T, 2, n)), np.zeros((T, 2, n))
+    for k, dt in enumerate(_resolved(dts)):
+        if not np.isnan(dt):
+            ga[k], gb[k] = _zoh(engine.gap_lam, dt)
+            state.gap[:, 0] = ga[k] * state.gap[:, 0] + gb[k] * i_lo[k]
+            state.gap[:, 1] = ga[k] * state.gap[:, 1] + gb[k] * i_hi[k]
+        z[k] = state.gap
+    return z, ga, gb
+
+
+@pytest.mark.parametrize("kind", ["uniform", "jitter", "mixed"])
+def test_the_compiled_certified_recursions_equal_numpy_steps(kind):
+    """The certified engine's modal bank, noise covariance, their readouts and the gap
+    modes (compiled) against the numpy recursion: random inputs, intervals (a record's
+    first sample without one), states continued from a non-zero start."""
+    from socbounds.estimation.certified import CHANNELS, CertifiedEngine, _resolved
+    from socbounds.estimation.kernels import gap_histories
+    from socbounds.estimation.observer import ObserverModel
+
+    rng = np.random.default_rng({"uniform": 0, "jitter": 1, "mixed": 2}[kind])
+    cell = sb.CellParameters.perez2015()
+    model = ObserverModel(cell, n_radial=int(rng.integers(8, 31)))
+    engine = CertifiedEngine(model, np.ones(4), sb.UncertaintyModel(), 0.5)
+    for _ in range(3):
+        T = int(rng.integers(1, 300))
+        dts = _intervals(kind, T, rng)
+        dts[0] = np.nan if rng.random() < 0.5 else dts[0]
+        inputs = rng.normal(size=(T, CHANNELS + 1)) * 1e3
+        s_lo, s_hi = rng.uniform(0.0, 50.0, T), rng.uniform(0.0, 50.0, T)
+        i_lo = rng.normal(0.0, 5.0, T)
+        i_hi = i_lo + rng.uniform(0.0, 1.0, T)
+        fast, slow = engine.initial_state(), engine.initial_state()
+        for state in (fast, slow):  # the same non-zero start
+            start = np.random.default_rng(9)
+            state.z = start.normal(size=state.z.shape)
+            state.free = start.normal(size=state.free.shape)
+            state.gap = start.normal(size=state.gap.shape)
+            half = start.normal(size=state.cov.shape)
+            state.cov = half @ np.swapaxes(half, -1, -2)
+        saved = fast.cov
+        got = engine._bank(fast, dts, inputs, s_lo, s_hi)
+        want = _bank_oracle(engine, slow, dts, inputs, s_lo, s_hi)
+        assert len(got) == len(want)
+        for a, b in zip(got, want, strict=True):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11 * np.abs(b).max())
+        for name in ("z", "z_bias", "free", "cov"):
+            np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-11,
+                                       atol=1e-11 * np.abs(getattr(slow, name)).max())
+        assert fast.cov is not saved  # advanced on a copy, not in a saved state's array
+        fast.gap = slow.gap.copy()
+        got = gap_histories(engine.gap_lam, _resolved(dts), i_lo, i_hi, fast.gap)
+        want = _gap_oracle(engine, slow, dts, i_lo, i_hi)
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+        np.testing.assert_allclose(fast.gap, slow.gap, rtol=1e-12)

@@ -37,8 +37,8 @@ share :class:`CertifiedEngine` and give the same numbers.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -62,8 +62,6 @@ REACH_FLOOR = 1e-3
 QUADRATURE = 7
 #: rows per block of the vectorised preimage (memory)
 CHUNK = 1024
-#: records longer than this with one sample interval are filtered along time in one go
-UNIFORM_MIN = 64
 #: filtered inputs per mode: current lo/hi, surface lo/hi, band width, branch gaps
 CHANNELS = 6
 #: the voltage band [V] of a sample whose voltage is rejected: admits everything
@@ -95,19 +93,10 @@ def _modes(A: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
         ) from None
 
 
-def _zoh(lam: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per mode, ``exp(lam dt)`` and the held-input gain ``(exp(lam dt) - 1)/lam``."""
-    x = lam * dt
-    safe = np.where(x == 0.0, 1.0, lam)
-    return np.exp(x), np.where(x == 0.0, dt, np.expm1(x) / safe)
-
-
-def _uniform_interval(dts: np.ndarray, fresh: bool) -> float | None:
-    """The one sample interval of a fresh, long record (``dts[0]`` is ``nan``), else None."""
-    if not fresh or dts.size <= UNIFORM_MIN or not np.isnan(dts[0]):
-        return None
-    keys = np.round(dts[1:] * 1e6)
-    return float(keys[0] * 1e-6) if np.all(keys == keys[0]) else None
+def _resolved(dts: np.ndarray) -> np.ndarray:
+    """Sample intervals resolved to 1 us, as the observer resolves them (``nan`` stays:
+    no interval)."""
+    return np.round(np.asarray(dts, dtype=float) * 1e6) * 1e-6
 
 
 def sphere_roots(count: int) -> np.ndarray:
@@ -373,8 +362,6 @@ class CertifiedState:
     #: the gaps' left-out modes: how far their states may be from the current (anode,
     #: cathode) [A] and the last current band (low, high) [A]
     tail: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    #: a batch run on a fresh state may filter along time and not keep the modal states
-    exhausted: bool = False
 
 
 @dataclass(frozen=True)
@@ -471,7 +458,6 @@ class CertifiedEngine:
         self.z = float(ndtri(0.5 + unc.confidence / 2.0))
         nodes, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
         self.nodes, self.weights = nodes, weights / weights.sum()
-        self._zoh_cache: dict[int, tuple] = {}
 
     def _gap_modes(self) -> None:
         """The plant's surface-minus-bulk gaps at the ``eps`` extremes, both particles.
@@ -516,22 +502,6 @@ class CertifiedEngine:
 
     # -- the per-interval maps ----------------------------------------------------------
 
-    def _maps(self, dt: float) -> tuple:
-        key = round(dt * 1e6)
-        hit = self._zoh_cache.get(key)
-        if hit is None:
-            dt = key * 1e-6
-            a, beta = _zoh(self.lam, dt)
-            ga, gb = _zoh(self.gap_lam, dt)
-            na, nb = _zoh(self.nominal[0], dt)
-            by = beta * self.b[:, :, 1]
-            hit = (a, beta, a[:, :, None] * a[:, None, :], by[:, :, None] * by[:, None, :],
-                   ga, gb, na, nb, math.exp(-dt / self.unc.model_error_time))
-            if len(self._zoh_cache) > 256:
-                self._zoh_cache.clear()
-            self._zoh_cache[key] = hit
-        return hit
-
     # -- bands ------------------------------------------------------------------------------
 
     def _current_bands(self, current: np.ndarray, state: CertifiedState):
@@ -563,7 +533,6 @@ class CertifiedEngine:
         reject: np.ndarray | None = None,
         current_low: np.ndarray | None = None,
         current_high: np.ndarray | None = None,
-        keep: bool = False,
     ) -> CertifiedTerms:
         """Bounds at a block of consecutive samples; ``state`` is advanced in place.
 
@@ -587,8 +556,6 @@ class CertifiedEngine:
             record does not give it (``nan`` elsewhere): they replace the interval's
             current band there (the sample's own current, which its voltage answers,
             keeps its band).
-        keep : bool
-            The state will be continued (chunks, streaming): never filter along time.
         """
         unc, cell = self.unc, self.cell
         c_max = cell.c_max_n
@@ -600,23 +567,20 @@ class CertifiedEngine:
             known = np.isnan(current_low)
             i_lo = np.where(known, i_lo, current_low)
             i_hi = np.where(known, i_hi, current_high)
-        if state.exhausted:
-            raise ParameterError("this certified state ended a batch run; start a new one")
-        fresh = state.samples == 0 and not keep
         # 1. the recent peak discharge and charge currents (sequential), the gap band
         # and the surface's reach
         peak = np.empty((T, 2))
+        decays = np.exp(-_resolved(dts) / unc.model_error_time).tolist()
         for k in range(T):
             size = (max(inv_hi[k], 0.0), max(-inv_lo[k], 0.0))
             if np.isnan(dts[k]):
                 state.peak = size
             else:
-                decay = self._maps(float(dts[k]))[8]
+                decay = decays[k]
                 state.peak = (max(size[0], decay * state.peak[0]),
                               max(size[1], decay * state.peak[1]))
             peak[k] = state.peak
-        gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi,
-                                                                       fresh)
+        gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi)
         reach = self._reach(dts, i_lo, i_hi, step)
         state.last_current = float(current[-1])
         # 2. the voltage band: V_m = (1 + g) V + a + n with V = h + e. The model's voltage
@@ -696,9 +660,9 @@ class CertifiedEngine:
         # calibration there is no better than outside its range
         edges = (voltage <= cell.V_min, voltage >= cell.V_max)
         return self._propagate(state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi,
-                               hi[:, 0] - lo[:, 0], holes, phi_bias, flags, fresh, edges)
+                               hi[:, 0] - lo[:, 0], holes, phi_bias, flags, edges)
 
-    def _gap_band(self, state, dts, i_lo, i_hi, fresh):
+    def _gap_band(self, state, dts, i_lo, i_hi):
         """Bounds on the plant's surface-minus-bulk stoichiometries after every sample:
         the anode's, then the cathode's (each in its own stoichiometry; :meth:`_gap_modes`).
 
@@ -707,29 +671,12 @@ class CertifiedEngine:
         since every mode weights the past positively), ``dz = (a - 1) z + b I`` is
         bounded mode by mode.
         """
-        from scipy.signal import lfilter  # scipy.signal loads in 0.5-2 s: not at import
+        from socbounds.estimation.kernels import gap_histories
 
-        T = dts.size
-        n = self.gap_lam.shape[1]
-        z = np.empty((T, 2, 2, n))  # eps extreme, current edge, mode
         before = state.gap.copy()
-        ga = np.ones((T, 2, n))
-        gb = np.zeros((T, 2, n))
-        uniform = _uniform_interval(dts, fresh)
-        if uniform is not None:
-            ga[1:], gb[1:] = self._maps(uniform)[4:6]
-            z[0] = 0.0
-            u = np.column_stack([i_lo, i_hi])[1:]
-            for e in range(2):
-                for i in range(n):
-                    z[1:, e, :, i] = lfilter([gb[1, e, i]], [1.0, -ga[1, e, i]], u, axis=0)
-        else:
-            for k in range(T):
-                if not np.isnan(dts[k]):
-                    ga[k], gb[k] = self._maps(float(dts[k]))[4:6]
-                    state.gap[:, 0] = ga[k] * state.gap[:, 0] + gb[k] * i_lo[k]
-                    state.gap[:, 1] = ga[k] * state.gap[:, 1] + gb[k] * i_hi[k]
-                z[k] = state.gap
+        state.gap = np.array(state.gap, dtype=float)  # advanced in place: a copy
+        z, ga, gb = gap_histories(self.gap_lam, _resolved(dts), np.ascontiguousarray(i_lo),
+                                  np.ascontiguousarray(i_hi), state.gap)
         lows, highs = _readout_bounds(self.gap_kappa, z)
         lows_p, highs_p = _readout_bounds(self.gap_kappa_p, z)
         spread, moved = self._tails(state, dts, i_lo, i_hi)
@@ -918,60 +865,44 @@ class CertifiedEngine:
         state.band, state.doubt = band, doubt
         return window, flags, held
 
-    def _histories(self, state, dts, inputs, s_lo, s_hi):
-        """Modal states after every sample: one step at a time (any intervals)."""
-        T = dts.size
-        levels, n = self.lam.shape
-        z = np.empty((T, CHANNELS, levels, n))
-        zb = np.empty((T, n))
-        free = np.empty((T, levels, n))
-        var = np.empty((T, 2, levels, 4))  # edge (lo, hi), level, (functional, sign)
-        flat = self._noise_readout()
-        for k in range(T):
-            if not np.isnan(dts[k]):
-                a, beta, aa, bb, _, _, na, nb, _ = self._maps(float(dts[k]))
-                state.z = a * state.z + beta * inputs[k, :CHANNELS, None, None]
-                state.z_bias = na * state.z_bias + nb * inputs[k, CHANNELS]
-                state.free = a * state.free
-                state.cov[0] = aa * state.cov[0] + s_lo[k] ** 2 * bb
-                state.cov[1] = aa * state.cov[1] + s_hi[k] ** 2 * bb
-            z[k], zb[k], free[k] = state.z, state.z_bias, state.free
-            var[k] = ((state.cov @ flat) * flat).sum(2)
-        return z, zb, free, var
+    def _bank(self, state, dts, inputs, s_lo, s_hi):
+        """The modal bank after every sample, read out (one interval at a time, any
+        intervals; compiled: :func:`~socbounds.estimation.kernels.certified_bank`)."""
+        from socbounds.estimation.kernels import certified_bank
 
-    def _histories_uniform(self, dt, inputs, s_lo, s_hi):
-        """The same for a fresh record with one sample interval: filters along time.
+        # the state is advanced in place: copies, so that nothing else holding the arrays
+        # (a saved state) sees them change; the symmetric covariance packed (i <= j)
+        state.z, state.z_bias, state.free = (
+            np.array(a, dtype=float) for a in (state.z, state.z_bias, state.free))
+        first, second = self._pairs
+        packed = np.ascontiguousarray(state.cov[:, :, first, second], dtype=float)
+        levels = self.lam.shape[0]
+        out = certified_bank(
+            self.lam, np.ascontiguousarray(self.b[:, :, 1]), self.nominal[0], _resolved(dts),
+            np.ascontiguousarray(inputs, dtype=float), np.ascontiguousarray(s_lo, dtype=float),
+            np.ascontiguousarray(s_hi, dtype=float), self._pairs, self._squares,
+            np.ascontiguousarray(self.kappa[:, :, 0, :]),
+            np.ascontiguousarray(self.kappa[:, :, 1, :]), np.ascontiguousarray(self.c),
+            levels // 2, state.z, state.z_bias, state.free, packed)
+        cov = np.empty_like(state.cov, dtype=float)
+        cov[:, :, first, second] = packed
+        cov[:, :, second, first] = packed
+        state.cov = cov
+        return out
 
-        First-order filters per mode (``lfilter``); the noise variance as the
-        convolution of ``s^2`` with the squared impulse response of each readout.
-        """
-        from scipy.signal import fftconvolve, lfilter
+    @cached_property
+    def _pairs(self) -> np.ndarray:
+        """The mode pairs ``i <= j`` of the packed noise covariance, shape (2, P)."""
+        return np.ascontiguousarray(np.triu_indices(self.lam.shape[1]), dtype=np.int64)
 
-        T = inputs.shape[0]
-        levels, n = self.lam.shape
-        a, beta, _, _, _, _, na, nb, _ = self._maps(dt)
-        z = np.zeros((T, CHANNELS, levels, n))
-        zb = np.zeros((T, n))
-        if T > 1:
-            u = inputs[1:]
-            for lv in range(levels):
-                for i in range(n):
-                    z[1:, :, lv, i] = lfilter([beta[lv, i]], [1.0, -a[lv, i]],
-                                              u[:, :CHANNELS], axis=0)
-            for i in range(n):
-                zb[1:, i] = lfilter([nb[i]], [1.0, -na[i]], u[:, CHANNELS])
-        steps = np.arange(T, dtype=float)
-        free = self.free0[None] * np.exp(self.lam[None] * (steps[:, None, None] * dt))
-        flat = self._noise_readout()  # (L, N, 4)
-        impulse = np.einsum("tln,ln,lnf->tlf", np.exp(self.lam[None] * (steps[:-1, None, None]
-                                                                          * dt)),
-                            beta * self.b[:, :, 1], flat) if T > 1 else np.zeros((0, levels, 4))
-        var = np.zeros((T, 2, levels, 4))
-        if T > 1:
-            g2 = impulse**2
-            for e, sd in enumerate((s_lo, s_hi)):
-                var[1:, e] = fftconvolve((sd[1:] ** 2)[:, None, None], g2, axes=0)[: T - 1]
-        return z, zb, free, var
+    @cached_property
+    def _squares(self) -> np.ndarray:
+        """The noise readouts squared over the pairs (twice off the diagonal), (L, F, P)."""
+        first, second = self._pairs
+        flat = self._noise_readout()  # (L, N, F)
+        twice = np.where(first == second, 1.0, 2.0)
+        return np.ascontiguousarray(
+            np.moveaxis(flat[:, first, :] * flat[:, second, :], 1, 2) * twice)
 
     def _noise_readout(self) -> np.ndarray:
         """Readouts of the surface channel's modes split by the sign of their weight."""
@@ -1010,29 +941,15 @@ class CertifiedEngine:
         return np.where(below | above, F_UNCALIBRATED, 0)
 
     def _propagate(self, state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi, width, holes,
-                   phi_bias, flags, fresh, edges) -> CertifiedTerms:
+                   phi_bias, flags, edges) -> CertifiedTerms:
         T = dts.size
         levels = self.lam.shape[0]
         inputs = np.column_stack([i_lo, i_hi, y_lo, y_hi, width, holes, phi_bias])
-        uniform = _uniform_interval(dts, fresh)
-        if uniform is not None:
-            z, zb, free, var = self._histories_uniform(uniform, inputs, s_lo, s_hi)
-            state.exhausted = True
-        else:
-            z, zb, free, var = self._histories(state, dts, inputs, s_lo, s_hi)
-        zc, zs, zw, zh = z[:, 0:2], z[:, 2:4], z[:, 4], z[:, 5]
+        low, high, unit, modal_width, ambiguity, zb, var = self._bank(state, dts, inputs,
+                                                                       s_lo, s_hi)
         var = var.reshape(T, 2, levels, 2, 2)
         state.samples += T
         sd = np.sqrt(np.maximum(var, 0.0))
-        ki, ks = self.kappa[:, :, 0, :], self.kappa[:, :, 1, :]  # (L, f, N)
-
-        def mix(k, lo, hi):  # (T, L, f)
-            return (np.einsum("lfn,tln->tlf", _pos(k), lo)
-                    + np.einsum("lfn,tln->tlf", _neg(k), hi))
-
-        low = mix(ki, zc[:, 0], zc[:, 1]) + mix(ks, zs[:, 0], zs[:, 1])
-        high = mix(ki, zc[:, 1], zc[:, 0]) + mix(ks, zs[:, 1], zs[:, 0])
-        unit = np.einsum("lfn,tln->tlf", self.c, free)
         d_lo, d_hi = self.unc.bounds.lower[3], self.unc.bounds.upper[3]
         low += np.minimum(d_lo * unit, d_hi * unit)
         high += np.maximum(d_lo * unit, d_hi * unit)
@@ -1050,9 +967,7 @@ class CertifiedEngine:
         upper = high.max(1) + margin
         flags = flags | self._uncalibrated(lower[:, 0], upper[:, 0], *edges)
         mid = levels // 2
-        voltage_width = (np.einsum("fn,tn->tf", np.abs(ks[mid]), zw[:, mid])[:, 0]
-                         + self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0]))
-        ambiguity = np.einsum("fn,tn->tf", np.abs(ks[mid]), zh[:, mid])[:, 0]
+        voltage_width = modal_width + self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0])
         flags = flags | np.where(ambiguity > self.unc.weak_observability, F_AMBIGUOUS, 0)
         _, c0, b0, gamma0 = self.nominal
         bias = gamma0 * (zb * b0[:, 1]) @ c0.T  # (T, 2)

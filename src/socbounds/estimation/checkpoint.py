@@ -132,8 +132,6 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
     }
     c = run.certified
     if c is not None:
-        if c.exhausted:
-            raise ParameterError("checkpoint: this certified state ended a batch run")
         state["certified"] = {
             "samples": int(c.samples), "last_current": float(c.last_current),
             "peak": [float(p) for p in c.peak],

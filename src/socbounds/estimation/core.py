@@ -132,20 +132,17 @@ class ObserverCore:
         voltage: np.ndarray,
         dts: np.ndarray,
         state: RunState,
-        *,
-        keep: bool = True,
     ) -> dict[str, Any]:
         """Estimates at a block of consecutive samples of one cell; ``state`` advances.
 
         ``dts`` holds the interval before each sample (the first sample of a record has
-        none: ``nan``). With ``keep=False`` (a whole record) the certified engine may
-        filter along time and leave a state that cannot be continued. BLAS runs on one
-        thread meanwhile (:mod:`socbounds.estimation.blas`).
+        none: ``nan``). BLAS runs on one thread meanwhile
+        (:mod:`socbounds.estimation.blas`).
         """
         with one_thread():
-            return self._run(current, voltage, dts, state, keep)
+            return self._run(current, voltage, dts, state)
 
-    def _run(self, current, voltage, dts, state: RunState, keep: bool) -> dict[str, Any]:
+    def _run(self, current, voltage, dts, state: RunState) -> dict[str, Any]:
         T = current.size
         scr = self._screen(current[:, None], voltage[:, None], dts, state)
         i_used, use_v, dt_used = scr.current[:, 0], scr.use_voltage[:, 0], scr.dt
@@ -214,7 +211,7 @@ class ObserverCore:
             if state.samples == 0:
                 engine_dts[0] = np.nan
             out = self._certify(states, i_now, voltage, engine_dts, scr, 0, flags, out,
-                                state.certified, keep)
+                                state.certified)
         out["flags"] = out["flags"] | scr.flags[:, 0]
         state.x = x[:, None].copy()
         state.time += float(np.nansum(dts))
@@ -279,7 +276,7 @@ class ObserverCore:
         bad = (flags & int(Flag.CURRENT_REJECTED)) != 0
         return np.where(bad, used, current.reshape(used.shape))
 
-    def _certify(self, states, i_used, voltage, dts, scr, col, flags, out, cstate, keep):
+    def _certify(self, states, i_used, voltage, dts, scr, col, flags, out, cstate):
         unc = self.engine.unc  # type: ignore[union-attr]
         # the certified set takes no voltage across a gap (the current over it is unknown)
         reject = ~scr.use_voltage[:, col] | ((scr.flags[:, col] & int(Flag.TIME_GAP)) != 0)
@@ -290,7 +287,7 @@ class ObserverCore:
         terms = self.engine.run(  # type: ignore[union-attr]
             i_used, voltage, dts, out["voltage"], out["x_surf"], phi_bias, cstate,
             reject=reject, current_low=scr.current_low[:, col],
-            current_high=scr.current_high[:, col], keep=keep)
+            current_high=scr.current_high[:, col])
         out = self.evaluator.evaluate(states, i_used, flags, terms)
         out["terms"] = terms
         return out
@@ -341,7 +338,7 @@ class ObserverCore:
         out = self.evaluator.evaluate(x.T, i_now, flags)
         if self.engine is not None and state.certified is not None:
             out = self._certify(x.T, i_now, voltage, dts, scr, 0, flags, out,
-                                state.certified, True)
+                                state.certified)
         out["flags"] = out["flags"] | scr.flags[0]
         state.x = x
         return out

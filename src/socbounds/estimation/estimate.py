@@ -340,11 +340,11 @@ def estimate(
             "current_offset": current_offset, "current_averaged": current_averaged,
             "confidence": confidence,
         })
-    return run_block(core, core.initial_state(), measurement, keep=False)
+    return run_block(core, core.initial_state(), measurement)
 
 
 def run_block(
-    core: ObserverCore, state: RunState, measurement: Measurement, *, keep: bool = True,
+    core: ObserverCore, state: RunState, measurement: Measurement, *,
     dt_before: float | None = None,
 ) -> Estimate:
     """The estimate at a block of consecutive samples, continuing ``state`` (advanced).
@@ -354,7 +354,7 @@ def run_block(
     """
     dts = np.concatenate([[np.nan if dt_before is None else dt_before],
                           np.diff(measurement.time)])
-    out = core.run(measurement.current, measurement.voltage, dts, state, keep=keep)
+    out = core.run(measurement.current, measurement.voltage, dts, state)
     box, theta_arr, cell = core.bounds, core.theta, core.cell
     terms = out.pop("terms", None)
     return Estimate(

@@ -118,3 +118,160 @@ def running_in_runs(  # pragma: no cover - compiled (checked against pandas)
             acc += charge[t, c]
             low[t, c], high[t, c], count[t, c], total[t, c] = lo, hi, n, acc
     return low, high, count, total
+
+
+@njit(cache=True, nogil=True)
+def _zoh(lam, dt):  # pragma: no cover - compiled
+    """``exp(lam dt)`` and the held-input gain ``(exp(lam dt) - 1)/lam`` of one mode."""
+    x = lam * dt
+    if x == 0.0:
+        return np.exp(x), dt
+    return np.exp(x), np.expm1(x) / lam
+
+
+@njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
+    lam, b_y, nominal, dts, inputs, s_lo, s_hi, pairs, squares, k_i, k_s, c, mid, z, z_bias,
+    free, cov,
+):
+    """The certified engine's modal bank after every sample, one interval at a time, read
+    out as it goes (the modal states of every sample are never stored).
+
+    Per interval ``dt`` (``nan``: none, the record's first sample) and mode ``i`` of each
+    ``eps`` level, with ``a = exp(lam dt)`` and ``beta = (a - 1)/lam``::
+
+        z+ = a z + beta u          (the filtered inputs, per channel)
+        free+ = a free             (the initial state's free response)
+        cov+ = a_i a_j cov + s^2 (beta b_y)_i (beta b_y)_j   (the noise, per band edge)
+
+    and the nominal observer's bias filter at its own modes. ``z, z_bias, free, cov``
+    (the state) are advanced in place.
+
+    Parameters
+    ----------
+    lam, b_y : ndarray, shape (L, N)
+        The levels' modes and the surface input's modal gains.
+    nominal : ndarray, shape (N,)
+        The nominal observer's modes.
+    dts : ndarray, shape (T,)
+    inputs : ndarray, shape (T, 7)
+        The filtered channels (current low and high, surface low and high, band width,
+        branch gaps), then the bias input.
+    s_lo, s_hi : ndarray, shape (T,)
+        The noise's standard deviation at the band's lower and upper edge.
+    pairs : ndarray of int64, shape (2, P)
+        The mode pairs ``i <= j`` of the noise covariance (``P = N (N + 1)/2``): it is
+        symmetric and kept packed, ``cov[e, l, p]`` the pair ``p``'s entry.
+    squares : ndarray, shape (L, F, P)
+        The functionals the noise variance is read through, squared over the pairs:
+        ``r_i r_j`` (twice off the diagonal), so that a variance is one dot product.
+    k_i, k_s : ndarray, shape (L, 2, N)
+        The outputs' (SOC, surface) modal weights of the current and the surface inputs.
+    c : ndarray, shape (L, 2, N)
+        The outputs' modal readouts (of the free response).
+    mid : int
+        The middle level (of the voltage and ambiguity widths).
+    z, z_bias, free, cov : ndarray, shapes (6, L, N), (N,), (L, N), (2, L, P)
+
+    Returns
+    -------
+    low, high : ndarray, shape (T, L, 2)
+        The outputs' bounds from the filtered bands (each mode's state lies between the
+        states of its input's edges; positive weights take the low edge for the low
+        bound, negative ones the high edge).
+    unit : ndarray, shape (T, L, 2)
+        The outputs' free response (per unit ``delta``).
+    width, ambiguity : ndarray, shape (T,)
+        The SOC's share of the band width and of the branch gaps at the middle level.
+    z_bias : ndarray, shape (T, N)
+    var : ndarray, shape (T, 2, L, F)
+    """
+    steps = dts.size
+    channels, levels, n = z.shape
+    functionals, count = squares.shape[1], squares.shape[2]
+    first, second = pairs[0], pairs[1]
+    low = np.zeros((steps, levels, 2))
+    high = np.zeros((steps, levels, 2))
+    unit = np.zeros((steps, levels, 2))
+    width = np.zeros(steps)
+    ambiguity = np.zeros(steps)
+    zb_out = np.empty((steps, n))
+    var = np.zeros((steps, 2, levels, functionals))
+    a = np.empty(n)
+    by = np.empty(n)
+    for k in range(steps):
+        dt = dts[k]
+        if not np.isnan(dt):
+            for lv in range(levels):
+                for i in range(n):
+                    a[i], beta = _zoh(lam[lv, i], dt)
+                    by[i] = beta * b_y[lv, i]
+                    for ch in range(channels):
+                        z[ch, lv, i] = a[i] * z[ch, lv, i] + beta * inputs[k, ch]
+                    free[lv, i] = a[i] * free[lv, i]
+                for e in range(2):
+                    s2 = s_lo[k] ** 2 if e == 0 else s_hi[k] ** 2
+                    for p in range(count):
+                        i, j = first[p], second[p]
+                        cov[e, lv, p] = a[i] * a[j] * cov[e, lv, p] + s2 * (by[i] * by[j])
+            for i in range(n):
+                na, nb = _zoh(nominal[i], dt)
+                z_bias[i] = na * z_bias[i] + nb * inputs[k, channels]
+        zb_out[k] = z_bias
+        for lv in range(levels):
+            for f in range(2):
+                lo_sum = hi_sum = free_sum = 0.0
+                for i in range(n):
+                    wi, ws = k_i[lv, f, i], k_s[lv, f, i]
+                    i_lo, i_hi, y_lo, y_hi = z[0, lv, i], z[1, lv, i], z[2, lv, i], z[3, lv, i]
+                    if wi > 0.0:
+                        lo_sum += wi * i_lo
+                        hi_sum += wi * i_hi
+                    elif wi < 0.0:
+                        lo_sum += wi * i_hi
+                        hi_sum += wi * i_lo
+                    if ws > 0.0:
+                        lo_sum += ws * y_lo
+                        hi_sum += ws * y_hi
+                    elif ws < 0.0:
+                        lo_sum += ws * y_hi
+                        hi_sum += ws * y_lo
+                    free_sum += c[lv, f, i] * free[lv, i]
+                low[k, lv, f], high[k, lv, f], unit[k, lv, f] = lo_sum, hi_sum, free_sum
+        for i in range(n):
+            weight = abs(k_s[mid, 0, i])
+            width[k] += weight * z[4, mid, i]
+            ambiguity[k] += weight * z[5, mid, i]
+        for e in range(2):
+            for lv in range(levels):
+                for f in range(functionals):
+                    total = 0.0
+                    for p in range(count):
+                        total += squares[lv, f, p] * cov[e, lv, p]
+                    var[k, e, lv, f] = total
+    return low, high, unit, width, ambiguity, zb_out, var
+
+
+@njit(cache=True, nogil=True)
+def gap_histories(gap_lam, dts, i_lo, i_hi, gap):  # pragma: no cover - compiled
+    """The plant's gap modes driven by the current band's edges, one interval at a time.
+
+    ``gap`` (shape (E, 2, M): ``eps`` extreme, current edge, mode) is advanced in place;
+    returns its value after every sample (T, E, 2, M) and each interval's ``exp(lam dt)``
+    and held-input gain (T, E, M; 1 and 0 where there is no interval).
+    """
+    steps = dts.size
+    extremes, m = gap_lam.shape
+    z = np.empty((steps, extremes, 2, m))
+    ga = np.ones((steps, extremes, m))
+    gb = np.zeros((steps, extremes, m))
+    for k in range(steps):
+        if not np.isnan(dts[k]):
+            for e in range(extremes):
+                for i in range(m):
+                    a, b = _zoh(gap_lam[e, i], dts[k])
+                    ga[k, e, i], gb[k, e, i] = a, b
+                    gap[e, 0, i] = a * gap[e, 0, i] + b * i_lo[k]
+                    gap[e, 1, i] = a * gap[e, 1, i] + b * i_hi[k]
+        z[k] = gap
+    return z, ga, gb
