@@ -7,12 +7,33 @@ message, when that folder or a file in it is absent (a user's fresh clone).
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
 
 #: ``<project root>/../shared/data``
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+def _numba_cache_of_these_sources() -> Path:
+    """A numba cache folder of the package's sources as they are now.
+
+    numba checks a cached kernel against its own file only, not the modules whose
+    functions it compiles in (the inversion calls the curves of ``cell/ocp.py``): the
+    tests, and the command lines they start, never load machine code of other sources.
+    """
+    source = Path(__file__).resolve().parents[1] / "src" / "socbounds"
+    digest = hashlib.sha256()
+    for path in sorted(source.rglob("*.py")):
+        digest.update(path.read_bytes())
+    return Path(tempfile.gettempdir()) / f"socbounds-numba-{digest.hexdigest()[:16]}"
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:  # set before numba is imported
+    os.environ["NUMBA_CACHE_DIR"] = str(_numba_cache_of_these_sources())
 
 
 def shared_data_path(*parts: str) -> Path:

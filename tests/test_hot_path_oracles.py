@@ -438,3 +438,60 @@ def test_the_compiled_certified_recursions_equal_numpy_steps(kind):
         for a, b in zip(got, want, strict=True):
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
         np.testing.assert_allclose(fast.gap, slow.gap, rtol=1e-12)
+
+
+def test_a_subclass_of_a_curve_is_not_compiled_as_its_base():
+    """A subclass may compute otherwise than its fields say (here: a shifted table)."""
+    from socbounds.cell.compiled import curve_code
+    from socbounds.cell.ocp import TabulatedOCP, tabulate
+
+    paper = sb.CellParameters.perez2015()
+
+    class Shifted(TabulatedOCP):
+        def __call__(self, x):
+            return super().__call__(x) + 0.05
+
+    table = tabulate(paper.ocp_p, np.linspace(0.0, 1.0, 201))
+    shifted = Shifted(table.stoichiometry, table.potential, name="shifted")
+    assert curve_code(table) is not None and curve_code(shifted) is None
+    reduced = ReducedModel(paper.replace(ocp_p=shifted))
+    v, i = np.linspace(3.0, 3.4, 9), np.full(9, 1.0)
+    c, clamped = reduced.phi(v, i)
+    assert np.all(np.abs(reduced.h(c, i) - v)[~clamped] < 1e-9)
+
+
+def test_the_compiled_recursion_checks_its_sizes():
+    model, system = _random_observer(np.random.default_rng(0))
+    x0 = model.initial_sensitivities(0.5)
+    with pytest.raises(ValueError, match="3 inputs, 2 intervals"):
+        system.propagate(x0, np.zeros((3, 2)), np.ones(2))
+    with pytest.raises(ValueError, match="state of shape"):
+        system.propagate(x0[:-1], np.zeros((2, 2)), np.ones(2))
+
+
+def test_kernels_compile_uncached_where_numba_cannot_cache(monkeypatch):
+    """A read-only install and home: numba refuses to cache; the kernels are compiled
+    without a cache, with one warning naming NUMBA_CACHE_DIR."""
+    import socbounds.jit as jit
+
+    calls = []
+
+    def njit(**options):
+        calls.append(options["cache"])
+        if options["cache"]:
+            raise RuntimeError("cannot cache function 'f': no locator available for file 'x'")
+        return lambda f: f
+
+    monkeypatch.setattr(jit, "njit", njit)
+    monkeypatch.setattr(jit, "_WARNED", False)
+    with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR"):
+        f = jit.compiled(lambda x: x + 1)
+    g = jit.compiled(lambda x: x + 2)  # warned once
+    assert f(1) == 2 and g(1) == 3 and calls == [True, False, True, False]
+
+    def broken(**options):
+        raise RuntimeError("something else")
+
+    monkeypatch.setattr(jit, "njit", broken)
+    with pytest.raises(RuntimeError, match="something else"):
+        jit.compiled(lambda x: x)

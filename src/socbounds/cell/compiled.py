@@ -17,25 +17,30 @@ another kind (a Python function of the user's) is not compiled: :func:`curve_cod
 says so and the reduced model inverts such a cell with numpy.
 
 numba is imported with this module, which the reduced model imports on first use;
-the machine code is cached on disk.
+the machine code is cached on disk (:mod:`socbounds.jit`, which also says when a cache
+goes stale).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from socbounds.cell import ocp
+from socbounds.cell import electrochemistry, ocp
+from socbounds.jit import compiled
 
 #: kinds of curve: a table, then the built-in analytic curves
 TABLE, GRAPHITE, LFP, NCA = 0, 1, 2, 3
 
-_graphite = njit(cache=True)(ocp._graphite)
-_graphite_slope = njit(cache=True)(ocp._graphite_slope)
-_lfp = njit(cache=True)(ocp._lfp)
-_lfp_slope = njit(cache=True)(ocp._lfp_slope)
-_nca = njit(cache=True)(ocp._nca)
-_nca_slope = njit(cache=True)(ocp._nca_slope)
+_graphite = compiled(ocp._graphite)
+_graphite_slope = compiled(ocp._graphite_slope)
+_lfp = compiled(ocp._lfp)
+_lfp_slope = compiled(ocp._lfp_slope)
+_nca = compiled(ocp._nca)
+_nca_slope = compiled(ocp._nca_slope)
+#: a Butler-Volmer overpotential and its slope in ``x``, numpy's function compiled
+_eta = compiled(electrochemistry._overpotential_and_slope)
+#: the terminal voltage and its slope from those values, numpy's function compiled
+_combine = compiled(electrochemistry._voltage_and_slope_from)
 
 #: the built-in curves the kernel compiles, by their functions (a curve unpickled in
 #: another process, a Dask worker's, is another object with the same functions)
@@ -46,17 +51,18 @@ ANALYTIC = {(ocp._graphite, ocp._graphite_slope): GRAPHITE, (ocp._lfp, ocp._lfp_
 def curve_code(curve: ocp.OCP) -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
     """``(kind, table x, table U, segment slopes)`` of a curve, or None if not compiled."""
     empty = np.zeros(1)
-    if isinstance(curve, ocp.TabulatedOCP):
+    # the exact types: a subclass may compute otherwise than the fields say
+    if type(curve) is ocp.TabulatedOCP:
         return (TABLE, np.ascontiguousarray(curve.stoichiometry),
                 np.ascontiguousarray(curve.potential), np.ascontiguousarray(curve._slopes))
-    if isinstance(curve, ocp.AnalyticOCP):
+    if type(curve) is ocp.AnalyticOCP:
         kind = ANALYTIC.get((curve.function, curve.derivative_function))
         if kind is not None:
             return kind, empty, empty, empty
     return None
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def _curve(kind, x, tx, tu, ts):  # pragma: no cover - compiled
     """``U(x)`` and ``dU/dx`` of a curve."""
     if kind == TABLE:
@@ -70,16 +76,7 @@ def _curve(kind, x, tx, tu, ts):  # pragma: no cover - compiled
     return _nca(x), _nca_slope(x)
 
 
-@njit(cache=True, nogil=True)
-def _eta(vt, scale, sign, x, current):  # pragma: no cover - compiled
-    """A Butler-Volmer overpotential and its slope in ``x`` (as ``_overpotential_and_slope``)."""
-    g2 = x * (1.0 - x)
-    z = sign * current / (scale * np.sqrt(g2))
-    slope = vt * (-z * (1.0 - 2.0 * x) / (2.0 * g2)) / np.sqrt(1.0 + z * z)
-    return vt * np.arcsinh(z), slope
-
-
-@njit(cache=True, nogil=True)
+@compiled
 def _voltage(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
     """``h(c, I)`` and ``dh/dx_n`` of the reduced model (``voltage_and_slope``)."""
     c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt, dxp_dxn = cell
@@ -89,11 +86,10 @@ def _voltage(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
     eta_p, deta_p = _eta(vt, s_p, -1.0, xp, current)
     u_n, du_n = _curve(n_curve[0], x, n_curve[1], n_curve[2], n_curve[3])
     u_p, du_p = _curve(p_curve[0], xp, p_curve[1], p_curve[2], p_curve[3])
-    v = u_p - u_n + eta_p - eta_n - r_f * current
-    return v, (du_p + deta_p) * dxp_dxn - du_n - deta_n
+    return _combine(u_p, du_p, u_n, du_n, eta_n, deta_n, eta_p, deta_p, r_f, current, dxp_dxn)
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
     voltage, current, cell, window, n_curve, p_curve, ocv, ocv_x, tol, iterations
 ):
@@ -120,8 +116,8 @@ def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
         # the start: the open-circuit curve, corrected once for the overpotentials
         x = np.interp(v + r_f * i, ocv, ocv_x)
         xp = (n_li - cap_n * x) / cap_p
-        eta_n = vt * np.arcsinh(i / (s_n * np.sqrt(x * (1.0 - x))))
-        eta_p = vt * np.arcsinh(-i / (s_p * np.sqrt(xp * (1.0 - xp))))
+        eta_n = _eta(vt, s_n, 1.0, x, i)[0]
+        eta_p = _eta(vt, s_p, -1.0, xp, i)[0]
         c = min(max(np.interp(v + r_f * i - eta_p + eta_n, ocv, ocv_x) * c_max, lo), hi)
         for _ in range(iterations):
             h, slope = _voltage(c, i, cell, n_curve, p_curve)

@@ -14,6 +14,7 @@ open-circuit voltage, on charge above it.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -77,6 +78,15 @@ def voltage_and_slope(
     vt = cell.thermal_voltage
     eta_n, deta_n = _overpotential_and_slope(vt, s_n, 1.0, x_n, current)
     eta_p, deta_p = _overpotential_and_slope(vt, s_p, -1.0, x_p, current)
-    v = cell.ocp_p(x_p) - cell.ocp_n(x_n) + eta_p - eta_n - cell.R_f * current
-    slope = (cell.ocp_p.derivative(x_p) + deta_p) * dxp_dxn - cell.ocp_n.derivative(x_n) - deta_n
-    return v, slope
+    return _voltage_and_slope_from(
+        cell.ocp_p(x_p), cell.ocp_p.derivative(x_p), cell.ocp_n(x_n),
+        cell.ocp_n.derivative(x_n), eta_n, deta_n, eta_p, deta_p, cell.R_f, current, dxp_dxn)
+
+
+def _voltage_and_slope_from(u_p: Any, du_p: Any, u_n: Any, du_n: Any, eta_n: Any, deta_n: Any,
+                            eta_p: Any, deta_p: Any, r_f: float, current: Any,
+                            dxp_dxn: float) -> tuple[Any, Any]:
+    """The terminal voltage and its slope from the curves' and the overpotentials' values
+    (one formula for numpy and the compiled inversion, :mod:`socbounds.cell.compiled`)."""
+    v = u_p - u_n + eta_p - eta_n - r_f * current
+    return v, (du_p + deta_p) * dxp_dxn - du_n - deta_n

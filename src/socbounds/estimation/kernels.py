@@ -1,35 +1,46 @@
-r"""Compiled kernels of the observer's recursion (numba).
+r"""Compiled kernels of the estimator's recursions along time (numba).
 
-The observer and its four sensitivities advance, per sample interval ``k -> k + 1``
-with the maps ``E, F, Gc, G1`` of that interval
-(:class:`~socbounds.estimation.observer.SensitivitySystem`), as::
+What runs sample after sample, each sample depending on the one before, cannot be
+handed to numpy or BLAS without a Python call per sample; compiled, a sample costs its
+arithmetic and no call at all. The kernels:
 
-    chat = q S2 + gamma S3 + delta S4
-    S1+ = E S1 + F chat + G1 [q I, gamma phi]
-    S2+ = E S2 + Gc[:, 0] I
-    S3+ = E S3 + Gc[:, 1] phi
-    S4+ = E S4
+- :func:`run_sensitivities`: the observer and its four sensitivities. Per sample
+  interval ``k -> k + 1``, with the maps ``E, F, Gc, G1`` of that interval
+  (:class:`~socbounds.estimation.observer.SensitivitySystem`)::
 
-A recursion over samples cannot be handed to BLAS one product at a time without a
-Python call per sample; compiled, one sample costs about ``5 N^2`` multiply-adds and
-no call at all. The loops run over the rows of the maps' transposes, so that the
-innermost loop is an ``axpy`` over contiguous memory, which the compiler vectorises
-without reordering any sum's terms beyond the order of ``j``. (One step of many cells,
-the streaming update, is a matrix product across the cells: BLAS does that best, and
-:meth:`~socbounds.estimation.observer.SensitivitySystem.step` leaves it to BLAS.)
+      chat = q S2 + gamma S3 + delta S4
+      S1+ = E S1 + F chat + G1 [q I, gamma phi]
+      S2+ = E S2 + Gc[:, 0] I
+      S3+ = E S3 + Gc[:, 1] phi
+      S4+ = E S4
 
-numba is imported with this module, which the observer imports on first use (not at
-``import socbounds``); the machine code is cached on disk (``cache=True``): the first
-run on a machine compiles (a few seconds), later ones load it.
+  about ``5 N^2`` multiply-adds a sample. The loops run over the rows of the maps'
+  transposes, so that the innermost loop is an ``axpy`` over contiguous memory, which
+  the compiler vectorises without reordering any sum's terms beyond the order of
+  ``j``. (One step of many cells, the streaming update, is a matrix product across
+  the cells: BLAS does that best, and
+  :meth:`~socbounds.estimation.observer.SensitivitySystem.step` leaves it to BLAS.)
+- :func:`running_in_runs`: the stuck-voltage rule's running extremes, counts and
+  charges inside runs of repeated readings
+  (:mod:`socbounds.estimation.screening`).
+- :func:`certified_bank` and :func:`gap_histories`: the certified engine's modal
+  filters, noise covariance and gap modes (:mod:`socbounds.estimation.certified`).
+
+Each is checked against a plain numpy form of the same maths in
+``tests/test_hot_path_oracles.py``. numba is imported with this module, which its
+users import on first use (not at ``import socbounds``); the machine code is cached on
+disk (``cache=True``): the first run on a machine compiles (several seconds), later
+ones load it.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from socbounds.jit import compiled
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def run_sensitivities(  # pragma: no cover - compiled (checked against an oracle)
     e_t: np.ndarray,
     f_t: np.ndarray,
@@ -90,7 +101,7 @@ def run_sensitivities(  # pragma: no cover - compiled (checked against an oracle
     return out
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def running_in_runs(  # pragma: no cover - compiled (checked against pandas)
     current: np.ndarray, repeat: np.ndarray, charge: np.ndarray, segment: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -120,7 +131,7 @@ def running_in_runs(  # pragma: no cover - compiled (checked against pandas)
     return low, high, count, total
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def _zoh(lam, dt):  # pragma: no cover - compiled
     """``exp(lam dt)`` and the held-input gain ``(exp(lam dt) - 1)/lam`` of one mode."""
     x = lam * dt
@@ -129,7 +140,7 @@ def _zoh(lam, dt):  # pragma: no cover - compiled
     return np.exp(x), np.expm1(x) / lam
 
 
-@njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+@compiled
 def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     lam, b_y, nominal, dts, inputs, s_lo, s_hi, pairs, squares, k_i, k_s, c, mid, z, z_bias,
     free, cov,
@@ -252,7 +263,7 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     return low, high, unit, width, ambiguity, zb_out, var
 
 
-@njit(cache=True, nogil=True)
+@compiled
 def gap_histories(gap_lam, dts, i_lo, i_hi, gap):  # pragma: no cover - compiled
     """The plant's gap modes driven by the current band's edges, one interval at a time.
 

@@ -367,14 +367,18 @@ class SensitivitySystem:
         from socbounds.estimation.kernels import run_sensitivities
 
         x0 = np.ascontiguousarray(x0, dtype=float)
+        inputs = np.ascontiguousarray(inputs, dtype=float).reshape(-1, 2)
+        if inputs.shape[0] != dts.size or x0.shape != (4 * self.n,):
+            # the compiled loop reads what it is given: its sizes are checked here
+            raise ValueError(f"propagate: {inputs.shape[0]} inputs, {dts.size} intervals and a "
+                             f"state of shape {x0.shape} (want (4 N,) = ({4 * self.n},))")
         if dts.size == 0:
             return x0[None, :].copy()
         unique, index = interval_keys(dts)
         maps = [self._kernel_map(int(key)) for key in unique]
         e_t, f_t, gc, g1 = (np.stack(part) for part in zip(*maps, strict=True))
         return run_sensitivities(e_t, f_t, gc, g1, np.ascontiguousarray(index, dtype=np.int64),
-                                 self.theta, x0,
-                                 np.ascontiguousarray(inputs, dtype=float).reshape(-1, 2))
+                                 self.theta, x0, inputs)
 
     def columns(self, start: np.ndarray, inputs: np.ndarray, dts: np.ndarray) -> np.ndarray:
         """``S2, S3, S4`` as the columns of one ``N``-state recursion.
