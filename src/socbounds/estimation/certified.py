@@ -897,12 +897,11 @@ class CertifiedEngine:
 
     @cached_property
     def _squares(self) -> np.ndarray:
-        """The noise readouts squared over the pairs (twice off the diagonal), (L, F, P)."""
+        """The noise readouts squared over the pairs (twice off the diagonal), (L, P, F)."""
         first, second = self._pairs
         flat = self._noise_readout()  # (L, N, F)
-        twice = np.where(first == second, 1.0, 2.0)
-        return np.ascontiguousarray(
-            np.moveaxis(flat[:, first, :] * flat[:, second, :], 1, 2) * twice)
+        twice = np.where(first == second, 1.0, 2.0)[None, :, None]
+        return np.ascontiguousarray(flat[:, first, :] * flat[:, second, :] * twice)
 
     def _noise_readout(self) -> np.ndarray:
         """Readouts of the surface channel's modes split by the sign of their weight."""

@@ -173,8 +173,8 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     pairs : ndarray of int64, shape (2, P)
         The mode pairs ``i <= j`` of the noise covariance (``P = N (N + 1)/2``): it is
         symmetric and kept packed, ``cov[e, l, p]`` the pair ``p``'s entry.
-    squares : ndarray, shape (L, F, P)
-        The functionals the noise variance is read through, squared over the pairs:
+    squares : ndarray, shape (L, P, 4)
+        The four functionals the noise variance is read through, squared over the pairs:
         ``r_i r_j`` (twice off the diagonal), so that a variance is one dot product.
     k_i, k_s : ndarray, shape (L, 2, N)
         The outputs' (SOC, surface) modal weights of the current and the surface inputs.
@@ -199,7 +199,7 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     """
     steps = dts.size
     channels, levels, n = z.shape
-    functionals, count = squares.shape[1], squares.shape[2]
+    count, functionals = squares.shape[1], 4
     first, second = pairs[0], pairs[1]
     low = np.zeros((steps, levels, 2))
     high = np.zeros((steps, levels, 2))
@@ -255,11 +255,17 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
             ambiguity[k] += weight * z[5, mid, i]
         for e in range(2):
             for lv in range(levels):
-                for f in range(functionals):
-                    total = 0.0
-                    for p in range(count):
-                        total += squares[lv, f, p] * cov[e, lv, p]
-                    var[k, e, lv, f] = total
+                # four functionals (SOC and surface, each by the sign of its weights):
+                # four independent sums side by side, each in the order of p
+                t0 = t1 = t2 = t3 = 0.0
+                for p in range(count):
+                    entry = cov[e, lv, p]
+                    t0 += squares[lv, p, 0] * entry
+                    t1 += squares[lv, p, 1] * entry
+                    t2 += squares[lv, p, 2] * entry
+                    t3 += squares[lv, p, 3] * entry
+                var[k, e, lv, 0], var[k, e, lv, 1] = t0, t1
+                var[k, e, lv, 2], var[k, e, lv, 3] = t2, t3
     return low, high, unit, width, ambiguity, zb_out, var
 
 
