@@ -14,7 +14,7 @@ import pytest
 import socbounds as sb
 from socbounds.cell.electrochemistry import voltage_and_slope
 from socbounds.cell.reduced import _MAX_ITERATIONS, ReducedModel
-from socbounds.estimation.averaging import FILTERED_RUN, exponential_average
+from socbounds.estimation.averaging import exponential_average
 from socbounds.lti import BLOCK, matrix_powers, recurse
 
 
@@ -35,7 +35,7 @@ def _betas(kind, T, rng):
         return np.repeat(rng.random(3), T)[:T]
     if kind == "jitter":
         return rng.uniform(0.9, 1.0, T)
-    return np.repeat(rng.choice([0.5, 0.99, 1.0], 6), rng.integers(1, 2 * FILTERED_RUN, 6))[:T]
+    return np.repeat(rng.choice([0.5, 0.99, 1.0], 6), rng.integers(1, 32, 6))[:T]
 
 
 @pytest.mark.parametrize("kind", ["uniform", "first apart", "runs", "jitter", "mixed"])
@@ -495,3 +495,18 @@ def test_kernels_compile_uncached_where_numba_cannot_cache(monkeypatch):
     monkeypatch.setattr(jit, "njit", broken)
     with pytest.raises(RuntimeError, match="something else"):
         jit.compiled(lambda x: x)
+
+
+def test_the_compiled_output_map_equals_numpys_for_every_curve_kind():
+    """``h(c, I)`` compiled against numpy's: shapes broadcast alike, values to 1e-14 V."""
+    for name, cell in _cells_of_every_curve_kind():
+        reduced = ReducedModel(cell)
+        lo, hi = (x * cell.c_max_n for x in reduced.x_n_range)
+        rng = np.random.default_rng(4)
+        for c_shape, i_shape in (((50,), (50,)), ((7, 9), (7, 1)), ((), ()), ((0,), (0,)),
+                                 ((9, 30), (30,))):
+            c = rng.uniform(lo, hi, size=c_shape)
+            i = rng.normal(0.0, 3.0 * cell.Q_nom, size=i_shape)
+            got, want = reduced.h(c, i), reduced._h_numpy(c, i)
+            assert np.shape(got) == np.shape(want), (name, c_shape)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-14, err_msg=name)

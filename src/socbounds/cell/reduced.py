@@ -134,7 +134,22 @@ class ReducedModel:
     # -- output map and its inverse -------------------------------------------------
 
     def h(self, c_ss_n: float | np.ndarray, current: float | np.ndarray) -> np.ndarray:
-        """Reduced-model voltage ``h(c_ss_n, I)`` [V] (paper eq. 10, ``docs/model.md`` §4)."""
+        """Reduced-model voltage ``h(c_ss_n, I)`` [V] (paper eq. 10, ``docs/model.md`` §4),
+        compiled for the curves :mod:`socbounds.cell.compiled` takes."""
+        compiled = self._compiled
+        if compiled is None:
+            return self._h_numpy(c_ss_n, current)
+        from socbounds.cell.compiled import voltages
+
+        c, i = np.broadcast_arrays(np.asarray(c_ss_n, dtype=float),
+                                   np.asarray(current, dtype=float))
+        constants, _, n_curve, p_curve = compiled
+        arguments = (np.ascontiguousarray(c.ravel()), np.ascontiguousarray(i.ravel()),
+                     constants, n_curve, p_curve)
+        return voltages(*arguments).reshape(c.shape)
+
+    def _h_numpy(self, c_ss_n: float | np.ndarray, current: float | np.ndarray) -> np.ndarray:
+        """:meth:`h` in numpy (curves of the user's own)."""
         x_n = np.asarray(c_ss_n) / self.cell.c_max_n
         return terminal_voltage(self.cell, x_n, self.cathode_stoichiometry(x_n), current)
 
@@ -235,15 +250,18 @@ class ReducedModel:
             return self._phi_numpy(v, i, tol)
         from socbounds.cell.compiled import invert
 
+        ocv, x_grid = self._ocv_table
         arguments = (np.ascontiguousarray(v.ravel()), np.ascontiguousarray(i.ravel()),
-                     *compiled, tol, _MAX_ITERATIONS)
+                     *compiled, np.ascontiguousarray(ocv, dtype=float),
+                     np.ascontiguousarray(x_grid, dtype=float), tol, _MAX_ITERATIONS)
         c, clamped = invert(*arguments)
         return c.reshape(v.shape), clamped.reshape(v.shape)
 
     @cached_property
     def _compiled(self) -> tuple | None:
-        """The compiled inversion's arguments (:mod:`socbounds.cell.compiled`), or None
-        where a curve is not one it compiles."""
+        """The compiled kernels' description of the cell (:mod:`socbounds.cell.compiled`):
+        its constants, the stoichiometry window and the curves' codes, or None where a
+        curve is not one they compile."""
         from socbounds.cell.compiled import curve_code
 
         cell = self.cell
@@ -254,9 +272,7 @@ class ReducedModel:
         constants = tuple(float(value) for value in (
             cell.c_max_n, cell.n_Li, cell.anode_capacity, cell.cathode_capacity, cell.R_f,
             s_n, s_p, cell.thermal_voltage, self._dxp_dxn))
-        ocv, x_grid = self._ocv_table
-        return (constants, np.array(self.x_n_range, dtype=float), *curves,
-                np.ascontiguousarray(ocv, dtype=float), np.ascontiguousarray(x_grid, dtype=float))
+        return (constants, np.array(self.x_n_range, dtype=float), *curves)
 
     def _phi_numpy(self, v: np.ndarray, i: np.ndarray, tol: float
                    ) -> tuple[np.ndarray, np.ndarray]:

@@ -23,6 +23,8 @@ arithmetic and no call at all. The kernels:
 - :func:`running_in_runs`: the stuck-voltage rule's running extremes, counts and
   charges inside runs of repeated readings
   (:mod:`socbounds.estimation.screening`).
+- :func:`exponential_recursion`: the exponential average at the observer's rate
+  (:mod:`socbounds.estimation.averaging`).
 - :func:`certified_bank` and :func:`gap_histories`: the certified engine's modal
   filters, noise covariance and gap modes (:mod:`socbounds.estimation.certified`).
 
@@ -292,3 +294,20 @@ def gap_histories(gap_lam, dts, i_lo, i_hi, gap):  # pragma: no cover - compiled
                     gap[e, 1, i] = a * gap[e, 1, i] + b * i_hi[k]
         z[k] = gap
     return z, ga, gb
+
+
+@compiled
+def exponential_recursion(  # pragma: no cover - compiled (checked against an oracle)
+    x: np.ndarray, beta: np.ndarray, last: np.ndarray
+) -> np.ndarray:
+    """``y_k = (1 - b_k) x_k + b_k y_(k-1)`` after each row of ``x`` (T, cells), from
+    ``y_(-1) = last``."""
+    rows, cells = x.shape
+    y = np.empty((rows, cells))
+    previous = last.copy()
+    for k in range(rows):
+        b = beta[k]
+        for c in range(cells):
+            previous[c] = (1.0 - b) * x[k, c] + b * previous[c]
+            y[k, c] = previous[c]
+    return y
