@@ -143,6 +143,18 @@ def _zoh(lam, dt):  # pragma: no cover - compiled
 
 
 @compiled
+def _signed(weight, low, high):  # pragma: no cover - compiled
+    """A mode's share of the low and the high bound of a weighted sum over modes whose
+    states lie between ``low`` and ``high``: a positive weight takes the low edge for the
+    low bound, a negative one the high edge."""
+    if weight > 0.0:
+        return weight * low, weight * high
+    if weight < 0.0:
+        return weight * high, weight * low
+    return 0.0, 0.0
+
+
+@compiled
 def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     lam, b_y, nominal, dts, inputs, s_lo, s_hi, pairs, squares, k_i, k_s, c, mid, z, z_bias,
     free, cov,
@@ -235,20 +247,13 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
             for f in range(2):
                 lo_sum = hi_sum = free_sum = 0.0
                 for i in range(n):
-                    wi, ws = k_i[lv, f, i], k_s[lv, f, i]
-                    i_lo, i_hi, y_lo, y_hi = z[0, lv, i], z[1, lv, i], z[2, lv, i], z[3, lv, i]
-                    if wi > 0.0:
-                        lo_sum += wi * i_lo
-                        hi_sum += wi * i_hi
-                    elif wi < 0.0:
-                        lo_sum += wi * i_hi
-                        hi_sum += wi * i_lo
-                    if ws > 0.0:
-                        lo_sum += ws * y_lo
-                        hi_sum += ws * y_hi
-                    elif ws < 0.0:
-                        lo_sum += ws * y_hi
-                        hi_sum += ws * y_lo
+                    # the current channels (0, 1), then the surface channels (2, 3)
+                    low_part, high_part = _signed(k_i[lv, f, i], z[0, lv, i], z[1, lv, i])
+                    lo_sum += low_part
+                    hi_sum += high_part
+                    low_part, high_part = _signed(k_s[lv, f, i], z[2, lv, i], z[3, lv, i])
+                    lo_sum += low_part
+                    hi_sum += high_part
                     free_sum += c[lv, f, i] * free[lv, i]
                 low[k, lv, f], high[k, lv, f], unit[k, lv, f] = lo_sum, hi_sum, free_sum
         for i in range(n):
