@@ -136,8 +136,9 @@ def test_streaming_state_per_cell_at_most_8_kib(cell, measurement, mode):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the certified engine's state holds a covariance "
-                   "(2, levels, N, N): ~70 KB per cell (issue 12, must 3, not met)")
+@pytest.mark.xfail(strict=True, reason="the certified engine's state holds a covariance of "
+                   "(2, levels, N (N + 1)/2) entries: ~70 KB per cell as JSON (issue 12, "
+                   "must 3, not met)")
 def test_certified_streaming_state_at_most_8_kib(cell, measurement):
     observer = sb.IntervalObserver(cell, mode="certified")
     for k in range(4):

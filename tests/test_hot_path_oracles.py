@@ -414,13 +414,17 @@ def test_the_compiled_certified_recursions_equal_numpy_steps(kind):
         i_lo = rng.normal(0.0, 5.0, T)
         i_hi = i_lo + rng.uniform(0.0, 1.0, T)
         fast, slow = engine.initial_state(), engine.initial_state()
+        levels, n = engine.lam.shape
+        rows, cols = np.triu_indices(n)
         for state in (fast, slow):  # the same non-zero start
             start = np.random.default_rng(9)
             state.z = start.normal(size=state.z.shape)
             state.free = start.normal(size=state.free.shape)
             state.gap = start.normal(size=state.gap.shape)
-            half = start.normal(size=state.cov.shape)
-            state.cov = half @ np.swapaxes(half, -1, -2)
+            half = start.normal(size=(2, levels, n, n))
+            state.cov = half @ np.swapaxes(half, -1, -2)  # the oracle's: full
+        fast.cov = fast.cov[..., rows, cols]  # the engine's: packed, i <= j
+        assert fast.cov.shape == engine.initial_state().cov.shape
         saved = fast.cov
         got = engine._bank(fast, dts, inputs, s_lo, s_hi)
         want = _bank_oracle(engine, slow, dts, inputs, s_lo, s_hi)
@@ -428,6 +432,7 @@ def test_the_compiled_certified_recursions_equal_numpy_steps(kind):
         for a, b in zip(got, want, strict=True):
             assert a.shape == b.shape
             np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11 * np.abs(b).max())
+        slow.cov = slow.cov[..., rows, cols]
         for name in ("z", "z_bias", "free", "cov"):
             np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-11,
                                        atol=1e-11 * np.abs(getattr(slow, name)).max())

@@ -357,6 +357,8 @@ class CertifiedState:
     doubt: tuple[float, float] | None = None
     z: np.ndarray = field(default_factory=lambda: np.zeros(0))
     z_bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the noise covariance per band edge and level, symmetric: its entries ``i <= j``
+    #: (in the order of ``numpy.triu_indices``), shape (2, levels, N (N + 1)/2)
     cov: np.ndarray = field(default_factory=lambda: np.zeros(0))
     free: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the gaps' left-out modes: how far their states may be from the current (anode,
@@ -496,7 +498,7 @@ class CertifiedEngine:
             gap=np.zeros((2, 2, 2 * GAP_MODES)),
             z=np.zeros((CHANNELS, levels, n)),
             z_bias=np.zeros(n),
-            cov=np.zeros((2, levels, n, n)),
+            cov=np.zeros((2, levels, n * (n + 1) // 2)),
             free=self.free0.copy(),
         )
 
@@ -871,11 +873,9 @@ class CertifiedEngine:
         from socbounds.estimation.kernels import certified_bank
 
         # the state is advanced in place: copies, so that nothing else holding the arrays
-        # (a saved state) sees them change; the symmetric covariance packed (i <= j)
-        state.z, state.z_bias, state.free = (
-            np.array(a, dtype=float) for a in (state.z, state.z_bias, state.free))
-        first, second = self._pairs
-        packed = np.ascontiguousarray(state.cov[:, :, first, second], dtype=float)
+        # (a saved state) sees them change
+        state.z, state.z_bias, state.free, state.cov = (
+            np.array(a, dtype=float) for a in (state.z, state.z_bias, state.free, state.cov))
         levels = self.lam.shape[0]
         out = certified_bank(
             self.lam, np.ascontiguousarray(self.b[:, :, 1]), self.nominal[0], _resolved(dts),
@@ -883,11 +883,7 @@ class CertifiedEngine:
             np.ascontiguousarray(s_hi, dtype=float), self._pairs, self._squares,
             np.ascontiguousarray(self.kappa[:, :, 0, :]),
             np.ascontiguousarray(self.kappa[:, :, 1, :]), np.ascontiguousarray(self.c),
-            levels // 2, state.z, state.z_bias, state.free, packed)
-        cov = np.empty_like(state.cov, dtype=float)
-        cov[:, :, first, second] = packed
-        cov[:, :, second, first] = packed
-        state.cov = cov
+            levels // 2, state.z, state.z_bias, state.free, state.cov)
         return out
 
     @cached_property

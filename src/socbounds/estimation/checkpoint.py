@@ -102,20 +102,6 @@ def cell_fingerprint(cell: CellParameters) -> dict[str, Any]:
     }
 
 
-def _triangle(cov: np.ndarray) -> np.ndarray:
-    n = cov.shape[-1]
-    rows, cols = np.triu_indices(n)
-    return cov[..., rows, cols]
-
-
-def _untriangle(tri: np.ndarray, n: int) -> np.ndarray:
-    rows, cols = np.triu_indices(n)
-    cov = np.zeros((*tri.shape[:-1], n, n))
-    cov[..., rows, cols] = tri
-    cov[..., cols, rows] = tri
-    return cov
-
-
 def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
     """Settings, the cell's fingerprint and ``run`` as plain (JSON-ready) values."""
     screen = run.screen
@@ -138,7 +124,7 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
             "band": None if c.band is None else [float(b) for b in c.band],
             "doubt": None if c.doubt is None else [float(b) for b in c.doubt],
             "gap": _array(c.gap), "z": _array(c.z), "z_bias": _array(c.z_bias),
-            "cov": _array(_triangle(c.cov)), "free": _array(c.free), "tail": _array(c.tail),
+            "cov": _array(c.cov), "free": _array(c.free), "tail": _array(c.tail),
         }
     return {
         "format": FORMAT,
@@ -228,7 +214,6 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
             if c is None:
                 raise ParameterError("checkpoint: certified mode without a certified state")
             ref = core.engine.initial_state()
-            n = core.model.n_radial
             certified = CertifiedState(
                 samples=_number(c["samples"], "certified samples", whole=True),
                 last_current=float(_number(c["last_current"], "certified last current")),
@@ -239,8 +224,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 gap=_unarray(c["gap"], ref.gap.shape, "certified gap"),
                 z=_unarray(c["z"], ref.z.shape, "certified modal states"),
                 z_bias=_unarray(c["z_bias"], ref.z_bias.shape, "certified bias states"),
-                cov=_untriangle(_unarray(c["cov"], _triangle(ref.cov).shape,
-                                         "certified covariances"), n),
+                cov=_unarray(c["cov"], ref.cov.shape, "certified covariances"),
                 free=_unarray(c["free"], ref.free.shape, "certified free response"),
                 tail=_unarray(c["tail"], ref.tail.shape, "certified gap tails"),
             )
