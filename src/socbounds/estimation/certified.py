@@ -502,8 +502,6 @@ class CertifiedEngine:
             free=self.free0.copy(),
         )
 
-    # -- the per-interval maps ----------------------------------------------------------
-
     # -- bands ------------------------------------------------------------------------------
 
     def _current_bands(self, current: np.ndarray, state: CertifiedState):
@@ -675,8 +673,8 @@ class CertifiedEngine:
         """
         from socbounds.estimation.kernels import gap_histories
 
-        before = state.gap.copy()
-        state.gap = np.array(state.gap, dtype=float)  # advanced in place: a copy
+        before = state.gap
+        state.gap = np.array(before, dtype=float)  # advanced in place: a copy
         z, ga, gb = gap_histories(self.gap_lam, _resolved(dts), np.ascontiguousarray(i_lo),
                                   np.ascontiguousarray(i_hi), state.gap)
         lows, highs = _readout_bounds(self.gap_kappa, z)
@@ -876,15 +874,23 @@ class CertifiedEngine:
         # (a saved state) sees them change
         state.z, state.z_bias, state.free, state.cov = (
             np.array(a, dtype=float) for a in (state.z, state.z_bias, state.free, state.cov))
-        levels = self.lam.shape[0]
-        out = certified_bank(
-            self.lam, np.ascontiguousarray(self.b[:, :, 1]), self.nominal[0], _resolved(dts),
-            np.ascontiguousarray(inputs, dtype=float), np.ascontiguousarray(s_lo, dtype=float),
-            np.ascontiguousarray(s_hi, dtype=float), self._pairs, self._squares,
-            np.ascontiguousarray(self.kappa[:, :, 0, :]),
-            np.ascontiguousarray(self.kappa[:, :, 1, :]), np.ascontiguousarray(self.c),
-            levels // 2, state.z, state.z_bias, state.free, state.cov)
-        return out
+        lam, b_y, nominal, k_i, k_s, c, mid = self._bank_constants
+        return certified_bank(
+            lam, b_y, nominal, _resolved(dts), np.ascontiguousarray(inputs, dtype=float),
+            np.ascontiguousarray(s_lo, dtype=float), np.ascontiguousarray(s_hi, dtype=float),
+            self._pairs, self._squares, k_i, k_s, c, mid, state.z, state.z_bias, state.free,
+            state.cov)
+
+    @cached_property
+    def _bank_constants(self) -> tuple:
+        """The bank's fixed arrays, contiguous, made once (not once per streaming update):
+        the modes, the surface input's modal gains, the nominal modes, the outputs'
+        weights of the current and the surface inputs, their readouts, the middle level."""
+        return (np.ascontiguousarray(self.lam), np.ascontiguousarray(self.b[:, :, 1]),
+                np.ascontiguousarray(self.nominal[0]),
+                np.ascontiguousarray(self.kappa[:, :, 0, :]),
+                np.ascontiguousarray(self.kappa[:, :, 1, :]), np.ascontiguousarray(self.c),
+                self.lam.shape[0] // 2)
 
     @cached_property
     def _pairs(self) -> np.ndarray:
@@ -962,7 +968,8 @@ class CertifiedEngine:
         upper = high.max(1) + margin
         flags = flags | self._uncalibrated(lower[:, 0], upper[:, 0], *edges)
         mid = levels // 2
-        voltage_width = modal_width + self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0])
+        noise_width = self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0])
+        voltage_width = modal_width + noise_width
         flags = flags | np.where(ambiguity > self.unc.weak_observability, F_AMBIGUOUS, 0)
         _, c0, b0, gamma0 = self.nominal
         bias = gamma0 * (zb * b0[:, 1]) @ c0.T  # (T, 2)
@@ -971,7 +978,7 @@ class CertifiedEngine:
             surf_lower=lower[:, 1], surf_upper=upper[:, 1],
             y_lower=y_lo, y_upper=y_hi,
             voltage_width=voltage_width, ambiguity_width=ambiguity,
-            noise_width=self.z * (spread_lo[:, mid, 0] + spread_hi[:, mid, 0]),
+            noise_width=noise_width,
             bias=bias[:, 0], surf_bias=bias[:, 1], flags=flags,
         )
 
