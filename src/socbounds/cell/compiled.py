@@ -63,20 +63,6 @@ def curve_code(curve: ocp.OCP) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]
 
 
 @compiled
-def _curve(kind, x, tx, tu, ts):  # pragma: no cover - compiled
-    """``U(x)`` and ``dU/dx`` of a curve."""
-    if kind == TABLE:
-        j = np.searchsorted(tx, x, side="right") - 1
-        j = min(max(j, 0), ts.size - 1)
-        return np.interp(x, tx, tu), ts[j]
-    if kind == GRAPHITE:
-        return _graphite(x), _graphite_slope(x)
-    if kind == LFP:
-        return _lfp(x), _lfp_slope(x)
-    return _nca(x), _nca_slope(x)
-
-
-@compiled
 def _curve_value(kind, x, tx, tu):  # pragma: no cover - compiled
     """``U(x)`` of a curve."""
     if kind == TABLE:
@@ -86,6 +72,21 @@ def _curve_value(kind, x, tx, tu):  # pragma: no cover - compiled
     if kind == LFP:
         return _lfp(x)
     return _nca(x)
+
+
+@compiled
+def _curve(kind, x, tx, tu, ts):  # pragma: no cover - compiled
+    """``U(x)`` and ``dU/dx`` of a curve."""
+    if kind == TABLE:
+        j = np.searchsorted(tx, x, side="right") - 1
+        slope = ts[min(max(j, 0), ts.size - 1)]
+    elif kind == GRAPHITE:
+        slope = _graphite_slope(x)
+    elif kind == LFP:
+        slope = _lfp_slope(x)
+    else:
+        slope = _nca_slope(x)
+    return _curve_value(kind, x, tx, tu), slope
 
 
 @compiled
