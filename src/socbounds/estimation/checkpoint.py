@@ -231,9 +231,10 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),
                                                f"re-anchoring {name}")
                                 for name in AnchorState.names()})
-        if _number(s["time"], "time") < 0:
+        time = float(_number(s["time"], "time"))
+        if time < 0:
             raise ParameterError(f"checkpoint: time must be >= 0, got {s['time']!r}")
-        return RunState(x=x, time=float(_number(s["time"], "time")),
+        return RunState(x=x, time=time,
                         samples=_number(s["samples"], "samples", whole=True),
                         screen=screen, certified=certified, anchor=anchor)
     except ParameterError:
