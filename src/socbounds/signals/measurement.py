@@ -22,6 +22,7 @@ import numpy as np
 from socbounds.checks import plain, real_number
 from socbounds.errors import InputError, SocboundsError
 from socbounds.signals.io import sign_factor
+from socbounds.signals.plausibility import counted_charge
 from socbounds.signals.profile import as_float_array, check_time_and_values
 
 if TYPE_CHECKING:
@@ -133,7 +134,7 @@ class Measurement:
         if self.discharge_capacity is not None:
             charge = self.discharge_capacity - self.discharge_capacity[0]
         else:
-            charge = np.r_[0.0, np.cumsum(self.current[1:] * np.diff(self.time))] / 3600.0
+            charge = counted_charge(self.time, self.current)
         return start_soc - charge / capacity
 
     def to_frame(self) -> pd.DataFrame:

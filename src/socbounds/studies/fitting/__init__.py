@@ -32,6 +32,7 @@ from socbounds.checks import plain, real_number, whole_number
 from socbounds.errors import InputError, ModelWarning
 from socbounds.plant import simulate
 from socbounds.signals.measurement import Measurement
+from socbounds.signals.plausibility import counted_charge
 from socbounds.signals.profile import Profile
 from socbounds.studies.fitting.confidence import (
     AT_BOUND_NOTE,
@@ -324,7 +325,7 @@ def fit_cell(
     pulse_res = pulse_residual(cell, record)
     charge = (pulses.discharge_capacity - pulses.discharge_capacity[0]
               if pulses.discharge_capacity is not None
-              else np.cumsum(np.r_[0.0, pulses.current[1:] * np.diff(pulses.time)]) / 3600.0)
+              else counted_charge(pulses.time, pulses.current))
     rest_rms, rest_points = _rest_check(cell, pulses, record, charge, pulses_start_soc)
     noise = _voltage_noise(pulses)
     check_model = None

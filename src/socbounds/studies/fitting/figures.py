@@ -9,6 +9,7 @@ import numpy as np
 
 from socbounds.cell.reduced import ReducedModel
 from socbounds.plotting import new_axes, save_figure
+from socbounds.signals.plausibility import counted_charge
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -68,7 +69,7 @@ def plot_check(fit: CellFit) -> Figure:
     meas, model = fit.check, fit.check_model
     assert meas is not None and model is not None
     ax = new_axes(1, 1, figsize=(8, 4))
-    charge = np.cumsum(np.r_[0.0, meas.current[1:] * np.diff(meas.time)]) / 3600.0
+    charge = counted_charge(meas.time, meas.current)
     ax[0].plot(charge, meas.voltage, color="0.5", label="measured")
     ax[0].plot(charge[: model.size], model, color="tab:red", label="fitted plant (not fitted)")
     ax[0].set_xlabel("Charge discharged [Ah]")

@@ -49,6 +49,7 @@ from socbounds.cell.ocp import OCP, TabulatedOCP
 from socbounds.cell.parameters import FARADAY, CellParameters
 from socbounds.errors import InputError
 from socbounds.signals.measurement import Measurement
+from socbounds.signals.plausibility import counted_charge
 
 #: fraction of the test's capacity where stage 1 fits (hysteresis transition and the
 #: steep end excluded)
@@ -181,7 +182,7 @@ def split_ocv_test(meas: Measurement) -> OCVTest:
     if b - a < 20:
         raise InputError(f"OCV test {meas.name!r}: its discharge has only {b - a} samples "
                          "(is it the pulse test? --ocv takes the low-rate, C/20, test)")
-    cumulative = np.cumsum(np.r_[0.0, i[1:] * np.diff(meas.time)]) / 3600.0
+    cumulative = counted_charge(meas.time, i)
     q = cumulative - (cumulative[a - 1] if a > 0 else 0.0)
     discharge = Branch(q[a:b], meas.voltage[a:b], i[a:b])
     capacity = float(q[b - 1])
