@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import socbounds as sb
-from socbounds.cell.electrochemistry import voltage_and_slope
+from socbounds.cell.electrochemistry import overpotentials, voltage_and_slope
 from socbounds.cell.reduced import _MAX_ITERATIONS, ReducedModel
 from socbounds.estimation.averaging import exponential_average
 from socbounds.lti import BLOCK, matrix_powers, recurse
@@ -50,8 +50,17 @@ def test_exponential_average_equals_the_recursion_bitwise(kind):
                               _average_oracle(x, beta, last))
 
 
+def _initial_guess(reduced: ReducedModel, v, i):
+    """Anode stoichiometry from the OCV curve, corrected once for the overpotentials."""
+    ocv, x_grid = reduced._ocv_table
+    x = np.interp(v + reduced.cell.R_f * i, ocv, x_grid)
+    eta_n, eta_p = overpotentials(reduced.cell, x, reduced.cathode_stoichiometry(x), i)
+    return np.interp(v + reduced.cell.R_f * i - eta_p + eta_n, ocv, x_grid)
+
+
 def _phi_oracle(reduced: ReducedModel, v, i, tol=1e-9):
-    """The safeguarded Newton iteration on every sample until all have converged."""
+    """The safeguarded Newton iteration on every sample until all have converged, in
+    numpy (the product's form before it was compiled)."""
     v = np.asarray(v, dtype=float)
     i = np.broadcast_to(np.asarray(i, dtype=float), v.shape)
     c_max = reduced.cell.c_max_n
@@ -59,7 +68,7 @@ def _phi_oracle(reduced: ReducedModel, v, i, tol=1e-9):
     hi = np.full(v.shape, reduced.x_n_range[1] * c_max)
     v_lo, v_hi = reduced.h(lo, i), reduced.h(hi, i)
     clamped = (v < v_lo) | (v > v_hi)
-    c = np.clip(reduced._initial_guess(v, i) * c_max, lo, hi)
+    c = np.clip(_initial_guess(reduced, v, i) * c_max, lo, hi)
     for _ in range(_MAX_ITERATIONS):
         x = c / c_max
         h, slope = voltage_and_slope(reduced.cell, x, reduced.cathode_stoichiometry(x), i,
@@ -79,16 +88,22 @@ def _phi_oracle(reduced: ReducedModel, v, i, tol=1e-9):
 
 
 @pytest.mark.parametrize("shape", [(2000,), (7, 9), (), (0,)])
-def test_the_inversion_iterates_only_where_needed_and_equals_the_full_iteration(shape):
+def test_the_stepwise_inversion_iterates_only_where_needed_and_equals_the_full_iteration(
+        shape):
+    """The form for curves of the user's own (numpy curves, compiled start and steps)
+    against the numpy iteration on every sample: bitwise but for the start's
+    transcendentals (the compiled arcsinh may differ from numpy's in the last bit)."""
     cell = sb.CellParameters.perez2015()
     reduced = ReducedModel(cell)
     rng = np.random.default_rng(3)
     v = rng.uniform(cell.V_min - 0.3, cell.V_max + 0.3, size=shape)
     i = rng.normal(0.0, 3.0 * cell.Q_nom, size=shape)
-    c, clamped = reduced._phi_numpy(np.asarray(v), np.asarray(i), 1e-9)
+    c, clamped = reduced._phi_stepwise(np.asarray(v), np.broadcast_to(i, np.shape(v)), 1e-9)
     c_ref, clamped_ref = _phi_oracle(reduced, v, i)
-    assert np.shape(c) == np.shape(v)
-    assert np.array_equal(c, c_ref) and np.array_equal(clamped, clamped_ref)
+    assert np.shape(c) == np.shape(v) and np.shape(clamped) == np.shape(v)
+    assert np.array_equal(clamped, clamped_ref)
+    np.testing.assert_allclose(c, c_ref, rtol=1e-12, atol=0)
+    assert np.all(np.abs(reduced.h(c, i) - v)[~clamped] < 1e-9)
     if np.size(v) > 100:  # the draw reaches both sides of the range and inside it
         assert 0 < clamped.sum() < clamped.size
 
@@ -127,7 +142,7 @@ def test_the_compiled_inversion_equals_the_numpy_iteration(shape):
             assert 0 < clamped.sum() < clamped.size
 
 
-def test_a_curve_of_the_users_own_is_inverted_with_numpy():
+def test_a_curve_of_the_users_own_is_inverted_with_its_numpy_values_and_the_same_steps():
     from socbounds.cell.ocp import AnalyticOCP, _lfp, _lfp_slope
 
     paper = sb.CellParameters.perez2015()

@@ -13,8 +13,10 @@ not attainable.
 The curves are the cell's own: a table (linear interpolation, the slope of its
 segment) or a built-in analytic curve, whose numpy function numba compiles as it
 stands (:data:`ANALYTIC`: one source for numpy, PyBaMM and this kernel). A curve of
-another kind (a Python function of the user's) is not compiled: :func:`curve_code`
-says so and the reduced model inverts such a cell with numpy.
+another kind (a Python function of the user's) cannot be compiled (:func:`curve_code`
+says so): the reduced model then evaluates the curves with numpy and takes the
+iteration's start and steps from here (:func:`starts`, :func:`newton_steps`), the same
+functions :func:`invert` runs, so that the iteration is written once.
 
 numba is imported with this module, which the reduced model imports on first use;
 the machine code is cached on disk (:mod:`socbounds.jit`, which also says when a cache
@@ -120,6 +122,30 @@ def _voltage(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
 
 
 @compiled
+def _start(v, i, cell, ocv, ocv_x, lo, hi):  # pragma: no cover - compiled
+    """The iteration's start: the open-circuit curve, corrected once for the
+    overpotentials, inside ``[lo, hi]``."""
+    c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt = cell[:8]
+    x = np.interp(v + r_f * i, ocv, ocv_x)
+    xp = (n_li - cap_n * x) / cap_p
+    eta_n = _eta(vt, s_n, 1.0, x, i)[0]
+    eta_p = _eta(vt, s_p, -1.0, xp, i)[0]
+    return min(max(np.interp(v + r_f * i - eta_p + eta_n, ocv, ocv_x) * c_max, lo), hi)
+
+
+@compiled
+def _newton(c, lo, hi, f, slope, c_max):  # pragma: no cover - compiled
+    """One safeguarded Newton step from ``c`` where ``h(c) - V = f``: the bracket
+    shrinks to the side of the root, and a step that leaves it is a bisection."""
+    if f < 0:
+        lo = c
+    else:
+        hi = c
+    step = c - f * c_max / slope
+    return (step if lo < step < hi else 0.5 * (lo + hi)), lo, hi
+
+
+@compiled
 def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
     voltage, current, cell, window, n_curve, p_curve, ocv, ocv_x, tol, iterations
 ):
@@ -130,7 +156,7 @@ def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
     open-circuit curve on a grid of the range (increasing), ``*_curve`` the curves'
     codes (:func:`curve_code`).
     """
-    c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt = cell[:8]
+    c_max = cell[0]
     size = voltage.size
     out = np.empty(size)
     clamped = np.zeros(size, dtype=np.bool_)
@@ -143,22 +169,39 @@ def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
             clamped[k] = True
             out[k] = lo if v < v_lo else hi
             continue
-        # the start: the open-circuit curve, corrected once for the overpotentials
-        x = np.interp(v + r_f * i, ocv, ocv_x)
-        xp = (n_li - cap_n * x) / cap_p
-        eta_n = _eta(vt, s_n, 1.0, x, i)[0]
-        eta_p = _eta(vt, s_p, -1.0, xp, i)[0]
-        c = min(max(np.interp(v + r_f * i - eta_p + eta_n, ocv, ocv_x) * c_max, lo), hi)
+        c = _start(v, i, cell, ocv, ocv_x, lo, hi)
         for _ in range(iterations):
             h, slope = _voltage(c, i, cell, n_curve, p_curve)
             f = h - v
             if not abs(f) >= tol:
                 break
-            if f < 0:
-                lo = c
-            else:
-                hi = c
-            step = c - f * c_max / slope
-            c = step if lo < step < hi else 0.5 * (lo + hi)
+            c, lo, hi = _newton(c, lo, hi, f, slope, c_max)
         out[k] = c
     return out, clamped
+
+
+@compiled
+def starts(voltage, current, v_lo, v_hi, cell, window, ocv, ocv_x):  # pragma: no cover
+    """:func:`invert`'s bracket, clamping and start per sample, for curves it does not
+    compile (their values ``v_lo, v_hi`` at the window's ends come from numpy):
+    ``c, lo, hi, clamped``."""
+    c_max = cell[0]
+    size = voltage.size
+    c, lo, hi = np.empty(size), np.full(size, window[0] * c_max), np.full(size, window[1] * c_max)
+    clamped = np.zeros(size, dtype=np.bool_)
+    for k in range(size):
+        v = voltage[k]
+        if v < v_lo[k] or v > v_hi[k]:
+            clamped[k] = True
+            c[k] = lo[k] if v < v_lo[k] else hi[k]
+            continue
+        c[k] = _start(v, current[k], cell, ocv, ocv_x, lo[k], hi[k])
+    return c, lo, hi, clamped
+
+
+@compiled
+def newton_steps(c, lo, hi, f, slope, c_max):  # pragma: no cover - compiled
+    """:func:`invert`'s Newton step on many samples at once (in place), for curves it does
+    not compile (``f = h - V`` and the slope from numpy)."""
+    for k in range(c.size):
+        c[k], lo[k], hi[k] = _newton(c[k], lo[k], hi[k], f[k], slope[k], c_max)

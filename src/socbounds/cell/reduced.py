@@ -24,7 +24,6 @@ import numpy as np
 
 from socbounds.cell.electrochemistry import (
     kinetic_scales,
-    overpotentials,
     terminal_voltage,
     voltage_and_slope,
 )
@@ -209,13 +208,6 @@ class ReducedModel:
         x = np.linspace(*self.x_n_range, 4001)
         return self.ocv(x), x
 
-    def _initial_guess(self, v: np.ndarray, i: np.ndarray) -> np.ndarray:
-        """Anode stoichiometry from the OCV curve, corrected once for the overpotentials."""
-        ocv, x_grid = self._ocv_table
-        x = np.interp(v + self.cell.R_f * i, ocv, x_grid)
-        eta_n, eta_p = overpotentials(self.cell, x, self.cathode_stoichiometry(x), i)
-        return np.interp(v + self.cell.R_f * i - eta_p + eta_n, ocv, x_grid)
-
     def phi(
         self,
         voltage: np.ndarray,
@@ -224,9 +216,9 @@ class ReducedModel:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Invert the output: the anode surface concentration with ``h(c, I) = V``.
 
-        A safeguarded Newton iteration inside a shrinking bracket, vectorised over
-        samples; it reaches ``|h(phi(V, I), I) - V| < tol`` wherever ``V`` is
-        attainable at that current.
+        A safeguarded Newton iteration inside a shrinking bracket, each sample on its
+        own (compiled: :mod:`socbounds.cell.compiled`); it reaches
+        ``|h(phi(V, I), I) - V| < tol`` wherever ``V`` is attainable at that current.
 
         Parameters
         ----------
@@ -246,8 +238,8 @@ class ReducedModel:
         v = np.asarray(voltage, dtype=float)
         i = np.broadcast_to(np.asarray(current, dtype=float), v.shape)
         compiled = self._compiled
-        if compiled is None:  # a curve of the user's own (a Python function): numpy
-            return self._phi_numpy(v, i, tol)
+        if compiled is None:  # a curve of the user's own (a Python function)
+            return self._phi_stepwise(v, i, tol)
         from socbounds.cell.compiled import invert
 
         ocv, x_grid = self._ocv_table
@@ -258,57 +250,60 @@ class ReducedModel:
         return c.reshape(v.shape), clamped.reshape(v.shape)
 
     @cached_property
-    def _compiled(self) -> tuple | None:
+    def _kernel_cell(self) -> tuple[tuple[float, ...], np.ndarray]:
         """The compiled kernels' description of the cell (:mod:`socbounds.cell.compiled`):
-        its constants, the stoichiometry window and the curves' codes, or None where a
-        curve is not one they compile."""
-        from socbounds.cell.compiled import curve_code
-
+        its constants and the stoichiometry window."""
         cell = self.cell
-        curves = curve_code(cell.ocp_n), curve_code(cell.ocp_p)
-        if curves[0] is None or curves[1] is None:
-            return None
         s_n, s_p = kinetic_scales(cell)
         constants = tuple(float(value) for value in (
             cell.c_max_n, cell.n_Li, cell.anode_capacity, cell.cathode_capacity, cell.R_f,
             s_n, s_p, cell.thermal_voltage, self._dxp_dxn))
-        return (constants, np.array(self.x_n_range, dtype=float), *curves)
+        return constants, np.array(self.x_n_range, dtype=float)
 
-    def _phi_numpy(self, v: np.ndarray, i: np.ndarray, tol: float
-                   ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`phi` vectorised in numpy: for curves the compiled form does not take."""
-        c_max = self.cell.c_max_n
-        lo = np.full(v.shape, self.x_n_range[0] * c_max)
-        hi = np.full(v.shape, self.x_n_range[1] * c_max)
-        v_lo, v_hi = self.h(lo, i), self.h(hi, i)
-        clamped = (v < v_lo) | (v > v_hi)
-        # no warm start from a previous sample: where h is not monotone the root found
-        # depends on the start, and batch and streaming must agree
-        c = np.clip(self._initial_guess(v, i) * c_max, lo, hi).ravel()
+    @cached_property
+    def _compiled(self) -> tuple | None:
+        """:attr:`_kernel_cell` and the curves' codes, or None where a curve is not one
+        the kernels compile."""
+        from socbounds.cell.compiled import curve_code
+
+        curves = curve_code(self.cell.ocp_n), curve_code(self.cell.ocp_p)
+        if curves[0] is None or curves[1] is None:
+            return None
+        return (*self._kernel_cell, *curves)
+
+    def _phi_stepwise(self, v: np.ndarray, i: np.ndarray, tol: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`phi` for curves the compiled inversion does not take (a Python function
+        of the user's): the curves in numpy, the iteration's start and steps compiled
+        (:func:`~socbounds.cell.compiled.starts`, :func:`~socbounds.cell.compiled.newton_steps`,
+        those of :func:`~socbounds.cell.compiled.invert`)."""
+        from socbounds.cell.compiled import newton_steps, starts
+
+        cell, c_max = self.cell, self.cell.c_max_n
+        constants, window = self._kernel_cell
+        va, ia = (np.ascontiguousarray(a.ravel(), dtype=float) for a in (v, i))
+        v_lo, v_hi = (np.ascontiguousarray(self._h_numpy(x * c_max, ia).ravel(), dtype=float)
+                      for x in self.x_n_range)
+        ocv, x_grid = self._ocv_table
+        c, lo, hi, clamped = starts(va, ia, v_lo, v_hi, constants, window,
+                                    np.ascontiguousarray(ocv, dtype=float),
+                                    np.ascontiguousarray(x_grid, dtype=float))
         # each sample iterates on its own: only those not yet converged are evaluated
-        active = np.flatnonzero(~clamped.ravel())
-        lo, hi = lo.ravel()[active], hi.ravel()[active]
-        va, ia = v.ravel()[active], i.ravel()[active]
+        active = np.flatnonzero(~clamped)
         for _ in range(_MAX_ITERATIONS):
-            ca = c[active]
-            x = ca / c_max
-            h, slope = voltage_and_slope(
-                self.cell, x, self.cathode_stoichiometry(x), ia, self._dxp_dxn
-            )
-            f = h - va
+            x = c[active] / c_max
+            h, slope = voltage_and_slope(cell, x, self.cathode_stoichiometry(x), ia[active],
+                                         self._dxp_dxn)
+            f = h - va[active]
             going = np.abs(f) >= tol
             if not going.any():
                 break
-            active, ca, f, slope = active[going], ca[going], f[going], slope[going]
-            lo, hi, va, ia = lo[going], hi[going], va[going], ia[going]
-            below = f < 0
-            lo = np.where(below, ca, lo)
-            hi = np.where(below, hi, ca)
-            step = ca - f * c_max / slope
-            inside = (step > lo) & (step < hi)
-            c[active] = np.where(inside, step, 0.5 * (lo + hi))
-        c_ss = np.where(v < v_lo, self.x_n_range[0] * c_max, c.reshape(v.shape))
-        return np.where(v > v_hi, self.x_n_range[1] * c_max, c_ss), clamped
+            active = active[going]
+            ca, la, ha = c[active], lo[active], hi[active]
+            newton_steps(ca, la, ha, np.ascontiguousarray(f[going]),
+                         np.ascontiguousarray(slope[going]), c_max)
+            c[active], lo[active], hi[active] = ca, la, ha
+        return c.reshape(v.shape), clamped.reshape(v.shape)
 
 
 @lru_cache(maxsize=32)
