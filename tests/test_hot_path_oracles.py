@@ -530,3 +530,200 @@ def test_the_compiled_output_map_equals_numpys_for_every_curve_kind():
             got, want = reduced.h(c, i), reduced._h_numpy(c, i)
             assert np.shape(got) == np.shape(want), (name, c_shape)
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-14, err_msg=name)
+
+
+# -- the evaluator: first-order bounds, the voltage span, the ambiguity check ----------------
+
+
+def _interval_oracle(nominal, sens, theta0, bounds, mode):
+    shape = (4,) + (1,) * (sens.ndim - 1)
+    d_lo = (bounds.lower - theta0).reshape(shape)
+    d_hi = (bounds.upper - theta0).reshape(shape)
+    if mode == "paper":
+        mag = np.abs(sens)
+        return nominal - (mag * np.abs(d_lo)).sum(0), nominal + (mag * np.abs(d_hi)).sum(0)
+    a, b = sens * d_lo, sens * d_hi
+    return nominal + np.minimum(a, b).sum(0), nominal + np.maximum(a, b).sum(0)
+
+
+def _integrated_oracle(nominal, sens, w, theta0, bounds, mode):
+    positive = np.maximum(sens, 0.0) @ w
+    negative = sens @ w - positive
+    shape = (4,) + (1,) * (positive.ndim - 1)
+    d_lo = (bounds.lower - theta0).reshape(shape)
+    d_hi = (bounds.upper - theta0).reshape(shape)
+    if mode == "paper":
+        magnitude = positive - negative
+        return (nominal - (magnitude * np.abs(d_lo)).sum(0),
+                nominal + (magnitude * np.abs(d_hi)).sum(0))
+    return (nominal + (positive * d_lo + negative * d_hi).sum(0),
+            nominal + (positive * d_hi + negative * d_lo).sum(0))
+
+
+def _evaluate_oracle(ev, states, current, flags, certified=None):
+    """The evaluator's numpy form before it was compiled."""
+    from socbounds.estimation.flags import Flag
+
+    n = ev.model.n_radial
+    sens = np.moveaxis(states.reshape(states.shape[0], 4, n), 1, 0)
+    _, q, gamma, delta = ev.theta
+    chat = q * sens[1] + gamma * sens[2] + delta * sens[3]
+    w, c_max = ev.weights, ev.model.cell.c_max_n
+    soc, surface = chat @ w, chat[:, -1]
+    if certified is None:
+        mode = "hull" if ev.mode == "certified" else ev.mode
+        soc_lo, soc_hi = _integrated_oracle(soc, sens, w, ev.theta, ev.bounds, mode)
+        c_lo, c_hi = _interval_oracle(surface, sens[:, :, -1], ev.theta, ev.bounds, mode)
+    else:
+        soc_lo, soc_hi = certified.soc_lower, certified.soc_upper
+        c_lo, c_hi = certified.surf_lower, certified.surf_upper
+        soc = np.clip(soc - certified.bias, soc_lo, soc_hi)
+        surface = np.clip(surface - certified.surf_bias, c_lo, c_hi)
+        flags = certified.flags
+    surf = np.stack([surface, c_lo, c_hi])
+    surf_clipped = np.clip(surf, *ev.c_range)
+    socs = np.stack([soc, soc_lo, soc_hi])
+    socs_clipped = np.clip(socs, 0.0, 1.0)
+    clipped = (surf_clipped != surf).any(0) | (socs_clipped != socs).any(0)
+    span = np.linspace(surf_clipped[1], surf_clipped[2], 9)
+    v_span = ev.reduced.h(span, current)
+    v = ev.reduced.h(surf_clipped[0], current)
+    out = {"soc": socs_clipped[0], "soc_lower": socs_clipped[1], "soc_upper": socs_clipped[2],
+           "voltage": v, "voltage_lower": np.minimum(v_span.min(0), v),
+           "voltage_upper": np.maximum(v_span.max(0), v), "x_surf": surf_clipped[0] / c_max,
+           "x_surf_lower": surf_clipped[1] / c_max, "x_surf_upper": surf_clipped[2] / c_max,
+           "flags": flags | np.where(clipped, Flag.BOUNDS_CLIPPED, 0),
+           "concentration": chat / ev.model.r}
+    cell_socs = ev.reduced.cell_soc(socs_clipped)
+    cell_clipped = np.clip(cell_socs, 0.0, 1.0)
+    out["flags"] |= np.where((cell_clipped != cell_socs).any(0), Flag.BOUNDS_CLIPPED, 0)
+    for key, values in zip(("soc", "soc_lower", "soc_upper"), cell_clipped, strict=True):
+        out["cell_" + key] = values
+    out["sensitivity"] = dict(zip(("eps", "q", "gamma", "delta"), sens @ w, strict=True))
+    return out
+
+
+def _ambiguity_oracle(ev, predicted, y, voltage, current, flags):
+    from socbounds.estimation.evaluator import AMBIGUITY_MARGIN, AMBIGUITY_MIN, AMBIGUITY_POINTS
+    from socbounds.estimation.flags import Flag
+
+    out = np.zeros(np.shape(y), dtype=np.int64)
+    far = (np.abs(y - predicted) > AMBIGUITY_MIN * ev.model.cell.c_max_n) \
+        & ((flags & Flag.VOLTAGE_CLAMPED) == 0)
+    rows = np.flatnonzero(far)
+    if rows.size:
+        t = np.linspace(0.0, 1.0, AMBIGUITY_POINTS + 1)[:-2]
+        c = predicted[rows, None] + t[None, :] * (y[rows] - predicted[rows])[:, None]
+        f = ev.reduced.h(np.clip(c, *ev.c_range), current[rows, None]) - voltage[rows, None]
+        s = np.sign(np.where(np.abs(f) < AMBIGUITY_MARGIN, 0.0, f))
+        out[rows[(s.max(1) > 0) & (s.min(1) < 0)]] = Flag.INVERSION_AMBIGUOUS
+    return out
+
+
+def _evaluators():
+    from socbounds.estimation.evaluator import Evaluator
+    from socbounds.estimation.observer import ObserverModel
+
+    for name, cell in _cells_of_every_curve_kind():
+        model = ObserverModel(cell)
+        for mode, theta in (("paper", [1.0, 1.0, 1.0, 1.0]), ("hull", [1.05, 0.97, 1.02, 0.4]),
+                            ("certified", [1.0, 1.0, 1.0, 1.0])):
+            yield name, mode, Evaluator(model, np.array(theta), sb.Bounds.paper(), mode)
+
+
+def _states(ev, rng, rows):
+    """Stacked states around a particle placed across (and a little beyond) its range,
+    with sensitivities of both signs and sizes that push some bounds out of range."""
+    n = ev.model.n_radial
+    c_max = ev.model.cell.c_max_n
+    soc = rng.uniform(-0.05, 1.05, rows)
+    s = rng.normal(0.0, 1.0, (rows, 4, n)) * rng.choice([0.01, 0.1, 0.5], (rows, 1, 1)) * c_max
+    s[:, 1:] /= 3.0
+    # chat = q S2 + gamma S3 + delta S4 near the profile soc * c_max
+    _, q, gamma, delta = ev.theta
+    s[:, 2] += (soc[:, None] * c_max - (q * s[:, 1] + gamma * s[:, 2] + delta * s[:, 3])) / gamma
+    return s.reshape(rows, 4 * n)
+
+
+@pytest.mark.parametrize("rows", [1, 2, 500])
+def test_the_compiled_evaluation_equals_its_numpy_form(rows):
+    """Estimates, first-order and certified bounds, voltage span, clipping flags and
+    sensitivities per sample: to round-off (sums in another order) and identical flags."""
+    from socbounds.estimation.certified import CertifiedTerms
+
+    rng = np.random.default_rng(rows)
+    for name, mode, ev in _evaluators():
+        states = _states(ev, rng, rows)
+        current = rng.normal(0.0, 3.0 * ev.model.cell.Q_nom, rows)
+        flags = rng.choice([0, 1, 2, 32], rows).astype(np.int64)
+        terms = None
+        if mode == "certified":
+            c_max = ev.model.cell.c_max_n
+            lo = rng.uniform(-0.1, 0.9, rows)
+            hi = lo + rng.uniform(0.0, 0.3, rows)
+            terms = CertifiedTerms(lo, hi, lo * c_max, hi * c_max, lo, hi, hi - lo, 0 * lo,
+                                   0 * lo, rng.normal(0, 0.01, rows),
+                                   rng.normal(0, 0.01, rows) * c_max,
+                                   rng.choice([0, 8, 2048], rows).astype(np.int64))
+        got = ev.evaluate(states, current, flags, terms)
+        want = _evaluate_oracle(ev, states, current, flags, terms)
+        assert set(got) == set(want), name
+        assert np.array_equal(got["flags"], want["flags"]), (name, mode)
+        if rows == 500:  # the draw clips some samples and not others
+            clipped = (got["flags"] & int(sb.Flag.BOUNDS_CLIPPED)) != 0
+            assert 0 < clipped.sum() < rows, (name, mode)
+        for key in want:
+            if key == "flags":
+                continue
+            a, b = (got[key], want[key]) if key != "sensitivity" else (
+                np.array(list(got[key].values())), np.array(list(want[key].values())))
+            scale = ev.model.cell.c_max_n if key == "concentration" else 1.0
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * scale,
+                                       err_msg=f"{name} {mode} {key}")
+
+
+def test_the_compiled_ambiguity_check_equals_its_numpy_form():
+    from socbounds.estimation.flags import Flag
+
+    rng = np.random.default_rng(11)
+    for name, mode, ev in _evaluators():
+        if mode == "certified":
+            continue
+        cell, rows = ev.model.cell, 4000
+        c_max = cell.c_max_n
+        # discharges on the plateaus (where h turns back), charges, rests
+        current = rng.choice([0.0, -2.0, 2.0, 5.0], rows) * cell.Q_nom
+        y = rng.uniform(*ev.c_range, rows)
+        predicted = np.clip(y + rng.normal(0.0, 0.1, rows) * c_max, *ev.c_range)
+        voltage = ev.reduced.h(y, current)
+        flags = rng.choice([0, int(Flag.VOLTAGE_CLAMPED)], rows, p=[0.9, 0.1]).astype(np.int64)
+        got = ev.ambiguity(predicted, y, voltage, current, flags)
+        want = _ambiguity_oracle(ev, predicted, y, voltage, current, flags)
+        assert np.array_equal(got, want), name
+        if name == "graphite/LFP":
+            assert 0 < (got != 0).sum() < rows
+    assert ev.ambiguity(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0),
+                        np.zeros(0, dtype=np.int64)).shape == (0,)
+
+
+@pytest.mark.parametrize("mode", ["paper", "hull"])
+@pytest.mark.parametrize("shape", [(), (7,), (3, 5)])
+def test_the_compiled_bounds_equal_their_numpy_forms(mode, shape):
+    from socbounds.estimation.bounds import integrated_interval, interval
+
+    rng = np.random.default_rng(len(shape))
+    box = sb.Bounds(np.array([0.9, 0.8, 0.9, 0.0]), np.array([1.1, 1.1, 1.3, 3.3]))
+    theta0 = np.array([1.0, 1.0, 1.0, 1.0])
+    nominal = rng.normal(size=shape)
+    sens = rng.normal(size=(4, *shape))
+    for got, want in zip(interval(nominal, sens, theta0, box, mode),
+                         _interval_oracle(nominal, sens, theta0, box, mode), strict=True):
+        assert np.shape(got) == shape
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+    w = rng.uniform(0.0, 1.0, 6)
+    pointwise = rng.normal(size=(4, *shape, 6))
+    for got, want in zip(integrated_interval(nominal, pointwise, w, theta0, box, mode),
+                         _integrated_oracle(nominal, pointwise, w, theta0, box, mode),
+                         strict=True):
+        assert np.shape(got) == shape
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)

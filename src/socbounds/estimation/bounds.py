@@ -106,10 +106,17 @@ class Bounds:
                 zip(THETA_NAMES, self.lower, self.upper, strict=True)}
 
 
-def _deviations(bounds: Bounds, theta0: np.ndarray, ndim: int) -> tuple[np.ndarray, np.ndarray]:
-    """``theta_lo - theta0`` and ``theta_hi - theta0``, shaped to broadcast over (4, ...)."""
-    shape = (4,) + (1,) * (ndim - 1)
-    return (bounds.lower - theta0).reshape(shape), (bounds.upper - theta0).reshape(shape)
+def _deviations(bounds: Bounds, theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``theta_lo - theta0`` and ``theta_hi - theta0``."""
+    theta0 = np.asarray(theta0, dtype=float)
+    return (np.ascontiguousarray(bounds.lower - theta0, dtype=float),
+            np.ascontiguousarray(bounds.upper - theta0, dtype=float))
+
+
+def _hull(mode: str) -> bool:
+    if mode not in FIRST_ORDER_MODES:
+        raise ParameterError(f"mode must be one of {FIRST_ORDER_MODES}, got {mode!r}")
+    return mode == "hull"
 
 
 def interval(
@@ -120,6 +127,10 @@ def interval(
     mode: str = "paper",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bound of a quantity from its sensitivities.
+
+    Computed per element in compiled code
+    (:func:`socbounds.estimation.evaluation_kernels.interval_rows`, which the estimator
+    runs too).
 
     Parameters
     ----------
@@ -136,14 +147,15 @@ def interval(
     -------
     lower, upper : ndarray, shape (...)
     """
-    d_lo, d_hi = _deviations(bounds, theta0, sensitivities.ndim)
-    if mode == "paper":
-        mag = np.abs(sensitivities)
-        return nominal - (mag * np.abs(d_lo)).sum(0), nominal + (mag * np.abs(d_hi)).sum(0)
-    if mode == "hull":
-        a, b = sensitivities * d_lo, sensitivities * d_hi
-        return nominal + np.minimum(a, b).sum(0), nominal + np.maximum(a, b).sum(0)
-    raise ParameterError(f"mode must be one of {FIRST_ORDER_MODES}, got {mode!r}")
+    from socbounds.estimation.evaluation_kernels import interval_rows
+
+    hull = _hull(mode)
+    sens = np.asarray(sensitivities, dtype=float)
+    shape = np.broadcast_shapes(np.shape(nominal), sens.shape[1:])
+    flat = np.ascontiguousarray(np.broadcast_to(nominal, shape), dtype=float).ravel()
+    rows = np.ascontiguousarray(np.broadcast_to(sens, (4, *shape))).reshape(4, -1)
+    lower, upper = interval_rows(flat, rows, *_deviations(bounds, theta0), hull)
+    return lower.reshape(shape), upper.reshape(shape)
 
 
 def integrated_interval(
@@ -160,7 +172,8 @@ def integrated_interval(
     integral of the pointwise bounds. Since ``theta_lo <= theta_hi``,
     ``min(S d_lo, S d_hi)`` is ``S d_lo`` where ``S >= 0`` and ``S d_hi`` where
     ``S < 0``, so only the weighted positive and negative parts of each ``S_i`` are
-    needed, not the pointwise bounds themselves.
+    needed, not the pointwise bounds themselves. Compiled
+    (:func:`socbounds.estimation.evaluation_kernels.integrated_rows`).
 
     Parameters
     ----------
@@ -171,17 +184,17 @@ def integrated_interval(
     weights : ndarray, shape (N,)
         Non-negative quadrature weights.
     """
-    positive = np.maximum(sensitivities, 0.0) @ weights
-    negative = sensitivities @ weights - positive
-    d_lo, d_hi = _deviations(bounds, theta0, positive.ndim)
-    if mode == "paper":
-        magnitude = positive - negative
-        return (nominal - (magnitude * np.abs(d_lo)).sum(0),
-                nominal + (magnitude * np.abs(d_hi)).sum(0))
-    if mode == "hull":
-        return (nominal + (positive * d_lo + negative * d_hi).sum(0),
-                nominal + (positive * d_hi + negative * d_lo).sum(0))
-    raise ParameterError(f"mode must be one of {FIRST_ORDER_MODES}, got {mode!r}")
+    from socbounds.estimation.evaluation_kernels import integrated_rows
+
+    hull = _hull(mode)
+    sens = np.asarray(sensitivities, dtype=float)
+    n = sens.shape[-1]
+    shape = np.broadcast_shapes(np.shape(nominal), sens.shape[1:-1])
+    flat = np.ascontiguousarray(np.broadcast_to(nominal, shape), dtype=float).ravel()
+    rows = np.ascontiguousarray(np.broadcast_to(sens, (4, *shape, n))).reshape(4, -1, n)
+    lower, upper = integrated_rows(flat, rows, np.ascontiguousarray(weights, dtype=float),
+                                   *_deviations(bounds, theta0), hull)
+    return lower.reshape(shape), upper.reshape(shape)
 
 
 def sensitivity_ranking(time: np.ndarray, sensitivity: Mapping[str, np.ndarray]) -> pd.Series:

@@ -8,12 +8,13 @@ stoichiometry and voltage with their bounds in the chosen mode.
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from socbounds.cell.reduced import reduced_model
-from socbounds.estimation.bounds import Bounds, integrated_interval, interval
+from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.certified import CertifiedTerms
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import THETA_NAMES, ObserverModel
@@ -36,10 +37,10 @@ class Evaluator:
     ) -> None:
         self.model = model
         self.reduced = reduced_model(model.cell)
-        self.theta = theta
+        self.theta = np.ascontiguousarray(theta, dtype=float)
         self.bounds = bounds
         self.mode = mode
-        self.weights = model.soc_weights
+        self.weights = np.ascontiguousarray(model.soc_weights, dtype=float)
         c_max = model.cell.c_max_n
         self.c_range = (self.reduced.x_n_range[0] * c_max, self.reduced.x_n_range[1] * c_max)
 
@@ -70,23 +71,21 @@ class Evaluator:
         :data:`AMBIGUITY_MARGIN` either way) strictly between the two, a root nearer
         the prediction exists and the one used may be on the wrong branch. Inversions
         within :data:`AMBIGUITY_MIN` of the prediction and clamped ones are not
-        checked. All arguments are per row.
+        checked. All arguments are per row (compiled:
+        :mod:`socbounds.estimation.evaluation_kernels`).
         """
         out = np.zeros(np.shape(y), dtype=np.int64)
         if self.mode == "certified":
             return out
-        far = (np.abs(y - predicted) > AMBIGUITY_MIN * self.model.cell.c_max_n) \
-            & ((flags & Flag.VOLTAGE_CLAMPED) == 0)
-        rows = np.flatnonzero(far)
+        from socbounds.estimation.evaluation_kernels import mixed_signs, segment_points
+
+        rows, at = segment_points(
+            *(np.ascontiguousarray(a, dtype=float) for a in (predicted, y)),
+            np.ascontiguousarray(flags, dtype=np.int64), int(Flag.VOLTAGE_CLAMPED),
+            AMBIGUITY_MIN * self.model.cell.c_max_n, *self.c_range, AMBIGUITY_POINTS)
         if rows.size:
-            # the last point next to y may share its root's sign either way: not used
-            t = np.linspace(0.0, 1.0, AMBIGUITY_POINTS + 1)[:-2]
-            c = predicted[rows, None] + t[None, :] * (y[rows] - predicted[rows])[:, None]
-            f = self.reduced.h(np.clip(c, *self.c_range), current[rows, None]) \
-                - voltage[rows, None]
-            s = np.sign(np.where(np.abs(f) < AMBIGUITY_MARGIN, 0.0, f))
-            mixed = (s.max(1) > 0) & (s.min(1) < 0)
-            out[rows[mixed]] = Flag.INVERSION_AMBIGUOUS
+            off = self.reduced.h(at, current[rows, None]) - voltage[rows, None]
+            out[rows[mixed_signs(off, AMBIGUITY_MARGIN)]] = Flag.INVERSION_AMBIGUOUS
         return out
 
     def evaluate(
@@ -99,52 +98,55 @@ class Evaluator:
         """Estimates and bounds from states of shape (samples, 4 N).
 
         With ``certified`` terms the bounds are those, and the SOC and surface
-        estimates are corrected for the inversion bias they carry.
+        estimates are corrected for the inversion bias they carry. Per sample in compiled
+        code (:mod:`socbounds.estimation.evaluation_kernels`), but for ``h``, which the
+        reduced model evaluates.
         """
-        n = self.model.n_radial
-        sens = np.moveaxis(states.reshape(states.shape[0], 4, n), 1, 0)  # (4, T, N)
-        _, q, gamma, delta = self.theta
-        chat = q * sens[1] + gamma * sens[2] + delta * sens[3]
-        w, c_max = self.weights, self.model.cell.c_max_n
-        soc, surface = chat @ w, chat[:, -1]
-        if certified is None:
-            mode = "hull" if self.mode == "certified" else self.mode
-            soc_lo, soc_hi = integrated_interval(soc, sens, w, self.theta, self.bounds, mode)
-            c_lo, c_hi = interval(surface, sens[:, :, -1], self.theta, self.bounds, mode)
-        else:
+        from socbounds.estimation.evaluation_kernels import first_order_rows, span_points
+
+        mode = "hull" if self.mode == "certified" else self.mode
+        values, chat = first_order_rows(
+            np.ascontiguousarray(states, dtype=float), self.theta, self.weights,
+            self._deviations[0], self._deviations[1], mode == "hull")
+        soc, soc_lo, soc_hi, surface, c_lo, c_hi = values[:, :6].T
+        if certified is not None:
             soc_lo, soc_hi = certified.soc_lower, certified.soc_upper
             c_lo, c_hi = certified.surf_lower, certified.surf_upper
             # the bias-corrected nominal estimate, inside the certified interval
             soc = np.clip(soc - certified.bias, soc_lo, soc_hi)
             surface = np.clip(surface - certified.surf_bias, c_lo, c_hi)
             flags = certified.flags
-        surf = np.stack([surface, c_lo, c_hi])
-        surf_clipped = np.clip(surf, *self.c_range)
-        socs = np.stack([soc, soc_lo, soc_hi])
-        socs_clipped = np.clip(socs, 0.0, 1.0)
-        clipped = (surf_clipped != surf).any(0) | (socs_clipped != socs).any(0)
+        socs, surf, clipped, at = span_points(
+            np.ascontiguousarray(np.stack([soc, soc_lo, soc_hi])),
+            np.ascontiguousarray(np.stack([surface, c_lo, c_hi])), *self.c_range,
+            _VOLTAGE_POINTS)
         # h is not monotone everywhere under load: bound it over the whole interval
-        span = np.linspace(surf_clipped[1], surf_clipped[2], _VOLTAGE_POINTS)
-        v_span = self.reduced.h(span, current)
-        v = self.reduced.h(surf_clipped[0], current)
+        volts = self.reduced.h(at, current[:, None])
+        c_max = self.model.cell.c_max_n
         out = {
-            "soc": socs_clipped[0],
-            "soc_lower": socs_clipped[1],
-            "soc_upper": socs_clipped[2],
-            "voltage": v,
-            "voltage_lower": np.minimum(v_span.min(0), v),
-            "voltage_upper": np.maximum(v_span.max(0), v),
-            "x_surf": surf_clipped[0] / c_max,
-            "x_surf_lower": surf_clipped[1] / c_max,
-            "x_surf_upper": surf_clipped[2] / c_max,
+            "soc": socs[0],
+            "soc_lower": socs[1],
+            "soc_upper": socs[2],
+            "voltage": volts[:, 0],
+            "voltage_lower": volts.min(1),
+            "voltage_upper": volts.max(1),
+            "x_surf": surf[0] / c_max,
+            "x_surf_lower": surf[1] / c_max,
+            "x_surf_upper": surf[2] / c_max,
             "flags": flags | np.where(clipped, Flag.BOUNDS_CLIPPED, 0),
             "concentration": chat / self.model.r,
         }
-        cell_socs = self.reduced.cell_soc(socs_clipped)
+        cell_socs = self.reduced.cell_soc(socs)
         cell_clipped = np.clip(cell_socs, 0.0, 1.0)
         out["flags"] |= np.where((cell_clipped != cell_socs).any(0), Flag.BOUNDS_CLIPPED, 0)
-        for key, values in zip(("soc", "soc_lower", "soc_upper"), cell_clipped, strict=True):
-            out["cell_" + key] = values
-        out["sensitivity"] = dict(zip(THETA_NAMES, sens @ w, strict=True))
+        for key, values_k in zip(("soc", "soc_lower", "soc_upper"), cell_clipped, strict=True):
+            out["cell_" + key] = values_k
+        out["sensitivity"] = dict(zip(THETA_NAMES, np.ascontiguousarray(values[:, 6:].T),
+                                      strict=True))
         return out
 
+    @cached_property
+    def _deviations(self) -> tuple[np.ndarray, np.ndarray]:
+        """``theta_lo - theta_0`` and ``theta_hi - theta_0``."""
+        return (np.ascontiguousarray(self.bounds.lower - self.theta, dtype=float),
+                np.ascontiguousarray(self.bounds.upper - self.theta, dtype=float))
