@@ -8,6 +8,8 @@ order of a sum changes.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -302,32 +304,6 @@ def test_the_compiled_recursion_is_the_same_run_in_pieces():
         first = system.propagate(x0, inputs[:cut], dts[:cut])
         second = system.propagate(first[-1], inputs[cut:], dts[cut:])
         assert np.array_equal(np.vstack([first, second[1:]]), whole)
-
-
-@pytest.mark.parametrize("cells", [1, 4])
-def test_the_running_statistics_in_runs_equal_pandas_grouped_ones(cells):
-    """The stuck-voltage rule's running extremes, counts and charges inside runs of
-    repeated voltages (compiled) against pandas' grouped cummin, cummax and cumsum:
-    extremes and counts bitwise; sums to round-off (pandas sums with compensation)."""
-    import pandas as pd
-
-    from socbounds.estimation.kernels import running_in_runs
-
-    rng = np.random.default_rng(cells)
-    for T, share in ((1, 0.5), (2, 1.0), (700, 0.02), (3000, 0.3)):
-        current = rng.normal(size=(T, cells))
-        repeat = rng.random((T, cells)) < 0.5
-        charge = rng.normal(size=(T, cells)) * 1e3
-        segment = np.cumsum(rng.random((T, cells)) < share, axis=0)
-        low, high, count, total = running_in_runs(current, repeat, charge, segment)
-        for c in range(cells):
-            groups = pd.Series(current[:, c]).groupby(segment[:, c])
-            assert np.array_equal(low[:, c], groups.cummin().to_numpy())
-            assert np.array_equal(high[:, c], groups.cummax().to_numpy())
-            assert np.array_equal(count[:, c], pd.Series(repeat[:, c].astype(np.int64)).groupby(
-                segment[:, c]).cumsum().to_numpy())
-            np.testing.assert_allclose(total[:, c], pd.Series(charge[:, c]).groupby(
-                segment[:, c]).cumsum().to_numpy(), rtol=0, atol=1e-12 * np.abs(charge).sum())
 
 
 def test_a_cell_sent_to_another_process_is_still_inverted_compiled():
@@ -727,3 +703,96 @@ def test_the_compiled_bounds_equal_their_numpy_forms(mode, shape):
                          strict=True):
         assert np.shape(got) == shape
         np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+
+
+# -- the screening ---------------------------------------------------------------------------
+
+
+def _messy_telemetry(cell, rng, T, cells):
+    """Currents and voltages with every fault the screening knows, and the times between:
+    drop-outs, spikes, frozen readings while the current moves and under a steady one
+    (noisy and in coarse steps), a charger's constant-voltage phase, currents beyond the
+    limit, gaps, outages, coarse sampling and absurd intervals."""
+    q = cell.Q_nom
+    current = np.repeat(rng.choice([0.0, 0.5, 1.0, -0.5, 2.0], (T // 20 + 1, cells)) * q,
+                        20, axis=0)[:T]
+    current = current + rng.choice([0.0, 1.0], (T, cells), p=[0.7, 0.3]) \
+        * rng.normal(0.0, 0.05 * q, (T, cells))
+    voltage = 3.3 - 0.05 * current / q + rng.normal(0.0, 2e-3, (T, cells))
+    steps = rng.random(cells) < 0.5  # some cells log in 1 mV steps
+    voltage[:, steps] = np.round(voltage[:, steps], 3)
+    for _ in range(T // 40):
+        c, t = int(rng.integers(cells)), int(rng.integers(T))
+        n = int(rng.integers(1, 60))
+        kind = rng.integers(6)
+        if kind == 0:
+            voltage[t:t + n, c] = 0.0
+        elif kind == 1:
+            voltage[t:t + n, c] = 9.0
+        elif kind == 2:
+            voltage[t:t + n, c] = voltage[t, c]
+        elif kind == 3:
+            current[t:t + n, c] = current[t, c]
+            voltage[t:t + n, c] = voltage[t, c]
+        elif kind == 4:
+            current[t:t + 3, c] = 1000.0
+        else:  # a charger's constant-voltage phase: the voltage held, the current falling
+            current[t:t + n, c] = -np.linspace(1.0, 0.05, current[t:t + n, c].size) * q
+            voltage[t:t + n, c] = cell.V_max
+    dts = np.full(T, 1.0)
+    dts[rng.random(T) < 0.05] = rng.choice([0.1, 5.0, 60.0, 400.0, 1e4, 3e5, 1e15],
+                                           int((rng.random(T) < 0.05).sum()) or 1)[:1]
+    for t in rng.integers(1, T, T // 50):
+        dts[t] = rng.choice([0.1, 5.0, 60.0, 400.0, 1e4, 3e5, 1e15])
+    dts[0] = np.nan
+    return current, voltage, dts
+
+
+def _screen_in_chunks(screener, current, voltage, dts, cuts):
+    from socbounds.estimation.screening import ScreenState
+
+    state = ScreenState.initial(current.shape[1])
+    parts = [screener.screen(current[a:b], voltage[a:b], dts[a:b], state)
+             for a, b in itertools.pairwise(cuts)]
+    return parts, state
+
+
+@pytest.mark.parametrize("cells", [1, 3])
+def test_the_compiled_screening_equals_its_numpy_form(cells):
+    """Every rule on messy telemetry, screened whole, in chunks and one sample at a time:
+    the same decisions as the numpy form (identical flags, currents, bounds and holds) and
+    the same state after (to round-off: the numpy form sums a block before adding it, and
+    takes the time since a gap as a difference of running sums)."""
+    from dataclasses import fields
+
+    from _screening_oracle import NumpyScreener
+    from socbounds.estimation.flags import Flag
+    from socbounds.estimation.observer import ObserverModel
+    from socbounds.estimation.screening import Screener, Screening
+
+    cell = sb.CellParameters.perez2015()
+    model = ObserverModel(cell)
+    rng = np.random.default_rng(cells)
+    seen = 0
+    for settings in (Screening(), Screening(stuck_samples=3, stuck_rare=0.2, max_c_rate=3)):
+        fast, slow = Screener(model, 1.0, settings), NumpyScreener(model, 1.0, settings)
+        for T in (1, 2, 400, 3000):
+            current, voltage, dts = _messy_telemetry(cell, rng, T, cells)
+            for cuts in ([0, T], sorted({0, T, *rng.integers(1, max(T, 2), 5).tolist()}),
+                         list(range(T + 1)) if T <= 400 else [0, T]):
+                got, state = _screen_in_chunks(fast, current, voltage, dts, cuts)
+                want, oracle = _screen_in_chunks(slow, current, voltage, dts, cuts)
+                for a, b in zip(got, want, strict=True):
+                    assert np.array_equal(a.flags, b.flags)
+                    seen |= int(np.bitwise_or.reduce(a.flags, axis=None)) if a.flags.size else 0
+                    for name in ("current", "use_voltage", "dt", "current_low", "current_high",
+                                 "hold"):
+                        assert np.array_equal(getattr(a, name), getattr(b, name),
+                                              equal_nan=name != "use_voltage"), name
+                for f in fields(state):
+                    np.testing.assert_allclose(np.asarray(getattr(state, f.name), dtype=float),
+                                               np.asarray(getattr(oracle, f.name), dtype=float),
+                                               rtol=1e-12, atol=1e-6, err_msg=f.name)
+    for flag in (Flag.VOLTAGE_REJECTED, Flag.VOLTAGE_STUCK, Flag.CURRENT_REJECTED,
+                 Flag.TIME_GAP, Flag.COARSE_SAMPLING, Flag.TIME_INVALID, Flag.RECOVERING):
+        assert seen & int(flag), flag.name  # the telemetry reaches every rule

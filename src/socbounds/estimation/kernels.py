@@ -20,8 +20,8 @@ arithmetic and no call at all. The kernels:
   ``j``. (One step of many cells, the streaming update, is a matrix product across
   the cells: BLAS does that best, and
   :meth:`~socbounds.estimation.observer.SensitivitySystem.step` leaves it to BLAS.)
-- :func:`running_in_runs`: the stuck-voltage rule's running extremes, counts and
-  charges inside runs of repeated readings
+- :func:`screen_time`, :func:`screen_stuck` and :func:`screen_samples`: the screening's
+  rules, sample after sample, each carrying its state from one to the next
   (:mod:`socbounds.estimation.screening`).
 - :func:`exponential_recursion`: the exponential average at the observer's rate
   (:mod:`socbounds.estimation.averaging`).
@@ -39,7 +39,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from socbounds.estimation.flags import Flag
 from socbounds.jit import compiled
+
+#: the screening's flag bits (compile-time constants of the kernels)
+_VOLTAGE_REJECTED, _VOLTAGE_STUCK, _CURRENT_REJECTED = (
+    int(Flag.VOLTAGE_REJECTED), int(Flag.VOLTAGE_STUCK), int(Flag.CURRENT_REJECTED))
+_TIME_GAP, _COARSE, _TIME_INVALID, _RECOVERING = (
+    int(Flag.TIME_GAP), int(Flag.COARSE_SAMPLING), int(Flag.TIME_INVALID), int(Flag.RECOVERING))
 
 
 @compiled
@@ -104,33 +111,173 @@ def run_sensitivities(  # pragma: no cover - compiled (checked against an oracle
 
 
 @compiled
-def running_in_runs(  # pragma: no cover - compiled (checked against pandas)
-    current: np.ndarray, repeat: np.ndarray, charge: np.ndarray, segment: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Running statistics inside runs of samples, restarted where ``segment`` changes.
+def _finite(dt):  # pragma: no cover - compiled
+    """An interval as numpy's ``nan_to_num`` makes it (nan: none, 0)."""
+    if np.isnan(dt):
+        return 0.0
+    return min(dt, 1.7976931348623157e308)
 
-    Per column (cell) and per run of equal ``segment`` (consecutive rows): the running
-    minimum and maximum of ``current``, the running count of ``repeat`` and the running
-    sum of ``charge`` (what pandas' grouped ``cummin``, ``cummax`` and ``cumsum`` give
-    with the runs as groups), all of shape (T, cells).
+
+@compiled
+def screen_time(dts, last_dt, rate, hold, max_interval, gap_ratio, gap_limit, min_gap,
+                coarse_limit):  # pragma: no cover - compiled (checked against an oracle)
+    """The screening's rules on the sample intervals ``dts`` (T,), ``last_dt`` the one
+    before them (nan: none): ``invalid``, ``gap`` and ``coarse`` per sample
+    (:mod:`socbounds.estimation.screening`)."""
+    T = dts.size
+    invalid = np.zeros(T, dtype=np.bool_)
+    gap = np.zeros(T, dtype=np.bool_)
+    coarse = np.zeros(T, dtype=np.bool_)
+    previous = last_dt
+    for t in range(T):
+        dt = dts[t]
+        scaled = rate * dt
+        invalid[t] = dt > max_interval
+        # an outage: many times the interval before it, and many times the finest
+        # coarse interval (a logger's hiccup of a second or two stays coarse sampling)
+        outage = dt > gap_ratio * previous and dt > gap_ratio * hold
+        gap[t] = not invalid[t] and ((scaled > gap_limit and dt > min_gap) or outage)
+        coarse[t] = not invalid[t] and not gap[t] and scaled > coarse_limit
+        previous = dt
+    return invalid, gap, coarse
+
+
+@compiled
+def screen_stuck(  # pragma: no cover - compiled (checked against an oracle)
+    current, voltage, dts, started, limits, last_voltage, last_current, run_length,
+    run_low, run_high, run_loaded, run_rate, loaded, repeats, run_charge, run_first,
+    step_count, step_log_sum, run_rose,
+):
+    """The stuck-voltage rule along time, per cell (columns of ``current, voltage``
+    (T, cells)); the state arrays (per cell) advance in place.
+
+    ``limits`` holds ``stuck_samples, stuck_steady, stuck_current [A], load_current [A],
+    v_regulated [V], stuck_improbable, stuck_min_time [s], step_count`` (the changes
+    needed before a typical step is known), ``min_step [V]``. Returns ``stuck`` (the
+    voltage repeated while the current moved), ``check`` (repeated under a steady
+    current for long and improbably: the caller asks whether the charge moved should
+    have shown, ``Screener._should_have_moved``), and per sample the run's charge [C],
+    the log's typical step [V] and its rate of repeats under load at the run's start.
     """
-    rows, cells = current.shape
-    low = np.empty((rows, cells))
-    high = np.empty((rows, cells))
-    count = np.empty((rows, cells), dtype=np.int64)
-    total = np.empty((rows, cells))
+    T, cells = current.shape
+    (stuck_samples, steady_share, stuck_current, load_current, v_regulated, improbable,
+     min_time, step_needed, min_step) = limits
+    log_improbable = np.log(improbable)
+    stuck = np.zeros((T, cells), dtype=np.bool_)
+    check = np.zeros((T, cells), dtype=np.bool_)
+    charge_out, step_out, rate_out = np.empty((T, cells)), np.empty((T, cells)), \
+        np.empty((T, cells))
     for c in range(cells):
-        lo = hi = acc = 0.0
-        n = 0
-        for t in range(rows):
-            value = current[t, c]
-            if t == 0 or segment[t, c] != segment[t - 1, c]:
-                lo, hi, n, acc = value, value, 0, 0.0
-            lo, hi = min(lo, value), max(hi, value)
-            n += 1 if repeat[t, c] else 0
-            acc += charge[t, c]
-            low[t, c], high[t, c], count[t, c], total[t, c] = lo, hi, n, acc
-    return low, high, count, total
+        v_before, i_before = last_voltage[c], last_current[c]
+        length, low, high, in_run = run_length[c], run_low[c], run_high[c], run_loaded[c]
+        rate, n_loaded, n_repeats, charge = run_rate[c], loaded[c], repeats[c], run_charge[c]
+        first, count, log_sum, rose = run_first[c], step_count[c], step_log_sum[c], run_rose[c]
+        for t in range(T):
+            i, v = current[t, c], voltage[t, c]
+            follows = started or t > 0  # the record's first sample follows nothing
+            if not follows:
+                v_before, i_before = v, i
+            same = follows and v == v_before
+            tolerance = steady_share * abs(i)
+            # the log's repeats are counted where the current is steady from one sample
+            # to the next (a drive's changing current moves the voltage every sample)
+            pair = follows and abs(i) > load_current and abs(i - i_before) <= tolerance
+            repeat = same and pair
+            n_loaded += pair
+            n_repeats += repeat
+            if same:
+                length += 1
+                low, high = min(low, i), max(high, i)
+                in_run += repeat
+                charge += i * _finite(dts[t])
+            else:  # a run starts: its first current, and the log's rate of repeats so far
+                length, low, high, in_run, charge, rose = 1, i, i, 0, 0.0, 0.0
+                first = i
+                rate = (n_repeats + 1.0) / (n_loaded + 2.0)
+            # a charge current below its run's running maximum (a magnitude that rose
+            # back) is no regulator's constant-voltage phase
+            if same and i < high - steady_share * abs(first):
+                rose = 1.0
+            change = abs(v - v_before)
+            if change >= min_step:
+                count += 1.0
+                log_sum += np.log(change)
+            step = np.exp(log_sum / count) if count >= step_needed else np.inf
+            long = length >= stuck_samples
+            regulated = rose == 0.0 and high < 0.0 and v >= v_regulated
+            moved = long and high - low > stuck_current and not regulated
+            lasted = (abs(charge / first) >= min_time) if first != 0.0 else charge != 0.0
+            check[t, c] = (long and not moved and in_run * np.log(rate) < log_improbable
+                           and abs(i - first) <= tolerance and lasted)
+            stuck[t, c] = moved
+            charge_out[t, c], step_out[t, c], rate_out[t, c] = charge, step, rate
+            v_before, i_before = v, i
+        last_voltage[c], last_current[c] = v_before, i_before
+        run_length[c], run_low[c], run_high[c], run_loaded[c] = length, low, high, in_run
+        run_rate[c], loaded[c], repeats[c], run_charge[c] = rate, n_loaded, n_repeats, charge
+        run_first[c], step_count[c], step_log_sum[c], run_rose[c] = first, count, log_sum, rose
+    return stuck, check, charge_out, step_out, rate_out
+
+
+@compiled
+def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
+    current, voltage, dts, invalid, gap, coarse, stuck, limits, last_good_current, missed,
+    since_gap,
+):
+    """The screening's decisions per sample and cell (arrays (T, cells)) from the rules'
+    findings; the state (per cell) advances in place.
+
+    ``limits`` holds ``i_max [A], v_low, v_high [V], rate [1/s], hold [s], window charge
+    [C], recovery time constants``. Returns the flags, the current the observer is driven
+    with, whether the voltage is used, the current's bounds where the record does not
+    give it (nan elsewhere) and each sample's hold.
+    """
+    T, cells = current.shape
+    i_max, v_low, v_high, rate, hold, window_charge, recovery = limits
+    recovery_time, threshold = recovery / rate, np.exp(-recovery)
+    flags = np.zeros((T, cells), dtype=np.int64)
+    used = np.empty((T, cells))
+    use_voltage = np.empty((T, cells), dtype=np.bool_)
+    low, high = np.full((T, cells), np.nan), np.full((T, cells), np.nan)
+    holds = np.empty(T)
+    since = since_gap[0] if since_gap.size else np.inf
+    for t in range(T):
+        dt_used = 0.0 if invalid[t] else dts[t]
+        holds[t] = hold if gap[t] or coarse[t] else dt_used
+        since = 0.0 if gap[t] else since + _finite(dt_used)
+        beta = np.exp(-rate * _finite(holds[t]))
+        # the current over a gap may have moved the cell across its whole window
+        reach = min(i_max, window_charge / dts[t]) if gap[t] else 0.0
+        for c in range(cells):
+            i, v = current[t, c], voltage[t, c]
+            current_bad = abs(i) > i_max
+            voltage_bad = v < v_low or v > v_high
+            use = not (voltage_bad or stuck[t, c] or current_bad or invalid[t])
+            # the last good current is held over a rejected one; none over a gap
+            used[t, c] = 0.0 if gap[t] or invalid[t] else (
+                last_good_current[c] if current_bad else i)
+            if not current_bad:
+                last_good_current[c] = i
+            if current_bad:
+                low[t, c], high[t, c] = -i_max, i_max
+            if gap[t]:
+                low[t, c], high[t, c] = -reach, reach
+            if invalid[t]:
+                low[t, c], high[t, c] = 0.0, 0.0
+            # the share of the observer's correction the rejected readings made it miss
+            rejected = 1.0 if not use and not gap[t] else 0.0
+            missed[c] = (1.0 - beta) * rejected + beta * missed[c]
+            recovering = (not gap[t] and since <= recovery_time) or (
+                use and missed[c] > threshold)
+            use_voltage[t, c] = use
+            flags[t, c] = ((_VOLTAGE_REJECTED if voltage_bad else 0)
+                           | (_VOLTAGE_STUCK if stuck[t, c] and not voltage_bad else 0)
+                           | (_CURRENT_REJECTED if current_bad else 0)
+                           | (_TIME_GAP if gap[t] else 0) | (_COARSE if coarse[t] else 0)
+                           | (_TIME_INVALID if invalid[t] else 0)
+                           | (_RECOVERING if recovering else 0))
+    since_gap[:] = since
+    return flags, used, use_voltage, low, high, holds
 
 
 @compiled
