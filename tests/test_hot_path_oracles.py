@@ -796,3 +796,40 @@ def test_the_compiled_screening_equals_its_numpy_form(cells):
     for flag in (Flag.VOLTAGE_REJECTED, Flag.VOLTAGE_STUCK, Flag.CURRENT_REJECTED,
                  Flag.TIME_GAP, Flag.COARSE_SAMPLING, Flag.TIME_INVALID, Flag.RECOVERING):
         assert seen & int(flag), flag.name  # the telemetry reaches every rule
+
+
+# -- the certified preimage's branches ------------------------------------------------------
+
+
+def _contradicting_record(seed):
+    """The pulse cycle at 1 Hz with 2 mV noise and what makes the certified set doubt: a
+    stretch read 60 mV high (a sample the set cannot meet), drop-outs, a gap and a
+    stretch of coarse sampling."""
+    cell = sb.CellParameters.perez2015()
+    truth = sb.simulate(cell, sb.Profile.pulse(cell.Q_nom, duration=2400.0), soc0=0.6)
+    meas = truth.measure(noise_std=2e-3, seed=seed)
+    t, i, v = meas.time.copy(), meas.current.copy(), meas.voltage.copy()
+    rng = np.random.default_rng(seed)
+    a = int(rng.integers(600, 900))
+    v[a:a + 120] += 0.06
+    b = int(rng.integers(1200, 1500))
+    v[b:b + 30] = 0.0
+    c = int(rng.integers(1800, 2000))
+    t[c:] += 600.0
+    return cell, sb.Measurement(t, i, v)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_compiled_branch_choice_equals_the_python_loop(seed, monkeypatch):
+    """The certified estimate with the branches chosen by the compiled kernel and by the
+    Python loop it replaced, on a record that contradicts the set (its doubt opens and
+    closes), drops out and has a gap: identical in every output."""
+    from _select_oracle import select_oracle
+    from socbounds.estimation.certified import CertifiedEngine
+
+    cell, meas = _contradicting_record(seed)
+    fast = sb.estimate(cell, meas, mode="certified").to_frame()
+    monkeypatch.setattr(CertifiedEngine, "_select", select_oracle)
+    slow = sb.estimate(cell, meas, mode="certified").to_frame()
+    assert (fast["Flags"].to_numpy() & int(sb.Flag.INCONSISTENT)).any()
+    assert fast.equals(slow)

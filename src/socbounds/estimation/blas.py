@@ -5,6 +5,12 @@ them and, on a loaded machine, its threads contend with each other and with the 
 (measured 3-4x slower with OpenBLAS' default threads). :func:`one_thread` limits BLAS
 to one thread for the duration of a block, with threadpoolctl; the controller is made
 once (it looks up the loaded libraries), after which a limit costs tens of microseconds.
+
+That is more than a streaming step of a few cells costs in all, and BLAS would not thread
+their products anyway (OpenBLAS runs a product of fewer than about ``65536 x 4``
+multiply-adds on one thread; a step of :data:`FEW_CELLS` cells multiplies ``N x N`` maps
+by ``N x cells`` states, ``30 x 30 x 64 = 57600`` at the default grid):
+:func:`one_thread_for` leaves BLAS alone for so few.
 """
 
 from __future__ import annotations
@@ -13,6 +19,8 @@ from contextlib import AbstractContextManager, nullcontext
 from typing import Any
 
 _CONTROLLER: Any = None
+#: up to this many cells a step's products are too small for BLAS to thread
+FEW_CELLS = 64
 
 
 def one_thread() -> AbstractContextManager[Any]:
@@ -25,3 +33,9 @@ def one_thread() -> AbstractContextManager[Any]:
             return nullcontext()
         _CONTROLLER = ThreadpoolController()
     return _CONTROLLER.limit(limits=1, user_api="blas")
+
+
+def one_thread_for(cells: int) -> AbstractContextManager[Any]:
+    """:func:`one_thread` for a step of ``cells`` cells, nothing for :data:`FEW_CELLS` or
+    fewer."""
+    return nullcontext() if cells <= FEW_CELLS else one_thread()

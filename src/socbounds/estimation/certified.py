@@ -38,7 +38,7 @@ share :class:`CertifiedEngine` and give the same numbers.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -458,8 +458,7 @@ class CertifiedEngine:
         from scipy.special import ndtri  # the normal quantile (scipy: not at import)
 
         self.z = float(ndtri(0.5 + unc.confidence / 2.0))
-        nodes, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
-        self.nodes, self.weights = nodes, weights / weights.sum()
+        self.nodes, self.weights = _quadrature()
 
     def _gap_modes(self) -> None:
         """The plant's surface-minus-bulk gaps at the ``eps`` extremes, both particles.
@@ -790,79 +789,19 @@ class CertifiedEngine:
         Returns the cell window per row, the flags and, per row, the doubted band's edges
         (``nan`` outside a doubt) that the row's admissible set must include.
         """
-        x = self.preimage.x
-        rows = ok.shape[0]
-        v_lo, v_hi = volts
-        vmin, vmax = curves
-        top = vmax.max(1)
-        pad = np.zeros((rows, 1), dtype=np.int8)
-        d = np.diff(np.concatenate([pad, ok.view(np.int8), pad], axis=1), axis=1)
-        r_s, c_s = np.nonzero(d == 1)
-        _, c_e = np.nonzero(d == -1)
-        c_e = c_e - 1
-        offsets = np.concatenate([[0], np.cumsum(np.bincount(r_s, minlength=rows))])
-        window = np.empty((rows, 2), dtype=np.int64)
-        flags = np.zeros(rows, dtype=np.int64)
-        held = np.full((rows, 2), np.nan)
+        from socbounds.estimation.kernels import select_branches
 
-        def far(r: int, lo_x: float, hi_x: float) -> bool:
-            """Whether row ``r``'s band lies farther from every voltage the surface can
-            show inside ``[lo_x, hi_x]`` than the band is wide (a reading off by more
-            than the errors it states, not a set a little off the cell)."""
-            c0 = int(np.clip(np.searchsorted(x, lo_x, "right") - 1, 0, x.size - 1))
-            c1 = int(np.clip(np.searchsorted(x, hi_x, "right") + 1, c0 + 1, x.size))
-            distance = max(v_lo[r] - vmax[r, c0:c1].max(), vmin[r, c0:c1].min() - v_hi[r])
-            return bool(distance > v_hi[r] - v_lo[r])
-
-        last = x.size - 2
         band, doubt = state.band, state.doubt
-        for r in range(rows):
-            if first[r]:
-                doubt = None
-            if doubt is not None:
-                doubt = (doubt[0] - reach[r], doubt[1] + reach[r])
-            a, b = offsets[r], offsets[r + 1]
-            if a == b:  # nothing admissible: the band is above or below the whole range
-                cell = last if v_lo[r] > top[r] else 0
-                window[r] = cell
-                flags[r] = F_CLAMPED
-                band = (x[cell], x[cell + 1])
-                if doubt is not None:
-                    flags[r] |= F_INCONSISTENT
-                    held[r] = doubt
-                continue
-            starts, ends = c_s[a:b], c_e[a:b]
-            if band is None or first[r]:
-                s0, e0 = starts.min(), ends.max()
-                band = (x[s0], x[e0 + 1])
-                window[r] = (s0, e0)
-                continue
-            lo_x, hi_x = band[0] - reach[r], band[1] + reach[r]
-            keep = (x[ends + 1] >= lo_x) & (x[starts] <= hi_x)
-            if doubt is not None and not rejected[r]:
-                again = (x[ends + 1] >= doubt[0]) & (x[starts] <= doubt[1])
-                if again.any() and not keep.any():  # the sample speaks for the doubt
-                    keep, (lo_x, hi_x), doubt = again, doubt, None
-                elif doubt[0] <= x[0] and doubt[1] >= x[-1]:
-                    # the doubted band holds every stoichiometry: it says nothing any
-                    # more, and the band restarts from the sample
-                    keep[:], lo_x, hi_x, doubt = True, x[0], x[-1], None
-            if keep.any():
-                s0, e0 = starts[keep].min(), ends[keep].max()
-                s0 = max(s0, min(int(np.searchsorted(x, lo_x, "right")) - 1, e0))
-                e0 = min(e0, max(int(np.searchsorted(x, hi_x, "left")) - 1, s0))
-                band = (max(x[s0], lo_x), min(x[e0 + 1], hi_x))
-            else:
-                flags[r] = F_INCONSISTENT
-                if doubt is None and far(r, lo_x, hi_x):
-                    doubt = (lo_x, hi_x)
-                s0, e0 = starts.min(), ends.max()
-                band = (x[s0], x[e0 + 1])
-            if doubt is not None:
-                flags[r] = F_INCONSISTENT
-                held[r] = doubt
-            window[r] = (s0, e0)
-        state.band, state.doubt = band, doubt
+        window, flags, held, band_out, doubt_out = select_branches(
+            np.ascontiguousarray(ok), *(np.ascontiguousarray(a, dtype=float) for a in (
+                curves[0], curves[1], volts[0], volts[1], self.preimage.x, reach)),
+            np.ascontiguousarray(first), np.ascontiguousarray(rejected),
+            np.array(band if band is not None else (np.nan, np.nan), dtype=float),
+            np.array(doubt if doubt is not None else (np.nan, np.nan), dtype=float),
+            F_CLAMPED, F_INCONSISTENT)
+        state.band = None if np.isnan(band_out[0]) else (float(band_out[0]), float(band_out[1]))
+        state.doubt = None if np.isnan(doubt_out[0]) else (float(doubt_out[0]),
+                                                           float(doubt_out[1]))
         return window, flags, held
 
     def _bank(self, state, dts, inputs, s_lo, s_hi):
@@ -983,12 +922,20 @@ class CertifiedEngine:
         )
 
 
+@lru_cache(maxsize=1)
+def _quadrature() -> tuple[np.ndarray, np.ndarray]:
+    """The Gauss-Hermite nodes (probabilists') and their normalised weights."""
+    z, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
+    weights = weights / weights.sum()
+    z.flags.writeable = weights.flags.writeable = False  # shared
+    return z, weights
+
+
 def inversion_noise(
     reduced: ReducedModel, voltage: np.ndarray, current: np.ndarray, noise_std: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Bias and standard deviation of ``phi(V + n, I)`` for ``n ~ N(0, noise_std^2)``."""
-    z, weights = np.polynomial.hermite_e.hermegauss(QUADRATURE)
-    weights = weights / weights.sum()
+    z, weights = _quadrature()
     v = np.asarray(voltage, dtype=float)
     nodes = np.concatenate([[0.0], noise_std * z])
     c, _ = reduced.phi((v[None, :] + nodes[:, None]).ravel(),

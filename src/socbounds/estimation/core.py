@@ -24,7 +24,7 @@ import numpy as np
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.estimation.anchoring import Anchoring, AnchorState
-from socbounds.estimation.blas import one_thread
+from socbounds.estimation.blas import one_thread, one_thread_for
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.certified import CertifiedEngine, CertifiedState, inversion_noise
 from socbounds.estimation.evaluator import Evaluator
@@ -296,7 +296,7 @@ class ObserverCore:
         self, current: np.ndarray, voltage: np.ndarray, dt: float | None, state: RunState
     ) -> dict[str, Any]:
         """Estimates at one sample of many cells (arrays of shape (cells,)); ``state`` advances."""
-        with one_thread():
+        with one_thread_for(current.size):
             return self._step(current, voltage, dt, state)
 
     def _step(
