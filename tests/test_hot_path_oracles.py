@@ -820,16 +820,53 @@ def _contradicting_record(seed):
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_the_compiled_branch_choice_equals_the_python_loop(seed, monkeypatch):
-    """The certified estimate with the branches chosen by the compiled kernel and by the
-    Python loop it replaced, on a record that contradicts the set (its doubt opens and
-    closes), drops out and has a gap: identical in every output."""
-    from _select_oracle import select_oracle
-    from socbounds.estimation.certified import CertifiedEngine
+@pytest.mark.parametrize("part", ["branches", "edges", "holes", "refinement", "all"])
+def test_the_compiled_preimage_scans_equal_their_numpy_forms(seed, part, monkeypatch):
+    """The certified estimate with the preimage's scans compiled and with the numpy form
+    each replaced (the branches' Python loop, the vectorised edges, holes and refinement),
+    on a record that contradicts the set (its doubt opens and closes), drops out and has
+    a gap: identical in every output."""
+    import _preimage_oracle as oracle
+    from socbounds.estimation.certified import CertifiedEngine, SurfacePreimage
 
     cell, meas = _contradicting_record(seed)
     fast = sb.estimate(cell, meas, mode="certified").to_frame()
-    monkeypatch.setattr(CertifiedEngine, "_select", select_oracle)
+    swaps = {"branches": (CertifiedEngine, "_select", oracle.select_oracle),
+             "edges": (SurfacePreimage, "edges", oracle.edges_oracle),
+             "holes": (CertifiedEngine, "_holes", oracle.holes_oracle),
+             "refinement": (SurfacePreimage, "refine", oracle.refine_oracle)}
+    for name, (owner, attribute, form) in swaps.items():
+        if part in (name, "all"):
+            monkeypatch.setattr(owner, attribute, form)
     slow = sb.estimate(cell, meas, mode="certified").to_frame()
     assert (fast["Flags"].to_numpy() & int(sb.Flag.INCONSISTENT)).any()
     assert fast.equals(slow)
+
+
+def test_the_compiled_edges_and_holes_equal_their_numpy_forms_on_random_curves():
+    """Bumpy curves with impossible points (+-inf), bands above, below and across them,
+    windows anywhere: the edges and the holes between branches, bitwise."""
+    from types import SimpleNamespace
+
+    import _preimage_oracle as oracle
+    from socbounds.estimation.certified import CertifiedEngine, SurfacePreimage
+
+    rng = np.random.default_rng(5)
+    pre = SurfacePreimage(sb.CellParameters.perez2015())
+    engine = SimpleNamespace(preimage=pre, cell=pre.cell)
+    rows, grid = 300, pre.x.size
+    base = np.cumsum(rng.normal(0.0, 0.01, (rows, grid)), axis=1) + 3.3
+    vmin = base - rng.uniform(0, 0.01, (rows, grid))
+    vmax = base + rng.uniform(0, 0.01, (rows, grid))
+    impossible = rng.random((rows, grid)) < 0.05
+    vmin[impossible], vmax[impossible] = np.inf, -np.inf
+    centre = base[np.arange(rows), rng.integers(0, grid, rows)][:, None]
+    v_lo = centre + rng.normal(0.0, 0.05, (rows, 5))
+    v_hi = v_lo + rng.uniform(0.0, 0.05, (rows, 5))
+    w = np.sort(rng.integers(0, grid - 1, (rows, 2)), axis=1)
+    for got, want in zip(pre.edges(vmin, vmax, v_lo, v_hi, w),
+                         oracle.edges_oracle(pre, vmin, vmax, v_lo, v_hi, w), strict=True):
+        assert np.array_equal(got, want)
+    got = CertifiedEngine._holes(engine, vmin, vmax, v_lo[:, 0], v_hi[:, 0], w)
+    want = oracle.holes_oracle(engine, vmin, vmax, v_lo[:, 0], v_hi[:, 0], w)
+    assert np.array_equal(got, want) and (got > 0).any() and (got == 0).any()

@@ -269,36 +269,11 @@ class SurfacePreimage:
             Where no point of the window reaches ``v_lo`` (the band is above), ``lo``
             is the window's top; where none gets below ``v_hi``, ``hi`` is its bottom.
         """
-        with np.errstate(invalid="ignore"):  # +-inf where a point is impossible
-            return self._edges(vmin, vmax, v_lo, v_hi, window)
+        from socbounds.estimation.preimage_kernels import preimage_edges
 
-    def _edges(self, vmin, vmax, v_lo, v_hi, window):
-        x = self.x
-        cells = np.arange(x.size - 1)
-        inside = (cells[None, :] >= window[:, :1]) & (cells[None, :] <= window[:, 1:])
-        cmax = np.where(inside, np.maximum(vmax[:, :-1], vmax[:, 1:]), -np.inf)
-        cmin = np.where(inside, np.minimum(vmin[:, :-1], vmin[:, 1:]), np.inf)
-        run_max = np.maximum.accumulate(cmax, axis=1)  # nondecreasing
-        run_min = np.minimum.accumulate(cmin[:, ::-1], axis=1)  # nondecreasing, reversed
-        rows = np.arange(v_lo.shape[0])[:, None]
-        ncell = cells.size
-        first = (run_max[:, None, :] < v_lo[:, :, None]).sum(-1)  # (rows, m)
-        found = first < ncell
-        j = np.minimum(first, ncell - 1)
-        a, b = vmax[rows, j], vmax[rows, j + 1]
-        t = np.where(a >= v_lo, 0.0, (v_lo - a) / np.where(b > a, b - a, 1.0))
-        t = np.where(np.isnan(t), 0.0, t)  # an impossible point (-inf): the cell's start
-        lo = np.where(found, x[j] + np.clip(t, 0.0, 1.0) * (x[j + 1] - x[j]),
-                      x[window[:, 1:] + 1])
-        back = (run_min[:, None, :] > v_hi[:, :, None]).sum(-1)
-        found = back < ncell
-        j = np.maximum(ncell - 1 - back, 0)
-        a, b = vmin[rows, j], vmin[rows, j + 1]
-        t = np.where(b <= v_hi, 1.0, (v_hi - a) / np.where(b > a, b - a, 1.0))
-        t = np.where(np.isnan(t), 1.0, t)  # an impossible point (+inf): the cell's end
-        hi = np.where(found, x[j] + np.clip(t, 0.0, 1.0) * (x[j + 1] - x[j]), x[window[:, :1]])
-        return lo, hi
-
+        return preimage_edges(*(np.ascontiguousarray(a, dtype=float) for a in (
+            vmin, vmax, v_lo, v_hi)),
+            np.ascontiguousarray(window, dtype=np.int64), self.x)
 
     def refine(
         self,
@@ -316,32 +291,23 @@ class SurfacePreimage:
         ``bands`` are :meth:`curves`' bands: current and anode gap, then optionally the
         cathode gap.
         """
-        i_lo, i_hi, gap_lo, gap_hi, *cathode = bands
+        from socbounds.estimation.preimage_kernels import refine_cells, refine_edges
+
+        i_lo, i_hi, gap_lo, gap_hi, *cathode = (np.concatenate([a, a]) for a in bands)
         cathode_lo, cathode_hi = cathode if cathode else (None, None)
         x = self.x
-        step = x[1] - x[0]
-        t = np.linspace(0.0, 1.0, REFINE + 1)[None, :]
-        out = []
-        for edge, v, lower in ((lo, v_lo, True), (hi, v_hi, False)):
-            j = np.clip(np.searchsorted(x, edge, "right") - 1, 0, x.size - 2)
-            if not lower:
-                j = np.clip(np.searchsorted(x, edge, "left") - 1, 0, x.size - 2)
-            sub = x[j][:, None] + t * step
-            vmin, vmax = self.curves(i_lo, i_hi, gap_lo, gap_hi, cathode_lo, cathode_hi, x=sub)
-            if lower:
-                ok = vmax >= v[:, None]
-                first = np.where(ok.any(1), ok.argmax(1), REFINE)
-                new = sub[np.arange(sub.shape[0]), np.maximum(first - 1, 0)]
-                # the edge came from this cell only if it lies inside it
-                out.append(np.where((edge > x[j]) & (edge < x[j + 1]), np.minimum(new, edge),
-                                    edge))
-            else:
-                ok = vmin <= v[:, None]
-                last = np.where(ok.any(1), REFINE - ok[:, ::-1].argmax(1), 0)
-                new = sub[np.arange(sub.shape[0]), np.minimum(last + 1, REFINE)]
-                out.append(np.where((edge > x[j]) & (edge < x[j + 1]), np.maximum(new, edge),
-                                    edge))
-        return out[0], out[1]
+        lo, hi = (np.ascontiguousarray(a, dtype=float) for a in (lo, hi))
+        cells = refine_cells(x, lo, hi)
+        t = np.linspace(0.0, 1.0, REFINE + 1)
+        sub = x[cells][:, :, None] + t[None, None, :] * (x[1] - x[0])  # (rows, 2, points)
+        # both edges' cells in one evaluation: the bands twice over
+        vmin, vmax = self.curves(i_lo, i_hi, gap_lo, gap_hi, cathode_lo, cathode_hi,
+                                 x=np.concatenate([sub[:, 0], sub[:, 1]]))
+        rows = lo.size
+        return refine_edges(x, cells, np.ascontiguousarray(sub),
+                            np.ascontiguousarray(vmax[:rows]), np.ascontiguousarray(vmin[rows:]),
+                            *(np.ascontiguousarray(a, dtype=float) for a in (v_lo, v_hi)),
+                            lo, hi)
 
 
 @dataclass
@@ -756,15 +722,12 @@ class CertifiedEngine:
         admissible cells leave inside the kept window, where the band of admissible
         surface concentrations covers branches the voltage cannot tell apart.
         """
-        ok = self.preimage.admissible(vmin, vmax, v_lo, v_hi)
-        cells = np.arange(ok.shape[1])
-        ok &= (cells[None, :] >= window[:, :1]) & (cells[None, :] <= window[:, 1:])
-        count = ok.sum(1)
-        first = ok.argmax(1)
-        last = ok.shape[1] - 1 - ok[:, ::-1].argmax(1)
+        from socbounds.estimation.preimage_kernels import preimage_holes
+
         step = self.preimage.x[1] - self.preimage.x[0]
-        gaps = np.where(count > 0, (last - first + 1 - count) * step, 0.0)
-        return gaps * self.cell.c_max_n
+        return preimage_holes(*(np.ascontiguousarray(a, dtype=float) for a in (
+            vmin, vmax, v_lo, v_hi)), np.ascontiguousarray(window, dtype=np.int64),
+            step) * self.cell.c_max_n
 
     def _select(self, ok, curves, volts, state, reach, first, rejected):
         """Which branches of each row's preimage are kept: those the surface can reach.
@@ -789,7 +752,7 @@ class CertifiedEngine:
         Returns the cell window per row, the flags and, per row, the doubted band's edges
         (``nan`` outside a doubt) that the row's admissible set must include.
         """
-        from socbounds.estimation.kernels import select_branches
+        from socbounds.estimation.preimage_kernels import select_branches
 
         band, doubt = state.band, state.doubt
         window, flags, held, band_out, doubt_out = select_branches(

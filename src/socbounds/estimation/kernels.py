@@ -26,8 +26,8 @@ arithmetic and no call at all. The kernels:
 - :func:`exponential_recursion`: the exponential average at the observer's rate
   (:mod:`socbounds.estimation.averaging`).
 - :func:`certified_bank` and :func:`gap_histories`: the certified engine's modal
-  filters, noise covariance and gap modes, and :func:`select_branches`, the branches of
-  its preimage kept sample after sample (:mod:`socbounds.estimation.certified`).
+  filters, noise covariance and gap modes (:mod:`socbounds.estimation.certified`; its
+  preimage's scans are in :mod:`socbounds.estimation.preimage_kernels`).
 
 Each is checked against a plain numpy form of the same maths in
 ``tests/test_hot_path_oracles.py``. numba is imported with this module, which its
@@ -279,111 +279,6 @@ def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
                            | (_RECOVERING if recovering else 0))
     since_gap[:] = since
     return flags, used, use_voltage, low, high, holds
-
-
-@compiled
-def _far(r, lo_x, hi_x, x, vmin, vmax, v_lo, v_hi):  # pragma: no cover - compiled
-    """Whether row ``r``'s band lies farther from every voltage the surface can show
-    inside ``[lo_x, hi_x]`` than the band is wide."""
-    c0 = min(max(np.searchsorted(x, lo_x, side="right") - 1, 0), x.size - 1)
-    c1 = min(max(np.searchsorted(x, hi_x, side="right") + 1, c0 + 1), x.size)
-    distance = max(v_lo[r] - vmax[r, c0:c1].max(), vmin[r, c0:c1].min() - v_hi[r])
-    return distance > v_hi[r] - v_lo[r]
-
-
-@compiled
-def _meets(starts, ends, count, x, lo_x, hi_x, keep):  # pragma: no cover - compiled
-    """Which of the ``count`` runs of cells meet ``[lo_x, hi_x]`` (into ``keep``); any."""
-    anything = False
-    for k in range(count):
-        keep[k] = x[ends[k] + 1] >= lo_x and x[starts[k]] <= hi_x
-        anything |= keep[k]
-    return anything
-
-
-@compiled
-def select_branches(  # pragma: no cover - compiled (checked against an oracle)
-    ok, vmin, vmax, v_lo, v_hi, x, reach, first, rejected, band, doubt, clamped_flag,
-    inconsistent_flag,
-):
-    """The certified preimage's branches kept per row, sample after sample (the rules of
-    ``CertifiedEngine._select``, whose docstring has them); ``band`` and ``doubt`` (nan:
-    none) are the state before the first row. Returns the cell window per row, the flags,
-    the doubted band per row (nan outside a doubt) and the state after the last row."""
-    rows, cells = ok.shape
-    window = np.empty((rows, 2), dtype=np.int64)
-    flags = np.zeros(rows, dtype=np.int64)
-    held = np.full((rows, 2), np.nan)
-    starts, ends = np.empty(cells, dtype=np.int64), np.empty(cells, dtype=np.int64)
-    keep, again = np.empty(cells, dtype=np.bool_), np.empty(cells, dtype=np.bool_)
-    has_band, band_lo, band_hi = not np.isnan(band[0]), band[0], band[1]
-    in_doubt, doubt_lo, doubt_hi = not np.isnan(doubt[0]), doubt[0], doubt[1]
-    last = x.size - 2
-    for r in range(rows):
-        if first[r]:
-            in_doubt = False
-        if in_doubt:
-            doubt_lo, doubt_hi = doubt_lo - reach[r], doubt_hi + reach[r]
-        # the runs of admissible cells (the branches)
-        count, inside = 0, False
-        for j in range(cells):
-            if ok[r, j] and not inside:
-                starts[count], inside = j, True
-            elif not ok[r, j] and inside:
-                ends[count], inside = j - 1, False
-                count += 1
-        if inside:
-            ends[count] = cells - 1
-            count += 1
-        if count == 0:  # nothing admissible: the band is above or below the whole range
-            cell = last if v_lo[r] > vmax[r].max() else 0
-            window[r, 0] = window[r, 1] = cell
-            flags[r] = clamped_flag
-            has_band, band_lo, band_hi = True, x[cell], x[cell + 1]
-            if in_doubt:
-                flags[r] |= inconsistent_flag
-                held[r, 0], held[r, 1] = doubt_lo, doubt_hi
-            continue
-        if not has_band or first[r]:
-            s0, e0 = starts[0], ends[count - 1]
-            has_band, band_lo, band_hi = True, x[s0], x[e0 + 1]
-            window[r, 0], window[r, 1] = s0, e0
-            continue
-        lo_x, hi_x = band_lo - reach[r], band_hi + reach[r]
-        kept = _meets(starts, ends, count, x, lo_x, hi_x, keep)
-        if in_doubt and not rejected[r]:
-            if _meets(starts, ends, count, x, doubt_lo, doubt_hi, again) and not kept:
-                # the sample speaks for the doubt
-                keep[:count] = again[:count]
-                kept, lo_x, hi_x, in_doubt = True, doubt_lo, doubt_hi, False
-            elif doubt_lo <= x[0] and doubt_hi >= x[-1]:
-                # the doubted band holds every stoichiometry: it says nothing any more,
-                # and the band restarts from the sample
-                keep[:count] = True
-                kept, lo_x, hi_x, in_doubt = True, x[0], x[-1], False
-        if kept:
-            s0, e0 = -1, -1
-            for k in range(count):
-                if keep[k]:
-                    if s0 < 0:
-                        s0 = starts[k]
-                    e0 = ends[k]
-            s0 = max(s0, min(np.searchsorted(x, lo_x, side="right") - 1, e0))
-            e0 = min(e0, max(np.searchsorted(x, hi_x, side="left") - 1, s0))
-            has_band, band_lo, band_hi = True, max(x[s0], lo_x), min(x[e0 + 1], hi_x)
-        else:
-            flags[r] = inconsistent_flag
-            if not in_doubt and _far(r, lo_x, hi_x, x, vmin, vmax, v_lo, v_hi):
-                in_doubt, doubt_lo, doubt_hi = True, lo_x, hi_x
-            s0, e0 = starts[0], ends[count - 1]
-            has_band, band_lo, band_hi = True, x[s0], x[e0 + 1]
-        if in_doubt:
-            flags[r] = inconsistent_flag
-            held[r, 0], held[r, 1] = doubt_lo, doubt_hi
-        window[r, 0], window[r, 1] = s0, e0
-    band_out = np.array([band_lo, band_hi]) if has_band else np.full(2, np.nan)
-    doubt_out = np.array([doubt_lo, doubt_hi]) if in_doubt else np.full(2, np.nan)
-    return window, flags, held, band_out, doubt_out
 
 
 @compiled
