@@ -534,17 +534,13 @@ class CertifiedEngine:
             i_hi = np.where(known, i_hi, current_high)
         # 1. the recent peak discharge and charge currents (sequential), the gap band
         # and the surface's reach
-        peak = np.empty((T, 2))
-        decays = np.exp(-_resolved(dts) / unc.model_error_time).tolist()
-        for k in range(T):
-            size = (max(inv_hi[k], 0.0), max(-inv_lo[k], 0.0))
-            if np.isnan(dts[k]):
-                state.peak = size
-            else:
-                decay = decays[k]
-                state.peak = (max(size[0], decay * state.peak[0]),
-                              max(size[1], decay * state.peak[1]))
-            peak[k] = state.peak
+        from socbounds.estimation.kernels import recent_peaks
+
+        peak = recent_peaks(np.ascontiguousarray(inv_lo, dtype=float),
+                            np.ascontiguousarray(inv_hi, dtype=float),
+                            np.exp(-_resolved(dts) / unc.model_error_time),
+                            np.array(state.peak, dtype=float))
+        state.peak = (float(peak[-1, 0]), float(peak[-1, 1]))
         gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi)
         reach = self._reach(dts, i_lo, i_hi, step)
         state.last_current = float(current[-1])

@@ -282,6 +282,25 @@ def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
 
 
 @compiled
+def recent_peaks(i_lo, i_hi, decays, peak):  # pragma: no cover - compiled (checked)
+    """The certified engine's recent peak discharge and charge currents [A] after each
+    sample (T, 2): each sample's own, or the one before decayed by ``decays`` (nan: the
+    record's first sample, where it starts), whichever is larger; ``peak`` the one
+    before the first sample."""
+    out = np.empty((i_lo.size, 2))
+    discharge, charge = peak[0], peak[1]
+    for k in range(i_lo.size):
+        size_d, size_c = max(i_hi[k], 0.0), max(-i_lo[k], 0.0)
+        if np.isnan(decays[k]):
+            discharge, charge = size_d, size_c
+        else:
+            discharge = max(size_d, decays[k] * discharge)
+            charge = max(size_c, decays[k] * charge)
+        out[k, 0], out[k, 1] = discharge, charge
+    return out
+
+
+@compiled
 def _zoh(lam, dt):  # pragma: no cover - compiled
     """``exp(lam dt)`` and the held-input gain ``(exp(lam dt) - 1)/lam`` of one mode."""
     x = lam * dt
