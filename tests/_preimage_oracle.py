@@ -1,12 +1,13 @@
 """The certified preimage's scans as they were written before they were compiled: the
 oracles of ``tests/test_hot_path_oracles.py`` (the choice of branches a Python loop over
-the rows with numpy on each row's runs of admissible cells; the edges, holes and
-refinement vectorised over the rows)."""
+the rows with numpy on each row's runs of admissible cells; the curves, edges, holes
+and refinement vectorised over the rows)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from socbounds.cell.reduced import STOICHIOMETRY_EDGE
 from socbounds.estimation.certified import F_CLAMPED, F_INCONSISTENT, REFINE
 
 
@@ -224,3 +225,53 @@ def holes_oracle(self, vmin, vmax, v_lo, v_hi, window) -> np.ndarray:
     step = self.preimage.x[1] - self.preimage.x[0]
     gaps = np.where(count > 0, (last - first + 1 - count) * step, 0.0)
     return gaps * self.cell.c_max_n
+
+
+def curves_oracle(
+    self,
+    i_lo: np.ndarray,
+    i_hi: np.ndarray,
+    gap_lo: np.ndarray,
+    gap_hi: np.ndarray,
+    cathode_lo: np.ndarray | None = None,
+    cathode_hi: np.ndarray | None = None,
+    x: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``vmin, vmax`` of shape (rows, points) on the grid, or at ``x`` (rows, points).
+
+    ``gap_lo, gap_hi`` bound the anode's surface-minus-bulk stoichiometry,
+    ``cathode_lo, cathode_hi`` the cathode's (none: zero).
+    """
+    cell = self.cell
+    if x is None:
+        x, u_n, g_n = self.x[None, :], self.u_n[None, :], self.g_n[None, :]
+    else:
+        u_n, g_n = cell.ocp_n(x), self.s_n * np.sqrt(x * (1.0 - x))
+    vmin = np.full((i_lo.size, x.shape[1]), np.inf)
+    vmax = np.full_like(vmin, -np.inf)
+    anode = [self.vt * np.arcsinh(cur[:, None] / g_n) + cell.R_f * cur[:, None]
+             for cur in (i_lo, i_hi)]
+    x_lo, x_hi = self.reduced.x_n_range
+    zero = np.zeros_like(gap_lo)
+    if cathode_lo is None or cathode_hi is None:
+        cathode_lo = cathode_hi = zero
+    # the cathode's stoichiometry grows with either gap: its range over both bands
+    # is spanned by the two where they are low together and high together
+    corners = ((zero, zero),) if self.tied else ((gap_lo, cathode_lo), (gap_hi, cathode_hi))
+    # a surface no anode gap of the band puts inside the range (its bulk would put
+    # the cathode outside its own) is impossible; where one does, a corner beyond the
+    # range stands at the range's end, inside the band (its cathode gap is free)
+    low, high = corners[0][0][:, None], corners[-1][0][:, None]
+    valid = (x - high <= x_hi) & (x - low >= x_lo)
+    for gap, gap_p in corners:
+        xb = x - gap[:, None]
+        xp = (cell.n_Li - cell.anode_capacity * np.clip(xb, x_lo, x_hi)) \
+            / cell.cathode_capacity + gap_p[:, None]
+        xp = np.clip(xp, STOICHIOMETRY_EDGE, 1.0 - STOICHIOMETRY_EDGE)
+        base = cell.ocp_p(xp) - u_n
+        g_p = self.s_p * np.sqrt(xp * (1.0 - xp))
+        for cur, neg in zip((i_lo, i_hi), anode, strict=True):
+            v = base - self.vt * np.arcsinh(cur[:, None] / g_p) - neg
+            np.minimum(vmin, v, out=vmin)
+            np.maximum(vmax, v, out=vmax)
+    return np.where(valid, vmin, np.inf), np.where(valid, vmax, -np.inf)

@@ -820,10 +820,11 @@ def _contradicting_record(seed):
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-@pytest.mark.parametrize("part", ["branches", "edges", "holes", "refinement", "all"])
+@pytest.mark.parametrize("part", ["curves", "branches", "edges", "holes", "refinement", "all"])
 def test_the_compiled_preimage_scans_equal_their_numpy_forms(seed, part, monkeypatch):
     """The certified estimate with the preimage's scans compiled and with the numpy form
-    each replaced (the branches' Python loop, the vectorised edges, holes and refinement),
+    each replaced (the branches' Python loop, the vectorised curves, edges, holes and
+    refinement),
     on a record that contradicts the set (its doubt opens and closes), drops out and has
     a gap: identical in every output."""
     import _preimage_oracle as oracle
@@ -831,7 +832,8 @@ def test_the_compiled_preimage_scans_equal_their_numpy_forms(seed, part, monkeyp
 
     cell, meas = _contradicting_record(seed)
     fast = sb.estimate(cell, meas, mode="certified").to_frame()
-    swaps = {"branches": (CertifiedEngine, "_select", oracle.select_oracle),
+    swaps = {"curves": (SurfacePreimage, "curves", oracle.curves_oracle),
+             "branches": (CertifiedEngine, "_select", oracle.select_oracle),
              "edges": (SurfacePreimage, "edges", oracle.edges_oracle),
              "holes": (CertifiedEngine, "_holes", oracle.holes_oracle),
              "refinement": (SurfacePreimage, "refine", oracle.refine_oracle)}
@@ -870,3 +872,37 @@ def test_the_compiled_edges_and_holes_equal_their_numpy_forms_on_random_curves()
     got = CertifiedEngine._holes(engine, vmin, vmax, v_lo[:, 0], v_hi[:, 0], w)
     want = oracle.holes_oracle(engine, vmin, vmax, v_lo[:, 0], v_hi[:, 0], w)
     assert np.array_equal(got, want) and (got > 0).any() and (got == 0).any()
+
+
+def test_the_compiled_preimage_curves_equal_their_numpy_form_for_every_curve_kind():
+    """``vmin, vmax`` on the grid and at given points, tied and untied cells, with and
+    without a cathode gap band, for built-in curves, tables and a curve of the user's own
+    (its values from numpy): bitwise."""
+    import _preimage_oracle as oracle
+    from socbounds.cell.ocp import AnalyticOCP, _lfp, _lfp_slope
+    from socbounds.estimation.certified import SurfacePreimage
+
+    kinds = list(_cells_of_every_curve_kind())
+    paper = sb.CellParameters.perez2015()
+    own = AnalyticOCP(lambda y: _lfp(y), lambda y: _lfp_slope(y), name="mine")
+    kinds.append(("own", paper.replace(ocp_p=own)))
+    kinds.append(("tied", paper.replace(D_p=paper.D_n * paper.R_p**2 / paper.R_n**2)))
+    rng = np.random.default_rng(8)
+    for name, cell in kinds:
+        pre = SurfacePreimage(cell)
+        assert pre.tied == (name == "tied"), name
+        rows = 50
+        i_lo = rng.normal(0.0, 3.0 * cell.Q_nom, rows)
+        i_hi = i_lo + rng.uniform(0.0, 0.3, rows) * cell.Q_nom
+        gap_lo = rng.uniform(-0.05, 0.02, rows)
+        gap_hi = gap_lo + rng.uniform(0.0, 0.03, rows)
+        cathode = rng.uniform(-0.02, 0.01, rows)
+        sub = np.sort(rng.uniform(*pre.reduced.x_n_range, (rows, 17)), axis=1)
+        for bands in ((i_lo, i_hi, gap_lo, gap_hi), (i_lo, i_hi, gap_lo, gap_hi, cathode,
+                                                      cathode + 0.01)):
+            for x in (None, sub):
+                got = pre.curves(*bands, x=x)
+                want = oracle.curves_oracle(pre, *bands, x=x)
+                for a, b in zip(got, want, strict=True):
+                    assert np.array_equal(a, b), name
+                    assert np.isinf(a).any() or name == "tied" or x is not None

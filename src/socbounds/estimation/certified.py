@@ -203,15 +203,13 @@ class SurfacePreimage:
         ``gap_lo, gap_hi`` bound the anode's surface-minus-bulk stoichiometry,
         ``cathode_lo, cathode_hi`` the cathode's (none: zero).
         """
+        from socbounds.estimation.preimage_kernels import cathode_points, corner_voltages
+
         cell = self.cell
         if x is None:
             x, u_n, g_n = self.x[None, :], self.u_n[None, :], self.g_n[None, :]
         else:
             u_n, g_n = cell.ocp_n(x), self.s_n * np.sqrt(x * (1.0 - x))
-        vmin = np.full((i_lo.size, x.shape[1]), np.inf)
-        vmax = np.full_like(vmin, -np.inf)
-        anode = [self.vt * np.arcsinh(cur[:, None] / g_n) + cell.R_f * cur[:, None]
-                 for cur in (i_lo, i_hi)]
         x_lo, x_hi = self.reduced.x_n_range
         zero = np.zeros_like(gap_lo)
         if cathode_lo is None or cathode_hi is None:
@@ -219,23 +217,18 @@ class SurfacePreimage:
         # the cathode's stoichiometry grows with either gap: its range over both bands
         # is spanned by the two where they are low together and high together
         corners = ((zero, zero),) if self.tied else ((gap_lo, cathode_lo), (gap_hi, cathode_hi))
+        gaps = np.ascontiguousarray(np.stack([c[0] for c in corners], axis=1), dtype=float)
+        cathode = np.ascontiguousarray(np.stack([c[1] for c in corners], axis=1), dtype=float)
+        x, u_n, g_n = (np.ascontiguousarray(a, dtype=float) for a in (x, u_n, g_n))
+        xp = cathode_points(x, gaps, cathode, cell.n_Li, cell.anode_capacity,
+                            cell.cathode_capacity, x_lo, x_hi, STOICHIOMETRY_EDGE)
         # a surface no anode gap of the band puts inside the range (its bulk would put
         # the cathode outside its own) is impossible; where one does, a corner beyond the
         # range stands at the range's end, inside the band (its cathode gap is free)
-        low, high = corners[0][0][:, None], corners[-1][0][:, None]
-        valid = (x - high <= x_hi) & (x - low >= x_lo)
-        for gap, gap_p in corners:
-            xb = x - gap[:, None]
-            xp = (cell.n_Li - cell.anode_capacity * np.clip(xb, x_lo, x_hi)) \
-                / cell.cathode_capacity + gap_p[:, None]
-            xp = np.clip(xp, STOICHIOMETRY_EDGE, 1.0 - STOICHIOMETRY_EDGE)
-            base = cell.ocp_p(xp) - u_n
-            g_p = self.s_p * np.sqrt(xp * (1.0 - xp))
-            for cur, neg in zip((i_lo, i_hi), anode, strict=True):
-                v = base - self.vt * np.arcsinh(cur[:, None] / g_p) - neg
-                np.minimum(vmin, v, out=vmin)
-                np.maximum(vmax, v, out=vmax)
-        return np.where(valid, vmin, np.inf), np.where(valid, vmax, -np.inf)
+        return corner_voltages(x, u_n, g_n, xp, np.ascontiguousarray(cell.ocp_p(xp), dtype=float),
+                               *(np.ascontiguousarray(a, dtype=float) for a in (
+                                   i_lo, i_hi, gaps[:, 0], gaps[:, -1])),
+                               self.vt, cell.R_f, self.s_p, x_lo, x_hi)
 
     @staticmethod
     def admissible(

@@ -2,9 +2,10 @@ r"""Compiled scans of the certified engine's preimage (numba).
 
 :class:`~socbounds.estimation.certified.SurfacePreimage` evaluates the voltage model's
 extremes ``vmin, vmax`` on a grid of the anode's surface stoichiometry for every sample:
-transcendental arithmetic over whole arrays, which numpy's vectorised ``exp`` and
-``arcsinh`` do faster than scalar compiled code. What is done with them, per sample, is
-not: which runs of cells the voltage band admits and which of them the surface can reach
+the cathode's points (:func:`cathode_points`) and the voltages at the corners of the
+bands (:func:`corner_voltages`) here, the cathode's curve in between by numpy (its own
+vectorised function: a table, a built-in curve or a Python function of the user's). Then,
+per sample: which runs of cells the voltage band admits and which of them the surface can reach
 (:func:`select_branches`, sample after sample), where the band's preimage begins and
 ends inside the kept window (:func:`preimage_edges`, a scan from each end that stops at
 the first crossing), the gaps between its branches (:func:`preimage_holes`) and the
@@ -19,6 +20,58 @@ from __future__ import annotations
 import numpy as np
 
 from socbounds.jit import compiled
+
+
+@compiled
+def cathode_points(x, gaps, cathode_gaps, n_li, cap_n, cap_p, x_lo, x_hi, edge):  # pragma: no cover
+    """The cathode's surface stoichiometry at every point and corner (rows, corners,
+    points): ``x_p(x - gap) + gap_p`` with the anode's bulk ``x - gap`` inside
+    ``[x_lo, x_hi]`` and the result ``edge`` inside ``[0, 1]``. ``x`` is (1 or rows,
+    points), ``gaps`` and ``cathode_gaps`` (rows, corners)."""
+    rows, corners = gaps.shape
+    points = x.shape[1]
+    out = np.empty((rows, corners, points))
+    for r in range(rows):
+        xr = x[0] if x.shape[0] == 1 else x[r]
+        for k in range(corners):
+            for j in range(points):
+                bulk = min(max(xr[j] - gaps[r, k], x_lo), x_hi)
+                xp = (n_li - cap_n * bulk) / cap_p + cathode_gaps[r, k]
+                out[r, k, j] = min(max(xp, edge), 1.0 - edge)
+    return out
+
+
+@compiled
+def corner_voltages(  # pragma: no cover - compiled (checked against an oracle)
+    x, u_n, g_n, xp, u_p, i_lo, i_hi, low, high, vt, r_f, s_p, x_lo, x_hi
+):
+    """``vmin, vmax`` (rows, points): the SPM voltage's extremes over the corners of the
+    current band and the cathode's stoichiometry,
+    ``U_p(x_p) - U_n(x) - vt asinh(I / g_p) - (vt asinh(I / g_n) + R_f I)``, at the
+    cathode's points ``xp`` and values ``u_p`` (rows, corners, points) of
+    :func:`cathode_points`; ``x, u_n, g_n`` (1 or rows, points). Impossible where the
+    anode gaps' band ``[low, high]`` puts no bulk inside ``[x_lo, x_hi]``: ``+inf`` and
+    ``-inf``."""
+    rows, corners, points = xp.shape
+    vmin, vmax = np.empty((rows, points)), np.empty((rows, points))
+    for r in range(rows):
+        q = 0 if x.shape[0] == 1 else r
+        for j in range(points):
+            if not (x[q, j] - high[r] <= x_hi and x[q, j] - low[r] >= x_lo):
+                vmin[r, j], vmax[r, j] = np.inf, -np.inf
+                continue
+            anode_lo = vt * np.arcsinh(i_lo[r] / g_n[q, j]) + r_f * i_lo[r]
+            anode_hi = vt * np.arcsinh(i_hi[r] / g_n[q, j]) + r_f * i_hi[r]
+            lo, hi = np.inf, -np.inf
+            for k in range(corners):
+                c = xp[r, k, j]
+                base = u_p[r, k, j] - u_n[q, j]
+                g_p = s_p * np.sqrt(c * (1.0 - c))
+                for v in (base - vt * np.arcsinh(i_lo[r] / g_p) - anode_lo,
+                          base - vt * np.arcsinh(i_hi[r] / g_p) - anode_hi):
+                    lo, hi = min(lo, v), max(hi, v)
+            vmin[r, j], vmax[r, j] = lo, hi
+    return vmin, vmax
 
 
 @compiled
