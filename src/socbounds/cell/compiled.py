@@ -92,19 +92,35 @@ def _curve(kind, x, tx, tu, ts):  # pragma: no cover - compiled
 
 
 @compiled
+def _terminal(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
+    """``h(c, I)`` of one point."""
+    c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt = cell[:8]
+    x = c / c_max
+    xp = (n_li - cap_n * x) / cap_p
+    eta_n = _eta(vt, s_n, 1.0, x, current)[0]
+    eta_p = _eta(vt, s_p, -1.0, xp, current)[0]
+    u_n = _curve_value(n_curve[0], x, n_curve[1], n_curve[2])
+    u_p = _curve_value(p_curve[0], xp, p_curve[1], p_curve[2])
+    return _combine(u_p, 0.0, u_n, 0.0, eta_n, 0.0, eta_p, 0.0, r_f, current, 0.0)[0]
+
+
+@compiled
 def voltages(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
     """``h(c, I)`` per sample of the reduced model (``ReducedModel.h``), ``c`` and
     ``current`` of one size."""
-    c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt = cell[:8]
     out = np.empty(c.size)
     for k in range(c.size):
-        x = c[k] / c_max
-        xp = (n_li - cap_n * x) / cap_p
-        eta_n = _eta(vt, s_n, 1.0, x, current[k])[0]
-        eta_p = _eta(vt, s_p, -1.0, xp, current[k])[0]
-        u_n = _curve_value(n_curve[0], x, n_curve[1], n_curve[2])
-        u_p = _curve_value(p_curve[0], xp, p_curve[1], p_curve[2])
-        out[k] = _combine(u_p, 0.0, u_n, 0.0, eta_n, 0.0, eta_p, 0.0, r_f, current[k], 0.0)[0]
+        out[k] = _terminal(c[k], current[k], cell, n_curve, p_curve)
+    return out
+
+
+@compiled
+def voltages_rows(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
+    """``h(c, I)`` at points ``c`` (rows, points), each row at its own current (rows,)."""
+    out = np.empty(c.shape)
+    for r in range(c.shape[0]):
+        for k in range(c.shape[1]):
+            out[r, k] = _terminal(c[r, k], current[r], cell, n_curve, p_curve)
     return out
 
 

@@ -147,6 +147,20 @@ class ReducedModel:
                      constants, n_curve, p_curve)
         return voltages(*arguments).reshape(c.shape)
 
+    def h_rows(self, c_ss_n: np.ndarray, current: np.ndarray) -> np.ndarray:
+        """:meth:`h` at points ``c_ss_n`` (rows, points), each row at its own ``current``
+        (rows,): ``h(c_ss_n, current[:, None])`` without broadcasting (one streaming sample
+        is a row)."""
+        compiled = self._compiled
+        if compiled is None:
+            return self._h_numpy(c_ss_n, np.asarray(current)[:, None])
+        from socbounds.cell.compiled import voltages_rows
+
+        constants, _, n_curve, p_curve = compiled
+        return voltages_rows(np.ascontiguousarray(c_ss_n, dtype=float),
+                             np.ascontiguousarray(current, dtype=float), constants, n_curve,
+                             p_curve)
+
     def _h_numpy(self, c_ss_n: float | np.ndarray, current: float | np.ndarray) -> np.ndarray:
         """:meth:`h` in numpy (curves of the user's own)."""
         x_n = np.asarray(c_ss_n) / self.cell.c_max_n

@@ -143,31 +143,33 @@ def first_order_rows(states, theta, weights, d_lo, d_hi, hull):  # pragma: no co
 
 
 @compiled
-def span_points(socs, surfaces, c_low, c_high, points):  # pragma: no cover - compiled
+def span_points(values, c_low, c_high, c_max, points):  # pragma: no cover - compiled
     """The estimates clipped to their ranges and where the voltage is evaluated.
 
-    ``socs`` and ``surfaces`` (3, T) hold the estimate, its lower and its upper bound; the
-    SOCs are clipped to [0, 1], the surfaces to ``[c_low, c_high]``. Returns both clipped,
-    whether any was clipped (T,), and per sample the clipped surface estimate followed by
-    ``points`` points spread evenly from its clipped lower to its upper bound (T, 1 +
-    points).
+    ``values`` (T, 6+) hold the SOC, its lower and upper bound, the surface concentration,
+    its lower and upper bound; the SOCs are clipped to [0, 1], the surfaces to ``[c_low,
+    c_high]``. Returns the clipped SOCs and surface stoichiometries (surface / ``c_max``)
+    (T, 6), whether any was clipped (T,), and per sample the clipped surface estimate
+    followed by ``points`` points spread evenly from its clipped lower to its upper bound
+    (T, 1 + points).
     """
-    rows = socs.shape[1]
-    soc_out, surf_out = np.empty((3, rows)), np.empty((3, rows))
+    rows = values.shape[0]
+    out = np.empty((rows, 6))
     clipped = np.zeros(rows, dtype=np.bool_)
     at = np.empty((rows, points + 1))
+    surf = np.empty(3)
     for t in range(rows):
         for k in range(3):
-            s = min(max(socs[k, t], 0.0), 1.0)
-            c = min(max(surfaces[k, t], c_low), c_high)
-            clipped[t] |= (s != socs[k, t]) | (c != surfaces[k, t])
-            soc_out[k, t], surf_out[k, t] = s, c
-        at[t, 0] = surf_out[0, t]
-        lo, hi = surf_out[1, t], surf_out[2, t]
+            s = min(max(values[t, k], 0.0), 1.0)
+            c = min(max(values[t, 3 + k], c_low), c_high)
+            clipped[t] |= (s != values[t, k]) | (c != values[t, 3 + k])
+            out[t, k], out[t, 3 + k], surf[k] = s, c / c_max, c
+        at[t, 0] = surf[0]
+        lo, hi = surf[1], surf[2]
         for p in range(points):
             # numpy's linspace: start + p step, the last point exactly the stop
             at[t, 1 + p] = hi if p == points - 1 else lo + p * ((hi - lo) / (points - 1))
-    return soc_out, surf_out, clipped, at
+    return out, clipped, at
 
 
 @compiled

@@ -108,41 +108,29 @@ class Evaluator:
         values, chat = first_order_rows(
             np.ascontiguousarray(states, dtype=float), self.theta, self.weights,
             self._deviations[0], self._deviations[1], mode == "hull")
-        soc, soc_lo, soc_hi, surface, c_lo, c_hi = values[:, :6].T
         if certified is not None:
             soc_lo, soc_hi = certified.soc_lower, certified.soc_upper
             c_lo, c_hi = certified.surf_lower, certified.surf_upper
             # the bias-corrected nominal estimate, inside the certified interval
-            soc = np.clip(soc - certified.bias, soc_lo, soc_hi)
-            surface = np.clip(surface - certified.surf_bias, c_lo, c_hi)
+            values[:, 0] = np.clip(values[:, 0] - certified.bias, soc_lo, soc_hi)
+            values[:, 3] = np.clip(values[:, 3] - certified.surf_bias, c_lo, c_hi)
+            values[:, 1], values[:, 2], values[:, 4], values[:, 5] = soc_lo, soc_hi, c_lo, c_hi
             flags = certified.flags
-        socs, surf, clipped, at = span_points(
-            np.ascontiguousarray(np.stack([soc, soc_lo, soc_hi])),
-            np.ascontiguousarray(np.stack([surface, c_lo, c_hi])), *self.c_range,
-            _VOLTAGE_POINTS)
+        clipped_values, clipped, at = span_points(values, *self.c_range,
+                                                  self.model.cell.c_max_n, _VOLTAGE_POINTS)
         # h is not monotone everywhere under load: bound it over the whole interval
-        volts = self.reduced.h(at, current[:, None])
-        c_max = self.model.cell.c_max_n
-        out = {
-            "soc": socs[0],
-            "soc_lower": socs[1],
-            "soc_upper": socs[2],
-            "voltage": volts[:, 0],
-            "voltage_lower": volts.min(1),
-            "voltage_upper": volts.max(1),
-            "x_surf": surf[0] / c_max,
-            "x_surf_lower": surf[1] / c_max,
-            "x_surf_upper": surf[2] / c_max,
-            "flags": flags | np.where(clipped, Flag.BOUNDS_CLIPPED, 0),
-            "concentration": chat / self.model.r,
-        }
-        cell_socs = self.reduced.cell_soc(socs)
+        volts = self.reduced.h_rows(at, current)
+        cell_socs = self.reduced.cell_soc(clipped_values[:, :3])
         cell_clipped = np.clip(cell_socs, 0.0, 1.0)
-        out["flags"] |= np.where((cell_clipped != cell_socs).any(0), Flag.BOUNDS_CLIPPED, 0)
-        for key, values_k in zip(("soc", "soc_lower", "soc_upper"), cell_clipped, strict=True):
-            out["cell_" + key] = values_k
-        out["sensitivity"] = dict(zip(THETA_NAMES, np.ascontiguousarray(values[:, 6:].T),
-                                      strict=True))
+        clipped |= (cell_clipped != cell_socs).any(1)
+        out = dict(zip(("soc", "soc_lower", "soc_upper", "x_surf", "x_surf_lower",
+                        "x_surf_upper"), clipped_values.T, strict=True))
+        out.update(zip(("cell_soc", "cell_soc_lower", "cell_soc_upper"), cell_clipped.T,
+                       strict=True))
+        out.update(voltage=volts[:, 0], voltage_lower=volts.min(1), voltage_upper=volts.max(1),
+                   flags=flags | np.where(clipped, Flag.BOUNDS_CLIPPED, 0),
+                   concentration=chat / self.model.r,
+                   sensitivity=dict(zip(THETA_NAMES, values[:, 6:].T, strict=True)))
         return out
 
     @cached_property
