@@ -41,8 +41,9 @@ def overpotentials(
     """Reaction overpotentials ``eta_n, eta_p`` [V] at surface stoichiometries ``x``."""
     s_n, s_p = kinetic_scales(cell)
     vt = cell.thermal_voltage
-    return (_overpotential_and_slope(vt, s_n, 1.0, x_n, current)[0],
-            _overpotential_and_slope(vt, s_p, -1.0, x_p, current)[0])
+    eta_n = vt * np.arcsinh(current / (s_n * np.sqrt(x_n * (1.0 - x_n))))
+    eta_p = vt * np.arcsinh(-current / (s_p * np.sqrt(x_p * (1.0 - x_p))))
+    return eta_n, eta_p
 
 
 def terminal_voltage(
@@ -50,15 +51,12 @@ def terminal_voltage(
 ) -> np.ndarray:
     """Terminal voltage [V] of the SPM at surface stoichiometries ``x_n, x_p``."""
     eta_n, eta_p = overpotentials(cell, x_n, x_p, current)
-    return _voltage_and_slope_from(cell.ocp_p(x_p), 0.0, cell.ocp_n(x_n), 0.0, eta_n, 0.0,
-                                   eta_p, 0.0, cell.R_f, current, 0.0)[0]
+    return cell.ocp_p(x_p) - cell.ocp_n(x_n) + eta_p - eta_n - cell.R_f * current
 
 
 def _overpotential_and_slope(
     vt: float, scale: float, sign: float, x: np.ndarray, current: float | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A Butler-Volmer overpotential ``vt asinh(sign I / (scale sqrt(x (1 - x))))`` and its
-    slope in ``x`` (the one formula of numpy, the plant and the compiled kernels)."""
     g2 = x * (1.0 - x)
     z = sign * current / (scale * np.sqrt(g2))
     slope = vt * (-z * (1.0 - 2.0 * x) / (2.0 * g2)) / np.sqrt(1.0 + z * z)
