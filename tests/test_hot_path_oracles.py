@@ -685,6 +685,8 @@ def test_the_compiled_ambiguity_check_equals_its_numpy_form():
 @pytest.mark.parametrize("mode", ["paper", "hull"])
 @pytest.mark.parametrize("shape", [(), (7,), (3, 5)])
 def test_the_compiled_bounds_equal_their_numpy_forms(mode, shape):
+    """Elementwise, and broadcast as numpy broadcasts the nominal against the
+    sensitivities' shape."""
     from socbounds.estimation.bounds import integrated_interval, interval
 
     rng = np.random.default_rng(len(shape))
@@ -695,6 +697,11 @@ def test_the_compiled_bounds_equal_their_numpy_forms(mode, shape):
     for got, want in zip(interval(nominal, sens, theta0, box, mode),
                          _interval_oracle(nominal, sens, theta0, box, mode), strict=True):
         assert np.shape(got) == shape
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+    wide = rng.normal(size=(2, *shape))  # a nominal of more dimensions
+    for got, want in zip(interval(wide, sens, theta0, box, mode),
+                         _interval_oracle(wide, sens, theta0, box, mode), strict=True):
+        assert np.shape(got) == (2, *shape)
         np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
     w = rng.uniform(0.0, 1.0, 6)
     pointwise = rng.normal(size=(4, *shape, 6))
@@ -906,3 +913,58 @@ def test_the_compiled_preimage_curves_equal_their_numpy_form_for_every_curve_kin
                 for a, b in zip(got, want, strict=True):
                     assert np.array_equal(a, b), name
                     assert np.isinf(a).any() or name == "tied" or x is not None
+
+
+def test_the_compiled_recent_peaks_equal_the_loop_they_replaced():
+    """The certified engine's recent peak currents: each sample's own or the one before
+    decayed, restarted where the record starts (nan), bitwise against the Python loop."""
+    from socbounds.estimation.kernels import recent_peaks
+
+    rng = np.random.default_rng(12)
+    for T in (1, 2, 500):
+        inv_lo = rng.normal(0.0, 3.0, T)
+        inv_hi = inv_lo + rng.uniform(0.0, 1.0, T)
+        decays = rng.uniform(0.5, 1.0, T)
+        decays[rng.random(T) < 0.05] = np.nan
+        peak = (float(rng.uniform(0, 2)), float(rng.uniform(0, 2)))
+        want, state = np.empty((T, 2)), peak
+        for k in range(T):
+            size = (max(inv_hi[k], 0.0), max(-inv_lo[k], 0.0))
+            state = size if np.isnan(decays[k]) else (
+                max(size[0], decays[k] * state[0]), max(size[1], decays[k] * state[1]))
+            want[k] = state
+        got = recent_peaks(inv_lo, inv_hi, decays, np.array(peak))
+        assert np.array_equal(got, want)
+        assert (got[:, 0] > np.maximum(inv_hi, 0.0)).any() or T < 10  # a decayed peak held
+
+
+def test_the_compiled_screening_equals_its_numpy_form_at_the_rules_edges():
+    """Intervals exactly at the outage ratio (2 s then 20 s) and just past it, and at the
+    coarse, the gap and the absurd interval's limits and just past them: the same
+    decisions as the numpy form."""
+    from _screening_oracle import NumpyScreener
+    from socbounds.estimation.observer import ObserverModel
+    from socbounds.estimation.screening import Screener, Screening
+
+    cell = sb.CellParameters.perez2015()
+    model = ObserverModel(cell)
+    s = Screening()
+    fast, slow = Screener(model, 1.0, s), NumpyScreener(model, 1.0, s)
+    coarse, gap = s.coarse_limit / fast.rate, s.gap_limit / fast.rate
+    dts = np.array([np.nan, 1.0, 2.0, 20.0, 1.0, 2.0, 20.000001, 1.0, 400.0, 1.0, 1.0,
+                    coarse, np.nextafter(coarse, np.inf), gap, np.nextafter(gap, np.inf), 1.0,
+                    s.max_interval, np.nextafter(s.max_interval, np.inf), 1.0])
+    T = dts.size
+    rng = np.random.default_rng(0)
+    current = np.full((T, 1), 0.5 * cell.Q_nom)
+    voltage = 3.3 + rng.normal(0.0, 2e-3, (T, 1))
+    for cuts in ([0, T], list(range(T + 1))):
+        got, _ = _screen_in_chunks(fast, current, voltage, dts, cuts)
+        want, _ = _screen_in_chunks(slow, current, voltage, dts, cuts)
+        flags = np.concatenate([a.flags for a in got])
+        assert np.array_equal(flags, np.concatenate([b.flags for b in want]))
+        gap_bit, coarse_bit = int(sb.Flag.TIME_GAP), int(sb.Flag.COARSE_SAMPLING)
+        assert not flags[3, 0] & gap_bit and flags[6, 0] & gap_bit  # at the ratio: none
+        assert not flags[11, 0] & coarse_bit and flags[12, 0] & coarse_bit
+        assert flags[17, 0] & int(sb.Flag.TIME_INVALID) and not flags[16, 0] & int(
+            sb.Flag.TIME_INVALID)

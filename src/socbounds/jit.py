@@ -9,10 +9,11 @@ seconds at the first call), and one warning says how to give numba a folder
 (``NUMBA_CACHE_DIR``).
 
 numba follows a cached function's own file only, not the functions it calls from other
-modules: after editing ``cell/ocp.py`` or ``cell/electrochemistry.py`` in a source
-checkout, delete the caches (``find src -name '*.nbi' -delete``) or the compiled
-inversion keeps the curves it was compiled with (the tests run on caches of their own:
-``tests/conftest.py``).
+modules nor the module constants it reads from them: after editing ``cell/ocp.py``,
+``cell/electrochemistry.py`` or ``estimation/flags.py`` (whose bits the screening's
+kernels take as constants) in a source checkout, delete the caches (``find src -name
+'*.nbi' -delete``) or the compiled kernels keep what they were compiled with (the tests
+run on caches of their own, named by a hash of the sources: ``tests/conftest.py``).
 """
 
 from __future__ import annotations

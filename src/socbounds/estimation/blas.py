@@ -7,10 +7,10 @@ to one thread for the duration of a block, with threadpoolctl; the controller is
 once (it looks up the loaded libraries), after which a limit costs tens of microseconds.
 
 That is more than a streaming step of a few cells costs in all, and BLAS would not thread
-their products anyway (OpenBLAS runs a product of fewer than about ``65536 x 4``
-multiply-adds on one thread; a step of :data:`FEW_CELLS` cells multiplies ``N x N`` maps
-by ``N x cells`` states, ``30 x 30 x 64 = 57600`` at the default grid):
-:func:`one_thread_for` leaves BLAS alone for so few.
+their products anyway: OpenBLAS runs a product of fewer than about ``65536 x 4``
+multiply-adds on one thread, and a step multiplies ``N x N`` maps by ``N x cells``
+states. :func:`one_thread_for` leaves BLAS alone where that is at most
+:data:`SMALL_PRODUCT` (64 cells at the default grid of 30).
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ from contextlib import AbstractContextManager, nullcontext
 from typing import Any
 
 _CONTROLLER: Any = None
-#: up to this many cells a step's products are too small for BLAS to thread
-FEW_CELLS = 64
+#: multiply-adds of a step's product (``N^2`` times the cells) up to which BLAS is left
+#: alone: well below OpenBLAS' threading size
+SMALL_PRODUCT = 64 * 30 * 30
 
 
 def one_thread() -> AbstractContextManager[Any]:
@@ -35,7 +36,7 @@ def one_thread() -> AbstractContextManager[Any]:
     return _CONTROLLER.limit(limits=1, user_api="blas")
 
 
-def one_thread_for(cells: int) -> AbstractContextManager[Any]:
-    """:func:`one_thread` for a step of ``cells`` cells, nothing for :data:`FEW_CELLS` or
-    fewer."""
-    return nullcontext() if cells <= FEW_CELLS else one_thread()
+def one_thread_for(cells: int, n: int) -> AbstractContextManager[Any]:
+    """:func:`one_thread` for a step of ``cells`` cells on a grid of ``n``, nothing where
+    its products are at most :data:`SMALL_PRODUCT` multiply-adds."""
+    return nullcontext() if cells * n * n <= SMALL_PRODUCT else one_thread()

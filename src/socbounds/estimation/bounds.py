@@ -151,11 +151,11 @@ def interval(
 
     hull = _hull(mode)
     sens = np.asarray(sensitivities, dtype=float)
-    shape = np.broadcast_shapes(np.shape(nominal), sens.shape[1:])
-    flat = np.ascontiguousarray(np.broadcast_to(nominal, shape), dtype=float).ravel()
-    rows = np.ascontiguousarray(np.broadcast_to(sens, (4, *shape))).reshape(4, -1)
-    lower, upper = interval_rows(flat, rows, *_deviations(bounds, theta0), hull)
-    return lower.reshape(shape), upper.reshape(shape)
+    rows = np.ascontiguousarray(sens).reshape(4, -1)
+    # the offsets over the sensitivities' own shape, then added to the nominal (they
+    # broadcast against each other as numpy broadcasts)
+    down, up = interval_rows(np.zeros(rows.shape[1]), rows, *_deviations(bounds, theta0), hull)
+    return nominal + down.reshape(sens.shape[1:]), nominal + up.reshape(sens.shape[1:])
 
 
 def integrated_interval(
@@ -189,12 +189,12 @@ def integrated_interval(
     hull = _hull(mode)
     sens = np.asarray(sensitivities, dtype=float)
     n = sens.shape[-1]
-    shape = np.broadcast_shapes(np.shape(nominal), sens.shape[1:-1])
-    flat = np.ascontiguousarray(np.broadcast_to(nominal, shape), dtype=float).ravel()
-    rows = np.ascontiguousarray(np.broadcast_to(sens, (4, *shape, n))).reshape(4, -1, n)
-    lower, upper = integrated_rows(flat, rows, np.ascontiguousarray(weights, dtype=float),
-                                   *_deviations(bounds, theta0), hull)
-    return lower.reshape(shape), upper.reshape(shape)
+    rows = np.ascontiguousarray(sens).reshape(4, -1, n)
+    down, up = integrated_rows(np.zeros(rows.shape[1]), rows,
+                               np.ascontiguousarray(weights, dtype=float),
+                               *_deviations(bounds, theta0), hull)
+    shape = sens.shape[1:-1]
+    return nominal + down.reshape(shape), nominal + up.reshape(shape)
 
 
 def sensitivity_ranking(time: np.ndarray, sensitivity: Mapping[str, np.ndarray]) -> pd.Series:

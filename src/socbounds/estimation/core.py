@@ -296,7 +296,7 @@ class ObserverCore:
         self, current: np.ndarray, voltage: np.ndarray, dt: float | None, state: RunState
     ) -> dict[str, Any]:
         """Estimates at one sample of many cells (arrays of shape (cells,)); ``state`` advances."""
-        with one_thread_for(current.size):
+        with one_thread_for(current.size, self.model.n_radial):
             return self._step(current, voltage, dt, state)
 
     def _step(
