@@ -81,33 +81,53 @@ def run_sensitivities(  # pragma: no cover - compiled (checked against an oracle
     ndarray, shape (T + 1, 4 N)
     """
     n = e_t.shape[1]
-    q, gamma, delta = theta[1], theta[2], theta[3]
     steps = inputs.shape[0]
     out = np.empty((steps + 1, 4 * n))
     out[0] = x0
     acc = np.empty((5, n))
     for k in range(steps):
-        m = index[k]
-        prev = out[k]
-        current, phi = inputs[k, 0], inputs[k, 1]
-        acc[:] = 0.0
-        for j in range(n):
-            s1, s2, s3, s4 = prev[j], prev[n + j], prev[2 * n + j], prev[3 * n + j]
-            chat = q * s2 + gamma * s3 + delta * s4
-            for i in range(n):
-                e = e_t[m, j, i]
-                acc[0, i] += e * s1
-                acc[1, i] += e * s2
-                acc[2, i] += e * s3
-                acc[3, i] += e * s4
-                acc[4, i] += f_t[m, j, i] * chat
-        nxt = out[k + 1]
-        qi, gp = q * current, gamma * phi
+        _interval(e_t, f_t, gc, g1, index[k], theta, out[k], inputs[k, 0], inputs[k, 1], acc,
+                  out[k + 1])
+    return out
+
+
+@compiled
+def _interval(e_t, f_t, gc, g1, m, theta, prev, current, phi, acc, nxt):  # pragma: no cover
+    """One interval of the recursion of :func:`run_sensitivities` (maps ``m``): ``prev``
+    to ``nxt``, ``acc`` (5, N) scratch."""
+    n = e_t.shape[1]
+    q, gamma, delta = theta[1], theta[2], theta[3]
+    acc[:] = 0.0
+    for j in range(n):
+        s1, s2, s3, s4 = prev[j], prev[n + j], prev[2 * n + j], prev[3 * n + j]
+        chat = q * s2 + gamma * s3 + delta * s4
         for i in range(n):
-            nxt[i] = acc[0, i] + acc[4, i] + (g1[m, i, 0] * qi + g1[m, i, 1] * gp)
-            nxt[n + i] = acc[1, i] + gc[m, i, 0] * current
-            nxt[2 * n + i] = acc[2, i] + gc[m, i, 1] * phi
-            nxt[3 * n + i] = acc[3, i]
+            e = e_t[m, j, i]
+            acc[0, i] += e * s1
+            acc[1, i] += e * s2
+            acc[2, i] += e * s3
+            acc[3, i] += e * s4
+            acc[4, i] += f_t[m, j, i] * chat
+    qi, gp = q * current, gamma * phi
+    for i in range(n):
+        nxt[i] = acc[0, i] + acc[4, i] + (g1[m, i, 0] * qi + g1[m, i, 1] * gp)
+        nxt[n + i] = acc[1, i] + gc[m, i, 0] * current
+        nxt[2 * n + i] = acc[2, i] + gc[m, i, 1] * phi
+        nxt[3 * n + i] = acc[3, i]
+
+
+@compiled
+def step_cells(e_t, f_t, gc, g1, theta, x, current, phi):  # pragma: no cover - compiled
+    """One interval of :func:`run_sensitivities` for each of a few cells: stacked states
+    ``x`` (4 N, cells) driven by ``current, phi`` (cells,), the maps (1, N, N) and
+    (1, N, 2) of the interval."""
+    out = np.empty(x.shape)
+    acc = np.empty((5, e_t.shape[1]))
+    prev, nxt = np.empty(x.shape[0]), np.empty(x.shape[0])
+    for c in range(x.shape[1]):
+        prev[:] = x[:, c]
+        _interval(e_t, f_t, gc, g1, 0, theta, prev, current[c], phi[c], acc, nxt)
+        out[:, c] = nxt
     return out
 
 

@@ -53,6 +53,7 @@ from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.checks import plain, real_number
 from socbounds.errors import ParameterError
+from socbounds.estimation.blas import SMALL_PRODUCT
 from socbounds.lti import DT_RESOLUTION, BoundedCache, DiscretisedLTI, interval_keys
 
 #: the uncertain observer parameters, in the paper's order
@@ -335,8 +336,19 @@ class SensitivitySystem:
         sensitivity, ``F`` on ``chat``), a third of the dense product's work. Across
         cells this is a matrix product, which BLAS does best; along time (a record) the
         recursion is compiled (:meth:`propagate`)."""
-        E, F, gc, g1 = self.blocks(dt)
         n = self.n
+        if x.ndim == 2 and x.shape[1] * n * n <= SMALL_PRODUCT:
+            # a few cells: the compiled recursion's own interval (the batch run's), with
+            # no numpy call per block
+            from socbounds.estimation.kernels import step_cells
+
+            e_t, f_t, gc_c, g1_c = self._kernel_map(round(float(dt) / DT_RESOLUTION))
+            cells = x.shape[1]
+            return step_cells(e_t[None], f_t[None], gc_c[None], g1_c[None], self.theta,
+                              np.ascontiguousarray(x, dtype=float),
+                              np.ascontiguousarray(np.broadcast_to(current, cells), dtype=float),
+                              np.ascontiguousarray(np.broadcast_to(phi, cells), dtype=float))
+        E, F, gc, g1 = self.blocks(dt)
         _, q, gamma, delta = self.theta
         s = x.reshape(4, n, -1)
         chat = q * s[1] + gamma * s[2] + delta * s[3]
