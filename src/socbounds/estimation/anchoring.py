@@ -34,7 +34,6 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from socbounds.cell.reduced import ReducedModel
-from socbounds.estimation.averaging import exponential_average
 
 
 @dataclass
@@ -95,10 +94,12 @@ class Anchoring:
                 dts: np.ndarray) -> None:
         """Take residuals of shape (T, cells) into the scatter (``used`` where a voltage
         corrected the observer as usual); ``dts`` (T,) the intervals before them."""
-        beta = np.exp(-self.rate * np.nan_to_num(dts, nan=0.0))
-        state.scatter = exponential_average(np.where(used, residual**2, 0.0), beta,
-                                            state.scatter)[-1]
-        state.weight = exponential_average(used.astype(float), beta, state.weight)[-1]
+        from socbounds.estimation.kernels import scatter_averages
+
+        state.scatter, state.weight = scatter_averages(
+            np.ascontiguousarray(residual, dtype=float), np.ascontiguousarray(used),
+            np.ascontiguousarray(dts, dtype=float), self.rate,
+            np.array(state.scatter, dtype=float), np.array(state.weight, dtype=float))
 
     def start(self, state: AnchorState, current: np.ndarray, dt: float,
               at: np.ndarray) -> None:

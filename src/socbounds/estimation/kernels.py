@@ -503,3 +503,17 @@ def exponential_recursion(  # pragma: no cover - compiled (checked against an or
             previous[c] = (1.0 - b) * x[k, c] + b * previous[c]
             y[k, c] = previous[c]
     return y
+
+
+@compiled
+def scatter_averages(residual, used, dts, rate, scatter, weight):  # pragma: no cover
+    """The re-anchoring's averages after the last row of ``residual`` and ``used`` (T,
+    cells): the exponential averages at ``rate`` (:func:`exponential_recursion`, decay
+    ``exp(-rate dt)``, no interval: none) of the squared residuals where ``used`` (0
+    elsewhere) and of ``used``, from ``scatter`` and ``weight``."""
+    beta = np.empty(dts.size)
+    for k in range(dts.size):
+        beta[k] = np.exp(-rate * (0.0 if np.isnan(dts[k]) else dts[k]))
+    squares = np.where(used, residual * residual, 0.0)
+    return (exponential_recursion(squares, beta, scatter)[-1],
+            exponential_recursion(used.astype(np.float64), beta, weight)[-1])

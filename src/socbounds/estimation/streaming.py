@@ -252,6 +252,8 @@ def _seconds(dt: object) -> float:
 
 def _numbers(value: object, what: str) -> np.ndarray:
     """A number or a 1-D array of numbers as floats; strings and booleans are not numbers."""
+    if type(value) in (float, np.float64) and math.isfinite(value):  # type: ignore[arg-type]
+        return np.array([value], dtype=float)  # the common case, checked no further
     if hasattr(value, "to_numpy") and not isinstance(value, np.ndarray):
         value = value.to_numpy()  # a pandas Series
     if np.ma.isMaskedArray(value) and np.ma.getmaskarray(value).any():
