@@ -7,9 +7,17 @@ from __future__ import annotations
 import numpy as np
 
 from socbounds import defaults
-from socbounds.estimation.averaging import exponential_average
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.screening import MIN_STEP, Screened, Screener, ScreenState
+
+
+def exponential_average(x, beta, last):
+    """``y_k = (1 - b_k) x_k + b_k y_(k-1)`` after each row of ``x`` (T, cells)."""
+    y, previous = np.empty(x.shape), np.array(last, dtype=float)
+    for k in range(x.shape[0]):
+        previous = (1.0 - beta[k]) * x[k] + beta[k] * previous
+        y[k] = previous
+    return y
 
 
 def running_in_runs(current, repeat, charge, segment):

@@ -16,7 +16,7 @@ import pytest
 import socbounds as sb
 from socbounds.cell.electrochemistry import overpotentials, voltage_and_slope
 from socbounds.cell.reduced import _MAX_ITERATIONS, ReducedModel
-from socbounds.estimation.averaging import exponential_average
+from socbounds.estimation.kernels import exponential_recursion
 from socbounds.lti import BLOCK, matrix_powers, recurse
 
 
@@ -48,7 +48,7 @@ def test_exponential_average_equals_the_recursion_bitwise(kind):
         beta = _betas(kind, T, rng)
         T = beta.size
         x, last = rng.normal(size=(T, cells)), rng.normal(size=cells)
-        assert np.array_equal(exponential_average(x, beta, last),
+        assert np.array_equal(exponential_recursion(x, beta, last),
                               _average_oracle(x, beta, last))
 
 
@@ -212,7 +212,7 @@ def test_the_shared_reduced_model_is_one_per_cell_and_its_value_types():
 
 
 def test_an_average_of_no_samples_is_empty():
-    out = exponential_average(np.zeros((0, 3)), np.zeros(0), np.ones(3))
+    out = exponential_recursion(np.zeros((0, 3)), np.zeros(0), np.ones(3))
     assert out.shape == (0, 3)
 
 

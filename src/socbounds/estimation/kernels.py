@@ -17,14 +17,15 @@ arithmetic and no call at all. The kernels:
   about ``5 N^2`` multiply-adds a sample. The loops run over the rows of the maps'
   transposes, so that the innermost loop is an ``axpy`` over contiguous memory, which
   the compiler vectorises without reordering any sum's terms beyond the order of
-  ``j``. (One step of many cells, the streaming update, is a matrix product across
-  the cells: BLAS does that best, and
-  :meth:`~socbounds.estimation.observer.SensitivitySystem.step` leaves it to BLAS.)
+  ``j``. :func:`step_cells` is one interval of it for a few cells (a streaming step);
+  one step of many cells is a matrix product across the cells, which BLAS does best
+  (:meth:`~socbounds.estimation.observer.SensitivitySystem.step` chooses).
 - :func:`screen_time`, :func:`screen_stuck` and :func:`screen_samples`: the screening's
   rules, sample after sample, each carrying its state from one to the next
   (:mod:`socbounds.estimation.screening`).
-- :func:`exponential_recursion`: the exponential average at the observer's rate
-  (:mod:`socbounds.estimation.averaging`).
+- :func:`exponential_recursion`: the exponential average at the observer's rate, of the
+  re-anchoring's scatter (:func:`scatter_averages`, :mod:`socbounds.estimation.anchoring`)
+  and, step by step, of the screening's missed share of the correction.
 - :func:`certified_bank` and :func:`gap_histories`: the certified engine's modal
   filters, noise covariance and gap modes (:mod:`socbounds.estimation.certified`; its
   preimage's scans are in :mod:`socbounds.estimation.preimage_kernels`).
@@ -287,7 +288,7 @@ def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
                 low[t, c], high[t, c] = 0.0, 0.0
             # the share of the observer's correction the rejected readings made it miss
             rejected = 1.0 if not use and not gap[t] else 0.0
-            missed[c] = (1.0 - beta) * rejected + beta * missed[c]
+            missed[c] = _averaged(rejected, beta, missed[c])
             recovering = (not gap[t] and since <= recovery_time) or (
                 use and missed[c] > threshold)
             use_voltage[t, c] = use
@@ -489,6 +490,12 @@ def gap_histories(gap_lam, dts, i_lo, i_hi, gap):  # pragma: no cover - compiled
 
 
 @compiled
+def _averaged(x, b, previous):  # pragma: no cover - compiled
+    """One step of the exponential average: ``(1 - b) x + b previous``."""
+    return (1.0 - b) * x + b * previous
+
+
+@compiled
 def exponential_recursion(  # pragma: no cover - compiled (checked against an oracle)
     x: np.ndarray, beta: np.ndarray, last: np.ndarray
 ) -> np.ndarray:
@@ -500,7 +507,7 @@ def exponential_recursion(  # pragma: no cover - compiled (checked against an or
     for k in range(rows):
         b = beta[k]
         for c in range(cells):
-            previous[c] = (1.0 - b) * x[k, c] + b * previous[c]
+            previous[c] = _averaged(x[k, c], b, previous[c])
             y[k, c] = previous[c]
     return y
 
