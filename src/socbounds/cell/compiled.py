@@ -91,7 +91,7 @@ def _curve(kind, x, tx, tu, ts):  # pragma: no cover - compiled
     return _curve_value(kind, x, tx, tu), slope
 
 
-@compiled
+@compiled(inline="always")
 def _terminal(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
     """``h(c, I)`` of one point."""
     c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt = cell[:8]
@@ -137,7 +137,7 @@ def _voltage(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
     return _combine(u_p, du_p, u_n, du_n, eta_n, deta_n, eta_p, deta_p, r_f, current, dxp_dxn)
 
 
-@compiled
+@compiled(inline="always")
 def _start(v, i, cell, ocv, ocv_x, lo, hi):  # pragma: no cover - compiled
     """The iteration's start: the open-circuit curve, corrected once for the
     overpotentials, inside ``[lo, hi]``."""
@@ -149,7 +149,7 @@ def _start(v, i, cell, ocv, ocv_x, lo, hi):  # pragma: no cover - compiled
     return min(max(np.interp(v + r_f * i - eta_p + eta_n, ocv, ocv_x) * c_max, lo), hi)
 
 
-@compiled
+@compiled(inline="always")
 def _newton(c, lo, hi, f, slope, c_max):  # pragma: no cover - compiled
     """One safeguarded Newton step from ``c`` where ``h(c) - V = f``: the bracket
     shrinks to the side of the root, and a step that leaves it is a bisection."""

@@ -36,7 +36,7 @@ import numpy as np
 from socbounds.jit import compiled
 
 
-@compiled
+@compiled(inline="always")
 def _offsets(s0, s1, s2, s3, d_lo, d_hi, hull):  # pragma: no cover - compiled
     """The lower and upper bound's offsets from the nominal for pointwise sensitivities."""
     down = up = 0.0
@@ -51,7 +51,7 @@ def _offsets(s0, s1, s2, s3, d_lo, d_hi, hull):  # pragma: no cover - compiled
     return down, up
 
 
-@compiled
+@compiled(inline="always")
 def _integrated_offsets(positive, negative, d_lo, d_hi, hull):  # pragma: no cover
     """The offsets for a weighted integral, from its sensitivities' weighted positive and
     negative parts."""

@@ -92,7 +92,7 @@ def run_sensitivities(  # pragma: no cover - compiled (checked against an oracle
     return out
 
 
-@compiled
+@compiled(inline="always")
 def _interval(e_t, f_t, gc, g1, m, theta, prev, current, phi, acc, nxt):  # pragma: no cover
     """One interval of the recursion of :func:`run_sensitivities` (maps ``m``): ``prev``
     to ``nxt``, ``acc`` (5, N) scratch."""
@@ -132,7 +132,7 @@ def step_cells(e_t, f_t, gc, g1, theta, x, current, phi):  # pragma: no cover - 
     return out
 
 
-@compiled
+@compiled(inline="always")
 def _finite(dt):  # pragma: no cover - compiled
     """An interval as numpy's ``nan_to_num`` makes it (nan: none, 0)."""
     if np.isnan(dt):
@@ -489,7 +489,7 @@ def gap_histories(gap_lam, dts, i_lo, i_hi, gap):  # pragma: no cover - compiled
     return z, ga, gb
 
 
-@compiled
+@compiled(inline="always")
 def _averaged(x, b, previous):  # pragma: no cover - compiled
     """One step of the exponential average: ``(1 - b) x + b previous``."""
     return (1.0 - b) * x + b * previous
