@@ -12,28 +12,7 @@ from socbounds.estimation.certified import F_CLAMPED, F_INCONSISTENT, REFINE
 
 
 def select_oracle(self, ok, curves, volts, state, reach, first, rejected):
-    """Which branches of each row's preimage are kept: those the surface can reach.
-
-    ``ok`` holds the admissible cells of the noise-inclusive band per row. A branch
-    (run of cells) is kept if it meets the band carried from the previous row
-    (``state.band``) widened by the surface's reach, and the band carried on is their
-    hull within that reach (the surface cannot have moved further).
-
-    If no branch meets it, the sample contradicts the set: either the sample is bad
-    (a sensor fault the uncertainty model does not describe) or the set has lost the
-    cell. Neither is assumed (:data:`F_INCONSISTENT`): the band restarts from all the
-    branches (the voltage is right) while the band before the contradiction is kept
-    as ``state.doubt``, widened by the reach every row as for a rejected voltage (the
-    voltage is wrong); each row's admissible set is the hull of both. Both stay
-    possible while samples meet both (a sample the doubt could explain is no evidence
-    that the ones before it were right). The doubt ends when a sample meets it and
-    not the band (the band is dropped: the samples it followed were wrong), or when
-    it has grown over the whole range (it says nothing any more; the band restarts
-    from the sample). A ``rejected`` sample, which admits everything, ends nothing.
-
-    Returns the cell window per row, the flags and, per row, the doubted band's edges
-    (``nan`` outside a doubt) that the row's admissible set must include.
-    """
+    """``CertifiedEngine._select`` as it was: a Python loop over the rows."""
     x = self.preimage.x
     rows = ok.shape[0]
     v_lo, v_hi = volts
@@ -110,29 +89,8 @@ def select_oracle(self, ok, curves, volts, state, reach, first, rejected):
     return window, flags, held
 
 
-def edges_oracle(
-    self,
-    vmin: np.ndarray,
-    vmax: np.ndarray,
-    v_lo: np.ndarray,
-    v_hi: np.ndarray,
-    window: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest and highest stoichiometry of the band's preimage inside ``window``.
-
-    Parameters
-    ----------
-    v_lo, v_hi : ndarray, shape (rows, m)
-        ``m`` voltage bands per row.
-    window : ndarray of int, shape (rows, 2)
-        First and last grid cell searched.
-
-    Returns
-    -------
-    lo, hi : ndarray, shape (rows, m)
-        Where no point of the window reaches ``v_lo`` (the band is above), ``lo``
-        is the window's top; where none gets below ``v_hi``, ``hi`` is its bottom.
-    """
+def edges_oracle(self, vmin, vmax, v_lo, v_hi, window):
+    """``SurfacePreimage.edges`` as it was: vectorised over the rows."""
     with np.errstate(invalid="ignore"):  # +-inf where a point is impossible
         return _edges(self, vmin, vmax, v_lo, v_hi, window)
 
@@ -165,22 +123,8 @@ def _edges(self, vmin, vmax, v_lo, v_hi, window):
     return lo, hi
 
 
-def refine_oracle(
-    self,
-    bands: tuple[np.ndarray, ...],
-    v_lo: np.ndarray,
-    v_hi: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Edges from :meth:`edges` made safe against the curves' bending inside a cell.
-
-    The cell holding each edge is resampled at :data:`REFINE` points on the exact
-    curves; the edge moves out to the last sub-point before the crossing (lower)
-    or the first after it (upper): at most a cell's ``1/REFINE`` beyond the crossing.
-    ``bands`` are :meth:`curves`' bands: current and anode gap, then optionally the
-    cathode gap.
-    """
+def refine_oracle(self, bands, v_lo, v_hi, lo, hi):
+    """``SurfacePreimage.refine`` as it was: each edge's cell resampled in numpy."""
     i_lo, i_hi, gap_lo, gap_hi, *cathode = bands
     cathode_lo, cathode_hi = cathode if cathode else (None, None)
     x = self.x
@@ -227,21 +171,8 @@ def holes_oracle(self, vmin, vmax, v_lo, v_hi, window) -> np.ndarray:
     return gaps * self.cell.c_max_n
 
 
-def curves_oracle(
-    self,
-    i_lo: np.ndarray,
-    i_hi: np.ndarray,
-    gap_lo: np.ndarray,
-    gap_hi: np.ndarray,
-    cathode_lo: np.ndarray | None = None,
-    cathode_hi: np.ndarray | None = None,
-    x: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``vmin, vmax`` of shape (rows, points) on the grid, or at ``x`` (rows, points).
-
-    ``gap_lo, gap_hi`` bound the anode's surface-minus-bulk stoichiometry,
-    ``cathode_lo, cathode_hi`` the cathode's (none: zero).
-    """
+def curves_oracle(self, i_lo, i_hi, gap_lo, gap_hi, cathode_lo=None, cathode_hi=None, x=None):
+    """``SurfacePreimage.curves`` as it was: vectorised over the rows and points."""
     cell = self.cell
     if x is None:
         x, u_n, g_n = self.x[None, :], self.u_n[None, :], self.g_n[None, :]

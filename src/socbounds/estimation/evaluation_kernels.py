@@ -77,13 +77,13 @@ def interval_rows(nominal, sens, d_lo, d_hi, hull):  # pragma: no cover - compil
     return lower, upper
 
 
-@compiled
-def _parts(sens, m, weights, positive, negative):  # pragma: no cover - compiled
-    """The weighted positive and negative parts of row ``m``'s sensitivities (4, M, N)."""
+@compiled(inline="always")
+def _parts(sens, weights, positive, negative):  # pragma: no cover - compiled
+    """The weighted positive and negative parts of one sample's sensitivities (4, N)."""
     for i in range(4):
         p = q = 0.0
         for j in range(weights.size):
-            s = sens[i, m, j] * weights[j]
+            s = sens[i, j] * weights[j]
             if s > 0.0:
                 p += s
             else:
@@ -97,7 +97,7 @@ def integrated_rows(nominal, sens, weights, d_lo, d_hi, hull):  # pragma: no cov
     lower, upper = np.empty(nominal.size), np.empty(nominal.size)
     positive, negative = np.empty(4), np.empty(4)
     for m in range(nominal.size):
-        _parts(sens, m, weights, positive, negative)
+        _parts(sens[:, m, :], weights, positive, negative)
         down, up = _integrated_offsets(positive, negative, d_lo, d_hi, hull)
         lower[m], upper[m] = nominal[m] + down, nominal[m] + up
     return lower, upper
@@ -123,16 +123,9 @@ def first_order_rows(states, theta, weights, d_lo, d_hi, hull):  # pragma: no co
             c = q * sens[t, 1, j] + gamma * sens[t, 2, j] + delta * sens[t, 3, j]
             chat[t, j] = c
             soc += c * weights[j]
+        _parts(sens[t], weights, positive, negative)
         for i in range(4):
-            p = m = 0.0
-            for j in range(n):
-                s = sens[t, i, j] * weights[j]
-                if s > 0.0:
-                    p += s
-                else:
-                    m += s
-            positive[i], negative[i] = p, m
-            values[t, 6 + i] = p + m
+            values[t, 6 + i] = positive[i] + negative[i]
         down, up = _integrated_offsets(positive, negative, d_lo, d_hi, hull)
         values[t, 0], values[t, 1], values[t, 2] = soc, soc + down, soc + up
         surface = chat[t, n - 1]
