@@ -285,9 +285,11 @@ def test_a_step_equals_the_dense_map_for_one_and_many_cells():
             dense = ad @ x + bd @ np.stack([current, phi])
             np.testing.assert_allclose(system.step(x, current, phi, dt), dense, rtol=0,
                                        atol=1e-13 * np.abs(dense).max())
-            # a Fortran-ordered state is read as it is
+            # a Fortran-ordered state is read as it is, inputs of shape (1, cells) alike
             np.testing.assert_allclose(system.step(np.asfortranarray(x), current, phi, dt),
                                        system.step(x, current, phi, dt), rtol=1e-15)
+            assert np.array_equal(system.step(x, current[None, :], phi[None, :], dt),
+                                  system.step(x, current, phi, dt))
 
 
 def test_the_compiled_recursion_is_the_same_run_in_pieces():
@@ -968,3 +970,32 @@ def test_the_compiled_screening_equals_its_numpy_form_at_the_rules_edges():
         assert not flags[11, 0] & coarse_bit and flags[12, 0] & coarse_bit
         assert flags[17, 0] & int(sb.Flag.TIME_INVALID) and not flags[16, 0] & int(
             sb.Flag.TIME_INVALID)
+
+
+def test_the_compiled_scatter_averages_equal_two_exponential_averages():
+    """The re-anchoring's averages after the last row: the squared residuals where a
+    reading was used and the share of used readings, at the observer's rate, from the
+    averages before (no interval: no decay)."""
+    from socbounds.estimation.kernels import scatter_averages
+
+    rng = np.random.default_rng(13)
+    for T, cells in ((1, 1), (5, 3), (300, 2)):
+        residual = rng.normal(0.0, 50.0, (T, cells))
+        used = rng.random((T, cells)) < 0.7
+        dts = rng.uniform(0.1, 60.0, T)
+        dts[0] = np.nan if T > 1 else dts[0]
+        scatter, weight = rng.uniform(0, 100, cells), rng.uniform(0, 1, cells)
+        beta = np.exp(-0.011 * np.where(np.isnan(dts), 0.0, dts))
+        want_s = _average_oracle(np.where(used, residual**2, 0.0), beta, scatter.copy())[-1]
+        want_w = _average_oracle(used.astype(float), beta, weight.copy())[-1]
+        got_s, got_w = scatter_averages(residual, used, dts, 0.011, scatter, weight)
+        assert np.array_equal(got_s, want_s) and np.array_equal(got_w, want_w)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_a_plain_float_that_is_not_finite_gets_the_readings_message(value):
+    observer = sb.IntervalObserver(sb.CellParameters.perez2015())
+    with pytest.raises(sb.ParameterError, match=r"^current must be finite, got "):
+        observer.update(value, 3.3)
+    with pytest.raises(sb.ParameterError, match=r"^voltage must be finite, got "):
+        observer.update(1.0, value)

@@ -123,14 +123,17 @@ class Evaluator:
         cell_socs = self.reduced.cell_soc(clipped_values[:, :3])
         cell_clipped = np.clip(cell_socs, 0.0, 1.0)
         clipped |= (cell_clipped != cell_socs).any(1)
+        # each output its own contiguous array (a column view would keep its whole table)
         out = dict(zip(("soc", "soc_lower", "soc_upper", "x_surf", "x_surf_lower",
-                        "x_surf_upper"), clipped_values.T, strict=True))
-        out.update(zip(("cell_soc", "cell_soc_lower", "cell_soc_upper"), cell_clipped.T,
-                       strict=True))
-        out.update(voltage=volts[:, 0], voltage_lower=volts.min(1), voltage_upper=volts.max(1),
+                        "x_surf_upper"), np.ascontiguousarray(clipped_values.T), strict=True))
+        out.update(zip(("cell_soc", "cell_soc_lower", "cell_soc_upper"),
+                       np.ascontiguousarray(cell_clipped.T), strict=True))
+        out.update(voltage=volts[:, 0].copy(), voltage_lower=volts.min(1),
+                   voltage_upper=volts.max(1),
                    flags=flags | np.where(clipped, Flag.BOUNDS_CLIPPED, 0),
                    concentration=chat / self.model.r,
-                   sensitivity=dict(zip(THETA_NAMES, values[:, 6:].T, strict=True)))
+                   sensitivity=dict(zip(THETA_NAMES, np.ascontiguousarray(values[:, 6:].T),
+                                        strict=True)))
         return out
 
     @cached_property

@@ -343,11 +343,11 @@ class SensitivitySystem:
             from socbounds.estimation.kernels import step_cells
 
             e_t, f_t, gc_c, g1_c = self._kernel_map(round(float(dt) / DT_RESOLUTION))
-            cells = x.shape[1]
+            shape = (1, x.shape[1])  # the inputs broadcast as they do against the maps below
             return step_cells(e_t[None], f_t[None], gc_c[None], g1_c[None], self.theta,
                               np.ascontiguousarray(x, dtype=float),
-                              np.ascontiguousarray(np.broadcast_to(current, cells), dtype=float),
-                              np.ascontiguousarray(np.broadcast_to(phi, cells), dtype=float))
+                              np.ascontiguousarray(np.broadcast_to(current, shape), dtype=float)[0],
+                              np.ascontiguousarray(np.broadcast_to(phi, shape), dtype=float)[0])
         E, F, gc, g1 = self.blocks(dt)
         _, q, gamma, delta = self.theta
         s = x.reshape(4, n, -1)
