@@ -138,15 +138,20 @@ def _voltage(c, current, cell, n_curve, p_curve):  # pragma: no cover - compiled
 
 
 @compiled(inline="always")
-def _start(v, i, cell, ocv, ocv_x, lo, hi):  # pragma: no cover - compiled
-    """The iteration's start: the open-circuit curve, corrected once for the
-    overpotentials, inside ``[lo, hi]``."""
+def _begin(v, i, v_lo, v_hi, cell, ocv, ocv_x, lo, hi):  # pragma: no cover - compiled
+    """The clamp test and the iteration's start: ``(clamped, c)``, the range's nearer end
+    ``lo`` or ``hi`` where ``V`` lies outside ``[v_lo, v_hi]``, else the open-circuit
+    curve's point, corrected once for the overpotentials, inside ``[lo, hi]``."""
+    if v < v_lo:
+        return True, lo
+    if v > v_hi:
+        return True, hi
     c_max, n_li, cap_n, cap_p, r_f, s_n, s_p, vt = cell[:8]
     x = np.interp(v + r_f * i, ocv, ocv_x)
     xp = (n_li - cap_n * x) / cap_p
     eta_n = _eta(vt, s_n, 1.0, x, i)[0]
     eta_p = _eta(vt, s_p, -1.0, xp, i)[0]
-    return min(max(np.interp(v + r_f * i - eta_p + eta_n, ocv, ocv_x) * c_max, lo), hi)
+    return False, min(max(np.interp(v + r_f * i - eta_p + eta_n, ocv, ocv_x) * c_max, lo), hi)
 
 
 @compiled(inline="always")
@@ -181,11 +186,10 @@ def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
         lo, hi = window[0] * c_max, window[1] * c_max
         v_lo = _voltage(lo, i, cell, n_curve, p_curve)[0]
         v_hi = _voltage(hi, i, cell, n_curve, p_curve)[0]
-        if v < v_lo or v > v_hi:
-            clamped[k] = True
-            out[k] = lo if v < v_lo else hi
+        clamped[k], c = _begin(v, i, v_lo, v_hi, cell, ocv, ocv_x, lo, hi)
+        if clamped[k]:
+            out[k] = c
             continue
-        c = _start(v, i, cell, ocv, ocv_x, lo, hi)
         for _ in range(iterations):
             h, slope = _voltage(c, i, cell, n_curve, p_curve)
             f = h - v
@@ -206,12 +210,8 @@ def starts(voltage, current, v_lo, v_hi, cell, window, ocv, ocv_x):  # pragma: n
     c, lo, hi = np.empty(size), np.full(size, window[0] * c_max), np.full(size, window[1] * c_max)
     clamped = np.zeros(size, dtype=np.bool_)
     for k in range(size):
-        v = voltage[k]
-        if v < v_lo[k] or v > v_hi[k]:
-            clamped[k] = True
-            c[k] = lo[k] if v < v_lo[k] else hi[k]
-            continue
-        c[k] = _start(v, current[k], cell, ocv, ocv_x, lo[k], hi[k])
+        clamped[k], c[k] = _begin(voltage[k], current[k], v_lo[k], v_hi[k], cell, ocv, ocv_x,
+                                  lo[k], hi[k])
     return c, lo, hi, clamped
 
 
