@@ -250,6 +250,13 @@ class ScreenState:
         """Names of the per-cell arrays (every field but ``started``)."""
         return tuple(f.name for f in fields(cls) if f.name != "started")
 
+    def own(self) -> None:
+        """Every per-cell array made this state's own copy, of the type the compiled rules
+        advance in place (a restored checkpoint's or a caller's arrays are not written)."""
+        for name in self.arrays():
+            kind = np.int64 if name in ("run_length", "run_loaded") else float
+            setattr(self, name, np.array(getattr(self, name), dtype=kind))
+
 
 @dataclass(frozen=True)
 class Screened:
@@ -336,9 +343,8 @@ class Screener:
         invalid, gap, coarse = screen_time(dts, last_dt, self.rate, self.hold, s.max_interval,
                                            s.gap_ratio, s.gap_limit, s.min_gap,
                                            s.coarse_limit)
+        state.own()  # advanced in place
         stuck = self._stuck(current, voltage, dts, state)
-        for name in ("last_good_current", "missed", "since_gap"):  # advanced in place
-            setattr(state, name, np.array(getattr(state, name), dtype=float))
         flags, used, use_voltage, lo, hi, hold = screen_samples(
             current, voltage, dts, invalid, gap, coarse, stuck, self._sample_limits,
             state.last_good_current, state.missed, state.since_gap)
@@ -363,15 +369,13 @@ class Screener:
                state: ScreenState) -> np.ndarray:
         """Where the voltage has repeated while the current moved, or under load more
         often in a row than the log's own repeats make likely while the charge moved
-        should have changed it (:meth:`_should_have_moved`); ``state`` advances."""
+        should have changed it (:meth:`_should_have_moved`); ``state`` (its arrays its own,
+        :meth:`ScreenState.own`) advances."""
         from socbounds.estimation.kernels import screen_stuck
 
         names = ("last_voltage", "last_current", "run_length", "run_low", "run_high",
                  "run_loaded", "run_rate", "loaded", "repeats", "run_charge", "run_first",
                  "step_count", "step_log_sum", "run_rose")
-        for name in names:  # advanced in place: copies
-            kind = np.int64 if name in ("run_length", "run_loaded") else float
-            setattr(state, name, np.array(getattr(state, name), dtype=kind))
         stuck, check, charge, step, rate = screen_stuck(
             current, voltage, dts, state.started, self._stuck_limits,
             *(getattr(state, name) for name in names))
