@@ -714,9 +714,9 @@ class CertifiedEngine:
         from socbounds.estimation.preimage_kernels import preimage_holes
 
         step = self.preimage.x[1] - self.preimage.x[0]
-        return preimage_holes(*(np.ascontiguousarray(a, dtype=float) for a in (
-            vmin, vmax, v_lo, v_hi)), np.ascontiguousarray(window, dtype=np.int64),
-            step) * self.cell.c_max_n
+        ok = self.preimage.admissible(vmin, vmax, v_lo, v_hi)
+        return preimage_holes(ok, np.ascontiguousarray(window, dtype=np.int64),
+                              step) * self.cell.c_max_n
 
     def _select(self, ok, curves, volts, state, reach, first, rejected):
         """Which branches of each row's preimage are kept: those the surface can reach.

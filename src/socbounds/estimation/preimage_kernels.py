@@ -123,16 +123,16 @@ def preimage_edges(vmin, vmax, v_lo, v_hi, window, x):  # pragma: no cover - com
 
 
 @compiled
-def preimage_holes(vmin, vmax, v_lo, v_hi, window, step):  # pragma: no cover - compiled
+def preimage_holes(ok, window, step):  # pragma: no cover - compiled
     """Stoichiometry between separate branches inside each row's window: the cells
-    between its first and last admissible one that are not admissible, times ``step``."""
-    rows = v_lo.size
+    between its first and last admissible one (``ok``, rows x cells) that are not
+    admissible, times ``step``."""
+    rows = ok.shape[0]
     out = np.zeros(rows)
     for r in range(rows):
         count, first, last = 0, -1, -1
         for c in range(window[r, 0], window[r, 1] + 1):
-            if max(vmax[r, c], vmax[r, c + 1]) >= v_lo[r] \
-                    and min(vmin[r, c], vmin[r, c + 1]) <= v_hi[r]:
+            if ok[r, c]:
                 count += 1
                 if first < 0:
                     first = c
