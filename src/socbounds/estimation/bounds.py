@@ -129,8 +129,8 @@ def interval(
     """Lower and upper bound of a quantity from its sensitivities.
 
     Computed per element in compiled code
-    (:func:`socbounds.estimation.evaluation_kernels.interval_rows`, which the estimator
-    runs too).
+    (:func:`socbounds.estimation.evaluation_kernels.interval_offsets`, the formulas the
+    estimator runs).
 
     Parameters
     ----------
@@ -147,14 +147,14 @@ def interval(
     -------
     lower, upper : ndarray, shape (...)
     """
-    from socbounds.estimation.evaluation_kernels import interval_rows
+    from socbounds.estimation.evaluation_kernels import interval_offsets
 
     hull = _hull(mode)
     sens = np.asarray(sensitivities, dtype=float)
     rows = np.ascontiguousarray(sens).reshape(4, -1)
     # the offsets over the sensitivities' own shape, then added to the nominal (they
     # broadcast against each other as numpy broadcasts)
-    down, up = interval_rows(np.zeros(rows.shape[1]), rows, *_deviations(bounds, theta0), hull)
+    down, up = interval_offsets(rows, *_deviations(bounds, theta0), hull)
     return nominal + down.reshape(sens.shape[1:]), nominal + up.reshape(sens.shape[1:])
 
 
@@ -173,7 +173,7 @@ def integrated_interval(
     ``min(S d_lo, S d_hi)`` is ``S d_lo`` where ``S >= 0`` and ``S d_hi`` where
     ``S < 0``, so only the weighted positive and negative parts of each ``S_i`` are
     needed, not the pointwise bounds themselves. Compiled
-    (:func:`socbounds.estimation.evaluation_kernels.integrated_rows`).
+    (:func:`socbounds.estimation.evaluation_kernels.integrated_offsets`).
 
     Parameters
     ----------
@@ -184,15 +184,14 @@ def integrated_interval(
     weights : ndarray, shape (N,)
         Non-negative quadrature weights.
     """
-    from socbounds.estimation.evaluation_kernels import integrated_rows
+    from socbounds.estimation.evaluation_kernels import integrated_offsets
 
     hull = _hull(mode)
     sens = np.asarray(sensitivities, dtype=float)
     n = sens.shape[-1]
     rows = np.ascontiguousarray(sens).reshape(4, -1, n)
-    down, up = integrated_rows(np.zeros(rows.shape[1]), rows,
-                               np.ascontiguousarray(weights, dtype=float),
-                               *_deviations(bounds, theta0), hull)
+    down, up = integrated_offsets(rows, np.ascontiguousarray(weights, dtype=float),
+                                  *_deviations(bounds, theta0), hull)
     shape = sens.shape[1:-1]
     return nominal + down.reshape(shape), nominal + up.reshape(shape)
 

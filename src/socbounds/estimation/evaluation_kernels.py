@@ -16,7 +16,8 @@ the integral of the pointwise bounds: with ``P_i = w @ max(S_i, 0)`` and ``M_i =
 min(S_i, 0)``, the paper form takes ``P_i - M_i`` for ``|S_i|`` and the hull
 ``lower = nominal + sum_i (P_i d_lo_i + M_i d_hi_i)``, ``upper`` with ``d_lo, d_hi``
 swapped. :func:`socbounds.estimation.bounds.interval` and
-:func:`~socbounds.estimation.bounds.integrated_interval` run these kernels too.
+:func:`~socbounds.estimation.bounds.integrated_interval` take the same formulas
+(:func:`interval_offsets`, :func:`integrated_offsets`).
 
 **The voltage span.** ``h`` is not monotone everywhere under load, so the voltage bounds
 are ``h``'s extremes over points spread across the surface interval (and the
@@ -68,13 +69,14 @@ def _integrated_offsets(positive, negative, d_lo, d_hi, hull):  # pragma: no cov
 
 
 @compiled
-def interval_rows(nominal, sens, d_lo, d_hi, hull):  # pragma: no cover - compiled
-    """Bounds of ``nominal`` (M,) from its sensitivities ``sens`` (4, M)."""
-    lower, upper = np.empty(nominal.size), np.empty(nominal.size)
-    for m in range(nominal.size):
-        down, up = _offsets(sens[0, m], sens[1, m], sens[2, m], sens[3, m], d_lo, d_hi, hull)
-        lower[m], upper[m] = nominal[m] + down, nominal[m] + up
-    return lower, upper
+def interval_offsets(sens, d_lo, d_hi, hull):  # pragma: no cover - compiled
+    """The lower and upper bound's offsets from the nominal (M,) for sensitivities ``sens``
+    (4, M)."""
+    down, up = np.empty(sens.shape[1]), np.empty(sens.shape[1])
+    for m in range(sens.shape[1]):
+        down[m], up[m] = _offsets(sens[0, m], sens[1, m], sens[2, m], sens[3, m], d_lo, d_hi,
+                                  hull)
+    return down, up
 
 
 @compiled(inline="always")
@@ -92,15 +94,15 @@ def _parts(sens, weights, positive, negative):  # pragma: no cover - compiled
 
 
 @compiled
-def integrated_rows(nominal, sens, weights, d_lo, d_hi, hull):  # pragma: no cover
-    """Bounds of ``weights @ c`` (M,) from the pointwise sensitivities ``sens`` (4, M, N)."""
-    lower, upper = np.empty(nominal.size), np.empty(nominal.size)
+def integrated_offsets(sens, weights, d_lo, d_hi, hull):  # pragma: no cover - compiled
+    """The offsets (M,) of the bounds of ``weights @ c`` from its nominal, for the
+    pointwise sensitivities ``sens`` (4, M, N)."""
+    down, up = np.empty(sens.shape[1]), np.empty(sens.shape[1])
     positive, negative = np.empty(4), np.empty(4)
-    for m in range(nominal.size):
+    for m in range(sens.shape[1]):
         _parts(sens[:, m, :], weights, positive, negative)
-        down, up = _integrated_offsets(positive, negative, d_lo, d_hi, hull)
-        lower[m], upper[m] = nominal[m] + down, nominal[m] + up
-    return lower, upper
+        down[m], up[m] = _integrated_offsets(positive, negative, d_lo, d_hi, hull)
+    return down, up
 
 
 @compiled

@@ -84,7 +84,7 @@ class Evaluator:
             np.ascontiguousarray(flags, dtype=np.int64), int(Flag.VOLTAGE_CLAMPED),
             AMBIGUITY_MIN * self.model.cell.c_max_n, *self.c_range, AMBIGUITY_POINTS)
         if rows.size:
-            off = self.reduced.h(at, current[rows, None]) - voltage[rows, None]
+            off = self.reduced.h_rows(at, current[rows]) - voltage[rows, None]
             out[rows[mixed_signs(off, AMBIGUITY_MARGIN)]] = Flag.INVERSION_AMBIGUOUS
         return out
 
