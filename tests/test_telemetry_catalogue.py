@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.io import savemat
 
@@ -670,14 +670,23 @@ def _variants(draw: st.DrawFn) -> dict[str, object]:
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                  HealthCheck.function_scoped_fixture])
 @given(variant=_variants())
+# a file in the Battery Data Format's own labels, its sign unstated (found by hypothesis)
+@example(variant={"sep": ",", "comma": False, "t_unit": "s", "i_unit": "A", "v_unit": "V",
+                  "label": "{} / {}", "names": ("Test Time", "Current", "Voltage"),
+                  "order": [0, 1, 2], "charge": False, "extras": [], "comments": 0,
+                  "offset": 0.0})
 def test_generated_csv_variants_read_as_the_clean_file(variant: dict, tmp_path: Path) -> None:
     names = variant["names"]
     label = variant["label"]
+    time_label = label.format(names[0], variant["t_unit"])
+    current_label = label.format(names[1], variant["i_unit"])
+    # labelled as the Battery Data Format labels its columns, the file is that format:
+    # positive on charge, converted (with a notice) when no sign is stated
+    bdf = {time_label.lower(), current_label.lower()} == {"test time / s", "current / a"}
+    charge = variant["charge"] or bdf
     signals = [
-        (label.format(names[0], variant["t_unit"]),
-         (R["t"] + variant["offset"]) / _TIME_UNITS[variant["t_unit"]]),
-        (label.format(names[1], variant["i_unit"]),
-         (-1.0 if variant["charge"] else 1.0) * R["i"] / _CURRENT_UNITS[variant["i_unit"]]),
+        (time_label, (R["t"] + variant["offset"]) / _TIME_UNITS[variant["t_unit"]]),
+        (current_label, (-1.0 if charge else 1.0) * R["i"] / _CURRENT_UNITS[variant["i_unit"]]),
         (label.format(names[2], variant["v_unit"]), R["v"] / _VOLTAGE_UNITS[variant["v_unit"]]),
     ]
     frame = pd.DataFrame({signals[k][0]: signals[k][1] for k in variant["order"]})
@@ -687,10 +696,13 @@ def test_generated_csv_variants_read_as_the_clean_file(variant: dict, tmp_path: 
     comma = variant["comma"] and variant["sep"] != ","
     text = frame.to_csv(sep=variant["sep"], index=False, decimal="," if comma else ".")
     path = _text(tmp_path / "variant.csv", "# generated\n" * variant["comments"] + text)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", TelemetryWarning)
-        meas = sb.Measurement.from_file(path, sign="charge" if variant["charge"] else None,
-                                        cell=CELL)
+    if bdf and not variant["charge"]:  # the format's own sign, unstated
+        with pytest.warns(TelemetryWarning, match="Battery Data Format"):
+            meas = sb.Measurement.from_file(path, cell=CELL)
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", TelemetryWarning)
+            meas = sb.Measurement.from_file(path, sign="charge" if charge else None, cell=CELL)
     np.testing.assert_allclose(meas.time, R["t"] + variant["offset"], rtol=1e-12, atol=1e-6)
     np.testing.assert_allclose(meas.current, R["i"], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(meas.voltage, R["v"], rtol=1e-9, atol=1e-12)
