@@ -184,8 +184,9 @@ def invert(  # pragma: no cover - compiled (checked against the numpy oracle)
     for k in range(size):
         v, i = voltage[k], current[k]
         lo, hi = window[0] * c_max, window[1] * c_max
-        v_lo = _voltage(lo, i, cell, n_curve, p_curve)[0]
-        v_hi = _voltage(hi, i, cell, n_curve, p_curve)[0]
+        # the clamp test needs the range's end values only (not their slopes)
+        v_lo = _terminal(lo, i, cell, n_curve, p_curve)
+        v_hi = _terminal(hi, i, cell, n_curve, p_curve)
         clamped[k], c = _begin(v, i, v_lo, v_hi, cell, ocv, ocv_x, lo, hi)
         if clamped[k]:
             out[k] = c
