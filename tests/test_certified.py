@@ -434,3 +434,20 @@ def test_the_noise_spread_is_taken_at_the_reading_where_v_hat_is_far() -> None:
     width = est.certified.noise_width
     assert far.sum() > 30
     assert np.median(width[far]) > 0.5 * np.median(width[truth.time >= 120])
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_heavy_noise_is_taken_where_the_true_voltage_may_be(seed: int) -> None:
+    """30 mV of Gaussian noise, declared, on the pulse cycle from near full: the noise's
+    bias and spread were evaluated at the observer's own voltage estimate only, which a
+    wrong start and heavy noise put far from the cell's; the interval then missed the
+    truth (3 samples by 0.004 with seed 1, unflagged; 26 with seed 2). They are taken at
+    their worst over the voltages the truth may have."""
+    cell = sb.CellParameters.perez2015()
+    truth = sb.simulate(cell, sb.Profile.pulse(duration=900.0), 0.95)
+    noise = np.random.default_rng(seed).normal(0.0, 0.03, truth.time.size)
+    meas = sb.Measurement(truth.time, truth.current, truth.voltage + noise)
+    est = sb.estimate(cell, meas, mode="certified", noise_std=0.03)
+    outside = (truth.cell_soc < est.cell_soc_lower - 1e-12) | (
+        truth.cell_soc > est.cell_soc_upper + 1e-12)
+    assert not outside.any(), np.flatnonzero(outside)

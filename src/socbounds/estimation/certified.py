@@ -69,6 +69,10 @@ UNINFORMED = 1e3
 #: each particle's exact sphere modes kept for its surface-minus-bulk gap (the rest
 #: bounded by their weight: 1.7 % of the steady gap)
 GAP_MODES = 60
+#: where the noise's bias and spread are evaluated besides the observer's own voltage
+#: estimate: this many voltages evenly over the reading -+ ``z`` noise standard deviations
+#: (where the true voltage is, at ``confidence``)
+NOISE_CENTRES = 7
 #: flag bits (see socbounds.estimation.flags.Flag)
 F_CLAMPED, F_AMBIGUOUS, F_WEAK, F_INCONSISTENT, F_UNCALIBRATED = 1, 2, 8, 16, 2048
 
@@ -124,27 +128,19 @@ def _readout_bounds(kappa: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.nd
     return lows, highs
 
 
-def _spread(edges: np.ndarray, centre: np.ndarray, w: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
-    """The noise's bias (the nodes' mean less the edge at their centre) and spread of an
-    edge, from its values at the quadrature nodes (rows) and their weights."""
-    mean = edges @ w
-    return mean - centre, np.sqrt(np.maximum(((edges - mean[:, None]) ** 2) @ w, 0.0))
-
-
-def _noise(edge: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bias and spread of one edge of the band, ``edge`` of shape (T, 2 + 2 nodes): at the
-    measured voltage, at v_hat, at the nodes around v_hat, at the nodes around the
-    reading. Taken around v_hat, but around the reading where every node around v_hat
-    gave one edge (all clamped to the kept window: no measure of the noise)."""
+def _noise(edge: np.ndarray, w: np.ndarray, lower: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Bias and spread of one edge of the band, ``edge`` of shape (T, 1 + C + C nodes): at
+    the measured voltage, at the C centres, at the nodes around each centre. The true
+    voltage is not known: the bias that keeps the bound on its side (the largest for
+    the lower edge, the smallest for the upper) and the largest spread over the
+    centres."""
     n = w.size
-    around_v_hat = edge[:, 2:2 + n]
-    bias, sd = _spread(around_v_hat, edge[:, 1], w)
-    flat = np.ptp(around_v_hat, axis=1) == 0
-    if flat.any():
-        near_bias, near_sd = _spread(edge[:, 2 + n:], edge[:, 0], w)
-        bias, sd = np.where(flat, near_bias, bias), np.where(flat, near_sd, sd)
-    return bias, sd
+    count = (edge.shape[1] - 1) // (n + 1)
+    around = edge[:, 1 + count:].reshape(edge.shape[0], count, n)
+    mean = around @ w
+    bias = mean - edge[:, 1:1 + count]
+    sd = np.sqrt(np.maximum(((around - mean[:, :, None]) ** 2) @ w, 0.0))
+    return (bias.max(1) if lower else bias.min(1)), sd.max(1)
 
 
 def _pos(a: np.ndarray) -> np.ndarray:
@@ -551,12 +547,16 @@ class CertifiedEngine:
 
         sigma = unc.noise_std
         wide = SELECT_Z * sigma
-        # voltages per row: measured, then v_hat and the quadrature nodes around it
-        # (and the nodes around the measured voltage: where v_hat is so far from it that
-        # every node around v_hat falls outside the kept window, a start-up, their edges
-        # are all clamped to the window's and their spread is no measure of the noise's)
-        volts = np.column_stack([voltage, v_hat, v_hat[:, None] + sigma * self.nodes[None, :],
-                                 voltage[:, None] + sigma * self.nodes[None, :]])
+        # voltages per row: measured, the centres, the quadrature nodes around each. The
+        # noise's bias and spread are wanted at the true voltage, which is not known: at
+        # the observer's estimate (close to it once converged, but not from a wrong start
+        # or under heavy noise) and over the reading -+ z sd (where the true voltage is at
+        # `confidence`); each edge takes its worst
+        offsets = np.linspace(-self.z, self.z, NOISE_CENTRES)
+        centres = np.column_stack([v_hat, voltage[:, None] + sigma * offsets[None, :]])
+        volts = np.column_stack([
+            voltage, centres,
+            (centres[:, :, None] + sigma * self.nodes[None, None, :]).reshape(T, -1)])
         v_lo, v_hi = band(volts)
         rejected = np.zeros(T, dtype=bool) if reject is None else reject
         if rejected.any():
@@ -590,8 +590,8 @@ class CertifiedEngine:
         hi *= c_max
         # 3. the noise: bias and spread of the band's edges
         if sigma > 0:
-            bias_lo, sd_lo = _noise(lo, self.weights)
-            bias_hi, sd_hi = _noise(hi, self.weights)
+            bias_lo, sd_lo = _noise(lo, self.weights, lower=True)
+            bias_hi, sd_hi = _noise(hi, self.weights, lower=False)
         else:
             bias_lo = bias_hi = sd_lo = sd_hi = np.zeros(T)
         box = unc.bounds
