@@ -121,6 +121,27 @@ def test_save_and_load(tmp_path: Path) -> None:
     assert again.samples == 1 and again.update(2.3, 3.25, 1.0).soc != a.soc
 
 
+def test_save_to_a_folder_is_refused_leaving_nothing(tmp_path: Path) -> None:
+    """A folder is no file to write: a clear error, and no stray ``.tmp`` beside it."""
+    folder = tmp_path / "runs"
+    folder.mkdir()
+    with pytest.raises(sb.ParameterError, match="runs: it is a folder; name a file"):
+        sb.IntervalObserver(CELL).save(folder)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
+    assert not any(folder.iterdir())
+
+
+def test_failed_save_removes_its_temporary_file(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(src: object, dst: object) -> None:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(os, "replace", refuse)
+    with pytest.raises(sb.ParameterError, match=r"cannot write checkpoint .*obs\.json"):
+        sb.IntervalObserver(CELL).save(tmp_path / "obs.json")
+    assert not any(tmp_path.iterdir())
+
+
 # -- the command line in chunks ----------------------------------------------------------
 
 

@@ -95,6 +95,13 @@ def test_fleet_from_arrays_and_long_table_round_trip(measurement):
     (lambda f: f.iloc[0:0], "no data rows"),
     (lambda f: f.assign(**{"Time [s]": f["Time [s]"].where(f.index != 5, 1.5)}),
      "cell 'x': time is not increasing at sample 5"),
+    # a row without its cell (None, NaN, a nullable integer's NA): named, not a cell "nan"
+    (lambda f: f.assign(cell_id=f["cell_id"].where(f.index != 9, None)),
+     "row 9 has no cell id"),
+    (lambda f: f.assign(cell_id=f["cell_id"].where(f.index != 2, np.nan)),
+     "row 2 has no cell id"),
+    (lambda f: f.assign(cell_id=pd.array([1] * 8 + [pd.NA] + [2] * 7, dtype="Int64")),
+     "row 8 has no cell id"),
     (lambda f: f.assign(**{"Current [A]": f["Current [A]"].astype(object)
                            .where(f.index != 3, "n/a")}), "not a number at row 3"),
 ])
@@ -103,6 +110,27 @@ def test_fleet_table_errors(change, message):
                           "Current [A]": 1.0, "Voltage [V]": 3.6})
     with pytest.raises(sb.InputError, match=message.replace("(", r"\(")):
         sb.FleetMeasurement.from_frame(change(frame))
+
+
+@pytest.mark.parametrize("time", [
+    pd.Timestamp("2024-05-01 10:00") + pd.to_timedelta(np.r_[0:8, 100:108], unit="s"),
+    (pd.Timestamp("2024-05-01 10:00") + pd.to_timedelta(np.r_[0:8, 100:108], unit="s"))
+    .tz_localize("Europe/Berlin"),
+    pd.to_timedelta(np.r_[0:8, 100:108], unit="s"),
+], ids=["datetime", "datetime-zone", "timedelta"])
+def test_fleet_table_time_of_datetimes_and_durations(time):
+    """Read as for one Measurement: date-times as seconds from each cell's first sample,
+    durations as seconds (as numbers they were nanoseconds: every step a time gap)."""
+    frame = pd.DataFrame({"cell_id": ["x"] * 8 + ["y"] * 8, "Time [s]": time,
+                          "Current [A]": 1.0, "Voltage [V]": 3.6})
+    fleet = sb.FleetMeasurement.from_frame(frame)
+    for cid, rows in (("x", slice(0, 8)), ("y", slice(8, 16))):
+        single = sb.Measurement(frame["Time [s]"].iloc[rows].reset_index(drop=True),
+                                np.ones(8), np.full(8, 3.6))
+        np.testing.assert_array_equal(fleet[cid].time, single.time)
+        assert fleet[cid].start_time == single.start_time
+    step = np.diff(fleet["y"].time)
+    np.testing.assert_array_equal(step, 1.0)
 
 
 def test_fleet_argument_errors(cell, fleet):

@@ -54,6 +54,9 @@ def test_in_process_run_equals_estimate_fleet(demo, cell, tmp_path):
 def _write(root, name, frame):
     path = root / name
     path.parent.mkdir(parents=True, exist_ok=True)
+    if frame is None:  # a file that is not Parquet
+        path.write_text("not telemetry\n")
+        return
     frame.to_parquet(path, index=False)
 
 
@@ -73,10 +76,16 @@ def _frame(n=6, **changes):
     ({"one.parquet": _frame(cell_id=["a"] * 3 + ["b"] * 3)},
      r"holds cells 'a' and 'b' \(row 3\)"),
     ({"one.parquet": _frame()}, r"missing column\(s\) \['cell_id'\]"),
+    ({"one.parquet": _frame(cell_id=None)}, r"one.parquet: row 0 has no cell id"),
+    ({"cell_id=a/p.parquet": _frame(cell_id=["a"] * 3 + [None] * 3)},
+     r"p.parquet: row 3 has no cell id"),
     ({"one.parquet": _frame(cell_id="a"), "cell_id=a/p.parquet": _frame()},
      r"cell 'a' appears in two partitions"),
     ({"cell_id=a/p.parquet": _frame().iloc[0:0]}, "has no data rows"),
     ({}, "empty telemetry dataset"),
+    ({"cell_id=a/p.csv": None}, r"cell_id=a: a cell's folder without Parquet files"),
+    ({"day=1/cell_id=a/p.parquet": _frame()},
+     r"empty telemetry dataset .*\(day=1\) are not cell_id=\.\.\. folders"),
     ({"cell_id=a/p.parquet": _frame(**{"Voltage [V]": 3700.0})},
      r"cell 'a' .*millivolts read as volts.*s, A and V"),
     ({"cell_id=a/p.parquet": _frame(24, **{
@@ -177,3 +186,23 @@ def test_a_cells_parts_are_read_in_natural_order(tmp_path):
             folder / f"part.{k}.parquet", index=False)
     (part,) = find_partitions(tmp_path / "telemetry")
     assert [f.name for f in part.files] == [f"part.{k}.parquet" for k in range(12)]
+
+
+def test_pq_files_and_nested_partitions_are_read(tmp_path):
+    """``.pq`` is Parquet, as for ``socbounds estimate``; a cell's folder partitioned
+    further (``partition_cols=["cell_id", "day"]``) is read whole, its days in order."""
+    whole = _frame(12, **{"Current [A]": np.arange(12.0)})
+    root = tmp_path / "telemetry"
+    _write(root, "cell_id=a/part.pq", whole)
+    _write(root, "b.pq", whole.assign(cell_id="b"))
+    whole.assign(cell_id="c", day=np.arange(12) // 1).to_parquet(
+        root, partition_cols=["cell_id", "day"], index=False)
+    parts = find_partitions(root)
+    assert [p.cell_id for p in parts] == ["a", "c", None]
+    assert [f.parent.name for f in parts[1].files] == [f"day={k}" for k in range(12)]
+    assert parts[1].label == str(root.resolve() / "cell_id=c")
+    fleet = read_telemetry(root)
+    assert fleet.cell_ids == ("a", "c", "b")
+    for _, meas in fleet:
+        np.testing.assert_array_equal(meas.time, whole["Time [s]"])
+        np.testing.assert_array_equal(meas.current, whole["Current [A]"])

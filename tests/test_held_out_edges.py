@@ -29,6 +29,29 @@ def test_a_huge_lambda_is_refused_not_a_traceback(lam: float) -> None:
             sb.IntervalObserver(CELL, lam=lam)
 
 
+@pytest.mark.parametrize("n_radial", [4, 5, 10])
+def test_a_coarse_grid_asks_for_a_finer_one_not_a_smaller_lambda(n_radial: int) -> None:
+    """At the default lam the grid is the problem: the message says so and names the
+    coarsest grid that realises it (not "a smaller |lam|, the paper's -5": it is -5)."""
+    truth = sb.simulate(CELL, sb.Profile.pulse(duration=60.0), 0.6).measure()
+    with pytest.raises(sb.ParameterError) as info:
+        sb.estimate(CELL, truth, n_radial=n_radial)
+    message = str(info.value)
+    assert message.startswith(f"the observer's grid of {n_radial} intervals is too coarse "
+                              "for any lam (at lam = -5 "), message
+    assert message.endswith("use n_radial >= 16") and "smaller |lam|" not in message
+    sb.IntervalObserver(CELL, n_radial=16)  # which it does
+
+
+def test_a_large_lambda_is_told_both_fixes() -> None:
+    with pytest.raises(sb.ParameterError, match=r"lam = -90 is beyond what the observer's "
+                       r"grid of 20 intervals realises .*; use a smaller \|lam\| \(this grid "
+                       r"realises lam down to about -6\d\) or n_radial >= 29$"):
+        sb.IntervalObserver(CELL, lam=-90.0, n_radial=20)
+    sb.IntervalObserver(CELL, lam=-60.0, n_radial=20)
+    sb.IntervalObserver(CELL, lam=-90.0, n_radial=29)
+
+
 def _state() -> dict:
     obs = sb.IntervalObserver(CELL)
     obs.update(0.0, 3.3)

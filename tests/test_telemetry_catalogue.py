@@ -212,6 +212,21 @@ CASES: list[Case] = [
          r"line 41 has a value past the last column \('7'"),
     Case("padded-headers", lambda p: _csv(_table(names=(" Time [s] ", " Current [A]",
                                                          "Voltage [V] ")), p), "same"),
+    # names equal once their padding is stripped: an unused pair is read, a signal's refused
+    Case("padded-names-collide-unused", lambda p: _csv(_table(**{"Temp": 25.0, "Temp ": 26.0}),
+                                                       p), "same"),
+    Case("padded-names-collide-unused-parquet", lambda p: _table(**{
+        "Temp": 25.0, "Temp ": 26.0}).to_parquet(p) or p, "same", suffix=".parquet"),
+    Case("padded-current-repeated", lambda p: _csv(_table(**{"Current [A] ": R["i"]}), p),
+         "error", "'Current \\[A\\]', 'Current \\[A\\].1' look like one header repeated"),
+    Case("tab-padded-time-repeated", lambda p: _csv(_table(**{"Time [s]\t": R["t"]}), p),
+         "error", "look like one header repeated.*--time-column"),
+    Case("padded-current-repeated-parquet", lambda p: _table(**{
+        "Current [A] ": R["i"]}).to_parquet(p) or p, "error", "look like one header repeated",
+         suffix=".parquet"),
+    Case("padded-current-repeated-picked", lambda p: _csv(_table(**{"Current [A] ": R["i"]}),
+                                                          p), "same",
+         options={"current_column": "Current [A]"}),
     Case("latin1-micro-amps", lambda p: _text(p, _table(
         i=1e6 * R["i"], names=("Time [s]", "Current [µA]", "Voltage [V]"))
         .to_csv(index=False), "latin-1"), "same"),
@@ -357,6 +372,14 @@ CASES: list[Case] = [
         "time_h", "current_A", "voltage_V")), p), "same"),
     Case("time-min", lambda p: _csv(_table(t=R["t"] / 60, names=(
         "Time (min)", "Current (A)", "Voltage (V)")), p), "same"),
+    # (``min`` after a hyphen or a colon is the unit, not "minimum": no setting)
+    Case("time-hyphen-min", lambda p: _csv(_table(t=R["t"] / 60, names=(
+        "Time-min", "Current [A]", "Voltage [V]")), p), "same"),
+    Case("time-colon-min", lambda p: _csv(_table(t=R["t"] / 60, names=(
+        "Time:min", "Current [A]", "Voltage [V]")), p), "same"),
+    Case("time-hyphen-min-picked", lambda p: _csv(_table(t=R["t"] / 60, names=(
+        "Time-min", "Current [A]", "Voltage [V]")), p), "same",
+         options={"time_column": "Time-min"}),
     Case("time-sec", lambda p: _csv(_table(names=("Test Time (sec)", "Amps", "Volts")), p),
          "same"),
     Case("time-hr", lambda p: _csv(_table(t=R["t"] / 3600, names=(
@@ -564,7 +587,8 @@ FAST = {"clean", "semicolon-decimal-comma", "maccor-rec#-state", "bdf-labels", "
         "biologic-mpt", "epoch-ms-under-s", "voltage-limit-beside-cell-voltage",
         "positive-on-charge-unstated", "voltage-mv-under-v", "step-time-first",
         "iso-timestamps", "thousands-dot-decimal-comma", "thousands-comma-quoted",
-        "trailing-separator-data-only", "value-past-last-column", "current-dead-channel"}
+        "trailing-separator-data-only", "value-past-last-column", "current-dead-channel",
+        "padded-names-collide-unused", "padded-current-repeated", "time-hyphen-min"}
 
 
 @pytest.mark.parametrize("case", [

@@ -13,6 +13,7 @@ version, the cell and every shape, each failure a one-line :class:`ParameterErro
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 from collections.abc import Mapping
@@ -265,17 +266,27 @@ def _check_concentrations(core: ObserverCore, x: np.ndarray) -> None:
 
 
 def write_json(data: Mapping[str, Any], path: str | Path) -> Path:
-    """Write ``data`` as JSON to ``path`` atomically (a temporary file, then a rename)."""
+    """Write ``data`` as JSON to ``path`` atomically (a temporary file, then a rename);
+    a write that fails leaves no temporary file behind."""
     path = Path(path)
+    if path.is_dir():
+        raise ParameterError(f"cannot write checkpoint {path}: it is a folder; name a file "
+                             f"(e.g. {path / 'observer.json'})")
     tmp = path.with_name(path.name + ".tmp")
+    created = False
     try:
         with open(tmp, "w") as fh:
+            created = True
             json.dump(data, fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except OSError as exc:
         raise ParameterError(f"cannot write checkpoint {path}: {exc}") from None
+    finally:
+        if created:  # gone after the rename; a failed write's own temporary file goes too
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
     return path
 
 

@@ -95,6 +95,15 @@ def check_lambda(model: ObserverModel) -> None:
     may correct at a given sample interval is the screening's coarse-sampling rule
     (:mod:`socbounds.estimation.screening`).
     """
+    miss = _missed_modes(model)
+    if miss is None:
+        return
+    raise ParameterError(_lambda_message(model, miss))
+
+
+def _missed_modes(model: ObserverModel) -> str | None:
+    """How the discretised error system's slowest modes miss the target system's, or None
+    when they match (see :func:`check_lambda`)."""
     k = target_wavenumbers()
     target = model.lam - k**2
     try:  # a huge |lambda| overflows the gain kernel (lambda^2, its Bessel functions)
@@ -103,21 +112,75 @@ def check_lambda(model: ObserverModel) -> None:
     except OverflowError:
         A = np.full((1, 1), np.inf)
     if not np.isfinite(A).all():
-        miss = "cannot be computed: its gains overflow"
-    else:
-        eig = np.linalg.eigvals(A) / model.time_scale
-        slow = eig[np.argsort(-eig.real)[: k.size]]
-        error = float((np.abs(slow - target) / np.abs(target)).max())
-        if np.abs(eig.imag).max() <= 1e-9 * np.abs(eig).max() \
-                and error <= defaults.LAMBDA_TOLERANCE:
-            return
-        miss = (f"miss the target system's by {100 * error:.1f} %, allowed "
-                f"{100 * defaults.LAMBDA_TOLERANCE:g} %")
-    raise ParameterError(
-        f"lam = {model.lam:g} is beyond what the observer's grid of {model.n_radial} "
-        f"intervals realises (its slowest error modes {miss}); use a smaller |lam| (the "
-        "paper's -5) or a larger n_radial"
-    )
+        return "cannot be computed: its gains overflow"
+    eig = np.linalg.eigvals(A) / model.time_scale
+    slow = eig[np.argsort(-eig.real)[: k.size]]
+    error = float((np.abs(slow - target) / np.abs(target)).max())
+    if np.abs(eig.imag).max() <= 1e-9 * np.abs(eig).max() \
+            and error <= defaults.LAMBDA_TOLERANCE:
+        return None
+    return (f"miss the target system's by {100 * error:.1f} %, allowed "
+            f"{100 * defaults.LAMBDA_TOLERANCE:g} %")
+
+
+#: grids up to this many intervals are searched for the largest |lambda| they realise
+#: (some fifteen trials of a few milliseconds; a finer grid's take up to a second each)
+_SEARCHED_N_RADIAL = 200
+
+
+def _lambda_message(model: ObserverModel, miss: str) -> str:
+    """The error of a ``lambda`` the grid misses, with what to change: a finer grid (the
+    coarsest that realises it) and a smaller ``|lambda|`` (about the largest this grid
+    realises), whichever exist; both searched on the observer's own check (a finer grid
+    and a smaller ``|lambda|`` only ever help)."""
+    n, lam = model.n_radial, model.lam
+    finer = _coarsest_grid(model)
+    grid = f"n_radial >= {finer}" if finer is not None else "a larger n_radial"
+    searched = n <= _SEARCHED_N_RADIAL
+    smaller = _largest_lambda(model) if searched else None
+    if searched and smaller is None:  # lambda is not the problem: the grid is
+        return (f"the observer's grid of {n} intervals is too coarse for any lam (at "
+                f"lam = {lam:g} its slowest error modes {miss}): use {grid}")
+    fix = "a smaller |lam|" + ("" if smaller is None
+                               else f" (this grid realises lam down to about {smaller:.2g})")
+    fix += f" or {grid}" if finer is not None else (
+        f"; no n_radial up to {defaults.OBSERVER_MAX_N_RADIAL} realises lam = {lam:g}")
+    return (f"lam = {lam:g} is beyond what the observer's grid of {n} intervals realises "
+            f"(its slowest error modes {miss}); use {fix}")
+
+
+def _coarsest_grid(model: ObserverModel) -> int | None:
+    """The fewest intervals above ``model.n_radial`` that realise its ``lambda`` (doubled,
+    then bisected), or None when the finest allowed grid does not."""
+    def realises(n: int) -> bool:
+        return _missed_modes(ObserverModel(model.cell, model.lam, n)) is None
+
+    low, high = model.n_radial, model.n_radial
+    while not realises(high):
+        if high >= defaults.OBSERVER_MAX_N_RADIAL:
+            return None
+        low, high = high, min(2 * high, defaults.OBSERVER_MAX_N_RADIAL)
+    while high - low > 1:  # low fails, high realises
+        middle = (low + high) // 2
+        low, high = (low, middle) if realises(middle) else (middle, high)
+    return high
+
+
+def _largest_lambda(model: ObserverModel) -> float | None:
+    """About the largest ``|lambda|`` (2 digits, rounded towards 0) below the model's that
+    its grid realises, bisected in ``log |lambda|`` to 1 %; None when not even ``-1e-3``
+    is."""
+    def realises(lam: float) -> bool:
+        return _missed_modes(ObserverModel(model.cell, lam, model.n_radial)) is None
+
+    low, high = 1e-3, abs(model.lam)  # |lambda|: low realised, high missed
+    if not realises(-low):
+        return None
+    while high > 1.01 * low:
+        middle = float(np.sqrt(low * high))
+        low, high = (middle, high) if realises(-middle) else (low, middle)
+    digits = 10.0 ** (np.floor(np.log10(low)) - 1)
+    return -float(np.floor(low / digits) * digits)
 
 
 def screening_settings(screening: Screening | None) -> Screening:

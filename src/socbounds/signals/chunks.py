@@ -30,6 +30,7 @@ from socbounds.signals.io import (
     TextLayout,
     cut_notice,
     decode,
+    distinct_names,
     index_as_columns,
     looks_cut,
     text_layout,
@@ -195,7 +196,7 @@ def _frames(path: Path, layout: TextLayout | None, chunk: int, skip: int,
     told of a last line left out as cut, default a :class:`TelemetryWarning`)."""
     if layout is None:
         for frame in _parquet_frames(path, chunk, skip):
-            frame.columns = [str(c).strip() for c in frame.columns]
+            frame.columns = distinct_names(frame.columns)
             yield frame, len(frame), True
         return
     for frame, complete in _text_frames(path, layout, chunk, skip, on_cut or notice):

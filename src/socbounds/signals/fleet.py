@@ -135,14 +135,17 @@ class FleetMeasurement:
         frame : DataFrame
             Columns ``cell_id``, ``Time [s]``, ``Current [A]``, ``Voltage [V]``; each
             cell's rows in increasing time. Cells keep their order of first appearance.
+            A time column of date-times or durations is read as for a
+            :class:`~socbounds.Measurement`: seconds from each cell's first sample.
         what : str
             What the table is, for the error messages (e.g. its file).
 
         Raises
         ------
         InputError
-            For a missing column, an empty table, a non-number or times not increasing
-            within a cell (the message names the cell and the sample).
+            For a missing column, an empty table, a row without a cell id, a non-number
+            or times not increasing within a cell (the message names the cell and the
+            sample).
         """
         if frame.empty:
             raise InputError(f"{what}: has no data rows")
@@ -150,19 +153,20 @@ class FleetMeasurement:
         if missing:
             raise InputError(f"{what}: missing column(s) {missing} (columns: "
                              f"{[str(c) for c in frame.columns]})")
-        ids = frame[CELL_COLUMN].astype(str).to_numpy()
+        ids = cell_ids_of(frame[CELL_COLUMN], what)
         order = np.argsort(ids, kind="stable")
         sorted_ids = ids[order]
         starts = np.flatnonzero(np.r_[True, sorted_ids[1:] != sorted_ids[:-1]])
         bounds = np.r_[starts, ids.size]
         first_row = order[starts]
-        columns = [_numeric(frame, col, what) for col in SIGNAL_COLUMNS]
+        time = _times(frame, what)
+        current, voltage = (_numeric(frame, col, what) for col in SIGNAL_COLUMNS[1:])
         measurements = []
         names = []
         for k in np.argsort(first_row, kind="stable"):
             rows = order[bounds[k]:bounds[k + 1]]
             cid = str(sorted_ids[bounds[k]])
-            t, i, v = (c[rows] for c in columns)
+            t, i, v = time[rows], current[rows], voltage[rows]
             try:
                 measurements.append(Measurement(t, i, v, cid))
             except InputError as exc:
@@ -182,6 +186,30 @@ class FleetMeasurement:
             "Current [A]": np.concatenate([m.current for m in self.measurements]),
             "Voltage [V]": np.concatenate([m.voltage for m in self.measurements]),
         })
+
+
+def cell_ids_of(column: pd.Series, what: str) -> np.ndarray:
+    """A table's cell ids as text; a row without one (None, NaN, NA) is an
+    :class:`InputError` naming the first such row (it would be read as a cell ``nan``)."""
+    missing = np.flatnonzero(column.isna().to_numpy())
+    if missing.size:
+        raise InputError(f"{what}: row {int(missing[0])} has no cell id (column "
+                         f"{CELL_COLUMN!r} is empty there): give every row its cell's id")
+    return column.astype(str).to_numpy()
+
+
+def _times(frame: pd.DataFrame, what: str) -> np.ndarray:
+    """The time column: floats, or date-times and durations as they are (with or without a
+    zone), for each cell's :class:`~socbounds.Measurement` to read as seconds from its
+    first sample (as numbers they would be nanoseconds)."""
+    import pandas as pd
+
+    time = frame[SIGNAL_COLUMNS[0]]
+    dated = time.dtype == object and pd.api.types.infer_dtype(time, skipna=False) in (
+        "datetime", "datetime64")  # Python's or NumPy's date-times, as a Measurement reads
+    if time.dtype.kind in "Mm" or dated:
+        return time.to_numpy()  # (zoned date-times as Timestamps: their instants kept)
+    return _numeric(frame, SIGNAL_COLUMNS[0], what)
 
 
 def _numeric(frame: pd.DataFrame, column: str, what: str) -> np.ndarray:

@@ -13,6 +13,7 @@ import codecs
 import csv
 import io
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -62,6 +63,7 @@ def read_csv(path: str | Path) -> pd.DataFrame:
         except (OSError, ValueError, ImportError) as exc:
             raise InputError(f"cannot read {path} as Parquet: {exc}") from None
         frame = index_as_columns(frame)
+        frame.columns = distinct_names(frame.columns)
     elif suffix == ".mpr":
         from socbounds.signals.cyclers import read_mpr
 
@@ -211,7 +213,7 @@ class TextLayout:
                 lambda col: col.str.lstrip("\ufeff").str.strip().str.strip('"')).fillna("")
             repeats = text.eq(names).all(axis=1).to_numpy()
             if self.units is not None:  # and the units row under it
-                units = pd.Series([self.units.get(c.strip(), "") for c in self.columns],
+                units = pd.Series([self.units.get(c, "") for c in distinct_names(self.columns)],
                                   index=frame.columns)
                 unit_rows = text.apply(
                     lambda col: col.str.strip("[]()").str.strip()).eq(units).all(axis=1)
@@ -226,13 +228,15 @@ class TextLayout:
             _check_other_header(frame.loc[~repeats], first, path)
             frame = frame.loc[~repeats]
         frame = _tidy(frame)
+        # the names as tidied: ``Temp`` and ``Temp `` are two columns, ``Temp`` and ``Temp.1``
+        named = dict(zip(self.columns, distinct_names(self.columns), strict=True))
         for column, unit in self.suffixes.items():  # 3.7V: the unit off, into the name
-            if column.strip() in frame.columns:
-                values = frame[column.strip()].astype("string").str.strip()
-                frame[column.strip()] = values.str.replace(_suffix(unit), "", regex=True)
+            if named[column] in frame.columns:
+                values = frame[named[column]].astype("string").str.strip()
+                frame[named[column]] = values.str.replace(_suffix(unit), "", regex=True)
         from socbounds.signals.decimals import grouped_numbers
 
-        marks = {self.columns[j].strip(): m for j, m in self.decimals.items()
+        marks = {named[self.columns[j]]: m for j, m in self.decimals.items()
                  if j < len(self.columns)}
         for column in frame.columns:
             if not pd.api.types.is_numeric_dtype(frame[column]):
@@ -245,7 +249,7 @@ class TextLayout:
             from socbounds.signals.units import UNITS, stated_unit
 
             frame = frame.rename(columns={  # (a name stating the cells' unit is kept)
-                c.strip(): f"{c.strip()} [{u}]" for c, u in self.suffixes.items()
+                named[c]: f"{named[c]} [{u}]" for c, u in self.suffixes.items()
                 if all(stated_unit(c, s)[1] is None for s in UNITS)})
         return frame
 
@@ -491,9 +495,31 @@ def cut_notice(path: str | Path, line: str) -> str:
             f"written): {line.strip()[:60]!r} is not read")
 
 
+def distinct_names(columns: Iterable[object]) -> list[str]:
+    """Column names without the spaces around them, each its own: a name that stripping
+    makes equal to one before it (``Temp`` and ``Temp ``, a trailing tab) is numbered as
+    pandas numbers a repeated header (``Temp.1``), so that no two columns share a name and a
+    repeated signal column is refused as one header repeated
+    (:func:`socbounds.signals.reader.plan_record`)."""
+    stripped = [str(c).strip() for c in columns]
+    taken, seen = set(stripped), set()
+    names: list[str] = []
+    for name in stripped:
+        if name in seen:
+            k = 1
+            while f"{name}.{k}" in taken:
+                k += 1
+            name = f"{name}.{k}"
+            taken.add(name)
+        seen.add(name)
+        names.append(name)
+    return names
+
+
 def _tidy(frame: pd.DataFrame) -> pd.DataFrame:
-    """Names stripped; empty unnamed columns (a trailing separator) and empty rows dropped."""
-    frame.columns = [str(c).strip() for c in frame.columns]
+    """Names stripped (and kept distinct: :func:`distinct_names`); empty unnamed columns (a
+    trailing separator) and empty rows dropped."""
+    frame.columns = distinct_names(frame.columns)
     frame = frame.loc[:, [not (c.startswith("Unnamed: ") and frame[c].isna().all())
                           for c in frame.columns]]
     return frame.dropna(how="all").reset_index(drop=True)
@@ -505,8 +531,9 @@ def _units_row(frame: pd.DataFrame) -> dict[str, str] | None:
 
     if len(frame) < 2:
         return None
-    first = {str(c).strip(): str(v).strip().strip("[]()").strip()
-             for c, v in frame.iloc[0].items() if not pd.isna(v)}
+    first = {c: str(v).strip().strip("[]()").strip()
+             for c, v in zip(distinct_names(frame.columns), frame.iloc[0], strict=True)
+             if not pd.isna(v)}
     if not _are_units(list(first.values())):
         return None
     return {c: u for c, u in first.items() if u}

@@ -36,15 +36,19 @@ CLOCK = "h:mm:ss"
 _CLOCK_UNIT = re.compile(r"^h+:m+(in)?:s+(\.m*s*)?$")
 _BRACKETED = re.compile(r"(?:\[\s*([^\]]+?)\s*\]|\(\s*([^)]+?)\s*\)|/\s*([^/\[\]()]+?))\s*$")
 _SEPARATOR = re.compile(r"[_\s]+")
+#: a unit after a last hyphen or colon (``Time-min``, ``Time:min``); a name with another
+#: colon before it (``h:min:s``, ``Time h:mm:ss``) is a clock pattern, not a unit
+_TRAILING = re.compile(r"^(?P<base>[^:]*?\S)\s*[-:]\s*(?P<unit>[^\s:\-]+)$")
 
 
 def stated_unit(column: str, signal: str) -> tuple[str, str | None]:
     """A column name split into its base name and the unit it states (lower case), if any.
 
     Bracketed, parenthesised and slashed units (``Time [h]``, ``Time(h)``, ``Time / h``)
-    are taken as stated; a trailing word that is one of ``signal``'s units
-    (``time_h``, ``current_mA``, ``test_time_second``, ``I_A_positive_discharge``)
-    too. ``Time(h:min:s.ms)`` states :data:`CLOCK`.
+    are taken as stated; a unit after a last hyphen or colon (``Time-min``, ``Time:min``)
+    and a trailing word that is one of ``signal``'s units (``time_h``, ``current_mA``,
+    ``test_time_second``, ``I_A_positive_discharge``) too. ``Time(h:min:s.ms)`` states
+    :data:`CLOCK`.
     """
     text = str(column).strip()
     match = _BRACKETED.search(text)
@@ -55,6 +59,9 @@ def stated_unit(column: str, signal: str) -> tuple[str, str | None]:
             return base, CLOCK
         if base:
             return base, unit
+    trailing = _TRAILING.match(text)
+    if trailing is not None and trailing["unit"].lower() in UNITS[signal]:
+        return trailing["base"].strip(), trailing["unit"].lower()
     words = [w for w in _SEPARATOR.split(text) if w]
     for k in range(1, len(words)):
         if words[k].lower() in UNITS[signal]:

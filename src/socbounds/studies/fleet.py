@@ -2,10 +2,11 @@
 
 Telemetry is a Parquet dataset partitioned by cell: either one ``cell_id=<id>/``
 folder per cell (hive partitioning, e.g. written by
-``DataFrame.to_parquet(path, partition_cols=["cell_id"])``), or one ``.parquet`` file
-per cell holding a ``cell_id`` column. Each file has the columns ``Time [s]``,
-``Current [A]`` and ``Voltage [V]`` (current positive on discharge), the rows in
-increasing time.
+``DataFrame.to_parquet(path, partition_cols=["cell_id"])``; a cell's folder may be
+partitioned further, ``cell_id=<id>/day=<d>/``, its files read in the natural order of
+their paths), or one ``.parquet`` (``.pq``) file per cell holding a ``cell_id`` column.
+Each file has the columns ``Time [s]``, ``Current [A]`` and ``Voltage [V]`` (current
+positive on discharge), the rows in increasing time.
 
 Each partition is one task: read, check, :func:`~socbounds.estimate` (the same
 function as :func:`~socbounds.estimation.fleet.estimate_fleet` runs on one machine,
@@ -37,7 +38,7 @@ from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.checks import whole_number
 from socbounds.errors import InputError, ModelWarning, ParameterError, first_line
-from socbounds.signals.fleet import CELL_COLUMN, SIGNAL_COLUMNS, FleetMeasurement
+from socbounds.signals.fleet import CELL_COLUMN, SIGNAL_COLUMNS, FleetMeasurement, cell_ids_of
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -46,6 +47,8 @@ if TYPE_CHECKING:
 
 #: seconds to wait for a scheduler given by its address
 CONNECT_TIMEOUT = 10.0
+#: the suffixes of Parquet files (as ``socbounds estimate`` reads them)
+PARQUET_SUFFIXES = (".parquet", ".pq")
 #: the results' file in each cell's folder
 RESULT_FILE = "part-0.parquet"
 #: the demo's per-cell record length [s]
@@ -61,7 +64,12 @@ class Partition:
 
     @property
     def label(self) -> str:
-        return str(self.files[0].parent if self.cell_id is not None else self.files[0])
+        """The cell's ``cell_id=`` folder (above any further partitions), or its file."""
+        if self.cell_id is None:
+            return str(self.files[0])
+        folder = next((p for p in self.files[0].parents
+                       if p.name.startswith(CELL_COLUMN + "=")), self.files[0].parent)
+        return str(folder)
 
 
 @dataclass(frozen=True)
@@ -93,7 +101,8 @@ def find_partitions(root: str | Path) -> list[Partition]:
     Raises
     ------
     InputError
-        When ``root`` is missing or holds no Parquet files.
+        When ``root`` is missing or holds no Parquet files, or a ``cell_id=`` folder
+        holds none (a cell is never left out without a word).
     """
     root = Path(root)
     if not root.exists():
@@ -102,18 +111,35 @@ def find_partitions(root: str | Path) -> list[Partition]:
     if root.is_file():
         return [Partition((root,))]
     parts: list[Partition] = []
-    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
-        if not folder.name.startswith(CELL_COLUMN + "="):
-            continue
-        files = tuple(sorted((f for f in folder.glob("*.parquet") if not _hidden(f)),
-                             key=_natural))
-        if files:
-            parts.append(Partition(files, folder.name.split("=", 1)[1]))
-    parts += [Partition((f,)) for f in sorted(root.glob("*.parquet")) if not _hidden(f)]
+    folders = sorted(p for p in root.iterdir() if p.is_dir() and not _hidden(p))
+    for folder in folders:
+        if folder.name.startswith(CELL_COLUMN + "="):
+            parts.append(Partition(_cell_files(folder), folder.name.split("=", 1)[1]))
+    parts += [Partition((f,)) for f in sorted(root.iterdir()) if _is_parquet(f)]
     if not parts:
-        raise InputError(f"{root}: empty telemetry dataset (no cell_id=... folders with "
-                         f".parquet files, no .parquet files)")
+        others = ", ".join(f.name for f in folders[:3])
+        hint = (f"; its folders ({others}{', ...' if len(folders) > 3 else ''}) are not "
+                "cell_id=... folders: partition the telemetry by cell_id first"
+                if folders else "")
+        raise InputError(f"{root}: empty telemetry dataset (no cell_id=... folders, no "
+                         f".parquet or .pq files){hint}")
     return parts
+
+
+def _cell_files(folder: Path) -> tuple[Path, ...]:
+    """A ``cell_id=`` folder's Parquet files, in folders below it too (a dataset partitioned
+    further: ``cell_id=a/day=1/part.0.parquet``), in natural order of their paths."""
+    files = [f for f in folder.rglob("*") if _is_parquet(f)
+             and not any(_hidden(Path(p)) for p in f.relative_to(folder).parts)]
+    if not files:
+        raise InputError(f"{folder}: a cell's folder without Parquet files (.parquet, .pq): "
+                         "add the cell's telemetry or remove the folder")
+    return tuple(sorted(files, key=lambda f: tuple(
+        _natural(Path(p)) for p in f.relative_to(folder).parts)))
+
+
+def _is_parquet(path: Path) -> bool:
+    return path.suffix.lower() in PARQUET_SUFFIXES and path.is_file() and not _hidden(path)
 
 
 def _natural(path: Path) -> tuple[tuple[int, int | str], ...]:
@@ -154,8 +180,8 @@ def read_partition(part: Partition) -> FleetMeasurement:
         except (OSError, ValueError, ImportError) as exc:
             raise InputError(f"cannot read {path} as Parquet: {exc}") from None
         if CELL_COLUMN in frame.columns:
-            frame[CELL_COLUMN] = frame[CELL_COLUMN].astype(str)
-            ids = frame[CELL_COLUMN].to_numpy()
+            ids = cell_ids_of(frame[CELL_COLUMN], str(path))
+            frame[CELL_COLUMN] = ids
             expected = part.cell_id if part.cell_id is not None else (ids[0] if ids.size else None)
             other = np.flatnonzero(ids != expected)
             if other.size:
