@@ -451,3 +451,28 @@ def test_heavy_noise_is_taken_where_the_true_voltage_may_be(seed: int) -> None:
     outside = (truth.cell_soc < est.cell_soc_lower - 1e-12) | (
         truth.cell_soc > est.cell_soc_upper + 1e-12)
     assert not outside.any(), np.flatnonzero(outside)
+
+
+def test_a_branch_no_counted_charge_reaches_is_ruled_out() -> None:
+    """A 1C discharge from paper SOC 0.9895, the cell's surface 1.1 times the model's
+    (``gamma`` at its box's edge; the voltage built as the coverage study builds it):
+    at the very top of the range the voltage map under load has a kinetic branch that
+    every lower voltage meets. The kept set lost the cell's own branch near the start
+    and followed that one: the truth lay outside from the ninth minute to the end
+    (1870 of 2401 samples, by up to 0.39), unflagged. The charge counted since the start
+    rules the branch out within minutes: measured, 26 samples outside by at most 0.0064,
+    before it does (the ``gamma`` range widens the counted range by 10 %)."""
+    from socbounds.cell.reduced import reduced_model
+
+    cell = sb.CellParameters.perez2015()
+    red, gamma = reduced_model(cell), 1.1
+    profile = sb.Profile.constant(cell.Q_nom, 2400.0)
+    truth = sb.simulate(cell, profile, soc0=0.9895, stop_at_cutoff=True)
+    c, edge = truth.x_surf_n * cell.c_max_n, [x * cell.c_max_n for x in red.x_n_range]
+    voltage = truth.voltage + red.h(np.clip(c / gamma, *edge), truth.current) \
+        - red.h(np.clip(c, *edge), truth.current)
+    meas = sb.Measurement(truth.time, profile.current[: truth.time.size], voltage)
+    est = sb.estimate(cell, meas, soc0=0.3, mode="certified", noise_std=2e-3)
+    miss = np.maximum(est.soc_lower - truth.soc, truth.soc - est.soc_upper)
+    assert (miss > 0).sum() <= 40 and miss.max() < 0.01
+    assert (miss[truth.time > 600.0] <= 0).all()
