@@ -476,3 +476,16 @@ def test_a_branch_no_counted_charge_reaches_is_ruled_out() -> None:
     miss = np.maximum(est.soc_lower - truth.soc, truth.soc - est.soc_upper)
     assert (miss > 0).sum() <= 40 and miss.max() < 0.01
     assert (miss[truth.time > 600.0] <= 0).all()
+
+
+@pytest.mark.parametrize("setting", [{"noise_std": 10.0}, {"noise_std": 1e300},
+                                     {"noise_bound": 2.0}])
+def test_a_noise_wider_than_the_voltage_window_is_an_error(setting) -> None:
+    """Declared noise that spans the cell's whole voltage window (a unit slip) left the
+    interval where the bands' clamped edges put it, narrower than the start's."""
+    cell = sb.CellParameters.perez2015()
+    meas = sb.simulate(cell, sb.Profile.pulse(duration=60.0), 0.6).measure()
+    with pytest.raises(sb.ParameterError, match="whole voltage window"):
+        sb.estimate(cell, meas, mode="certified", **setting)
+    with pytest.raises(sb.ParameterError, match="whole voltage window"):
+        sb.IntervalObserver(cell, mode="certified", **setting)

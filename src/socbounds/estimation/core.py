@@ -33,6 +33,7 @@ from socbounds.estimation.observer import held_inputs
 from socbounds.estimation.screening import Screened, Screener, Screening, ScreenState
 from socbounds.estimation.settings import (
     check_model_applies,
+    check_noise,
     observer_settings,
     screening_settings,
     uncertainty_settings,
@@ -88,6 +89,8 @@ class ObserverCore:
         if soc0 is None:
             soc0 = defaults.OBSERVER_SOC0
         self.unc = uncertainty_settings(mode, bounds, uncertainty, certified)
+        if self.unc is not None:
+            check_noise(cell, self.unc)
         # theta is checked against the box the run bounds over (certified: the model's)
         self.model, self.theta, self.bounds = observer_settings(
             cell, soc0, bounds if self.unc is None else self.unc.bounds, lam, mode, theta,

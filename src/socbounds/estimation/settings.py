@@ -14,7 +14,7 @@ import numpy as np
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
 from socbounds.cell.reduced import ReducedModel, reduced_model
-from socbounds.checks import real_number
+from socbounds.checks import plain, real_number
 from socbounds.errors import ParameterError
 from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.observer import THETA_NAMES, ObserverModel, parse_theta
@@ -230,6 +230,24 @@ def check_model_applies(reduced: ReducedModel, *, certified: bool) -> None:
         "(the certified mode carries the cathode's diffusion), or fit the cell "
         "(socbounds fit ties its diffusion times)",
         ModelWarning, stacklevel=4)
+
+
+def check_noise(cell: CellParameters, uncertainty: UncertaintyModel) -> None:
+    """A noise the cell's voltage window cannot show is an error: at ``z`` standard
+    deviations (or as a bound) wider than ``V_max - V_min`` the voltage says nothing of
+    the SOC (a unit slip, mV given as V, more likely than such a sensor)."""
+    from scipy.special import ndtri  # the normal quantile (scipy: not at import)
+
+    window = float(cell.V_max - cell.V_min)
+    z = float(ndtri(0.5 + uncertainty.confidence / 2.0))
+    for name, reach in (("noise_std", z * uncertainty.noise_std),
+                        ("noise_bound", uncertainty.noise_bound)):
+        if reach >= window:
+            raise ParameterError(
+                f"{name} = {plain(getattr(uncertainty, name))} V spans the cell's whole "
+                f"voltage window (V_max - V_min = {window:g} V"
+                + (f", at {z:.3g} standard deviations" if name == "noise_std" else "")
+                + "): the voltage would say nothing of the SOC; give it in volts (mV / 1000)")
 
 
 def uncertainty_settings(
