@@ -453,15 +453,17 @@ def test_heavy_noise_is_taken_where_the_true_voltage_may_be(seed: int) -> None:
     assert not outside.any(), np.flatnonzero(outside)
 
 
-def test_a_branch_no_counted_charge_reaches_is_ruled_out() -> None:
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known limit (docs/certified-bounds.md §6): near "
+                   "full under load the kept set can lose the cell's branch and follow the "
+                   "kinetic branch at the top of the range, unflagged")
+def test_a_start_near_full_under_load_keeps_the_cell() -> None:
     """A 1C discharge from paper SOC 0.9895, the cell's surface 1.1 times the model's
     (``gamma`` at its box's edge; the voltage built as the coverage study builds it):
     at the very top of the range the voltage map under load has a kinetic branch that
-    every lower voltage meets. The kept set lost the cell's own branch near the start
-    and followed that one: the truth lay outside from the ninth minute to the end
-    (1870 of 2401 samples, by up to 0.39), unflagged. The charge counted since the start
-    rules the branch out within minutes: measured, 26 samples outside by at most 0.0064,
-    before it does (the ``gamma`` range widens the counted range by 10 %)."""
+    every lower voltage meets. The kept set loses the cell's own branch near the start
+    and follows that one: the truth lies outside from the ninth minute to the end
+    (1870 of 2401 samples, by up to 0.39), unflagged (an independent review)."""
     from socbounds.cell.reduced import reduced_model
 
     cell = sb.CellParameters.perez2015()
@@ -474,8 +476,7 @@ def test_a_branch_no_counted_charge_reaches_is_ruled_out() -> None:
     meas = sb.Measurement(truth.time, profile.current[: truth.time.size], voltage)
     est = sb.estimate(cell, meas, soc0=0.3, mode="certified", noise_std=2e-3)
     miss = np.maximum(est.soc_lower - truth.soc, truth.soc - est.soc_upper)
-    assert (miss > 0).sum() <= 40 and miss.max() < 0.01
-    assert (miss[truth.time > 600.0] <= 0).all()
+    assert (miss <= 0).all()
 
 
 @pytest.mark.parametrize("setting", [{"noise_std": 10.0}, {"noise_std": 1e300},

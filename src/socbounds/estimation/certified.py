@@ -319,8 +319,6 @@ class CertifiedState:
     #: the gaps' left-out modes: how far their states may be from the current (anode,
     #: cathode) [A] and the last current band (low, high) [A]
     tail: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    #: the anode's stoichiometry counted out since the start: least and most [-]
-    charge: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
 @dataclass(frozen=True)
@@ -534,7 +532,6 @@ class CertifiedEngine:
         state.peak = (float(peak[-1, 0]), float(peak[-1, 1]))
         gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi)
         reach = self._reach(dts, i_lo, i_hi, step)
-        env_lo, env_hi = self._counted(state, dts, i_lo, i_hi, gap_lo, gap_hi)
         state.last_current = float(current[-1])
         # 2. the voltage band: V_m = (1 + g) V + a + n with V = h + e. The model's voltage
         # h lies above the cell's by up to the polarisation the model misses in the
@@ -575,14 +572,11 @@ class CertifiedEngine:
             sl = slice(start, min(start + CHUNK, T))
             bands = (inv_lo[sl], inv_hi[sl], gap_lo[sl], gap_hi[sl], cathode_lo[sl],
                      cathode_hi[sl])
-            vmin, vmax, cut = self._within_counted(
-                *self.preimage.curves(*bands), env_lo[sl], env_hi[sl],
-                v_lo[sl, 0] - wide, v_hi[sl, 0] + wide)
+            vmin, vmax = self.preimage.curves(*bands)
             ok = self.preimage.admissible(vmin, vmax, v_lo[sl, 0] - wide, v_hi[sl, 0] + wide)
             window, flags[sl], doubt[sl] = self._select(
                 ok, (vmin, vmax), (v_lo[sl, 0] - wide, v_hi[sl, 0] + wide), state, reach[sl],
                 np.isnan(dts[sl]), rejected[sl])
-            flags[sl] |= np.where(cut, F_INCONSISTENT, 0)
             lo[sl], hi[sl] = self.preimage.edges(vmin, vmax, v_lo[sl], v_hi[sl], window)
             lo[sl, 0], hi[sl, 0] = self.preimage.refine(bands, v_lo[sl, 0], v_hi[sl, 0],
                                                         lo[sl, 0], hi[sl, 0])
@@ -694,46 +688,6 @@ class CertifiedEngine:
         if rows.size:
             state.tail = np.array([v0, v1, i_lo[rows[-1]], i_hi[rows[-1]]])
         return spread, moved
-
-    def _counted(self, state, dts, i_lo, i_hi, gap_lo, gap_hi
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Where the anode's surface can be after each sample by the charge counted since
-        the start alone, in the preimage's stoichiometry (the surface over ``gamma``).
-
-        The bulk starts anywhere in the stoichiometry range and moves by the charge, at
-        least ``sum i_lo dt`` and at most ``sum i_hi dt`` over the anode's capacity; the
-        surface is the bulk plus the gap band. It takes no voltage: the kept branches
-        follow the ones the surface can reach sample by sample, and a branch that keeps
-        meeting the voltage where no charge counted could have put the surface (the
-        kinetic branch at the very top of the range under load) is ruled out by it.
-        """
-        scale = np.nan_to_num(dts) / (FARADAY * self.cell.anode_capacity)
-        least = state.charge[0] + np.cumsum(i_lo * scale)
-        most = state.charge[1] + np.cumsum(i_hi * scale)
-        state.charge = np.array([least[-1], most[-1]])
-        x_lo, x_hi = self.preimage.reduced.x_n_range
-        low, high = x_lo - most + gap_lo, x_hi - least + gap_hi
-        g_lo, g_hi = self.unc.bounds.lower[2], self.unc.bounds.upper[2]
-        # a grid cell and the reach's floor of margin (the preimage is the grid's)
-        margin = REACH_FLOOR + (self.preimage.x[1] - self.preimage.x[0])
-        return (np.minimum(low / g_lo, low / g_hi) - margin,
-                np.maximum(high / g_lo, high / g_hi) + margin)
-
-    def _within_counted(self, vmin, vmax, env_lo, env_hi, v_lo, v_hi):
-        """The curves with the grid points outside the counted range (:meth:`_counted`)
-        made impossible, and the rows where that left nothing admissible (the current
-        band or the model does not hold: those rows keep their curves and are flagged)."""
-        x = self.preimage.x
-        outside = (x[None, :] < env_lo[:, None]) | (x[None, :] > env_hi[:, None])
-        if not outside.any():
-            return vmin, vmax, np.zeros(vmin.shape[0], dtype=bool)
-        cut_min = np.where(outside, np.inf, vmin)
-        cut_max = np.where(outside, -np.inf, vmax)
-        before = self.preimage.admissible(vmin, vmax, v_lo, v_hi).any(1)
-        after = self.preimage.admissible(cut_min, cut_max, v_lo, v_hi).any(1)
-        lost = np.asarray(before & ~after)
-        return (np.where(lost[:, None], vmin, cut_min), np.where(lost[:, None], vmax, cut_max),
-                lost)
 
     def _reach(self, dts, i_lo, i_hi, step) -> np.ndarray:
         """Largest change of the true surface stoichiometry over each interval.

@@ -33,7 +33,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 10
+VERSION = 9
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -126,7 +126,6 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
             "doubt": None if c.doubt is None else [float(b) for b in c.doubt],
             "gap": _array(c.gap), "z": _array(c.z), "z_bias": _array(c.z_bias),
             "cov": _array(c.cov), "free": _array(c.free), "tail": _array(c.tail),
-            "charge": _array(c.charge),
         }
     return {
         "format": FORMAT,
@@ -229,7 +228,6 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 cov=_unarray(c["cov"], ref.cov.shape, "certified covariances"),
                 free=_unarray(c["free"], ref.free.shape, "certified free response"),
                 tail=_unarray(c["tail"], ref.tail.shape, "certified gap tails"),
-                charge=_unarray(c["charge"], ref.charge.shape, "certified counted charge"),
             )
         anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),
                                                f"re-anchoring {name}")
