@@ -450,3 +450,21 @@ def test_the_summary_says_what_was_levelled_and_where_the_check_stopped(fitted) 
         p["identified"] = False
     count = sum(not p["identified"] for p in params)
     assert f"{count} of {len(params)} parameters are not identified" in summary_text(report)
+
+
+def test_gamma_is_not_set_by_the_flattest_stretch_of_the_ocv() -> None:
+    """``gamma`` carries the OCV table's misfit as a constant gain on the inversion, each
+    point weighted by how much its voltage says: on the paper's LFP cell (a plateau
+    where the OCV falls 20 mV per unit of stoichiometry, against 120 mV typically) a
+    2 mV misfit makes it +-2.1 %. The RMS of ``sigma / (slope x)`` taken before made it
+    +-23 % (and +-32 % on a held-out fitted cell: its interval the whole range)."""
+    from socbounds.studies.fitting.uncertainty import ocv_slope_profile, uncertainty_model
+
+    cell = sb.CellParameters.perez2015()
+    u = uncertainty_model(cell, tau_log_sd=0.05, ocv_error=2e-3, pulse_band=5e-3,
+                          calibrated=(0.1, 1.0), observer_error=0.01, noise_std=1e-3,
+                          lam=-5.0)
+    _, slope = ocv_slope_profile(cell)
+    assert np.min(slope) < 0.25 * np.median(slope)  # the premise: a flat stretch
+    assert 0.015 < u.gamma[1] - 1.0 < 0.03
+    assert u.gamma[0] == pytest.approx(2.0 - u.gamma[1])

@@ -18,8 +18,14 @@ the tester's accuracy enter, never a drive cycle:
   (see the fit report) but does not enter: the cathode table is refitted to the same
   OCV-against-charge curve for any ``Q_n``;
 - ``gamma`` (scale of the inverted surface concentration): ``1 +- z s_g`` with
-  ``s_g`` the RMS over the cell-SOC window of ``sigma_OCV / (|dOCV/dx| x)``:
-  what the OCV table's own misfit ``sigma_OCV`` (its residual RMS) does to ``phi``;
+  ``s_g = sigma_OCV / RMS(|dOCV/dx| x)`` over the cell-SOC window: the OCV table's
+  own misfit ``sigma_OCV`` (its residual RMS) as a constant gain on ``phi``, each
+  point weighted by how much its voltage says of ``x``. Where the curve is flat the
+  misfit's effect on ``phi`` is local, and the model-error band (which holds the OCV
+  misfit as the pulse test measured it) covers it through the preimage: the RMS of
+  ``sigma_OCV / (|dOCV/dx| x)`` taken before let one near-flat stretch set ``gamma``
+  for the whole range (+-32 % on a held-out cell, whose interval was then the whole
+  range at every sample while its estimate was within 0.7 %);
 - ``delta`` (initial state): the whole cell-SOC window, ``[x_0/x_init,
   x_100/x_init]`` for the observer's initial paper SOC ``x_init`` (the start is
   unknown);
@@ -200,7 +206,7 @@ def uncertainty_model(
     sensor = sensor or SensorAccuracy()
     z = _z(confidence)
     x, slope = ocv_slope_profile(cell)
-    s_gamma = float(np.sqrt(np.mean((ocv_error / (slope * x)) ** 2)))
+    s_gamma = float(ocv_error / np.sqrt(np.mean((slope * x) ** 2)))
     band = float(pulse_band) + sensor.voltage_repeatability
     q_half = max(sensor.current_gain, float(capacity_mismatch))
     return UncertaintyModel(
