@@ -410,9 +410,7 @@ class CertifiedEngine:
         self.preimage = SurfacePreimage(cell)
         self.ocv = cell.ocp_p(self.preimage.reduced.cathode_stoichiometry(self.preimage.x)) \
             - self.preimage.u_n  # increasing in x
-        from scipy.special import ndtri  # the normal quantile (scipy: not at import)
-
-        self.z = float(ndtri(0.5 + unc.confidence / 2.0))
+        self.z = unc.z
         self.nodes, self.weights = _quadrature()
 
     def _gap_modes(self) -> None:
@@ -547,16 +545,19 @@ class CertifiedEngine:
 
         sigma = unc.noise_std
         wide = SELECT_Z * sigma
-        # voltages per row: measured, the centres, the quadrature nodes around each. The
-        # noise's bias and spread are wanted at the true voltage, which is not known: at
-        # the observer's estimate (close to it once converged, but not from a wrong start
-        # or under heavy noise) and over the reading -+ z sd (where the true voltage is at
-        # `confidence`); each edge takes its worst
-        offsets = np.linspace(-self.z, self.z, NOISE_CENTRES)
-        centres = np.column_stack([v_hat, voltage[:, None] + sigma * offsets[None, :]])
-        volts = np.column_stack([
-            voltage, centres,
-            (centres[:, :, None] + sigma * self.nodes[None, None, :]).reshape(T, -1)])
+        # voltages per row: measured, then (with Gaussian noise) the centres and the
+        # quadrature nodes around each. The noise's bias and spread are wanted at the true
+        # voltage, which is not known: at the observer's estimate (close to it once
+        # converged, but not from a wrong start or under heavy noise) and over the
+        # reading -+ z sd (where the true voltage is at `confidence`); each edge takes
+        # its worst
+        volts = voltage[:, None]
+        if sigma > 0:
+            offsets = np.linspace(-self.z, self.z, NOISE_CENTRES)
+            centres = np.column_stack([v_hat, voltage[:, None] + sigma * offsets[None, :]])
+            volts = np.column_stack([
+                voltage, centres,
+                (centres[:, :, None] + sigma * self.nodes[None, None, :]).reshape(T, -1)])
         v_lo, v_hi = band(volts)
         rejected = np.zeros(T, dtype=bool) if reject is None else reject
         if rejected.any():

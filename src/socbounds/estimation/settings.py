@@ -236,10 +236,8 @@ def check_noise(cell: CellParameters, uncertainty: UncertaintyModel) -> None:
     """A noise the cell's voltage window cannot show is an error: at ``z`` standard
     deviations (or as a bound) wider than ``V_max - V_min`` the voltage says nothing of
     the SOC (a unit slip, mV given as V, more likely than such a sensor)."""
-    from scipy.special import ndtri  # the normal quantile (scipy: not at import)
-
     window = float(cell.V_max - cell.V_min)
-    z = float(ndtri(0.5 + uncertainty.confidence / 2.0))
+    z = uncertainty.z
     for name, reach in (("noise_std", z * uncertainty.noise_std),
                         ("noise_bound", uncertainty.noise_bound)):
         if reach >= window:

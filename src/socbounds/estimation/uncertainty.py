@@ -153,6 +153,14 @@ class UncertaintyModel:
                 f"bank of the observer), got {plain(self.eps_levels)}")
         object.__setattr__(self, "eps_levels", int(self.eps_levels))
 
+    @property
+    def z(self) -> float:
+        """The two-sided Gaussian quantile of :attr:`confidence` (2.97 at 0.997): how
+        many noise standard deviations the bound covers."""
+        from scipy.special import ndtri  # the normal quantile (scipy: not at import)
+
+        return float(ndtri(0.5 + self.confidence / 2.0))
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, UncertaintyModel):
             return NotImplemented
