@@ -35,6 +35,7 @@ from socbounds.estimation.checkpoint import read_json, write_json
 from socbounds.estimation.flags import WARNINGS
 from socbounds.estimation.streaming import IntervalObserver
 from socbounds.signals.chunks import ChunkReader
+from socbounds.signals.io import PARQUET_SUFFIXES
 from socbounds.signals.measurement import Measurement
 from socbounds.signals.plausibility import (
     check_against_cell,
@@ -265,7 +266,7 @@ def _lines(path: Path, size: int | None = None) -> int:
 def _input_rows(path: Path) -> int:
     """At least the rows a chunked run can consume from the input: a Parquet file's rows
     (its metadata), a text file's lines (one more: a last line without its end)."""
-    if path.suffix.lower() in (".parquet", ".pq"):
+    if path.suffix.lower() in PARQUET_SUFFIXES:
         import pyarrow.parquet as pq  # type: ignore[import-untyped]
 
         try:

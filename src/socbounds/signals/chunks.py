@@ -27,6 +27,7 @@ import pandas as pd
 from socbounds.checks import missing_file
 from socbounds.errors import InputError, first_line
 from socbounds.signals.io import (
+    PARQUET_SUFFIXES,
     TextLayout,
     cut_notice,
     decode,
@@ -47,7 +48,7 @@ from socbounds.signals.reader import (
 from socbounds.signals.timestamps import TimeAxis, settle_order
 
 #: suffixes read in chunks
-CHUNKED_SUFFIXES = (".csv", ".txt", ".tsv", ".dat", ".mpt", ".parquet", ".pq")
+CHUNKED_SUFFIXES = (".csv", ".txt", ".tsv", ".dat", ".mpt", *PARQUET_SUFFIXES)
 #: lines read to find a text table's layout (its header may follow a long preamble)
 _HEAD_LINES = 20_000
 #: the whole-file checks (units, time span against the charge moved, current sign) look
@@ -230,7 +231,7 @@ class ChunkReader:
                 warnings.simplefilter("ignore", TelemetryWarning)
             # the layout (and its notices: units row, header-less file) once, for every chunk
             self.layout: TextLayout | None = (
-                None if path.suffix.lower() in (".parquet", ".pq") else _layout(path))
+                None if path.suffix.lower() in PARQUET_SUFFIXES else _layout(path))
         self._cut_told = False
         frame, rows, _ = next(_frames(path, self.layout, CHECK_ROWS, 0,
                                       said=_EVERY_ROW if resumed else None,

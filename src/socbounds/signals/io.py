@@ -29,6 +29,8 @@ if TYPE_CHECKING:
 
 #: sign conventions accepted by the importers: what a positive value in the file means
 SIGNS = {"discharge": 1.0, "charge": -1.0}
+#: the suffixes of Parquet files (any other table is read as text)
+PARQUET_SUFFIXES = (".parquet", ".pq")
 
 
 def sign_factor(sign: str) -> float:
@@ -57,7 +59,7 @@ def read_csv(path: str | Path) -> pd.DataFrame:
     if not path.is_file():
         raise InputError(missing_file(path))
     suffix = path.suffix.lower()
-    if suffix in (".parquet", ".pq"):
+    if suffix in PARQUET_SUFFIXES:
         try:
             frame = pd.read_parquet(path)
         except (OSError, ValueError, ImportError) as exc:
@@ -722,7 +724,7 @@ def write_frame(frame: pd.DataFrame, path: str | Path) -> Path:
     if path.parent and not path.parent.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        if path.suffix.lower() in (".parquet", ".pq"):
+        if path.suffix.lower() in PARQUET_SUFFIXES:
             frame.to_parquet(path, index=False)
         else:
             frame.to_csv(path, index=False)

@@ -39,6 +39,7 @@ from socbounds.cell.parameters import CellParameters
 from socbounds.checks import whole_number
 from socbounds.errors import InputError, ModelWarning, ParameterError, first_line
 from socbounds.signals.fleet import CELL_COLUMN, SIGNAL_COLUMNS, FleetMeasurement, cell_ids_of
+from socbounds.signals.io import PARQUET_SUFFIXES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -47,8 +48,6 @@ if TYPE_CHECKING:
 
 #: seconds to wait for a scheduler given by its address
 CONNECT_TIMEOUT = 10.0
-#: the suffixes of Parquet files (as ``socbounds estimate`` reads them)
-PARQUET_SUFFIXES = (".parquet", ".pq")
 #: the results' file in each cell's folder
 RESULT_FILE = "part-0.parquet"
 #: the demo's per-cell record length [s]

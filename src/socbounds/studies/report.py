@@ -37,7 +37,7 @@ from socbounds.errors import InputError
 from socbounds.estimation.estimate import Estimate
 from socbounds.estimation.flags import Flag
 from socbounds.estimation.observer import THETA_NAMES
-from socbounds.signals.io import numeric_column, read_csv
+from socbounds.signals.io import PARQUET_SUFFIXES, numeric_column, read_csv
 from socbounds.studies.scoring import convergence_metrics
 
 #: display buckets per x axis: a 7-day record at 1 Hz is drawn from two points per
@@ -793,7 +793,7 @@ SETTINGS_ATTR = "socbounds"
 def read_table(path: str | Path) -> pd.DataFrame:
     """A CSV or Parquet table (by its suffix); any failure is an :class:`InputError`."""
     path = Path(path)
-    if path.suffix.lower() not in (".parquet", ".pq"):
+    if path.suffix.lower() not in PARQUET_SUFFIXES:
         return read_csv(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
