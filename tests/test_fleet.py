@@ -163,11 +163,9 @@ def test_streaming_state_per_cell_at_most_8_kib(cell, measurement, mode):
     assert _state_bytes(observer) / cells <= KIB8
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the certified engine's state holds a covariance of "
-                   "(2, levels, N (N + 1)/2) entries: ~70 KB per cell as JSON (issue 12, "
-                   "must 3, not met)")
 def test_certified_streaming_state_at_most_8_kib(cell, measurement):
+    """The certified engine's bank on shared rates (docs/certified-bounds.md §3): its
+    filters, the noise majorant's and the gap's, with the observer's own state."""
     observer = sb.IntervalObserver(cell, mode="certified")
     for k in range(4):
         observer.update(measurement.current[k], measurement.voltage[k], 1.0)

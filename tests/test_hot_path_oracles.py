@@ -329,43 +329,44 @@ def _zoh(lam, dt):
     return np.exp(x), np.where(x == 0.0, dt, np.expm1(x) / safe)
 
 
-def _bank_oracle(engine, state, dts, inputs, s_lo, s_hi):
-    """The certified engine's modal bank one interval at a time in numpy, every
-    sample's modal states kept and then read out with einsum (the form the compiled
-    kernel replaces)."""
-    from socbounds.estimation.certified import CHANNELS, _neg, _pos, _resolved
+def _bank_oracle(engine, state, dts, inputs, s_lo, s_hi, largest):
+    """The certified engine's bank on shared rates one interval at a time in numpy, every
+    sample's states kept and then read out with einsum (the form the compiled kernel
+    replaces)."""
+    from socbounds.estimation.certified import CHANNELS, _resolved
 
     T = dts.size
-    levels, n = engine.lam.shape
-    z = np.empty((T, CHANNELS, levels, n))
+    n = engine.lam.shape[1]
+    z = np.empty((T, CHANNELS, engine.rates.size))
     zb = np.empty((T, n))
-    free = np.empty((T, levels, n))
-    var = np.empty((T, 2, levels, 4))
-    flat = engine._noise_readout()
+    noise = np.empty((T, 2, engine.noise_rates.size))
+    clock = np.empty(T)
     for k, dt in enumerate(_resolved(dts)):
         if not np.isnan(dt):
-            a, beta = _zoh(engine.lam, dt)
+            a, beta = _zoh(engine.rates, dt)
             na, nb = _zoh(engine.nominal[0], dt)
-            by = beta * engine.b[:, :, 1]
-            aa, bb = a[:, :, None] * a[:, None, :], by[:, :, None] * by[:, None, :]
-            state.z = a * state.z + beta * inputs[k, :CHANNELS, None, None]
+            ma, mb = _zoh(engine.noise_rates, dt)
+            state.z = a * state.z + beta * inputs[k, :CHANNELS, None]
             state.z_bias = na * state.z_bias + nb * inputs[k, CHANNELS]
-            state.free = a * state.free
-            state.cov[0] = aa * state.cov[0] + s_lo[k] ** 2 * bb
-            state.cov[1] = aa * state.cov[1] + s_hi[k] ** 2 * bb
-        z[k], zb[k], free[k] = state.z, state.z_bias, state.free
-        var[k] = ((state.cov @ flat) * flat).sum(2)
-    ki, ks = engine.kappa[:, :, 0, :], engine.kappa[:, :, 1, :]
+            state.noise = ma * state.noise + np.array([s_lo[k], s_hi[k]])[:, None] ** 2 * (dt * mb)
+            state.clock += dt
+        z[k], zb[k], noise[k], clock[k] = state.z, state.z_bias, state.noise, state.clock
+    pos, neg = engine.fit_pos, engine.fit_neg
+    surface = engine._bank_constants[-1]
+    lost = engine.fit_error[None, :, :, 0] * largest[:, None, None] \
+        + engine.fit_error[None, :, :, 1] * surface
 
-    def mix(w, lo, hi):
-        return (np.einsum("lfn,tln->tlf", _pos(w), lo) + np.einsum("lfn,tln->tlf", _neg(w), hi))
+    def mix(j, lo, hi):
+        return (np.einsum("lfr,tr->tlf", pos[:, :, j], lo)
+                + np.einsum("lfr,tr->tlf", neg[:, :, j], hi))
 
-    low = mix(ki, z[:, 0], z[:, 1]) + mix(ks, z[:, 2], z[:, 3])
-    high = mix(ki, z[:, 1], z[:, 0]) + mix(ks, z[:, 3], z[:, 2])
-    unit = np.einsum("lfn,tln->tlf", engine.c, free)
-    mid = levels // 2
-    width = np.einsum("fn,tn->tf", np.abs(ks[mid]), z[:, 4, mid])[:, 0]
-    ambiguity = np.einsum("fn,tn->tf", np.abs(ks[mid]), z[:, 5, mid])[:, 0]
+    low = mix(0, z[:, 0], z[:, 1]) + mix(1, z[:, 2], z[:, 3]) - lost
+    high = mix(0, z[:, 1], z[:, 0]) + mix(1, z[:, 3], z[:, 2]) + lost
+    decay = np.exp(engine.lam[None] * clock[:, None, None])  # (T, L, N)
+    unit = np.einsum("lfn,tln->tlf", engine.free_readout, decay)
+    width = z[:, 4] @ engine.width_fit
+    ambiguity = z[:, 5] @ engine.width_fit
+    var = np.einsum("lfm,tem->telf", engine.noise_p, noise)
     return low, high, unit, width, ambiguity, zb, var
 
 
@@ -373,9 +374,9 @@ def _gap_oracle(engine, state, dts, i_lo, i_hi):
     from socbounds.estimation.certified import _resolved
 
     T = dts.size
-    n = engine.gap_lam.shape[1]
-    z = np.empty((T, 2, 2, n))
-    ga, gb = np.ones((T, 2, n)), np.zeros((T, 2, n))
+    extremes, n = engine.gap_lam.shape
+    z = np.empty((T, extremes, 2, n))
+    ga, gb = np.ones((T, extremes, n)), np.zeros((T, extremes, n))
     for k, dt in enumerate(_resolved(dts)):
         if not np.isnan(dt):
             ga[k], gb[k] = _zoh(engine.gap_lam, dt)
@@ -387,16 +388,16 @@ def _gap_oracle(engine, state, dts, i_lo, i_hi):
 
 @pytest.mark.parametrize("kind", ["uniform", "jitter", "mixed"])
 def test_the_compiled_certified_recursions_equal_numpy_steps(kind):
-    """The certified engine's modal bank, noise covariance, their readouts and the gap
-    modes (compiled) against the numpy recursion: random inputs, intervals (a record's
-    first sample without one), states continued from a non-zero start."""
+    """The certified engine's bank on shared rates, noise majorant, their readouts and the
+    gap filters (compiled) against the numpy recursion: random inputs, intervals (a
+    record's first sample without one), states continued from a non-zero start."""
     from socbounds.estimation.certified import CHANNELS, CertifiedEngine, _resolved
     from socbounds.estimation.kernels import gap_histories
     from socbounds.estimation.observer import ObserverModel
 
     rng = np.random.default_rng({"uniform": 0, "jitter": 1, "mixed": 2}[kind])
     cell = sb.CellParameters.perez2015()
-    model = ObserverModel(cell, n_radial=int(rng.integers(8, 31)))
+    model = ObserverModel(cell, n_radial=int(rng.integers(16, 31)))
     engine = CertifiedEngine(model, np.ones(4), sb.UncertaintyModel(), 0.5)
     for _ in range(3):
         T = int(rng.integers(1, 300))
@@ -406,30 +407,27 @@ def test_the_compiled_certified_recursions_equal_numpy_steps(kind):
         s_lo, s_hi = rng.uniform(0.0, 50.0, T), rng.uniform(0.0, 50.0, T)
         i_lo = rng.normal(0.0, 5.0, T)
         i_hi = i_lo + rng.uniform(0.0, 1.0, T)
+        largest = np.maximum.accumulate(rng.uniform(0.0, 10.0, T))
         fast, slow = engine.initial_state(), engine.initial_state()
-        levels, n = engine.lam.shape
-        rows, cols = np.triu_indices(n)
         for state in (fast, slow):  # the same non-zero start
             start = np.random.default_rng(9)
             state.z = start.normal(size=state.z.shape)
-            state.free = start.normal(size=state.free.shape)
+            state.z_bias = start.normal(size=state.z_bias.shape)
+            state.noise = start.uniform(size=state.noise.shape)
             state.gap = start.normal(size=state.gap.shape)
-            half = start.normal(size=(2, levels, n, n))
-            state.cov = half @ np.swapaxes(half, -1, -2)  # the oracle's: full
-        fast.cov = fast.cov[..., rows, cols]  # the engine's: packed, i <= j
-        assert fast.cov.shape == engine.initial_state().cov.shape
-        saved = fast.cov
-        got = engine._bank(fast, dts, inputs, s_lo, s_hi)
-        want = _bank_oracle(engine, slow, dts, inputs, s_lo, s_hi)
+            state.clock = 17.0
+        saved = fast.noise
+        got = engine._bank(fast, dts, inputs, s_lo, s_hi, largest)
+        want = _bank_oracle(engine, slow, dts, inputs, s_lo, s_hi, largest)
         assert len(got) == len(want)
         for a, b in zip(got, want, strict=True):
             assert a.shape == b.shape
             np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11 * np.abs(b).max())
-        slow.cov = slow.cov[..., rows, cols]
-        for name in ("z", "z_bias", "free", "cov"):
+        for name in ("z", "z_bias", "noise"):
             np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-11,
                                        atol=1e-11 * np.abs(getattr(slow, name)).max())
-        assert fast.cov is not saved  # advanced on a copy, not in a saved state's array
+        assert fast.clock == pytest.approx(slow.clock, rel=1e-14)
+        assert fast.noise is not saved  # advanced on a copy, not in a saved state's array
         fast.gap = slow.gap.copy()
         got = gap_histories(engine.gap_lam, _resolved(dts), i_lo, i_hi, fast.gap)
         want = _gap_oracle(engine, slow, dts, i_lo, i_hi)

@@ -69,6 +69,13 @@ UNINFORMED = 1e3
 #: each particle's exact sphere modes kept for its surface-minus-bulk gap (the rest
 #: bounded by their weight: 1.7 % of the steady gap)
 GAP_MODES = 60
+#: the modal bank's shared rates: each level's slowest modes exactly and a geometric
+#: grid over the rest (:func:`~socbounds.estimation.exponential_sums.shared_rates`)
+BANK_SLOWEST, BANK_GRID = 3, 16
+#: the gap modes' shared rates, per particle
+GAP_SLOWEST, GAP_GRID = 2, 14
+#: rates of the noise variance's majorant
+NOISE_RATES = 24
 #: where the noise's bias and spread are evaluated besides the observer's own voltage
 #: estimate: this many voltages evenly over the reading -+ ``z`` noise standard deviations
 #: (where the true voltage is, at ``confidence``)
@@ -141,6 +148,13 @@ def _noise(edge: np.ndarray, w: np.ndarray, lower: bool) -> tuple[np.ndarray, np
     bias = mean - edge[:, 1:1 + count]
     sd = np.sqrt(np.maximum(((around - mean[:, :, None]) ** 2) @ w, 0.0))
     return (bias.max(1) if lower else bias.min(1)), sd.max(1)
+
+
+def _largest(state: CertifiedState, i_lo: np.ndarray, i_hi: np.ndarray) -> np.ndarray:
+    """The largest magnitude of the current band's edges up to each sample (the state's
+    before the block included)."""
+    return np.maximum.accumulate(np.concatenate([
+        [state.largest_current], np.maximum(np.abs(i_lo), np.abs(i_hi))]))[1:]
 
 
 def _pos(a: np.ndarray) -> np.ndarray:
@@ -310,12 +324,17 @@ class CertifiedState:
     band: tuple[float, float] | None = None
     #: the band from before a sample contradicted it, while in doubt (see ``_select``)
     doubt: tuple[float, float] | None = None
+    #: the filtered inputs on the shared rates (channel, rate)
     z: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the nominal observer's bias filter, at its own modes
     z_bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: the noise covariance per band edge and level, symmetric: its entries ``i <= j``
-    #: (in the order of ``numpy.triu_indices``), shape (2, levels, N (N + 1)/2)
-    cov: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    free: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the noise's filters on the majorant's rates, per band edge
+    noise: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: time since the first sample [s] (the initial state's free response is read at it)
+    clock: float = 0.0
+    #: the largest magnitude of the current band's edges so far [A] (the shared rates'
+    #: fit errors scale with it)
+    largest_current: float = 0.0
     #: the gaps' left-out modes: how far their states may be from the current (anode,
     #: cathode) [A] and the last current band (low, high) [A]
     tail: np.ndarray = field(default_factory=lambda: np.zeros(4))
@@ -406,12 +425,52 @@ class CertifiedEngine:
         self.free0 = np.array(free[:-1])  # (L, N)
         self.kappa = self.c[:, :, None, :] * np.moveaxis(self.b, 2, 1)[:, None, :, :]
         self.nominal = (lam[-1], c[-1], b[-1], float(theta[2]))
+        self._shared_bank()
         self._gap_modes()
         self.preimage = SurfacePreimage(cell)
         self.ocv = cell.ocp_p(self.preimage.reduced.cathode_stoichiometry(self.preimage.x)) \
             - self.preimage.u_n  # increasing in x
         self.z = unc.z
         self.nodes, self.weights = _quadrature()
+
+    def _shared_bank(self) -> None:
+        """The levels' modal bank on shared rates (:mod:`~socbounds.estimation.exponential_sums`).
+
+        Each output's weights of each input, split by sign, are fitted on the rates
+        (``fit_pos``, ``fit_neg``: shape (L, output, input, R)) with a bound on what the
+        fit loses per unit input (``fit_error``, (L, output, input): the current's [1/A],
+        the surface's [m^3/mol], in the output's units); the noise functionals get the
+        coefficients of their squared responses' majorant (``noise_p``, (L, 4, M)).
+        """
+        from socbounds.estimation.exponential_sums import (
+            fit_sum,
+            fit_sums,
+            noise_rates,
+            shared_rates,
+            square_majorant,
+        )
+
+        levels = self.lam.shape[0]
+        self.rates = shared_rates(list(self.lam), BANK_GRID, BANK_SLOWEST)
+        shape = (levels, 2, 2, self.rates.size)
+        self.fit_pos, self.fit_neg = np.zeros(shape), np.zeros(shape)
+        self.fit_error = np.zeros(shape[:3])
+        for lv in range(levels):
+            k = self.kappa[lv].reshape(4, -1)  # (output x input, N)
+            residues, errors = fit_sums(self.lam[lv], np.concatenate([_pos(k), _neg(k)]),
+                                        self.rates)
+            self.fit_pos[lv] = residues[:4].reshape(2, 2, -1)
+            self.fit_neg[lv] = residues[4:].reshape(2, 2, -1)
+            self.fit_error[lv] = (errors[:4] + errors[4:]).reshape(2, 2)
+        mid = levels // 2
+        # the band width's and the branch gaps' share of the SOC (diagnostics: no margin)
+        self.width_fit, _ = fit_sum(self.lam[mid], np.abs(self.kappa[mid, 0, 1]), self.rates)
+        self.noise_rates = noise_rates(self.lam, NOISE_RATES)
+        ky = self.kappa[:, :, 1, :]  # (L, output, N): the surface input's noise
+        self.noise_p = np.array([[square_majorant(self.lam[lv], part(ky[lv, f]), self.noise_rates)
+                                  for f in range(2) for part in (_pos, _neg)]
+                                 for lv in range(levels)])  # (L, 4: output x sign, M)
+        self.free_readout = self.c * self.free0[:, None, :]  # (L, output, N)
 
     def _gap_modes(self) -> None:
         """The plant's surface-minus-bulk gaps at the ``eps`` extremes, both particles.
@@ -443,15 +502,32 @@ class CertifiedEngine:
         taus = np.array([cell.tau_n / q_n, cell.tau_p / q_p])
         self.tail_weight = left * taus[None, :] / np.array([self.eps[0], self.eps[-1]])[:, None]
         self.tail_rate = self.eps[0] * first**2 / np.array([cell.tau_n, cell.tau_p])
+        self._shared_gaps(m)
+
+    def _shared_gaps(self, m: int) -> None:
+        """The kept gap modes on shared rates: one filter per rate and current edge for
+        both particles and ``eps`` extremes (``gap_lam`` becomes (1, G), ``gap_kappa`` and
+        ``gap_kappa_p`` the fits' residues (extreme, G)), and ``gap_error`` (extreme,
+        particle) the fits' L1 errors [1/A]."""
+        from socbounds.estimation.exponential_sums import fit_sums, shared_rates
+
+        modes = self.gap_lam
+        rates = np.unique(np.concatenate([
+            shared_rates([modes[0, :m], modes[1, :m]], GAP_GRID, GAP_SLOWEST),
+            shared_rates([modes[0, m:], modes[1, m:]], GAP_GRID, GAP_SLOWEST)]))
+        fits = [fit_sums(modes[e], np.stack([self.gap_kappa[e], self.gap_kappa_p[e]]), rates)
+                for e in range(2)]  # per extreme: anode, cathode
+        self.gap_lam = rates[None, :]
+        self.gap_kappa = np.array([residues[0] for residues, _ in fits])
+        self.gap_kappa_p = np.array([residues[1] for residues, _ in fits])
+        self.gap_error = np.array([errors for _, errors in fits])  # (extreme, particle)
 
     def initial_state(self) -> CertifiedState:
-        levels, n = self.lam.shape
         return CertifiedState(
-            gap=np.zeros((2, 2, 2 * GAP_MODES)),
-            z=np.zeros((CHANNELS, levels, n)),
-            z_bias=np.zeros(n),
-            cov=np.zeros((2, levels, n * (n + 1) // 2)),
-            free=self.free0.copy(),
+            gap=np.zeros((1, 2, self.gap_lam.shape[1])),
+            z=np.zeros((CHANNELS, self.rates.size)),
+            z_bias=np.zeros(self.lam.shape[1]),
+            noise=np.zeros((2, self.noise_rates.size)),
         )
 
     # -- bands ------------------------------------------------------------------------------
@@ -528,7 +604,12 @@ class CertifiedEngine:
                             np.exp(-_resolved(dts) / unc.model_error_time),
                             np.array(state.peak, dtype=float))
         state.peak = (float(peak[-1, 0]), float(peak[-1, 1]))
-        gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi)
+        # the largest current so far: the shared rates' fits lose at most their L1 error
+        # times it
+        largest = _largest(state, i_lo, i_hi)
+        state.largest_current = float(largest[-1])
+        gap_lo, gap_hi, cathode_lo, cathode_hi, step = self._gap_band(state, dts, i_lo, i_hi,
+                                                                       largest)
         reach = self._reach(dts, i_lo, i_hi, step)
         state.last_current = float(current[-1])
         # 2. the voltage band: V_m = (1 + g) V + a + n with V = h + e. The model's voltage
@@ -615,25 +696,33 @@ class CertifiedEngine:
         # calibration there is no better than outside its range
         edges = (voltage <= cell.V_min, voltage >= cell.V_max)
         return self._propagate(state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi,
-                               hi[:, 0] - lo[:, 0], holes, phi_bias, flags, edges)
+                               hi[:, 0] - lo[:, 0], holes, phi_bias, flags, edges, largest)
 
-    def _gap_band(self, state, dts, i_lo, i_hi):
+    def _gap_band(self, state, dts, i_lo, i_hi, largest=None):
         """Bounds on the plant's surface-minus-bulk stoichiometries after every sample:
         the anode's, then the cathode's (each in its own stoichiometry; :meth:`_gap_modes`).
 
         Also returns, per interval, a bound on how much the anode's true gap can change
-        over it: with the modal states ``z`` (filters of the current band's edges, ordered
-        since every mode weights the past positively), ``dz = (a - 1) z + b I`` is
-        bounded mode by mode.
+        over it: with the filters' states ``z`` (of the current band's edges, on the shared
+        rates, ordered since every filter weights the past positively),
+        ``dz = (a - 1) z + b I`` is bounded rate by rate. The fits on the shared rates
+        lose at most their L1 error times the ``largest`` current so far (twice over for
+        a change).
         """
         from socbounds.estimation.kernels import gap_histories
 
+        if largest is None:
+            largest = _largest(state, i_lo, i_hi)
         before = state.gap
         state.gap = np.array(before, dtype=float)  # advanced in place: a copy
         z, ga, gb = gap_histories(self.gap_lam, _resolved(dts), np.ascontiguousarray(i_lo),
                                   np.ascontiguousarray(i_hi), state.gap)
-        lows, highs = _readout_bounds(self.gap_kappa, z)
-        lows_p, highs_p = _readout_bounds(self.gap_kappa_p, z)
+        extremes = (z.shape[0], 2, 2, z.shape[-1])
+        lows, highs = _readout_bounds(self.gap_kappa, np.broadcast_to(z, extremes))
+        lows_p, highs_p = _readout_bounds(self.gap_kappa_p, np.broadcast_to(z, extremes))
+        lost = self.gap_error[None, :, :] * largest[:, None, None]  # (T, extreme, particle)
+        lows, highs = lows - lost[:, :, 0], highs + lost[:, :, 0]
+        lows_p, highs_p = lows_p - lost[:, :, 1], highs_p + lost[:, :, 1]
         spread, moved = self._tails(state, dts, i_lo, i_hi)
         # the left-out modes' states lie within spread of the current (their weights
         # differ with eps: the extremes of weight x (current -+ spread) over both)
@@ -646,9 +735,10 @@ class CertifiedEngine:
         previous = np.concatenate([before[None], z[:-1]])
         d_lo = (ga - 1.0) * previous[:, :, 1] + gb * i_lo[:, None, None]
         d_hi = (ga - 1.0) * previous[:, :, 0] + gb * i_hi[:, None, None]
-        step_lo, step_hi = _readout_bounds(self.gap_kappa, np.stack([d_lo, d_hi], axis=2))
+        step_lo, step_hi = _readout_bounds(self.gap_kappa, np.broadcast_to(
+            np.stack([d_lo, d_hi], axis=2), extremes))
         step = np.maximum(np.abs(step_lo), np.abs(step_hi)).max(1) \
-            + self.tail_weight[:, 0].max() * moved[:, 0]
+            + self.tail_weight[:, 0].max() * moved[:, 0] + 2.0 * lost[:, :, 0].max(1)
         return lows.min(1), highs.max(1), lows_p.min(1), highs_p.max(1), step
 
     def _tails(self, state, dts, i_lo, i_hi) -> tuple[np.ndarray, np.ndarray]:
@@ -757,52 +847,35 @@ class CertifiedEngine:
                                                            float(doubt_out[1]))
         return window, flags, held
 
-    def _bank(self, state, dts, inputs, s_lo, s_hi):
-        """The modal bank after every sample, read out (one interval at a time, any
-        intervals; compiled: :func:`~socbounds.estimation.kernels.certified_bank`)."""
+    def _bank(self, state, dts, inputs, s_lo, s_hi, largest):
+        """The bank on the shared rates after every sample, read out (one interval at a
+        time, any intervals; compiled: :func:`~socbounds.estimation.kernels.certified_bank`)."""
         from socbounds.estimation.kernels import certified_bank
 
         # the state is advanced in place: copies, so that nothing else holding the arrays
         # (a saved state) sees them change
-        state.z, state.z_bias, state.free, state.cov = (
-            np.array(a, dtype=float) for a in (state.z, state.z_bias, state.free, state.cov))
-        lam, b_y, nominal, k_i, k_s, c, mid = self._bank_constants
-        return certified_bank(
-            lam, b_y, nominal, _resolved(dts), np.ascontiguousarray(inputs, dtype=float),
+        state.z, state.z_bias, state.noise = (
+            np.array(a, dtype=float) for a in (state.z, state.z_bias, state.noise))
+        clock = np.array([state.clock])
+        out = certified_bank(
+            *self._bank_constants, _resolved(dts), np.ascontiguousarray(inputs, dtype=float),
             np.ascontiguousarray(s_lo, dtype=float), np.ascontiguousarray(s_hi, dtype=float),
-            self._pairs, self._squares, k_i, k_s, c, mid, state.z, state.z_bias, state.free,
-            state.cov)
+            np.ascontiguousarray(largest, dtype=float), state.z, state.z_bias, state.noise,
+            clock)
+        state.clock = float(clock[0])
+        return out
 
     @cached_property
     def _bank_constants(self) -> tuple:
         """The bank's fixed arrays, contiguous, made once (not once per streaming update):
-        the modes, the surface input's modal gains, the nominal modes, the outputs'
-        weights of the current and the surface inputs, their readouts, the middle level."""
-        return (np.ascontiguousarray(self.lam), np.ascontiguousarray(self.b[:, :, 1]),
-                np.ascontiguousarray(self.nominal[0]),
-                np.ascontiguousarray(self.kappa[:, :, 0, :]),
-                np.ascontiguousarray(self.kappa[:, :, 1, :]), np.ascontiguousarray(self.c),
-                self.lam.shape[0] // 2)
-
-    @cached_property
-    def _pairs(self) -> np.ndarray:
-        """The mode pairs ``i <= j`` of the packed noise covariance, shape (2, P)."""
-        return np.ascontiguousarray(np.triu_indices(self.lam.shape[1]), dtype=np.int64)
-
-    @cached_property
-    def _squares(self) -> np.ndarray:
-        """The noise readouts squared over the pairs (twice off the diagonal), (L, P, F)."""
-        first, second = self._pairs
-        flat = self._noise_readout()  # (L, N, F)
-        twice = np.where(first == second, 1.0, 2.0)[None, :, None]
-        return np.ascontiguousarray(flat[:, first, :] * flat[:, second, :] * twice)
-
-    def _noise_readout(self) -> np.ndarray:
-        """Readouts of the surface channel's modes split by the sign of their weight."""
-        levels, n = self.lam.shape
-        ky = self.kappa[:, :, 1, :]  # (L, f, N)
-        readout = np.stack([np.where(ky > 0, self.c, 0.0), np.where(ky < 0, self.c, 0.0)], 2)
-        return np.moveaxis(readout.reshape(levels, 4, n), 1, 2)  # (L, N, f s)
+        the shared and the noise rates, the levels' and the nominal modes, the fits'
+        residues and errors, the width's residues, the noise majorant's coefficients,
+        the free response's readout, the largest surface concentration [mol/m^3]."""
+        arrays = (self.rates, self.noise_rates, self.lam, self.nominal[0], self.fit_pos,
+                  self.fit_neg, self.fit_error, self.width_fit, self.noise_p,
+                  self.free_readout)
+        surface = self.preimage.reduced.x_n_range[1] * self.cell.c_max_n
+        return (*(np.ascontiguousarray(a, dtype=float) for a in arrays), float(surface))
 
     def _uncalibrated(self, lower: np.ndarray, upper: np.ndarray, at_v_min: np.ndarray,
                       at_v_max: np.ndarray) -> np.ndarray:
@@ -834,12 +907,14 @@ class CertifiedEngine:
         return np.where(below | above, F_UNCALIBRATED, 0)
 
     def _propagate(self, state, dts, i_lo, i_hi, y_lo, y_hi, s_lo, s_hi, width, holes,
-                   phi_bias, flags, edges) -> CertifiedTerms:
+                   phi_bias, flags, edges, largest=None) -> CertifiedTerms:
         T = dts.size
+        if largest is None:
+            largest = _largest(state, i_lo, i_hi)
         levels = self.lam.shape[0]
         inputs = np.column_stack([i_lo, i_hi, y_lo, y_hi, width, holes, phi_bias])
         low, high, unit, modal_width, ambiguity, zb, var = self._bank(state, dts, inputs,
-                                                                       s_lo, s_hi)
+                                                                       s_lo, s_hi, largest)
         var = var.reshape(T, 2, levels, 2, 2)
         state.samples += T
         sd = np.sqrt(np.maximum(var, 0.0))

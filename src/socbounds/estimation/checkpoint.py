@@ -5,8 +5,7 @@ sample to sample (:class:`~socbounds.estimation.core.RunState`): the stacked
 sensitivity states, the screening's memory and, in certified mode, the engine's modal
 states. Never the discretisation caches (they are rebuilt from the settings). Arrays
 are stored as the exact bytes of their float64 values (base64), so that a resumed run
-equals the uninterrupted one bit for bit; the certified noise covariances, symmetric by
-construction, are stored as their upper triangles. Loading validates the format, the
+equals the uninterrupted one bit for bit. Loading validates the format, the
 version, the cell and every shape, each failure a one-line :class:`ParameterError`.
 """
 
@@ -33,7 +32,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 9
+VERSION = 10
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -81,6 +80,14 @@ def _number(value: Any, what: str, *, whole: bool = False) -> Any:
     return value
 
 
+def _nonnegative(value: Any, what: str) -> float:
+    """A stored finite number >= 0."""
+    number = float(_number(value, what))
+    if number < 0:
+        raise ParameterError(f"checkpoint: {what} must be >= 0, got {value!r}")
+    return number
+
+
 def _pair(value: Any, what: str) -> tuple[float, float] | None:
     """A stored ``[low, high]`` pair of finite numbers, or None."""
     if value is None:
@@ -125,7 +132,8 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
             "band": None if c.band is None else [float(b) for b in c.band],
             "doubt": None if c.doubt is None else [float(b) for b in c.doubt],
             "gap": _array(c.gap), "z": _array(c.z), "z_bias": _array(c.z_bias),
-            "cov": _array(c.cov), "free": _array(c.free), "tail": _array(c.tail),
+            "noise": _array(c.noise), "clock": float(c.clock),
+            "largest_current": float(c.largest_current), "tail": _array(c.tail),
         }
     return {
         "format": FORMAT,
@@ -225,8 +233,9 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 gap=_unarray(c["gap"], ref.gap.shape, "certified gap"),
                 z=_unarray(c["z"], ref.z.shape, "certified modal states"),
                 z_bias=_unarray(c["z_bias"], ref.z_bias.shape, "certified bias states"),
-                cov=_unarray(c["cov"], ref.cov.shape, "certified covariances"),
-                free=_unarray(c["free"], ref.free.shape, "certified free response"),
+                noise=_unarray(c["noise"], ref.noise.shape, "certified noise filters"),
+                clock=_nonnegative(c["clock"], "certified clock"),
+                largest_current=_nonnegative(c["largest_current"], "certified largest current"),
                 tail=_unarray(c["tail"], ref.tail.shape, "certified gap tails"),
             )
         anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),

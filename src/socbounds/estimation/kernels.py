@@ -26,8 +26,8 @@ arithmetic and no call at all. The kernels:
 - :func:`exponential_recursion`: the exponential average at the observer's rate, of the
   re-anchoring's scatter (:func:`scatter_averages`, :mod:`socbounds.estimation.anchoring`)
   and, step by step, of the screening's missed share of the correction.
-- :func:`certified_bank` and :func:`gap_histories`: the certified engine's modal
-  filters, noise covariance and gap modes (:mod:`socbounds.estimation.certified`; its
+- :func:`certified_bank` and :func:`gap_histories`: the certified engine's filters on
+  shared rates, noise majorant and gap filters (:mod:`socbounds.estimation.certified`; its
   preimage's scans are in :mod:`socbounds.estimation.preimage_kernels`).
 
 Each is checked against a plain numpy form of the same maths in
@@ -331,136 +331,125 @@ def _zoh(lam, dt):  # pragma: no cover - compiled
 
 
 @compiled
-def _signed(weight, low, high):  # pragma: no cover - compiled
-    """A mode's share of the low and the high bound of a weighted sum over modes whose
-    states lie between ``low`` and ``high``: a positive weight takes the low edge for the
-    low bound, a negative one the high edge."""
-    if weight > 0.0:
-        return weight * low, weight * high
-    if weight < 0.0:
-        return weight * high, weight * low
-    return 0.0, 0.0
-
-
-@compiled
 def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
-    lam, b_y, nominal, dts, inputs, s_lo, s_hi, pairs, squares, k_i, k_s, c, mid, z, z_bias,
-    free, cov,
+    rates, noise_rates, modes, nominal, fit_pos, fit_neg, fit_error, width_fit, noise_p,
+    free_readout, surface, dts, inputs, s_lo, s_hi, largest, z, z_bias, noise, clock,
 ):
-    """The certified engine's modal bank after every sample, one interval at a time, read
-    out as it goes (the modal states of every sample are never stored).
+    """The certified engine's bank on shared rates after every sample, one interval at a
+    time, read out as it goes (the states of every sample are never stored).
 
-    Per interval ``dt`` (``nan``: none, the record's first sample) and mode ``i`` of each
-    ``eps`` level, with ``a = exp(lam dt)`` and ``beta = (a - 1)/lam``::
+    Per interval ``dt`` (``nan``: none, the record's first sample) and rate ``nu``, with
+    ``a = exp(nu dt)`` and ``beta = (a - 1)/nu``::
 
-        z+ = a z + beta u          (the filtered inputs, per channel)
-        free+ = a free             (the initial state's free response)
-        cov+ = a_i a_j cov + s^2 (beta b_y)_i (beta b_y)_j   (the noise, per band edge)
+        z+ = a z + beta u              (the filtered inputs, per channel)
+        noise+ = a noise + s^2 dt beta (per band edge, on the noise rates)
 
-    and the nominal observer's bias filter at its own modes. ``z, z_bias, free, cov``
-    (the state) are advanced in place.
+    the nominal observer's bias filter at its own modes, and the clock. ``z, z_bias,
+    noise, clock`` (the state) are advanced in place
+    (:mod:`socbounds.estimation.exponential_sums` for the maths).
 
     Parameters
     ----------
-    lam, b_y : ndarray, shape (L, N)
-        The levels' modes and the surface input's modal gains.
+    rates, noise_rates : ndarray, shapes (R,), (M,)
+        The shared rates and the noise majorant's.
+    modes : ndarray, shape (L, N)
+        The levels' modes (of the initial state's free response).
     nominal : ndarray, shape (N,)
         The nominal observer's modes.
+    fit_pos, fit_neg : ndarray, shape (L, 2, 2, R)
+        Per level, output (SOC, surface) and input (current, surface), the residues of
+        the weights' positive and negative parts.
+    fit_error : ndarray, shape (L, 2, 2)
+        The fits' L1 errors, per unit current and unit surface concentration.
+    width_fit : ndarray, shape (R,)
+        The SOC's weights of the band width and the branch gaps at the middle level.
+    noise_p : ndarray, shape (L, 4, M)
+        The four noise functionals' majorant coefficients (SOC and surface, each by the
+        sign of its weights).
+    free_readout : ndarray, shape (L, 2, N)
+        The outputs' weights of each mode's free response.
+    surface : float
+        The largest surface concentration the surface channels carry.
     dts : ndarray, shape (T,)
     inputs : ndarray, shape (T, 7)
         The filtered channels (current low and high, surface low and high, band width,
         branch gaps), then the bias input.
     s_lo, s_hi : ndarray, shape (T,)
         The noise's standard deviation at the band's lower and upper edge.
-    pairs : ndarray of int64, shape (2, P)
-        The mode pairs ``i <= j`` of the noise covariance (``P = N (N + 1)/2``): it is
-        symmetric and kept packed, ``cov[e, l, p]`` the pair ``p``'s entry.
-    squares : ndarray, shape (L, P, 4)
-        The four functionals the noise variance is read through, squared over the pairs:
-        ``r_i r_j`` (twice off the diagonal), so that a variance is one dot product.
-    k_i, k_s : ndarray, shape (L, 2, N)
-        The outputs' (SOC, surface) modal weights of the current and the surface inputs.
-    c : ndarray, shape (L, 2, N)
-        The outputs' modal readouts (of the free response).
-    mid : int
-        The middle level (of the voltage and ambiguity widths).
-    z, z_bias, free, cov : ndarray, shapes (6, L, N), (N,), (L, N), (2, L, P)
+    largest : ndarray, shape (T,)
+        The largest current magnitude up to each sample.
+    z, z_bias, noise, clock : ndarray, shapes (6, R), (N,), (2, M), (1,)
 
     Returns
     -------
     low, high : ndarray, shape (T, L, 2)
-        The outputs' bounds from the filtered bands (each mode's state lies between the
-        states of its input's edges; positive weights take the low edge for the low
-        bound, negative ones the high edge).
+        The outputs' bounds from the filtered bands (each rate's state lies between the
+        states of its input's edges; positive residues take the low edge for the low
+        bound, negative ones the high edge), widened by the fits' errors.
     unit : ndarray, shape (T, L, 2)
         The outputs' free response (per unit ``delta``).
     width, ambiguity : ndarray, shape (T,)
         The SOC's share of the band width and of the branch gaps at the middle level.
     z_bias : ndarray, shape (T, N)
-    var : ndarray, shape (T, 2, L, F)
+    var : ndarray, shape (T, 2, L, 4)
+        Upper bounds on the noise functionals' variances.
     """
     steps = dts.size
-    channels, levels, n = z.shape
-    count, functionals = squares.shape[1], 4
-    first, second = pairs[0], pairs[1]
+    channels, count = z.shape
+    levels, n = modes.shape
+    kinds = noise_rates.size
     low = np.zeros((steps, levels, 2))
     high = np.zeros((steps, levels, 2))
     unit = np.zeros((steps, levels, 2))
     width = np.zeros(steps)
     ambiguity = np.zeros(steps)
     zb_out = np.empty((steps, n))
-    var = np.zeros((steps, 2, levels, functionals))
-    a = np.empty(n)
-    by = np.empty(n)
+    var = np.zeros((steps, 2, levels, 4))
+    decay = np.empty(n)
     for k in range(steps):
         dt = dts[k]
         if not np.isnan(dt):
-            for lv in range(levels):
-                for i in range(n):
-                    a[i], beta = _zoh(lam[lv, i], dt)
-                    by[i] = beta * b_y[lv, i]
-                    for ch in range(channels):
-                        z[ch, lv, i] = a[i] * z[ch, lv, i] + beta * inputs[k, ch]
-                    free[lv, i] = a[i] * free[lv, i]
-                for e in range(2):
-                    s2 = s_lo[k] ** 2 if e == 0 else s_hi[k] ** 2
-                    for p in range(count):
-                        i, j = first[p], second[p]
-                        cov[e, lv, p] = a[i] * a[j] * cov[e, lv, p] + s2 * (by[i] * by[j])
+            clock[0] += dt
+            for q in range(count):
+                a, beta = _zoh(rates[q], dt)
+                for ch in range(channels):
+                    z[ch, q] = a * z[ch, q] + beta * inputs[k, ch]
+            s2_lo, s2_hi = s_lo[k] ** 2, s_hi[k] ** 2
+            for m in range(kinds):
+                a, beta = _zoh(noise_rates[m], dt)
+                noise[0, m] = a * noise[0, m] + s2_lo * (dt * beta)
+                noise[1, m] = a * noise[1, m] + s2_hi * (dt * beta)
             for i in range(n):
                 na, nb = _zoh(nominal[i], dt)
                 z_bias[i] = na * z_bias[i] + nb * inputs[k, channels]
         zb_out[k] = z_bias
+        t = clock[0]
         for lv in range(levels):
+            for i in range(n):
+                decay[i] = np.exp(modes[lv, i] * t)
             for f in range(2):
                 lo_sum = hi_sum = free_sum = 0.0
-                for i in range(n):
+                for q in range(count):
                     # the current channels (0, 1), then the surface channels (2, 3)
-                    low_part, high_part = _signed(k_i[lv, f, i], z[0, lv, i], z[1, lv, i])
-                    lo_sum += low_part
-                    hi_sum += high_part
-                    low_part, high_part = _signed(k_s[lv, f, i], z[2, lv, i], z[3, lv, i])
-                    lo_sum += low_part
-                    hi_sum += high_part
-                    free_sum += c[lv, f, i] * free[lv, i]
-                low[k, lv, f], high[k, lv, f], unit[k, lv, f] = lo_sum, hi_sum, free_sum
-        for i in range(n):
-            weight = abs(k_s[mid, 0, i])
-            width[k] += weight * z[4, mid, i]
-            ambiguity[k] += weight * z[5, mid, i]
+                    pi, ni = fit_pos[lv, f, 0, q], fit_neg[lv, f, 0, q]
+                    ps, ns = fit_pos[lv, f, 1, q], fit_neg[lv, f, 1, q]
+                    lo_sum += pi * z[0, q] + ni * z[1, q] + ps * z[2, q] + ns * z[3, q]
+                    hi_sum += pi * z[1, q] + ni * z[0, q] + ps * z[3, q] + ns * z[2, q]
+                for i in range(n):
+                    free_sum += free_readout[lv, f, i] * decay[i]
+                lost = fit_error[lv, f, 0] * largest[k] + fit_error[lv, f, 1] * surface
+                low[k, lv, f], high[k, lv, f] = lo_sum - lost, hi_sum + lost
+                unit[k, lv, f] = free_sum
+        for q in range(count):
+            width[k] += width_fit[q] * z[4, q]
+            ambiguity[k] += width_fit[q] * z[5, q]
         for e in range(2):
             for lv in range(levels):
-                # four functionals (SOC and surface, each by the sign of its weights):
-                # four independent sums side by side, each in the order of p
-                t0 = t1 = t2 = t3 = 0.0
-                for p in range(count):
-                    entry = cov[e, lv, p]
-                    t0 += squares[lv, p, 0] * entry
-                    t1 += squares[lv, p, 1] * entry
-                    t2 += squares[lv, p, 2] * entry
-                    t3 += squares[lv, p, 3] * entry
-                var[k, e, lv, 0], var[k, e, lv, 1] = t0, t1
-                var[k, e, lv, 2], var[k, e, lv, 3] = t2, t3
+                for fn in range(4):
+                    total = 0.0
+                    for m in range(kinds):
+                        total += noise_p[lv, fn, m] * noise[e, m]
+                    var[k, e, lv, fn] = total
     return low, high, unit, width, ambiguity, zb_out, var
 
 
