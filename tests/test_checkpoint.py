@@ -92,8 +92,9 @@ def test_block_runs_continue_like_one_batch() -> None:
 @pytest.mark.parametrize("corrupt, message", [
     (lambda s: s.update(version=99), "version 99"),
     (lambda s: s.update(format="pickle"), "not an IntervalObserver state"),
-    (lambda s: s["state"].update(x={"dtype": "float64", "shape": [3, 1],
-                                    "data": "AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"}), "shape"),
+    (lambda s: s["state"].update(x=["float64", [3, 1], "AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"]),
+     "shape"),
+    (lambda s: s["state"].update(x={"dtype": "float64", "shape": [3, 1]}), "not a stored array"),
     (lambda s: s["state"].pop("screen"), "incomplete"),
     (lambda s: s["settings"].update(lam=-1e4), "lam"),
 ])

@@ -9,10 +9,10 @@ import pytest
 import socbounds as sb
 from socbounds.estimation.certified import CHANNELS, CertifiedEngine, _neg, _pos, _resolved
 from socbounds.estimation.exponential_sums import (
+    convex_split,
     fit_sum,
     noise_rates,
     shared_rates,
-    square_majorant,
 )
 from socbounds.estimation.observer import ObserverModel
 
@@ -61,20 +61,14 @@ def _exact_variance(lam, w, dts, s):
     return np.array(out)
 
 
-def _majorant_variance(lam, w, dts, s, count):
+def _grid_variance(lam, w, dts, s, count):
+    """``c^T F c``: the modes split onto a grid of rates, its exact covariance."""
     rates = noise_rates(lam, count)
-    p = square_majorant(lam, w, rates)
-    f = np.zeros(count)
-    out = []
-    for dt, sj in zip(dts, s, strict=True):
-        a, beta = _zoh(rates, dt)
-        f = a * f + sj**2 * dt * beta
-        out.append(float(p @ f))
-    return np.array(out)
+    return _exact_variance(rates, convex_split(lam, w, rates), dts, s)
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_the_noise_majorant_bounds_the_variance_at_any_intervals(seed):
+def test_the_noise_bound_holds_at_any_intervals(seed):
     rng = np.random.default_rng(seed)
     lam = -np.exp(rng.uniform(np.log(1e-2), np.log(20.0), int(rng.integers(2, 25))))
     w = rng.uniform(0.0, 1.0, lam.size) * (1.0 if seed % 2 else -1.0)
@@ -82,19 +76,27 @@ def test_the_noise_majorant_bounds_the_variance_at_any_intervals(seed):
     dts = rng.choice([0.1, 1.0, 3.7, 60.0], T) if seed % 3 else np.full(T, 1.0)
     s = rng.uniform(0.0, 2.0, T)
     exact = _exact_variance(lam, w, dts, s)
-    bound = _majorant_variance(lam, w, dts, s, int(rng.integers(2, 30)))
+    bound = _grid_variance(lam, w, dts, s, int(rng.integers(2, 12)))
     assert np.all(bound >= exact * (1.0 - 1e-12))
 
 
-def test_the_noise_majorant_is_close_at_the_paper_cells_sampling():
-    """The paper cell's SOC noise functional at 1 Hz: within 5 % in standard deviation."""
-    engine = CertifiedEngine(ObserverModel(CELL), np.ones(4), sb.UncertaintyModel(), 0.5)
-    dts, s = np.full(3000, 1.0), np.full(3000, 1.0)
+@pytest.mark.parametrize("dt", [1.0, 10.0, 60.0])
+@pytest.mark.parametrize("diffusion", [1.0, 20.0])
+def test_the_noise_bound_is_close_at_any_sampling(dt, diffusion):
+    """The noise functionals of the paper's cell (and of one whose anode diffuses 20 times
+    faster: faster modes) at 1-60 s intervals: within 7 % in standard deviation, SOC and
+    surface (the engine's grid; an independent review measured a majorant on pair sums
+    100-600 % over at 60 s)."""
+    cell = CELL.replace(D_n=CELL.D_n * diffusion)
+    engine = CertifiedEngine(ObserverModel(cell), np.ones(4), sb.UncertaintyModel(), 0.5)
+    T = int(40 * 90 / dt) + 10  # forty of the slowest time constants
+    dts, s = np.full(T, dt), np.full(T, 1.0)
     for lv in range(engine.lam.shape[0]):
-        w = _pos(engine.kappa[lv, 0, 1])
-        exact = _exact_variance(engine.lam[lv], w, dts, s)[-1]
-        bound = _majorant_variance(engine.lam[lv], w, dts, s, engine.noise_rates.size)[-1]
-        assert 1.0 <= np.sqrt(bound / exact) < 1.05
+        for output in range(2):
+            w = _pos(engine.kappa[lv, output, 1])
+            exact = _exact_variance(engine.lam[lv], w, dts, s)[-1]
+            bound = _grid_variance(engine.lam[lv], w, dts, s, engine.noise_rates.size)[-1]
+            assert 1.0 <= np.sqrt(bound / exact) < 1.07, (lv, output)
 
 
 def _modal_bank(engine, dts, inputs, s_lo, s_hi):

@@ -61,12 +61,12 @@ def _state() -> dict:
 
 def _nan_x(s: dict) -> None:
     x = s["state"]["x"]
-    x["data"] = base64.b64encode(np.full(x["shape"], np.nan).tobytes()).decode()
+    x[2] = base64.b64encode(np.full(x[1], np.nan).tobytes()).decode()
 
 
 @pytest.mark.parametrize("corrupt, message", [
     (_nan_x, "NaN"),
-    (lambda s: s["state"]["x"].update(dtype="int64"), "dtype 'int64'"),
+    (lambda s: s["state"]["x"].__setitem__(0, "int64"), "dtype 'int64'"),
     (lambda s: s["state"].update(samples="12"), "samples"),
     (lambda s: s["state"].update(samples=-1), "samples"),
     (lambda s: s["state"].update(time=float("nan")), "time"),
@@ -409,8 +409,7 @@ def test_an_observer_state_for_no_cell_or_an_impossible_profile_is_refused() -> 
     state = _state()
     with pytest.raises(sb.ParameterError, match="must be a CellParameters, got NoneType"):
         sb.IntervalObserver.from_state_dict(state, None)  # type: ignore[arg-type]
-    x = np.frombuffer(base64.b64decode(state["state"]["x"]["data"])).reshape(
-        state["state"]["x"]["shape"])
+    x = np.frombuffer(base64.b64decode(state["state"]["x"][2])).reshape(state["state"]["x"][1])
     for factor in (5.0, -2.0):
         bad = json.loads(json.dumps(state))
         bad["state"]["x"] = _array(factor * x)

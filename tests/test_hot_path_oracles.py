@@ -339,7 +339,8 @@ def _bank_oracle(engine, state, dts, inputs, s_lo, s_hi, largest):
     n = engine.lam.shape[1]
     z = np.empty((T, CHANNELS, engine.rates.size))
     zb = np.empty((T, n))
-    noise = np.empty((T, 2, engine.noise_rates.size))
+    noise = np.empty((T, 2, engine.noise_pairs.shape[1]))
+    first, second = engine.noise_pairs
     clock = np.empty(T)
     for k, dt in enumerate(_resolved(dts)):
         if not np.isnan(dt):
@@ -348,11 +349,12 @@ def _bank_oracle(engine, state, dts, inputs, s_lo, s_hi, largest):
             ma, mb = _zoh(engine.noise_rates, dt)
             state.z = a * state.z + beta * inputs[k, :CHANNELS, None]
             state.z_bias = na * state.z_bias + nb * inputs[k, CHANNELS]
-            state.noise = ma * state.noise + np.array([s_lo[k], s_hi[k]])[:, None] ** 2 * (dt * mb)
+            state.noise = ma[first] * ma[second] * state.noise \
+                + np.array([s_lo[k], s_hi[k]])[:, None] ** 2 * (mb[first] * mb[second])
             state.clock += dt
         z[k], zb[k], noise[k], clock[k] = state.z, state.z_bias, state.noise, state.clock
     pos, neg = engine.fit_pos, engine.fit_neg
-    surface = engine._bank_constants[-1]
+    surface = engine._bank_constants[-2]
     lost = engine.fit_error[None, :, :, 0] * largest[:, None, None] \
         + engine.fit_error[None, :, :, 1] * surface
 
@@ -366,7 +368,7 @@ def _bank_oracle(engine, state, dts, inputs, s_lo, s_hi, largest):
     unit = np.einsum("lfn,tln->tlf", engine.free_readout, decay)
     width = z[:, 4] @ engine.width_fit
     ambiguity = z[:, 5] @ engine.width_fit
-    var = np.einsum("lfm,tem->telf", engine.noise_p, noise)
+    var = np.einsum("lfp,tep->telf", engine.noise_squares, noise)
     return low, high, unit, width, ambiguity, zb, var
 
 

@@ -22,11 +22,16 @@ The derivation, the assumptions and what is guaranteed are in
    every mode's response to an input sequence is a positive weighting of it. The
    output's range over interval-valued inputs is then a bank of first-order filters
    of the inputs' lower and upper edges (exact when all modes' weights share a sign,
-   as they do here; conservative otherwise), for any sample intervals.
+   as they do here; conservative otherwise), for any sample intervals. The bank is
+   carried on a few rates shared by every level and output, each output's response
+   fitted there with its L1 error times the largest input added
+   (:mod:`~socbounds.estimation.exponential_sums`): a cell's state is a few hundred
+   numbers, not every mode of every level.
 4. **Noise.** Zero-mean Gaussian voltage noise moves the band's edges randomly: their
-   bias is removed (Gauss-Hermite quadrature at the observer's own voltage estimate)
-   and their spread, propagated through the same modes (a Lyapunov recursion),
-   widens the bound by ``z`` standard deviations.
+   bias is removed (Gauss-Hermite quadrature at the observer's own voltage estimate and
+   over the reading +- ``z`` standard deviations) and their spread, propagated through
+   the observer (the modes split onto a grid of rates by convexity, whose covariance
+   bounds the variance), widens the bound by ``z`` standard deviations.
 5. **``eps``** is taken on a grid of levels; between levels a margin from the grid's
    second differences is added.
 
@@ -73,9 +78,9 @@ GAP_MODES = 60
 #: grid over the rest (:func:`~socbounds.estimation.exponential_sums.shared_rates`)
 BANK_SLOWEST, BANK_GRID = 3, 16
 #: the gap modes' shared rates, per particle
-GAP_SLOWEST, GAP_GRID = 2, 14
-#: rates of the noise variance's majorant
-NOISE_RATES = 24
+GAP_SLOWEST, GAP_GRID = 3, 24
+#: rates of the grid that carries the noise's covariance
+NOISE_RATES = 10
 #: where the noise's bias and spread are evaluated besides the observer's own voltage
 #: estimate: this many voltages evenly over the reading -+ ``z`` noise standard deviations
 #: (where the true voltage is, at ``confidence``)
@@ -328,7 +333,8 @@ class CertifiedState:
     z: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the nominal observer's bias filter, at its own modes
     z_bias: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: the noise's filters on the majorant's rates, per band edge
+    #: the noise's covariance on a grid of rates, per band edge, symmetric: its entries
+    #: ``i <= j`` (in the order of ``numpy.triu_indices``)
     noise: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: time since the first sample [s] (the initial state's free response is read at it)
     clock: float = 0.0
@@ -439,15 +445,16 @@ class CertifiedEngine:
         Each output's weights of each input, split by sign, are fitted on the rates
         (``fit_pos``, ``fit_neg``: shape (L, output, input, R)) with a bound on what the
         fit loses per unit input (``fit_error``, (L, output, input): the current's [1/A],
-        the surface's [m^3/mol], in the output's units); the noise functionals get the
-        coefficients of their squared responses' majorant (``noise_p``, (L, 4, M)).
+        the surface's [m^3/mol], in the output's units); the noise functionals' modes are
+        split onto a grid of rates whose covariance bounds their variances
+        (``noise_squares``, (L, 4, P)).
         """
         from socbounds.estimation.exponential_sums import (
+            convex_split,
             fit_sum,
             fit_sums,
             noise_rates,
             shared_rates,
-            square_majorant,
         )
 
         levels = self.lam.shape[0]
@@ -467,9 +474,15 @@ class CertifiedEngine:
         self.width_fit, _ = fit_sum(self.lam[mid], np.abs(self.kappa[mid, 0, 1]), self.rates)
         self.noise_rates = noise_rates(self.lam, NOISE_RATES)
         ky = self.kappa[:, :, 1, :]  # (L, output, N): the surface input's noise
-        self.noise_p = np.array([[square_majorant(self.lam[lv], part(ky[lv, f]), self.noise_rates)
-                                  for f in range(2) for part in (_pos, _neg)]
-                                 for lv in range(levels)])  # (L, 4: output x sign, M)
+        split = np.array([[convex_split(self.lam[lv], part(ky[lv, f]), self.noise_rates)
+                           for f in range(2) for part in (_pos, _neg)]
+                          for lv in range(levels)])  # (L, 4: output x sign, M)
+        # the grid's covariance is kept packed (i <= j): each variance one dot product
+        # with the split weights' products (twice off the diagonal)
+        self.noise_pairs = np.array(np.triu_indices(NOISE_RATES), dtype=np.int64)
+        first, second = self.noise_pairs
+        self.noise_squares = split[:, :, first] * split[:, :, second] \
+            * np.where(first == second, 1.0, 2.0)  # (L, 4, P)
         self.free_readout = self.c * self.free0[:, None, :]  # (L, output, N)
 
     def _gap_modes(self) -> None:
@@ -527,7 +540,7 @@ class CertifiedEngine:
             gap=np.zeros((1, 2, self.gap_lam.shape[1])),
             z=np.zeros((CHANNELS, self.rates.size)),
             z_bias=np.zeros(self.lam.shape[1]),
-            noise=np.zeros((2, self.noise_rates.size)),
+            noise=np.zeros((2, self.noise_pairs.shape[1])),
         )
 
     # -- bands ------------------------------------------------------------------------------
@@ -872,10 +885,11 @@ class CertifiedEngine:
         residues and errors, the width's residues, the noise majorant's coefficients,
         the free response's readout, the largest surface concentration [mol/m^3]."""
         arrays = (self.rates, self.noise_rates, self.lam, self.nominal[0], self.fit_pos,
-                  self.fit_neg, self.fit_error, self.width_fit, self.noise_p,
+                  self.fit_neg, self.fit_error, self.width_fit, self.noise_squares,
                   self.free_readout)
         surface = self.preimage.reduced.x_n_range[1] * self.cell.c_max_n
-        return (*(np.ascontiguousarray(a, dtype=float) for a in arrays), float(surface))
+        return (*(np.ascontiguousarray(a, dtype=float) for a in arrays), float(surface),
+                np.ascontiguousarray(self.noise_pairs))
 
     def _uncalibrated(self, lower: np.ndarray, upper: np.ndarray, at_v_min: np.ndarray,
                       at_v_max: np.ndarray) -> np.ndarray:

@@ -37,10 +37,11 @@ VERSION = 10
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
 
-def _array(a: np.ndarray) -> dict[str, Any]:
+def _array(a: np.ndarray) -> list[Any]:
+    """``[dtype, shape, data]``: the array's exact bytes as base64 (a list, not a mapping:
+    the keys of a few dozen small arrays were a tenth of a certified state)."""
     a = np.ascontiguousarray(a)
-    return {"dtype": str(a.dtype), "shape": list(a.shape),
-            "data": base64.b64encode(a.tobytes()).decode("ascii")}
+    return [str(a.dtype), list(a.shape), base64.b64encode(a.tobytes()).decode("ascii")]
 
 
 #: arrays of the state stored as integers (every other one is float64)
@@ -54,11 +55,14 @@ def _unarray(d: Any, shape: tuple[int, ...] | None, what: str, *,
     (the screening's memory holds NaN and inf as markers)."""
     expected = "int64" if what.split()[-1] in _INTEGER_ARRAYS else "float64"
     try:
-        if d["dtype"] != expected:
-            raise ValueError(f"dtype {d['dtype']!r}, written as {expected}")
-        a = np.frombuffer(base64.b64decode(d["data"], validate=True),
-                          dtype=expected).reshape(d["shape"]).copy()
-    except (KeyError, TypeError, ValueError) as exc:
+        if not isinstance(d, list) or len(d) != 3:
+            raise ValueError("not [dtype, shape, data]")
+        dtype, stored_shape, data = d
+        if dtype != expected:
+            raise ValueError(f"dtype {dtype!r}, written as {expected}")
+        a = np.frombuffer(base64.b64decode(data, validate=True),
+                          dtype=expected).reshape(stored_shape).copy()
+    except (TypeError, ValueError) as exc:
         raise ParameterError(f"checkpoint: {what} is not a stored array ({exc})") from None
     if shape is not None and a.shape != shape:
         raise ParameterError(

@@ -9,7 +9,7 @@ first-order filters: every output is a weighted sum of modes,
 
 with ``u`` held over each sample interval (the filters' zero-order-hold recursion is this
 integral exactly, for any intervals). Carried mode by mode, a cell's state is every mode
-of every ``eps`` level for every input (about 8 600 numbers with the noise covariance):
+of every ``eps`` level for every input (about 6 200 numbers with the noise covariance):
 too much to follow thousands of cells. Two reductions keep what the bounds need:
 
 **Inputs: one bank on shared rates.** A single-signed ``h`` (all ``w_i`` of one sign, as
@@ -27,25 +27,20 @@ band's edges, as each mode's did; and the fit's loss is bounded by its L1 error,
 which :func:`fit_sum` returns with a margin (twice the trapezoid rule's value on a fine
 grid, plus the exponentials' tails beyond it). The engine adds it to its bounds.
 
-**Noise: a majorant of the squared response.** Zero-mean noise of standard deviation
+**Noise: the covariance on a grid of rates.** Zero-mean noise of standard deviation
 ``s_j`` on the input held over the interval ``dt_j`` before sample ``j`` gives the output
-the variance :math:`\sum_j s_j^2 g_j^2` with
-:math:`g_j = \sum_i w_i \beta_i(dt_j) e^{\lambda_i \tau_j}`,
-:math:`\beta_i(dt) = \int_0^{dt} e^{\lambda_i u} du`, ``tau_j`` the time since the sample.
-For ``w_i w_k >= 0`` (again sign-split weights):
-
-- :math:`\beta_i \beta_k \le dt\, \beta_{\lambda_i + \lambda_k}(dt)` (Chebyshev's integral
-  inequality: both integrands decrease);
-- with :math:`\rho = \theta \mu_m + (1 - \theta) \mu_{m+1}` between two rates of a grid,
-  :math:`e^{\rho x} \le \theta e^{\mu_m x} + (1 - \theta) e^{\mu_{m+1} x}` for every
-  ``x >= 0`` (convexity of the exponential).
-
-So the variance is at most :math:`\sum_m p_m F_m` with
-:math:`F_m = \sum_j s_j^2\, dt_j\, \beta_{\mu_m}(dt_j)\, e^{\mu_m \tau_j}`, one filter per
-grid rate shared by every level and output (:func:`square_majorant` gives ``p``): an
-upper bound for any intervals, within 1-3 % in standard deviation of the exact
-covariance at 1 Hz on the paper's cell (the first inequality costs most where a mode is
-fast against the interval).
+the variance :math:`\sum_j s_j^2 g_j^2`, with ``g_j = sum_i w_i f_i(j)`` and
+:math:`f_i(j) = \beta_i(dt_j) e^{\lambda_i \tau_j} = \int_{\tau_j}^{\tau_j + dt_j}
+e^{\lambda_i x} dx` (``tau_j`` the time since the sample). For a mode between two rates of
+a grid, :math:`\lambda = \theta \mu_m + (1 - \theta) \mu_{m+1}`,
+:math:`e^{\lambda x} \le \theta e^{\mu_m x} + (1 - \theta) e^{\mu_{m+1} x}` for every
+``x >= 0`` (convexity of the exponential in its rate), so ``f_i <= theta f_m + (1 - theta)
+f_(m+1)``; with the weights split by sign (``w_i >= 0``), ``0 <= g_j <= sum_m c_m f_m(j)``
+(:func:`convex_split` gives ``c >= 0``) and the variance is at most ``c^T F c``, ``F`` the
+exact covariance of the grid's rates driven by the noise (``M (M + 1)/2`` numbers per band
+edge, shared by every level and output). It is an upper bound for any intervals and any
+modes; with 10 rates on the paper's cell within 2-6 % of the exact standard deviation
+at 1-60 s intervals (and a cell diffusing 20 times faster).
 """
 
 from __future__ import annotations
@@ -148,33 +143,31 @@ def _fit_sums(lam_bytes: bytes, weights_bytes: bytes, rates_bytes: bytes,
 
 
 def noise_rates(lam: np.ndarray, count: int) -> np.ndarray:
-    """A geometric grid of ``count`` rates over every pair sum ``lam_i + lam_k`` of the
-    modes ``lam`` (any shape): the grid of :func:`square_majorant`."""
+    """``count`` rates spaced geometrically over the modes ``lam`` (any shape), increasing:
+    the grid of :func:`convex_split`."""
     lam = np.asarray(lam, dtype=float)
-    return -np.geomspace(-2.0 * lam.max(), -2.0 * lam.min(), count)[::-1]
+    return np.sort(-np.geomspace(-lam.max(), -lam.min(), count))
 
 
-def square_majorant(lam: np.ndarray, weights: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    r"""Coefficients ``p`` (non-negative) with
-    :math:`g^2 \le \sum_m p_m\, dt\, \beta_{\mu_m}(dt)\, e^{\mu_m \tau}` for the response
-    ``g`` of the modes to a sample (see the module's docstring).
+def convex_split(lam: np.ndarray, weights: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """Each mode's weight shared between the two rates around it, by convexity (see the
+    module's docstring): ``c`` (non-negative) with ``|sum_i w_i exp(lam_i x)| <= sum_m c_m
+    exp(mu_m x)`` for every ``x >= 0``.
 
     Parameters
     ----------
     lam, weights : ndarray, shape (N,)
         The modes' rates and their weights, all of one sign.
     rates : ndarray, shape (M,)
-        Increasing, spanning every ``lam_i + lam_k`` (:func:`noise_rates`).
+        Increasing, spanning ``lam`` (:func:`noise_rates`).
     """
-    lam, weights = np.asarray(lam, dtype=float), np.asarray(weights, dtype=float)
-    pair = (lam[:, None] + lam[None, :]).ravel()
-    weight = np.outer(weights, weights).ravel()
-    # the grid's first rate is the fastest pair's (it may differ in its last bit)
-    pair = np.clip(pair, rates[0], rates[-1])
-    upper = np.clip(np.searchsorted(rates, pair), 1, rates.size - 1)
+    lam, weights = np.asarray(lam, dtype=float), np.abs(np.asarray(weights, dtype=float))
+    # the grid's ends are the extreme modes' (they may differ in their last bit)
+    lam = np.clip(lam, rates[0], rates[-1])
+    upper = np.clip(np.searchsorted(rates, lam), 1, rates.size - 1)
     below, above = rates[upper - 1], rates[upper]
-    theta = (above - pair) / (above - below)  # the share of the faster rate, below
-    p = np.zeros(rates.size)
-    np.add.at(p, upper - 1, weight * theta)
-    np.add.at(p, upper, weight * (1.0 - theta))
-    return p
+    theta = (above - lam) / (above - below)  # the share of the faster rate, below
+    c = np.zeros(rates.size)
+    np.add.at(c, upper - 1, weights * theta)
+    np.add.at(c, upper, weights * (1.0 - theta))
+    return c

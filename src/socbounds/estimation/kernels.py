@@ -332,8 +332,8 @@ def _zoh(lam, dt):  # pragma: no cover - compiled
 
 @compiled
 def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
-    rates, noise_rates, modes, nominal, fit_pos, fit_neg, fit_error, width_fit, noise_p,
-    free_readout, surface, dts, inputs, s_lo, s_hi, largest, z, z_bias, noise, clock,
+    rates, noise_rates, modes, nominal, fit_pos, fit_neg, fit_error, width_fit, noise_squares,
+    free_readout, surface, pairs, dts, inputs, s_lo, s_hi, largest, z, z_bias, noise, clock,
 ):
     """The certified engine's bank on shared rates after every sample, one interval at a
     time, read out as it goes (the states of every sample are never stored).
@@ -341,8 +341,8 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     Per interval ``dt`` (``nan``: none, the record's first sample) and rate ``nu``, with
     ``a = exp(nu dt)`` and ``beta = (a - 1)/nu``::
 
-        z+ = a z + beta u              (the filtered inputs, per channel)
-        noise+ = a noise + s^2 dt beta (per band edge, on the noise rates)
+        z+ = a z + beta u                              (the filtered inputs, per channel)
+        noise+ = a_i a_j noise + s^2 beta_i beta_j     (per band edge, on the noise rates)
 
     the nominal observer's bias filter at its own modes, and the clock. ``z, z_bias,
     noise, clock`` (the state) are advanced in place
@@ -363,13 +363,15 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
         The fits' L1 errors, per unit current and unit surface concentration.
     width_fit : ndarray, shape (R,)
         The SOC's weights of the band width and the branch gaps at the middle level.
-    noise_p : ndarray, shape (L, 4, M)
-        The four noise functionals' majorant coefficients (SOC and surface, each by the
-        sign of its weights).
+    noise_squares : ndarray, shape (L, 4, P)
+        The four noise functionals' (SOC and surface, each by the sign of its weights)
+        split weights' products over the pairs ``i <= j`` (twice off the diagonal).
     free_readout : ndarray, shape (L, 2, N)
         The outputs' weights of each mode's free response.
     surface : float
         The largest surface concentration the surface channels carry.
+    pairs : ndarray of int64, shape (2, P)
+        The rate pairs ``i <= j`` of the packed noise covariance.
     dts : ndarray, shape (T,)
     inputs : ndarray, shape (T, 7)
         The filtered channels (current low and high, surface low and high, band width,
@@ -378,7 +380,7 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
         The noise's standard deviation at the band's lower and upper edge.
     largest : ndarray, shape (T,)
         The largest current magnitude up to each sample.
-    z, z_bias, noise, clock : ndarray, shapes (6, R), (N,), (2, M), (1,)
+    z, z_bias, noise, clock : ndarray, shapes (6, R), (N,), (2, P), (1,)
 
     Returns
     -------
@@ -397,7 +399,10 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     steps = dts.size
     channels, count = z.shape
     levels, n = modes.shape
-    kinds = noise_rates.size
+    kinds, count_pairs = noise_rates.size, pairs.shape[1]
+    first, second = pairs[0], pairs[1]
+    na_ = np.empty(kinds)
+    nb_ = np.empty(kinds)
     low = np.zeros((steps, levels, 2))
     high = np.zeros((steps, levels, 2))
     unit = np.zeros((steps, levels, 2))
@@ -416,9 +421,12 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
                     z[ch, q] = a * z[ch, q] + beta * inputs[k, ch]
             s2_lo, s2_hi = s_lo[k] ** 2, s_hi[k] ** 2
             for m in range(kinds):
-                a, beta = _zoh(noise_rates[m], dt)
-                noise[0, m] = a * noise[0, m] + s2_lo * (dt * beta)
-                noise[1, m] = a * noise[1, m] + s2_hi * (dt * beta)
+                na_[m], nb_[m] = _zoh(noise_rates[m], dt)
+            for p in range(count_pairs):
+                i, j = first[p], second[p]
+                aa, bb = na_[i] * na_[j], nb_[i] * nb_[j]
+                noise[0, p] = aa * noise[0, p] + s2_lo * bb
+                noise[1, p] = aa * noise[1, p] + s2_hi * bb
             for i in range(n):
                 na, nb = _zoh(nominal[i], dt)
                 z_bias[i] = na * z_bias[i] + nb * inputs[k, channels]
@@ -447,8 +455,8 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
             for lv in range(levels):
                 for fn in range(4):
                     total = 0.0
-                    for m in range(kinds):
-                        total += noise_p[lv, fn, m] * noise[e, m]
+                    for p in range(count_pairs):
+                        total += noise_squares[lv, fn, p] * noise[e, p]
                     var[k, e, lv, fn] = total
     return low, high, unit, width, ambiguity, zb_out, var
 
