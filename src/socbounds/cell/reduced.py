@@ -155,11 +155,13 @@ class ReducedModel:
         if compiled is None:
             return self._h_numpy(c_ss_n, np.asarray(current)[:, None])
         from socbounds.cell.compiled import voltages_rows
+        from socbounds.threads import by_rows
 
         constants, _, n_curve, p_curve = compiled
-        return voltages_rows(np.ascontiguousarray(c_ss_n, dtype=float),
-                             np.ascontiguousarray(current, dtype=float), constants, n_curve,
-                             p_curve)
+        c = np.ascontiguousarray(c_ss_n, dtype=float)
+        i = np.ascontiguousarray(current, dtype=float)
+        return by_rows(lambda rows: voltages_rows(c[rows], i[rows], constants, n_curve,
+                                                  p_curve), c.shape[0])
 
     def _h_numpy(self, c_ss_n: float | np.ndarray, current: float | np.ndarray) -> np.ndarray:
         """:meth:`h` in numpy (curves of the user's own)."""
@@ -255,12 +257,14 @@ class ReducedModel:
         if compiled is None:  # a curve of the user's own (a Python function)
             return self._phi_stepwise(v, i, tol)
         from socbounds.cell.compiled import invert
+        from socbounds.threads import by_rows
 
         ocv, x_grid = self._ocv_table
-        arguments = (np.ascontiguousarray(v.ravel()), np.ascontiguousarray(i.ravel()),
-                     *compiled, np.ascontiguousarray(ocv, dtype=float),
-                     np.ascontiguousarray(x_grid, dtype=float), tol, _MAX_ITERATIONS)
-        c, clamped = invert(*arguments)
+        flat_v, flat_i = np.ascontiguousarray(v.ravel()), np.ascontiguousarray(i.ravel())
+        rest = (*compiled, np.ascontiguousarray(ocv, dtype=float),
+                np.ascontiguousarray(x_grid, dtype=float), tol, _MAX_ITERATIONS)
+        c, clamped = by_rows(lambda rows: invert(flat_v[rows], flat_i[rows], *rest),
+                             flat_v.size)
         return c.reshape(v.shape), clamped.reshape(v.shape)
 
     @cached_property

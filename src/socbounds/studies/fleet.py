@@ -228,10 +228,13 @@ def _check_unique(ids: list[str], parts: list[Partition]) -> list[str]:
 
 @contextlib.contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """BLAS limited to one thread (threadpoolctl) while a task runs."""
+    """BLAS and the kernels over rows (:mod:`socbounds.threads`) limited to one thread
+    while a task runs: a worker's thread is its core."""
     from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
-    with threadpool_limits(limits=1):
+    from socbounds.threads import one_thread
+
+    with threadpool_limits(limits=1), one_thread():
         yield
 
 
