@@ -71,7 +71,7 @@ def test_the_document_check_can_fail(tmp_path: Path) -> None:
 # -- layers --------------------------------------------------------------------------
 
 #: what each layer may import (besides itself and the shared leaves)
-LEAVES = {"errors", "defaults", "checks", "jit"}
+LEAVES = {"errors", "defaults", "checks", "jit", "threads"}
 LAYERS = {
     "cell": set(),
     "lti": set(),
