@@ -96,6 +96,10 @@ def test_block_runs_continue_like_one_batch() -> None:
      "shape"),
     (lambda s: s["state"].update(x={"dtype": "float64", "shape": [3, 1]}), "not a stored array"),
     (lambda s: s["state"].pop("screen"), "incomplete"),
+    (lambda s: s["state"]["screen"].update(float64=["float64", [2, 1],
+                                                    "AAAAAAAAAAAAAAAAAAAAAA=="]),
+     "screening float64 arrays have shape"),
+    (lambda s: s["state"]["anchor"].pop("int64"), "re-anchoring has no int64 arrays"),
     (lambda s: s["settings"].update(lam=-1e4), "lam"),
 ])
 def test_a_bad_state_is_a_clear_error(corrupt, message: str) -> None:

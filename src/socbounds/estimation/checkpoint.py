@@ -48,12 +48,45 @@ def _array(a: np.ndarray) -> list[Any]:
 _INTEGER_ARRAYS = ("run_length", "run_loaded", "count")
 
 
+def _pack(state: Any, names: tuple[str, ...]) -> dict[str, list[Any]]:
+    """Per-cell arrays of one shape, stacked by dtype: ``{"float64": ..., "int64": ...}``
+    (rows in the order of ``names``, a fixed order of this version)."""
+    out = {}
+    for kind in ("float64", "int64"):
+        rows = [getattr(state, name) for name in names if _kind(name) == kind]
+        if rows:
+            out[kind] = _array(np.stack([np.asarray(r, dtype=kind) for r in rows]))
+    return out
+
+
+def _unpack(d: Any, names: tuple[str, ...], width: tuple[int, ...] | None, what: str, *,
+            finite: bool = True) -> dict[str, np.ndarray]:
+    """The arrays :func:`_pack` stored, each of shape ``width`` if given."""
+    out = {}
+    for kind in ("float64", "int64"):
+        own = [name for name in names if _kind(name) == kind]
+        if not own:
+            continue
+        if not isinstance(d, Mapping) or kind not in d:
+            raise ParameterError(f"checkpoint: {what} has no {kind} arrays")
+        a = _unarray(d[kind], None, f"{what} {kind} arrays", expected=kind, finite=finite)
+        if a.ndim < 1 or a.shape[0] != len(own) or (width is not None and a.shape[1:] != width):
+            raise ParameterError(
+                f"checkpoint: {what} {kind} arrays have shape {a.shape}, this observer needs "
+                f"({len(own)}, {', '.join(map(str, width)) if width else 'cells'})")
+        out.update({name: a[k].copy() for k, name in enumerate(own)})
+    return out
+
+
+def _kind(name: str) -> str:
+    return "int64" if name in _INTEGER_ARRAYS else "float64"
+
+
 def _unarray(d: Any, shape: tuple[int, ...] | None, what: str, *,
-             finite: bool = True) -> np.ndarray:
+             finite: bool = True, expected: str = "float64") -> np.ndarray:
     """The array stored in ``d``: its dtype the one written (an edited dtype would
     reinterpret the bytes), its ``shape`` if given, finite unless ``finite`` is False
     (the screening's memory holds NaN and inf as markers)."""
-    expected = "int64" if what.split()[-1] in _INTEGER_ARRAYS else "float64"
     try:
         if not isinstance(d, list) or len(d) != 3:
             raise ValueError("not [dtype, shape, data]")
@@ -121,11 +154,8 @@ def to_state_dict(core: ObserverCore, run: RunState) -> dict[str, Any]:
         "x": None if run.x is None else _array(run.x),
         "time": float(run.time),
         "samples": int(run.samples),
-        "anchor": {name: _array(getattr(run.anchor, name)) for name in AnchorState.names()},
-        "screen": {
-            "started": bool(screen.started),
-            **{name: _array(getattr(screen, name)) for name in ScreenState.arrays()},
-        },
+        "anchor": _pack(run.anchor, AnchorState.names()),
+        "screen": {"started": bool(screen.started), **_pack(screen, ScreenState.arrays())},
         "certified": None,
     }
     c = run.certified
@@ -218,8 +248,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
             raise ParameterError(f"checkpoint: screening started must be true or false, "
                                  f"got {sc['started']!r}")
         width = (cells or 0,) if sc["started"] else None
-        arrays = {name: _unarray(sc[name], width, f"screening {name}", finite=False)
-                  for name in ScreenState.arrays()}
+        arrays = _unpack(sc, ScreenState.arrays(), width, "screening", finite=False)
         screen = ScreenState(started=sc["started"], **arrays)
         certified = None
         if core.engine is not None:
@@ -237,14 +266,13 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 gap=_unarray(c["gap"], ref.gap.shape, "certified gap"),
                 z=_unarray(c["z"], ref.z.shape, "certified modal states"),
                 z_bias=_unarray(c["z_bias"], ref.z_bias.shape, "certified bias states"),
-                noise=_unarray(c["noise"], ref.noise.shape, "certified noise filters"),
+                noise=_unarray(c["noise"], ref.noise.shape, "certified noise covariances"),
                 clock=_nonnegative(c["clock"], "certified clock"),
                 largest_current=_nonnegative(c["largest_current"], "certified largest current"),
                 tail=_unarray(c["tail"], ref.tail.shape, "certified gap tails"),
             )
-        anchor = AnchorState(**{name: _unarray(s["anchor"][name], (cells or 0,),
-                                               f"re-anchoring {name}")
-                                for name in AnchorState.names()})
+        anchor = AnchorState(**_unpack(s["anchor"], AnchorState.names(), (cells or 0,),
+                                       "re-anchoring"))
         time = float(_number(s["time"], "time"))
         if time < 0:
             raise ParameterError(f"checkpoint: time must be >= 0, got {s['time']!r}")
