@@ -61,9 +61,8 @@ def _exact_variance(lam, w, dts, s):
     return np.array(out)
 
 
-def _grid_variance(lam, w, dts, s, count):
+def _grid_variance(lam, w, dts, s, rates):
     """``c^T F c``: the modes split onto a grid of rates, its exact covariance."""
-    rates = noise_rates(lam, count)
     return _exact_variance(rates, convex_split(lam, w, rates), dts, s)
 
 
@@ -76,7 +75,7 @@ def test_the_noise_bound_holds_at_any_intervals(seed):
     dts = rng.choice([0.1, 1.0, 3.7, 60.0], T) if seed % 3 else np.full(T, 1.0)
     s = rng.uniform(0.0, 2.0, T)
     exact = _exact_variance(lam, w, dts, s)
-    bound = _grid_variance(lam, w, dts, s, int(rng.integers(2, 12)))
+    bound = _grid_variance(lam, w, dts, s, noise_rates(lam, int(rng.integers(2, 12))))
     assert np.all(bound >= exact * (1.0 - 1e-12))
 
 
@@ -95,7 +94,7 @@ def test_the_noise_bound_is_close_at_any_sampling(dt, diffusion):
         for output in range(2):
             w = _pos(engine.kappa[lv, output, 1])
             exact = _exact_variance(engine.lam[lv], w, dts, s)[-1]
-            bound = _grid_variance(engine.lam[lv], w, dts, s, engine.noise_rates.size)[-1]
+            bound = _grid_variance(engine.lam[lv], w, dts, s, engine.noise_rates)[-1]
             assert 1.0 <= np.sqrt(bound / exact) < 1.07, (lv, output)
 
 

@@ -60,10 +60,13 @@ def test_parts_are_joined_in_order(monkeypatch):
     assert np.array_equal(by_rows(lambda s: x[s], 10), x[:10])  # few rows: the caller's thread
 
 
-def test_a_bad_thread_setting_is_a_clear_error(monkeypatch):
-    monkeypatch.setenv("SOCBOUNDS_THREADS", "two")
+@pytest.mark.parametrize("setting", ["two", "0", "\u00b2", "-1"])
+def test_a_bad_thread_setting_is_a_clear_error(monkeypatch, setting):
+    monkeypatch.setenv("SOCBOUNDS_THREADS", setting)
     with pytest.raises(sb.ParameterError, match="SOCBOUNDS_THREADS must be a whole number"):
         thread_count()
+    with pytest.raises(sb.ParameterError, match="SOCBOUNDS_THREADS"):  # whatever the rows
+        by_rows(lambda s: np.zeros(s.stop - s.start), 10)
     monkeypatch.delenv("SOCBOUNDS_THREADS")
     assert 1 <= thread_count() <= (os.cpu_count() or 1)
 
@@ -90,3 +93,42 @@ def test_a_task_block_runs_on_its_own_thread(monkeypatch):
             assert thread_count() == 1
         assert thread_count() == 1
     assert thread_count() == 4
+
+
+def test_callers_on_several_threads_share_the_pools(monkeypatch):
+    """Callers of different sizes at once (an independent review: a pool rebuilt per
+    size was shut down under another caller, 902 of 1200 calls failed)."""
+    import threading
+
+    monkeypatch.setenv("SOCBOUNDS_THREADS", "3")
+    failures = []
+
+    def caller(rows):
+        x = np.arange(rows, dtype=float)
+        for _ in range(30):
+            try:
+                if not np.array_equal(by_rows(lambda s: x[s] * 3.0, rows), 3.0 * x):
+                    failures.append("wrong")
+            except Exception as exc:  # collected for the assertion
+                failures.append(repr(exc))
+
+    workers = [threading.Thread(target=caller, args=(rows,))
+               for rows in (MIN_ROWS, 3 * MIN_ROWS // 2, 2 * MIN_ROWS, 4 * MIN_ROWS)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join(timeout=60)
+    assert not failures, failures[:3]
+
+
+def test_a_part_does_not_split_again(monkeypatch):
+    """A function given to by_rows that calls it again runs on its own thread (a nested
+    split would wait for the pool it occupies)."""
+    monkeypatch.setenv("SOCBOUNDS_THREADS", "2")
+    rows = 4 * MIN_ROWS
+    x = np.arange(rows, dtype=float)
+
+    def outer(s):
+        return by_rows(lambda t: x[s][t] + 1.0, s.stop - s.start)
+
+    assert np.array_equal(by_rows(outer, rows), x + 1.0)

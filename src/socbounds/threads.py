@@ -27,11 +27,11 @@ from socbounds.errors import ParameterError
 #: rows below which the caller's thread does it all (a split costs more than it saves)
 MIN_ROWS = 2048
 
-_POOL: ThreadPoolExecutor | None = None
+#: the pools by size: made once, never shut down while the process lives (a caller on
+#: another thread may be using one)
+_POOLS: dict[int, ThreadPoolExecutor] = {}
 _LOCK = threading.Lock()
-
-
-#: the thread count inside :func:`one_thread` blocks (per thread: a task's own)
+#: the thread count inside :func:`one_thread` blocks and on the pools' own threads
 _LOCAL = threading.local()
 
 
@@ -48,13 +48,13 @@ def one_thread() -> Iterator[None]:
 
 
 def thread_count() -> int:
-    """Threads a kernel over rows may use: 1 inside :func:`one_thread`, else
-    ``SOCBOUNDS_THREADS``, else the usable cores."""
+    """Threads a kernel over rows may use: 1 inside :func:`one_thread` and on a pool's
+    thread (a part never splits again), else ``SOCBOUNDS_THREADS``, else the usable cores."""
     if getattr(_LOCAL, "limit", None) is not None:
         return int(_LOCAL.limit)
     setting = os.environ.get("SOCBOUNDS_THREADS", "").strip()
     if setting:
-        if not setting.isdigit() or int(setting) < 1:
+        if not (setting.isascii() and setting.isdigit()) or int(setting) < 1:
             raise ParameterError(
                 f"SOCBOUNDS_THREADS must be a whole number >= 1, got {setting!r}")
         return int(setting)
@@ -64,24 +64,29 @@ def thread_count() -> int:
         return os.cpu_count() or 1
 
 
+def _on_pool_thread() -> None:
+    _LOCAL.limit = 1
+
+
 def _pool(threads: int) -> ThreadPoolExecutor:
-    global _POOL
     with _LOCK:
-        if _POOL is None or _POOL._max_workers != threads:
-            if _POOL is not None:
-                _POOL.shutdown(wait=False)
-            _POOL = ThreadPoolExecutor(threads, thread_name_prefix="socbounds")
-        return _POOL
+        pool = _POOLS.get(threads)
+        if pool is None:
+            pool = _POOLS[threads] = ThreadPoolExecutor(
+                threads, thread_name_prefix="socbounds", initializer=_on_pool_thread)
+        return pool
 
 
-def _forget_pool() -> None:
-    """A forked child has none of its parent's threads: it starts a pool of its own."""
-    global _POOL
-    _POOL = None
+def _forget_pools() -> None:
+    """A forked child has none of its parent's threads (nor its lock's holder): it starts
+    pools of its own."""
+    global _LOCK
+    _POOLS.clear()
+    _LOCK = threading.Lock()
 
 
 if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_forget_pool)
+    os.register_at_fork(after_in_child=_forget_pools)
 
 
 def by_rows(function: Callable[[slice], Any], rows: int) -> Any:
@@ -90,10 +95,11 @@ def by_rows(function: Callable[[slice], Any], rows: int) -> Any:
     ``function`` takes a slice of the rows and returns an array, or a tuple of arrays,
     whose first axis is those rows; the parts are joined in order.
     """
-    threads = min(thread_count(), rows // (MIN_ROWS // 2)) if rows >= MIN_ROWS else 1
-    if threads < 2:
+    threads = thread_count()  # checked on every call, whatever the rows
+    parts_count = min(threads, rows // (MIN_ROWS // 2)) if rows >= MIN_ROWS else 1
+    if parts_count < 2:
         return function(slice(0, rows))
-    edges = np.linspace(0, rows, threads + 1).astype(int)
+    edges = np.linspace(0, rows, parts_count + 1).astype(int)
     parts = list(_pool(threads).map(function, [slice(int(a), int(b))
                                               for a, b in itertools.pairwise(edges)]))
     if isinstance(parts[0], tuple):

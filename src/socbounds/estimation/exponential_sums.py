@@ -40,7 +40,8 @@ f_(m+1)``; with the weights split by sign (``w_i >= 0``), ``0 <= g_j <= sum_m c_
 exact covariance of the grid's rates driven by the noise (``M (M + 1)/2`` numbers per band
 edge, shared by every level and output). It is an upper bound for any intervals and any
 modes; with 10 rates on the paper's cell within 2-6 % of the exact standard deviation
-at 1-60 s intervals (and a cell diffusing 20 times faster).
+at steady 1-60 s intervals (and a cell diffusing 20 times faster; more where the
+intervals are mixed, docs/certified-bounds.md §4).
 """
 
 from __future__ import annotations
