@@ -132,3 +132,15 @@ def test_a_part_does_not_split_again(monkeypatch):
         return by_rows(lambda t: x[s][t] + 1.0, s.stop - s.start)
 
     assert np.array_equal(by_rows(outer, rows), x + 1.0)
+
+
+def test_a_certified_estimate_is_the_same_on_threads(monkeypatch):
+    """The certified preimage's curves split by rows (from 64: a whole grid each)."""
+    cell = sb.CellParameters.perez2015()
+    m = sb.simulate(cell, sb.Profile.pulse(cell.Q_nom, duration=600.0), soc0=0.6).measure(
+        noise_std=2e-3, seed=3)
+    frames = []
+    for threads in ("1", "2"):
+        monkeypatch.setenv("SOCBOUNDS_THREADS", threads)
+        frames.append(sb.estimate(cell, m, mode="certified").to_frame())
+    assert frames[0].equals(frames[1])

@@ -89,14 +89,16 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pools)
 
 
-def by_rows(function: Callable[[slice], Any], rows: int) -> Any:
+def by_rows(function: Callable[[slice], Any], rows: int, min_rows: int = MIN_ROWS) -> Any:
     """``function(slice(0, rows))``, computed in parts of the rows on several threads.
 
     ``function`` takes a slice of the rows and returns an array, or a tuple of arrays,
-    whose first axis is those rows; the parts are joined in order.
+    whose first axis is those rows; the parts are joined in order. Below ``min_rows``
+    rows (a row's cost: :data:`MIN_ROWS` for a few evaluations of the output map each),
+    and in parts of at least half that, the caller's thread does it.
     """
     threads = thread_count()  # checked on every call, whatever the rows
-    parts_count = min(threads, rows // (MIN_ROWS // 2)) if rows >= MIN_ROWS else 1
+    parts_count = min(threads, rows // max(min_rows // 2, 1)) if rows >= min_rows else 1
     if parts_count < 2:
         return function(slice(0, rows))
     edges = np.linspace(0, rows, parts_count + 1).astype(int)

@@ -67,6 +67,9 @@ REACH_FLOOR = 1e-3
 QUADRATURE = 7
 #: rows per block of the vectorised preimage (memory)
 CHUNK = 1024
+#: rows of the preimage's curves (a whole grid each) from which they are split across
+#: the cores' threads (:func:`socbounds.threads.by_rows`)
+PREIMAGE_ROWS = 64
 #: filtered inputs per mode: current lo/hi, surface lo/hi, band width, branch gaps
 CHANNELS = 6
 #: the voltage band [V] of a sample whose voltage is rejected: admits everything
@@ -219,6 +222,7 @@ class SurfacePreimage:
         ``cathode_lo, cathode_hi`` the cathode's (none: zero).
         """
         from socbounds.estimation.preimage_kernels import cathode_points, corner_voltages
+        from socbounds.threads import by_rows
 
         cell = self.cell
         if x is None:
@@ -235,15 +239,27 @@ class SurfacePreimage:
         gaps = np.ascontiguousarray(np.stack([c[0] for c in corners], axis=1), dtype=float)
         cathode = np.ascontiguousarray(np.stack([c[1] for c in corners], axis=1), dtype=float)
         x, u_n, g_n = (np.ascontiguousarray(a, dtype=float) for a in (x, u_n, g_n))
-        xp = cathode_points(x, gaps, cathode, cell.n_Li, cell.anode_capacity,
-                            cell.cathode_capacity, x_lo, x_hi, STOICHIOMETRY_EDGE)
-        # a surface no anode gap of the band puts inside the range (its bulk would put
-        # the cathode outside its own) is impossible; where one does, a corner beyond the
-        # range stands at the range's end, inside the band (its cathode gap is free)
-        return corner_voltages(x, u_n, g_n, xp, np.ascontiguousarray(cell.ocp_p(xp), dtype=float),
-                               *(np.ascontiguousarray(a, dtype=float) for a in (
-                                   i_lo, i_hi, gaps[:, 0], gaps[:, -1])),
-                               self.vt, cell.R_f, self.s_p, x_lo, x_hi)
+        i_lo, i_hi = (np.ascontiguousarray(a, dtype=float) for a in (i_lo, i_hi))
+        shared = x.shape[0] == 1  # one grid for every row
+
+        def part(rows: slice) -> tuple[np.ndarray, np.ndarray]:
+            at = slice(None) if shared else rows
+            xr, ur, gr = x[at], u_n[at], g_n[at]
+            xp = cathode_points(xr, gaps[rows], cathode[rows], cell.n_Li, cell.anode_capacity,
+                                cell.cathode_capacity, x_lo, x_hi, STOICHIOMETRY_EDGE)
+            # a surface no anode gap of the band puts inside the range (its bulk would put
+            # the cathode outside its own) is impossible; where one does, a corner beyond
+            # the range stands at the range's end, inside the band (its cathode gap is free)
+            return corner_voltages(xr, ur, gr, xp,
+                                   np.ascontiguousarray(cell.ocp_p(xp), dtype=float),
+                                   i_lo[rows], i_hi[rows],
+                                   np.ascontiguousarray(gaps[rows, 0]),
+                                   np.ascontiguousarray(gaps[rows, -1]),
+                                   self.vt, cell.R_f, self.s_p, x_lo, x_hi)
+
+        # the rows are independent: on the cores' threads (the cathode's curve in numpy,
+        # which releases the GIL too)
+        return by_rows(part, gaps.shape[0], PREIMAGE_ROWS)
 
     @staticmethod
     def admissible(
