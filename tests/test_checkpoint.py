@@ -70,7 +70,7 @@ def test_state_is_small_and_plain() -> None:
     assert len(text) < 8000  # no discretisation caches
     # 3: the re-anchoring counts, coarse runs; 4: the certified set's doubted band;
     # 5, 6: the screening's repeats under load; 9: the certified cathode gap's modes;
-    # 10: the certified bank on shared rates (its filters, the noise majorant, the clock)
+    # 10: the certified bank on shared rates (its filters, the noise grid's covariance, the clock)
     assert json.loads(text)["version"] == 10
     old = {**json.loads(text), "version": 3}
     with pytest.raises(sb.ParameterError, match="version 3 is not supported"):

@@ -1,5 +1,5 @@
-"""The certified bank on shared rates: its fits' error bounds, the noise majorant, and
-the bank against the mode-by-mode one it replaces (docs/certified-bounds.md §3-4)."""
+"""The certified bank on shared rates: its fits' error bounds, the noise bound on a grid
+of rates, and the bank against the mode-by-mode one it replaces (docs/certified-bounds.md §3-4)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from socbounds.estimation.certified import CHANNELS, CertifiedEngine, _neg, _pos
 from socbounds.estimation.exponential_sums import (
     convex_split,
     fit_sum,
-    noise_rates,
+    geometric_rates,
     shared_rates,
 )
 from socbounds.estimation.observer import ObserverModel
@@ -75,7 +75,7 @@ def test_the_noise_bound_holds_at_any_intervals(seed):
     dts = rng.choice([0.1, 1.0, 3.7, 60.0], T) if seed % 3 else np.full(T, 1.0)
     s = rng.uniform(0.0, 2.0, T)
     exact = _exact_variance(lam, w, dts, s)
-    bound = _grid_variance(lam, w, dts, s, noise_rates(lam, int(rng.integers(2, 12))))
+    bound = _grid_variance(lam, w, dts, s, geometric_rates(lam, int(rng.integers(2, 12))))
     assert np.all(bound >= exact * (1.0 - 1e-12))
 
 

@@ -165,7 +165,7 @@ def test_streaming_state_per_cell_at_most_8_kib(cell, measurement, mode):
 
 def test_certified_streaming_state_at_most_8_kib(cell, measurement):
     """The certified engine's bank on shared rates (docs/certified-bounds.md §3): its
-    filters, the noise majorant's and the gap's, with the observer's own state."""
+    filters, the noise grid's covariance and the gap's filters, with the observer's own state."""
     observer = sb.IntervalObserver(cell, mode="certified")
     for k in range(4):
         observer.update(measurement.current[k], measurement.voltage[k], 1.0)

@@ -390,8 +390,8 @@ def _gap_oracle(engine, state, dts, i_lo, i_hi):
 
 @pytest.mark.parametrize("kind", ["uniform", "jitter", "mixed"])
 def test_the_compiled_certified_recursions_equal_numpy_steps(kind):
-    """The certified engine's bank on shared rates, noise majorant, their readouts and the
-    gap filters (compiled) against the numpy recursion: random inputs, intervals (a
+    """The certified engine's bank on shared rates, noise covariance on a grid, their
+    readouts and the gap filters (compiled) against the numpy recursion: random inputs, intervals (a
     record's first sample without one), states continued from a non-zero start."""
     from socbounds.estimation.certified import CHANNELS, CertifiedEngine, _resolved
     from socbounds.estimation.kernels import gap_histories

@@ -18,6 +18,7 @@ import os
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -58,6 +59,13 @@ def thread_count() -> int:
             raise ParameterError(
                 f"SOCBOUNDS_THREADS must be a whole number >= 1, got {setting!r}")
         return int(setting)
+    return _usable_cores()
+
+
+@lru_cache(maxsize=1)
+def _usable_cores() -> int:
+    """The cores this process may run on (asked once: every kernel call asks, a
+    streaming update several times)."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux

@@ -444,9 +444,10 @@ class CertifiedEngine:
         self.lam = np.array(lam[:-1])  # (L, N)
         self.c = np.array(c[:-1])  # (L, 2, N)
         self.b = np.array(b[:-1])  # (L, N, 2)
-        self.free0 = np.array(free[:-1])  # (L, N)
         self.kappa = self.c[:, :, None, :] * np.moveaxis(self.b, 2, 1)[:, None, :, :]
         self.nominal = (lam[-1], c[-1], b[-1], float(theta[2]))
+        # the initial state's free response, read at the time since the first sample
+        self.free_readout = self.c * np.array(free[:-1])[:, None, :]  # (L, output, N)
         self._shared_bank()
         self._gap_modes()
         self.preimage = SurfacePreimage(cell)
@@ -469,7 +470,7 @@ class CertifiedEngine:
             convex_split,
             fit_sum,
             fit_sums,
-            noise_rates,
+            geometric_rates,
             shared_rates,
         )
 
@@ -488,7 +489,7 @@ class CertifiedEngine:
         mid = levels // 2
         # the band width's and the branch gaps' share of the SOC (diagnostics: no margin)
         self.width_fit, _ = fit_sum(self.lam[mid], np.abs(self.kappa[mid, 0, 1]), self.rates)
-        self.noise_rates = noise_rates(self.lam, NOISE_RATES)
+        self.noise_rates = geometric_rates(self.lam, NOISE_RATES)
         ky = self.kappa[:, :, 1, :]  # (L, output, N): the surface input's noise
         split = np.array([[convex_split(self.lam[lv], part(ky[lv, f]), self.noise_rates)
                            for f in range(2) for part in (_pos, _neg)]
@@ -499,7 +500,6 @@ class CertifiedEngine:
         first, second = self.noise_pairs
         self.noise_squares = split[:, :, first] * split[:, :, second] \
             * np.where(first == second, 1.0, 2.0)  # (L, 4, P)
-        self.free_readout = self.c * self.free0[:, None, :]  # (L, output, N)
 
     def _gap_modes(self) -> None:
         """The plant's surface-minus-bulk gaps at the ``eps`` extremes, both particles.
@@ -897,9 +897,10 @@ class CertifiedEngine:
     @cached_property
     def _bank_constants(self) -> tuple:
         """The bank's fixed arrays, contiguous, made once (not once per streaming update):
-        the shared and the noise rates, the levels' and the nominal modes, the fits'
-        residues and errors, the width's residues, the noise majorant's coefficients,
-        the free response's readout, the largest surface concentration [mol/m^3]."""
+        the shared and the noise grid's rates, the levels' and the nominal modes, the
+        fits' residues and errors, the width's residues, the noise functionals' weights of
+        the grid's covariance, the free response's readout, the largest surface
+        concentration [mol/m^3], the covariance's packed pairs."""
         arrays = (self.rates, self.noise_rates, self.lam, self.nominal[0], self.fit_pos,
                   self.fit_neg, self.fit_error, self.width_fit, self.noise_squares,
                   self.free_readout)

@@ -2,10 +2,10 @@
 
 A checkpoint holds the settings, a fingerprint of the cell and the state carried from
 sample to sample (:class:`~socbounds.estimation.core.RunState`): the stacked
-sensitivity states, the screening's memory and, in certified mode, the engine's modal
-states. Never the discretisation caches (they are rebuilt from the settings). Arrays
-are stored as the exact bytes of their float64 values (base64), so that a resumed run
-equals the uninterrupted one bit for bit. Loading validates the format, the
+sensitivity states, the screening's memory and, in certified mode, the engine's
+filters on shared rates. Never the discretisation caches (they are rebuilt from the
+settings). Arrays are stored as the exact bytes of their float64 values (base64), so that
+a resumed run equals the uninterrupted one bit for bit. Loading validates the format, the
 version, the cell and every shape, each failure a one-line :class:`ParameterError`.
 """
 

@@ -70,8 +70,7 @@ def shared_rates(groups: list[np.ndarray], grid: int, slowest: int) -> np.ndarra
     """
     rates = np.concatenate([np.asarray(g, dtype=float).ravel() for g in groups])
     exact = [np.sort(np.asarray(g, dtype=float).ravel())[::-1][:slowest] for g in groups]
-    span = -np.geomspace(-rates.max(), -rates.min(), grid)
-    return np.unique(np.concatenate([*exact, span]))
+    return np.unique(np.concatenate([*exact, geometric_rates(rates, grid)]))
 
 
 def _grid(lam: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -143,9 +142,10 @@ def _fit_sums(lam_bytes: bytes, weights_bytes: bytes, rates_bytes: bytes,
     return residues, errors
 
 
-def noise_rates(lam: np.ndarray, count: int) -> np.ndarray:
-    """``count`` rates spaced geometrically over the modes ``lam`` (any shape), increasing:
-    the grid of :func:`convex_split`."""
+def geometric_rates(lam: np.ndarray, count: int) -> np.ndarray:
+    """``count`` rates spaced geometrically over the modes ``lam`` (any shape), from the
+    fastest to the slowest: the grid of :func:`convex_split` and the span of
+    :func:`shared_rates`."""
     lam = np.asarray(lam, dtype=float)
     return np.sort(-np.geomspace(-lam.max(), -lam.min(), count))
 
@@ -160,7 +160,7 @@ def convex_split(lam: np.ndarray, weights: np.ndarray, rates: np.ndarray) -> np.
     lam, weights : ndarray, shape (N,)
         The modes' rates and their weights, all of one sign.
     rates : ndarray, shape (M,)
-        Increasing, spanning ``lam`` (:func:`noise_rates`).
+        Increasing, spanning ``lam`` (:func:`geometric_rates`).
     """
     lam, weights = np.asarray(lam, dtype=float), np.abs(np.asarray(weights, dtype=float))
     # the grid's ends are the extreme modes' (they may differ in their last bit)

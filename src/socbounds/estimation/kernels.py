@@ -27,8 +27,9 @@ arithmetic and no call at all. The kernels:
   re-anchoring's scatter (:func:`scatter_averages`, :mod:`socbounds.estimation.anchoring`)
   and, step by step, of the screening's missed share of the correction.
 - :func:`certified_bank` and :func:`gap_histories`: the certified engine's filters on
-  shared rates, noise majorant and gap filters (:mod:`socbounds.estimation.certified`; its
-  preimage's scans are in :mod:`socbounds.estimation.preimage_kernels`).
+  shared rates, noise covariance on a grid of rates and gap filters
+  (:mod:`socbounds.estimation.certified`; its preimage's scans are in
+  :mod:`socbounds.estimation.preimage_kernels`).
 
 Each is checked against a plain numpy form of the same maths in
 ``tests/test_hot_path_oracles.py``. numba is imported with this module, which its
@@ -351,7 +352,7 @@ def certified_bank(  # pragma: no cover - compiled (checked against an oracle)
     Parameters
     ----------
     rates, noise_rates : ndarray, shapes (R,), (M,)
-        The shared rates and the noise majorant's.
+        The shared rates and the noise grid's.
     modes : ndarray, shape (L, N)
         The levels' modes (of the initial state's free response).
     nominal : ndarray, shape (N,)
