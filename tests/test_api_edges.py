@@ -26,6 +26,14 @@ MISUSES: dict[str, tuple[Callable[[], object], str]] = {
     # numbers: a string, a boolean, a complex or an overflowing one is none
     "bounds as text": (lambda: sb.Bounds(["0.9", "0.9", "0.9", "0"], [1.1, 1.1, 1.1, 3.3]),
                        "lower bound of eps must be a number, got '0.9'"),
+    # NumPy's text scalars (an element of a string array) are text too, shown plainly
+    "soc0 a numpy string": (lambda: sb.estimate(CELL, _meas(), soc0=np.array(["0.3"])[0]),
+                            "must be a number, got '0.3'$"),
+    "lam numpy bytes": (lambda: sb.estimate(CELL, _meas(), lam=np.bytes_(b"-5")),
+                        "lam must be a number, got b'-5'$"),
+    "update dt a numpy string": (lambda: sb.IntervalObserver(CELL).update(2.3, 3.2,
+                                                                          dt=np.str_("1")),
+                                 "dt must be a number of seconds, got '1'$"),
     "bounds as booleans": (lambda: sb.Bounds([True] * 3 + [False], [1.1] * 3 + [3.3]),
                            "must be a number, got True"),
     "bounds complex": (lambda: sb.Bounds([0.9j] * 3 + [0], [1.1] * 3 + [3.3]),

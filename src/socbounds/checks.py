@@ -36,6 +36,8 @@ def not_numbers(values: np.ndarray) -> str | None:
 def scalar(value: object) -> object:
     """A 0-d array's one value (a NumPy scalar: a datetime64 stays one); any other value
     as it is."""
+    if isinstance(value, str | bytes):  # np.str_ and np.bytes_ too: text, not a number
+        return value
     if getattr(value, "shape", None) == () and hasattr(value, "item") \
             and not isinstance(value, Real):
         return value[()]  # type: ignore[index]
@@ -66,6 +68,10 @@ def plain(value: object) -> str:
             return "a number beyond any float"
     if isinstance(value, Complex):
         return repr(complex(value))
+    if isinstance(value, str):
+        return repr(str(value))  # np.str_('x') as 'x'
+    if isinstance(value, bytes):
+        return repr(bytes(value))
     return repr(value)
 
 
