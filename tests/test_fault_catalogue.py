@@ -198,6 +198,25 @@ def test_batch_equals_streaming_through_faults() -> None:
     np.testing.assert_array_equal([int(g.flags) for g in got], est.flags)
 
 
+def test_certified_streaming_equals_batch_over_an_absurd_timestamp() -> None:
+    """A timestamp jump of 1e8 s under load is rejected whole in both: the certified
+    engine advances over no time at it (the stream had advanced it by the raw 1e8 s and
+    widened the interval there, 0.05 off the batch's)."""
+    m = sb.simulate(CELL, sb.Profile.pulse(duration=400.0), 0.6).measure(noise_std=2e-3, seed=3)
+    time = m.time.copy()
+    jump = int(np.flatnonzero(np.abs(m.current) > 1.0)[5])  # under load
+    time[jump:] += 1e8
+    est = sb.estimate(CELL, sb.Measurement(time, m.current, m.voltage), soc0=0.6,
+                      mode="certified")
+    obs = sb.IntervalObserver(CELL, soc0=0.6, mode="certified")
+    got = [obs.update(m.current[k], m.voltage[k], dt=None if k == 0 else time[k] - time[k - 1])
+           for k in range(len(m))]
+    assert est.flags[jump] & F.TIME_INVALID
+    for name in ("soc", "soc_lower", "soc_upper"):
+        np.testing.assert_allclose([getattr(g, name) for g in got], getattr(est, name),
+                                   rtol=0, atol=1e-9)
+
+
 def _certified_window(mode_record: sb.Measurement) -> sb.Estimate:
     return sb.estimate(CELL, mode_record, soc0=0.6, mode="certified")
 

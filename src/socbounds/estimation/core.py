@@ -340,7 +340,10 @@ class ObserverCore:
                 self.evaluator.predicted_surface(before.T), y, voltage, i_now, flags), 0)
         out = self.evaluator.evaluate(x.T, i_now, flags)
         if self.engine is not None and state.certified is not None:
-            out = self._certify(x.T, i_now, voltage, dts, scr, 0, flags, out,
+            # the interval the observer advanced over: 0 where the sample's time is
+            # rejected (as in a batch run)
+            engine_dts = dts if first else scr.dt
+            out = self._certify(x.T, i_now, voltage, engine_dts, scr, 0, flags, out,
                                 state.certified)
         out["flags"] = out["flags"] | scr.flags[0]
         state.x = x
