@@ -140,3 +140,28 @@ def test_a_module_is_refused_against_the_cell(tmp_path, series: int) -> None:
     with pytest.raises(sb.InputError, match=rf"module of about {series} cells in series"):
         sb.Measurement.from_file(path, cell=PEREZ)
     sb.Measurement.from_file(_csv(meas, tmp_path / "cell.csv"), cell=PEREZ)
+
+
+@pytest.mark.parametrize("jump", [3 * 86400.0, 1e8])
+@pytest.mark.parametrize("chunk", [None, 400])
+def test_an_outage_or_a_corrupted_timestamp_under_load_is_no_unit_mistake(
+        tmp_path, jump: float, chunk: int | None) -> None:
+    """A 3-day outage, or a timestamp jump of 1e8 s, with 1.15 A on both sides: the
+    estimator takes it as a gap (or rejects the sample), so the charge swing does not
+    count the current over it (it had been refused as mA read as A)."""
+    meas = sb.simulate(PEREZ, sb.Profile.pulse(duration=1500.0), 0.6).measure(
+        noise_std=2e-3, seed=3)
+    time = meas.time.copy()
+    time[1200:] += jump
+    path = _csv(sb.Measurement(time, meas.current, meas.voltage), tmp_path / "log.csv")
+    args = ["estimate", str(path), "--out", str(tmp_path / "out.csv")]
+    if chunk is not None:
+        args += ["--checkpoint", str(tmp_path / "ck.json"), "--chunk", str(chunk)]
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    out = pd.read_csv(tmp_path / "out.csv")
+    assert len(out) == len(meas) and np.isfinite(out["Cell SOC"]).all()

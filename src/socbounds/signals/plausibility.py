@@ -24,7 +24,8 @@ With a cell (:func:`check_against_cell`):
   the integrated current) above :data:`UNIT_SWING` times the cell's nominal
   capacity: the time span does not fit the charge moved (mA as A, ms as s): an
   error; above :data:`MAX_SWING` times: a warning (another cell, a current offset
-  integrated over a long record, or a unit);
+  integrated over a long record, or a unit). Intervals longer than
+  :data:`UNCOUNTED_INTERVAL` are not counted (gaps);
 - the voltage swinging up and down (:data:`MIN_TURNS` turns of at least
   :data:`SWING_VOLTAGE` and of its own wander) while the current stays within
   :data:`REST_C_RATE` C of its rest level (:func:`unanswered_swings`): at rest a cell's
@@ -63,6 +64,11 @@ MAX_C_RATE = 100.0
 MAX_SWING = 1.5
 #: refuse it beyond this many (a unit mistake: mA as A, ms as s are 1000x)
 UNIT_SWING = 20.0
+#: the swing does not count the current over intervals longer than this [s]: every
+#: cell's observer takes them as gaps (an outage, a corrupted timestamp), over which the
+#: current at their end did not flow (a 3-day outage under load had been refused as a
+#: unit mistake)
+UNCOUNTED_INTERVAL = 3600.0
 #: a current below this C-rate is at rest for the swing check
 REST_C_RATE = 0.01
 #: the swing check's voltage: medians of this many samples, turns of at least this [V]
@@ -169,12 +175,20 @@ def counted_charge(time: np.ndarray, current: np.ndarray) -> np.ndarray:
     return np.r_[0.0, np.cumsum(current[1:] * np.diff(time))] / 3600.0
 
 
+def _counted_steps(steps: np.ndarray) -> np.ndarray:
+    """The intervals the swing counts the current over: none longer than
+    :data:`UNCOUNTED_INTERVAL` (a gap, over which the estimator holds no current)."""
+    return np.where(steps > UNCOUNTED_INTERVAL, 0.0, steps)
+
+
 def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
-    """Charge [Ah] between the fullest and emptiest point (:func:`counted_charge`)."""
+    """Charge [Ah] between the fullest and emptiest point, counted as
+    :func:`counted_charge` does but over no interval longer than
+    :data:`UNCOUNTED_INTERVAL`."""
     if time.size < 2:
         return 0.0
-    moved = counted_charge(time, current)
-    return float(np.max(moved) - np.min(moved))
+    moved = np.r_[0.0, np.cumsum(current[1:] * _counted_steps(np.diff(time)))]
+    return float(np.max(moved) - np.min(moved)) / 3600.0
 
 
 def check_swing(swing: float, capacity: float, where: str) -> None:
@@ -193,7 +207,8 @@ def counted_range(time: np.ndarray, current: np.ndarray, before: tuple[float, fl
     """``(counted, low, high)`` [Ah] after a chunk: the charge counted to its last sample
     and the least and most so far, from ``before`` (the same after the chunks before;
     ``dt_before``: the interval from the last of them, None for the first chunk)."""
-    steps = np.diff(time) if dt_before is None else np.diff(time, prepend=time[0] - dt_before)
+    steps = _counted_steps(np.diff(time) if dt_before is None
+                           else np.diff(time, prepend=time[0] - dt_before))
     held = current[1:] if dt_before is None else current
     moved = before[0] + np.cumsum(held * steps) / 3600.0
     if moved.size == 0:
