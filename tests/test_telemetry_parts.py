@@ -195,6 +195,50 @@ def test_grouped_thousands_read(values: list[str], decimal: str,
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("share", [0.25, 0.4, 0.6])
+@pytest.mark.parametrize("joined", [False, True])
+def test_a_part_signed_the_other_way_is_refused(tmp_path, monkeypatch, share: float,
+                                               joined: bool) -> None:
+    """The last part of a record logged positive on charge (two logs joined, with or
+    without the header repeated): refused naming where, whole or in chunks (it had been
+    estimated 0.25 off with the truth outside the interval, without a word)."""
+    from typer.testing import CliRunner
+
+    import socbounds as sb
+    from socbounds.cli import app
+    from socbounds.signals import chunks
+
+    # the chunked run reads a head this long first: the other part comes after it
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 200)
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=1800.0),
+                       0.6).measure(noise_std=2e-3, seed=0)
+    k = int(len(meas) * (1 - share))
+    frame = pd.DataFrame({"Time [s]": meas.time, "Current [A]": meas.current,
+                          "Voltage [V]": meas.voltage})
+    frame.loc[k:, "Current [A]"] *= -1
+    path = tmp_path / "joined.csv"
+    text = frame.iloc[:k].to_csv(index=False) + frame.iloc[k:].to_csv(index=False,
+                                                                       header=joined)
+    path.write_text(text)
+    with pytest.raises(InputError, match=f"sign changes within the record: from sample "
+                                         f"{k} to"):
+        sb.Measurement.from_file(path)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o.csv"),
+                                      "--checkpoint", str(tmp_path / "ck.json"),
+                                      "--chunk", "500"])
+    assert isinstance(result.exception, InputError)  # main() prints it as one line
+    assert "sign changes within the record" in str(result.exception)
+    # the same record with one sign throughout passes, whole and in chunks
+    frame.loc[k:, "Current [A]"] *= -1
+    frame.to_csv(path, index=False)
+    sb.Measurement.from_file(path)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o2.csv"),
+                                      "--checkpoint", str(tmp_path / "ck2.json"),
+                                      "--chunk", "500"])
+    assert result.exit_code == 0, result.output
+
+
 def test_an_unsigned_current_is_refused(tmp_path) -> None:
     """A cycler's current magnitude without its direction: one sign only, the voltage
     answering its steps both ways. A one-direction record (discharge pulses) passes."""

@@ -43,11 +43,16 @@ from socbounds.signals.plausibility import (
     check_swing,
     counted_range,
 )
-from socbounds.signals.sign import MIN_STEPS, check_current_sign, current_sign_evidence
+from socbounds.signals.sign import (
+    MIN_STEPS,
+    SignTrail,
+    check_current_sign,
+    current_sign_evidence,
+)
 
 CHECKPOINT_FORMAT = "socbounds.chunked-estimate"
 # 2: how the file is read, a mark of the input; 3: the checks' state; 4: the charge counted
-CHECKPOINT_VERSION = 4
+CHECKPOINT_VERSION = 5
 #: rows the observer takes at once: a chunk is estimated in blocks of at most this many,
 #: so that the working arrays (the certified engine's: about 26 KB a row) stay bounded
 #: whatever ``chunk`` is
@@ -123,7 +128,8 @@ def run_chunked(
         with open(out, "r+b") as fh:
             fh.truncate(out_bytes)
     else:
-        checks = {"turns": 0, "sign_told": False, "counted": [0.0, 0.0, 0.0]}
+        checks = {"turns": 0, "sign_told": False, "counted": [0.0, 0.0, 0.0],
+                  "sign": SignTrail().to_dict()}
         observer = IntervalObserver(cell, **options)
         for path in (out, checkpoint):
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -140,6 +146,9 @@ def run_chunked(
     # the charge counted, its least and most so far: the whole record's swing, not only
     # its first rows', against the cell (a time span that does not fit the charge moved)
     counted = tuple(checks["counted"])
+    # the sign evidence so far: every chunk is looked at with the steps before it, for a
+    # part signed the other way (logs joined)
+    trail = SignTrail.from_dict(checks["sign"])
     if rows_in == 0:  # the record against the cell and the current's sign, on its first rows
         check_against_cell(head.time, head.current, head.voltage, cell, str(telemetry),
                            reader.plan.units, told)
@@ -158,9 +167,12 @@ def run_chunked(
         counted = counted_range(time, part.current, counted,
                                 None if last_time is None else float(time[0] - last_time))
         check_swing(counted[2] - counted[1], float(cell.Q_nom), where)
+        # every chunk: a part signed the other way (logs joined) is refused where it is
         if not sign_told:
             check_current_sign(part.current, part.voltage, told, where)
             sign_told = current_sign_evidence(part.current, part.voltage).steps >= MIN_STEPS
+        check_current_sign(part.current, part.voltage, told, where, first_sample=rows_out,
+                           trail=trail)
         frames = []
         for start in range(0, time.size, BLOCK_ROWS):
             block = slice(start, start + BLOCK_ROWS)
@@ -189,7 +201,8 @@ def run_chunked(
             "rows_in": rows_in, "rows_out": rows_out, "out_bytes": out_bytes,
             "last_time": last_time, "warned": warned, "final": final,
             "input": mark, "observer": observer.state_dict(),
-            "checks": {"turns": turns, "sign_told": sign_told, "counted": list(counted)},
+            "checks": {"turns": turns, "sign_told": sign_told, "counted": list(counted),
+                       "sign": trail.to_dict()},
         }, checkpoint)
         if after_chunk is not None:
             after_chunk(rows_in)
@@ -232,7 +245,8 @@ def _progress(saved: Mapping[str, Any], checkpoint: Path) -> dict[str, Any]:
             and isinstance(checks.get("sign_told"), bool)
             and isinstance(checks.get("counted"), list) and len(checks["counted"]) == 3
             and all(_finite(c) for c in checks["counted"])
-            and checks["counted"][1] <= checks["counted"][0] <= checks["counted"][2]):
+            and checks["counted"][1] <= checks["counted"][0] <= checks["counted"][2]
+            and _trail(checks.get("sign"))):
         bad.append("checks")
     progress["checks"] = checks
     mark = saved.get("input")
@@ -330,3 +344,11 @@ def _plain(value: object) -> object:
     """Settings objects (an uncertainty model) as plain values, for the run's fingerprint."""
     to_dict = getattr(value, "to_dict", None)
     return to_dict() if callable(to_dict) else repr(value)
+
+
+def _trail(value: object) -> bool:
+    try:
+        SignTrail.from_dict(value)
+    except (KeyError, TypeError, ValueError, OverflowError):
+        return False
+    return True
