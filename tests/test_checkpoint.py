@@ -240,6 +240,35 @@ def test_chunked_run_killed_and_resumed_through_blank_lines(tmp_path: Path, mode
         assert out.read_bytes() == ref.read_bytes()
 
 
+@pytest.mark.parametrize(("key", "change"), [("rows_in", 1), ("rows_in", 100),
+                                           ("last_time", -50.0), ("last_time", 0.5)])
+def test_a_hand_edited_resume_point_is_refused(tmp_path: Path, key: str, change) -> None:
+    """A checkpoint whose row count or last time was edited would skip or repeat rows
+    (or insert a gap): refused, naming the row and the times, the output as it was."""
+    from socbounds.estimation.chunked import run_chunked
+
+    data = _messy_log(tmp_path / "log.csv")
+    out, ckpt = tmp_path / "out.csv", tmp_path / "ck.json"
+    options = {"mode": "paper", "soc0": 0.5}
+
+    def stop(rows: int) -> None:
+        if rows >= 256:
+            raise _Killed
+
+    with pytest.raises(_Killed):
+        run_chunked(CELL, data, out, ckpt, chunk=64, options=options, after_chunk=stop)
+    saved = json.loads(ckpt.read_text())
+    saved[key] += change
+    ckpt.write_text(json.dumps(saved))
+    with pytest.raises(sb.InputError, match="changed since; remove") as info:
+        run_chunked(CELL, data, out, ckpt, chunk=64, options=options)
+    assert "\n" not in str(info.value)
+    # untouched, the same checkpoint resumes
+    saved[key] -= change
+    ckpt.write_text(json.dumps(saved))
+    assert run_chunked(CELL, data, out, ckpt, chunk=64, options=options).rows == 700
+
+
 @pytest.mark.slow
 def test_a_row_being_written_is_read_again_when_the_log_grows(tmp_path: Path) -> None:
     """A logger's last line cut mid-value ("3." of 3.24 V) is estimated but not

@@ -136,6 +136,9 @@ def run_chunked(
     resumed_at = rows_in
     reader = ChunkReader(telemetry, sign=sign, columns=columns, units=units,
                          resumed=rows_in > 0)
+    if rows_in:
+        assert last_time is not None  # a checkpoint after a chunk has its last time
+        _check_resume_point(reader, rows_in, last_time, out, checkpoint)
     head = reader.head
     told = head.sign if head.sign in ("discharge", "charge") else "discharge"
     # the sign is checked on the first rows, and on the chunks after them until one tells
@@ -344,6 +347,30 @@ def _plain(value: object) -> object:
     """Settings objects (an uncertainty model) as plain values, for the run's fingerprint."""
     to_dict = getattr(value, "to_dict", None)
     return to_dict() if callable(to_dict) else repr(value)
+
+
+def _check_resume_point(reader: ChunkReader, rows_in: int, last_time: float, out: Path,
+                        checkpoint: Path) -> None:
+    """The input row the checkpoint says it ended with is a sample at its last time, and
+    the output ends there too (a hand-edited count or time would lose or repeat rows)."""
+    fresh = f"remove {checkpoint} (and {out}) to start afresh"
+    row = next(reader.chunks(1, skip=rows_in - 1), None)
+    if row is not None and row.rows == 1 and row.time.size and row.time[-1] != last_time:
+        raise InputError(
+            f"{checkpoint}: it ends at input row {rows_in} and {last_time:.9g} s, but that "
+            f"row of {reader.path} is at {row.time[-1]:.9g} s: the checkpoint or the input "
+            f"changed since; {fresh}")
+    with open(out, "rb") as fh:
+        fh.seek(max(fh.seek(0, os.SEEK_END) - 4096, 0))
+        lines = fh.read().splitlines()
+    try:
+        written = float(lines[-1].split(b",", 1)[0])
+    except (IndexError, ValueError):
+        written = math.nan
+    if not abs(written - last_time) <= 1e-9 * max(1.0, abs(last_time)):
+        raise InputError(
+            f"{checkpoint}: it ends at {last_time:.9g} s, but {out} ends at "
+            f"{written:.9g} s: the checkpoint or the output changed since; {fresh}")
 
 
 def _trail(value: object) -> bool:
