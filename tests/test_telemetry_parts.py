@@ -674,3 +674,37 @@ def test_a_resumed_chunk_names_a_bad_value_by_its_sample_in_the_file(
     with pytest.raises(InputError, match="at sample 45 "):
         list(chunks.ChunkReader(path, resumed=True).chunks(10, skip=first.rows,
                                                            samples=first.time.size))
+
+
+@pytest.mark.parametrize(("date_format", "time_format"), [
+    ("%Y-%m-%d", "%H:%M:%S"), ("%d.%m.%Y", "%H:%M:%S"), ("%m/%d/%Y", "%I:%M:%S %p")])
+def test_separate_date_and_time_columns_are_one_date_time(tmp_path, monkeypatch,
+                                                          date_format: str,
+                                                          time_format: str) -> None:
+    """A BMS or spreadsheet export's Date and Time columns, across midnight: read as one
+    date-time, whole and in chunks (the times of day alone had gone back at midnight,
+    and picking the dates gave a float32 diagnosis)."""
+    from typer.testing import CliRunner
+
+    import socbounds as sb
+    from socbounds.cli import app
+    from socbounds.signals import chunks
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=1800.0),
+                       0.6).measure(noise_std=2e-3, seed=0)
+    moments = pd.to_datetime(1714607100 + meas.time, unit="s")  # 23:45 to 00:15
+    path = tmp_path / "bms.csv"
+    pd.DataFrame({"Date": moments.strftime(date_format), "Time": moments.strftime(time_format),
+                  "Current [A]": meas.current, "Voltage [V]": meas.voltage}).to_csv(path,
+                                                                                   index=False)
+    read = sb.Measurement.from_file(path)
+    np.testing.assert_allclose(read.time, meas.time, atol=1e-9)
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 500)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o.csv"),
+                                      "--checkpoint", str(tmp_path / "ck.json"),
+                                      "--chunk", "400"])
+    assert result.exit_code == 0, result.exception
+    np.testing.assert_allclose(pd.read_csv(tmp_path / "o.csv")["Time [s]"], meas.time,
+                               atol=1e-6)
+    with pytest.raises(InputError, match="dates without times of day"):
+        sb.Measurement.from_file(path, time_column="Date")

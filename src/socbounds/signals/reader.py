@@ -103,6 +103,9 @@ class ReadPlan:
     format: Format
     columns: dict[str, str]
     units: dict[str, str | None]
+    #: a column of dates whose times of day are the time column's (a BMS or spreadsheet
+    #: export's separate Date and Time), or None
+    date_column: str | None = None
 
 
 def plan_record(names: list[str], columns: dict[str, str | None],
@@ -130,7 +133,9 @@ def plan_record(names: list[str], columns: dict[str, str | None],
     _check_distinct(chosen, path)
     stated = {signal: options.get(signal) or stated_unit(column, signal)[1]
               for signal, column in chosen.items()}
-    return ReadPlan(fmt, chosen, stated)
+    dates = [n for n in names if n.strip().lower() == "date" and n != chosen.get("time")]
+    date_column = dates[0] if len(dates) == 1 and "time" in chosen else None
+    return ReadPlan(fmt, chosen, stated, date_column)
 
 
 def _check_distinct(chosen: dict[str, str], path: str | Path) -> None:
@@ -159,7 +164,13 @@ def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
     for signal, column in plan.columns.items():
         unit = plan.units[signal]
         if signal == "time":
-            axis = time_axis(frame[column], column, unit, path,
+            times, name = frame[column], column
+            if plan.date_column is not None and _times_of_day(times) \
+                    and _dates_only(frame[plan.date_column]):
+                times = frame[plan.date_column].astype(str).str.strip() + " " \
+                    + times.astype(str).str.strip()
+                name = f"{plan.date_column}' and '{column}"
+            axis = time_axis(times, name, unit, path,
                              order=None if like is None else like.order)
             signals["time"] = axis.seconds
             continue
@@ -170,6 +181,22 @@ def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
     if "current" in signals:
         used = _signed(signals, frame, plan.format, sign, path)
     return signals, axis, used
+
+
+#: a time of day (hours 0-23) and a date with no time in it
+_TIME_OF_DAY = r"(?:[01]?\d|2[0-3]):[0-5]\d(?::[0-5]\d(?:[.,]\d+)?)?(?:\s*[AaPp][Mm])?"
+_DATE_ONLY = r"\d{1,4}[-/.]\d{1,2}[-/.]\d{1,4}"
+
+
+def _times_of_day(values: pd.Series) -> bool:
+    """Whether a column holds times of day as text (``23:45:00``, ``11:45 PM``)."""
+    return (values.dtype == object or pd.api.types.is_string_dtype(values.dtype)) \
+        and bool(values.astype(str).str.strip().str.fullmatch(_TIME_OF_DAY).all())
+
+
+def _dates_only(values: pd.Series) -> bool:
+    """Whether a column holds dates with no time of day (``2024-05-01``, ``01.05.2024``)."""
+    return bool(values.astype(str).str.strip().str.fullmatch(_DATE_ONLY).all())
 
 
 def check_planned(plan: ReadPlan, signals: dict[str, np.ndarray], names: list[str],
@@ -270,7 +297,11 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
               and ("time" in base_name(c, "time").split() or is_clock(c))]
     steps = np.diff(seconds)
     grid = float(np.min(steps[steps > 0])) if (steps > 0).any() else 0.0
-    if now == before and grid >= 16.0 and np.all(np.mod(steps, grid) == 0):
+    if now == before and grid == 86400.0:
+        hint = ("the column holds dates without times of day: give the time of day's "
+                "column (--time-column; beside a column named 'Date' the two are read as "
+                "one date-time)")
+    elif now == before and grid >= 16.0 and np.all(np.mod(steps, grid) == 0):
         # float32 holds about 7 digits: a Unix time in it moves in steps of 128 s
         hint = (f"the times move in whole steps of {grid:g} s and repeat: Unix times stored "
                 "as float32 (7 digits)? store them as float64 or int64")
