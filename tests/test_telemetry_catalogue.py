@@ -196,6 +196,23 @@ CASES: list[Case] = [
                                           + _table().to_csv(index=False)), "same"),
     Case("metadata-preamble", lambda p: _text(p, "Test name: pulse\nOperator: someone\n\n"
                                               + _table().to_csv(index=False)), "same"),
+    # a preamble of key,value[,unit] lines as wide as the table, or wider (a cycler's
+    # test information); a trailing tab on the data rows of a comma file
+    Case("preamble-as-wide-as-the-table",
+         lambda p: _text(p, "Nominal capacity,2.3,Ah\nChannel,7,\nCell ID,ABC,123\n"
+                         + _table().to_csv(index=False)), "same"),
+    Case("preamble-wider-than-the-table",
+         lambda p: _text(p, "Test name,cycle_test,v2,x,y\n\n" + _table().to_csv(index=False)),
+         "same"),
+    Case("preamble-over-a-units-row",
+         lambda p: _text(p, "Cell ID,ABC,123\nTime,Current,Voltage\ns,A,V\n"
+                         + _table().to_csv(index=False, header=False)), "note",
+         "row under the header holds units"),
+    Case("trailing-tab-on-comma-rows",
+         lambda p: _text(p, "\n".join([_table().to_csv(index=False).splitlines()[0]]
+                                      + [line + "\t" for line in
+                                         _table().to_csv(index=False).splitlines()[1:]])
+                         + "\n"), "same"),
     Case("crlf-bom", lambda p: _text(p, "\ufeff" + _table().to_csv(index=False)
                                      .replace("\n", "\r\n")), "same"),
     Case("trailing-separator", lambda p: _text(p, "\n".join(

@@ -576,7 +576,35 @@ def _header_line(lines: list[str], path: Path) -> int:
     typical = max(set(widths), key=widths.count)
     while k < len(lines) and (not lines[k].strip() or _width(lines[k], sep) < typical):
         k += 1
+    # a preamble's lines may be as wide as the table (``Nominal capacity,2.3,Ah``): the
+    # header is the first wide line of names over a row of values (or of units first),
+    # looked for up to the first row of values (never past data)
+    for j in range(k, min(len(lines), k + _SNIFF_LINES)):
+        if _values(lines[j], sep):
+            break
+        if _width(lines[j], sep) >= typical and _over_values(lines, j, sep, typical):
+            return j
     return k
+
+
+#: a field of a data row: a number (decimal comma too), a date, a time or a date-time
+_VALUE = re.compile(r"[-+]?[\d.,:/ TZ+-]*\d[\d.,:/ TZ+-]*(?:\s*[AaPp][Mm])?")
+
+
+def _values(line: str, sep: str) -> bool:
+    """Whether more than half of a line's non-empty fields are values (a data row)."""
+    parts = [f.strip().strip('"') for f in fields(line, sep) if f.strip()]
+    return bool(parts) and 2 * sum(bool(_VALUE.fullmatch(f)) for f in parts) > len(parts)
+
+
+def _over_values(lines: list[str], j: int, sep: str, typical: int) -> bool:
+    """Whether the next non-blank line after ``j`` (past a row of units) is a data row as
+    wide as the table."""
+    after = [k for k in range(j + 1, min(len(lines), j + 4)) if lines[k].strip()]
+    if after and _are_units(fields(lines[after[0]], sep)):
+        after = after[1:]
+    return bool(after) and _width(lines[after[0]], sep) >= typical \
+        and _values(lines[after[0]], sep)
 
 
 def _biologic_header(lines: list[str], path: Path) -> int:
@@ -627,7 +655,9 @@ def _width(line: str, sep: str) -> int:
 def _consistent_separator(lines: list[str]) -> tuple[str, int]:
     """The separator that splits (almost) every line into the same number of fields:
     tab, then semicolon, then a pipe, then comma (a decimal comma does not make a comma
-    file; a separator inside a quoted field does not count)."""
+    file; a separator inside a quoted field does not count; nor does whitespace ending a
+    line that has no tab before it: a trailing tab on a comma file's rows)."""
+    lines = [line.rstrip() if "\t" not in line.rstrip() else line for line in lines]
     for sep in SEPARATORS:
         counts = [_count(line, sep) for line in lines]
         typical = max(set(counts), key=counts.count)
