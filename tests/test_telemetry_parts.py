@@ -708,3 +708,30 @@ def test_separate_date_and_time_columns_are_one_date_time(tmp_path, monkeypatch,
                                atol=1e-6)
     with pytest.raises(InputError, match="dates without times of day"):
         sb.Measurement.from_file(path, time_column="Date")
+
+
+def test_local_times_across_the_spring_change_are_refused(tmp_path) -> None:
+    """Zone-less local times jumping from 01:59:59 to 03:00:00 (daylight saving starts):
+    refused naming it (they had been read as a one-hour gap, every later time an hour
+    late); the same times with their UTC offset, and an outage of an hour at another
+    time of day, are read."""
+    import socbounds as sb
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=1800.0),
+                       0.6).measure(noise_std=2e-3, seed=0)
+    utc = pd.to_datetime(1711845900 + meas.time, unit="s", utc=True)  # 00:45 UTC, 31 Mar
+    berlin = utc.tz_convert("Europe/Berlin")
+
+    def write(stamps, name: str) -> Path:
+        path = tmp_path / name
+        pd.DataFrame({"Timestamp": stamps, "Current [A]": meas.current,
+                      "Voltage [V]": meas.voltage}).to_csv(path, index=False)
+        return path
+
+    with pytest.raises(InputError, match=r"jumps an hour forward at sample 900 .*spring"):
+        sb.Measurement.from_file(write(berlin.strftime("%Y-%m-%d %H:%M:%S"), "local.csv"))
+    zoned = sb.Measurement.from_file(write(berlin.strftime("%Y-%m-%dT%H:%M:%S%z"), "zoned.csv"))
+    np.testing.assert_allclose(zoned.time, meas.time)
+    later = pd.to_datetime(1711872000 + meas.time + 3600.0 * (meas.time >= 900), unit="s")
+    outage = sb.Measurement.from_file(write(later.strftime("%Y-%m-%d %H:%M:%S"), "gap.csv"))
+    assert np.diff(outage.time).max() == pytest.approx(3601.0)

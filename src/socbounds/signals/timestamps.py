@@ -87,6 +87,29 @@ class TimeAxis:
             else None
 
 
+#: a date-time's own zone or UTC offset at its end (``Z``, ``+02:00``, ``UTC``)
+_ZONED = re.compile(r"(?:Z|[+-]\d{2}:?\d{2}|UTC|GMT)\s*$", re.IGNORECASE)
+
+
+def _check_spring_forward(text: pd.Series, moments: pd.Series, where: str) -> None:
+    """Refuse local date-times without a zone that jump an hour forward from 01:xx to
+    03:xx (a clock's spring change to daylight saving: an hour that never passed would be
+    read as a gap, and every time after it an hour late)."""
+    if len(moments) < 3 or text.str.contains(_ZONED).any():
+        return
+    steps = moments.diff().dt.total_seconds().to_numpy(dtype=float)[1:]
+    usual = float(np.median(steps))
+    hours = moments.dt.hour.to_numpy()
+    ahead = np.flatnonzero((np.abs(steps - 3600.0 - usual) <= max(1.0, usual))
+                           & (hours[:-1] == 1) & (hours[1:] == 3))
+    if ahead.size:
+        k = int(ahead[0]) + 1
+        raise InputError(
+            f"{where}: the local clock jumps an hour forward at sample {k} ({text.iloc[k - 1]!r} "
+            f"then {text.iloc[k]!r}): daylight saving's spring change? the hour did not pass; "
+            "export the times in UTC or with their UTC offset")
+
+
 def _since_first(moments: pd.Series, kind: str) -> TimeAxis:
     """Date-times as seconds since the first, which is the wall-clock start."""
     elapsed = (moments - moments.iloc[0]).dt.total_seconds().to_numpy(dtype=float)
@@ -258,6 +281,7 @@ def _dates(text: pd.Series, where: str, order: str) -> TimeAxis:
         bad = int(np.flatnonzero(moments.isna())[0])
         raise InputError(f"{where} is not a date-time ({order}) at sample {bad} "
                          f"({text.iloc[bad]!r})")
+    _check_spring_forward(text, moments, where)
     return _since_first(moments, f"date-time {order}")
 
 
@@ -319,4 +343,5 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
 
         k = int(np.flatnonzero(moments.isna())[0])
         raise InputError(f"{where} is not a date-time at sample {k} ({shown(text.iloc[k])})")
+    _check_spring_forward(text, moments, where)
     return _since_first(moments, "date-time")
