@@ -34,6 +34,8 @@ MISUSES: dict[str, tuple[Callable[[], object], str]] = {
     "update dt a numpy string": (lambda: sb.IntervalObserver(CELL).update(2.3, 3.2,
                                                                           dt=np.str_("1")),
                                  "dt must be a number of seconds, got '1'$"),
+    "max_interval under a gap": (lambda: sb.Screening(max_interval=0.5),
+                                 r"max_interval \(0.5 s\) must be above min_gap"),
     "bounds as booleans": (lambda: sb.Bounds([True] * 3 + [False], [1.1] * 3 + [3.3]),
                            "must be a number, got True"),
     "bounds complex": (lambda: sb.Bounds([0.9j] * 3 + [0], [1.1] * 3 + [3.3]),

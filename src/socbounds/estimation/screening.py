@@ -182,6 +182,10 @@ class Screening:
                 raise ParameterError(f"{f.name} is a probability: must lie in (0, 1), "
                                      f"got {value:g}")
             object.__setattr__(self, f.name, value)
+        if self.max_interval <= self.min_gap:
+            raise ParameterError(
+                f"max_interval ({self.max_interval:g} s) must be above min_gap "
+                f"({self.min_gap:g} s): an interval is absurd only beyond any gap")
         if self.gap_ratio <= 1:
             raise ParameterError(f"gap_ratio must be > 1, got {self.gap_ratio:g}")
         if self.coarse_limit >= self.gap_limit:
