@@ -208,6 +208,12 @@ CASES: list[Case] = [
          lambda p: _text(p, "Cell ID,ABC,123\nTime,Current,Voltage\ns,A,V\n"
                          + _table().to_csv(index=False, header=False)), "note",
          "row under the header holds units"),
+    # text columns filled on the first row only (an event, a step name): the header is
+    # not taken for a preamble, nor that row for the header
+    Case("text-columns-on-the-first-row",
+         lambda p: _csv(_table(Mode=["CC"] * N, **{"Step Name": ["Discharge"] * N,
+                                                  "Event": ["Start"] + [""] * (N - 1)}), p),
+         "same"),
     Case("trailing-tab-on-comma-rows",
          lambda p: _text(p, "\n".join([_table().to_csv(index=False).splitlines()[0]]
                                       + [line + "\t" for line in

@@ -577,12 +577,14 @@ def _header_line(lines: list[str], path: Path) -> int:
     while k < len(lines) and (not lines[k].strip() or _width(lines[k], sep) < typical):
         k += 1
     # a preamble's lines may be as wide as the table (``Nominal capacity,2.3,Ah``): the
-    # header is the first wide line of names over a row of values (or of units first),
-    # looked for up to the first row of values (never past data)
+    # header is the first wide line of names only (no value in it: a preamble line holds
+    # one) over a row of values (or of units first), looked for up to the first row of
+    # values (never past data)
     for j in range(k, min(len(lines), k + _SNIFF_LINES)):
         if _values(lines[j], sep):
             break
-        if _width(lines[j], sep) >= typical and _over_values(lines, j, sep, typical):
+        if _width(lines[j], sep) >= typical and not _any_value(lines[j], sep) \
+                and _over_values(lines, j, sep, typical):
             return j
     return k
 
@@ -595,6 +597,11 @@ def _values(line: str, sep: str) -> bool:
     """Whether more than half of a line's non-empty fields are values (a data row)."""
     parts = [f.strip().strip('"') for f in fields(line, sep) if f.strip()]
     return bool(parts) and 2 * sum(bool(_VALUE.fullmatch(f)) for f in parts) > len(parts)
+
+
+def _any_value(line: str, sep: str) -> bool:
+    """Whether any field of a line is a value."""
+    return any(_VALUE.fullmatch(f.strip().strip('"')) for f in fields(line, sep) if f.strip())
 
 
 def _over_values(lines: list[str], j: int, sep: str, typical: int) -> bool:
