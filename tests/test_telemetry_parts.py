@@ -710,6 +710,48 @@ def test_separate_date_and_time_columns_are_one_date_time(tmp_path, monkeypatch,
         sb.Measurement.from_file(path, time_column="Date")
 
 
+@pytest.mark.parametrize("chunked", [False, True])
+def test_a_date_before_an_elapsed_time_is_not_a_date_time(tmp_path, monkeypatch,
+                                                          chunked: bool) -> None:
+    """A Date column beside an elapsed h:mm:ss time: a column named as elapsed (``Test
+    Time``) is read alone; a plain ``Time`` that goes on where the date changes is
+    refused naming it, whole and with the change at a chunk boundary (the date-times had
+    jumped a day at midnight, silently)."""
+    from typer.testing import CliRunner
+
+    import socbounds as sb
+    from socbounds.cli import app
+    from socbounds.signals import chunks
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=1800.0),
+                       0.6).measure(noise_std=2e-3, seed=0)
+    moments = pd.Timestamp("2024-05-01 23:45:00") + pd.to_timedelta(meas.time, unit="s")
+    elapsed = [f"{int(s // 3600):02d}:{int(s % 3600 // 60):02d}:{int(s % 60):02d}"
+               for s in meas.time]
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
+    for name, fails in (("Test Time", False), ("Time", True)):
+        path = tmp_path / f"{name.replace(' ', '')}.csv"
+        pd.DataFrame({"Date": moments.strftime("%Y-%m-%d"), name: elapsed,
+                      "Current [A]": meas.current, "Voltage [V]": meas.voltage}
+                     ).to_csv(path, index=False)
+        if chunked:  # the date changes at sample 900, the first of the fourth chunk
+            result = CliRunner().invoke(app, ["estimate", str(path), "--out",
+                                              str(tmp_path / "o.csv"), "--checkpoint",
+                                              str(tmp_path / f"{name}.json"), "--chunk", "300"])
+            assert (result.exit_code != 0) == fails, result.output
+            if fails:
+                assert "looks like an elapsed time" in str(result.exception)
+                assert "sample 900" in str(result.exception)
+            else:
+                np.testing.assert_allclose(pd.read_csv(tmp_path / "o.csv")["Time [s]"],
+                                           meas.time, atol=1e-6)
+        elif fails:
+            with pytest.raises(InputError, match="sample 900.*looks like an elapsed time"):
+                sb.Measurement.from_file(path)
+        else:
+            np.testing.assert_allclose(sb.Measurement.from_file(path).time, meas.time)
+
+
 def test_local_times_across_the_spring_change_are_refused(tmp_path) -> None:
     """Zone-less local times jumping from 01:59:59 to 03:00:00 (daylight saving starts):
     refused naming it (they had been read as a one-hour gap, every later time an hour

@@ -40,6 +40,7 @@ from socbounds.signals.notices import TelemetryWarning, notice
 from socbounds.signals.reader import (
     ReadPlan,
     absolute_notice,
+    check_day_jumps,
     check_increasing,
     check_planned,
     plan_record,
@@ -309,6 +310,10 @@ class ChunkReader:
                     raise InputError(_from_file_start(str(exc), sample)) from None
             assert axis is not None
             time = signals["time"] + _offset(self.origin, axis, plan, path)
+            if last is not None and plan.date_column is not None \
+                    and axis.kind.startswith("date-time"):  # a date change between chunks
+                check_day_jumps(np.r_[last, time], plan.date_column, plan.columns["time"],
+                                path, sample - 1)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
                              self.names, path, sample - (last is not None))
             # (samples, not table rows: a dropped header or blank line is no sample)

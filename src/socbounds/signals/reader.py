@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -134,8 +135,15 @@ def plan_record(names: list[str], columns: dict[str, str | None],
     stated = {signal: options.get(signal) or stated_unit(column, signal)[1]
               for signal, column in chosen.items()}
     dates = [n for n in names if n.strip().lower() == "date" and n != chosen.get("time")]
-    date_column = dates[0] if len(dates) == 1 and "time" in chosen else None
+    date_column = dates[0] if len(dates) == 1 and "time" in chosen \
+        and not _ELAPSED_NAME.search(stated_unit(chosen["time"], "time")[0]) else None
     return ReadPlan(fmt, chosen, stated, date_column)
+
+
+#: a time column's name that says it counts elapsed time (``Test Time``, ``Step_Time``),
+#: which is never a time of day to put after a date
+_ELAPSED_NAME = re.compile(r"test|step|elapsed|total|run|relative|cycle|duration|since",
+                           re.IGNORECASE)
 
 
 def _check_distinct(chosen: dict[str, str], path: str | Path) -> None:
@@ -172,6 +180,8 @@ def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
                 name = f"{plan.date_column}' and '{column}"
             axis = time_axis(times, name, unit, path,
                              order=None if like is None else like.order)
+            if plan.date_column is not None and axis.kind.startswith("date-time"):
+                check_day_jumps(axis.seconds, plan.date_column, column, path)
             signals["time"] = axis.seconds
             continue
         values = numeric_column(frame, column, path)
@@ -192,6 +202,30 @@ def _times_of_day(values: pd.Series) -> bool:
     """Whether a column holds times of day as text (``23:45:00``, ``11:45 PM``)."""
     return (values.dtype == object or pd.api.types.is_string_dtype(values.dtype)) \
         and bool(values.astype(str).str.strip().str.fullmatch(_TIME_OF_DAY).all())
+
+
+def check_day_jumps(time: np.ndarray, date_column: str, column: str, path: str | Path,
+                    first: int = 0) -> None:
+    """Refuse a date column's dates put before a time column that counts elapsed time:
+    where the date changes, such times go on by their usual step instead of starting a
+    new day, and the date-times jump a whole day (plus that step) forward; a true time
+    of day makes a date change a step as usual (``23:59:59`` then ``00:00:00``).
+
+    ``first``: the sample ``time[0]`` is, for messages.
+    """
+    steps = np.diff(time)
+    if steps.size == 0:
+        return
+    usual = float(np.median(steps))
+    after = np.mod(steps, 86400.0)
+    jumped = np.flatnonzero((steps >= 86400.0) & (after <= max(60.0, 10.0 * usual)))
+    if jumped.size:
+        k = int(jumped[0]) + 1
+        raise InputError(
+            f"{path}: where {date_column!r} changes (at sample {k + first}) the times in "
+            f"{column!r} go on instead of starting a new day, and the date-times jump "
+            f"{steps[k - 1]:.0f} s forward: {column!r} looks like an elapsed time, "
+            f"not the time of day; drop or rename {date_column!r} to read {column!r} alone")
 
 
 def _dates_only(values: pd.Series) -> bool:
