@@ -777,3 +777,34 @@ def test_local_times_across_the_spring_change_are_refused(tmp_path) -> None:
     later = pd.to_datetime(1711872000 + meas.time + 3600.0 * (meas.time >= 900), unit="s")
     outage = sb.Measurement.from_file(write(later.strftime("%Y-%m-%d %H:%M:%S"), "gap.csv"))
     assert np.diff(outage.time).max() == pytest.approx(3601.0)
+
+
+def test_the_spring_change_check_reads_only_local_spring_sundays(tmp_path) -> None:
+    """The spring-change check on what it must and must not refuse: the UK's 00:59:59 to
+    02:00:00 and a Parquet file's zone-less date-times are refused; the same jump in a
+    column named as UTC, or on a Wednesday (an outage, read as a gap), is read."""
+    import socbounds as sb
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=1800.0),
+                       0.6).measure(noise_std=2e-3, seed=0)
+    utc = pd.to_datetime(1711845900 + meas.time, unit="s", utc=True)  # 00:45 UTC, 31 Mar
+
+    def read(stamps, name: str, column: str = "Timestamp") -> sb.Measurement:
+        path = tmp_path / name
+        frame = pd.DataFrame({column: stamps, "Current [A]": meas.current,
+                              "Voltage [V]": meas.voltage})
+        frame.to_parquet(path) if path.suffix == ".parquet" else frame.to_csv(path, index=False)
+        return sb.Measurement.from_file(path)
+
+    london = utc.tz_convert("Europe/London").strftime("%Y-%m-%d %H:%M:%S")
+    with pytest.raises(InputError, match=r"'2024-03-31 00:59:59' then '2024-03-31 02:00:00'"):
+        read(london, "london.csv")
+    berlin = utc.tz_convert("Europe/Berlin").tz_localize(None)
+    with pytest.raises(InputError, match=r"jumps an hour forward at sample 900"):
+        read(berlin, "local.parquet")
+    for column in ("Time (UTC)", "timestamp_utc", "Date Time GMT"):
+        assert np.diff(read(berlin.strftime("%Y-%m-%d %H:%M:%S"), "utc.csv",
+                            column).time).max() == pytest.approx(3601.0)
+    wednesday = berlin - pd.Timedelta(days=4)  # 27 March 2024, the same small hours
+    gap = read(wednesday.strftime("%Y-%m-%d %H:%M:%S"), "wednesday.csv")
+    assert np.diff(gap.time).max() == pytest.approx(3601.0)

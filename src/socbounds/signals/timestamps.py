@@ -92,22 +92,35 @@ _ZONED = re.compile(r"(?:Z|[+-]\d{2}:?\d{2}|UTC|GMT)\s*$", re.IGNORECASE)
 
 
 def _check_spring_forward(text: pd.Series, moments: pd.Series, where: str) -> None:
-    """Refuse local date-times without a zone that jump an hour forward from 01:xx to
-    03:xx (a clock's spring change to daylight saving: an hour that never passed would be
-    read as a gap, and every time after it an hour late)."""
-    if len(moments) < 3 or text.str.contains(_ZONED).any():
+    """Refuse local date-times without a zone that jump an hour forward across the small
+    hours of a spring Sunday, 01:xx to 03:xx (Europe, North America, Australia) or 00:xx
+    to 02:xx (the UK): a clock's change to daylight saving, where the hour that never
+    passed would be read as a gap and every time after it an hour late. Times in a
+    column named as UTC or GMT (``Time (UTC)``, ``timestamp_utc``) have no such change."""
+    if len(moments) < 3 or text.str.contains(_ZONED).any() \
+            or _UTC_NAME.search(where.rsplit(": column ", 1)[-1]):
         return
     steps = moments.diff().dt.total_seconds().to_numpy(dtype=float)[1:]
     usual = float(np.median(steps))
     hours = moments.dt.hour.to_numpy()
+    before = moments.iloc[:-1]
     ahead = np.flatnonzero((np.abs(steps - 3600.0 - usual) <= max(1.0, usual))
-                           & (hours[:-1] == 1) & (hours[1:] == 3))
+                           & (hours[:-1] <= 1) & (hours[1:] == hours[:-1] + 2)
+                           & (before.dt.dayofweek.to_numpy() == 6)
+                           & np.isin(before.dt.month.to_numpy(), _SPRING_MONTHS))
     if ahead.size:
         k = int(ahead[0]) + 1
         raise InputError(
             f"{where}: the local clock jumps an hour forward at sample {k} ({text.iloc[k - 1]!r} "
             f"then {text.iloc[k]!r}): daylight saving's spring change? the hour did not pass; "
             "export the times in UTC or with their UTC offset")
+
+
+#: a column's name that says its times are UTC
+_UTC_NAME = re.compile(r"(?<![a-z])(?:utc|gmt|zulu)(?![a-z])", re.IGNORECASE)
+#: the months daylight saving starts in, north (March, April) and south (September,
+#: October) of the equator
+_SPRING_MONTHS = (3, 4, 9, 10)
 
 
 def _since_first(moments: pd.Series, kind: str) -> TimeAxis:
@@ -144,6 +157,8 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
         if moments.isna().any():
             k = int(np.flatnonzero(moments.isna())[0])
             raise InputError(f"{where} is not a date-time at sample {k}")
+        if getattr(values.dtype, "tz", None) is None:  # local wall-clock times, zone-less
+            _check_spring_forward(values.astype(str), moments, where)
         return _since_first(moments, "date-time")
     if pd.api.types.is_timedelta64_dtype(values.dtype):
         seconds = values.dt.total_seconds().to_numpy(dtype=float)
