@@ -165,3 +165,26 @@ def test_an_outage_or_a_corrupted_timestamp_under_load_is_no_unit_mistake(
     assert result.exit_code == 0, result.output
     out = pd.read_csv(tmp_path / "out.csv")
     assert len(out) == len(meas) and np.isfinite(out["Cell SOC"]).all()
+
+
+@pytest.mark.parametrize("chunk", [None, 40])
+def test_milliseconds_read_as_seconds_on_a_coarse_log_are_refused(tmp_path,
+                                                                  chunk: int | None) -> None:
+    """A 10 s log whose times are milliseconds under ``[s]``: every interval is 10000 s,
+    none of them a gap, so the charge they move is counted and refused as a unit mistake,
+    whole and in chunks (skipping every interval over an hour had let it through)."""
+    from typer.testing import CliRunner
+
+    from socbounds.cli import app
+
+    meas = sb.simulate(PEREZ, sb.Profile.pulse(duration=1500.0), 0.6).measure(
+        noise_std=2e-3, seed=3)
+    coarse = slice(None, None, 10)
+    path = _csv(sb.Measurement(meas.time[coarse], meas.current[coarse],
+                               meas.voltage[coarse]), tmp_path / "log.csv", factor=1e-3)
+    args = ["estimate", str(path), "--out", str(tmp_path / "out.csv")]
+    if chunk is not None:
+        args += ["--checkpoint", str(tmp_path / "ck.json"), "--chunk", str(chunk)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code != 0
+    assert "Ah between the record's fullest and emptiest point" in str(result.exception)

@@ -42,6 +42,7 @@ from socbounds.signals.plausibility import (
     check_current_answers,
     check_swing,
     counted_range,
+    usual_interval,
 )
 from socbounds.signals.sign import (
     MIN_STEPS,
@@ -149,6 +150,7 @@ def run_chunked(
     # the charge counted, its least and most so far: the whole record's swing, not only
     # its first rows', against the cell (a time span that does not fit the charge moved)
     counted = tuple(checks["counted"])
+    usual = usual_interval(head.time)  # what a gap is, for the swing: the first rows tell
     # the sign evidence so far: every chunk is looked at with the steps before it, for a
     # part signed the other way (logs joined)
     trail = SignTrail.from_dict(checks["sign"])
@@ -168,7 +170,8 @@ def run_chunked(
         where = f"{telemetry} (samples {rows_out} to {rows_out + time.size - 1})"
         turns = check_current_answers(time, part.current, part.voltage, cell, where, turns)
         counted = counted_range(time, part.current, counted,
-                                None if last_time is None else float(time[0] - last_time))
+                                None if last_time is None else float(time[0] - last_time),
+                                usual)
         check_swing(counted[2] - counted[1], float(cell.Q_nom), where)
         # every chunk: a part signed the other way (logs joined) is refused where it is
         if not sign_told:

@@ -25,7 +25,8 @@ With a cell (:func:`check_against_cell`):
   capacity: the time span does not fit the charge moved (mA as A, ms as s): an
   error; above :data:`MAX_SWING` times: a warning (another cell, a current offset
   integrated over a long record, or a unit). Intervals longer than
-  :data:`UNCOUNTED_INTERVAL` are not counted (gaps);
+  :data:`UNCOUNTED_INTERVAL` and :data:`UNCOUNTED_FACTOR` times the record's usual one
+  are not counted (gaps);
 - the voltage swinging up and down (:data:`MIN_TURNS` turns of at least
   :data:`SWING_VOLTAGE` and of its own wander) while the current stays within
   :data:`REST_C_RATE` C of its rest level (:func:`unanswered_swings`): at rest a cell's
@@ -69,6 +70,10 @@ UNIT_SWING = 20.0
 #: current at their end did not flow (a 3-day outage under load had been refused as a
 #: unit mistake)
 UNCOUNTED_INTERVAL = 3600.0
+#: ... nor over intervals this many times the record's usual (median) one: a log whose
+#: every interval is long (milliseconds read as seconds make 10 s intervals 10000 s) has
+#: its current counted
+UNCOUNTED_FACTOR = 10.0
 #: a current below this C-rate is at rest for the swing check
 REST_C_RATE = 0.01
 #: the swing check's voltage: medians of this many samples, turns of at least this [V]
@@ -175,19 +180,26 @@ def counted_charge(time: np.ndarray, current: np.ndarray) -> np.ndarray:
     return np.r_[0.0, np.cumsum(current[1:] * np.diff(time))] / 3600.0
 
 
-def _counted_steps(steps: np.ndarray) -> np.ndarray:
-    """The intervals the swing counts the current over: none longer than
-    :data:`UNCOUNTED_INTERVAL` (a gap, over which the estimator holds no current)."""
-    return np.where(steps > UNCOUNTED_INTERVAL, 0.0, steps)
+def usual_interval(time: np.ndarray) -> float:
+    """The record's usual (median) sampling interval [s], 0 for fewer than two samples."""
+    return float(np.median(np.diff(time))) if time.size > 1 else 0.0
 
 
-def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
+def _counted_steps(steps: np.ndarray, usual: float) -> np.ndarray:
+    """The intervals the swing counts the current over: none longer than both
+    :data:`UNCOUNTED_INTERVAL` and :data:`UNCOUNTED_FACTOR` times ``usual`` (a gap,
+    over which the estimator holds no current)."""
+    return np.where(steps > max(UNCOUNTED_INTERVAL, UNCOUNTED_FACTOR * usual), 0.0, steps)
+
+
+def charge_swing(time: np.ndarray, current: np.ndarray, usual: float | None = None) -> float:
     """Charge [Ah] between the fullest and emptiest point, counted as
-    :func:`counted_charge` does but over no interval longer than
-    :data:`UNCOUNTED_INTERVAL`."""
+    :func:`counted_charge` does but over no gap (:func:`_counted_steps`; ``usual``: the
+    record's usual interval, by default ``time``'s)."""
     if time.size < 2:
         return 0.0
-    moved = np.r_[0.0, np.cumsum(current[1:] * _counted_steps(np.diff(time)))]
+    steps = _counted_steps(np.diff(time), usual_interval(time) if usual is None else usual)
+    moved = np.r_[0.0, np.cumsum(current[1:] * steps)]
     return float(np.max(moved) - np.min(moved)) / 3600.0
 
 
@@ -203,12 +215,13 @@ def check_swing(swing: float, capacity: float, where: str) -> None:
 
 
 def counted_range(time: np.ndarray, current: np.ndarray, before: tuple[float, float, float],
-                  dt_before: float | None) -> tuple[float, float, float]:
+                  dt_before: float | None, usual: float) -> tuple[float, float, float]:
     """``(counted, low, high)`` [Ah] after a chunk: the charge counted to its last sample
     and the least and most so far, from ``before`` (the same after the chunks before;
-    ``dt_before``: the interval from the last of them, None for the first chunk)."""
+    ``dt_before``: the interval from the last of them, None for the first chunk;
+    ``usual``: the record's usual interval, from its first rows)."""
     steps = _counted_steps(np.diff(time) if dt_before is None
-                           else np.diff(time, prepend=time[0] - dt_before))
+                           else np.diff(time, prepend=time[0] - dt_before), usual)
     held = current[1:] if dt_before is None else current
     moved = before[0] + np.cumsum(held * steps) / 3600.0
     if moved.size == 0:
