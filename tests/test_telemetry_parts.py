@@ -746,7 +746,7 @@ def test_a_date_before_an_elapsed_time_is_not_a_date_time(tmp_path, monkeypatch,
                 np.testing.assert_allclose(pd.read_csv(tmp_path / "o.csv")["Time [s]"],
                                            meas.time, atol=1e-6)
         elif fails:
-            with pytest.raises(InputError, match="sample 900.*looks like an elapsed time"):
+            with pytest.raises(InputError, match=r"sample 900.*looks like an elapsed time"):
                 sb.Measurement.from_file(path)
         else:
             np.testing.assert_allclose(sb.Measurement.from_file(path).time, meas.time)
