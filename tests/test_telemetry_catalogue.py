@@ -214,6 +214,14 @@ CASES: list[Case] = [
          lambda p: _csv(_table(Mode=["CC"] * N, **{"Step Name": ["Discharge"] * N,
                                                   "Event": ["Start"] + [""] * (N - 1)}), p),
          "same"),
+    # a preamble line as wide as the table over a header some of whose names look like
+    # values (a temperature ``T1``, cells ``1`` and ``2``)
+    Case("preamble-over-names-that-look-like-values",
+         lambda p: _text(p, "Start Time,2024-05-01 10:00:00,Channel,3,x\n"
+                         + _table(T1=25.0, **{"1": 3.6}).to_csv(index=False)), "same"),
+    Case("text-columns-on-the-first-row-under-a-preamble",
+         lambda p: _text(p, "Nominal capacity,2.3,Ah,,\n" + _table(
+             Mode=["CC"] * N, Event=["Start"] + [""] * (N - 1)).to_csv(index=False)), "same"),
     Case("trailing-tab-on-comma-rows",
          lambda p: _text(p, "\n".join([_table().to_csv(index=False).splitlines()[0]]
                                       + [line + "\t" for line in

@@ -577,14 +577,12 @@ def _header_line(lines: list[str], path: Path) -> int:
     while k < len(lines) and (not lines[k].strip() or _width(lines[k], sep) < typical):
         k += 1
     # a preamble's lines may be as wide as the table (``Nominal capacity,2.3,Ah``): the
-    # header is the first wide line of names only (no value in it: a preamble line holds
-    # one) over a row of values (or of units first), looked for up to the first row of
-    # values (never past data)
+    # header is the first wide line of names over a row of values (or of units first),
+    # looked for up to the first row of values (never past data)
     for j in range(k, min(len(lines), k + _SNIFF_LINES)):
         if _values(lines[j], sep):
             break
-        if _width(lines[j], sep) >= typical and not _any_value(lines[j], sep) \
-                and _over_values(lines, j, sep, typical):
+        if _width(lines[j], sep) >= typical and _over_values(lines, j, sep, typical):
             return j
     return k
 
@@ -599,19 +597,28 @@ def _values(line: str, sep: str) -> bool:
     return bool(parts) and 2 * sum(bool(_VALUE.fullmatch(f)) for f in parts) > len(parts)
 
 
-def _any_value(line: str, sep: str) -> bool:
-    """Whether any field of a line is a value."""
-    return any(_VALUE.fullmatch(f.strip().strip('"')) for f in fields(line, sep) if f.strip())
+def _is_value(field: str) -> bool:
+    return bool(_VALUE.fullmatch(field.strip().strip('"')))
+
+
+def _names_where_values(line: str, below: str, sep: str) -> bool:
+    """Whether most of a line's fields above the values of the row ``below`` are names: a
+    header (``T1`` or a cell's ``1`` among its names), not a data row whose text columns
+    happen to be filled (an event, a step name) over a row like it."""
+    under = [_is_value(f) for f in fields(below, sep)]
+    above = fields(line, sep) + [""] * max(0, len(under) - len(fields(line, sep)))
+    names = [not _is_value(above[c]) for c, value in enumerate(under) if value]
+    return 2 * sum(names) > len(names)
 
 
 def _over_values(lines: list[str], j: int, sep: str, typical: int) -> bool:
     """Whether the next non-blank line after ``j`` (past a row of units) is a data row as
-    wide as the table."""
+    wide as the table, and ``j`` names its values."""
     after = [k for k in range(j + 1, min(len(lines), j + 4)) if lines[k].strip()]
     if after and _are_units(fields(lines[after[0]], sep)):
         after = after[1:]
     return bool(after) and _width(lines[after[0]], sep) >= typical \
-        and _values(lines[after[0]], sep)
+        and _values(lines[after[0]], sep) and _names_where_values(lines[j], lines[after[0]], sep)
 
 
 def _biologic_header(lines: list[str], path: Path) -> int:
