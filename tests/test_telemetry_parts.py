@@ -752,6 +752,91 @@ def test_a_date_before_an_elapsed_time_is_not_a_date_time(tmp_path, monkeypatch,
             np.testing.assert_allclose(sb.Measurement.from_file(path).time, meas.time)
 
 
+def test_dates_beside_times_of_day_keep_their_outages_and_their_order(tmp_path,
+                                                                      monkeypatch) -> None:
+    """Date and Time of day with true outages (a day and 30 s at 1 Hz, three days and
+    5 min at 1 min, a day and 50 min at 10 min) are read with their gaps, and a Time that
+    holds whole date-times beside a Date is not checked as joined; an elapsed Time beside
+    dates, sampled every 120 s at rest when the date changes, is refused; day-first dates
+    whose first rows lie within one day keep their order in chunks (the order had been
+    settled on the times of day alone, and the chunks read month first)."""
+    from typer.testing import CliRunner
+
+    import socbounds as sb
+    from socbounds.cli import app
+    from socbounds.signals import chunks
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=1800.0),
+                       0.6).measure(noise_std=2e-3, seed=0)
+    n = meas.time.size
+
+    def write(name: str, moments, time=None, **columns) -> Path:
+        path = tmp_path / name
+        pd.DataFrame({"Date": moments.strftime("%Y-%m-%d"),
+                      "Time": moments.strftime("%H:%M:%S") if time is None else time,
+                      "Current [A]": meas.current, "Voltage [V]": meas.voltage}
+                     ).to_csv(path, index=False)
+        return path
+
+    start = pd.Timestamp("2024-05-01 08:00:00")
+    for step, outage in ((1.0, 86430.0), (60.0, 3 * 86400.0 + 300.0), (600.0, 89400.0)):
+        elapsed = np.arange(n) * step + outage * (np.arange(n) >= n // 2)
+        moments = start + pd.to_timedelta(elapsed, unit="s")
+        read = sb.Measurement.from_file(write(f"outage{step:g}.csv", moments))
+        np.testing.assert_allclose(read.time, elapsed)
+        whole = sb.Measurement.from_file(write(f"whole{step:g}.csv", moments,
+                                               moments.strftime("%Y-%m-%d %H:%M:%S")))
+        np.testing.assert_allclose(whole.time, elapsed)
+    steps = np.where((meas.time > 1700) & (meas.time < 2000), 120.0, 1.0)[:n]
+    elapsed = np.r_[0.0, np.cumsum(steps[1:])]
+    moments = pd.Timestamp("2024-05-01 23:30:00") + pd.to_timedelta(elapsed, unit="s")
+    assert moments.day[-1] == 2 and moments.day[1700] == 1
+    clock = [f"{int(t // 3600):02d}:{int(t % 3600 // 60):02d}:{int(t % 60):02d}"
+             for t in elapsed]
+    with pytest.raises(InputError, match="looks like an elapsed time"):
+        sb.Measurement.from_file(write("elapsed.csv", moments, clock))
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
+    moments = pd.Timestamp("2024-01-05 23:50:00") + pd.to_timedelta(meas.time, unit="s")
+    path = tmp_path / "dmy.csv"
+    pd.DataFrame({"Date": moments.strftime("%d/%m/%Y"), "Time": moments.strftime("%H:%M:%S"),
+                  "Current [A]": meas.current, "Voltage [V]": meas.voltage}
+                 ).to_csv(path, index=False)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o.csv"),
+                                      "--checkpoint", str(tmp_path / "ck.json"),
+                                      "--chunk", "300"])
+    assert result.exit_code == 0, result.exception
+    np.testing.assert_allclose(pd.read_csv(tmp_path / "o.csv")["Time [s]"], meas.time,
+                               atol=1e-6)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_the_spring_change_at_a_chunk_start_is_refused_in_chunks(tmp_path, monkeypatch,
+                                                                 suffix: str) -> None:
+    """The checks that look at a sample and the one before see across a chunk's start:
+    the spring change at the first sample of a chunk is refused as in the whole file (it
+    had been read as an hour's gap in chunks)."""
+    from typer.testing import CliRunner
+
+    import socbounds as sb
+    from socbounds.cli import app
+    from socbounds.signals import chunks
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=1800.0),
+                       0.6).measure(noise_std=2e-3, seed=0)
+    berlin = pd.to_datetime(1711845900 + meas.time, unit="s", utc=True).tz_convert(
+        "Europe/Berlin").tz_localize(None)  # 01:59:59 then 03:00:00 at sample 900
+    frame = pd.DataFrame({"Timestamp": berlin, "Current [A]": meas.current,
+                          "Voltage [V]": meas.voltage})
+    path = tmp_path / f"log{suffix}"
+    frame.to_parquet(path) if suffix == ".parquet" else frame.to_csv(path, index=False)
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o.csv"),
+                                      "--checkpoint", str(tmp_path / "ck.json"),
+                                      "--chunk", "300"])
+    assert result.exit_code != 0
+    assert "jumps an hour forward at sample 900" in str(result.exception)
+
+
 def test_local_times_across_the_spring_change_are_refused(tmp_path) -> None:
     """Zone-less local times jumping from 01:59:59 to 03:00:00 (daylight saving starts):
     refused naming it (they had been read as a one-hour gap, every later time an hour
@@ -802,9 +887,20 @@ def test_the_spring_change_check_reads_only_local_spring_sundays(tmp_path) -> No
     berlin = utc.tz_convert("Europe/Berlin").tz_localize(None)
     with pytest.raises(InputError, match=r"jumps an hour forward at sample 900"):
         read(berlin, "local.parquet")
-    for column in ("Time (UTC)", "timestamp_utc", "Date Time GMT"):
+    for column in ("Time (UTC)", "timestamp_utc", "Date Time GMT", "DateTimeUTC"):
         assert np.diff(read(berlin.strftime("%Y-%m-%d %H:%M:%S"), "utc.csv",
                             column).time).max() == pytest.approx(3601.0)
+    for zone, utc_start in (("Asia/Jerusalem", 1711669500),  # Friday 29 March 2024
+                            ("America/Santiago", 1725767100)):  # 23:59:59 to 01:00
+        local = (pd.to_datetime(utc_start + meas.time, unit="s", utc=True).tz_convert(zone)
+                 .strftime("%Y-%m-%d %H:%M:%S"))
+        with pytest.raises(InputError, match=r"jumps an hour forward at sample 900"):
+            read(local, f"{zone.replace('/', '-')}.csv")
+    k = np.arange(meas.time.size)  # 1 s, then every 60 s from sample 1000, which the
+    slow = np.where(k < 1000, k, 1000 + 60 * (k - 1000))  # change falls among
+    stamps = pd.to_datetime(1711846800 - 1330 + slow, unit="s", utc=True)
+    with pytest.raises(InputError, match=r"jumps an hour forward at sample 1006"):
+        read(stamps.tz_convert("Europe/Berlin").strftime("%Y-%m-%d %H:%M:%S"), "slow.csv")
     wednesday = berlin - pd.Timedelta(days=4)  # 27 March 2024, the same small hours
     gap = read(wednesday.strftime("%Y-%m-%d %H:%M:%S"), "wednesday.csv")
     assert np.diff(gap.time).max() == pytest.approx(3601.0)

@@ -40,14 +40,17 @@ from socbounds.signals.notices import TelemetryWarning, notice
 from socbounds.signals.reader import (
     ReadPlan,
     absolute_notice,
-    check_day_jumps,
     check_increasing,
     check_planned,
     plan_record,
     read_planned,
+    time_text,
 )
 from socbounds.signals.timestamps import TimeAxis, settle_order
 
+#: rows of a chunk read again with the next one, so that the checks that look at a sample
+#: and its neighbours (a day's jump, a clock's change) see across a chunk's start
+TAIL_ROWS = 2
 #: suffixes read in chunks
 CHUNKED_SUFFIXES = (".csv", ".txt", ".tsv", ".dat", ".mpt", *PARQUET_SUFFIXES)
 #: lines read to find a text table's layout (its header may follow a long preamble)
@@ -273,14 +276,14 @@ class ChunkReader:
 
     def _settle_order(self, path: Path, rows: int, first: TimeAxis) -> TimeAxis:
         """The day and month order of the dates from the rows after the first ones (the
-        time column only): the first rows lay within one day."""
+        time column, with the dates it is joined to): the first rows lay within one day."""
         column = self.plan.columns["time"]
         last = None
         for frame, _, _ in _frames(path, self.layout, CHECK_ROWS, rows, said=_EVERY_ROW,
                                    on_cut=self._tell_cut):
             if frame.empty:
                 continue
-            text = frame[column].astype(str).str.strip()
+            text = time_text(self.plan, frame)[0].astype(str).str.strip()
             if last is not None:
                 text = pd.concat([last, text], ignore_index=True)
             order = settle_order(text, f"{path}: column {column!r}")
@@ -296,24 +299,26 @@ class ChunkReader:
         the messages count."""
         path, plan = self.path, self.plan
         sample, last, pending = skip if samples is None else samples, None, 0
+        tail = None  # the rows before the chunk, read with it: checks across its start
         for frame, rows, complete in _frames(path, self.layout, chunk, skip,
                                              said=self.head.rows, on_cut=self._tell_cut):
             if frame.empty:  # blank lines, a repeated header: consumed all the same, and
                 pending += rows  # counted with the next chunk
                 continue
+            before = 0 if tail is None else len(tail)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", TelemetryWarning)  # said on the first rows
                 try:
-                    signals, axis, used = read_planned(plan, frame, self.sign, path,
-                                                       like=self.origin)
+                    signals, axis, used = read_planned(
+                        plan, frame if tail is None else pd.concat([tail, frame],
+                                                                   ignore_index=True),
+                        self.sign, path, like=self.origin)
                 except InputError as exc:  # its sample counts from the chunk's first
-                    raise InputError(_from_file_start(str(exc), sample)) from None
+                    raise InputError(_from_file_start(str(exc), sample - before)) from None
             assert axis is not None
+            signals = {name: values[before:] for name, values in signals.items()}
+            tail = frame.iloc[-TAIL_ROWS:]
             time = signals["time"] + _offset(self.origin, axis, plan, path)
-            if last is not None and plan.date_column is not None \
-                    and axis.kind.startswith("date-time"):  # a date change between chunks
-                check_day_jumps(np.r_[last, time], plan.date_column, plan.columns["time"],
-                                path, sample - 1)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
                              self.names, path, sample - (last is not None))
             # (samples, not table rows: a dropped header or blank line is no sample)

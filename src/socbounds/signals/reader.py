@@ -29,7 +29,7 @@ from socbounds.signals.columns import OPTION, choose_column
 from socbounds.signals.cyclers import Format, detect_format, state_direction
 from socbounds.signals.io import numeric_column, read_csv, sign_factor
 from socbounds.signals.notices import notice
-from socbounds.signals.timestamps import EXCEL_SPAN, TimeAxis, time_axis
+from socbounds.signals.timestamps import EXCEL_SPAN, TimeAxis, is_a_step_beside, time_axis
 from socbounds.signals.units import CLOCK, stated_unit, unit_factor
 
 #: signals a reader may be asked for
@@ -136,14 +136,20 @@ def plan_record(names: list[str], columns: dict[str, str | None],
               for signal, column in chosen.items()}
     dates = [n for n in names if n.strip().lower() == "date" and n != chosen.get("time")]
     date_column = dates[0] if len(dates) == 1 and "time" in chosen \
-        and not _ELAPSED_NAME.search(stated_unit(chosen["time"], "time")[0]) else None
+        and not _elapsed_name(chosen["time"]) else None
     return ReadPlan(fmt, chosen, stated, date_column)
 
 
-#: a time column's name that says it counts elapsed time (``Test Time``, ``Step_Time``),
-#: which is never a time of day to put after a date
-_ELAPSED_NAME = re.compile(r"test|step|elapsed|total|run|relative|cycle|duration|since",
-                           re.IGNORECASE)
+#: words of a time column's name that say it counts elapsed time (``Test Time``,
+#: ``Step_Time``, ``RunTime``): never a time of day to put after a date
+_ELAPSED_WORDS = {"test", "step", "elapsed", "total", "run", "relative", "cycle", "duration",
+                  "since", "cumulative"}
+
+
+def _elapsed_name(column: str) -> bool:
+    """Whether a time column's name (its unit left out) says it counts elapsed time."""
+    words = re.findall(r"[A-Z]?[a-z]+|[A-Z]+(?![a-z])", stated_unit(column, "time")[0])
+    return any(word.lower() in _ELAPSED_WORDS for word in words)
 
 
 def _check_distinct(chosen: dict[str, str], path: str | Path) -> None:
@@ -172,15 +178,11 @@ def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
     for signal, column in plan.columns.items():
         unit = plan.units[signal]
         if signal == "time":
-            times, name = frame[column], column
-            if plan.date_column is not None and _times_of_day(times) \
-                    and _dates_only(frame[plan.date_column]):
-                times = frame[plan.date_column].astype(str).str.strip() + " " \
-                    + times.astype(str).str.strip()
-                name = f"{plan.date_column}' and '{column}"
+            times, name, joined = time_text(plan, frame)
             axis = time_axis(times, name, unit, path,
                              order=None if like is None else like.order)
-            if plan.date_column is not None and axis.kind.startswith("date-time"):
+            if joined:
+                assert plan.date_column is not None
                 check_day_jumps(axis.seconds, plan.date_column, column, path)
             signals["time"] = axis.seconds
             continue
@@ -198,6 +200,18 @@ _TIME_OF_DAY = r"(?:[01]?\d|2[0-3]):[0-5]\d(?::[0-5]\d(?:[.,]\d+)?)?(?:\s*[AaPp]
 _DATE_ONLY = r"\d{1,4}[-/.]\d{1,2}[-/.]\d{1,4}"
 
 
+def time_text(plan: ReadPlan, frame: pd.DataFrame) -> tuple[pd.Series, str, bool]:
+    """The time column of ``frame`` as read, its name for messages, and whether it was
+    joined to the plan's date column (times of day beside dates: one date-time)."""
+    column = plan.columns["time"]
+    times = frame[column]
+    if plan.date_column is None or not _times_of_day(times) \
+            or not _dates_only(frame[plan.date_column]):
+        return times, column, False
+    joined = frame[plan.date_column].astype(str).str.strip() + " " + times.astype(str).str.strip()
+    return joined, f"{plan.date_column}' and '{column}", True
+
+
 def _times_of_day(values: pd.Series) -> bool:
     """Whether a column holds times of day as text (``23:45:00``, ``11:45 PM``)."""
     return (values.dtype == object or pd.api.types.is_string_dtype(values.dtype)) \
@@ -206,19 +220,18 @@ def _times_of_day(values: pd.Series) -> bool:
 
 def check_day_jumps(time: np.ndarray, date_column: str, column: str, path: str | Path,
                     first: int = 0) -> None:
-    """Refuse a date column's dates put before a time column that counts elapsed time:
-    where the date changes, such times go on by their usual step instead of starting a
-    new day, and the date-times jump a whole day (plus that step) forward; a true time
-    of day makes a date change a step as usual (``23:59:59`` then ``00:00:00``).
+    """Refuse a date column's dates put before a time column that counts elapsed time.
 
+    Where the date changes, such a time goes on by its step instead of starting a new day
+    (``23:59:59`` then ``00:00:00``), and the date-times jump a day plus that step. A jump
+    of one to two days whose excess over a day matches the step before or after it
+    (to 1 %, or half a second) is taken for one: a true outage of a day ends at any time.
     ``first``: the sample ``time[0]`` is, for messages.
     """
     steps = np.diff(time)
-    if steps.size == 0:
-        return
-    usual = float(np.median(steps))
-    after = np.mod(steps, 86400.0)
-    jumped = np.flatnonzero((steps >= 86400.0) & (after <= max(60.0, 10.0 * usual)))
+    excess = steps - 86400.0
+    jumped = np.flatnonzero((excess > 0) & (excess < 86400.0)
+                            & is_a_step_beside(excess, steps, 0.5))
     if jumped.size:
         k = int(jumped[0]) + 1
         raise InputError(

@@ -91,33 +91,49 @@ class TimeAxis:
 _ZONED = re.compile(r"(?:Z|[+-]\d{2}:?\d{2}|UTC|GMT)\s*$", re.IGNORECASE)
 
 
-def _check_spring_forward(text: pd.Series, moments: pd.Series, where: str) -> None:
+def is_a_step_beside(excess: np.ndarray, steps: np.ndarray, atol: float) -> np.ndarray:
+    """Whether each of ``excess`` (what a step has beyond a jump of the clock) is the step
+    before or after it, to 1 % or ``atol`` [s]: the record's own sampling went on across
+    the jump."""
+    near = np.full((2, steps.size), np.inf)
+    near[0, 1:], near[1, :-1] = steps[:-1], steps[1:]
+    return np.asarray((np.abs(excess - near) <= np.maximum(atol, 0.01 * near)).any(axis=0))
+
+
+def _check_spring_forward(moments: pd.Series, where: str,
+                          text: pd.Series | None = None) -> None:
     """Refuse local date-times without a zone that jump an hour forward across the small
-    hours of a spring Sunday, 01:xx to 03:xx (Europe, North America, Australia) or 00:xx
-    to 02:xx (the UK): a clock's change to daylight saving, where the hour that never
-    passed would be read as a gap and every time after it an hour late. Times in a
-    column named as UTC or GMT (``Time (UTC)``, ``timestamp_utc``) have no such change."""
-    if len(moments) < 3 or text.str.contains(_ZONED).any() \
-            or _UTC_NAME.search(where.rsplit(": column ", 1)[-1]):
+    hours of a spring Sunday or Friday: a clock's change to daylight saving (01:xx to
+    03:xx in Europe, North America, Australia, Israel; 00:xx to 02:xx in the UK; 23:xx to
+    01:xx in Chile, Paraguay, Cuba, Egypt), where the hour that never passed would be read
+    as a gap and every time after it an hour late. Times in a column named as UTC or GMT
+    (``Time (UTC)``, ``timestamp_utc``, ``DateTimeUTC``) have no such change. ``text``:
+    the times as written (None: date-times without a zone)."""
+    if len(moments) < 3 or _UTC_NAME.search(where.rsplit(": column ", 1)[-1]) \
+            or (text is not None and text.str.contains(_ZONED).any()):
         return
     steps = moments.diff().dt.total_seconds().to_numpy(dtype=float)[1:]
     usual = float(np.median(steps))
-    hours = moments.dt.hour.to_numpy()
-    before = moments.iloc[:-1]
-    ahead = np.flatnonzero((np.abs(steps - 3600.0 - usual) <= max(1.0, usual))
-                           & (hours[:-1] <= 1) & (hours[1:] == hours[:-1] + 2)
-                           & (before.dt.dayofweek.to_numpy() == 6)
-                           & np.isin(before.dt.month.to_numpy(), _SPRING_MONTHS))
-    if ahead.size:
-        k = int(ahead[0]) + 1
+    excess = steps - 3600.0  # an hour's gap plus the usual step, or plus a step beside it
+    beside = is_a_step_beside(excess, steps, 1.0)  # (in a stretch sampled more slowly)
+    gaps = 1 + np.flatnonzero((np.abs(excess - usual) <= max(1.0, usual)) | beside)
+    before, after = moments.iloc[gaps - 1].dt, moments.iloc[gaps].dt  # an hour's gap: few
+    hour, next_hour = before.hour.to_numpy(), after.hour.to_numpy()
+    spring = np.isin(hour, (23, 0, 1)) & ((next_hour - hour) % 24 == 2) \
+        & np.isin(after.dayofweek.to_numpy(), (4, 6)) \
+        & np.isin(after.month.to_numpy(), _SPRING_MONTHS)
+    if spring.any():
+        k = int(gaps[np.flatnonzero(spring)[0]])
+        shown = (text.iloc[k - 1], text.iloc[k]) if text is not None else (
+            str(moments.iloc[k - 1].tz_localize(None)), str(moments.iloc[k].tz_localize(None)))
         raise InputError(
-            f"{where}: the local clock jumps an hour forward at sample {k} ({text.iloc[k - 1]!r} "
-            f"then {text.iloc[k]!r}): daylight saving's spring change? the hour did not pass; "
-            "export the times in UTC or with their UTC offset")
+            f"{where}: the local clock jumps an hour forward at sample {k} "
+            f"({shown[0]!r} then {shown[1]!r}): daylight saving's spring change? the "
+            "hour did not pass; export the times in UTC or with their UTC offset")
 
 
 #: a column's name that says its times are UTC
-_UTC_NAME = re.compile(r"(?<![a-z])(?:utc|gmt|zulu)(?![a-z])", re.IGNORECASE)
+_UTC_NAME = re.compile(r"UTC|GMT|Utc|Gmt|Zulu|(?<![a-z])(?:utc|gmt|zulu)(?![a-z])")
 #: the months daylight saving starts in, north (March, April) and south (September,
 #: October) of the equator
 _SPRING_MONTHS = (3, 4, 9, 10)
@@ -158,7 +174,7 @@ def time_axis(values: pd.Series, column: str, unit: str | None, path: str | Path
             k = int(np.flatnonzero(moments.isna())[0])
             raise InputError(f"{where} is not a date-time at sample {k}")
         if getattr(values.dtype, "tz", None) is None:  # local wall-clock times, zone-less
-            _check_spring_forward(values.astype(str), moments, where)
+            _check_spring_forward(moments, where)
         return _since_first(moments, "date-time")
     if pd.api.types.is_timedelta64_dtype(values.dtype):
         seconds = values.dt.total_seconds().to_numpy(dtype=float)
@@ -296,7 +312,7 @@ def _dates(text: pd.Series, where: str, order: str) -> TimeAxis:
         bad = int(np.flatnonzero(moments.isna())[0])
         raise InputError(f"{where} is not a date-time ({order}) at sample {bad} "
                          f"({text.iloc[bad]!r})")
-    _check_spring_forward(text, moments, where)
+    _check_spring_forward(moments, where, text)
     return _since_first(moments, f"date-time {order}")
 
 
@@ -358,5 +374,5 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
 
         k = int(np.flatnonzero(moments.isna())[0])
         raise InputError(f"{where} is not a date-time at sample {k} ({shown(text.iloc[k])})")
-    _check_spring_forward(text, moments, where)
+    _check_spring_forward(moments, where, text)
     return _since_first(moments, "date-time")
