@@ -787,6 +787,10 @@ def test_dates_beside_times_of_day_keep_their_outages_and_their_order(tmp_path,
         whole = sb.Measurement.from_file(write(f"whole{step:g}.csv", moments,
                                                moments.strftime("%Y-%m-%d %H:%M:%S")))
         np.testing.assert_allclose(whole.time, elapsed)
+    elapsed = np.r_[np.arange(n - 1), n + 86400.0 + 7 * 3600.0]  # an outage before the last
+    moments = start + pd.to_timedelta(elapsed, unit="s")
+    np.testing.assert_allclose(sb.Measurement.from_file(write("last.csv", moments)).time,
+                               elapsed)
     steps = np.where((meas.time > 1700) & (meas.time < 2000), 120.0, 1.0)[:n]
     elapsed = np.r_[0.0, np.cumsum(steps[1:])]
     moments = pd.Timestamp("2024-05-01 23:30:00") + pd.to_timedelta(elapsed, unit="s")
@@ -796,17 +800,20 @@ def test_dates_beside_times_of_day_keep_their_outages_and_their_order(tmp_path,
     with pytest.raises(InputError, match="looks like an elapsed time"):
         sb.Measurement.from_file(write("elapsed.csv", moments, clock))
     monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
-    moments = pd.Timestamp("2024-01-05 23:50:00") + pd.to_timedelta(meas.time, unit="s")
-    path = tmp_path / "dmy.csv"
-    pd.DataFrame({"Date": moments.strftime("%d/%m/%Y"), "Time": moments.strftime("%H:%M:%S"),
-                  "Current [A]": meas.current, "Voltage [V]": meas.voltage}
-                 ).to_csv(path, index=False)
-    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o.csv"),
-                                      "--checkpoint", str(tmp_path / "ck.json"),
-                                      "--chunk", "300"])
-    assert result.exit_code == 0, result.exception
-    np.testing.assert_allclose(pd.read_csv(tmp_path / "o.csv")["Time [s]"], meas.time,
-                               atol=1e-6)
+    for start_at in ("23:50:00", "23:55:00"):  # the change inside a chunk, at its first row
+        moments = pd.Timestamp(f"2024-01-05 {start_at}") + pd.to_timedelta(meas.time, unit="s")
+        path = tmp_path / "dmy.csv"
+        pd.DataFrame({"Date": moments.strftime("%d/%m/%Y"),
+                      "Time": moments.strftime("%H:%M:%S"),
+                      "Current [A]": meas.current, "Voltage [V]": meas.voltage}
+                     ).to_csv(path, index=False)
+        result = CliRunner().invoke(app, ["estimate", str(path), "--out",
+                                          str(tmp_path / "o.csv"), "--checkpoint",
+                                          str(tmp_path / f"{start_at[:5]}.json"),
+                                          "--chunk", "300"])
+        assert result.exit_code == 0, result.exception
+        np.testing.assert_allclose(pd.read_csv(tmp_path / "o.csv")["Time [s]"], meas.time,
+                                   atol=1e-6)
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".parquet"])
@@ -835,6 +842,47 @@ def test_the_spring_change_at_a_chunk_start_is_refused_in_chunks(tmp_path, monke
                                       "--chunk", "300"])
     assert result.exit_code != 0
     assert "jumps an hour forward at sample 900" in str(result.exception)
+
+
+def test_a_resumed_run_checks_across_its_resume_point(tmp_path, monkeypatch) -> None:
+    """A chunked run stopped just before the spring change and resumed refuses it as the
+    whole file does (the resumed run's first chunk had been read without the rows before
+    it, and every later time came an hour late); a true outage of a day and 7 h in chunks
+    of 3 is read as the whole file reads it (a chunk's last step had been taken for one
+    beside a day's jump)."""
+    import socbounds as sb
+    from socbounds.estimation.chunked import run_chunked
+    from socbounds.signals import chunks
+
+    cell = sb.CellParameters.perez2015()
+    meas = sb.simulate(cell, sb.Profile.pulse(duration=1800.0), 0.6).measure(
+        noise_std=2e-3, seed=0)
+    berlin = pd.to_datetime(1711845900 + meas.time, unit="s", utc=True).tz_convert(
+        "Europe/Berlin").strftime("%Y-%m-%d %H:%M:%S")  # the change at sample 900
+    path = tmp_path / "log.csv"
+    pd.DataFrame({"Timestamp": berlin, "Current [A]": meas.current,
+                  "Voltage [V]": meas.voltage}).to_csv(path, index=False)
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
+
+    class Stopped(Exception):
+        pass
+
+    def stop(rows: int) -> None:
+        if rows >= 900:
+            raise Stopped
+
+    out, ck = tmp_path / "o.csv", tmp_path / "ck.json"
+    with pytest.raises(Stopped):
+        run_chunked(cell, path, out, ck, chunk=300, options={}, after_chunk=stop)
+    with pytest.raises(InputError, match="jumps an hour forward at sample 900"):
+        run_chunked(cell, path, out, ck, chunk=300, options={})
+    elapsed = meas.time + (86400.0 + 7 * 3600.0) * (meas.time >= 1000)
+    moments = pd.Timestamp("2024-05-01 08:00:00") + pd.to_timedelta(elapsed, unit="s")
+    pd.DataFrame({"Date": moments.strftime("%Y-%m-%d"), "Time": moments.strftime("%H:%M:%S"),
+                  "Current [A]": meas.current, "Voltage [V]": meas.voltage}
+                 ).to_csv(path, index=False)
+    run_chunked(cell, path, out, tmp_path / "ck2.json", chunk=3, options={})
+    np.testing.assert_allclose(pd.read_csv(out)["Time [s]"], elapsed, atol=1e-6)
 
 
 def test_local_times_across_the_spring_change_are_refused(tmp_path) -> None:
@@ -901,6 +949,10 @@ def test_the_spring_change_check_reads_only_local_spring_sundays(tmp_path) -> No
     stamps = pd.to_datetime(1711846800 - 1330 + slow, unit="s", utc=True)
     with pytest.raises(InputError, match=r"jumps an hour forward at sample 1006"):
         read(stamps.tz_convert("Europe/Berlin").strftime("%Y-%m-%d %H:%M:%S"), "slow.csv")
+    two_hourly = pd.Timestamp("2024-03-28 23:00:00") + pd.to_timedelta(
+        np.arange(meas.time.size) * 7200.0, unit="s")  # 01:00 then 03:00 on 31 March
+    np.testing.assert_allclose(np.diff(read(two_hourly.strftime("%Y-%m-%d %H:%M:%S"),
+                                            "two-hourly.csv").time), 7200.0)
     wednesday = berlin - pd.Timedelta(days=4)  # 27 March 2024, the same small hours
     gap = read(wednesday.strftime("%Y-%m-%d %H:%M:%S"), "wednesday.csv")
     assert np.diff(gap.time).max() == pytest.approx(3601.0)

@@ -252,7 +252,7 @@ class ChunkReader:
             signals, first, used = read_planned(self.plan, frame, sign, path)
             assert first is not None
             if not first.settled:  # dates whose order the first rows do not tell
-                like = self._settle_order(path, rows, first)
+                like = self._settle_order(path, rows, first, frame)
                 if like.settled:
                     said.clear()  # the first rows' notice about the order is void
                     signals, first, used = read_planned(self.plan, frame, sign, path,
@@ -274,11 +274,13 @@ class ChunkReader:
             self._cut_told = True
             notice(message)
 
-    def _settle_order(self, path: Path, rows: int, first: TimeAxis) -> TimeAxis:
-        """The day and month order of the dates from the rows after the first ones (the
-        time column, with the dates it is joined to): the first rows lay within one day."""
+    def _settle_order(self, path: Path, rows: int, first: TimeAxis,
+                      head: pd.DataFrame) -> TimeAxis:
+        """The day and month order of the dates from the rows after the first ones
+        (``head``; the time column, with the dates it is joined to): the first rows lay
+        within one day."""
         column = self.plan.columns["time"]
-        last = None
+        last = time_text(self.plan, head)[0].astype(str).str.strip().iloc[-1:]
         for frame, _, _ in _frames(path, self.layout, CHECK_ROWS, rows, said=_EVERY_ROW,
                                    on_cut=self._tell_cut):
             if frame.empty:
@@ -292,6 +294,14 @@ class ChunkReader:
             last = text.iloc[-1:]
         return first
 
+    def _rows_before(self, skip: int) -> pd.DataFrame | None:
+        """The last :data:`TAIL_ROWS` rows of data before table row ``skip`` (a few rows
+        more are read: blank lines and repeated headers are no data)."""
+        start = max(0, skip - TAIL_ROWS - 8)
+        frame = next(_frames(self.path, self.layout, skip - start, start, said=_EVERY_ROW,
+                             on_cut=self._tell_cut), (pd.DataFrame(), 0, True))[0]
+        return None if frame.empty else frame.iloc[-TAIL_ROWS:]
+
     def chunks(self, chunk: int, skip: int = 0, samples: int | None = None
                ) -> Iterator[Chunk]:
         """Chunks of at most ``chunk`` rows, from row ``skip`` on; ``samples``: the
@@ -299,7 +309,9 @@ class ChunkReader:
         the messages count."""
         path, plan = self.path, self.plan
         sample, last, pending = skip if samples is None else samples, None, 0
-        tail = None  # the rows before the chunk, read with it: checks across its start
+        # the rows before the chunk, read with it: checks across its start (a resumed run's
+        # first chunk too)
+        tail = self._rows_before(skip) if skip else None
         for frame, rows, complete in _frames(path, self.layout, chunk, skip,
                                              said=self.head.rows, on_cut=self._tell_cut):
             if frame.empty:  # blank lines, a repeated header: consumed all the same, and

@@ -97,7 +97,8 @@ def is_a_step_beside(excess: np.ndarray, steps: np.ndarray, atol: float) -> np.n
     the jump."""
     near = np.full((2, steps.size), np.inf)
     near[0, 1:], near[1, :-1] = steps[:-1], steps[1:]
-    return np.asarray((np.abs(excess - near) <= np.maximum(atol, 0.01 * near)).any(axis=0))
+    beside = np.isfinite(near) & (np.abs(excess - near) <= np.maximum(atol, 0.01 * near))
+    return np.asarray(beside.any(axis=0))
 
 
 def _check_spring_forward(moments: pd.Series, where: str,
@@ -116,11 +117,11 @@ def _check_spring_forward(moments: pd.Series, where: str,
     usual = float(np.median(steps))
     excess = steps - 3600.0  # an hour's gap plus the usual step, or plus a step beside it
     beside = is_a_step_beside(excess, steps, 1.0)  # (in a stretch sampled more slowly)
-    gaps = 1 + np.flatnonzero((np.abs(excess - usual) <= max(1.0, usual)) | beside)
+    gaps = 1 + np.flatnonzero((np.abs(excess - usual) <= max(1.0, 0.1 * usual)) | beside)
     before, after = moments.iloc[gaps - 1].dt, moments.iloc[gaps].dt  # an hour's gap: few
     hour, next_hour = before.hour.to_numpy(), after.hour.to_numpy()
     spring = np.isin(hour, (23, 0, 1)) & ((next_hour - hour) % 24 == 2) \
-        & np.isin(after.dayofweek.to_numpy(), (4, 6)) \
+        & np.isin(after.day_of_week.to_numpy(), (4, 6)) \
         & np.isin(after.month.to_numpy(), _SPRING_MONTHS)
     if spring.any():
         k = int(gaps[np.flatnonzero(spring)[0]])
