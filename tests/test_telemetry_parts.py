@@ -844,6 +844,32 @@ def test_the_spring_change_at_a_chunk_start_is_refused_in_chunks(tmp_path, monke
     assert "jumps an hour forward at sample 900" in str(result.exception)
 
 
+def test_a_time_going_back_is_told_alike_whole_and_in_chunks(tmp_path, monkeypatch) -> None:
+    """A time that goes back part of the way (not to the record's start) gets the same
+    message in chunks as in the whole file (a chunk had compared it with its own first
+    time and called it a per-step time starting again)."""
+    from typer.testing import CliRunner
+
+    import socbounds as sb
+    from socbounds.cli import app
+    from socbounds.signals import chunks
+
+    meas = sb.simulate(sb.CellParameters.perez2015(), sb.Profile.pulse(duration=600.0),
+                       0.6).measure(noise_std=2e-3, seed=4)
+    time = meas.time.copy()
+    time[437] = 400.5
+    path = tmp_path / "back.csv"
+    pd.DataFrame({"Time [s]": time, "Current [A]": meas.current,
+                  "Voltage [V]": meas.voltage}).to_csv(path, index=False)
+    with pytest.raises(InputError) as whole:
+        sb.Measurement.from_file(path)
+    monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
+    result = CliRunner().invoke(app, ["estimate", str(path), "--out", str(tmp_path / "o.csv"),
+                                      "--checkpoint", str(tmp_path / "ck.json"),
+                                      "--chunk", "7"])
+    assert str(result.exception) == str(whole.value)
+
+
 def test_a_resumed_run_checks_across_its_resume_point(tmp_path, monkeypatch) -> None:
     """A chunked run stopped just before the spring change and resumed refuses it as the
     whole file does (the resumed run's first chunk had been read without the rows before

@@ -332,7 +332,8 @@ class ChunkReader:
             tail = frame.iloc[-TAIL_ROWS:]
             time = signals["time"] + _offset(self.origin, axis, plan, path)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
-                             self.names, path, sample - (last is not None))
+                             self.names, path, sample - (last is not None),
+                             start=float(self.head.time[0]) if self.head.time.size else None)
             # (samples, not table rows: a dropped header or blank line is no sample)
             sample, last = sample + time.size, float(time[-1])
             yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used,

@@ -327,11 +327,12 @@ def _check_sampling(seconds: np.ndarray, column: str, path: str | Path) -> None:
 
 
 def check_increasing(seconds: np.ndarray, column: str, names: list[str],
-                     path: str | Path, first: int = 0) -> None:
+                     path: str | Path, first: int = 0, start: float | None = None) -> None:
     """A time axis that is not increasing: an error naming the sample (``first``: the
-    sample number of ``seconds[0]``, so that chunks count from the file's first) and the
-    likely cause: another time column to pick, a per-step time restarting, a local clock
-    set back an hour (daylight saving), a time of day past midnight."""
+    sample number of ``seconds[0]``, so that chunks count from the file's first;
+    ``start``: the record's first time, if before ``seconds[0]``) and the likely cause:
+    another time column to pick, a per-step time restarting, a local clock set back an
+    hour (daylight saving), a time of day past midnight."""
     from socbounds.signals.columns import base_name, is_clock
 
     back = np.flatnonzero(np.diff(seconds) <= 0)
@@ -340,6 +341,7 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     j = int(back[0]) + 1
     k = first + j
     now, before = float(seconds[j]), float(seconds[j - 1])
+    lowest = float(seconds[0]) if start is None else start  # the record's first, so far
     others = [c for c in names if c != column
               and ("time" in base_name(c, "time").split() or is_clock(c))]
     steps = np.diff(seconds)
@@ -362,7 +364,7 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
         hint = (f"if another column is the test's total time ({', '.join(map(repr, others))}), "
                 "pick it with --time-column / time_column=")
     elif abs(before - now - 3600.0) <= 120.0 and (
-            is_clock(column) or now > float(np.min(seconds[:j]))):
+            is_clock(column) or now > lowest):
         # (an hour back on a clock, or not back to the start: a per-step time after a
         # one-hour step starts again instead)
         hint = ("a local clock set back an hour (daylight saving)? export the times in UTC "
@@ -370,7 +372,7 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     elif 82800.0 <= before - now <= 86400.0:
         hint = ("a time of day without its date, past midnight? export the date with it (or "
                 "the test's total time, --time-column / time_column=)")
-    elif now < before and now <= float(np.min(seconds[:j])):
+    elif now < before and now <= lowest:
         hint = ("it starts again: a per-step time, or logs joined? the time axis must be the "
                 "test's total time: name that column with --time-column / time_column=")
     else:
