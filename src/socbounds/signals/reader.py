@@ -142,8 +142,9 @@ def plan_record(names: list[str], columns: dict[str, str | None],
 
 #: words of a time column's name that say it counts elapsed time (``Test Time``,
 #: ``Step_Time``, ``RunTime``): never a time of day to put after a date
-_ELAPSED_WORDS = {"test", "step", "elapsed", "total", "run", "relative", "cycle", "duration",
-                  "since", "cumulative"}
+_ELAPSED_WORDS = {"test", "step", "elapsed", "total", "run", "relative", "rel", "cycle",
+                  "duration", "since", "cumulative", "runtime", "testtime", "steptime",
+                  "totaltime", "reltime"}
 
 
 def _elapsed_name(column: str) -> bool:
