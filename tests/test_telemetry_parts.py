@@ -729,7 +729,7 @@ def test_a_date_before_an_elapsed_time_is_not_a_date_time(tmp_path, monkeypatch,
     elapsed = [f"{int(s // 3600):02d}:{int(s % 3600 // 60):02d}:{int(s % 60):02d}"
                for s in meas.time]
     monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
-    for name, fails in (("Test Time", False), ("Runtime", False), ("RelTime", False),
+    for name, fails in (("Test Time", False), ("TestTime", False), ("Testtime", False),
                         ("Time", True)):
         path = tmp_path / f"{name.replace(' ', '')}.csv"
         pd.DataFrame({"Date": moments.strftime("%Y-%m-%d"), name: elapsed,
