@@ -285,9 +285,8 @@ class ChunkReader:
                                    on_cut=self._tell_cut):
             if frame.empty:
                 continue
-            text = time_text(self.plan, frame)[0].astype(str).str.strip()
-            if last is not None:
-                text = pd.concat([last, text], ignore_index=True)
+            text = pd.concat([last, time_text(self.plan, frame)[0].astype(str).str.strip()],
+                             ignore_index=True)
             order = settle_order(text, f"{path}: column {column!r}")
             if order is not None:
                 return replace(first, kind=f"date-time {order}", settled=True)
@@ -312,6 +311,7 @@ class ChunkReader:
         # the rows before the chunk, read with it: checks across its start (a resumed run's
         # first chunk too)
         tail = self._rows_before(skip) if skip else None
+        start = float(self.head.time[0])  # the record's first time (a time going back)
         for frame, rows, complete in _frames(path, self.layout, chunk, skip,
                                              said=self.head.rows, on_cut=self._tell_cut):
             if frame.empty:  # blank lines, a repeated header: consumed all the same, and
@@ -332,8 +332,7 @@ class ChunkReader:
             tail = frame.iloc[-TAIL_ROWS:]
             time = signals["time"] + _offset(self.origin, axis, plan, path)
             check_increasing(time if last is None else np.r_[last, time], plan.columns["time"],
-                             self.names, path, sample - (last is not None),
-                             start=float(self.head.time[0]) if self.head.time.size else None)
+                             self.names, path, sample - (last is not None), start=start)
             # (samples, not table rows: a dropped header or blank line is no sample)
             sample, last = sample + time.size, float(time[-1])
             yield Chunk(time, signals["current"], signals["voltage"], pending + rows, used,

@@ -593,8 +593,8 @@ _VALUE = re.compile(r"[-+]?[\d.,:/ TZ+-]*\d[\d.,:/ TZ+-]*(?:\s*[AaPp][Mm])?")
 
 def _values(line: str, sep: str) -> bool:
     """Whether more than half of a line's non-empty fields are values (a data row)."""
-    parts = [f.strip().strip('"') for f in fields(line, sep) if f.strip()]
-    return bool(parts) and 2 * sum(bool(_VALUE.fullmatch(f)) for f in parts) > len(parts)
+    parts = [f for f in fields(line, sep) if f.strip()]
+    return bool(parts) and 2 * sum(map(_is_value, parts)) > len(parts)
 
 
 def _is_value(field: str) -> bool:

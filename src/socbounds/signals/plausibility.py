@@ -192,13 +192,12 @@ def _counted_steps(steps: np.ndarray, usual: float) -> np.ndarray:
     return np.where(steps > max(UNCOUNTED_INTERVAL, UNCOUNTED_FACTOR * usual), 0.0, steps)
 
 
-def charge_swing(time: np.ndarray, current: np.ndarray, usual: float | None = None) -> float:
+def charge_swing(time: np.ndarray, current: np.ndarray) -> float:
     """Charge [Ah] between the fullest and emptiest point, counted as
-    :func:`counted_charge` does but over no gap (:func:`_counted_steps`; ``usual``: the
-    record's usual interval, by default ``time``'s)."""
+    :func:`counted_charge` does but over no gap (:func:`_counted_steps`)."""
     if time.size < 2:
         return 0.0
-    steps = _counted_steps(np.diff(time), usual_interval(time) if usual is None else usual)
+    steps = _counted_steps(np.diff(time), usual_interval(time))
     moved = np.r_[0.0, np.cumsum(current[1:] * steps)]
     return float(np.max(moved) - np.min(moved)) / 3600.0
 

@@ -219,15 +219,14 @@ def _times_of_day(values: pd.Series) -> bool:
         and bool(values.astype(str).str.strip().str.fullmatch(_TIME_OF_DAY).all())
 
 
-def check_day_jumps(time: np.ndarray, date_column: str, column: str, path: str | Path,
-                    first: int = 0) -> None:
+def check_day_jumps(time: np.ndarray, date_column: str, column: str,
+                    path: str | Path) -> None:
     """Refuse a date column's dates put before a time column that counts elapsed time.
 
     Where the date changes, such a time goes on by its step instead of starting a new day
     (``23:59:59`` then ``00:00:00``), and the date-times jump a day plus that step. A jump
     of one to two days whose excess over a day matches the step before or after it
     (to 1 %, or half a second) is taken for one: a true outage of a day ends at any time.
-    ``first``: the sample ``time[0]`` is, for messages.
     """
     steps = np.diff(time)
     excess = steps - 86400.0
@@ -236,7 +235,7 @@ def check_day_jumps(time: np.ndarray, date_column: str, column: str, path: str |
     if jumped.size:
         k = int(jumped[0]) + 1
         raise InputError(
-            f"{path}: where {date_column!r} changes (at sample {k + first}) the times in "
+            f"{path}: where {date_column!r} changes (at sample {k}) the times in "
             f"{column!r} go on instead of starting a new day, and the date-times jump "
             f"{steps[k - 1]:.0f} s forward: {column!r} looks like an elapsed time, "
             f"not the time of day; drop or rename {date_column!r} to read {column!r} alone")
