@@ -52,6 +52,12 @@ def test_units_stated_in_names(column: str, signal: str, base: str, unit: str | 
     (["Amp-hr", "Amps", "Volts"], "current", "Amps"),
     (["I_A_positive_discharge", "t_s"], "current", "I_A_positive_discharge"),
     (["Current limit [A]", "Current [A]"], "current", "Current [A]"),
+    # one-word elapsed names beside a date: the elapsed time, not the date
+    (["Date", "RunTime(s)", "Current(A)"], "time", "RunTime(s)"),
+    (["Date", "RelTime/s"], "time", "RelTime/s"),
+    (["Date", "Testtime [s]", "StepTime(s)"], "time", "Testtime [s]"),
+    (["Realtime", "ElapsedTime (s)"], "time", "ElapsedTime (s)"),
+    (["Realtime", "StepTime(s)"], "time", "Realtime"),
 ])
 def test_column_choice(columns: list[str], signal: str, chosen: str) -> None:
     assert choose_column(columns, signal, "f") == chosen
@@ -730,7 +736,7 @@ def test_a_date_before_an_elapsed_time_is_not_a_date_time(tmp_path, monkeypatch,
                for s in meas.time]
     monkeypatch.setattr(chunks, "CHECK_ROWS", 300)
     for name, fails in (("Test Time", False), ("TestTime", False), ("Testtime", False),
-                        ("Time", True)):
+                        ("Runtime", False), ("RelTime", False), ("Time", True)):
         path = tmp_path / f"{name.replace(' ', '')}.csv"
         pd.DataFrame({"Date": moments.strftime("%Y-%m-%d"), name: elapsed,
                       "Current [A]": meas.current, "Voltage [V]": meas.voltage}

@@ -15,7 +15,8 @@ plain ``Time``/``t``, then any other name with ``time`` in it; per-step or per-c
 times (``Step Time``, ``Cycle time``) are never taken when another exists;
 absolute clocks (``Unix Time``, ``Date Time``, ``Timestamp``, ``Realtime``,
 ``DPt Time``) only when no elapsed time exists (they are converted to elapsed
-seconds by :mod:`socbounds.signals.timestamps`).
+seconds by :mod:`socbounds.signals.timestamps`). A name written as one word
+(``RunTime``, ``Testtime``, ``StepTime``) is read as its two words.
 """
 
 from __future__ import annotations
@@ -61,10 +62,19 @@ OPTION = {"time": "--time-column / time_column=", "current": "--current-column /
 _SPLIT = re.compile(r"[\s_\-<>.,:;~]+")
 
 
+#: a time column's name written as one word (``RunTime``, ``Testtime``, ``StepTime``,
+#: ``RelTime``): read as its two words
+_TIME_COMPOUND = re.compile(r"^(run|test|total|elapsed|rel|relative|step|cycle|real|system|"
+                            r"sys|date|abs)time$")
+
+
 def base_name(column: object, signal: str) -> str:
     """Lower-case base name of a column: unit removed, separators as single spaces."""
     base, _ = stated_unit(str(column), signal)
-    return " ".join(w for w in _SPLIT.split(base.lower()) if w)
+    words = [w for w in _SPLIT.split(base.lower()) if w]
+    if signal == "time":
+        words = [_TIME_COMPOUND.sub(r"\1 time", w) for w in words]
+    return " ".join(words)
 
 
 def is_clock(column: object) -> bool:
