@@ -683,7 +683,10 @@ def test_a_resumed_chunk_names_a_bad_value_by_its_sample_in_the_file(
 
 
 @pytest.mark.parametrize(("date_format", "time_format"), [
-    ("%Y-%m-%d", "%H:%M:%S"), ("%d.%m.%Y", "%H:%M:%S"), ("%m/%d/%Y", "%I:%M:%S %p")])
+    ("%Y-%m-%d", "%H:%M:%S"), ("%d.%m.%Y", "%H:%M:%S"), ("%m/%d/%Y", "%I:%M:%S %p"),
+    # the dates as midnight date-times (a spreadsheet's date cells written as text)
+    ("%Y-%m-%d 00:00:00", "%H:%M:%S"), ("%d.%m.%Y 00:00", "%H:%M:%S"),
+    ("%m/%d/%Y 12:00:00 AM", "%I:%M:%S %p")])
 def test_separate_date_and_time_columns_are_one_date_time(tmp_path, monkeypatch,
                                                           date_format: str,
                                                           time_format: str) -> None:

@@ -199,6 +199,9 @@ def read_planned(plan: ReadPlan, frame: pd.DataFrame, sign: str | None,
 #: a time of day (hours 0-23) and a date with no time in it
 _TIME_OF_DAY = r"(?:[01]?\d|2[0-3]):[0-5]\d(?::[0-5]\d(?:[.,]\d+)?)?(?:\s*[AaPp][Mm])?"
 _DATE_ONLY = r"\d{1,4}[-/.]\d{1,2}[-/.]\d{1,4}"
+#: a date-time at midnight written after a date (``2024-05-01 00:00:00``: a spreadsheet's
+#: date cell as text): still a date alone
+_MIDNIGHT = r"(?:[ T](?:0?0:00(?::00(?:[.,]0+)?)?|12:00(?::00)?\s*[Aa][Mm]))?"
 
 
 def time_text(plan: ReadPlan, frame: pd.DataFrame) -> tuple[pd.Series, str, bool]:
@@ -209,7 +212,9 @@ def time_text(plan: ReadPlan, frame: pd.DataFrame) -> tuple[pd.Series, str, bool
     if plan.date_column is None or not _times_of_day(times) \
             or not _dates_only(frame[plan.date_column]):
         return times, column, False
-    joined = frame[plan.date_column].astype(str).str.strip() + " " + times.astype(str).str.strip()
+    dates = frame[plan.date_column].astype(str).str.strip() \
+        .str.replace(f"{_MIDNIGHT}$", "", regex=True)
+    joined = dates + " " + times.astype(str).str.strip()
     return joined, f"{plan.date_column}' and '{column}", True
 
 
@@ -242,8 +247,9 @@ def check_day_jumps(time: np.ndarray, date_column: str, column: str,
 
 
 def _dates_only(values: pd.Series) -> bool:
-    """Whether a column holds dates with no time of day (``2024-05-01``, ``01.05.2024``)."""
-    return bool(values.astype(str).str.strip().str.fullmatch(_DATE_ONLY).all())
+    """Whether a column holds dates with no time of day (``2024-05-01``, ``01.05.2024``,
+    ``2024-05-01 00:00:00``)."""
+    return bool(values.astype(str).str.strip().str.fullmatch(_DATE_ONLY + _MIDNIGHT).all())
 
 
 def check_planned(plan: ReadPlan, signals: dict[str, np.ndarray], names: list[str],
