@@ -111,6 +111,46 @@ def test_a_bad_state_is_a_clear_error(corrupt, message: str) -> None:
         sb.IntervalObserver.from_state_dict(state, CELL)
 
 
+def _edit_screening(state: dict, name: str, value: float) -> None:
+    """Set the first cell's value of one screening array in a stored state."""
+    import base64
+
+    from socbounds.estimation.screening import ScreenState
+
+    kind = "int64" if name in ("run_length", "run_loaded") else "float64"
+    rows = [n for n in ScreenState.arrays() if (n in ("run_length", "run_loaded"))
+            == (kind == "int64")]
+    dtype, shape, data = state["state"]["screen"][kind]
+    a = np.frombuffer(base64.b64decode(data), dtype=dtype).reshape(shape).copy()
+    a[rows.index(name), 0] = value
+    state["state"]["screen"][kind] = [dtype, shape, base64.b64encode(a.tobytes()).decode()]
+
+
+@pytest.mark.parametrize(("name", "value", "message"), [
+    ("last_good_current", np.nan, "last_good_current holds NaN"),
+    ("last_voltage", np.inf, "last_voltage holds NaN or inf"),
+    ("last_dt", np.inf, "last_dt holds NaN or inf"),
+    ("since_gap", np.nan, "since_gap holds NaN or inf"),
+    ("repeats", -3.0, "repeats holds a negative count"),
+    ("run_length", -1, "run_length holds a negative count"),
+])
+def test_a_screening_memory_with_nan_is_refused(name: str, value: float, message: str) -> None:
+    """NaN and inf in the screening's memory but for its markers (a held NaN current made
+    every estimate after the next current fault NaN); the markers themselves load."""
+    obs = sb.IntervalObserver(CELL)
+    meas = _pulse()
+    for k in range(50):
+        obs.update(meas.current[k], meas.voltage[k], dt=None if k == 0 else 1.0)
+    state = json.loads(json.dumps(obs.state_dict()))
+    _edit_screening(state, "since_gap", np.inf)  # no gap yet: a marker, accepted
+    sb.IntervalObserver.from_state_dict(state, CELL)
+    _edit_screening(state, name, value)
+    with pytest.raises(sb.ParameterError, match=message):
+        sb.IntervalObserver.from_state_dict(state, CELL)
+    fresh = json.loads(json.dumps(sb.IntervalObserver(CELL).state_dict()))
+    sb.IntervalObserver.from_state_dict(fresh, CELL)  # last_dt NaN before a second sample
+
+
 def test_a_state_of_another_cell_is_refused() -> None:
     obs = sb.IntervalObserver(CELL)
     obs.update(0.0, 3.3)

@@ -201,6 +201,10 @@ CASES: list[Case] = [
     Case("preamble-as-wide-as-the-table",
          lambda p: _text(p, "Nominal capacity,2.3,Ah\nChannel,7,\nCell ID,ABC,123\n"
                          + _table().to_csv(index=False)), "same"),
+    # key, values lines whose values outnumber the key (a serial number, a channel pair)
+    Case("preamble-of-numbers-after-keys",
+         lambda p: _text(p, "Serial,12,34\nChannel,1,2\nStart,2026-01-01,10:00:00\n"
+                         + _table().to_csv(index=False)), "same"),
     Case("preamble-wider-than-the-table",
          lambda p: _text(p, "Test name,cycle_test,v2,x,y\n\n" + _table().to_csv(index=False)),
          "same"),

@@ -249,6 +249,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                                  f"got {sc['started']!r}")
         width = (cells or 0,) if sc["started"] else None
         arrays = _unpack(sc, ScreenState.arrays(), width, "screening", finite=False)
+        _check_screening(arrays)
         screen = ScreenState(started=sc["started"], **arrays)
         certified = None
         if core.engine is not None:
@@ -283,6 +284,25 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
         raise
     except (KeyError, TypeError, IndexError, ValueError) as exc:
         raise ParameterError(f"checkpoint: its state is incomplete ({exc})") from None
+
+
+#: the screening's arrays whose markers are not finite: the interval before the last
+#: sample (NaN before the second sample) and the time since the last gap (inf: none yet)
+_SCREENING_MARKERS = {"last_dt": np.isnan, "since_gap": np.isposinf}
+#: the screening's counts (never negative)
+_SCREENING_COUNTS = ("run_length", "run_loaded", "loaded", "repeats", "step_count")
+
+
+def _check_screening(arrays: Mapping[str, np.ndarray]) -> None:
+    """Refuse a screening memory with NaN or inf but for its markers, or a negative count
+    (a held NaN current would turn every later estimate into NaN)."""
+    for name, a in arrays.items():
+        marker = _SCREENING_MARKERS.get(name)
+        values = a if marker is None else a[~marker(a)]
+        if not np.isfinite(values).all():
+            raise ParameterError(f"checkpoint: the screening's {name} holds NaN or inf")
+        if name in _SCREENING_COUNTS and (values < 0).any():
+            raise ParameterError(f"checkpoint: the screening's {name} holds a negative count")
 
 
 #: how far outside [0, c_max] the observer's stored concentrations may lie, as a fraction

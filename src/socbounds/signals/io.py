@@ -578,9 +578,10 @@ def _header_line(lines: list[str], path: Path) -> int:
         k += 1
     # a preamble's lines may be as wide as the table (``Nominal capacity,2.3,Ah``): the
     # header is the first wide line of names over a row of values (or of units first),
-    # looked for up to the first row of values (never past data)
+    # looked for up to the first row of values (never past data; a line of values led by
+    # a name, ``Serial,12,34``, is a preamble's key and values, not data)
     for j in range(k, min(len(lines), k + _SNIFF_LINES)):
-        if _values(lines[j], sep):
+        if _values(lines[j], sep) and _is_value((fields(lines[j], sep) or [""])[0]):
             break
         if _width(lines[j], sep) >= typical and _over_values(lines, j, sep, typical):
             return j
