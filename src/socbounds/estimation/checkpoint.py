@@ -15,7 +15,7 @@ import base64
 import contextlib
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -288,7 +288,8 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
 
 #: the screening's arrays whose markers are not finite: the interval before the last
 #: sample (NaN before the second sample) and the time since the last gap (inf: none yet)
-_SCREENING_MARKERS = {"last_dt": np.isnan, "since_gap": np.isposinf}
+_SCREENING_MARKERS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "last_dt": np.isnan, "since_gap": np.isposinf}
 #: the screening's counts (never negative)
 _SCREENING_COUNTS = ("run_length", "run_loaded", "loaded", "repeats", "step_count")
 
