@@ -109,6 +109,26 @@ def test_bad_bpx_file_is_one_line_error(pybamm, tmp_path: Path) -> None:
     assert "BPX" in str(info.value) and "\n" not in str(info.value)
 
 
+@pytest.mark.parametrize(("section", "key", "factor", "fragment"), [
+    ("Cell", "Electrode area [m2]", 1e4, "negative electrode holds"),  # cm2 for m2
+    ("Negative electrode", "Maximum concentration [mol.m-3]", 1e-3, "negative electrode holds"),
+    ("Negative electrode", "Thickness [m]", 1e6, "negative electrode holds"),  # um for m
+    ("Cell", "Nominal cell capacity [A.h]", 1e3, "Nominal cell capacity"),  # mA.h for A.h
+    ("Negative electrode", "Particle radius [m]", 1e6, "volume fraction is"),
+])
+def test_a_bpx_unit_slip_is_named(pybamm, tmp_path: Path, section: str, key: str,
+                                  factor: float, fragment: str) -> None:
+    """Unit slips that load as numbers (they gave a silently wrong SOC, or an error on a
+    field the file does not have) are refused naming the file and the likely slip."""
+    data = json.loads(_bpx_file(tmp_path / "good.json").read_text())
+    data["Parameterisation"][section][key] *= factor
+    path = tmp_path / "slip.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(sb.ParameterError, match="unit slip") as info:
+        sb.CellParameters.from_bpx(path)
+    assert fragment in str(info.value) and str(path) in str(info.value)
+
+
 def _solve(pybamm, experiment: object) -> object:
     from socbounds.interop.pybamm import parameter_values
 
@@ -156,6 +176,19 @@ def test_steps_a_profile_cannot_represent_are_named(pybamm, step: str, fragment:
     assert fragment in str(info.value) and "\n" not in str(info.value)
 
 
+def test_a_step_of_a_pybamm_expression(pybamm) -> None:
+    """A constant expression (``pybamm.Scalar``) is its number; an input parameter or a
+    function of time is named as not fixed (it was a TypeError traceback)."""
+    profile = sb.Profile.from_experiment(pybamm.Experiment(
+        [pybamm.step.current(pybamm.Scalar(1.5), duration=60)]))
+    assert profile.current[-1] == 1.5
+    for value in (pybamm.InputParameter("I"), 1 + pybamm.t):
+        with pytest.raises(sb.InputError, match="not a fixed number") as info:
+            sb.Profile.from_experiment(pybamm.Experiment(
+                [pybamm.step.current(value, duration=60)]))
+        assert "\n" not in str(info.value)
+
+
 def test_a_step_at_another_temperature_is_named(pybamm) -> None:
     experiment = pybamm.Experiment([pybamm.step.current(1.0, duration=60, temperature="35oC")])
     with pytest.raises(sb.InputError, match="temperature"):
@@ -178,3 +211,24 @@ def test_not_pybamm_objects() -> None:
         sb.Measurement.from_pybamm({"Time [s]": 1})
     with pytest.raises(sb.InputError, match=r"Measurement or a pybamm\.Solution, got dict"):
         sb.estimate(CELL, {"Time [s]": [0, 1]})
+
+
+def test_solution_times_within_a_microsecond_move_on() -> None:
+    """Times each within a microsecond of the one before are one sample per microsecond,
+    not one for the whole run (they were compared with the sample before, not the one
+    kept: a 12-point run over 3.3 us became one sample)."""
+    from types import SimpleNamespace
+
+    time = np.r_[0.0, 1.0, 1.0, 2.0 + np.arange(12) * 0.3e-6, 3.0]
+    values = {"Time [s]": time, "Current [A]": np.ones_like(time),
+              "Voltage [V]": np.linspace(3.3, 3.2, time.size)}
+
+    class Solution:
+        t = time
+
+        def __getitem__(self, key: str) -> SimpleNamespace:
+            return SimpleNamespace(entries=values[key])
+
+    meas = sb.Measurement.from_pybamm(Solution())
+    np.testing.assert_allclose(meas.time, [0.0, 1.0, 2.0, 2.0 + 1.2e-6, 2.0 + 2.4e-6, 3.0],
+                               rtol=1e-12)

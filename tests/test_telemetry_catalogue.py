@@ -212,6 +212,21 @@ CASES: list[Case] = [
          lambda p: _text(p, "Cell ID,ABC,123\nTime,Current,Voltage\ns,A,V\n"
                          + _table().to_csv(index=False, header=False)), "note",
          "row under the header holds units"),
+    # a units row naming a clock and the other columns' units (a Digatron export: `-`
+    # where a column has none); a `Step` column first
+    Case("units-row-with-a-clock-and-charge-and-temperature",
+         lambda p: _text(p, "Step,Time,Current,Voltage,Charge,Temperature\n"
+                         "-,h:mm:ss.fff,A,V,Ah,degC\n" + _table(
+                             t=[h + ".000" for h in _hms(R["t"])], Charge=0.0,
+                             Temperature=25.0).assign(Step=1)[
+                             ["Step", "Time [s]", "Current [A]", "Voltage [V]", "Charge",
+                              "Temperature"]].to_csv(index=False, header=False)), "note",
+         "row under the header holds units"),
+    Case("kilovolts-unlabelled", lambda p: _csv(_table(v=R["v"] / 1e3, names=(
+        "Time [s]", "Current [A]", "Voltage")), p), "error", "kilovolts read as volts"),
+    Case("milliamps-and-millivolts-spelled-out",
+         lambda p: _csv(_table(i=1e3 * R["i"], v=1e3 * R["v"], names=(
+             "Time [s]", "Current (milliamps)", "Voltage (millivolts)")), p), "same"),
     # text columns filled on the first row only (an event, a step name): the header is
     # not taken for a preamble, nor that row for the header
     Case("text-columns-on-the-first-row",

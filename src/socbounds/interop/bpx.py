@@ -112,4 +112,8 @@ def cell_from_bpx(path: str | Path, *, name: str | None = None) -> Any:
     """A :class:`~socbounds.cell.parameters.CellParameters` from a BPX file."""
     from socbounds.interop.pybamm import cell_from_pybamm
 
-    return cell_from_pybamm(parameter_values_from_bpx(path), name=name or Path(path).stem)
+    values = parameter_values_from_bpx(path)
+    try:
+        return cell_from_pybamm(values, name=name or Path(path).stem)
+    except ParameterError as exc:  # the file's name in front: which of the user's files
+        raise ParameterError(f"{path}: {exc}") from None

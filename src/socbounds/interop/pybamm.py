@@ -60,7 +60,7 @@ import numpy as np
 import pandas as pd
 
 from socbounds.cell.ocp import BUILTIN_OCPS, OCP, AnalyticOCP, TabulatedOCP
-from socbounds.cell.parameters import PYBAMM_NAMES, CellParameters
+from socbounds.cell.parameters import FARADAY, PYBAMM_NAMES, CellParameters
 from socbounds.cell.reduced import ReducedModel
 from socbounds.errors import ParameterError, SocboundsError
 from socbounds.signals.profile import Profile
@@ -801,6 +801,12 @@ def cell_from_pybamm(parameter_values: Any, *, name: str | None = None) -> CellP
         low = electrode.lower()
         thickness = num(f"{electrode} electrode thickness [m]")
         fraction = num(f"{electrode} electrode active material volume fraction")
+        if not 0.0 < fraction < 1.0:  # BPX: the surface area per volume times R / 3
+            raise ParameterError(
+                f"the {low} electrode's active material volume fraction is {fraction:g}, "
+                "not in (0, 1); from a BPX file it is 'Surface area per unit volume [m-1]' "
+                "times 'Particle radius [m]' / 3: a unit slip? (the radius in m, not um; "
+                "the area per volume in m-1)")
         c_max = num(f"Maximum concentration in {low} electrode [mol.m-3]")
         c0 = num(f"Initial concentration in {low} electrode [mol.m-3]")
         x0 = c0 / c_max
@@ -855,9 +861,47 @@ def cell_from_pybamm(parameter_values: Any, *, name: str | None = None) -> CellP
     ):
         key = next((k for k in keys if reader.has(k)), keys[-1])
         values[attr] = num(key)
-    return CellParameters(
+    cell = CellParameters(
         **values,
         ocp_n=_read_ocp(reader, "Negative", temperature),
         ocp_p=_read_ocp(reader, "Positive", temperature),
         name=name or "pybamm",
     )
+    _check_capacity(cell)
+    return cell
+
+
+#: how far the charge the electrodes hold between the cut-offs may lie from the nominal
+#: capacity (PyBaMM's sets: 0.78 to 1.3 times it; a unit slip is orders of magnitude)
+_CAPACITY_RATIO = 3.0
+#: the largest an electrode may hold from stoichiometry 0 to 1, in nominal capacities
+#: (PyBaMM's sets: 1.16 to 2.9; a thickness in um is a million)
+_ELECTRODE_RATIO = 20.0
+#: what a unit slip that loads as numbers looks like
+_SLIPS = ("electrode area in m2, not cm2; thicknesses and radii in m, not um; maximum "
+          "concentrations in mol.m-3, not mol/L; the capacity in A.h, not mA.h")
+
+
+def _check_capacity(cell: CellParameters) -> None:
+    """Refuse electrodes that hold far more or less than the stated nominal capacity: an
+    area in cm2, a thickness in um, a maximum concentration in mol/L or a capacity in
+    mA.h load as numbers but give a cell whose SOC moves 1e4 times too slowly, say."""
+    ah = FARADAY / 3600.0
+    for electrode, held in (("negative", cell.anode_capacity * ah),
+                            ("positive", cell.cathode_capacity * ah)):
+        ratio = held / cell.Q_nom
+        if not 1.0 / _CAPACITY_RATIO <= ratio <= _ELECTRODE_RATIO:
+            raise ParameterError(
+                f"the {electrode} electrode holds {held:.4g} A.h from stoichiometry 0 to 1, "
+                f"{ratio:.3g} times the 'Nominal cell capacity [A.h]' ({cell.Q_nom:g}): a "
+                f"unit slip? ({_SLIPS})")
+    try:
+        window = ReducedModel(cell).capacity_window()
+    except (ValueError, ArithmeticError, ParameterError):
+        return  # no window between the cut-offs: refused where a window is needed
+    ratio = window / cell.Q_nom
+    if np.isfinite(ratio) and 1.0 / _CAPACITY_RATIO <= ratio <= _CAPACITY_RATIO:
+        return
+    raise ParameterError(
+        f"the electrodes hold {window:.4g} A.h between the voltage cut-offs, {ratio:.3g} "
+        f"times the 'Nominal cell capacity [A.h]' ({cell.Q_nom:g}): a unit slip? ({_SLIPS})")

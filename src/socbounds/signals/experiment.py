@@ -12,6 +12,7 @@ PyBaMM: the experiment is read by its attributes.
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 import numpy as np
@@ -30,17 +31,34 @@ def _name(step: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
+def _step_value(step: Any) -> float:
+    """A step's value as a number: a number, or a constant PyBaMM expression
+    (``pybamm.Scalar(1)``); an expression of time or of an input parameter is an error."""
+    value = step.value
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return float(value)
+    if callable(getattr(value, "is_constant", None)) and value.is_constant():
+        number = np.asarray(value.evaluate(), dtype=float)
+        if number.size == 1 and np.isfinite(number).all():
+            return float(number.item())
+    raise InputError(
+        f"experiment step {_name(step)}: its value ({str(value)[:60]}) is not a fixed number "
+        "(an expression of time or of an input parameter): only constant-current, C-rate "
+        "and rest steps of a given value can be a current profile"
+    )
+
+
 def _step_current(step: Any, capacity: float | None) -> float:
     kind = type(step).__name__
     if kind in ("Current", "Rest"):
-        return float(step.value)
+        return _step_value(step)
     if kind == "CRate":
         if capacity is None:
             raise InputError(
                 f"experiment step {_name(step)} is a C-rate: pass the cell's "
                 "capacity (capacity=cell.Q_nom) to turn it into amperes"
             )
-        return float(step.value) * float(capacity)
+        return _step_value(step) * float(capacity)
     raise InputError(
         f"experiment step {_name(step)} ({kind.lower()} control) cannot be a "
         "current profile: only constant-current, C-rate and rest steps can"

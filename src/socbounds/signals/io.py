@@ -541,15 +541,25 @@ def _units_row(frame: pd.DataFrame) -> dict[str, str] | None:
     return {c: u for c, u in first.items() if u}
 
 
-def _are_units(values: list[str]) -> bool:
-    """Whether a row's fields are units (``s``, ``mA``, ``V``): none a number, most known."""
-    from socbounds.signals.units import UNITS
+#: units of the other columns a cycler's units row holds (charge, energy, power,
+#: temperature, resistance); ``-`` and empty fields (no unit) are not counted
+OTHER_UNITS = {"ah", "mah", "as", "mas", "wh", "mwh", "kwh", "j", "kj", "w", "mw", "kw",
+               "degc", "°c", "℃", "k", "degf", "°f", "ohm", "mohm", "ω", "mω", "%",
+               "v/s", "mv/s", "a/s"}
 
-    known = set().union(*UNITS.values())
+
+def _are_units(values: list[str]) -> bool:
+    """Whether a row's fields are units (``s``, ``mA``, ``V``, ``h:mm:ss.fff``, ``Ah``,
+    ``degC``): none a number, most of those given known."""
+    from socbounds.signals.units import UNITS, is_clock_unit
+
+    known = set().union(*UNITS.values(), OTHER_UNITS)
     units = [str(v).strip().strip("[]()").strip() for v in values]
     if not units or any(_is_number(u) for u in units):
         return False
-    return 2 * sum(u.lower() in known for u in units) >= len(units)
+    stated = [u for u in units if u not in ("", "-")]
+    return bool(stated) and 2 * sum(u.lower() in known or is_clock_unit(u)
+                                    for u in stated) >= len(stated)
 
 
 def _is_number(text: str) -> bool:

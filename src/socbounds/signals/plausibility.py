@@ -255,6 +255,12 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
                 f"socbounds estimates one cell: give a cell's voltage (the module's divided "
                 f"by its cells in series, with the current of one string); or the cell (--cell)"
             )
+        if 0.0 < median < 0.01 * float(cell.V_min):
+            raise InputError(
+                f"{where}: the voltage is around {median:.4g} V, 1/{cell.V_min / median:.0f} "
+                f"of the cell's {cell.V_min:g} V cut-off: kilovolts read as volts? state "
+                "its unit (--voltage-unit kV); or the cell (--cell)"
+            )
         outside = (voltage < float(cell.V_min) - WINDOW_MARGIN) \
             | (voltage > float(cell.V_max) + WINDOW_MARGIN)
         if outside.mean() > OUTSIDE_SHARE:

@@ -404,7 +404,8 @@ def _signed(signals: dict[str, np.ndarray], frame: pd.DataFrame, fmt: Format, si
     if sign is None:
         sign = fmt.sign or "charge"
         if sign != "discharge":
-            notice(f"{path}: read as a {fmt.name} file (current positive on charge): "
+            article = "an" if fmt.name[:1].upper() in "AEIOU" else "a"
+            notice(f"{path}: read as {article} {fmt.name} file (current positive on charge): "
                    "converted to positive on discharge; pass --sign / sign= to state otherwise")
     signals["current"] = sign_factor(sign) * signals["current"]
     return sign

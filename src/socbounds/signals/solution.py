@@ -43,5 +43,18 @@ def measurement_arrays(solution: Any) -> dict[str, np.ndarray]:
         if temperature.shape == time.shape:
             out["temperature"] = temperature
         break
-    keep = np.r_[True, np.diff(time) > SAME_TIME]
+    keep = _distinct(time)
     return {key: arr[keep] for key, arr in out.items()}
+
+
+def _distinct(time: np.ndarray) -> np.ndarray:
+    """Which times to keep: each more than :data:`SAME_TIME` after the last one kept (a run
+    of times each within a microsecond of the one before is not one sample: it moves on)."""
+    keep = np.r_[True, np.diff(time) > SAME_TIME]
+    if keep.all():
+        return keep
+    last = -np.inf
+    for k, t in enumerate(time.tolist()):
+        keep[k] = t - last > SAME_TIME
+        last = t if keep[k] else last
+    return keep

@@ -23,17 +23,27 @@ _TIME = {"s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0, "seconds": 1.0,
          "h": 3600.0, "hr": 3600.0, "hrs": 3600.0, "hour": 3600.0, "hours": 3600.0,
          "d": 86400.0, "day": 86400.0, "days": 86400.0}
 _CURRENT = {"a": 1.0, "amp": 1.0, "amps": 1.0, "ampere": 1.0, "amperes": 1.0,
-            "ma": 1e-3, "milliampere": 1e-3, "milliamp": 1e-3,
-            "ua": 1e-6, "µa": 1e-6, "μa": 1e-6, "microampere": 1e-6,
+            "ma": 1e-3, "milliampere": 1e-3, "milliamperes": 1e-3, "milliamp": 1e-3,
+            "milliamps": 1e-3,
+            "ua": 1e-6, "µa": 1e-6, "μa": 1e-6, "microampere": 1e-6, "microamperes": 1e-6,
+            "microamp": 1e-6, "microamps": 1e-6,
             "ka": 1e3}
 _VOLTAGE = {"v": 1.0, "volt": 1.0, "volts": 1.0, "mv": 1e-3, "millivolt": 1e-3,
-            "uv": 1e-6, "µv": 1e-6, "μv": 1e-6, "microvolt": 1e-6, "kv": 1e3}
+            "millivolts": 1e-3, "uv": 1e-6, "µv": 1e-6, "μv": 1e-6, "microvolt": 1e-6,
+            "microvolts": 1e-6, "kv": 1e3}
 
 #: units a column name or an option may state, per signal, with their factor to SI
 UNITS: dict[str, dict[str, float]] = {"time": _TIME, "current": _CURRENT, "voltage": _VOLTAGE}
 #: the "unit" of a time column holding clock text (``1:02:03.5``)
 CLOCK = "h:mm:ss"
 _CLOCK_UNIT = re.compile(r"^h+:m+(in)?:s+(\.m*s*)?$")
+
+
+def is_clock_unit(unit: str) -> bool:
+    """Whether a stated unit is a clock pattern (``h:mm:ss.fff``, ``hh:mm:ss``)."""
+    return bool(_CLOCK_UNIT.match(unit.replace(" ", "").lower()))
+
+
 _BRACKETED = re.compile(r"(?:\[\s*([^\]]+?)\s*\]|\(\s*([^)]+?)\s*\)|/\s*([^/\[\]()]+?))\s*$")
 _SEPARATOR = re.compile(r"[_\s]+")
 #: a unit after a last hyphen or colon (``Time-min``, ``Time:min``); a name with another
