@@ -173,6 +173,27 @@ class NumpyScreener(Screener):
         rise = same & (current < high - self.settings.stuck_steady * np.abs(start))
         rose = self._in_run_any(rise, reset, carried, state.run_rose)
         rate = self._repeat_rate(pairs, repeat, reset, carried, state)
+        # at rest (no current before nor then): the repeats in each run, its duration, and
+        # the log's rate of repeats at rest when it started
+        resting_pairs = (np.abs(current) <= self.load_current) \
+            & (np.abs(previous) <= self.load_current)
+        if not state.started:
+            resting_pairs &= rows > 0
+        rest_repeat = same & resting_pairs
+        _, _, in_rest, lasting = running_in_runs(
+            np.ascontiguousarray(current, dtype=float), np.ascontiguousarray(rest_repeat),
+            np.ascontiguousarray(np.where(same, dts[:, None], 0.0), dtype=float),
+            np.ascontiguousarray(segment))
+        in_rest = np.where(carried, in_rest + state.run_rested[None, :], in_rest)
+        lasting = np.where(carried, lasting + state.run_time[None, :], lasting)
+        rested = state.rested[None, :] + np.cumsum(resting_pairs, axis=0)
+        rest_repeats = state.rest_repeats[None, :] + np.cumsum(rest_repeat, axis=0)
+        at, cols = np.maximum(reset, 0), np.arange(cells)[None, :]
+        rest_rate = np.where(carried, state.run_rest_rate[None, :],
+                             (rest_repeats[at, cols] + 1.0) / (rested[at, cols] + 2.0))
+        state.rested, state.rest_repeats = rested[-1].astype(float), rest_repeats[-1].astype(float)
+        state.run_rested, state.run_time = in_rest[-1].astype(float), lasting[-1].copy()
+        state.run_rest_rate = rest_rate[-1].copy()
         step = self._typical_step(voltage, state)
         state.last_voltage = voltage[-1].copy()
         state.run_length = length[-1].astype(np.int64)
@@ -198,7 +219,12 @@ class NumpyScreener(Screener):
             at = np.nonzero(check)
             stuck[at] = self._should_have_moved(voltage[at], current[at], charge[at],
                                                 step[at], rate[at])
-        return stuck
+        # a noisy log's voltage at rest, one value for seconds
+        with np.errstate(divide="ignore"):
+            at_rest = long & (in_rest == length - 1) & (rest_rate < self.settings.stuck_rare) \
+                & (in_rest * np.log(rest_rate) < np.log(self.settings.stuck_improbable)) \
+                & (lasting >= self.settings.stuck_min_time)
+        return stuck | at_rest
 
     @staticmethod
     def _in_run_any(event: np.ndarray, reset: np.ndarray, carried: np.ndarray,

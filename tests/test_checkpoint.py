@@ -71,7 +71,7 @@ def test_state_is_small_and_plain() -> None:
     # 3: the re-anchoring counts, coarse runs; 4: the certified set's doubted band;
     # 5, 6: the screening's repeats under load; 9: the certified cathode gap's modes;
     # 10: the certified bank on shared rates (its filters, the noise grid's covariance, the clock)
-    assert json.loads(text)["version"] == 10
+    assert json.loads(text)["version"] == 11
     old = {**json.loads(text), "version": 3}
     with pytest.raises(sb.ParameterError, match="version 3 is not supported"):
         sb.IntervalObserver.from_state_dict(old, CELL)

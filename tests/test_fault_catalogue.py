@@ -814,3 +814,49 @@ def test_a_frozen_voltage_batch_equals_streaming_and_a_resume() -> None:
     resumed = sb.IntervalObserver.from_state_dict(first.state_dict(), CELL)
     rest = [resumed.update(m.current[k], m.voltage[k], 1.0) for k in range(450, len(m))]
     np.testing.assert_array_equal([int(g.flags) for g in rest], est.flags[450:])
+
+
+# -- a voltage frozen at rest ------------------------------------------------------------
+
+
+def _at_rest(noise_std: float, step: float | None = None) -> sb.Measurement:
+    """The pulse cycle, then 20 minutes at rest, 1 Hz; voltages in ``step`` volts if given."""
+    run = sb.simulate(CELL, sb.Profile.pulse().append_rest(1200.0), 0.6)
+    m = run.measure(noise_std=noise_std, seed=5) if noise_std else run.measure(noise_std=0.0)
+    volts = m.voltage if step is None else _in_steps(m.voltage, step)
+    return sb.Measurement(m.time, m.current, volts)
+
+
+def test_a_voltage_frozen_at_rest_in_a_noisy_log_is_stuck_and_held() -> None:
+    """A noisy sensor does not read one value for seconds at rest: caught once the run has
+    lasted 10 s (it was not caught at all), the estimate held open loop, streaming and a
+    resume inside the run equal to the batch."""
+    clean = _at_rest(2e-3)
+    rest = len(clean) - 1200
+    rows = slice(rest + 300, rest + 400)
+    m = _frozen(clean, rows)
+    est = sb.estimate(CELL, m, soc0=0.6)
+    stuck = (est.flags & F.VOLTAGE_STUCK) != 0
+    assert stuck[rest + 310:rest + 400].all() and not stuck[rest + 400:].any()
+    assert not stuck[:rest + 300].any()
+    # held: the open-loop estimate at rest does not follow the frozen reading
+    held = est.cell_soc[rest + 310:rest + 400]
+    assert np.ptp(held) < 1e-3
+    obs = sb.IntervalObserver(CELL, soc0=0.6)
+    for k in range(rest + 350):
+        obs.update(m.current[k], m.voltage[k], None if k == 0 else 1.0)
+    resumed = sb.IntervalObserver.from_state_dict(obs.state_dict(), CELL)
+    got = [resumed.update(m.current[k], m.voltage[k], 1.0) for k in range(rest + 350, len(m))]
+    np.testing.assert_array_equal([int(g.flags) for g in got], est.flags[rest + 350:])
+    np.testing.assert_allclose([g.soc for g in got], est.soc[rest + 350:], rtol=1e-12,
+                               atol=1e-14)
+
+
+@pytest.mark.parametrize(("noise_std", "step"), [(0.0, None), (0.0, 1e-4), (2e-3, 1e-3),
+                                                 (5e-4, 1e-2)])
+def test_a_rest_that_repeats_in_the_log_is_not_stuck(noise_std: float,
+                                                     step: float | None) -> None:
+    # noise-free (exact repeats once relaxed) or written in 0.1 mV to 10 mV steps: the
+    # log's voltage repeats at rest, so a repeat there says nothing
+    est = sb.estimate(CELL, _at_rest(noise_std, step), soc0=0.6)
+    assert not np.any(est.flags & F.VOLTAGE_STUCK)

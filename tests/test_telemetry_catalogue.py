@@ -109,10 +109,11 @@ def _states() -> np.ndarray:
     return np.where(R["i"] > 0, "D", np.where(R["i"] < 0, "C", "R"))
 
 
-def _maccor(path: Path, signed: bool = False, bad_state: bool = False) -> Path:
+def _maccor(path: Path, signed: bool = False, bad_state: bool = False,
+            flip: bool = False) -> Path:
     states = _states()
     amps = R["i"].copy() if signed else np.abs(R["i"])
-    if signed:
+    if signed and not flip:
         amps = -amps
     if bad_state:
         states = states.copy()
@@ -315,7 +316,10 @@ CASES: list[Case] = [
              "DPt Time": pd.to_datetime(EPOCH + 2 * (R["t"] // 2), unit="s").strftime(
                  "%m/%d/%Y %I:%M:%S %p")}).to_csv(sep="\t", index=False)), "note",
          "state column", suffix=".txt"),
-    Case("maccor-signed", lambda p: _maccor(p, signed=True), "note", "positive on charge"),
+    Case("maccor-signed", lambda p: _maccor(p, signed=True), "note", "state column"),
+    # signed the other way (positive on discharge) beside its state column: the state says
+    Case("maccor-signed-positive-on-discharge",
+         lambda p: _maccor(p, signed=True, flip=True), "note", "state column"),
     Case("maccor-unknown-state", lambda p: _maccor(p, bad_state=True), "error",
          "neither charge"),
     Case("arbin", lambda p: _csv(pd.DataFrame({

@@ -32,7 +32,7 @@ from socbounds.estimation.screening import Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
-VERSION = 10
+VERSION = 11
 #: stoichiometries at which the OCPs enter the cell's fingerprint
 _PROBE = np.array([0.05, 0.2, 0.4, 0.6, 0.8, 0.95])
 
@@ -291,7 +291,8 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
 _SCREENING_MARKERS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "last_dt": np.isnan, "since_gap": np.isposinf}
 #: the screening's counts (never negative)
-_SCREENING_COUNTS = ("run_length", "run_loaded", "loaded", "repeats", "step_count")
+_SCREENING_COUNTS = ("run_length", "run_loaded", "loaded", "repeats", "step_count", "rested",
+                     "rest_repeats", "run_rested", "run_time")
 
 
 def _check_screening(arrays: Mapping[str, np.ndarray]) -> None:

@@ -169,22 +169,26 @@ def screen_time(dts, last_dt, rate, hold, max_interval, gap_ratio, gap_limit, mi
 def screen_stuck(  # pragma: no cover - compiled (checked against an oracle)
     current, voltage, dts, started, limits, last_voltage, last_current, run_length,
     run_low, run_high, run_loaded, run_rate, loaded, repeats, run_charge, run_first,
-    step_count, step_log_sum, run_rose,
+    step_count, step_log_sum, run_rose, rested, rest_repeats, run_rested, run_rest_rate,
+    run_time,
 ):
     """The stuck-voltage rule along time, per cell (columns of ``current, voltage``
     (T, cells)); the state arrays (per cell) advance in place.
 
     ``limits`` holds ``stuck_samples, stuck_steady, stuck_current [A], load_current [A],
     v_regulated [V], stuck_improbable, stuck_min_time [s], step_count`` (the changes
-    needed before a typical step is known), ``min_step [V]``. Returns ``stuck`` (the
-    voltage repeated while the current moved), ``check`` (repeated under a steady
-    current for long and improbably: the caller asks whether the charge moved should
-    have shown, ``Screener._should_have_moved``), and per sample the run's charge [C],
-    the log's typical step [V] and its rate of repeats under load at the run's start.
+    needed before a typical step is known), ``min_step [V]``, ``stuck_rare``. Returns
+    ``stuck`` (the voltage repeated while the current moved, or at rest for at least
+    ``stuck_min_time`` in a log whose voltage at rest repeats less often than
+    ``stuck_rare``, more often in a row than its rate of repeats at rest makes likely:
+    a noisy sensor does not read one value for seconds), ``check`` (repeated under a
+    steady current for long and improbably: the caller asks whether the charge moved
+    should have shown, ``Screener._should_have_moved``), and per sample the run's charge
+    [C], the log's typical step [V] and its rate of repeats under load at the run's start.
     """
     T, cells = current.shape
     (stuck_samples, steady_share, stuck_current, load_current, v_regulated, improbable,
-     min_time, step_needed, min_step) = limits
+     min_time, step_needed, min_step, rare) = limits
     log_improbable = np.log(improbable)
     stuck = np.zeros((T, cells), dtype=np.bool_)
     check = np.zeros((T, cells), dtype=np.bool_)
@@ -195,6 +199,8 @@ def screen_stuck(  # pragma: no cover - compiled (checked against an oracle)
         length, low, high, in_run = run_length[c], run_low[c], run_high[c], run_loaded[c]
         rate, n_loaded, n_repeats, charge = run_rate[c], loaded[c], repeats[c], run_charge[c]
         first, count, log_sum, rose = run_first[c], step_count[c], step_log_sum[c], run_rose[c]
+        n_rested, n_rest_repeats, in_rest = rested[c], rest_repeats[c], run_rested[c]
+        rest_rate, lasting = run_rest_rate[c], run_time[c]
         for t in range(T):
             i, v = current[t, c], voltage[t, c]
             follows = started or t > 0  # the record's first sample follows nothing
@@ -208,15 +214,23 @@ def screen_stuck(  # pragma: no cover - compiled (checked against an oracle)
             repeat = same and pair
             n_loaded += pair
             n_repeats += repeat
+            # and at rest (no current before nor now): a noisy sensor seldom repeats
+            rest_pair = follows and abs(i) <= load_current and abs(i_before) <= load_current
+            n_rested += rest_pair
+            n_rest_repeats += same and rest_pair
             if same:
                 length += 1
                 low, high = min(low, i), max(high, i)
                 in_run += repeat
+                in_rest += same and rest_pair
                 charge += i * _finite(dts[t])
-            else:  # a run starts: its first current, and the log's rate of repeats so far
+                lasting += _finite(dts[t])
+            else:  # a run starts: its first current, and the log's rates of repeats so far
                 length, low, high, in_run, charge, rose = 1, i, i, 0, 0.0, 0.0
+                in_rest, lasting = 0.0, 0.0
                 first = i
                 rate = (n_repeats + 1.0) / (n_loaded + 2.0)
+                rest_rate = (n_rest_repeats + 1.0) / (n_rested + 2.0)
             # a charge current below its run's running maximum (a magnitude that rose
             # back) is no regulator's constant-voltage phase
             if same and i < high - steady_share * abs(first):
@@ -232,13 +246,17 @@ def screen_stuck(  # pragma: no cover - compiled (checked against an oracle)
             lasted = (abs(charge / first) >= min_time) if first != 0.0 else charge != 0.0
             check[t, c] = (long and not moved and in_run * np.log(rate) < log_improbable
                            and abs(i - first) <= tolerance and lasted)
-            stuck[t, c] = moved
+            resting = (long and in_rest == length - 1 and rest_rate < rare
+                       and in_rest * np.log(rest_rate) < log_improbable and lasting >= min_time)
+            stuck[t, c] = moved or resting
             charge_out[t, c], step_out[t, c], rate_out[t, c] = charge, step, rate
             v_before, i_before = v, i
         last_voltage[c], last_current[c] = v_before, i_before
         run_length[c], run_low[c], run_high[c], run_loaded[c] = length, low, high, in_run
         run_rate[c], loaded[c], repeats[c], run_charge[c] = rate, n_loaded, n_repeats, charge
         run_first[c], step_count[c], step_log_sum[c], run_rose[c] = first, count, log_sum, rose
+        rested[c], rest_repeats[c], run_rested[c] = n_rested, n_rest_repeats, in_rest
+        run_rest_rate[c], run_time[c] = rest_rate, lasting
     return stuck, check, charge_out, step_out, rate_out
 
 

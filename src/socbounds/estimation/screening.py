@@ -20,7 +20,11 @@ voltage stuck          the same value ``stuck_samples`` times in a row      volt
                        ``stuck_improbable`` while the charge moved should
                        have changed the open-circuit voltage (by
                        ``stuck_steps`` of the log's typical step unless
-                       repeats are rarer than ``stuck_rare``)
+                       repeats are rarer than ``stuck_rare``), or at rest
+                       for ``stuck_min_time`` in a log whose voltage at
+                       rest repeats less often than ``stuck_rare``, more
+                       often in a row than that rate makes likelier than
+                       ``stuck_improbable``
 current beyond limit   ``|I| > max_c_rate * Q_nom``                          last good current
                                                                             held, voltage
                                                                             rejected
@@ -113,7 +117,12 @@ class Screening:
     stuck_rare : float
         ... or by this many of 1 uV, where the log repeats under a steady load less
         often than this fraction of its samples (noisy or finely resolved: a repeat
-        alone says it).
+        alone says it). At rest (a current of ``stuck_load_c_rate`` or less before and
+        then) a voltage repeated for ``stuck_min_time`` is stuck where the log's voltage
+        at rest repeats less often than this, more times in a row than
+        ``stuck_improbable`` allows at that rate (a noisy sensor does not read one
+        value for seconds; a quantised or relaxed noise-free log repeats at rest and is
+        not judged).
     coarse_limit : float
         A sample interval over which the observer's slowest error mode decays by more
         than this fraction (``rate * dt``) is coarse.
@@ -240,6 +249,14 @@ class ScreenState:
     #: 1 where the run of repeated voltages the last sample ends has seen its current
     #: below its running maximum (a charge current's magnitude rising back), else 0
     run_rose: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: samples at rest so far (no current before nor then), how many repeated the voltage
+    rested: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rest_repeats: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: repeats at rest in the run of repeated voltages the last sample ends, the log's
+    #: rate of repeats at rest when that run started, and how long it has lasted [s]
+    run_rested: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    run_rest_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    run_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
@@ -247,7 +264,8 @@ class ScreenState:
         return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
                    z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
                    np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
+                   z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(),
+                   z.copy(), z.copy(), z.copy(), np.full(cells, 0.5), z.copy())
 
     @classmethod
     def arrays(cls) -> tuple[str, ...]:
@@ -367,7 +385,7 @@ class Screener:
         return tuple(float(value) for value in (
             s.stuck_samples, s.stuck_steady, self.stuck_current, self.load_current,
             self.v_regulated, s.stuck_improbable, s.stuck_min_time, defaults.STUCK_STEP_COUNT,
-            MIN_STEP))
+            MIN_STEP, s.stuck_rare))
 
     def _stuck(self, current: np.ndarray, voltage: np.ndarray, dts: np.ndarray,
                state: ScreenState) -> np.ndarray:
@@ -379,7 +397,8 @@ class Screener:
 
         names = ("last_voltage", "last_current", "run_length", "run_low", "run_high",
                  "run_loaded", "run_rate", "loaded", "repeats", "run_charge", "run_first",
-                 "step_count", "step_log_sum", "run_rose")
+                 "step_count", "step_log_sum", "run_rose", "rested", "rest_repeats",
+                 "run_rested", "run_rest_rate", "run_time")
         stuck, check, charge, step, rate = screen_stuck(
             current, voltage, dts, state.started, self._stuck_limits,
             *(getattr(state, name) for name in names))

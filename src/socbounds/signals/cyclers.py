@@ -100,14 +100,22 @@ def detect_format(columns: list[str], path: str | Path) -> Format:
 def state_direction(states: pd.Series, current: np.ndarray, path: str | Path) -> np.ndarray | None:
     """+1 on discharge, -1 on charge, per sample, from Maccor's state letters.
 
-    ``current`` is the current [A] as logged. None when it is already signed (it has
-    negative values: the export signed it, positive on charge); a state other than
-    ``C``/``D`` with a current above 1 mA is an :class:`InputError` naming it.
+    ``current`` is the current [A] as logged; the factors returned sign it positive on
+    discharge. A current the export already signed (it has negative values; Maccor's own
+    convention is positive on charge, but not every export keeps it) takes its direction
+    from the state where it says ``D`` or ``C``, and elsewhere the convention most of
+    those rows show (None: no such row carries current). An unsigned current's state
+    other than ``C``/``D`` with a current above 1 mA is an :class:`InputError` naming it.
     """
-    if (current < 0).any():
-        return None
     letters = states.astype(str).str.strip().str.upper().str[:1].to_numpy()
     direction = np.where(letters == "D", 1.0, np.where(letters == "C", -1.0, 0.0))
+    if (current < 0).any():
+        known = (direction != 0.0) & (np.abs(current) > 1e-3)
+        if not known.any():
+            return None
+        agree = float(np.mean(np.sign(current[known]) == direction[known]))
+        elsewhere = 1.0 if agree >= 0.5 else -1.0  # positive on discharge, or on charge
+        return np.where(direction == 0.0, elsewhere, direction * np.sign(current))
     moving = (direction == 0.0) & (np.abs(current) > 1e-3)
     if moving.any():
         k = int(np.flatnonzero(moving)[0])
