@@ -90,9 +90,12 @@ class NumpyScreener(Screener):
         hi = np.where(gap[:, None], reach[:, None], hi)
         lo = np.where(invalid[:, None], 0.0, lo)
         hi = np.where(invalid[:, None], 0.0, hi)
+        rejected = ~use_voltage & ~gap[:, None]
         recovering = self._recovering(gap, dt_used, state)[:, None] \
-            | (use_voltage & (self._missed(~use_voltage & ~gap[:, None], hold, state)
-                              > np.exp(-s.recovery_time_constants)))
+            | (use_voltage & ((self._missed(rejected, hold, state)
+                               > np.exp(-s.recovery_time_constants))
+                              | (self._start_missed(rejected, dt_used, hold, state)
+                                 > defaults.START_TOLERANCE)))
         flags = (np.where(voltage_bad, Flag.VOLTAGE_REJECTED, 0)
                  | np.where(stuck & ~voltage_bad, Flag.VOLTAGE_STUCK, 0)
                  | np.where(current_bad, Flag.CURRENT_REJECTED, 0)
@@ -118,6 +121,22 @@ class NumpyScreener(Screener):
         since = np.where(np.isfinite(last), elapsed - last, carried + elapsed)
         state.since_gap = np.full(state.since_gap.shape, since[-1])
         return ~gap & (since <= self.settings.recovery_time_constants / self.rate)
+
+    def _start_missed(self, rejected: np.ndarray, dts: np.ndarray, hold: np.ndarray,
+                      state: ScreenState) -> np.ndarray:
+        """The share of the start's error the rejected readings kept the observer from
+        correcting, decayed since (T, cells): an exponential average of ``rejected``
+        times ``exp(-rate t)``, ``t`` the record's time before each sample; ``state``
+        advances."""
+        before = state.elapsed[0] if state.elapsed.size else 0.0
+        clock = before + np.cumsum(np.nan_to_num(dts, nan=0.0))
+        left = np.exp(-self.rate * np.concatenate([[before], clock[:-1]]))
+        beta = np.exp(-self.rate * np.nan_to_num(hold, nan=0.0))
+        m = exponential_average(rejected.astype(float) * left[:, None], beta,
+                                state.start_missed)
+        state.elapsed = np.full(rejected.shape[1], clock[-1])
+        state.start_missed = m[-1].copy()
+        return m
 
     def _missed(self, rejected: np.ndarray, dts: np.ndarray, state: ScreenState) -> np.ndarray:
         """The share of the observer's correction missed over its memory after each

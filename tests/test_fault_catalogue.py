@@ -860,3 +860,29 @@ def test_a_rest_that_repeats_in_the_log_is_not_stuck(noise_std: float,
     # log's voltage repeats at rest, so a repeat there says nothing
     est = sb.estimate(CELL, _at_rest(noise_std, step), soc0=0.6)
     assert not np.any(est.flags & F.VOLTAGE_STUCK)
+
+
+# -- a fault while the start-up converges ---------------------------------------------
+
+
+@pytest.mark.parametrize(("first", "length"), [(0, 5), (10, 30), (100, 60)])
+def test_a_fault_during_the_start_up_restarts_its_recovery_window(first: int,
+                                                                  length: int) -> None:
+    """From the default start far from the cell, a drop-out during the start-up holds up
+    its convergence: the faulty run lags the fault-free one by several percent for minutes.
+    Every later sample more than 1 % from the fault-free run carries RECOVERING (before,
+    up to 66 of them did not: the share of the correction missed was small, the error it
+    was correcting large)."""
+    run = sb.simulate(CELL, sb.Profile.constant(-0.5 * CELL.Q_nom, 1500.0),
+                      float(sb.ReducedModel(CELL).paper_soc(0.8)))
+    clean = run.measure(noise_std=2e-3, seed=0)
+    v = clean.voltage.copy()
+    v[first:first + length] = 0.0
+    faulty = sb.estimate(CELL, sb.Measurement(clean.time, clean.current, v))
+    ref = sb.estimate(CELL, clean)
+    after = np.arange(len(clean)) >= first + length
+    off = np.abs(faulty.cell_soc - ref.cell_soc) > 0.01
+    assert off[after].sum() > 30  # the lag is real
+    assert not np.any(off & after & ((faulty.flags & F.RECOVERING) == 0))
+    # and the clean run's own start is not flagged
+    assert not np.any(ref.flags & F.RECOVERING)

@@ -70,6 +70,10 @@ MIN_GAP = 60.0
 GAP_RATIO = 10.0
 #: after a gap the estimate is flagged RECOVERING for this many observer time constants
 RECOVERY_TIME_CONSTANTS = 3.0
+#: readings after the start are flagged recovering while the share of the start's error
+#: (from a given state, up to the whole cell-SOC window) that rejected readings kept the
+#: observer from correcting exceeds this (a lag of up to 1 % of SOC)
+START_TOLERANCE = 0.01
 #: intervals longer than this [s] (116 days) are absurd: a corrupted timestamp
 MAX_INTERVAL = 1e7
 #: the backstepping damping lambda is accepted where the discretised observer's three

@@ -292,7 +292,7 @@ _SCREENING_MARKERS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "last_dt": np.isnan, "since_gap": np.isposinf}
 #: the screening's counts (never negative)
 _SCREENING_COUNTS = ("run_length", "run_loaded", "loaded", "repeats", "step_count", "rested",
-                     "rest_repeats", "run_rested", "run_time")
+                     "rest_repeats", "run_rested", "run_time", "elapsed", "start_missed")
 
 
 def _check_screening(arrays: Mapping[str, np.ndarray]) -> None:

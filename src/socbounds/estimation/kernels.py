@@ -263,18 +263,22 @@ def screen_stuck(  # pragma: no cover - compiled (checked against an oracle)
 @compiled
 def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
     current, voltage, dts, invalid, gap, coarse, stuck, limits, last_good_current, missed,
-    since_gap,
+    since_gap, elapsed, start_missed,
 ):
     """The screening's decisions per sample and cell (arrays (T, cells)) from the rules'
     findings; the state (per cell) advances in place.
 
     ``limits`` holds ``i_max [A], v_low, v_high [V], rate [1/s], hold [s], window charge
-    [C], recovery time constants``. Returns the flags, the current the observer is driven
-    with, whether the voltage is used, the current's bounds where the record does not
-    give it (nan elsewhere) and each sample's hold.
+    [C], recovery time constants, start tolerance``. A used reading is recovering within
+    that many time constants after a gap, while the share of the correction rejected
+    readings made the observer miss exceeds ``exp(-recovery)``, or while the share of
+    the start's error (which may span the whole window) they kept it from correcting,
+    decayed since at the observer's rate, exceeds the start tolerance. Returns the flags,
+    the current the observer is driven with, whether the voltage is used, the current's
+    bounds where the record does not give it (nan elsewhere) and each sample's hold.
     """
     T, cells = current.shape
-    i_max, v_low, v_high, rate, hold, window_charge, recovery = limits
+    i_max, v_low, v_high, rate, hold, window_charge, recovery, start_tolerance = limits
     recovery_time, threshold = recovery / rate, np.exp(-recovery)
     flags = np.zeros((T, cells), dtype=np.int64)
     used = np.empty((T, cells))
@@ -282,10 +286,16 @@ def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
     low, high = np.full((T, cells), np.nan), np.full((T, cells), np.nan)
     holds = np.empty(T)
     since = since_gap[0] if since_gap.size else np.inf
+    # the record's clock: from a given start the observer converges from an error that may
+    # span the whole window, exp(-rate t) of it left at time t; a reading rejected then
+    # keeps it from correcting its share of that
+    clock = elapsed[0] if elapsed.size else 0.0
     for t in range(T):
         dt_used = 0.0 if invalid[t] else dts[t]
         holds[t] = hold if gap[t] or coarse[t] else dt_used
         since = 0.0 if gap[t] else since + _finite(dt_used)
+        left = np.exp(-rate * clock)  # of the start's error, before this sample
+        clock += _finite(dt_used)
         beta = np.exp(-rate * _finite(holds[t]))
         # the current over a gap may have moved the cell across its whole window
         reach = min(i_max, window_charge / dts[t]) if gap[t] else 0.0
@@ -308,8 +318,9 @@ def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
             # the share of the observer's correction the rejected readings made it miss
             rejected = 1.0 if not use and not gap[t] else 0.0
             missed[c] = _averaged(rejected, beta, missed[c])
+            start_missed[c] = _averaged(rejected * left, beta, start_missed[c])
             recovering = (not gap[t] and since <= recovery_time) or (
-                use and missed[c] > threshold)
+                use and (missed[c] > threshold or start_missed[c] > start_tolerance))
             use_voltage[t, c] = use
             flags[t, c] = ((_VOLTAGE_REJECTED if voltage_bad else 0)
                            | (_VOLTAGE_STUCK if stuck[t, c] and not voltage_bad else 0)
@@ -318,6 +329,7 @@ def screen_samples(  # pragma: no cover - compiled (checked against an oracle)
                            | (_TIME_INVALID if invalid[t] else 0)
                            | (_RECOVERING if recovering else 0))
     since_gap[:] = since
+    elapsed[:] = clock
     return flags, used, use_voltage, low, high, holds
 
 

@@ -257,6 +257,10 @@ class ScreenState:
     run_rested: np.ndarray = field(default_factory=lambda: np.zeros(0))
     run_rest_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
     run_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: time from the record's first sample to the last [s], and the share of the start's
+    #: error the rejected readings kept the observer from correcting, decayed since
+    elapsed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    start_missed: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
@@ -265,7 +269,8 @@ class ScreenState:
                    z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
                    np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
                    z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy(), np.full(cells, 0.5), z.copy())
+                   z.copy(), z.copy(), z.copy(), np.full(cells, 0.5), z.copy(),
+                   z.copy(), z.copy())
 
     @classmethod
     def arrays(cls) -> tuple[str, ...]:
@@ -369,7 +374,8 @@ class Screener:
         stuck = self._stuck(current, voltage, dts, state)
         flags, used, use_voltage, lo, hi, hold = screen_samples(
             current, voltage, dts, invalid, gap, coarse, stuck, self._sample_limits,
-            state.last_good_current, state.missed, state.since_gap)
+            state.last_good_current, state.missed, state.since_gap, state.elapsed,
+            state.start_missed)
         state.last_dt = np.full(current.shape[1], dts[-1])
         state.started = True
         return Screened(flags, used, use_voltage, np.where(invalid, 0.0, dts), lo, hi, hold)
@@ -377,7 +383,7 @@ class Screener:
     @cached_property
     def _sample_limits(self) -> tuple[float, ...]:
         return (self.i_max, self.v_low, self.v_high, self.rate, self.hold, self.window_charge,
-                self.settings.recovery_time_constants)
+                self.settings.recovery_time_constants, defaults.START_TOLERANCE)
 
     @cached_property
     def _stuck_limits(self) -> tuple[float, ...]:
