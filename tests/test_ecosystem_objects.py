@@ -129,6 +129,18 @@ def test_a_bpx_unit_slip_is_named(pybamm, tmp_path: Path, section: str, key: str
     assert fragment in str(info.value) and str(path) in str(info.value)
 
 
+def test_a_bpx_ocp_table_in_millivolts_is_named(pybamm, tmp_path: Path) -> None:
+    """It was refused with PyBaMM's message on the other electrode's exchange current."""
+    data = json.loads(_bpx_file(tmp_path / "good.json").read_text())
+    table = data["Parameterisation"]["Positive electrode"]["OCP [V]"]
+    table["y"] = [1e3 * v for v in table["y"]]
+    path = tmp_path / "mv.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(sb.ParameterError, match=r"positive electrode's 'OCP \[V\]' table "
+                                                r"reaches .* millivolts"):
+        sb.CellParameters.from_bpx(path)
+
+
 def _solve(pybamm, experiment: object) -> object:
     from socbounds.interop.pybamm import parameter_values
 

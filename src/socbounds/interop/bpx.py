@@ -46,6 +46,7 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
     except (OSError, ValueError, AttributeError):
         data, header = {}, {}
     _check_windows(data, path)
+    _check_ocp_tables(data, path)
     _check_no_booleans(data, path)
     if isinstance(header, dict) and str(header.get("Model", "")).upper() == "SPM":
         raise ParameterError(
@@ -88,6 +89,30 @@ def _check_windows(data: Any, path: Path) -> None:
             raise ParameterError(
                 f"{path}: the {electrode.lower()}'s stoichiometry window [{low:g}, {high:g}] "
                 "must satisfy 0 <= minimum < maximum <= 1"
+            )
+
+
+#: the largest open-circuit potential [V] an electrode's table may hold (lithium metal is
+#: 0 V; no intercalation electrode is above about 5 V)
+_OCP_MAX = 10.0
+
+
+def _check_ocp_tables(data: Any, path: Path) -> None:
+    """Refuse an electrode's tabulated ``OCP [V]`` in millivolts (PyBaMM reads it, and
+    the first message is then about the other electrode's exchange current)."""
+    sections = data.get("Parameterisation") if isinstance(data, dict) else None
+    for electrode in ("Negative electrode", "Positive electrode"):
+        section = sections.get(electrode) if isinstance(sections, dict) else None
+        table = section.get("OCP [V]") if isinstance(section, dict) else None
+        values = table.get("y") if isinstance(table, dict) else None
+        if not isinstance(values, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+            continue  # an expression, or not numbers: bpx's validation names it
+        largest = max((abs(v) for v in values), default=0.0)
+        if largest > _OCP_MAX:
+            raise ParameterError(
+                f"{path}: the {electrode.lower()}'s 'OCP [V]' table reaches {largest:g} V, "
+                f"beyond any electrode's potential: millivolts? give it in volts"
             )
 
 
