@@ -290,7 +290,7 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
 #: sample (NaN before the second sample) and the time since the last gap (inf: none yet)
 _SCREENING_MARKERS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "last_dt": np.isnan, "since_gap": np.isposinf}
-#: the screening's counts (never negative)
+#: the screening's counts, and its durations and shares (never negative)
 _SCREENING_COUNTS = ("run_length", "run_loaded", "loaded", "repeats", "step_count", "rested",
                      "rest_repeats", "run_rested", "run_time", "elapsed", "start_missed")
 

@@ -222,7 +222,7 @@ def screen_stuck(  # pragma: no cover - compiled (checked against an oracle)
                 length += 1
                 low, high = min(low, i), max(high, i)
                 in_run += repeat
-                in_rest += same and rest_pair
+                in_rest += rest_pair
                 charge += i * _finite(dts[t])
                 lasting += _finite(dts[t])
             else:  # a run starts: its first current, and the log's rates of repeats so far

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -72,15 +73,21 @@ def parameter_values_from_bpx(path: str | Path, *, target_soc: float = 1.0) -> A
     return values
 
 
+def _electrode_sections(data: Any) -> Iterator[tuple[str, dict[str, Any]]]:
+    """The electrode sections of a BPX file's parameterisation that are mappings (a
+    missing or malformed one is left to bpx's validation)."""
+    sections = data.get("Parameterisation") if isinstance(data, dict) else None
+    for electrode in ("Negative electrode", "Positive electrode"):
+        section = sections.get(electrode) if isinstance(sections, dict) else None
+        if isinstance(section, dict):
+            yield electrode, section
+
+
 def _check_windows(data: Any, path: Path) -> None:
     """Refuse an electrode's stoichiometry window outside ``0 <= min < max <= 1``: the
     initial concentrations (and so the cell's lithium inventory) are read from it, and
     neither bpx nor PyBaMM checks it."""
-    sections = data.get("Parameterisation") if isinstance(data, dict) else None
-    for electrode in ("Negative electrode", "Positive electrode"):
-        section = sections.get(electrode) if isinstance(sections, dict) else None
-        if not isinstance(section, dict):
-            continue
+    for electrode, section in _electrode_sections(data):
         low: Any = section.get("Minimum stoichiometry")
         high: Any = section.get("Maximum stoichiometry")
         if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in (low, high)):
@@ -100,10 +107,8 @@ _OCP_MAX = 10.0
 def _check_ocp_tables(data: Any, path: Path) -> None:
     """Refuse an electrode's tabulated ``OCP [V]`` in millivolts (PyBaMM reads it, and
     the first message is then about the other electrode's exchange current)."""
-    sections = data.get("Parameterisation") if isinstance(data, dict) else None
-    for electrode in ("Negative electrode", "Positive electrode"):
-        section = sections.get(electrode) if isinstance(sections, dict) else None
-        table = section.get("OCP [V]") if isinstance(section, dict) else None
+    for electrode, section in _electrode_sections(data):
+        table = section.get("OCP [V]")
         values = table.get("y") if isinstance(table, dict) else None
         if not isinstance(values, list) or not all(
                 isinstance(v, int | float) and not isinstance(v, bool) for v in values):

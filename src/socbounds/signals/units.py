@@ -65,7 +65,7 @@ def stated_unit(column: str, signal: str) -> tuple[str, str | None]:
     if match is not None:
         unit = next(g for g in match.groups() if g).strip().lower()
         base = text[: match.start()].strip()
-        if _CLOCK_UNIT.match(unit.replace(" ", "")):
+        if is_clock_unit(unit):
             return base, CLOCK
         if base:
             return base, unit
