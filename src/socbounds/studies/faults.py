@@ -8,8 +8,14 @@ deviation from the fault-free run while the fault lasts (how well the estimate i
 and the **recovery**: samples after the fault's last sample until the cell SOC stays
 within :data:`TOLERANCE` of the fault-free run to the end of the record.
 
-Run ``python -m socbounds.studies.faults [PAGE.md]`` to print the table (and write it
-into the page's ``fault-study`` block: ``docs/faults.md`` holds its output).
+The recovery depends on the noise draw: :func:`run_noise_study` repeats every case over
+:data:`DRAWS` draws, beside its **noise floor** (:func:`noise_twin`: the recovery of a
+run that had readings where the fault hid them, only with other noise) and how closely
+the readings after the fault place the cell (:func:`readings_scatter`).
+
+Run ``python -m socbounds.studies.faults [PAGE.md]`` to print the tables (and write them
+into the page's ``fault-study``, ``fault-study-other`` and ``fault-study-noise`` blocks:
+``docs/faults.md`` holds their output).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import numpy as np
 
 from socbounds import defaults
 from socbounds.cell.parameters import CellParameters
+from socbounds.cell.reduced import ReducedModel
 from socbounds.estimation.estimate import Estimate, estimate
 from socbounds.estimation.flags import SCREENING
 from socbounds.estimation.screening import Screening
@@ -60,9 +67,10 @@ class FaultCase:
 
 def _record(cell: CellParameters, rest: float = 0.0,
             soc0: float = defaults.PLANT_SOC0,
-            rest_current: float = 0.0) -> tuple[Measurement, np.ndarray]:
-    """The pulse cycle :data:`CYCLES` times, measured at 1 Hz; with ``rest`` that many
-    seconds at ``rest_current`` [A] (0: a rest) inserted at START."""
+            rest_current: float = 0.0, seed: int = defaults.SEED) -> tuple[Measurement, np.ndarray]:
+    """The pulse cycle :data:`CYCLES` times, measured at 1 Hz (noise drawn with ``seed``);
+    with ``rest`` that many seconds at ``rest_current`` [A] (0: a rest) inserted at
+    START."""
     pulse = Profile.pulse()
     t1, i1 = pulse.time, pulse.current
     for _ in range(CYCLES - 1):
@@ -77,7 +85,7 @@ def _record(cell: CellParameters, rest: float = 0.0,
         time, current = t1, i1
     profile = Profile(time, current)
     run = simulate(cell, profile, soc0)
-    return run.measure(noise_std=NOISE, seed=defaults.SEED), run.cell_soc
+    return run.measure(noise_std=NOISE, seed=seed), run.cell_soc
 
 
 def _edit(meas: Measurement, rows: slice | np.ndarray, *, voltage=None, current=None,
@@ -93,10 +101,12 @@ def _edit(meas: Measurement, rows: slice | np.ndarray, *, voltage=None, current=
     return Measurement(t, i, v, name=meas.name)
 
 
-def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
-    """The faults of ``docs/faults.md``, each injected into a clean record."""
+def fault_cases(cell: CellParameters | None = None,
+                seed: int = defaults.SEED) -> list[FaultCase]:
+    """The faults of ``docs/faults.md``, each injected into a clean record (its noise
+    drawn with ``seed``)."""
     cell = CellParameters.perez2015() if cell is None else cell
-    base, truth = _record(cell)
+    base, truth = _record(cell, seed=seed)
     cases: list[FaultCase] = []
 
     def add(name: str, rule: str, rows: slice, **edit: object) -> None:
@@ -127,8 +137,8 @@ def fault_cases(cell: CellParameters | None = None) -> list[FaultCase]:
                            base.time[kept], truth))
     # gaps while the cell rests (the logger sleeps): the fault-free run logs the rest
     for label, seconds in (("5 min", 300), ("3 h", 10800), ("3 days", 259200)):
-        cases.append(_gap_case(f"gap of {label} at rest", *_record(cell, rest=seconds + 60),
-                               START + 1, seconds))
+        cases.append(_gap_case(f"gap of {label} at rest",
+                               *_record(cell, rest=seconds + 60, seed=seed), START + 1, seconds))
     return cases
 
 
@@ -142,28 +152,30 @@ def _gap_case(label: str, clean: Measurement, truth: np.ndarray, first: int,
                      clean.time[gap], clean.time[gap[-1] + 1:gap[-1] + 2], truth)
 
 
-def other_cases(cell: CellParameters | None = None) -> list[FaultCase]:
+def other_cases(cell: CellParameters | None = None,
+                seed: int = defaults.SEED) -> list[FaultCase]:
     """Faults beside the documented ones: other moments, other SOC, gaps under load.
 
     Not tuned to anything: the same kinds at conditions the rules were not written
     for, to say where the 30-sample recovery holds and where it does not.
     """
     cell = CellParameters.perez2015() if cell is None else cell
-    base, truth = _record(cell)
+    base, truth = _record(cell, seed=seed)
     cases = [_gap_case(f"gap of {s // 60} min while driving (from {a} s)", base, truth, a, s)
              for a, s in ((3600, 300), (3700, 600), (3650, 900))]
     for soc0 in (0.3, 0.9):
-        clean, true = _record(cell, rest=360, soc0=soc0)
+        clean, true = _record(cell, rest=360, soc0=soc0, seed=seed)
         cases.append(_gap_case(f"gap of 5 min at rest, plant SOC {soc0}", clean, true,
                                START + 1, 300))
-    rest, rest_truth = _record(cell, rest=420)
+    rest, rest_truth = _record(cell, rest=420, seed=seed)
     stuck = slice(START + 120, START + 220)
     cases.append(FaultCase("stuck voltage at rest (100 s)", "voltage stuck", rest,
                            _edit(rest, stuck, voltage=lambda v: np.full(v.shape, v[0])),
                            rest.time[stuck], rest.time[stuck], rest_truth))
     # a voltage stuck while a constant current flows: the current does not move, the
     # cell's voltage does (0.5 C for 15 minutes, frozen for 200 s in it)
-    steady, steady_truth = _record(cell, rest=900, rest_current=0.5 * cell.Q_nom)
+    steady, steady_truth = _record(cell, rest=900, rest_current=0.5 * cell.Q_nom,
+                                   seed=seed)
     frozen = slice(START + 300, START + 500)
     cases.append(FaultCase("stuck voltage under constant current (200 s)", "voltage stuck",
                            steady, _edit(steady, frozen, voltage=lambda v: np.full(v.shape, v[0])),
@@ -202,7 +214,8 @@ def measure(case: FaultCase, mode: str, run: Callable[..., Estimate] = estimate)
     end = float(case.fault_times.max())
     during = (time >= case.fault_times.min()) & (time <= end)
     hit = np.isin(faulty.time, case.flag_times)
-    flagged = float(np.mean((flags[hit] & int(SCREENING)) != 0))
+    # a case with no sample to flag (a noise floor's twin) has them all flagged
+    flagged = float(np.mean((flags[hit] & int(SCREENING)) != 0)) if hit.any() else 1.0
     after = np.flatnonzero(time > end)
     dev = np.abs(soc - ref)
     error, clean_error = np.abs(soc - truth)[after], np.abs(ref - truth)[after]
@@ -264,16 +277,103 @@ def run_other_cases() -> list[dict]:
     return rows
 
 
-BLOCKS = {"fault-study": run_fault_study, "fault-study-other": run_other_cases}
+#: noise draws of the recovery's spread (seeds SEED, SEED + 1, ...)
+DRAWS = 8
+#: the noise floor's second draw of a record is seeded this far from the first
+REDRAW = 1000
+
+
+def noise_twin(case: FaultCase, redrawn: FaultCase) -> FaultCase:
+    """The fault-free record with the fault's samples read again: their voltage from
+    ``redrawn`` (the same case with another noise draw), the rest as it was.
+
+    An estimator that had readings where the fault hid them, only not these ones, is the
+    best any policy can do without them; its recovery to the fault-free run is the
+    **noise floor**: how long the fault-free run remembers the noise of what it saw
+    there (at 2 mV on a flat curve a few percent of SOC, forgotten at the observer's
+    rate).
+    """
+    hidden = np.isin(case.clean.time, case.fault_times)
+    voltage = case.clean.voltage.copy()
+    voltage[hidden] = redrawn.clean.voltage[hidden]
+    twin = Measurement(case.clean.time, case.clean.current, voltage, name=case.clean.name)
+    return FaultCase(f"{case.name}, noise floor", case.rule, case.clean, twin,
+                     case.fault_times, case.fault_times[:0], case.truth)
+
+
+def readings_scatter(case: FaultCase, cell: CellParameters, samples: int = RECOVERY) -> float:
+    """How closely ``samples`` readings after the fault place the cell [cell SOC]: a
+    reading's noise :data:`NOISE` over the open-circuit voltage's slope at the true cell
+    SOC, combined over the readings by least squares. Where it is near
+    :data:`TOLERANCE` no estimator can tell in ``samples`` readings where a run that
+    saw the hidden ones is, unless it already was there."""
+    reduced = ReducedModel(cell)
+    after = np.flatnonzero(case.clean.time > case.fault_times.max())[:samples]
+    soc = case.truth[after]
+    step = 1e-4
+    slope = (reduced.ocv(reduced.paper_soc(soc + step))
+             - reduced.ocv(reduced.paper_soc(soc - step))) / (2 * step)
+    return float(NOISE / np.sqrt(np.sum(slope**2)))
+
+
+def _noise_cases(seed: int) -> list[FaultCase]:
+    return fault_cases(seed=seed) + other_cases(seed=seed)
+
+
+def run_noise_study(draws: int = DRAWS) -> list[dict]:
+    """Every case in paper mode over ``draws`` noise draws: the recovery, and the noise
+    floor (:func:`noise_twin`) beside it, per draw."""
+    recovery: dict[str, list[int]] = {}
+    floor: dict[str, list[int]] = {}
+    rules: dict[str, str] = {}
+    scatter: dict[str, float] = {}
+    cell = CellParameters.perez2015()
+    for draw in range(draws):
+        seed = defaults.SEED + draw
+        for case, redrawn in zip(_noise_cases(seed), _noise_cases(seed + REDRAW), strict=True):
+            rules[case.name] = case.rule
+            scatter[case.name] = readings_scatter(case, cell)  # the same cell in every draw
+            recovery.setdefault(case.name, []).append(
+                measure(case, "paper")["recovery [samples]"])
+            floor.setdefault(case.name, []).append(
+                measure(noise_twin(case, redrawn), "paper")["recovery [samples]"])
+    return [{"fault": name, "rule": rules[name], "draws": draws, "scatter": scatter[name],
+             "recovery": recovery[name], "floor": floor[name]} for name in recovery]
+
+
+def noise_table(rows: list[dict]) -> str:
+    """The noise study's results as a markdown table."""
+    lines = [f"| fault | rule | recovery over {rows[0]['draws']} draws: median / max "
+             "[samples] | draws over 30 | noise floor: median / max [samples] "
+             "| draws over 30 | 30 readings place the cell within |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+
+    def spread(n: list[int]) -> str:
+        worst = "never" if min(n) < 0 else str(max(n))
+        return f"{int(np.median(n))} / {worst}"
+
+    def over(n: list[int]) -> int:
+        return sum(1 for k in n if k < 0 or k > RECOVERY)
+
+    for r in rows:
+        lines.append(f"| {r['fault']} | {r['rule']} | {spread(r['recovery'])} "
+                     f"| {over(r['recovery'])} | {spread(r['floor'])} | {over(r['floor'])} "
+                     f"| {100 * r['scatter']:.2f} % |")
+    return "\n".join(lines)
+
+
+BLOCKS = {"fault-study": (run_fault_study, fault_table),
+          "fault-study-other": (run_other_cases, fault_table),
+          "fault-study-noise": (run_noise_study, noise_table)}
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print the tables; with a markdown file, replace its ``fault-study`` and
-    ``fault-study-other`` blocks by them."""
+    """Print the tables; with a markdown file, replace its ``fault-study``,
+    ``fault-study-other`` and ``fault-study-noise`` blocks by them."""
     argv = sys.argv[1:] if argv is None else argv
     path = Path(argv[0]) if argv else None
-    for name, run in BLOCKS.items():
-        text = fault_table(run())
+    for name, (run, table) in BLOCKS.items():
+        text = table(run())
         print(text)
         if path is not None:
             begin, end = f"<!-- begin: {name} -->", f"<!-- end: {name} -->"
