@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from decimal import Decimal
 from fractions import Fraction
 from pathlib import Path
 
@@ -166,6 +167,21 @@ def test_numbers_of_other_kinds_are_stored_as_floats(tmp_path: Path) -> None:
     json.dumps(certified.state_dict())
     est = sb.estimate(CELL, _meas(), mode="certified", noise_std=Fraction(1, 500))
     assert np.isfinite(est.soc).all()
+    # a Decimal as in update() and Measurement (it was "must be a number" in the settings)
+    decimal = sb.Screening(max_c_rate=Decimal("5"), gap_ratio=Decimal("20"))
+    assert type(decimal.max_c_rate) is float and decimal.max_c_rate == 5.0
+    with pytest.raises(sb.ParameterError, match="must be finite, got nan"):
+        sb.Screening(max_c_rate=Decimal("NaN"))
+
+
+def test_a_value_just_outside_its_bounds_is_shown_to_the_digits_that_say_so() -> None:
+    """A float32 0.9 is 0.8999999761581421: "0.9 is outside the bounds [0.9, 1.1]" said
+    it to the digits that hid why."""
+    with pytest.raises(sb.ParameterError, match=r"= 0\.8999999761581421 is outside the bounds "
+                                                r"\[0\.9, 1\.1\]"):
+        sb.estimate(CELL, _meas(), theta={"q": np.float32(0.9)})
+    with pytest.raises(sb.ParameterError, match=r"= 1\.3 is outside the bounds"):
+        sb.estimate(CELL, _meas(), theta={"q": 1.3})
 
 
 def test_a_dataset_written_again_replaces_its_cells_and_spares_any_other(tmp_path: Path

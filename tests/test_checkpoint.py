@@ -151,6 +151,44 @@ def test_a_screening_memory_with_nan_is_refused(name: str, value: float, message
     sb.IntervalObserver.from_state_dict(fresh, CELL)  # last_dt NaN before a second sample
 
 
+def _edit_anchor(state: dict, name: str, value: float) -> None:
+    """Set the first cell's value of one re-anchoring array in a stored state."""
+    import base64
+
+    from socbounds.estimation.anchoring import AnchorState
+
+    kind = "int64" if name == "count" else "float64"
+    rows = [n for n in AnchorState.names() if (n == "count") == (kind == "int64")]
+    dtype, shape, data = state["state"]["anchor"][kind]
+    a = np.frombuffer(base64.b64decode(data), dtype=dtype).reshape(shape).copy()
+    a[rows.index(name), 0] = value
+    state["state"]["anchor"][kind] = [dtype, shape, base64.b64encode(a.tobytes()).decode()]
+
+
+@pytest.mark.parametrize(("name", "value", "message"), [
+    ("prior", -1.0, "prior is negative"),
+    ("scatter", -1e-9, "scatter is negative"),
+    ("weight", -0.5, "weight is negative"),
+    ("count", -2, "count is below -1"),
+])
+def test_a_re_anchoring_with_a_negative_weight_is_refused(name: str, value: float,
+                                                          message: str) -> None:
+    """A hand-made prior weight of -1 with a count of 0 divided by zero on the next
+    sample: NaN estimates. A count of -1 is the closed marker and loads."""
+    obs = sb.IntervalObserver(CELL)
+    meas = _pulse()
+    for k in range(50):
+        obs.update(meas.current[k], meas.voltage[k], dt=None if k == 0 else 1.0)
+    state = json.loads(json.dumps(obs.state_dict()))
+    _edit_anchor(state, "count", -1)
+    sb.IntervalObserver.from_state_dict(state, CELL)
+    if name != "count":
+        _edit_anchor(state, "count", 0)
+    _edit_anchor(state, name, value)
+    with pytest.raises(sb.ParameterError, match=message):
+        sb.IntervalObserver.from_state_dict(state, CELL)
+
+
 def test_a_state_of_another_cell_is_refused() -> None:
     obs = sb.IntervalObserver(CELL)
     obs.update(0.0, 3.3)

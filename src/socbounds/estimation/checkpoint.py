@@ -272,8 +272,10 @@ def run_from_state(core: ObserverCore, state: Mapping[str, Any]) -> RunState:
                 largest_current=_nonnegative(c["largest_current"], "certified largest current"),
                 tail=_unarray(c["tail"], ref.tail.shape, "certified gap tails"),
             )
-        anchor = AnchorState(**_unpack(s["anchor"], AnchorState.names(), (cells or 0,),
-                                       "re-anchoring"))
+        anchor_arrays = _unpack(s["anchor"], AnchorState.names(), (cells or 0,),
+                                "re-anchoring")
+        _check_anchor(anchor_arrays)
+        anchor = AnchorState(**anchor_arrays)
         time = float(_number(s["time"], "time"))
         if time < 0:
             raise ParameterError(f"checkpoint: time must be >= 0, got {s['time']!r}")
@@ -305,6 +307,20 @@ def _check_screening(arrays: Mapping[str, np.ndarray]) -> None:
             raise ParameterError(f"checkpoint: the screening's {name} holds NaN or inf")
         if name in _SCREENING_COUNTS and (values < 0).any():
             raise ParameterError(f"checkpoint: the screening's {name} holds a negative count")
+
+
+#: the re-anchoring's weights and sums (never negative)
+_ANCHOR_WEIGHTS = ("prior", "scatter", "weight")
+
+
+def _check_anchor(arrays: Mapping[str, np.ndarray]) -> None:
+    """Refuse a re-anchoring with a negative weight or sum, or a count below its closed
+    marker -1 (a negative prior weight divided by zero: NaN estimates)."""
+    if (arrays["count"] < -1).any():
+        raise ParameterError("checkpoint: the re-anchoring's count is below -1 (closed)")
+    for name in _ANCHOR_WEIGHTS:
+        if (arrays[name] < 0).any():
+            raise ParameterError(f"checkpoint: the re-anchoring's {name} is negative")
 
 
 #: how far outside [0, c_max] the observer's stored concentrations may lie, as a fraction

@@ -61,9 +61,12 @@ def observer_settings(
     outside = (theta_arr < bounds.lower) | (theta_arr > bounds.upper)
     if theta is not None and outside.any():
         k = int(np.flatnonzero(outside)[0])
+        lower, upper = f"{float(bounds.lower[k]):.6g}", f"{float(bounds.upper[k]):.6g}"
+        value = f"{float(theta_arr[k]):.6g}"
+        if value in (lower, upper):  # just outside (a float32 0.9 is 0.8999999761581421)
+            value = repr(float(theta_arr[k]))
         raise ParameterError(
-            f"theta[{THETA_NAMES[k]!r}] = {float(theta_arr[k]):.6g} is outside the bounds "
-            f"[{float(bounds.lower[k]):.6g}, {float(bounds.upper[k]):.6g}]"
+            f"theta[{THETA_NAMES[k]!r}] = {value} is outside the bounds [{lower}, {upper}]"
         )
     model = ObserverModel(cell, real_number(lam, "lam"), n_radial)
     check_lambda(model)
