@@ -121,6 +121,8 @@ def test_time_axes_refused(values: list, unit: str | None, fragment: str) -> Non
     (["Rec#", "Cyc#", "Amps", "Volts", "State"], "Maccor", None),
     (["Test_Time(s)", "Step_Index", "Current(A)", "Voltage(V)"], "Arbin", "charge"),
     (["Total Time", "Step Type", "Current(mA)", "Voltage(V)"], "Neware", "charge"),
+    (["Record ID", "Total Time(h:min:s.ms)", "Step Type", "Current(mA)", "Voltage(V)"],
+     "Neware", "charge"),
     (["time/s", "Ewe/V", "<I>/mA"], "BioLogic", "charge"),
     (["Time [s]", "Current [A]", "Voltage [V]"], "table", "discharge"),
 ])
@@ -135,6 +137,47 @@ def test_a_text_row_in_a_column_of_numbers_is_named() -> None:
     values = pd.Series(["0", "1", "# paused", "3"])
     with pytest.raises(InputError, match=r"sample 2 \('# paused'\) \(a comment line"):
         time_axis(values, "t", None, "f")
+    # numbers in Swiss thousands: the first that is none (sample 0, '0', was named)
+    with pytest.raises(InputError, match=r"at sample 1 \(\"1'000\"\)"):
+        time_axis(pd.Series(["0", "1'000", "2'000", "3'000"]), "t", None, "f")
+
+
+@pytest.mark.parametrize(("header", "rows"), [
+    ("Time [min];Current [A];Voltage [V]", ","),  # the header's separator not the data's
+    ("Time [min],Current [A],Voltage [V]", ";"),
+    ("Time [min]\tCurrent [A]\tVoltage [V]", ","),
+    ("Time [min],Current [A]", ","),  # a header naming fewer columns than the rows hold
+])
+def test_a_header_that_does_not_split_like_its_rows_is_refused(tmp_path, header: str,
+                                                              rows: str) -> None:
+    """It was skipped as a preamble and the file read as header-less: its units lost
+    (minutes as seconds), a wrong SOC with exit 0 and a note calling it header-less."""
+    import socbounds as sb
+
+    frame = _pulses()
+    path = tmp_path / "f.csv"
+    body = "\n".join(rows.join(f"{v:.6g}" for v in row) for row in frame.to_numpy())
+    path.write_text(f"{header}\n{body}\n")
+    with pytest.raises(InputError, match=r"line 1 \('Time \[min\].*looks like the column "
+                                         r"names.*the rows below have 3"):
+        sb.Measurement.from_file(path)
+    # the same rows under a header that splits like them are read, in minutes
+    path.write_text(rows.join(["Time [min]", "Current [A]", "Voltage [V]"]) + f"\n{body}\n")
+    assert sb.Measurement.from_file(path).time[-1] == pytest.approx(60.0 * frame["Time"].iloc[-1])
+
+
+def test_a_header_less_table_in_another_order_is_named(tmp_path) -> None:
+    """Time, voltage, current without a header: read as time, current, voltage, the
+    voltage check blamed the cell (--cell cannot fix it)."""
+    import socbounds as sb
+
+    frame = _pulses()[["Time", "Voltage", "Current"]]
+    path = tmp_path / "f.csv"
+    frame.to_csv(path, index=False, header=False)
+    with pytest.raises(InputError, match="its second column reads as a cell's voltage"):
+        sb.Measurement.from_file(path)
+    frame[["Time", "Current", "Voltage"]].to_csv(path, index=False, header=False)
+    assert sb.Measurement.from_file(path).voltage[0] == pytest.approx(3.7)
 
 
 def _pulses(n: int = 60) -> pd.DataFrame:

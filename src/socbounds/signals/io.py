@@ -358,9 +358,34 @@ def text_layout(lines: list[str], path: Path, encoding: str) -> TextLayout:
         from socbounds.signals.cyclers import headerless_names
 
         names = headerless_names(lines[skip], sep, decimal, path)
+        if names is not None and len(names) == 3:
+            _check_headerless_order(head.drop(columns=EXTRA), path)
     suffixes = {} if names is not None else _cell_units(head.iloc[1:] if units else head, path)
     return TextLayout(encoding, skip, sep, decimal, units, names, names or columns, decimals,
                       suffixes)
+
+
+#: a cell's voltage [V], to tell a header-less table's columns apart
+_CELL_VOLTAGE = (1.0, 5.0)
+
+
+def _check_headerless_order(head: pd.DataFrame, path: Path) -> None:
+    """A header-less table is time, current, voltage (PyBaMM's drive cycles): one whose
+    second column reads as a cell's voltage throughout and whose third does not has its
+    columns in another order (read as it is, the voltage check blamed the cell)."""
+    import pandas as pd
+
+    def voltage_like(column: pd.Series) -> bool:
+        v = pd.to_numeric(column, errors="coerce").to_numpy(dtype=float)
+        v = v[np.isfinite(v)]
+        return v.size >= 3 and bool(((v > _CELL_VOLTAGE[0]) & (v < _CELL_VOLTAGE[1])).all())
+
+    if head.shape[1] >= 3 and voltage_like(head.iloc[:, 1]) and not voltage_like(head.iloc[:, 2]):
+        raise InputError(
+            f"{path} has no header row: a header-less table is read as Time [s], Current [A], "
+            "Voltage [V] (PyBaMM's drive-cycle layout), but its second column reads as a "
+            "cell's voltage and its third does not: add a header naming the columns"
+        )
 
 
 #: lines after the header looked at for the decimal mark when the first ones do not tell it
@@ -595,7 +620,36 @@ def _header_line(lines: list[str], path: Path) -> int:
             break
         if _width(lines[j], sep) >= typical and _over_values(lines, j, sep, typical):
             return j
+    if k < len(lines) and _values(lines[k], sep):
+        _refuse_narrow_header(lines, k, sep, typical, path)
     return k
+
+
+#: words of a line of column names (of the signals a record must hold)
+_SIGNAL_WORDS = ("time", "current", "voltage", "volt", "amp", "zeit", "strom", "spannung")
+
+
+def _refuse_narrow_header(lines: list[str], k: int, sep: str, typical: int,
+                          path: Path) -> None:
+    """A line of names right above the first row of values but narrower than the rows
+    (a header written with another separator than the data, or short of names) was
+    skipped as a preamble: the file would be read as header-less, its units lost."""
+    above = next((j for j in range(k - 1, -1, -1) if lines[j].strip()
+                  and not lines[j].lstrip().startswith("#")), None)
+    if above is None:
+        return
+    line = lines[above]
+    names = [f for f in fields(line, _separator(line)) if f.strip()]
+    if len(names) < 2 or any(map(_is_value, names)) \
+            or not any(w in line.lower() for w in _SIGNAL_WORDS):
+        return
+    said = "a tab" if sep == "\t" else "whitespace" if sep == WHITESPACE else repr(sep)
+    raise InputError(
+        f"{path}: line {above + 1} ({line.strip()[:60]!r}) looks like the column names, but "
+        f"split by the data's separator ({said}) it has {_width(line, sep)} field(s) and "
+        f"the rows below have {typical}: the header is written with another separator "
+        "than the data, or names fewer columns; make them agree"
+    )
 
 
 #: a field of a data row: a number (decimal comma too), a date, a time or a date-time

@@ -101,6 +101,23 @@ def is_a_step_beside(excess: np.ndarray, steps: np.ndarray, atol: float) -> np.n
     return np.asarray(beside.any(axis=0))
 
 
+def _first_unreadable(text: pd.Series, durations: pd.DataFrame) -> int:
+    """The first sample that is neither a number, an h:mm:ss duration nor a date-time (the
+    first that is no date-time if each is one of them: the kinds are mixed)."""
+    import pandas as pd
+
+    if not len(text):
+        return 0
+    dated = pd.to_datetime(text, errors="coerce", format="mixed", utc=True).notna()
+    readable = pd.to_numeric(text.str.strip(), errors="coerce").notna() \
+        | durations["h"].notna() | dated
+    unread = np.flatnonzero(~readable.to_numpy(dtype=bool))
+    if unread.size:
+        return int(unread[0])
+    undated = np.flatnonzero(~dated.to_numpy(dtype=bool))
+    return int(undated[0]) if undated.size else 0
+
+
 def _check_spring_forward(moments: pd.Series, where: str,
                           text: pd.Series | None = None) -> None:
     """Refuse local date-times without a zone that jump an hour forward across the small
@@ -358,8 +375,7 @@ def _text_axis(text: pd.Series, where: str, order: str | None = None) -> TimeAxi
             moments = pd.to_datetime(text, format="mixed", utc=True)
         except (ValueError, TypeError, OverflowError):
             _mostly_numbers(text, where)
-            bad = int(np.flatnonzero(pd.to_datetime(text, errors="coerce", format="mixed",
-                                                    utc=True).isna())[0]) if len(text) else 0
+            bad = _first_unreadable(text, durations)
             zone = _ZONE_NAME.search(str(text.iloc[bad]))
             from socbounds.signals.io import number_hint, shown
 
