@@ -178,6 +178,11 @@ def test_a_header_less_table_in_another_order_is_named(tmp_path) -> None:
         sb.Measurement.from_file(path)
     frame[["Time", "Current", "Voltage"]].to_csv(path, index=False, header=False)
     assert sb.Measurement.from_file(path).voltage[0] == pytest.approx(3.7)
+    # a steady 2.3 A with a voltage drop-out to 0 V: in order (the screening's to flag)
+    steady = frame[["Time", "Current", "Voltage"]].assign(Current=2.3)
+    steady.loc[20, "Voltage"] = 0.0
+    steady.to_csv(path, index=False, header=False)
+    assert sb.Measurement.from_file(path).voltage[20] == 0.0
 
 
 def _pulses(n: int = 60) -> pd.DataFrame:

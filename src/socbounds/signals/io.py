@@ -375,12 +375,16 @@ def _check_headerless_order(head: pd.DataFrame, path: Path) -> None:
     columns in another order (read as it is, the voltage check blamed the cell)."""
     import pandas as pd
 
-    def voltage_like(column: pd.Series) -> bool:
+    def in_range(column: pd.Series) -> float:
         v = pd.to_numeric(column, errors="coerce").to_numpy(dtype=float)
         v = v[np.isfinite(v)]
-        return v.size >= 3 and bool(((v > _CELL_VOLTAGE[0]) & (v < _CELL_VOLTAGE[1])).all())
+        if v.size < 3:
+            return np.nan
+        return float(np.mean((v > _CELL_VOLTAGE[0]) & (v < _CELL_VOLTAGE[1])))
 
-    if head.shape[1] >= 3 and voltage_like(head.iloc[:, 1]) and not voltage_like(head.iloc[:, 2]):
+    # (a voltage's odd drop-out does not make it a current)
+    if head.shape[1] >= 3 and in_range(head.iloc[:, 1]) >= 0.99 \
+            and in_range(head.iloc[:, 2]) < 0.9:
         raise InputError(
             f"{path} has no header row: a header-less table is read as Time [s], Current [A], "
             "Voltage [V] (PyBaMM's drive-cycle layout), but its second column reads as a "
