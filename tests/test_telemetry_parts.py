@@ -107,8 +107,9 @@ def test_time_axes(values: list, unit: str | None, seconds: list, start: float |
 @pytest.mark.parametrize(("values", "unit", "fragment"), [
     ([1.7e12, 1.7e12 + 1000], "s", "--time-unit ms"),
     (["abc", "def"], None, "neither a number"),
-    ([0.0, float("nan")], None, r"not a number at sample 1 \(nan\)$"),
-    (np.array([0.0, np.nan]), None, r"not a number at sample 1 \(nan\)$"),  # not np.float64(nan)
+    ([0.0, float("nan")], None, r"not a number at sample 1 \(a missing value: empty, NaN"),
+    # (not np.float64(nan))
+    (np.array([0.0, np.nan]), None, r"not a number at sample 1 \(a missing value: empty, NaN"),
 ])
 def test_time_axes_refused(values: list, unit: str | None, fragment: str) -> None:
     with pytest.raises(InputError, match=fragment):

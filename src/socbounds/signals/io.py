@@ -12,6 +12,7 @@ from __future__ import annotations
 import codecs
 import csv
 import io
+import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -819,7 +820,10 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
 
 def shown(value: object, limit: int = 60) -> str:
     """A cell's value for a message: plain floats, and at most ``limit`` characters (a
-    line of NUL padding is not printed whole)."""
+    line of NUL padding is not printed whole); a NaN as the missing value it was read
+    from."""
+    if isinstance(value, float) and math.isnan(value):
+        return "a missing value: empty, NaN, NA, null or n/a"
     text = plain(value)
     return text if len(text) <= limit else f"{text[:limit]}... ({len(str(value))} characters)"
 
