@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from decimal import Decimal
 from fractions import Fraction
 from pathlib import Path
 
@@ -167,11 +166,6 @@ def test_numbers_of_other_kinds_are_stored_as_floats(tmp_path: Path) -> None:
     json.dumps(certified.state_dict())
     est = sb.estimate(CELL, _meas(), mode="certified", noise_std=Fraction(1, 500))
     assert np.isfinite(est.soc).all()
-    # a Decimal as in update() and Measurement (it was "must be a number" in the settings)
-    decimal = sb.Screening(max_c_rate=Decimal("5"), gap_ratio=Decimal("20"))
-    assert type(decimal.max_c_rate) is float and decimal.max_c_rate == 5.0
-    with pytest.raises(sb.ParameterError, match="must be finite, got nan"):
-        sb.Screening(max_c_rate=Decimal("NaN"))
 
 
 def test_a_value_just_outside_its_bounds_is_shown_to_the_digits_that_say_so() -> None:

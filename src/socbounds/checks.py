@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import datetime
 import math
-from decimal import Decimal
 from numbers import Complex, Integral, Real
 
 import numpy as np
@@ -62,7 +61,7 @@ def plain(value: object) -> str:
             return str(number)
         # (from its bits: str() of an int of 4300 digits or more is refused)
         return f"an integer of about {int(abs(number).bit_length() * math.log10(2)) + 1} digits"
-    if isinstance(value, Real | Decimal):
+    if isinstance(value, Real):
         try:
             return repr(float(value))
         except OverflowError:  # a Fraction or Decimal beyond any float
@@ -79,7 +78,7 @@ def plain(value: object) -> str:
 def real_number(value: object, what: str) -> float:
     """``value`` (or a 0-d array of it) as a finite float."""
     value = scalar(value)
-    if isinstance(value, bool) or not isinstance(value, Real | Decimal) or dated(value):
+    if isinstance(value, bool) or not isinstance(value, Real) or dated(value):
         raise ParameterError(f"{what} must be a number, got {plain(value)}")
     try:
         number = float(value)
