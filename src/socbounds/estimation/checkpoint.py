@@ -28,7 +28,7 @@ from socbounds.estimation.bounds import Bounds
 from socbounds.estimation.certified import CertifiedState
 from socbounds.estimation.core import ObserverCore, RunState
 from socbounds.estimation.observer import THETA_NAMES
-from socbounds.estimation.screening import Screening, ScreenState
+from socbounds.estimation.screening import WHOLE_ARRAYS, Screening, ScreenState
 from socbounds.estimation.uncertainty import UncertaintyModel
 
 FORMAT = "socbounds.IntervalObserver"
@@ -45,7 +45,7 @@ def _array(a: np.ndarray) -> list[Any]:
 
 
 #: arrays of the state stored as integers (every other one is float64)
-_INTEGER_ARRAYS = ("run_length", "run_loaded", "count")
+_INTEGER_ARRAYS = (*WHOLE_ARRAYS, "count")
 
 
 def _pack(state: Any, names: tuple[str, ...]) -> dict[str, list[Any]]:

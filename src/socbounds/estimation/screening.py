@@ -264,13 +264,8 @@ class ScreenState:
 
     @classmethod
     def initial(cls, cells: int) -> ScreenState:
-        z = np.zeros(cells)
-        return cls(False, z.copy(), z.copy(), z.copy(), np.zeros(cells, dtype=np.int64),
-                   z.copy(), z.copy(), np.full(cells, np.nan), np.full(cells, np.inf),
-                   np.zeros(cells, dtype=np.int64), np.full(cells, 0.5), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(),
-                   z.copy(), z.copy(), z.copy(), np.full(cells, 0.5), z.copy(),
-                   z.copy(), z.copy())
+        return cls(False, **{name: np.full(cells, _START.get(name, 0.0), dtype=_kind(name))
+                             for name in cls.arrays()})
 
     @classmethod
     def arrays(cls) -> tuple[str, ...]:
@@ -281,8 +276,18 @@ class ScreenState:
         """Every per-cell array made this state's own copy, of the type the compiled rules
         advance in place (a restored checkpoint's or a caller's arrays are not written)."""
         for name in self.arrays():
-            kind = np.int64 if name in ("run_length", "run_loaded") else float
-            setattr(self, name, np.array(getattr(self, name), dtype=kind))
+            setattr(self, name, np.array(getattr(self, name), dtype=_kind(name)))
+
+
+#: the screening's per-cell arrays of whole numbers (the others are floats)
+WHOLE_ARRAYS = ("run_length", "run_loaded")
+#: the per-cell arrays' values before the first sample, where not 0: the markers (no
+#: interval before the first sample, no gap yet) and the repeat rates' even prior
+_START = {"last_dt": np.nan, "since_gap": np.inf, "run_rate": 0.5, "run_rest_rate": 0.5}
+
+
+def _kind(name: str) -> type:
+    return np.int64 if name in WHOLE_ARRAYS else float
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,7 @@ import numpy as np
 import pandas as pd
 
 from socbounds.errors import InputError, first_line
+from socbounds.signals.units import stated_unit
 
 
 @dataclass(frozen=True)
@@ -77,10 +78,6 @@ def _lower(columns: list[str]) -> set[str]:
     return {c.strip().lower() for c in columns}
 
 
-#: a unit in brackets ending a column name
-_UNIT_AT_END = re.compile(r"\s*[(\[][^)\]]*[)\]]\s*$")
-
-
 def detect_format(columns: list[str], path: str | Path) -> Format:
     """The format of a table with these column names (see the module notes)."""
     names = _lower(columns)
@@ -95,7 +92,7 @@ def detect_format(columns: list[str], path: str | Path) -> Format:
     if "testtimes" in squeezed and ("stepindex" in squeezed or "cycleindex" in squeezed):
         return Format("Arbin", "charge")
     # Neware may state the clock's unit: ``Total Time(h:min:s.ms)``
-    unitless = {re.sub(r"[^a-z0-9#]", "", _UNIT_AT_END.sub("", n)) for n in names}
+    unitless = {re.sub(r"[^a-z0-9#]", "", stated_unit(n, "time")[0]) for n in names}
     if "totaltime" in unitless and unitless & {"steptype", "realtime", "recordid"}:
         return Format("Neware", "charge")
     if suffix in (".mpt", ".mpr") or any(n.startswith(("ewe/", "ecell/")) for n in names):

@@ -323,22 +323,20 @@ def _noise_cases(seed: int) -> list[FaultCase]:
 def run_noise_study(draws: int = DRAWS) -> list[dict]:
     """Every case in paper mode over ``draws`` noise draws: the recovery, and the noise
     floor (:func:`noise_twin`) beside it, per draw."""
-    recovery: dict[str, list[int]] = {}
-    floor: dict[str, list[int]] = {}
-    rules: dict[str, str] = {}
-    scatter: dict[str, float] = {}
+    rows: dict[str, dict] = {}
     cell = CellParameters.perez2015()
     for draw in range(draws):
         seed = defaults.SEED + draw
         for case, redrawn in zip(_noise_cases(seed), _noise_cases(seed + REDRAW), strict=True):
-            rules[case.name] = case.rule
-            scatter[case.name] = readings_scatter(case, cell)  # the same cell in every draw
-            recovery.setdefault(case.name, []).append(
-                measure(case, "paper")["recovery [samples]"])
-            floor.setdefault(case.name, []).append(
+            if case.name not in rows:  # the truth, and so the scatter, is every draw's
+                rows[case.name] = {"fault": case.name, "rule": case.rule, "draws": draws,
+                                   "scatter": readings_scatter(case, cell),
+                                   "recovery": [], "floor": []}
+            row = rows[case.name]
+            row["recovery"].append(measure(case, "paper")["recovery [samples]"])
+            row["floor"].append(
                 measure(noise_twin(case, redrawn), "paper")["recovery [samples]"])
-    return [{"fault": name, "rule": rules[name], "draws": draws, "scatter": scatter[name],
-             "recovery": recovery[name], "floor": floor[name]} for name in recovery]
+    return list(rows.values())
 
 
 def noise_table(rows: list[dict]) -> str:
