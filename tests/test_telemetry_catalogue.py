@@ -383,6 +383,15 @@ CASES: list[Case] = [
                                                header=False), "error", "voltage"),
     Case("headerless-4", lambda p: _csv(_table(x=0.0), p, header=False), "error",
          "header row"),
+    # time, voltage, a held current: both last columns read as volts (it was read as
+    # current, voltage: a silently wrong SOC, no flag); a steady current with its noise
+    # has as many values as the voltage: which is which cannot be told
+    Case("headerless-t-v-held-i", lambda p: _csv(_table(
+        i=R["v"], v=np.full_like(R["v"], 2.5)), p, header=False), "error",
+         "third column holds a current"),
+    Case("headerless-noisy-steady-i", lambda p: _csv(_table(
+        i=2.0 + 1e-3 * np.random.default_rng(0).standard_normal(R["i"].size)), p,
+        header=False), "error", "which is the current"),
     # -- sign ------------------------------------------------------------------------
     Case("positive-on-charge-unstated", lambda p: _csv(_table(i=-R["i"]), p), "error",
          "--sign charge"),

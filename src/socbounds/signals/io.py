@@ -373,24 +373,41 @@ _CELL_VOLTAGE = (1.0, 5.0)
 def _check_headerless_order(head: pd.DataFrame, path: Path) -> None:
     """A header-less table is time, current, voltage (PyBaMM's drive cycles): one whose
     second column reads as a cell's voltage throughout and whose third does not has its
-    columns in another order (read as it is, the voltage check blamed the cell)."""
+    columns in another order (read as it is, the voltage check blamed the cell). Where
+    both read as a cell's voltage (a steady current of 1-5 A), the current is the one a
+    cycler holds: a tenth as many distinct values as the other or fewer (a voltage under
+    a steady load drifts); if neither, the order cannot be told (time, voltage, steady
+    current read as it is gave a silently wrong SOC)."""
     import pandas as pd
 
-    def in_range(column: pd.Series) -> float:
+    def finite(column: pd.Series) -> np.ndarray:
         v = pd.to_numeric(column, errors="coerce").to_numpy(dtype=float)
-        v = v[np.isfinite(v)]
+        return v[np.isfinite(v)]
+
+    def in_range(v: np.ndarray) -> float:
         if v.size < 3:
             return np.nan
         return float(np.mean((v > _CELL_VOLTAGE[0]) & (v < _CELL_VOLTAGE[1])))
 
+    second, third = finite(head.iloc[:, 1]), finite(head.iloc[:, 2])
+    if not in_range(second) >= 0.99:  # (NaN: too few numbers to tell)
+        return
+    volts = f"a cell's voltage ({_CELL_VOLTAGE[0]:g}-{_CELL_VOLTAGE[1]:g} V)"
     # (a voltage's odd drop-out does not make it a current)
-    if head.shape[1] >= 3 and in_range(head.iloc[:, 1]) >= 0.99 \
-            and in_range(head.iloc[:, 2]) < 0.9:
-        raise InputError(
-            f"{path} has no header row: a header-less table is read as Time [s], Current [A], "
-            "Voltage [V] (PyBaMM's drive-cycle layout), but its second column reads as a "
-            "cell's voltage and its third does not: add a header naming the columns"
-        )
+    if in_range(third) < 0.9:
+        found = f"its second column reads as {volts} and its third does not"
+    else:
+        held = np.unique(second).size, np.unique(third).size
+        if held[0] <= 0.1 * held[1]:
+            return  # the second is a held current
+        found = (f"its third column holds a current (few values) and its second reads as "
+                 f"{volts}" if held[1] <= 0.1 * held[0] else
+                 f"its second and third columns both read as {volts} (which is the current?)")
+    raise InputError(
+        f"{path} has no header row: a header-less table is read as Time [s], Current [A], "
+        f"Voltage [V] (PyBaMM's drive-cycle layout), but {found}: add a header naming the "
+        "columns"
+    )
 
 
 #: lines after the header looked at for the decimal mark when the first ones do not tell it
