@@ -190,6 +190,15 @@ CASES: list[Case] = [
     Case("parquet-datetime-index", lambda p: _table().set_index(pd.DatetimeIndex(
         pd.to_datetime(EPOCH + R["t"], unit="s"))).drop(columns="Time [s]").to_parquet(p) or p,
          "note", "date-time", suffix=".parquet"),
+    # a wall clock named by an abbreviation or in German (was: no time column found)
+    Case("parquet-ts-tz-aware", lambda p: _table(t=pd.to_datetime(EPOCH + R["t"], unit="s",
+                                                                   utc=True), names=(
+        "ts", "Current [A]", "Voltage [V]")).to_parquet(p) or p, "note", "date-time",
+         suffix=".parquet"),
+    Case("german-datum-uhrzeit", lambda p: _csv(_table(t=pd.to_datetime(
+        EPOCH + R["t"], unit="s").strftime("%d.%m.%Y %H:%M:%S"), names=(
+        "Datum/Uhrzeit", "Strom [A]", "Spannung [V]")), p, sep=";", decimal=","), "note",
+         "date-time"),
     Case("simulate-output-csv",
          lambda p: _csv(sb.simulate(CELL, sb.Profile.pulse(duration=360.0), 0.6).to_frame(),
                         p), "same"),

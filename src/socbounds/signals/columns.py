@@ -51,7 +51,8 @@ STEP_WORDS = ("step", "cycle", "segment", "loop", "schritt", "schrittzeit", "zyk
               "zykluszeit", "étape", "etape")
 #: words of a time column that is a wall clock
 CLOCK_WORDS = ("unix", "epoch", "date", "datetime", "timestamp", "stamp", "realtime", "real",
-               "clock", "dpt", "absolute", "abs", "system", "utc", "wall")
+               "clock", "dpt", "absolute", "abs", "system", "utc", "wall", "ts", "datum",
+               "uhrzeit", "zeitstempel", "heure", "horodatage")
 #: words of a column that holds a limit or a setting, not a measurement
 SETTING_WORDS = ("limit", "limits", "setpoint", "set", "target", "max", "min", "maximum",
                  "minimum", "cutoff", "cut", "threshold", "nominal", "rated", "range",
