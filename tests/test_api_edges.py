@@ -134,6 +134,14 @@ MISUSES: dict[str, tuple[Callable[[], object], str]] = {
         CELL, mode="certified", theta={"q": 1.05}, uncertainty=sb.UncertaintyModel(
             bounds=sb.Bounds([0.99, 0.99, 0.99, 0.0], [1.01, 1.01, 1.01, 3.3]))),
         r"theta\['q'\] = 1.05 is outside the bounds \[0.99, 1.01\]"),
+    # theta not given: its nominal 1 outside the bounds was taken, and the hull estimate
+    # then lay outside its own interval (an independent review)
+    "nominal theta outside the bounds": (lambda: sb.estimate(
+        CELL, _meas(), mode="hull", bounds=sb.Bounds([0.9, 0.9, 0.9, 0.5], [1.1, 1.1, 1.1, 0.8])),
+        r"theta\['delta'\] = 1 is outside the bounds \[0.5, 0.8\] \(the nominal value"),
+    "nominal theta outside the streaming bounds": (lambda: sb.IntervalObserver(
+        CELL, bounds=sb.Bounds([1.1, 0.9, 0.9, 0.0], [1.2, 1.1, 1.1, 3.3])),
+        r"theta\['eps'\] = 1 is outside the bounds \[1.1, 1.2\]"),
 }
 
 

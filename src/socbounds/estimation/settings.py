@@ -59,14 +59,17 @@ def observer_settings(
         )
     theta_arr = parse_theta(theta)
     outside = (theta_arr < bounds.lower) | (theta_arr > bounds.upper)
-    if theta is not None and outside.any():
+    if outside.any():  # the nominal theta too (the estimate would leave its own hull)
         k = int(np.flatnonzero(outside)[0])
         lower, upper = f"{float(bounds.lower[k]):.6g}", f"{float(bounds.upper[k]):.6g}"
         value = f"{float(theta_arr[k]):.6g}"
         if value in (lower, upper):  # just outside (a float32 0.9 is 0.8999999761581421)
             value = repr(float(theta_arr[k]))
+        given = "" if theta is not None else \
+            " (the nominal value, theta not given: give a theta inside the bounds)"
         raise ParameterError(
             f"theta[{THETA_NAMES[k]!r}] = {value} is outside the bounds [{lower}, {upper}]"
+            f"{given}"
         )
     model = ObserverModel(cell, real_number(lam, "lam"), n_radial)
     check_lambda(model)
