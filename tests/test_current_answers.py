@@ -1,5 +1,6 @@
 """The voltage must answer the current: a dead current channel, a current 1000x too
-small, and a sign checked beyond a long rest in chunked mode."""
+small (by its swings at rest, or by the resistance its steps show), and a sign checked
+beyond a long rest in chunked mode."""
 
 from __future__ import annotations
 
@@ -12,7 +13,9 @@ from socbounds.drivecycles.catalogue import drive_cycle
 from socbounds.estimation.chunked import run_chunked
 from socbounds.signals.plausibility import (
     MIN_TURNS,
+    RESISTANCE_FACTOR,
     check_against_cell,
+    step_resistance,
     unanswered_swings,
 )
 from socbounds.studies.shared_data import find_shared_data
@@ -67,6 +70,53 @@ def test_rests_faults_and_coarse_logs_are_not_swings() -> None:
     assert unanswered_swings(t, i, stepped, CELL) >= MIN_TURNS
 
 
+def _steady(c_rate: float, rest: float = 300.0, duration: float = 3000.0) -> sb.Profile:
+    """A steady discharge between two rests."""
+    t = np.arange(0.0, duration + 2 * rest)
+    current = np.where((t >= rest) & (t < rest + duration), c_rate * CELL.Q_nom, 0.0)
+    return sb.Profile(t, current, name=f"{c_rate:g}C")
+
+
+@pytest.mark.parametrize(("c_rate", "soc0", "noise", "every"), [
+    (0.5, 0.8, 2e-3, 1), (1.0, 0.9, 1e-3, 10), (0.5, 0.9, 0.0, 1), (0.2, 0.7, 2e-3, 60),
+])
+def test_a_current_1000x_too_small_without_swings_is_refused(c_rate, soc0, noise, every,
+                                                              tmp_path) -> None:
+    """A steady discharge between rests on the flat open-circuit voltage, amperes under
+    ``[mA]``: no swing at rest and no rest change the cell cannot explain; it was
+    estimated 0.2-0.45 of cell SOC off without a word. Its steps show a resistance
+    1000x the cell's; read in the right unit it passes (by 1-2x)."""
+    run = sb.simulate(CELL, _steady(c_rate), soc0)
+    meas = run.measure(noise_std=noise, seed=4)
+    k = slice(None, None, every)
+    t, i, v = meas.time[k], meas.current[k], meas.voltage[k]
+    check_against_cell(t, i, v, CELL, "clean")
+    shown = step_resistance(i, v)
+    assert shown is not None and 0.9 < shown[0] / CELL.instantaneous_resistance() < 2.0
+    path = tmp_path / "amperes.csv"
+    pd.DataFrame({"Time [s]": t, "Current [mA]": i, "Voltage [V]": v}).to_csv(path, index=False)
+    with pytest.raises(sb.InputError, match=r"resistance .*1000x too small.*--current-unit A"):
+        sb.Measurement.from_file(path, cell=CELL)
+    assert sb.Measurement.from_file(path, cell=CELL, units={"current": "A"}).current.max() == \
+        pytest.approx(c_rate * CELL.Q_nom)
+
+
+def test_noise_and_quantised_steps_show_no_resistance() -> None:
+    """A rest whose current sensor flickers by a bit now and then beside a quantised,
+    relaxing voltage, and a noisy voltage beside a noisy rest current: their 'steps'
+    are not answered, so they show no resistance (they would be thousands of times the
+    cell's)."""
+    rng = np.random.default_rng(5)
+    t = np.arange(20000.0)
+    relaxing = 3.30 + 0.03 * (1 - np.exp(-t / 4000.0))
+    flicker = np.where(rng.random(t.size) < 0.002, 1e-4, 0.0)
+    assert step_resistance(flicker, np.round(relaxing, 3)) is None
+    noisy = relaxing + rng.normal(0, 2e-3, t.size)
+    assert step_resistance(rng.normal(0, 1e-4, t.size), noisy) is None
+    check_against_cell(t, flicker, np.round(relaxing, 3), CELL, "flicker")
+    check_against_cell(t, rng.normal(0, 1e-4, t.size), noisy, CELL, "noisy rest")
+
+
 def test_a_measured_cell_passes_and_its_dead_current_does_not() -> None:
     shared = find_shared_data()
     folder = None if shared is None else shared / "panasonic-18650pf" / "25degC"
@@ -80,6 +130,13 @@ def test_a_measured_cell_passes_and_its_dead_current_does_not() -> None:
     meas = sb.Measurement.from_file(folder / "US06.mat", sign="charge")
     with pytest.raises(sb.InputError, match="current channel dead"):
         check_against_cell(meas.time, 0 * meas.current, meas.voltage, cell, "US06")
+    # its steps show its resistance against the paper's cell's, 10x at most (measured:
+    # coarse logs, the C/20 and 1C discharges' few steps carry minutes of polarisation)
+    for path in sorted(folder.glob("*.mat")):
+        meas = sb.Measurement.from_file(path, sign="charge")
+        shown = step_resistance(meas.current, meas.voltage)
+        assert shown is None or shown[0] < 0.2 * RESISTANCE_FACTOR * \
+            cell.instantaneous_resistance(), (path.name, shown)
 
 
 def test_chunks_check_the_sign_after_a_long_rest(tmp_path, monkeypatch) -> None:

@@ -126,13 +126,18 @@ def _maccor(path: Path, signed: bool = False, bad_state: bool = False,
     return _csv(frame, path)
 
 
-def _mpt(path: Path, both: bool = False, count: int = 6) -> Path:
+def _mpt(path: Path, both: bool = False, count: int = 6, three: bool = False) -> Path:
     frame = pd.DataFrame({"mode": 1, "ox/red": (R["i"] < 0).astype(int), "time/s": R["t"],
                           "control/V/mA": -1e3 * R["i"], "Ewe/V": R["v"],
                           "<I>/mA": -1e3 * R["i"], "(Q-Qo)/mA.h": 0.0})
     if both:
         frame.insert(5, "Ecell/V", R["v"])
         frame["Ewe/V"] = R["v"] - 3.2  # a reference-electrode potential, not the cell's
+    if three:  # a three-electrode cell: the working and counter electrodes against a
+        # reference, and the cell's voltage between them (Ewe/V was taken: SOC 0.98)
+        frame["Ewe/V"] = R["v"] + 0.1
+        frame.insert(5, "Ece/V", np.full(N, 0.1))
+        frame.insert(6, "Ewe-Ece/V", R["v"])
     body = frame.to_csv(sep="\t", index=False).replace(".", ",")
     header = ["EC-Lab ASCII FILE", f"Nb header lines : {count}", "", "Chronopotentiometry",
               "Run on channel : 1"]
@@ -151,9 +156,19 @@ def _xlsx(path: Path) -> Path:
     return path
 
 
-def _mat(path: Path) -> Path:
-    savemat(path, {"meas": {"Time": R["t"], "Current": -R["i"], "Voltage": R["v"]}})
+def _mat(path: Path, **fields: object) -> Path:
+    savemat(path, {"meas": {"Time": R["t"], "Current": -R["i"], "Voltage": R["v"], **fields}})
     return path
+
+
+def _stamps(fmt: str) -> np.ndarray:
+    return np.array(pd.to_datetime(EPOCH + R["t"], unit="s").strftime(fmt), dtype=object)
+
+
+def _gappy_temperature() -> np.ndarray:
+    temperature = np.full(N, 25.0)
+    temperature[N // 2:N // 2 + 10] = np.nan  # a thermocouple's drop-out
+    return temperature
 
 
 @dataclass(frozen=True)
@@ -190,6 +205,21 @@ CASES: list[Case] = [
     Case("parquet-datetime-index", lambda p: _table().set_index(pd.DatetimeIndex(
         pd.to_datetime(EPOCH + R["t"], unit="s"))).drop(columns="Time [s]").to_parquet(p) or p,
          "note", "date-time", suffix=".parquet"),
+    # a BMS's and Gamry's short names (were: no voltage column found)
+    Case("bms-short-names", lambda p: _csv(pd.DataFrame({
+        "timestamp_s": R["t"], "VBAT_mV": 1e3 * R["v"], "IBAT_mA": 1e3 * R["i"],
+        "TBAT_C": 25.0}), p), "same"),
+    Case("gamry-short-names", lambda p: _csv(pd.DataFrame({
+        "Pt": np.arange(N), "T": R["t"], "Vf": R["v"], "Im": R["i"], "Vu": 0.0}), p,
+        sep="\t"), "same"),
+    # dictionary-encoded date-time text: "not a number at sample 0"
+    Case("parquet-categorical-timestamps", lambda p: _table(t=pd.Categorical(pd.to_datetime(
+        EPOCH + R["t"], unit="s").astype(str)), names=("Timestamp", "Current [A]",
+                                                       "Voltage [V]")).to_parquet(p) or p,
+         "note", "date-time", suffix=".parquet"),
+    # hours under a seconds label: a 3.6 kHz log, read as stated (SOC 0.30, exit 0)
+    Case("hours-under-seconds", lambda p: _csv(_table(t=R["t"] / 3600.0), p), "error",
+         "says s and its median sample interval is 0.000278 s"),
     # a wall clock named by an abbreviation or in German (was: no time column found)
     Case("parquet-ts-tz-aware", lambda p: _table(t=pd.to_datetime(EPOCH + R["t"], unit="s",
                                                                    utc=True), names=(
@@ -347,6 +377,8 @@ CASES: list[Case] = [
     Case("biologic-mpt", _mpt, "note", "BioLogic", suffix=".mpt"),
     Case("biologic-mpt-ecell", lambda p: _mpt(p, both=True), "note", "BioLogic",
          suffix=".mpt"),
+    Case("biologic-mpt-three-electrode", lambda p: _mpt(p, three=True), "note", "BioLogic",
+         suffix=".mpt"),
     Case("biologic-mpt-header-count-high", lambda p: _mpt(p, count=7), "note",
          "'Nb header lines' says 7, but the column names are on line 6", suffix=".mpt"),
     Case("biologic-mpt-header-count-low", lambda p: _mpt(p, count=5), "note",
@@ -387,6 +419,23 @@ CASES: list[Case] = [
         "Test Time / s": R["t"], "Current / A": -R["i"], "Voltage / V": R["v"]}), p),
         "error", "--sign charge", options={"sign": "discharge"}),
     Case("panasonic-mat", _mat, "same", options={"sign": "charge"}, suffix=".mat"),
+    # its time in hours or as MATLAB's datenums was read as seconds (SOC 0.30, exit 0)
+    Case("mat-time-hours", lambda p: _mat(p, Time=R["t"] / 3600.0), "error",
+         "--time-unit h", options={"sign": "charge"}, suffix=".mat"),
+    Case("mat-time-datenum", lambda p: _mat(p, Time=739373.0 + R["t"] / 86400.0), "error",
+         "MATLAB's datenums.*--time-unit d", options={"sign": "charge"}, suffix=".mat"),
+    # an optional field that could not be read refused the whole file
+    Case("mat-datestr-timestamps", lambda p: _mat(p, TimeStamp=_stamps("%d-%b-%Y %H:%M:%S")),
+         "same", options={"sign": "charge"}, suffix=".mat"),
+    Case("mat-fractional-timestamps", lambda p: _mat(
+        p, TimeStamp=_stamps("%Y-%m-%d %H:%M:%S.%f")), "same", options={"sign": "charge"},
+         suffix=".mat"),
+    Case("mat-unknown-timestamps", lambda p: _mat(p, TimeStamp=np.array(
+        ["day one"] * N, dtype=object)), "note", "no format known",
+         options={"sign": "charge"}, suffix=".mat"),
+    Case("mat-temperature-gaps", lambda p: _mat(p, Battery_Temp_degC=_gappy_temperature()),
+         "note", "10 temperature samples are missing", options={"sign": "charge"},
+         suffix=".mat"),
     Case("pybamm-headerless-3", lambda p: _csv(_table(), p, header=False), "note", "header"),
     Case("pybamm-headerless-2", lambda p: _csv(_table()[["Time [s]", "Current [A]"]], p,
                                                header=False), "error", "voltage"),

@@ -37,7 +37,10 @@ def test_minutes_or_hours_read_as_seconds_are_refused(tmp_path, factor: float,
                                                       unit: str) -> None:
     meas = _hppc_like(PEREZ, 0.6)
     path = _csv(meas, tmp_path / "log.csv", factor)
-    with pytest.raises(sb.InputError, match=r"time span is too short.*--time-unit min") as info:
+    # (hours under [s] sample faster than 1 kHz: the sampling check names them first)
+    said = r"time span is too short.*--time-unit min" if unit == "min" else \
+        r"says s and its median sample interval is 0.000278 s.*--time-unit h"
+    with pytest.raises(sb.InputError, match=said) as info:
         sb.Measurement.from_file(path, cell=PEREZ)
     assert "\n" not in str(info.value)
     # the fix it names reads the record as it was

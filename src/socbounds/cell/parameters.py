@@ -420,6 +420,17 @@ class CellParameters:
         soc = np.linspace(0.0, 1.0, points)
         return soc, np.asarray(reduced.ocv(reduced.paper_soc(soc)), dtype=float)
 
+    def instantaneous_resistance(self, points: int = 21) -> float:
+        """The voltage's immediate drop per ampere of a 1C discharge step [ohm]: film and
+        reaction overpotentials of the reduced model (no diffusion yet), the least over
+        the cell-SOC window (its ends left out)."""
+        from socbounds.cell.reduced import ReducedModel
+
+        reduced = ReducedModel(self)
+        c = reduced.paper_soc(np.linspace(0.0, 1.0, points)[1:-1]) * self.c_max_n
+        drop = np.asarray(reduced.h(c, 0.0) - reduced.h(c, self.Q_nom), dtype=float)
+        return float(np.min(drop)) / float(self.Q_nom)
+
     # -- interoperability ----------------------------------------------------------
 
     def to_dict(self) -> dict[str, float]:

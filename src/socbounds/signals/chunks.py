@@ -29,6 +29,7 @@ from socbounds.errors import InputError, first_line
 from socbounds.signals.io import (
     PARQUET_SUFFIXES,
     TextLayout,
+    categories_as_values,
     cut_notice,
     decode,
     distinct_names,
@@ -95,7 +96,7 @@ def _parquet_frames(path: Path, chunk: int, skip: int) -> Iterator[pd.DataFrame]
             continue
         start = max(skip - seen, 0)
         seen += len(frame)
-        yield index_as_columns(frame.iloc[start:])
+        yield categories_as_values(index_as_columns(frame.iloc[start:]))
 
 
 def _layout(path: Path) -> TextLayout:
@@ -262,7 +263,7 @@ class ChunkReader:
             for warning in said:
                 warnings.warn(warning.message, warning.category, stacklevel=2)
             absolute_notice(first, self.plan.columns["time"], path)
-            check_planned(self.plan, signals, self.names, path)
+            check_planned(self.plan, signals, self.names, path, units)
         #: the time axis of the file's first rows: every chunk's times count from it
         self.origin: TimeAxis = first
         self.head = Chunk(signals["time"], signals["current"], signals["voltage"], rows, used)

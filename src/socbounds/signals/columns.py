@@ -37,11 +37,15 @@ EXACT: dict[str, tuple[frozenset[str], ...]] = {
                         "temps écoulé", "temps ecoule"}),
              # (not "temps": in English exports it is short for temperatures)
              frozenset({"time", "t", "elapsed", "time s", "zeit"})),
+    # (then a BMS's and Gamry's short names: VBAT_mV, IBAT_mA, Vf, Im)
     "current": (frozenset({"current", "i", "amps", "cell current", "current a", "strom",
-                           "courant"}),),
+                           "courant"}),
+                frozenset({"ibat", "icell", "i cell", "i bat", "im"})),
+    # (BioLogic's three-electrode cell voltage, working minus counter: "Ewe-Ece/V", before
+    # the working electrode's own "Ewe/V", against the reference)
     "voltage": (frozenset({"voltage", "v", "volts", "terminal voltage", "ecell", "u",
-                           "spannung", "tension"}),
-                frozenset({"ewe"})),
+                           "spannung", "tension", "ewe ece"}),
+                frozenset({"ewe", "vbat", "ubat", "vcell", "v cell", "v bat", "vf"})),
 }
 #: a word any other candidate must contain
 WORDS = {"time": ("time", "zeit"), "current": ("current", "amps", "strom"),

@@ -65,7 +65,7 @@ def read_csv(path: str | Path) -> pd.DataFrame:
             frame = pd.read_parquet(path)
         except (OSError, ValueError, ImportError) as exc:
             raise InputError(f"cannot read {path} as Parquet: {exc}") from None
-        frame = index_as_columns(frame)
+        frame = categories_as_values(index_as_columns(frame))
         frame.columns = distinct_names(frame.columns)
     elif suffix == ".mpr":
         from socbounds.signals.cyclers import read_mpr
@@ -82,6 +82,21 @@ def read_csv(path: str | Path) -> pd.DataFrame:
         frame = _read_text(path)
     if frame.empty:
         raise InputError(f"{path} has no data rows")
+    return frame
+
+
+def categories_as_values(frame: pd.DataFrame) -> pd.DataFrame:
+    """A Parquet file's dictionary-encoded (categorical) columns as the values they hold:
+    their text read as text (a date-time's), their numbers as numbers (a categorical
+    ``Timestamp`` was "not a number at sample 0")."""
+    import pandas as pd
+
+    coded = [k for k, dtype in enumerate(frame.dtypes) if isinstance(dtype, pd.CategoricalDtype)]
+    if not coded:
+        return frame
+    frame = frame.copy()
+    for k in coded:
+        frame.isetitem(k, frame.iloc[:, k].to_numpy())  # (a missing value as NaN)
     return frame
 
 
@@ -816,8 +831,10 @@ def find_column(
     )
 
 
-def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.ndarray:
-    """A column as floats; a non-numeric entry is an :class:`InputError` naming its row."""
+def numeric_column(frame: pd.DataFrame, column: str, path: str | Path,
+                   missing: bool = False) -> np.ndarray:
+    """A column as floats; a non-numeric entry is an :class:`InputError` naming its row
+    (``missing``: an empty or missing entry is NaN, not an error)."""
     if column not in frame.columns:
         raise InputError(f"{path}: has no column {column!r} (columns: {list(frame.columns)})")
     import pandas as pd
@@ -826,7 +843,7 @@ def numeric_column(frame: pd.DataFrame, column: str, path: str | Path) -> np.nda
         raise InputError(f"{path}: column {column!r} holds booleans (true/false), not "
                          "numbers")
     values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
-    bad = np.flatnonzero(np.isnan(values))
+    bad = np.flatnonzero(np.isnan(values) & ~(missing & frame[column].isna().to_numpy()))
     if bad.size:
         k = int(bad[0])
         value = frame[column].iloc[k]

@@ -47,9 +47,11 @@ FIELD_KEYS: dict[str, tuple[str, ...]] = {
     "capacity": ("ah", "amp_hours", "capacity_ah"),
     "timestamp": ("timestamp", "time_stamp", "datetime"),
 }
-#: formats tried for timestamp strings
-TIMESTAMP_FORMATS = ("%m/%d/%Y %I:%M:%S %p", "%Y-%m-%d %H:%M:%S", "%d/%m/%Y %H:%M:%S",
-                     "%Y-%m-%dT%H:%M:%S")
+#: formats tried for timestamp strings (MATLAB's datestr, ``01-May-2024 10:00:00``,
+#: among them), each also with fractional seconds
+_STAMPS = ("%m/%d/%Y %I:%M:%S %p", "%Y-%m-%d %H:%M:%S", "%d/%m/%Y %H:%M:%S",
+           "%Y-%m-%dT%H:%M:%S", "%d-%b-%Y %H:%M:%S")
+TIMESTAMP_FORMATS = _STAMPS + tuple(f.replace("%S", "%S.%f") for f in _STAMPS)
 
 
 def _load(path: Path) -> dict[str, Any]:
@@ -107,7 +109,8 @@ def _column(value: Any, name: str, path: Path, size: int | None) -> np.ndarray:
 
 
 def _start_time(value: Any, path: Path) -> float | None:
-    """POSIX seconds (read as UTC) of the first timestamp string, or None."""
+    """POSIX seconds (read as UTC) of the first timestamp string, or None (with a note
+    where it is in no format known: the start time is optional, the signals are whole)."""
     first = np.asarray(value).ravel()
     if first.size == 0 or not isinstance(first[0], str):
         return None
@@ -118,7 +121,11 @@ def _start_time(value: Any, path: Path) -> float | None:
         except ValueError:
             continue
         return moment.replace(tzinfo=_dt.UTC).timestamp()
-    raise InputError(f"{path}: cannot read the timestamp {text!r}")
+    from socbounds.signals.notices import notice
+
+    notice(f"{path}: the timestamp {text!r} is in no format known: read without a start "
+           "time (records of one test cannot be joined by it)")
+    return None
 
 
 def read_mat(
@@ -197,4 +204,5 @@ def read_mat(
         notice(f"{path}: {count} row{'s' if count > 1 else ''} logged at a time logged again "
                "on the next row (a tester's step boundary): the later row of each is kept")
         frame = frame[~repeated].reset_index(drop=True)
+    frame.attrs["time field"] = required["time"]  # (for messages about it)
     return frame, start

@@ -203,7 +203,12 @@ class Measurement:
         [A.h]`` columns, which are kept too.
         """
         from socbounds.signals.plausibility import check_against_cell
-        from socbounds.signals.reader import read_extras, read_record, unit_options
+        from socbounds.signals.reader import (
+            check_sampling,
+            read_extras,
+            read_record,
+            unit_options,
+        )
         from socbounds.signals.sign import check_current_sign
         from socbounds.signals.units import unit_factor
 
@@ -231,6 +236,8 @@ class Measurement:
 
             check_record(signals["time"], signals["current"], signals["voltage"], {},
                          read_in, str(path))
+            if "time" not in stated:  # hours, or MATLAB's datenums, read as seconds
+                check_sampling(signals["time"], frame.attrs["time field"], path)
             extras = {key: frame[col].to_numpy() if col in frame else None for key, col in (
                 ("temperature", "Temperature [K]"),
                 ("discharge_capacity", "Discharge capacity [A.h]"))}
@@ -241,9 +248,11 @@ class Measurement:
             read_in = record.units
             extras = read_extras(record.frame, path, {
                 "temperature": "Temperature [K]",
-                "discharge_capacity": "Discharge capacity [A.h]"})
+                "discharge_capacity": "Discharge capacity [A.h]"}, gaps=("temperature",))
             if extras["discharge_capacity"] is not None and used in ("discharge", "charge"):
                 extras["discharge_capacity"] = sign_factor(used) * extras["discharge_capacity"]
+        if extras["temperature"] is not None:
+            extras["temperature"] = _filled(signals["time"], extras["temperature"], path)
         meas = cls(signals["time"], signals["current"], signals["voltage"], label,
                    start_time=start, **extras)
         if check_sign:
@@ -312,4 +321,22 @@ def as_measurement(data: Any, name: str = "measurement") -> Measurement:
     raise InputError(f"{name} must be a Measurement or a pybamm.Solution, got "
                      f"{type(data).__name__} (read a file with sb.Measurement.from_file, or give "
                      "the arrays to sb.Measurement)")
+
+
+def _filled(time: np.ndarray, temperature: np.ndarray, path: Path) -> np.ndarray | None:
+    """A temperature log with missing samples (a thermocouple's drop-out) filled between
+    its neighbours, with a note (it is kept beside the estimate, not used by it); one
+    with none read is left out, with a note."""
+    from socbounds.signals.notices import notice
+
+    missing = ~np.isfinite(temperature)
+    if not missing.any():
+        return temperature
+    if missing.all():
+        notice(f"{path}: the temperature holds no number: read without it")
+        return None
+    notice(f"{path}: {int(missing.sum())} temperature samples are missing (the first at "
+           f"sample {int(np.flatnonzero(missing)[0])}): filled between their neighbours (the "
+           "temperature is kept beside the estimate, not used by it)")
+    return np.interp(time, time[~missing], temperature[~missing])
 

@@ -32,6 +32,9 @@ With a cell (:func:`check_against_cell`):
   :data:`REST_C_RATE` C of its rest level (:func:`unanswered_swings`): at rest a cell's
   voltage only relaxes, so the current is dead, 1000x too small (amperes under
   ``[mA]``), or the record is another cell's;
+- the voltage answering the current's steps as a resistance :data:`RESISTANCE_FACTOR`
+  times the cell's instantaneous one or more (:func:`step_resistance`): the current
+  1000x too small where no rest swings (a steady discharge between rests);
 - the voltage at two rests (:data:`REST_BLOCKS` medians at rest in a row, with no gap
   between them) apart by more than the cell's open-circuit voltage can change over
   :data:`CHARGE_SLACK` times the charge counted between them, plus what the rests may
@@ -116,6 +119,15 @@ TRUE_STEP = 0.05
 #: ... or within this [V] of the curve (a flat open-circuit voltage, LiFePO4's plateau,
 #: spreads the voltage less than its noise and ohmic steps do)
 COURSE_FLOOR = 0.010
+#: the voltage's answers to the current's steps (:func:`step_resistance`) count where at
+#: least ANSWERED of them move it against the current, each by ANSWER_NOISE times the
+#: voltage's own sample-to-sample change and by ANSWER_FLOOR [V] or more (a true answer,
+#: not a quantised sensor's step); a resistance they show above RESISTANCE_FACTOR times
+#: the cell's instantaneous one is a current 1000x too small
+ANSWERED = 0.8
+ANSWER_NOISE = 6.0
+ANSWER_FLOOR = 0.005
+RESISTANCE_FACTOR = 100.0
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
@@ -281,6 +293,7 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
                 "the cell (--cell)"
             )
     check_current_answers(time, current, voltage, cell, where)
+    check_step_resistance(current, voltage, cell, where)
     swing = charge_swing(time, current)
     check_swing(swing, capacity, where)
     change = unexplained_rest_change(time, current, voltage, cell)
@@ -314,6 +327,51 @@ def check_against_cell(time: np.ndarray, current: np.ndarray, voltage: np.ndarra
             f"{where}: the current moves {swing:.4g} Ah between the record's fullest and "
             f"emptiest point, {swing / capacity:.3g}x the cell's {capacity:g} Ah: another "
             "cell (--cell), a current offset over a long record, or a unit?"
+        )
+
+
+def step_resistance(current: np.ndarray, voltage: np.ndarray) -> tuple[float, int] | None:
+    """The resistance the voltage's answers to the current's steps show [ohm], and the
+    steps; ``None`` where they do not answer clearly.
+
+    The steps are the sign check's (:func:`socbounds.signals.sign.current_sign_evidence`:
+    at least a fifth of the largest). They answer where :data:`ANSWERED` of them move the
+    voltage against the current (positive on discharge) by :data:`ANSWER_NOISE` times the
+    voltage's median change between samples and :data:`ANSWER_FLOOR` or more; the
+    resistance is the median of ``-dV / dI`` over them. Scale-free in the current: a
+    current read 1000x too small shows a resistance 1000x the cell's.
+    """
+    from socbounds.signals.sign import current_sign_evidence
+
+    found = current_sign_evidence(current, voltage)
+    if found.steps == 0:
+        return None
+    di = np.diff(np.asarray(current, dtype=float))[found.at]
+    dv = np.diff(np.asarray(voltage, dtype=float))[found.at]
+    noise = float(np.median(np.abs(np.diff(np.asarray(voltage, dtype=float)))))
+    clear = (dv * di < 0) & (np.abs(dv) >= max(ANSWER_NOISE * noise, ANSWER_FLOOR))
+    if clear.mean() < ANSWERED:
+        return None
+    return float(np.median(-dv / di)), int(found.steps)
+
+
+def check_step_resistance(current: np.ndarray, voltage: np.ndarray, cell: Any,
+                          where: str) -> None:
+    """Raise :class:`InputError` when the voltage answers the current's steps as a
+    resistance :data:`RESISTANCE_FACTOR` times the cell's instantaneous one or more
+    (:func:`step_resistance`): a current 1000x too small (amperes under ``[mA]``), which
+    on a flat open-circuit voltage no other check sees."""
+    found = step_resistance(current, voltage)
+    if found is None:
+        return
+    shown, steps = found
+    own = float(cell.instantaneous_resistance())
+    if shown > RESISTANCE_FACTOR * own:
+        raise InputError(
+            f"{where}: the voltage answers the current's steps as a resistance of "
+            f"{shown:.4g} ohm (the median of {steps} steps), {shown / own:.0f}x the cell's "
+            f"{own * 1e3:.3g} mohm: is the current 1000x too small (amperes read as "
+            "milliamperes: --current-unit A)? or is the record another cell's (--cell)?"
         )
 
 

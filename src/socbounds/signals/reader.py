@@ -253,16 +253,17 @@ def _dates_only(values: pd.Series) -> bool:
 
 
 def check_planned(plan: ReadPlan, signals: dict[str, np.ndarray], names: list[str],
-                  path: str | Path) -> None:
-    """The checks of a record's first samples (or all): increasing time, plausible units."""
+                  path: str | Path, units: Mapping[str, str | None] | None = None) -> None:
+    """The checks of a record's first samples (or all): increasing time, plausible units
+    (``units``: those stated by an option, which the sampling check takes as said)."""
     from socbounds.signals.plausibility import check_record
 
     if "time" in signals:
         check_increasing(signals["time"], plan.columns["time"], names, path)
     check_record(signals.get("time", np.zeros(0)), signals.get("current", np.zeros(0)),
                  signals.get("voltage"), plan.columns, plan.units, str(path))
-    if "time" in signals and plan.units.get("time") is None:
-        _check_sampling(signals["time"], plan.columns["time"], path)
+    if "time" in signals and not (units or {}).get("time"):
+        check_sampling(signals["time"], plan.columns["time"], path, plan.units.get("time"))
 
 
 def absolute_notice(axis: TimeAxis, column: str, path: str | Path) -> None:
@@ -302,7 +303,7 @@ def read_record(
     if axis is not None:
         start = axis.start_time
         absolute_notice(axis, plan.columns["time"], path)
-    check_planned(plan, signals, names, path)
+    check_planned(plan, signals, names, path, units)
     return Record(signals, plan.columns, start, plan.format.name, used, frame, plan.units)
 
 
@@ -312,24 +313,35 @@ FAST_SAMPLING = 1e-3
 #: for days (0.05 d = 72 min; as seconds it would be a logger above 20 Hz, 7-20 h into a
 #: test): refused, asking for the unit
 EXCEL_STEP = 0.05
+#: MATLAB's datenums (days since year 0) of 1970-01-01 and 2100-01-01
+DATENUM_SPAN = (719529.0, 767011.0)
 
 
-def _check_sampling(seconds: np.ndarray, column: str, path: str | Path) -> None:
-    """A time column without a unit whose samples come faster than 1 kHz: refuse."""
-    if seconds.size > 2:
-        step = float(np.median(np.diff(seconds)))
-        if 0 < step < EXCEL_STEP and EXCEL_SPAN[0] <= seconds[0] <= EXCEL_SPAN[1]:
-            raise InputError(
-                f"{path}: the time column {column!r} states no unit, starts at "
-                f"{float(seconds[0]):.10g} and its median sample interval is {step:.3g}: "
-                "Excel's serial dates (days since 1899-12-30)? state the unit: --time-unit d"
-            )
-        if 0 < step < FAST_SAMPLING:
-            raise InputError(
-                f"{path}: the time column {column!r} states no unit and its median sample "
-                f"interval is {step:.3g} s, faster than cyclers log: hours or minutes read "
-                "as seconds? state the unit: --time-unit h (or min, or s to keep it)"
-            )
+def check_sampling(seconds: np.ndarray, column: str, path: str | Path,
+                   named: str | None = None) -> None:
+    """A time column whose samples come faster than 1 kHz: refuse (hours or minutes read
+    as seconds, under no unit or under its name's; ``named``: the unit its name states).
+    Without a unit, Excel's serial dates and MATLAB's datenums (days) are named."""
+    if seconds.size <= 2:
+        return
+    step = float(np.median(np.diff(seconds)))
+    if named is None and 0 < step < EXCEL_STEP:
+        for (low, high), what in ((EXCEL_SPAN, "Excel's serial dates (days since "
+                                   "1899-12-30)"), (DATENUM_SPAN, "MATLAB's datenums (days "
+                                                    "since year 0)")):
+            if low <= seconds[0] <= high:
+                raise InputError(
+                    f"{path}: the time column {column!r} states no unit, starts at "
+                    f"{float(seconds[0]):.10g} and its median sample interval is {step:.3g}: "
+                    f"{what}? state the unit: --time-unit d"
+                )
+    if 0 < step < FAST_SAMPLING:
+        said = "states no unit" if named is None else f"says {named}"
+        raise InputError(
+            f"{path}: the time column {column!r} {said} and its median sample interval is "
+            f"{step:.3g} s, faster than cyclers log: hours or minutes read as seconds? "
+            "state the unit it holds: --time-unit h (or min, or s to keep it)"
+        )
 
 
 def check_increasing(seconds: np.ndarray, column: str, names: list[str],
@@ -422,8 +434,9 @@ def read_signals(
     return read_record(path, columns, sign=sign, units=units).signals
 
 
-def read_extras(frame: pd.DataFrame, path: str | Path,
-                columns: dict[str, str]) -> dict[str, np.ndarray | None]:
-    """Optional numeric columns of a table (``None`` where the column is absent)."""
-    return {key: numeric_column(frame, col, path) if col in frame.columns else None
-            for key, col in columns.items()}
+def read_extras(frame: pd.DataFrame, path: str | Path, columns: dict[str, str],
+                gaps: tuple[str, ...] = ()) -> dict[str, np.ndarray | None]:
+    """Optional numeric columns of a table (``None`` where the column is absent; those
+    named in ``gaps`` may miss values: NaN there)."""
+    return {key: numeric_column(frame, col, path, missing=key in gaps)
+            if col in frame.columns else None for key, col in columns.items()}
