@@ -77,19 +77,22 @@ def _steady(c_rate: float, rest: float = 300.0, duration: float = 3000.0) -> sb.
     return sb.Profile(t, current, name=f"{c_rate:g}C")
 
 
-@pytest.mark.parametrize(("c_rate", "soc0", "noise", "every"), [
-    (0.5, 0.8, 2e-3, 1), (1.0, 0.9, 1e-3, 10), (0.5, 0.9, 0.0, 1), (0.2, 0.7, 2e-3, 60),
+@pytest.mark.parametrize(("c_rate", "soc0", "noise", "every", "lag"), [
+    (0.5, 0.8, 2e-3, 1, 0), (1.0, 0.9, 1e-3, 10, 0), (0.5, 0.9, 0.0, 1, 0),
+    (0.2, 0.7, 2e-3, 60, 0), (0.5, 0.8, 2e-3, 1, 1),
 ])
 def test_a_current_1000x_too_small_without_swings_is_refused(c_rate, soc0, noise, every,
-                                                              tmp_path) -> None:
+                                                              lag, tmp_path) -> None:
     """A steady discharge between rests on the flat open-circuit voltage, amperes under
     ``[mA]``: no swing at rest and no rest change the cell cannot explain; it was
     estimated 0.2-0.45 of cell SOC off without a word. Its steps show a resistance
-    1000x the cell's; read in the right unit it passes (by 1-2x)."""
+    1000x the cell's; read in the right unit it passes (by 1-2x). ``lag``: the voltage
+    read a sample late (its answers a sample after the steps)."""
     run = sb.simulate(CELL, _steady(c_rate), soc0)
     meas = run.measure(noise_std=noise, seed=4)
     k = slice(None, None, every)
     t, i, v = meas.time[k], meas.current[k], meas.voltage[k]
+    v = np.r_[v[:lag], v[:v.size - lag]]
     check_against_cell(t, i, v, CELL, "clean")
     shown = step_resistance(i, v)
     assert shown is not None and 0.9 < shown[0] / CELL.instantaneous_resistance() < 2.0
@@ -99,6 +102,18 @@ def test_a_current_1000x_too_small_without_swings_is_refused(c_rate, soc0, noise
         sb.Measurement.from_file(path, cell=CELL)
     assert sb.Measurement.from_file(path, cell=CELL, units={"current": "A"}).current.max() == \
         pytest.approx(c_rate * CELL.Q_nom)
+
+
+def test_a_resistance_short_of_a_unit_slip_names_another_cell_first() -> None:
+    """Tens to hundreds of times the cell's resistance is a smaller or colder cell than
+    the one given more likely than a unit (an independent review: a 0.1 Ah cell at -10 C
+    against the default cell, 107-148x); about 1000x, the unit."""
+    meas = sb.simulate(CELL, _steady(0.5), 0.8).measure(noise_std=1e-3, seed=4)
+    with pytest.raises(sb.InputError, match=r"x the cell's .*: is the record another cell's "
+                                            r"\(--cell.*\? or is the current 1000x"):
+        check_against_cell(meas.time, meas.current / 150.0, meas.voltage, CELL, "small")
+    with pytest.raises(sb.InputError, match=r": is the current 1000x too small"):
+        check_against_cell(meas.time, meas.current / 1000.0, meas.voltage, CELL, "mA")
 
 
 def test_noise_and_quantised_steps_show_no_resistance() -> None:

@@ -442,14 +442,18 @@ CASES: list[Case] = [
     Case("headerless-4", lambda p: _csv(_table(x=0.0), p, header=False), "error",
          "header row"),
     # time, voltage, a held current: both last columns read as volts (it was read as
-    # current, voltage: a silently wrong SOC, no flag); a steady current with its noise
-    # has as many values as the voltage: which is which cannot be told
+    # current, voltage: a silently wrong SOC, no flag); which is which cannot be told,
+    # held or noisy, either way round (a voltage in 10 mV steps is held too)
     Case("headerless-t-v-held-i", lambda p: _csv(_table(
         i=R["v"], v=np.full_like(R["v"], 2.5)), p, header=False), "error",
-         "third column holds a current"),
-    Case("headerless-noisy-steady-i", lambda p: _csv(_table(
-        i=2.0 + 1e-3 * np.random.default_rng(0).standard_normal(R["i"].size)), p,
-        header=False), "error", "which is the current"),
+         "which is the current"),
+    Case("headerless-held-i-coarse-v", lambda p: _csv(_table(
+        i=np.full_like(R["i"], 2.3), v=np.round(R["v"], 2)), p, header=False), "error",
+         "which is the current"),
+    Case("headerless-t-coarse-v-noisy-i", lambda p: _csv(_table(
+        i=np.round(R["v"], 2),
+        v=2.3 + 1e-3 * np.random.default_rng(0).standard_normal(N)), p, header=False),
+         "error", "which is the current"),
     # -- sign ------------------------------------------------------------------------
     Case("positive-on-charge-unstated", lambda p: _csv(_table(i=-R["i"]), p), "error",
          "--sign charge"),

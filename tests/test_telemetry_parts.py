@@ -179,11 +179,17 @@ def test_a_header_less_table_in_another_order_is_named(tmp_path) -> None:
         sb.Measurement.from_file(path)
     frame[["Time", "Current", "Voltage"]].to_csv(path, index=False, header=False)
     assert sb.Measurement.from_file(path).voltage[0] == pytest.approx(3.7)
-    # a steady 2.3 A with a voltage drop-out to 0 V: in order (the screening's to flag)
-    steady = frame[["Time", "Current", "Voltage"]].assign(Current=2.3)
-    steady.loc[20, "Voltage"] = 0.0
-    steady.to_csv(path, index=False, header=False)
+    # pulses with a voltage drop-out to 0 V: in order (the screening's to flag)
+    dropped = frame[["Time", "Current", "Voltage"]].copy()
+    dropped.loc[20, "Voltage"] = 0.0
+    dropped.to_csv(path, index=False, header=False)
     assert sb.Measurement.from_file(path).voltage[20] == 0.0
+    # a steady 2.3 A beside the voltage: both read as volts, either order: a header asked
+    steady = frame[["Time", "Current", "Voltage"]].assign(Current=2.3)
+    for order in (["Time", "Current", "Voltage"], ["Time", "Voltage", "Current"]):
+        steady[order].to_csv(path, index=False, header=False)
+        with pytest.raises(InputError, match="both read as a cell's voltage"):
+            sb.Measurement.from_file(path)
 
 
 def _pulses(n: int = 60) -> pd.DataFrame:

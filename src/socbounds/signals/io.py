@@ -387,37 +387,27 @@ _CELL_VOLTAGE = (1.0, 5.0)
 
 def _check_headerless_order(head: pd.DataFrame, path: Path) -> None:
     """A header-less table is time, current, voltage (PyBaMM's drive cycles): one whose
-    second column reads as a cell's voltage throughout and whose third does not has its
-    columns in another order (read as it is, the voltage check blamed the cell). Where
-    both read as a cell's voltage (a steady current of 1-5 A), the current is the one a
-    cycler holds: a tenth as many distinct values as the other or fewer (a voltage under
-    a steady load drifts); if neither, the order cannot be told (time, voltage, steady
-    current read as it is gave a silently wrong SOC)."""
+    second column reads as a cell's voltage throughout has its columns in another order
+    where its third does not (read as it is, the voltage check blamed the cell), and
+    cannot tell which is the current where its third does too (a steady current of 1-5 A:
+    time, voltage, held current read as it is gave a silently wrong SOC; a held value
+    does not tell a current from a voltage logged in 10 mV steps)."""
     import pandas as pd
 
-    def finite(column: pd.Series) -> np.ndarray:
+    def in_range(column: pd.Series) -> float:
         v = pd.to_numeric(column, errors="coerce").to_numpy(dtype=float)
-        return v[np.isfinite(v)]
-
-    def in_range(v: np.ndarray) -> float:
+        v = v[np.isfinite(v)]
         if v.size < 3:
             return np.nan
         return float(np.mean((v > _CELL_VOLTAGE[0]) & (v < _CELL_VOLTAGE[1])))
 
-    second, third = finite(head.iloc[:, 1]), finite(head.iloc[:, 2])
-    if not in_range(second) >= 0.99:  # (NaN: too few numbers to tell)
+    if not in_range(head.iloc[:, 1]) >= 0.99:  # (NaN: too few numbers to tell)
         return
     volts = f"a cell's voltage ({_CELL_VOLTAGE[0]:g}-{_CELL_VOLTAGE[1]:g} V)"
     # (a voltage's odd drop-out does not make it a current)
-    if in_range(third) < 0.9:
-        found = f"its second column reads as {volts} and its third does not"
-    else:
-        held = np.unique(second).size, np.unique(third).size
-        if held[0] <= 0.1 * held[1]:
-            return  # the second is a held current
-        found = (f"its third column holds a current (few values) and its second reads as "
-                 f"{volts}" if held[1] <= 0.1 * held[0] else
-                 f"its second and third columns both read as {volts} (which is the current?)")
+    found = (f"its second column reads as {volts} and its third does not"
+             if in_range(head.iloc[:, 2]) < 0.9 else
+             f"its second and third columns both read as {volts} (which is the current?)")
     raise InputError(
         f"{path} has no header row: a header-less table is read as Time [s], Current [A], "
         f"Voltage [V] (PyBaMM's drive-cycle layout), but {found}: add a header naming the "

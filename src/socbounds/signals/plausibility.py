@@ -128,6 +128,8 @@ ANSWERED = 0.8
 ANSWER_NOISE = 6.0
 ANSWER_FLOOR = 0.005
 RESISTANCE_FACTOR = 100.0
+#: ... and above this factor its message names the unit first, below it another cell
+UNIT_SLIP = 300.0
 
 
 def check_record(time: np.ndarray, current: np.ndarray, voltage: np.ndarray | None,
@@ -347,8 +349,12 @@ def step_resistance(current: np.ndarray, voltage: np.ndarray) -> tuple[float, in
     if found.steps == 0:
         return None
     di = np.diff(np.asarray(current, dtype=float))[found.at]
-    dv = np.diff(np.asarray(voltage, dtype=float))[found.at]
-    noise = float(np.median(np.abs(np.diff(np.asarray(voltage, dtype=float)))))
+    change = np.diff(np.asarray(voltage, dtype=float))
+    # the answer on the step's sample, or on the next where it is larger (a logger that
+    # reads the voltage a sample late)
+    now, late = change[found.at], np.r_[change[1:], 0.0][found.at]
+    dv = np.where(np.abs(late) > np.abs(now), late, now)
+    noise = float(np.median(np.abs(change)))
     clear = (dv * di < 0) & (np.abs(dv) >= max(ANSWER_NOISE * noise, ANSWER_FLOOR))
     if clear.mean() < ANSWERED:
         return None
@@ -367,11 +373,14 @@ def check_step_resistance(current: np.ndarray, voltage: np.ndarray, cell: Any,
     shown, steps = found
     own = float(cell.instantaneous_resistance())
     if shown > RESISTANCE_FACTOR * own:
+        unit = "is the current 1000x too small (amperes read as milliamperes: --current-unit A)"
+        other = "is the record another cell's (--cell: a smaller or colder one)"
+        # (a unit slip shows about 1000x; a cell unlike the default one, tens to hundreds)
+        first, then = (unit, other) if shown > UNIT_SLIP * own else (other, unit)
         raise InputError(
             f"{where}: the voltage answers the current's steps as a resistance of "
             f"{shown:.4g} ohm (the median of {steps} steps), {shown / own:.0f}x the cell's "
-            f"{own * 1e3:.3g} mohm: is the current 1000x too small (amperes read as "
-            "milliamperes: --current-unit A)? or is the record another cell's (--cell)?"
+            f"{own * 1e3:.3g} mohm: {first}? or {then}?"
         )
 
 
