@@ -144,15 +144,21 @@ def _mpt(path: Path, both: bool = False, count: int = 6, three: bool = False) ->
     return _text(path, "\n".join(header) + "\n" + body, "latin-1")
 
 
-def _xlsx(path: Path) -> Path:
-    """An Arbin-style workbook: an info sheet, then the data sheet."""
+def _xlsx(path: Path, sheets: int = 1, other_layout: bool = False) -> Path:
+    """An Arbin-style workbook: an info sheet, then the data sheet (or the channel split
+    over ``sheets`` of one layout, as Arbin splits a long one; ``other_layout``: the
+    second in other columns)."""
     pytest.importorskip("openpyxl")
+    data = pd.DataFrame({"Data_Point": np.arange(N), "Test_Time(s)": R["t"], "Step_Index": 1,
+                         "Current(A)": -R["i"], "Voltage(V)": R["v"]})
     with pd.ExcelWriter(path) as writer:
         pd.DataFrame({"Channel": [1], "Schedule": ["pulse"]}).to_excel(
             writer, sheet_name="Global_Info", index=False)
-        pd.DataFrame({"Data_Point": np.arange(N), "Test_Time(s)": R["t"], "Step_Index": 1,
-                      "Current(A)": -R["i"], "Voltage(V)": R["v"]}).to_excel(
-            writer, sheet_name="Channel_1-006", index=False)
+        for k, part in enumerate(np.array_split(np.arange(N), sheets)):
+            sheet = data.iloc[part]
+            if other_layout and k:
+                sheet = sheet.assign(Aux_Temperature=25.0)
+            sheet.to_excel(writer, sheet_name=f"Channel_1-00{6 + k}", index=False)
     return path
 
 
@@ -212,6 +218,25 @@ CASES: list[Case] = [
     Case("gamry-short-names", lambda p: _csv(pd.DataFrame({
         "Pt": np.arange(N), "T": R["t"], "Vf": R["v"], "Im": R["i"], "Vu": 0.0}), p,
         sep="\t"), "same"),
+    # a channel split over two sheets: only the first was read (half the record, exit 0)
+    Case("arbin-xlsx-split-sheets", lambda p: _xlsx(p, sheets=2), "note",
+         "2 sheets hold data in the same columns", suffix=".xlsx"),
+    Case("arbin-xlsx-sheets-of-two-layouts", lambda p: _xlsx(p, sheets=2, other_layout=True),
+         "error", "several sheets hold data in different columns", suffix=".xlsx"),
+    # Chinese names in GBK, read as Latin-1: "no time column", and naming it could not work
+    Case("gbk-names", lambda p: _bytes(p, _table(names=("总时间(s)", "电流(A)", "电压(V)"))
+                                       .to_csv(index=False).encode("gbk")), "error",
+         "names look garbled.*save it as UTF-8"),
+    # date-times re-saved to the minute: were blamed on float32 Unix times
+    Case("date-times-to-the-minute", lambda p: _csv(_table(t=pd.to_datetime(
+        EPOCH + R["t"], unit="s").strftime("%m/%d/%Y %H:%M"), names=(
+        "Date_Time", "Current [A]", "Voltage [V]")), p), "error",
+         "whole steps of 1 min and repeat: date-times without their seconds"),
+    # joined logs: the step time beside the restarting test time was offered as the total
+    Case("joined-logs-step-time-not-offered", lambda p: _csv(pd.DataFrame({
+        "Test_Time(s)": np.r_[R["t"], R["t"]], "Step_Time(s)": np.r_[R["t"], R["t"]] % 60,
+        "Current [A]": np.r_[R["i"], R["i"]], "Voltage [V]": np.r_[R["v"], R["v"]]}), p),
+         "error", "it starts again: a per-step time, or logs joined"),
     # dictionary-encoded date-time text: "not a number at sample 0"
     Case("parquet-categorical-timestamps", lambda p: _table(t=pd.Categorical(pd.to_datetime(
         EPOCH + R["t"], unit="s").astype(str)), names=("Timestamp", "Current [A]",

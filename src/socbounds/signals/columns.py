@@ -115,6 +115,11 @@ def _groups(columns: list[str], signal: str) -> list[list[str]]:
     return groups
 
 
+#: two Latin-1 letters or signs in a row: another encoding's bytes read as Latin-1 (GBK's
+#: "总时间" reads "×ÜÊ±¼ä"; German and French names have one at a time)
+_MOJIBAKE = re.compile(r"[\u0080-\u00ff]{2,}")
+
+
 def _is_step(base: str) -> bool:
     return any(w in base.split() for w in STEP_WORDS)
 
@@ -163,6 +168,10 @@ def choose_column(columns: Iterable[object], signal: str, path: str | Path) -> s
             f"({', '.join(map(repr, steps))}); the time axis must be the total test time: "
             f"name it with {OPTION[signal]}"
         )
+    garbled = [c for c in names if _MOJIBAKE.search(c)]
+    hint = (f" (its names look garbled, {garbled[0]!r}: a file in another encoding than "
+            "UTF-8 or Latin-1, such as Chinese GBK? save it as UTF-8)" if garbled else "")
     raise InputError(
-        f"{path}: no {signal} column found among {names}; name it with {OPTION[signal]}"
+        f"{path}: no {signal} column found among {names}; name it with "
+        f"{OPTION[signal]}{hint}"
     )

@@ -188,13 +188,35 @@ def read_excel(path: Path) -> pd.DataFrame:
         sheets = pd.read_excel(path, sheet_name=None)
     except Exception as exc:  # openpyxl's failures on a foreign file, in one line
         raise InputError(f"cannot read {path} as an Excel file: {first_line(exc)}") from None
-    for frame in sheets.values():
+    data = {}
+    for name, frame in sheets.items():
         columns = [str(c) for c in frame.columns]
         try:
             for signal in ("time", "current", "voltage"):
                 choose_column(columns, signal, path)
         except InputError:
             continue
-        return frame
-    raise InputError(f"{path}: no sheet has time, current and voltage columns (sheets: "
-                     f"{', '.join(map(str, sheets))}); export the data sheet as CSV")
+        data[str(name)] = frame
+    if not data:
+        raise InputError(f"{path}: no sheet has time, current and voltage columns (sheets: "
+                         f"{', '.join(map(str, sheets))}); export the data sheet as CSV")
+    if len(data) == 1:
+        return next(iter(data.values()))
+    return _joined_sheets(data, path)
+
+
+def _joined_sheets(data: dict[str, pd.DataFrame], path: Path) -> pd.DataFrame:
+    """Data sheets of one layout, one after the other (Arbin splits a long channel over
+    sheets of a million rows): joined in order, with a note (only the first was read: half
+    a record, exit 0); of different layouts: an error naming them. Sheets of two channels
+    are refused where their times start again."""
+    from socbounds.signals.notices import notice
+
+    names = list(data)
+    layouts = {tuple(str(c) for c in frame.columns) for frame in data.values()}
+    if len(layouts) > 1:
+        raise InputError(f"{path}: several sheets hold data in different columns "
+                         f"({', '.join(map(repr, names))}): export the one to estimate as CSV")
+    notice(f"{path}: {len(names)} sheets hold data in the same columns "
+           f"({', '.join(map(repr, names))}): read one after the other as one record")
+    return pd.concat(list(data.values()), ignore_index=True)

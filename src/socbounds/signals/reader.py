@@ -351,7 +351,7 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     ``start``: the record's first time, if before ``seconds[0]``) and the likely cause:
     another time column to pick, a per-step time restarting, a local clock set back an
     hour (daylight saving), a time of day past midnight."""
-    from socbounds.signals.columns import base_name, is_clock
+    from socbounds.signals.columns import STEP_WORDS, base_name, is_clock
 
     back = np.flatnonzero(np.diff(seconds) <= 0)
     if not back.size:
@@ -360,14 +360,22 @@ def check_increasing(seconds: np.ndarray, column: str, names: list[str],
     k = first + j
     now, before = float(seconds[j]), float(seconds[j - 1])
     lowest = float(seconds[0]) if start is None else start  # the record's first, so far
+    # (a per-step or per-cycle time is never the total time to offer)
     others = [c for c in names if c != column
-              and ("time" in base_name(c, "time").split() or is_clock(c))]
+              and ("time" in base_name(c, "time").split() or is_clock(c))
+              and not set(base_name(c, "time").split()) & set(STEP_WORDS)]
     steps = np.diff(seconds)
     grid = float(np.min(steps[steps > 0])) if (steps > 0).any() else 0.0
     if now == before and grid == 86400.0:
         hint = ("the column holds dates without times of day: give the time of day's "
                 "column (--time-column; beside a column named 'Date' the two are read as "
                 "one date-time)")
+    elif now == before and grid >= 60.0 and grid % 60.0 == 0 and np.all(np.mod(steps, grid) == 0):
+        # a spreadsheet's re-save shows date-times to the minute
+        hint = (f"the times move in whole steps of {grid / 60:g} min and repeat: date-times "
+                "without their seconds (a spreadsheet's format)? export them with seconds, "
+                "or pick the test's elapsed time with --time-column / time_column="
+                + (f" ({', '.join(map(repr, others))})" if others else ""))
     elif now == before and grid >= 16.0 and np.all(np.mod(steps, grid) == 0):
         # float32 holds about 7 digits: a Unix time in it moves in steps of 128 s
         hint = (f"the times move in whole steps of {grid:g} s and repeat: Unix times stored "
