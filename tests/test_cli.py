@@ -335,3 +335,69 @@ def test_python_m_bad_telemetry(tmp_path: Path) -> None:
     bad = _python_m(tmp_path, "estimate", str(path), "--out", "est.csv")
     assert_one_line_error(bad.returncode, ANSI.sub("", bad.stderr), "oops", "sample 1")
     assert not (tmp_path / "est.csv").exists()
+
+
+# -- misuses an independent review found (each was a lost file, a traceback or an option
+# silently ignored) ----------------------------------------------------------------------
+
+def _refused(*args: object) -> str:
+    """The command's one-line refusal (a SocboundsError), before any work."""
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    assert isinstance(result.exception, SocboundsError), (result.output, result.exception)
+    assert "\n" not in str(result.exception)
+    return str(result.exception)
+
+
+def test_simulate_does_not_overwrite_its_profile(tmp_path: Path) -> None:
+    profile = tmp_path / "prof.csv"
+    pd.DataFrame({"Time [s]": [0.0, 1.0, 2.0], "Current [A]": [0.0, 1.0, 0.0]}).to_csv(
+        profile, index=False)
+    before = profile.read_bytes()
+    assert "is an input file" in _refused("simulate", "--profile", profile, "--out", profile)
+    assert profile.read_bytes() == before
+
+
+def test_fit_refuses_one_path_for_two_outputs(tmp_path: Path) -> None:
+    ocv = tmp_path / "ocv.csv"
+    pd.DataFrame({"Time [s]": [0.0, 1.0, 2.0], "Current [A]": [0.1] * 3,
+                  "Voltage [V]": [4.1, 4.0, 3.9]}).to_csv(ocv, index=False)
+    out = tmp_path / "cell.json"
+    message = _refused("fit", "--ocv", ocv, "--pulses", ocv, "--out", out, "--plot", out)
+    assert "--out and --plot are the same path" in message and not out.exists()
+
+
+def test_validate_refuses_what_calibrate_and_ci_would_ignore(tmp_path: Path) -> None:
+    taken = tmp_path / "taken.csv"
+    taken.write_text("x\n")
+    assert "is a file, not a folder" in _refused("validate", "--calibrate", "--out", taken)
+    assert "do not apply" in _refused("validate", "--calibrate", "--report", tmp_path / "r.html")
+    assert "--ci runs its own subset" in _refused("validate", "--ci", "--condition", "pulse")
+
+
+def test_fleet_checks_its_start_before_touching_the_results(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    (out / "cell_id=a").mkdir(parents=True)
+    (out / "cell_id=a" / "part.parquet").write_bytes(b"earlier results")
+    data = tmp_path / "fleet"
+    data.mkdir()
+    assert "must lie in (0, 1), got 2" in _refused("fleet", data, "--out", out, "--soc0", 2)
+    assert "give one" in _refused("fleet", data, "--out", out, "--soc0", 0.5,
+                                  "--from-readings")
+    assert "--workers must be a whole number from 0 to" in _refused(
+        "fleet", data, "--out", out, "--workers", 1_000_000)
+    assert (out / "cell_id=a" / "part.parquet").read_bytes() == b"earlier results"
+
+
+def test_written_names_are_printed_as_they_are(tmp_path: Path, monkeypatch) -> None:
+    """A name with brackets was read as rich markup: "[bold]sim.csv" printed "sim.csv"."""
+    monkeypatch.chdir(tmp_path)
+    result = invoke("simulate", "--out", "[bold]sim.csv")
+    assert "[bold]sim.csv" in ANSI.sub("", result.output).replace("\n", "")
+    assert (tmp_path / "[bold]sim.csv").is_file()
+
+
+def test_a_ragged_fleet_is_a_one_line_error() -> None:
+    with pytest.raises(sb.InputError, match="rows of different lengths"):
+        sb.FleetMeasurement.from_arrays([np.arange(5.0), np.arange(7.0)],
+                                        [np.ones(5), np.ones(7)],
+                                        [np.full(5, 3.3), np.full(7, 3.3)])

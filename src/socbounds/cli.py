@@ -143,6 +143,17 @@ def _check_not_inputs(inputs: list[Path], outputs: dict[str, Path | None]) -> No
                 raise SocboundsError(f"{option} {path} is an input file: write it elsewhere")
 
 
+def _check_distinct(outputs: dict[str, Path | None]) -> None:
+    """Refuse, before any work, two outputs given the same path (the one written last
+    would replace, or fail on, the other)."""
+    given = [(option, path.resolve()) for option, path in outputs.items() if path is not None]
+    for k, (option, path) in enumerate(given):
+        for other, same in given[k + 1:]:
+            if path == same:
+                raise SocboundsError(f"{option} and {other} are the same path ({path}): give "
+                                     "each its own")
+
+
 def _check_folder(path: Path, option: str) -> None:
     """Refuse, before any work, an output folder that is a file or cannot be made."""
     if path.exists() and not path.is_dir():
@@ -193,7 +204,7 @@ def _save_plot(fig: Figure, path: Path) -> None:
     from socbounds.plotting import save_figure
 
     save_figure(fig, path)
-    console.print(f"wrote {path}")
+    console.print(escape(f"wrote {path}"))
 
 
 @app.command()
@@ -233,6 +244,7 @@ def simulate(
     _check_output(out, "--out", TABLE_SUFFIXES)
     if plot is not None:
         _check_output(plot, "--plot", PLOT_SUFFIXES)
+    _check_not_inputs([Path(profile)], {"--out": out, "--plot": plot})
     params = _cell(cell)
     once = profile_from_spec(profile, params, repeats=1, rest=0.0,
                              sign=None if sign is None else sign.value,
@@ -256,9 +268,9 @@ def simulate(
     if noise > 0:
         frame["Measured voltage [V]"] = result.measure(noise_std=noise, seed=seed).voltage
     _write_table(frame, out)
-    console.print(f"wrote {out} ({len(result)} samples)")
+    console.print(escape(f"wrote {out} ({len(result)} samples)"))
     if result.stop_reason:
-        console.print(f"stopped: {result.stop_reason}")
+        console.print(escape(f"stopped: {result.stop_reason}"))
     if plot is not None:
         _save_plot(result.plot(), plot)
 
@@ -459,7 +471,7 @@ def estimate(
                                soc="paper" if reference is None else "cell",
                                reference_name="coulomb-counted reference",
                                temperature=temperature)
-        console.print(f"wrote {page.write(report)}")
+        console.print(escape(f"wrote {page.write(report)}"))
 
 
 class SocKind(StrEnum):
@@ -493,7 +505,7 @@ def report_command(
     page = estimate_report(frame, truth, soc=kind, source=str(result),
                            title=f"Interval SOC estimate: {result.name}",
                            reference_name="truth" if truth is not None else "reference")
-    console.print(f"wrote {page.write(out)}")
+    console.print(escape(f"wrote {page.write(out)}"))
 
 
 @app.command()
@@ -535,20 +547,21 @@ def fit(
     if plot is not None:
         _check_folder(plot, "--plot")
     _check_not_inputs([ocv, *pulses, *([check] if check is not None else [])],
-                      {"--out": out, "--report": report})
+                      {"--out": out, "--report": report, "--plot": plot})
+    _check_distinct({"--out": out, "--report": report, "--plot": plot})
     with _notes(), console.status("fitting ..."):
         template = default_template(name=name).replace(V_min=v_min, V_max=v_max)
         result = fit_cell(read(ocv), join_records([read(p) for p in pulses]),
                           check=read(check) if check is not None else None, name=name,
                           template=template, pulses_start_soc=pulses_start_soc, plot_dir=plot)
     result.save(out)
-    console.print(f"wrote {out}")
+    console.print(escape(f"wrote {out}"))
     if report is not None:
         from socbounds.studies.report import cell_fit_report
 
         sources = {"OCV test": ocv, **{f"pulse test ({k + 1})": p for k, p in enumerate(pulses)},
                    **({"check": check} if check is not None else {})}
-        console.print(f"wrote {cell_fit_report(result, sources=sources).write(report)}")
+        console.print(escape(f"wrote {cell_fit_report(result, sources=sources).write(report)}"))
     typer.echo(fit_summary(result.report))
 
 
@@ -586,18 +599,19 @@ def reproduce(
             if paths is None:
                 console.print(f"{name}: skipped: {escape(str(reason))}")
             else:
-                console.print(f"{name}: wrote " + ", ".join(str(p) for p in paths.values()))
+                console.print(escape(f"{name}: wrote " + ", ".join(str(p) for p in paths.values())))
 
         with console.status("reproducing ..."):
             done, summary = reproduce_all(out, mode.value, report_done, report=report)
-        console.print(f"wrote {summary}")
+        console.print(escape(f"wrote {summary}"))
         if report is not None:
-            console.print(f"wrote {report}")
+            console.print(escape(f"wrote {report}"))
     else:
         done = []
         with console.status(f"reproducing {experiment.value} ..."):
             paths = reproduce_one(experiment.value, mode.value, out, done, report=report)
-        console.print(f"{experiment.value}: wrote " + ", ".join(str(p) for p in paths.values()))
+        written = ", ".join(str(p) for p in paths.values())
+        console.print(escape(f"{experiment.value}: wrote {written}"))
     for exp in done:
         typer.echo(json.dumps({exp.name: {k: exp.metrics[k] for k in (
             "soc_within_1pct_s", "voltage_within_3mV_s", "coverage", "rank")}}))
@@ -625,12 +639,22 @@ def validate(
     """Monte Carlo coverage study over the condition matrix: do the intervals hold the truth?"""
     from socbounds.studies import validation as va
 
+    ignored = [option for option, given in (
+        ("--condition", bool(condition)), ("--trials", trials is not None),
+        ("--report", report is not None)) if given]
+    if calibrate and ignored:
+        raise SocboundsError(f"--calibrate runs its own DFN conditions: {', '.join(ignored)} "
+                             "do not apply to it")
+    if ci and (condition or trials is not None):
+        raise SocboundsError("--ci runs its own subset, one trial per group: give --ci or "
+                             "--condition / --trials")
     if calibrate:
+        _check_folder(out, "--out")
         with console.status("calibrating the model-error band against the DFN ..."):
             calibration = va.calibrate_model_error()
         out.mkdir(parents=True, exist_ok=True)
         (out / "calibration.json").write_text(json.dumps(calibration, indent=2) + "\n")
-        console.print(f"wrote {out / 'calibration.json'}")
+        console.print(escape(f"wrote {out / 'calibration.json'}"))
         typer.echo(json.dumps({k: calibration[k] for k in (
             "resistance_needed_ohm", "resistance_in_use_ohm", "max_abs_error_V")}))
         return
@@ -658,7 +682,7 @@ def validate(
         from socbounds.studies.report import validation_report
 
         paths["report"] = validation_report(result.to_json()).write(report)
-    console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    console.print(escape(f"wrote {', '.join(str(p) for p in paths.values())}"))
     typer.echo(va.validation_table(result))
 
 
@@ -698,8 +722,12 @@ def bench(
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(content)
-            console.print(f"wrote {path}")
+            console.print(escape(f"wrote {path}"))
     typer.echo(text)
+
+
+#: a LocalCluster beyond this many workers (one thread each) is a typing slip
+MAX_WORKERS = 512
 
 
 @app.command()
@@ -723,13 +751,22 @@ def fleet(
     """Estimate every cell of a fleet's telemetry, on Dask (dask.distributed)."""
     from socbounds.studies.fleet import run_fleet
 
+    if from_readings and soc0 != defaults.OBSERVER_SOC0:
+        raise SocboundsError("--soc0 and --from-readings both set the observer's start: "
+                             "give one")
+    if not 0.0 < soc0 < 1.0:  # before the results folder is touched
+        raise SocboundsError(f"--soc0 (observer initial paper SOC) must lie in (0, 1), got "
+                             f"{soc0:g}")
+    if not 0 <= workers <= MAX_WORKERS:
+        raise SocboundsError(f"--workers must be a whole number from 0 to {MAX_WORKERS}, got "
+                             f"{workers} (or give --scheduler for a cluster)")
     with _notes():  # run_fleet says what it warns of once, before the cells run
         run = run_fleet(telemetry, out, _cell(cell), scheduler=scheduler, workers=workers,
                         connect_timeout=timeout, soc0=None if from_readings else soc0,
                         mode=mode.value)
-    console.print(f"wrote {out} ({len(run.cells)} cells, {run.samples} samples in "
-                  f"{run.seconds:.1f} s, {run.startup:.1f} s of it starting up: "
-                  f"{run.throughput:.3g} cell-samples/s, {run.where})")
+    console.print(escape(f"wrote {out} ({len(run.cells)} cells, {run.samples} samples in "
+                         f"{run.seconds:.1f} s, {run.startup:.1f} s of it starting up: "
+                         f"{run.throughput:.3g} cell-samples/s, {run.where})"))
 
 
 @app.command("fleet-demo")
@@ -746,7 +783,7 @@ def fleet_demo(
 
     meta = write_demo_fleet(out, cells, seed=seed, duration=duration, progress=True)
     samples = sum(c["samples"] for c in meta["per_cell"].values())
-    console.print(f"wrote {out} ({cells} cells, {samples} samples)")
+    console.print(escape(f"wrote {out} ({cells} cells, {samples} samples)"))
 
 
 def main() -> None:

@@ -31,7 +31,12 @@ def as_float_array(values: object, name: str, what: str) -> np.ndarray:
         k = int(np.flatnonzero(np.ma.getmaskarray(values).ravel())[0])
         raise InputError(f"{what}: {name} is masked at sample {k}: drop or fill the masked "
                          "samples first")
-    raw = np.asarray(values)
+    try:
+        raw = np.asarray(values)
+    except ValueError:  # rows of different lengths (numpy refuses a ragged array)
+        raise InputError(f"{what}: {name} has rows of different lengths: give rows of "
+                         "equal length (cells sampled at the same times), or one record "
+                         "per cell") from None
     if raw.dtype == object and (got := not_numbers(raw)) is not None:
         raise InputError(f"{what}: {name} must be numbers, got {got}")
     if raw.dtype.kind not in "iuf":
