@@ -401,3 +401,17 @@ def test_a_ragged_fleet_is_a_one_line_error() -> None:
         sb.FleetMeasurement.from_arrays([np.arange(5.0), np.arange(7.0)],
                                         [np.ones(5), np.ones(7)],
                                         [np.full(5, 3.3), np.full(7, 3.3)])
+
+
+def test_a_counted_reference_beyond_the_window_is_said(tmp_path: Path) -> None:
+    """--counted-from 0 on a discharge: the reference fell to -0.08 cell SOC, written and
+    scored without a word."""
+    truth = tmp_path / "t.csv"
+    invoke("simulate", "--profile", "pulse", "--noise", "0.002", "--out", truth)
+    result = invoke("estimate", truth, "--voltage-column", "Measured voltage [V]",
+                    "--counted-from", "0", "--out", tmp_path / "e.csv")
+    said = ANSI.sub("", result.output).replace("\n", " ")
+    assert "note: the coulomb-counted reference leaves the cell-SOC window" in said
+    quiet = invoke("estimate", truth, "--voltage-column", "Measured voltage [V]",
+                   "--counted-from", "0.6", "--out", tmp_path / "e.csv")
+    assert "reference leaves" not in ANSI.sub("", quiet.output).replace("\n", " ")

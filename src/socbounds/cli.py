@@ -446,6 +446,16 @@ def estimate(
     if counted_from is not None:
         capacity = ReducedModel(params).capacity_window()  # the charge of the cell-SOC scale
         reference = meas.counted_soc(counted_from, capacity)
+        beyond = np.flatnonzero((reference < -0.01) | (reference > 1.01))
+        if beyond.size:  # a wrong start, or another cell's capacity: said, not scored away
+            from socbounds.signals.notices import notice
+
+            k = int(beyond[0])
+            with _notes():
+                notice(f"the coulomb-counted reference leaves the cell-SOC window [0, 1] at "
+                       f"sample {k} ({float(reference[k]):.3f}): --counted-from "
+                       f"{counted_from:g} is not where the record started, or the cell's "
+                       f"{capacity:.4g} Ah is not this cell's (--cell)")
         frame["Reference cell SOC"] = reference
         settings["reference"] = (f"coulomb-counted from cell SOC {counted_from:g} against "
                                  f"{capacity:.4g} Ah")
