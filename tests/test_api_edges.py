@@ -136,6 +136,8 @@ MISUSES: dict[str, tuple[Callable[[], object], str]] = {
         r"theta\['q'\] = 1.05 is outside the bounds \[0.99, 1.01\]"),
     # theta not given: its nominal 1 outside the bounds was taken, and the hull estimate
     # then lay outside its own interval (an independent review)
+    "observer saved to no path": (lambda: sb.IntervalObserver(CELL).save(None),  # type: ignore[arg-type]
+                                  "a checkpoint's path must be a file name, got None"),
     "nominal theta outside the bounds": (lambda: sb.estimate(
         CELL, _meas(), mode="hull", bounds=sb.Bounds([0.9, 0.9, 0.9, 0.5], [1.1, 1.1, 1.1, 0.8])),
         r"theta\['delta'\] = 1 is outside the bounds \[0.5, 0.8\] \(the nominal value"),
@@ -214,3 +216,14 @@ def test_a_dataset_written_again_replaces_its_cells_and_spares_any_other(tmp_pat
     with pytest.raises(sb.ParameterError, match="not an earlier socbounds telemetry"):
         write_demo_fleet(other, 1, duration=60.0)
     assert (other / "cell_id=a" / "data.parquet").exists()
+
+
+def test_an_unknown_pybamm_set_is_named_with_its_likely_one() -> None:
+    """PyBaMM's message lists its sets over many lines; its first line was cut to "must
+    be one of:"."""
+    pytest.importorskip("pybamm")
+    with pytest.raises(sb.ParameterError, match=r"no parameter set 'chen2020': did you mean "
+                                                r"'Chen2020'"):
+        sb.CellParameters.from_pybamm("chen2020")
+    with pytest.raises(sb.ParameterError, match=r"'Nope2099': the sets are .*Chen2020"):
+        sb.CellParameters.from_pybamm("Nope2099")

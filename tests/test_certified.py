@@ -73,9 +73,9 @@ def _meas(n: int = 5) -> sb.Measurement:
 ])
 def test_certified_settings_are_errors_in_other_modes(kwargs) -> None:
     for mode in ("paper", "hull"):
-        with pytest.raises(sb.ParameterError, match="only apply to mode='certified'"):
+        with pytest.raises(sb.ParameterError, match="only to mode='certified'"):
             sb.estimate(CELL, _meas(), mode=mode, **kwargs)
-        with pytest.raises(sb.ParameterError, match="only apply"):
+        with pytest.raises(sb.ParameterError, match="only to mode"):
             IntervalObserver(CELL, mode=mode, **kwargs)
 
 

@@ -625,7 +625,7 @@ def test_the_observer_settings_are_checked_before_the_file_is_read(tmp_path: Pat
     path = tmp_path / "garbage.csv"
     path.write_bytes(b"\x00\x01 not a table")
     for args, fragment in ((["--soc0", "1.5"], "soc0"), (["--lam", "-1e4"], "lam"),
-                           (["--voltage-offset", "0.002"], "only apply to mode='certified'")):
+                           (["--voltage-offset", "0.002"], "only to mode='certified'")):
         result = CliRunner().invoke(app, ["estimate", str(path), "--out",
                                           str(tmp_path / "o.csv"), *args])
         assert isinstance(result.exception, sb.SocboundsError), result.exception

@@ -288,7 +288,10 @@ class CellParameters:
         """
         from socbounds.interop.pybamm import cell_from_pybamm
 
-        return cell_from_pybamm(parameter_values, name=name)
+        # (a curve evaluated where it is singular, 1/x at 0, is judged by its values:
+        # numpy's warnings there only print ahead of the one-line error)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return cell_from_pybamm(parameter_values, name=name)
 
     @classmethod
     def from_bpx(cls, path: str | Path, *, name: str | None = None) -> CellParameters:

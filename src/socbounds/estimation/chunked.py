@@ -124,7 +124,8 @@ def run_chunked(
         last_time, warned = progress["last_time"], progress["warned"]
         checks = progress["checks"]
         if not out.exists() or out.stat().st_size < out_bytes:
-            raise InputError(f"{out} is shorter than {checkpoint} records: cannot resume")
+            raise InputError(f"{out} is shorter than {checkpoint} records (it was edited or "
+                             f"replaced): cannot resume; remove {checkpoint} to start afresh")
         _check_counts(telemetry, out, out_bytes, rows_in, rows_out, checkpoint)
         with open(out, "r+b") as fh:
             fh.truncate(out_bytes)

@@ -271,7 +271,8 @@ def uncertainty_settings(
         names = [*set_, *(["uncertainty"] if uncertainty is not None else [])]
         if names:
             raise ParameterError(
-                f"{', '.join(names)} only apply to mode='certified', not mode={mode!r}"
+                f"{', '.join(names)} {'applies' if len(names) == 1 else 'apply'} only to "
+                f"mode='certified' (--mode certified), not mode={mode!r}"
             )
         return None
     if uncertainty is None:

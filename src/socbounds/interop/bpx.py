@@ -140,10 +140,13 @@ def _check_no_booleans(data: Any, path: Path) -> None:
 
 def cell_from_bpx(path: str | Path, *, name: str | None = None) -> Any:
     """A :class:`~socbounds.cell.parameters.CellParameters` from a BPX file."""
+    import numpy as np
+
     from socbounds.interop.pybamm import cell_from_pybamm
 
     values = parameter_values_from_bpx(path)
-    try:
-        return cell_from_pybamm(values, name=name or Path(path).stem)
+    try:  # (numpy's warnings at a curve's singular points: the values are judged)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return cell_from_pybamm(values, name=name or Path(path).stem)
     except ParameterError as exc:  # the file's name in front: which of the user's files
         raise ParameterError(f"{path}: {exc}") from None

@@ -769,9 +769,16 @@ def cell_from_pybamm(parameter_values: Any, *, name: str | None = None) -> CellP
         name = name or parameter_values
         try:
             parameter_values = pybamm.ParameterValues(parameter_values)
-        except Exception as exc:  # PyBaMM's own message for an unknown set
+        except Exception:  # an unknown set (PyBaMM's message lists them on many lines)
+            import difflib
+
+            known = sorted(pybamm.parameter_sets)
+            close = difflib.get_close_matches(parameter_values, known, n=3, cutoff=0.5) or \
+                [k for k in known if k.lower() == parameter_values.lower()]
+            hint = (f"did you mean {', '.join(map(repr, close))}?" if close else
+                    f"the sets are {', '.join(known)}")
             raise ParameterError(
-                f"PyBaMM has no parameter set {parameter_values!r}: {str(exc).splitlines()[0]}"
+                f"PyBaMM has no parameter set {parameter_values!r}: {hint}"
             ) from None
     if not isinstance(parameter_values, pybamm.ParameterValues):
         raise ParameterError(
