@@ -344,12 +344,17 @@ def _check_concentrations(core: ObserverCore, x: np.ndarray) -> None:
         )
 
 
+def _file_name(path: object) -> Path:
+    """A checkpoint's path, or a one-line error where it is none (``None``, ``""``)."""
+    if not isinstance(path, str | os.PathLike) or not str(path):
+        raise ParameterError(f"a checkpoint's path must be a file name, got {path!r}")
+    return Path(path)
+
+
 def write_json(data: Mapping[str, Any], path: str | Path) -> Path:
     """Write ``data`` as JSON to ``path`` atomically (a temporary file, then a rename);
     a write that fails leaves no temporary file behind."""
-    if not isinstance(path, str | os.PathLike) or not str(path):
-        raise ParameterError(f"a checkpoint's path must be a file name, got {path!r}")
-    path = Path(path)
+    path = _file_name(path)
     if path.is_dir():
         raise ParameterError(f"cannot write checkpoint {path}: it is a folder; name a file "
                              f"(e.g. {path / 'observer.json'})")
@@ -373,8 +378,7 @@ def write_json(data: Mapping[str, Any], path: str | Path) -> Path:
 
 def read_json(path: str | Path) -> dict[str, Any]:
     """Read a checkpoint written by :func:`write_json`."""
-    if not isinstance(path, str | os.PathLike) or not str(path):
-        raise ParameterError(f"a checkpoint's path must be a file name, got {path!r}")
+    path = _file_name(path)
     try:
         with open(path) as fh:
             data = json.load(fh)
